@@ -1,0 +1,71 @@
+"""The load at the TCP (paper eq. 4): magnitude, direction and the mass behind it."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validate import finite_scalar
+from .errors import InvalidInputError
+from .torso import GRAVITY_M_S2
+
+UPPER_BODY_FORCE_N = 470.0
+"""Weight of chest, arms and head at the TCP (paper Sec. III-A)."""
+
+
+@dataclass(frozen=True)
+class Load:
+    """A static load case F = force_n * (cos alpha, -sin alpha) at the TCP (eq. 4).
+
+    Attributes:
+        force_n: F_load >= 0 [N].
+        alpha_deg: direction about the y axis [deg]; 90 deg is straight down (gravity).
+        mass_kg: mass that moves with the TCP for this load case [kg]; it scales the
+            acceleration margin. ``None`` means ``force_n / g`` (a pure weight).
+        payload_kg: the part of the mass that is a carried payload [kg] (for reporting).
+    """
+
+    force_n: float
+    alpha_deg: float = 90.0
+    mass_kg: float | None = None
+    payload_kg: float = 0.0
+
+    def __post_init__(self):
+        f = finite_scalar(self.force_n, "force_n")
+        if f < 0.0:
+            raise InvalidInputError("force_n", f"must be >= 0 (use alpha_deg for the direction), got {f:g} N")
+        object.__setattr__(self, "force_n", f)
+        object.__setattr__(self, "alpha_deg", finite_scalar(self.alpha_deg, "alpha_deg"))
+        if self.mass_kg is None:
+            object.__setattr__(self, "mass_kg", f / GRAVITY_M_S2)
+        else:
+            object.__setattr__(self, "mass_kg", finite_scalar(self.mass_kg, "mass_kg", nonnegative=True))
+        object.__setattr__(self, "payload_kg", finite_scalar(self.payload_kg, "payload_kg", nonnegative=True))
+
+    @classmethod
+    def upper_body(cls) -> "Load":
+        """The upper body alone: 470 N straight down (Sec. III-A)."""
+        return cls(force_n=UPPER_BODY_FORCE_N, alpha_deg=90.0)
+
+    @classmethod
+    def lift(cls, payload_kg: float, upper_body_force_n: float = UPPER_BODY_FORCE_N) -> "Load":
+        """Upper body plus a payload of ``payload_kg`` [kg], straight down (e.g. 10 kg -> 568 N)."""
+        m = finite_scalar(payload_kg, "payload_kg", nonnegative=True)
+        ub = finite_scalar(upper_body_force_n, "upper_body_force_n", nonnegative=True)
+        return cls(force_n=ub + m * GRAVITY_M_S2, alpha_deg=90.0,
+                   mass_kg=ub / GRAVITY_M_S2 + m, payload_kg=m)
+
+    @property
+    def alpha_rad(self) -> float:
+        return math.radians(self.alpha_deg)
+
+    @property
+    def force_vector(self) -> np.ndarray:
+        """F = (F_x, F_z) [N], shape (2,) (eq. 4)."""
+        a = self.alpha_rad
+        return np.array([self.force_n * math.cos(a), -self.force_n * math.sin(a)])
+
+    def describe(self) -> str:
+        txt = f"F = {self.force_n:.0f} N at alpha = {self.alpha_deg:g} deg"
+        return txt + (f" (payload {self.payload_kg:g} kg)" if self.payload_kg else "")

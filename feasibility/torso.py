@@ -1,0 +1,185 @@
+"""The tendon-coupled torso: parameters, presets and kinematics (paper Sec. II-A, II-B).
+
+Conventions (paper Fig. 2): the sagittal plane is x (forward) - z (up); joint angles q2, q3 turn
+about the y axis and are measured from the vertical, so a unit direction at angle ``t`` is
+``u(t) = (sin t, cos t)``. The zero configuration has both links vertical. The passive joint is
+``q4 = -(q2 + q3)`` (eq. 1), so the chest stays upright. The TCP (torso centre point) is the
+position of q4 (eq. 2). The inverse kinematics is unique on the branch ``q3 >= 0`` (Table I).
+
+Arrays are batch-first: a (2,) joint vector or TCP point in, a scalar-shaped answer out; an
+(N, 2) stack in, an (N, ...) stack out. Angles are radians unless a name ends in ``_deg``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validate import as_points, finite_scalar, interval
+from .errors import InvalidInputError, UnknownNameError
+
+GRAVITY_M_S2 = 9.81
+"""Standard gravity used throughout (the paper's 470 N upper body is 47.9 kg with it)."""
+
+
+@dataclass(frozen=True)
+class Torso:
+    """Geometry, joint ranges and actuator limits of the coupled torso.
+
+    Joint ranges follow Table I, written as three intervals: ``q2_range_rad``; ``q3_range_rad``
+    (the absolute bounds of q3); and ``q23_range_rad``, the bounds of q2 + q3 (Table I's coupled
+    bounds ``max(0, -q2) <= q3 <= min(135 deg, 135 deg - q2)`` are q3 in [0, 135 deg] together
+    with q2 + q3 in [0, 135 deg]).
+
+    Attributes:
+        name: preset name.
+        l2_m, l3_m: link lengths [m].
+        q1_range_rad: vertical axis range [rad].
+        q2_range_rad, q3_range_rad, q23_range_rad: see above [rad].
+        tau_limits_nm: ((tau2_min, tau2_max), (tau3_min, tau3_max)) motor torque limits [N m].
+        speed_limits_rad_s: (q1, q2, q3) joint speed limits [rad/s].
+        upper_body_mass_kg: chest + arms + head lumped at the TCP [kg] (470 N / g).
+    """
+
+    name: str
+    l2_m: float
+    l3_m: float
+    q1_range_rad: tuple[float, float]
+    q2_range_rad: tuple[float, float]
+    q3_range_rad: tuple[float, float]
+    q23_range_rad: tuple[float, float]
+    tau_limits_nm: tuple[tuple[float, float], tuple[float, float]]
+    speed_limits_rad_s: tuple[float, float, float]
+    upper_body_mass_kg: float = field(default=470.0 / GRAVITY_M_S2)
+
+    def __post_init__(self):
+        finite_scalar(self.l2_m, "l2_m", positive=True)
+        finite_scalar(self.l3_m, "l3_m", positive=True)
+        for nm in ("q1_range_rad", "q2_range_rad", "q3_range_rad", "q23_range_rad"):
+            object.__setattr__(self, nm, interval(getattr(self, nm), nm))
+        q3lo, q3hi = self.q3_range_rad
+        if q3lo < 0.0 or q3hi >= math.pi:
+            raise InvalidInputError(
+                "q3_range_rad", f"must lie in [0, 180) deg (the IK branch q3 >= 0), got "
+                f"[{math.degrees(q3lo):g}, {math.degrees(q3hi):g}] deg")
+        if self.q2_range_rad[1] - self.q2_range_rad[0] > math.pi:
+            raise InvalidInputError("q2_range_rad", "a span above 180 deg is not supported")
+        if self.q23_range_rad[1] - self.q23_range_rad[0] > math.pi:
+            raise InvalidInputError("q23_range_rad", "a span above 180 deg is not supported")
+        try:
+            lims = tuple(interval(t, f"tau_limits_nm[{i}]") for i, t in enumerate(self.tau_limits_nm))
+        except TypeError as exc:
+            raise InvalidInputError("tau_limits_nm", f"expected ((lo, hi), (lo, hi)), got {self.tau_limits_nm!r}") from exc
+        if len(lims) != 2:
+            raise InvalidInputError("tau_limits_nm", f"expected two (lo, hi) pairs, got {len(lims)}")
+        object.__setattr__(self, "tau_limits_nm", lims)
+        speeds = tuple(finite_scalar(v, "speed_limits_rad_s", positive=True) for v in self.speed_limits_rad_s)
+        if len(speeds) != 3:
+            raise InvalidInputError("speed_limits_rad_s", f"expected 3 values (q1, q2, q3), got {len(speeds)}")
+        object.__setattr__(self, "speed_limits_rad_s", speeds)
+        finite_scalar(self.upper_body_mass_kg, "upper_body_mass_kg", nonnegative=True)
+
+    # ------------------------------------------------------------------ presets
+    @classmethod
+    def justin(cls, tau_limit_nm: float = 230.0) -> "Torso":
+        """Rollin' Justin (DESIGN.md §2): l2 = l3 = 0.30 m, Table I ranges, +-230 N m, 100 deg/s."""
+        t = finite_scalar(tau_limit_nm, "tau_limit_nm", positive=True)
+        d = math.radians
+        return cls(
+            name="justin" if t == 230.0 else f"justin-{t:g}nm",
+            l2_m=0.30, l3_m=0.30,
+            q1_range_rad=(d(-140.0), d(200.0)),
+            q2_range_rad=(d(-90.0), d(90.0)),
+            q3_range_rad=(0.0, d(135.0)),
+            q23_range_rad=(0.0, d(135.0)),
+            tau_limits_nm=((-t, t), (-t, t)),
+            speed_limits_rad_s=(d(100.0),) * 3,
+        )
+
+    @classmethod
+    def preset(cls, name: str) -> "Torso":
+        """A preset by name: ``"justin"`` (+-230 N m) or ``"justin-conservative"`` (+-140 N m, Sec. III-A)."""
+        presets = {"justin": lambda: cls.justin(), "justin-conservative": lambda: cls.justin(140.0)}
+        if name not in presets:
+            raise UnknownNameError("preset", name, presets)
+        return presets[name]()
+
+    def with_tau_limits(self, tau_limits_nm) -> "Torso":
+        """A copy with other motor torque limits ((tau2_min, tau2_max), (tau3_min, tau3_max)) [N m]."""
+        from dataclasses import replace
+        return replace(self, tau_limits_nm=tau_limits_nm)
+
+    # ------------------------------------------------------------ geometry facts
+    def radius_at_q3(self, q3_rad) -> np.ndarray:
+        """Distance |p| of the TCP from the q2 axis for a given q3 [m] (law of cosines)."""
+        q3 = np.asarray(q3_rad, dtype=float)
+        return np.sqrt(self.l2_m ** 2 + self.l3_m ** 2 + 2.0 * self.l2_m * self.l3_m * np.cos(q3))
+
+    # -------------------------------------------------------------- kinematics
+    def fk(self, q) -> np.ndarray:
+        """TCP position (eq. 2). ``q``: (2,) or (N, 2) of (q2, q3) [rad] -> (2,) or (N, 2) (x, z) [m]."""
+        arr, single = as_points(q, "q")
+        q2, q23 = arr[:, 0], arr[:, 0] + arr[:, 1]
+        p = np.stack([self.l2_m * np.sin(q2) + self.l3_m * np.sin(q23),
+                      self.l2_m * np.cos(q2) + self.l3_m * np.cos(q23)], axis=1)
+        return p[0] if single else p
+
+    def jacobian(self, q) -> np.ndarray:
+        """dp/dq (eq. 3). ``q``: (2,) or (N, 2) [rad] -> (2, 2) or (N, 2, 2) [m/rad]; rows x, z."""
+        arr, single = as_points(q, "q")
+        q2, q23 = arr[:, 0], arr[:, 0] + arr[:, 1]
+        c2, s2, c23, s23 = np.cos(q2), np.sin(q2), np.cos(q23), np.sin(q23)
+        j = np.empty((arr.shape[0], 2, 2))
+        j[:, 0, 0] = self.l2_m * c2 + self.l3_m * c23
+        j[:, 0, 1] = self.l3_m * c23
+        j[:, 1, 0] = -self.l2_m * s2 - self.l3_m * s23
+        j[:, 1, 1] = -self.l3_m * s23
+        return j[0] if single else j
+
+    def ik(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """Unique inverse kinematics on the branch q3 in [0, pi].
+
+        ``points``: (2,) or (N, 2) TCP (x, z) [m]. Returns ``(q, reachable)``: q of shape (2,) or
+        (N, 2) (q2, q3) [rad], q2 wrapped to (-pi, pi]; NaN where not reachable
+        (|l2 - l3| <= |p| <= l2 + l3 fails); ``reachable`` bool () or (N,).
+        """
+        arr, single = as_points(points, "points")
+        l2, l3 = self.l2_m, self.l3_m
+        r2 = arr[:, 0] ** 2 + arr[:, 1] ** 2
+        c3 = (r2 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)
+        reachable = (c3 <= 1.0) & (c3 >= -1.0) & (r2 > 0.0)
+        q3 = np.arccos(np.clip(c3, -1.0, 1.0))
+        beta = np.arctan2(l3 * np.sin(q3), l2 + l3 * np.cos(q3))
+        q2 = np.arctan2(arr[:, 0], arr[:, 1]) - beta
+        q2 = np.where(q2 <= -np.pi, q2 + 2.0 * np.pi, q2)
+        q = np.stack([q2, q3], axis=1)
+        q[~reachable] = np.nan
+        return (q[0], bool(reachable[0])) if single else (q, reachable)
+
+    @staticmethod
+    def q4(q) -> np.ndarray:
+        """The passive joint from the tendon coupling, q4 = -(q2 + q3) (eq. 1). (2,)/(N, 2) -> ()/(N,)."""
+        arr, single = as_points(q, "q")
+        v = -(arr[:, 0] + arr[:, 1])
+        return v[0] if single else v
+
+    def within_joint_limits(self, q, *, q3_min_rad: float = 0.0) -> np.ndarray:
+        """Table I test on (q2, q3), optionally with a raised lower q3 bound (singularity margin).
+
+        ``q``: (2,) or (N, 2) [rad] -> bool () or (N,). NaN entries (unreachable IK) are False.
+        """
+        arr, single = as_points(np.nan_to_num(np.asarray(q, dtype=float), nan=1e300), "q")
+        q2, q3 = arr[:, 0], arr[:, 1]
+        (a0, a1), (b0, b1), (s0, s1) = self.q2_range_rad, self.q3_range_rad, self.q23_range_rad
+        b0 = max(b0, q3_min_rad)
+        q23 = q2 + q3
+        ok = (q2 >= a0) & (q2 <= a1) & (q3 >= b0) & (q3 <= b1) & (q23 >= s0) & (q23 <= s1)
+        return bool(ok[0]) if single else ok
+
+    def joint_path_full(self, q1, q23) -> np.ndarray:
+        """Full configuration (q1, q2, q3, q4). ``q1``: () or (N,); ``q23``: (2,) or (N, 2) -> (4,) or (N, 4)."""
+        arr, single = as_points(q23, "q")
+        q1a = np.broadcast_to(np.asarray(q1, dtype=float), (arr.shape[0],))
+        full = np.column_stack([q1a, arr[:, 0], arr[:, 1], -(arr[:, 0] + arr[:, 1])])
+        return full[0] if single else full

@@ -1,0 +1,408 @@
+"""The vectorized feasibility checker: the paper's kinematic x dynamic workspace, with margins.
+
+How the exact Cartesian test works (no trigonometry at run time). For a TCP point p with
+r^2 = |p|^2, the elbow e of the unique q3 >= 0 solution is the circle-circle intersection
+
+    r^2 e = (A x - H z, A z + H x),  A = (r^2 + l2^2 - l3^2) / 2,  H = sqrt(l2^2 r^2 - A^2),
+
+and r^2 d = r^2 p - r^2 e is r^2 times the second link l3 u(q2 + q3). Then every constraint of
+the paper is a sign test or a linear inequality:
+
+* q3 in [q3_min, q3_max]      <=>  r^2 in [R(q3_max)^2, R(q3_min)^2]       (arcs 2, 5; law of cosines)
+* q2 in [q2_min, q2_max]      <=>  e in an angular sector                (arcs 1, 4)
+* q2 + q3 in [min, max]       <=>  d in an angular sector                (arcs 3, 6)
+* tau2 = -(z F_x - x F_z)     linear in p                               (eq. 8, lines)
+* tau3 = -(d_z F_x - d_x F_z) linear in d                               (eq. 9-15, semicircles)
+
+With margins, tau_i is shifted by |J_i| rho (|J_1| = |p|, |J_2| = l3, rho the load-disc radius)
+and by the torque headroom, q3_min is raised, and the exact distance to the Table II arcs must be
+at least the clearance margin. The joint-space truth (``joint_truth.py``: IK + Table I + eq. 5)
+is a separate implementation used as the oracle in tests and benchmarks.
+"""
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validate import as_points, interval
+from .boundaries import kinematic_arcs, tau2_lines, tau3_semicircles
+from .errors import InvalidInputError
+from .geometry import Arc, Line, in_sector
+from .load import Load
+from .margins import Margins
+from .torso import Torso
+
+_CHUNK = 16384            # points per numpy pass: keeps temporaries in cache
+_THREADS = max(1, min(4, os.cpu_count() or 1))
+_pool: ThreadPoolExecutor | None = None
+
+
+def _executor() -> ThreadPoolExecutor:
+    global _pool
+    if _pool is None:
+        _pool = ThreadPoolExecutor(max_workers=_THREADS, thread_name_prefix="feasibility")
+    return _pool
+
+
+def _half_planes(start: float, end: float):
+    """Sector [start, end] (span <= pi) as half-planes (cx, cz) with cx*vx + cz*vz >= 0; dedup."""
+    hp = [(math.cos(start), -math.sin(start)), (-math.cos(end), math.sin(end))]
+    if abs(hp[0][0] - hp[1][0]) < 1e-15 and abs(hp[0][1] - hp[1][1]) < 1e-15:
+        hp = hp[:1]
+    return tuple(hp)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Why one point is (in)valid: the binding constraint and its amount, in natural units."""
+
+    valid: bool
+    constraint: str
+    clearance_m: float
+    message: str
+
+
+class Workspace:
+    """Valid set of TCP points for one torso, load case, torque limits and margins.
+
+    Args:
+        torso: the robot model.
+        load: the load case at the TCP (eq. 4).
+        tau_limits_nm: ((tau2_min, tau2_max), (tau3_min, tau3_max)) [N m]; default: the torso's.
+        margins: safety margins; default ``Margins()`` (documented defaults); ``Margins.none()``
+            gives exactly the paper's region.
+
+    Methods take (N, 2) arrays of TCP points (x, z) [m] (or a single (2,) point) and return
+    (N,) arrays (or a scalar). ``valid_joints`` takes (q2, q3) [rad].
+    """
+
+    def __init__(self, torso: Torso, load: Load, tau_limits_nm=None, margins: Margins | None = None):
+        if not isinstance(torso, Torso):
+            raise InvalidInputError("torso", f"expected a Torso, got {type(torso).__name__}")
+        if not isinstance(load, Load):
+            raise InvalidInputError("load", f"expected a Load, got {type(load).__name__}")
+        if tau_limits_nm is None:
+            tau_limits_nm = torso.tau_limits_nm
+        try:
+            lims = tuple(interval(t, f"tau_limits_nm[{i}]") for i, t in enumerate(tau_limits_nm))
+        except TypeError as exc:
+            raise InvalidInputError("tau_limits_nm", f"expected ((lo, hi), (lo, hi)), got {tau_limits_nm!r}") from exc
+        if len(lims) != 2:
+            raise InvalidInputError("tau_limits_nm", f"expected two (lo, hi) pairs, got {tau_limits_nm!r}")
+        margins = Margins() if margins is None else margins
+        if not isinstance(margins, Margins):
+            raise InvalidInputError("margins", f"expected Margins, got {type(margins).__name__}")
+        self.torso, self.load, self.tau_limits_nm, self.margins = torso, load, lims, margins
+
+        l2, l3 = torso.l2_m, torso.l3_m
+        fvec = load.force_vector
+        self._fx, self._fz = float(fvec[0]), float(fvec[1])
+        self.rho_n = margins.force_radius_n(load)
+        tm = margins.tau_margin_nm
+        (t2lo, t2hi), (t3lo, t3hi) = lims
+        # effective torque bounds: headroom, plus the worst case over the load disc for tau3 (|J_2| = l3)
+        self._t2lo, self._t2hi = t2lo + tm, t2hi - tm
+        self._t3lo, self._t3hi = t3lo + tm + l3 * self.rho_n, t3hi - tm - l3 * self.rho_n
+        (a0, a1), (b0, b1), (s0, s1) = torso.q2_range_rad, torso.q3_range_rad, torso.q23_range_rad
+        self._q3min = max(b0, margins.q3_min_rad)
+        self._r2_lo = float(torso.radius_at_q3(b1)) ** 2
+        self._r2_hi = float(torso.radius_at_q3(min(self._q3min, b1))) ** 2
+        self._a = 0.5 * (l2 * l2 - l3 * l3)
+        self._l2sq = l2 * l2
+        self._e_planes = _half_planes(a0, a1)
+        self._d_planes = _half_planes(s0, s1)
+        self._dmargin = margins.clearance_margin_m
+
+        # primitives (for clearance, plotting, the motion validator and the controller)
+        self.kinematic_arcs: tuple[Arc, ...] = kinematic_arcs(torso)
+        self.tau2_lines: tuple[Line, ...] = tau2_lines(load, (self._t2lo, self._t2hi))
+        self.tau3_arcs: tuple[Arc, ...] = tau3_semicircles(torso, load, (self._t3lo, self._t3hi))
+        self.q3_min_radius_m = float(torso.radius_at_q3(self._q3min)) if self._q3min > b0 else None
+        self.names: tuple[str, ...] = (tuple(a.name for a in self.kinematic_arcs)
+                                       + ((f"q3_min={math.degrees(self._q3min):.4g}deg",) if self.q3_min_radius_m else ())
+                                       + ("tau2_min", "tau2_max", "tau3_min", "tau3_max"))
+        self._arc_consts = [(a.center[0], a.center[1], a.radius_m, a.endpoints(),
+                             _half_planes(a.theta_start_rad, a.theta_end_rad) if a.span_rad <= math.pi else None, a)
+                            for a in self.kinematic_arcs]
+        self._circle_quick = [(cx, cz, (max(R - self._dmargin, 0.0)) ** 2, (R + self._dmargin) ** 2)
+                              for cx, cz, R, *_ in self._arc_consts]
+
+    # ----------------------------------------------------------------- repr
+    def __repr__(self) -> str:
+        return (f"Workspace({self.torso.name}, {self.load.describe()}, tau_limits_nm={self.tau_limits_nm}, "
+                f"margins={self.margins})")
+
+    @property
+    def tau2_bounds_nm(self) -> tuple[float, float]:
+        """tau2 bounds after torque headroom, before the |p| rho disc shift [N m]."""
+        return self._t2lo, self._t2hi
+
+    @property
+    def tau3_bounds_nm(self) -> tuple[float, float]:
+        """tau3 bounds after headroom and the l3 rho disc shift [N m]."""
+        return self._t3lo, self._t3hi
+
+    # ------------------------------------------------------------ core test
+    def _valid_chunk(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
+        r2 = x * x + z * z
+        ok = (r2 >= self._r2_lo) & (r2 <= self._r2_hi)
+        a = 0.5 * r2
+        a += self._a
+        h = self._l2sq * r2
+        h -= a * a
+        np.maximum(h, 0.0, out=h)
+        np.sqrt(h, out=h)
+        ex = a * x
+        ex -= h * z
+        ez = a * z
+        ez += h * x
+        for cx, cz in self._e_planes:
+            ok &= (cx * ex + cz * ez) >= 0.0
+        dx = r2 * x
+        dx -= ex
+        dz = r2 * z
+        dz -= ez
+        for cx, cz in self._d_planes:
+            ok &= (cx * dx + cz * dz) >= 0.0
+        fx, fz = self._fx, self._fz
+        t2 = fz * x
+        t2 -= fx * z
+        if self.rho_n > 0.0:
+            sh = np.sqrt(r2)
+            sh *= self.rho_n
+            ok &= (t2 - sh >= self._t2lo) & (t2 + sh <= self._t2hi)
+        else:
+            ok &= (t2 >= self._t2lo) & (t2 <= self._t2hi)
+        t3 = fz * dx
+        t3 -= fx * dz
+        ok &= (t3 >= self._t3lo * r2) & (t3 <= self._t3hi * r2)
+        if self._dmargin > 0.0:
+            idx = np.flatnonzero(ok)
+            if idx.size:
+                near = np.zeros(idx.size, dtype=bool)
+                xi, zi = x[idx], z[idx]
+                for cx, cz, lo2, hi2 in self._circle_quick:
+                    q = (xi - cx) ** 2 + (zi - cz) ** 2
+                    near |= (q > lo2) & (q < hi2)
+                cand = idx[near]
+                if cand.size:
+                    dk = self._kin_distance(x[cand], z[cand])
+                    ok[cand[dk < self._dmargin]] = False
+        return ok
+
+    def _kin_distance(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Exact distance to the nearest Table II arc (clipped), (n,) [m]."""
+        best = np.full(x.shape, np.inf)
+        for cx, cz, R, ends, planes, arc in self._arc_consts:
+            vx, vz = x - cx, z - cz
+            if planes is None:
+                span = in_sector(vx, vz, arc.theta_start_rad, arc.theta_end_rad)
+            else:
+                span = np.ones(x.shape, dtype=bool)
+                for px, pz in planes:
+                    span &= (px * vx + pz * vz) >= 0.0
+            d_end = np.minimum(np.hypot(x - ends[0, 0], z - ends[0, 1]), np.hypot(x - ends[1, 0], z - ends[1, 1]))
+            d = np.where(span, np.abs(np.hypot(vx, vz) - R), d_end)
+            np.minimum(best, d, out=best)
+        return best
+
+    def _run(self, arr: np.ndarray, fn) -> np.ndarray:
+        n = arr.shape[0]
+        x = np.ascontiguousarray(arr[:, 0])
+        z = np.ascontiguousarray(arr[:, 1])
+        if n <= 2 * _CHUNK or _THREADS == 1:
+            return fn(x, z)
+        bounds = list(range(0, n, _CHUNK)) + [n]
+        parts = list(_executor().map(lambda ij: fn(x[ij[0]:ij[1]], z[ij[0]:ij[1]]), zip(bounds[:-1], bounds[1:])))
+        return np.concatenate(parts)
+
+    # --------------------------------------------------------- public API
+    def valid(self, points) -> np.ndarray | bool:
+        """Validity of TCP points: (2,) -> bool, (N, 2) -> (N,) bool."""
+        arr, single = as_points(points)
+        ok = self._run(arr, self._valid_chunk)
+        return bool(ok[0]) if single else ok
+
+    def valid_joints(self, q) -> np.ndarray | bool:
+        """The same test on joint vectors (q2, q3) [rad]: Table I in joint space, then the TCP test."""
+        arr, single = as_points(q, "q")
+        ok = self.torso.within_joint_limits(arr, q3_min_rad=self._q3min) & self.valid(self.torso.fk(arr))
+        return bool(ok[0]) if single else ok
+
+    def valid_xz(self, x: float, z: float) -> bool:
+        """Per-state test in plain Python floats (the OMPL callback); same arithmetic as ``valid``."""
+        r2 = x * x + z * z
+        if r2 < self._r2_lo or r2 > self._r2_hi:
+            return False
+        a = 0.5 * r2
+        a += self._a
+        h = self._l2sq * r2 - a * a
+        h = math.sqrt(h) if h > 0.0 else 0.0
+        ex = a * x - h * z
+        ez = a * z + h * x
+        for cx, cz in self._e_planes:
+            if cx * ex + cz * ez < 0.0:
+                return False
+        dx = r2 * x - ex
+        dz = r2 * z - ez
+        for cx, cz in self._d_planes:
+            if cx * dx + cz * dz < 0.0:
+                return False
+        fx, fz = self._fx, self._fz
+        t2 = fz * x - fx * z
+        if self.rho_n > 0.0:
+            sh = math.sqrt(r2) * self.rho_n
+            if t2 - sh < self._t2lo or t2 + sh > self._t2hi:
+                return False
+        elif t2 < self._t2lo or t2 > self._t2hi:
+            return False
+        t3 = fz * dx - fx * dz
+        if t3 < self._t3lo * r2 or t3 > self._t3hi * r2:
+            return False
+        if self._dmargin > 0.0:
+            for cx, cz, lo2, hi2 in self._circle_quick:
+                q = (x - cx) ** 2 + (z - cz) ** 2
+                if lo2 < q < hi2:
+                    return bool(self._kin_distance(np.array([x]), np.array([z]))[0] >= self._dmargin)
+        return True
+
+    def torques(self, points) -> np.ndarray:
+        """Static motor torques tau = -J^T F (eq. 5) at TCP points: (2,) -> (2,), (N, 2) -> (N, 2) [N m].
+
+        NaN where the point is not reachable.
+        """
+        arr, single = as_points(points)
+        q, reach = self.torso.ik(arr)
+        j = self.torso.jacobian(np.nan_to_num(q))
+        tau = -np.einsum("nij,i->nj", j, self.load.force_vector)
+        tau[~reach] = np.nan
+        return tau[0] if single else tau
+
+    def constraint_table(self, points) -> np.ndarray:
+        """Signed distance to each constraint's boundary, (N, K) [m], columns named by ``names``.
+
+        Positive where the constraint holds. Kinematic columns: exact distance to the Table II arc
+        minus the clearance margin, signed by the joint inequality of that arc. q3_min: exact.
+        tau3: exact distance to its semicircles (radius l2). tau2: the torque slack divided by its
+        gradient norm, which equals the distance to the line without a load disc and is a lower
+        bound of the distance otherwise (the slack is a concave function of p). +-inf where a
+        constraint can never bind / never hold for this load (eq. 10).
+        """
+        arr, _ = as_points(points)
+        x, z = arr[:, 0], arr[:, 1]
+        n = arr.shape[0]
+        r2 = x * x + z * z
+        r = np.sqrt(r2)
+        a = 0.5 * r2 + self._a
+        h = np.sqrt(np.maximum(self._l2sq * r2 - a * a, 0.0))
+        ex, ez = a * x - h * z, a * z + h * x
+        dx, dz = r2 * x - ex, r2 * z - ez
+        (a0, a1), _, (s0, s1) = self.torso.q2_range_rad, self.torso.q3_range_rad, self.torso.q23_range_rad
+        tests = {"arc1": lambda: self._sign_test(ex, ez, a0, lower=True),
+                 "arc4": lambda: self._sign_test(ex, ez, a1, lower=False),
+                 "arc6": lambda: self._sign_test(dx, dz, s0, lower=True),
+                 "arc3": lambda: self._sign_test(dx, dz, s1, lower=False)}
+        cols = []
+        for arc in self.kinematic_arcs:
+            num = arc.name.split(" ")[0]
+            dist = arc.distance(arr)
+            if num in tests:
+                holds = tests[num]()
+            else:  # q3 arcs: arc2 is the upper bound of q3 (r >= R), arc5 the lower one (r <= R)
+                holds = (r >= arc.radius_m) if num == "arc2" else (r <= arc.radius_m)
+            cols.append(np.where(holds, dist, -dist) - self._dmargin)
+        if self.q3_min_radius_m is not None:
+            cols.append(self.q3_min_radius_m - r)
+        fx, fz = self._fx, self._fz
+        t2 = fz * x - fx * z
+        rho = self.rho_n
+        gx, gz = fz, -fx                      # gradient of tau2 w.r.t. p
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ux, uz = np.where(r > 0, x / r, 0.0), np.where(r > 0, z / r, 0.0)
+            g_lo = np.hypot(gx - rho * ux, gz - rho * uz)
+            g_hi = np.hypot(gx + rho * ux, gz + rho * uz)
+            s_lo = (t2 - rho * r - self._t2lo)
+            s_hi = (self._t2hi - t2 - rho * r)
+            cols.append(np.where(g_lo > 0, s_lo / g_lo, np.where(s_lo >= 0, np.inf, -np.inf)))
+            cols.append(np.where(g_hi > 0, s_hi / g_hi, np.where(s_hi >= 0, np.inf, -np.inf)))
+        t3r = fz * dx - fx * dz
+        for label, holds in (("tau3_min", t3r >= self._t3lo * r2), ("tau3_max", t3r <= self._t3hi * r2)):
+            arcs = [c for c in self.tau3_arcs if c.name.startswith(label)]
+            if arcs:
+                dist = np.minimum.reduce([c.distance(arr) for c in arcs])
+                cols.append(np.where(holds, dist, -dist))
+            else:
+                cols.append(np.where(holds, np.inf, -np.inf) * np.ones(n))
+        return np.column_stack(cols)
+
+    @staticmethod
+    def _sign_test(vx, vz, s, lower: bool):
+        """Half-plane test of a single angular bound: angle >= s (lower) or <= s, for span <= pi."""
+        if lower:
+            return math.cos(s) * vx - math.sin(s) * vz >= 0.0
+        return math.sin(s) * vz - math.cos(s) * vx >= 0.0
+
+    def clearance(self, points) -> np.ndarray | float:
+        """Signed clearance [m]: (2,) -> float, (N, 2) -> (N,). Positive inside the valid set.
+
+        Inside: the distance to the nearest boundary of the valid set (exact for every boundary
+        but the tau2 one with a load disc, where it is a lower bound). Outside: minus the largest
+        per-constraint violation distance (a lower bound of the distance to the valid set).
+        """
+        arr, single = as_points(points)
+        c = self.constraint_table(arr).min(axis=1)
+        return float(c[0]) if single else c
+
+    def binding(self, points):
+        """Name of the binding constraint: the most violated one outside, the nearest one inside.
+
+        (2,) -> str, (N, 2) -> (N,) array of str.
+        """
+        arr, single = as_points(points)
+        idx = self.constraint_table(arr).argmin(axis=1)
+        names = np.asarray(self.names, dtype=object)[idx]
+        return str(names[0]) if single else names
+
+    def explain(self, point) -> Verdict:
+        """Binding constraint of one point with its amount in natural units (deg, N m, m)."""
+        arr, single = as_points(point)
+        if not single:
+            raise InvalidInputError("point", f"expected one (x, z) point, got shape {arr.shape}")
+        p = arr[0]
+        ok = self.valid(p)
+        table = self.constraint_table(arr)[0]
+        k = int(np.argmin(table))
+        name = self.names[k]
+        q, reach = self.torso.ik(p)
+        if not reach:
+            msg = f"TCP ({p[0]:.3f}, {p[1]:.3f}) m is out of reach (|p| = {np.hypot(*p):.3f} m)"
+            return Verdict(False, name, float(table[k]), msg)
+        tau = self.torques(p)
+        r = float(np.hypot(*p))
+        load_txt = self.load.describe()
+        if name.startswith("tau2"):
+            shift = self.rho_n * r
+            if name == "tau2_min":
+                lim = self._t2lo + shift
+                msg = f"tau2 = {tau[0]:.1f} N m {'below' if tau[0] < lim else 'above'} {lim:.1f} N m"
+            else:
+                lim = self._t2hi - shift
+                msg = f"tau2 = {tau[0]:.1f} N m {'above' if tau[0] > lim else 'below'} {lim:.1f} N m"
+            msg += f" (limit {self.tau_limits_nm[0][name == 'tau2_max']:g} N m) at {load_txt}"
+        elif name.startswith("tau3"):
+            lim = self._t3lo if name == "tau3_min" else self._t3hi
+            lim0 = self.tau_limits_nm[1][name == "tau3_max"]
+            rel = "below" if tau[1] < lim else "above"
+            msg = f"tau3 = {tau[1]:.1f} N m {rel} {lim:.1f} N m (limit {lim0:g} N m) at {load_txt}"
+        elif name.startswith("q3_min"):
+            msg = f"q3 = {np.degrees(q[1]):.2f} deg, singularity margin needs >= {np.degrees(self._q3min):.4g} deg"
+        else:
+            msg = (f"{table[k] + self._dmargin:+.4f} m from {name} (q2 = {np.degrees(q[0]):.2f} deg, "
+                   f"q3 = {np.degrees(q[1]):.2f} deg, q2+q3 = {np.degrees(q[0] + q[1]):.2f} deg)")
+            if self._dmargin:
+                msg += f", clearance margin {self._dmargin:g} m"
+        return Verdict(bool(ok), name, float(table[k]), msg)
