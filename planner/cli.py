@@ -1,0 +1,43 @@
+"""The ``torso`` command line: one entry point, one sub-command module each.
+
+Each sub-command module defines ``register(subparsers)``, which adds its parser and sets
+``func`` (a callable taking the parsed args and returning the exit code).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+from feasibility.errors import TorsoError
+
+SUBCOMMANDS = (
+    "feasibility.cli_workspace",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="torso", description=__doc__.splitlines()[0])
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="log more (-v info, -vv debug)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in SUBCOMMANDS:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = logging.WARNING - 10 * min(args.verbose, 2)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    logging.getLogger("toppra").setLevel(logging.ERROR)
+    try:
+        return int(args.func(args) or 0)
+    except TorsoError as exc:
+        print(f"torso {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
