@@ -1,0 +1,139 @@
+"""Where the TCP can be to grasp an object on the floor (DESIGN.md, "Lift-from-floor reach model").
+
+The hands reach the object when the shoulder midpoint (a fixed offset from the TCP in the
+upright chest frame) is within the usable arm reach of the grasp point, with the hands +-lateral
+from the object centre. In TCP space that is a disc:
+
+    |(x, z) - (d - shoulder_forward, grasp_height - hip_height - shoulder_up)| <= sqrt(reach^2 - lateral^2)
+
+The grasp pose must be valid for the approach load case (upper body only) *and* for the lift
+load case (upper body + payload), since the robot holds the pose after grasping. Among those
+poses, the one with the largest worst-case clearance (to both workspaces and the reach disc) is
+chosen; if there is none, the report names the binding constraint at the pose that comes closest.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from feasibility import Workspace
+from feasibility._validate import finite_scalar
+
+from .errors import InvalidInputError
+
+
+@dataclass(frozen=True)
+class ReachModel:
+    """Reach geometry of the lift task (all lengths in metres, defaults from DESIGN.md).
+
+    Attributes:
+        hip_height_m: height of the q2 axis above the floor.
+        shoulder_forward_m, shoulder_up_m: shoulder midpoint relative to the TCP (chest frame).
+        arm_reach_m: usable reach from the shoulder midpoint to a grasp point.
+        hand_lateral_m: lateral offset of each hand from the object centre.
+        grasp_height_m: height of the grasp points above the floor.
+    """
+
+    hip_height_m: float = 0.79
+    shoulder_forward_m: float = 0.09
+    shoulder_up_m: float = 0.19
+    arm_reach_m: float = 0.85
+    hand_lateral_m: float = 0.10
+    grasp_height_m: float = 0.20
+
+    def __post_init__(self):
+        for name in ("hip_height_m", "shoulder_forward_m", "shoulder_up_m", "grasp_height_m"):
+            object.__setattr__(self, name, finite_scalar(getattr(self, name), name))
+        finite_scalar(self.arm_reach_m, "arm_reach_m", positive=True)
+        finite_scalar(self.hand_lateral_m, "hand_lateral_m", nonnegative=True)
+        if self.hand_lateral_m >= self.arm_reach_m:
+            raise InvalidInputError("hand_lateral_m", f"{self.hand_lateral_m:g} m must be below the arm reach "
+                                    f"{self.arm_reach_m:g} m")
+
+    def disc(self, object_distance_m: float) -> tuple[np.ndarray, float]:
+        """Centre (2,) [m] and radius [m] of the TCP grasp disc for an object at distance d from the hip axis."""
+        d = finite_scalar(object_distance_m, "object_distance_m")
+        centre = np.array([d - self.shoulder_forward_m,
+                           self.grasp_height_m - self.hip_height_m - self.shoulder_up_m])
+        return centre, math.sqrt(self.arm_reach_m ** 2 - self.hand_lateral_m ** 2)
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class GraspChoice:
+    """Outcome of the grasp-pose search.
+
+    Attributes:
+        feasible: a pose valid for both load cases exists.
+        tcp: chosen grasp pose (x, z) [m] (or the closest-to-feasible pose when not feasible).
+        clearance_m: worst-case clearance at the pose over both workspaces and the reach disc [m].
+        reason: empty when feasible; otherwise which constraint fails at the closest pose and by how much.
+        n_candidates: number of feasible grid poses.
+    """
+
+    feasible: bool
+    tcp: np.ndarray
+    clearance_m: float
+    reason: str
+    n_candidates: int
+
+
+def choose_grasp(reach: ReachModel, object_distance_m: float, approach: Workspace, lift: Workspace,
+                 *, grid_m: float = 0.005) -> GraspChoice:
+    """Search the grasp disc on a grid (then refine 5x finer around the best) for the pose that
+    maximises min(clearance_approach, clearance_lift, reach-disc slack).
+
+    Deterministic (no randomness). ``grid_m`` is the coarse grid spacing [m].
+    """
+    centre, radius = reach.disc(object_distance_m)
+    torso = approach.torso
+    rmax = torso.l2_m + torso.l3_m
+
+    def grid(cx, cz, half, step):
+        xs = np.arange(cx - half, cx + half + step / 2, step)
+        zs = np.arange(cz - half, cz + half + step / 2, step)
+        gx, gz = np.meshgrid(xs, zs)
+        return np.column_stack([gx.ravel(), gz.ravel()])
+
+    pts = grid(0.0, 0.0, rmax, grid_m)
+    slack = radius - np.hypot(pts[:, 0] - centre[0], pts[:, 1] - centre[1])
+    keep = (slack >= 0.0) & (np.hypot(pts[:, 0], pts[:, 1]) <= rmax)
+    pts, slack = pts[keep], slack[keep]
+    if pts.shape[0] == 0:
+        return GraspChoice(False, centre, -float("inf"),
+                           f"the object at {object_distance_m:g} m is out of the arm reach for any TCP pose", 0)
+    both = approach.valid(pts) & lift.valid(pts)
+    n_ok = int(both.sum())
+    if n_ok == 0:
+        return _closest_infeasible(pts, slack, approach, lift, object_distance_m)
+
+    def score(p, s):
+        return np.minimum(np.minimum(approach.clearance(p), lift.clearance(p)), s)
+
+    cand, cs = pts[both], slack[both]
+    sc = score(cand, cs)
+    best = cand[int(np.argmax(sc))]
+    fine = grid(best[0], best[1], 2 * grid_m, grid_m / 5)
+    fslack = radius - np.hypot(fine[:, 0] - centre[0], fine[:, 1] - centre[1])
+    fok = (fslack >= 0) & approach.valid(fine) & lift.valid(fine)
+    fsc = score(fine[fok], fslack[fok])
+    k = int(np.argmax(fsc))
+    return GraspChoice(True, fine[fok][k], float(fsc[k]), "", n_ok)
+
+
+def _closest_infeasible(pts, slack, approach: Workspace, lift: Workspace, d: float) -> GraspChoice:
+    """No pose is valid for both loads: report the binding constraint where the violation is smallest."""
+    ca, cl = approach.clearance(pts), lift.clearance(pts)
+    worst = np.minimum(ca, cl)
+    k = int(np.argmax(worst))
+    p = pts[k]
+    ws = approach if ca[k] < cl[k] else lift
+    verdict = ws.explain(p)
+    case = "approach (no payload)" if ws is approach else "lift (with payload)"
+    reason = (f"no grasp pose for an object at {d:g} m is valid for both load cases; at the best pose "
+              f"TCP = ({p[0]:.3f}, {p[1]:.3f}) m the {case} case fails: {verdict.message}")
+    return GraspChoice(False, p, float(worst[k]), reason, 0)
