@@ -120,7 +120,7 @@ class Arc:
         radial = np.where(inside_span[:, None] & (rho[:, None] > 0.0),
                           np.stack([vx, vz], axis=1) / np.maximum(rho, 1e-300)[:, None],
                           compass(t_end))
-        n = -radial if self.valid_inside else radial
+        n = radial if self.valid_inside else -radial   # valid inside -> the invalid side is away from the centre
         return n[0] if single else n
 
 
