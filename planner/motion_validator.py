@@ -1,0 +1,357 @@
+"""Exact validity of straight TCP segments (edge checking without a resolution).
+
+Why it is exact. Every constraint in ``Workspace._valid_chunk`` is a sign test of a function of
+the TCP point p that is continuous on the reachable annulus and whose zero set lies on a known
+curve:
+
+* q3 range (r^2 test): circles about the origin of radius R(q3_max), R(q3_min') (q3_min' with the
+  singularity margin), plus l2 + l3 and |l2 - l3| where the elbow formula degenerates;
+* q2 bound a (elbow half-plane test, ``e . n >= 0`` vanishes for q2 = a and q2 = a + pi):
+  circles about +-l2 u(a) of radius l3;
+* q2 + q3 bound s (second-link half-plane test): circles about +-l3 u(s) of radius l2;
+* tau3 bound tau (shifted by the margins): q2 + q3 = alpha +- arccos(-tau / (F l3)) when
+  |.| <= 1, i.e. circles about l3 u(s) of radius l2;
+* tau2 bound c: the line F n . p = c, or with a load disc rho > 0 the curves
+  t2(p) +- rho |p| = c, whose squared form is a quadratic in the segment parameter;
+* clearance margin d > 0 (``_kin_distance(p) >= d``, a continuous function): circles of radius
+  R +- d about each Table II arc centre and circles of radius d about each arc endpoint.
+
+So along a segment ``a + t (b - a)``, t in [0, 1], the truth value of "valid" is constant on each
+open interval between consecutive crossings of these curves (the set of curves is a superset;
+extra roots only add test points). The segment is valid iff both ends and one point inside each
+open interval (its midpoint) are valid: a crossing point between two valid intervals is valid
+because the valid set is closed (all tests are non-strict inequalities of continuous functions).
+The exact point checker ``Workspace.valid`` (batch) or ``Workspace.valid_xz`` (single segment,
+pure Python: OMPL's callback, where numpy's per-call overhead dominates) decides the test points.
+To survive near-tangencies where a rounded discriminant turns negative, the vertex of such a
+quadratic (the closest approach to a circle's centre) is added as an extra root. q1 interpolates linearly and its range is an
+interval, so checking both ends suffices.
+
+Every rejection comes with a *witness*: a parameter t whose point ``Workspace.valid`` rejects, so a
+rejected segment is provably invalid and an accepted one is valid up to floating-point rounding of
+the roots (tests compare against a 10^4-point dense check).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from ompl import base as ob
+
+from feasibility import Workspace
+from feasibility.boundaries import tau3_centres_angles
+from feasibility.errors import InvalidInputError
+
+
+_TANGENT_RTOL = 1e-10
+"""A discriminant in (-rtol * scale, 0) counts as a rounded tangency: its vertex becomes a test root."""
+
+
+def _quadratic_roots(qa: np.ndarray, qb: np.ndarray, qc: np.ndarray) -> np.ndarray:
+    """Real roots of qa t^2 + qb t + qc = 0, elementwise, plus the vertex at near-tangency.
+
+    Inputs broadcast to a common shape S; returns S + (3,) with NaN where a root does not exist.
+    The vertex -qb / (2 qa) is returned only where the discriminant is negative by no more than
+    rounding (``_TANGENT_RTOL``), so that a rounded-away double root still yields a test point.
+    Linear equations (qa ~ 0 relative to qb, qc) give their single root.
+    """
+    qa, qb, qc = np.broadcast_arrays(qa, qb, qc)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        four_ac = 4.0 * qa * qc
+        disc = qb * qb - four_ac
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        q = -0.5 * (qb + np.copysign(sq, qb))
+        neg = disc < 0.0
+        r1 = np.where(neg, np.nan, q / qa)
+        r2 = np.where(neg, np.nan, qc / q)
+        near = neg & (disc > -_TANGENT_RTOL * (qb * qb + np.abs(four_ac)))
+        rv = np.where(near, -qb / (2.0 * qa), np.nan)
+        lin = np.abs(qa) <= 1e-14 * (np.abs(qb) + np.abs(qc))
+        r1 = np.where(lin, -qc / qb, r1)
+        r2 = np.where(lin, np.nan, r2)
+        rv = np.where(lin, np.nan, rv)
+    return np.stack([r1, r2, rv], axis=-1)
+
+
+def _scalar_roots(qa: float, qb: float, qc: float, out: list) -> None:
+    """Append the roots of qa t^2 + qb t + qc in (0, 1) to ``out`` (same rules as ``_quadratic_roots``)."""
+    if abs(qa) <= 1e-14 * (abs(qb) + abs(qc)):
+        if qb != 0.0:
+            t = -qc / qb
+            if 0.0 < t < 1.0:
+                out.append(t)
+        return
+    four_ac = 4.0 * qa * qc
+    disc = qb * qb - four_ac
+    if disc >= 0.0:
+        q = -0.5 * (qb + math.copysign(math.sqrt(disc), qb))
+        t = q / qa
+        if 0.0 < t < 1.0:
+            out.append(t)
+        if q != 0.0:
+            t = qc / q
+            if 0.0 < t < 1.0:
+                out.append(t)
+    elif disc > -_TANGENT_RTOL * (qb * qb + abs(four_ac)):
+        t = -qb / (2.0 * qa)
+        if 0.0 < t < 1.0:
+            out.append(t)
+
+
+class SegmentChecker:
+    """Exact validity of straight TCP segments for one ``Workspace`` (numpy, batch-first).
+
+    Args:
+        ws: the workspace (load case, torque limits, margins).
+
+    Attributes:
+        circles: (C, 3) array of (cx, cz, R) [m] of all circles whose crossings are roots.
+        n_segments: number of segments checked since construction.
+    """
+
+    def __init__(self, ws: Workspace):
+        if not isinstance(ws, Workspace):
+            raise InvalidInputError("ws", f"expected a Workspace, got {type(ws).__name__}")
+        self.ws = ws
+        torso, load = ws.torso, ws.load
+        l2, l3 = torso.l2_m, torso.l3_m
+        circ: list[tuple[float, float, float]] = []
+
+        def u(t):
+            return math.sin(t), math.cos(t)
+
+        # q3 range: circles about the origin (and the reach limits, where the elbow degenerates)
+        (a0, a1), (b0, b1), (s0, s1) = torso.q2_range_rad, torso.q3_range_rad, torso.q23_range_rad
+        q3min = min(max(b0, ws.margins.q3_min_rad), b1)
+        for rad in (float(torso.radius_at_q3(b1)), float(torso.radius_at_q3(q3min)), l2 + l3, abs(l2 - l3)):
+            if rad > 0.0:
+                circ.append((0.0, 0.0, rad))
+        # q2 bounds: elbow half-plane tests -> circles about +-l2 u(a), radius l3
+        for a in (a0, a1):
+            ux, uz = u(a)
+            circ += [(l2 * ux, l2 * uz, l3), (-l2 * ux, -l2 * uz, l3)]
+        # q2 + q3 bounds: second-link half-plane tests -> circles about +-l3 u(s), radius l2
+        for s in (s0, s1):
+            ux, uz = u(s)
+            circ += [(l3 * ux, l3 * uz, l2), (-l3 * ux, -l3 * uz, l2)]
+        # tau3 bounds (already shifted by headroom and the l3 rho disc term)
+        for tau in ws.tau3_bounds_nm:
+            angles = tau3_centres_angles(load, tau, l3)
+            if angles is not None:
+                for s in angles:
+                    ux, uz = u(s)
+                    circ.append((l3 * ux, l3 * uz, l2))
+        # clearance margin about the Table II arcs
+        dm = ws.margins.clearance_margin_m
+        if dm > 0.0:
+            for arc in ws.kinematic_arcs:
+                cx, cz = arc.center
+                circ.append((cx, cz, arc.radius_m + dm))
+                if arc.radius_m - dm > 0.0:
+                    circ.append((cx, cz, arc.radius_m - dm))
+                for ex, ez in arc.endpoints():
+                    circ.append((float(ex), float(ez), dm))
+        self.circles = np.array(sorted(set(circ)), dtype=float)
+        self._ccx = self.circles[:, 0]
+        self._ccz = self.circles[:, 1]
+        self._cr2 = self.circles[:, 2] ** 2
+        self._circ_py = [(float(cx), float(cz), float(r) * float(r)) for cx, cz, r in self.circles]
+        # tau2: t2(p) = g . p with g = (F_z, -F_x); bounds c; load-disc radius rho
+        fx, fz = (float(v) for v in load.force_vector)
+        self._g = (fz, -fx)
+        self._t2c = np.array(ws.tau2_bounds_nm, dtype=float)
+        self._rho = float(ws.rho_n)
+        self._has_tau2 = (fx != 0.0 or fz != 0.0)
+        self._t2c_py = tuple(float(c) for c in self._t2c)
+        self._valid_xz = ws.valid_xz
+        self.n_segments = 0
+
+    # ------------------------------------------------------------------ roots
+    def roots(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Candidate crossing parameters of segments a -> b: (m, 2), (m, 2) -> (m, K), NaN-padded.
+
+        Only values strictly inside (0, 1) are kept; the rest are NaN. Not sorted.
+        """
+        ax, az = a[:, 0:1], a[:, 1:2]
+        dx, dz = b[:, 0:1] - ax, b[:, 1:2] - az
+        dd = dx * dx + dz * dz                                   # (m, 1)
+        vx, vz = ax - self._ccx, az - self._ccz                  # (m, C)
+        qb = 2.0 * (dx * vx + dz * vz)
+        qc = vx * vx + vz * vz - self._cr2
+        parts = [_quadratic_roots(dd, qb, qc).reshape(a.shape[0], -1)]
+        if self._has_tau2:
+            gx, gz = self._g
+            u0 = (gx * ax + gz * az) - self._t2c                 # (m, 2)
+            u1 = gx * dx + gz * dz                               # (m, 1)
+            if self._rho > 0.0:
+                r2 = self._rho * self._rho
+                qa = u1 * u1 - r2 * dd
+                qb2 = 2.0 * (u0 * u1 - r2 * (ax * dx + az * dz))
+                qc2 = u0 * u0 - r2 * (ax * ax + az * az)
+                parts.append(_quadratic_roots(qa, qb2, qc2).reshape(a.shape[0], -1))
+            else:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    parts.append(-u0 / u1)
+        t = np.concatenate(parts, axis=1)
+        with np.errstate(invalid="ignore"):
+            inside = (t > 0.0) & (t < 1.0)
+        t[~inside] = np.nan
+        t[dd[:, 0] == 0.0] = np.nan                               # a point: only its end is tested
+        return t
+
+    def test_parameters(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Sorted test parameters per segment: 0, midpoints between crossings, 1; (m, K + 2), NaN-padded."""
+        m = a.shape[0]
+        t = np.concatenate([np.zeros((m, 1)), np.ones((m, 1)), self.roots(a, b)], axis=1)
+        t.sort(axis=1)                                           # NaN last; 0 first, then roots, then 1
+        mids = 0.5 * (t[:, :-1] + t[:, 1:])                      # NaN where the next root is absent
+        out = np.concatenate([t[:, :1], mids, np.ones((m, 1))], axis=1)
+        out.sort(axis=1)                                         # increasing t, NaN last
+        return out
+
+    def _evaluate(self, a, b):
+        a = np.asarray(a, dtype=float)
+        b = np.asarray(b, dtype=float)
+        single = a.ndim == 1
+        a2 = np.atleast_2d(a)
+        b2 = np.atleast_2d(b)
+        if a2.ndim != 2 or a2.shape[1] != 2 or a2.shape != b2.shape:
+            raise InvalidInputError("segment", f"expected two (2,) or (m, 2) arrays of equal shape, "
+                                               f"got {a.shape} and {b.shape}")
+        if not (np.isfinite(a2).all() and np.isfinite(b2).all()):
+            raise InvalidInputError("segment", "contains NaN or inf")
+        self.n_segments += a2.shape[0]
+        t = self.test_parameters(a2, b2)
+        rows, cols = np.nonzero(np.isfinite(t))
+        tt = t[rows, cols]
+        pts = a2[rows] + tt[:, None] * (b2[rows] - a2[rows])
+        ok_pts = np.asarray(self.ws.valid(pts), dtype=bool)
+        return single, a2.shape[0], rows, tt, ok_pts
+
+    def valid(self, a, b) -> np.ndarray | bool:
+        """Exact validity of segments a -> b (TCP (x, z) [m]): (2,), (2,) -> bool; (m, 2), (m, 2) -> (m,).
+
+        A single segment goes through the pure-Python path ``valid_xz_segment``, a stack through
+        the numpy path ``valid_batch``; both decide the same way (tested).
+        """
+        a_arr = np.asarray(a, dtype=float)
+        if a_arr.ndim == 1:
+            b_arr = np.asarray(b, dtype=float)
+            if a_arr.shape != (2,) or b_arr.shape != (2,):
+                raise InvalidInputError("segment", f"expected two (2,) points, got {a_arr.shape} and {b_arr.shape}")
+            if not (np.isfinite(a_arr).all() and np.isfinite(b_arr).all()):
+                raise InvalidInputError("segment", f"contains NaN or inf: {a_arr.tolist()} -> {b_arr.tolist()}")
+            return self.valid_xz_segment(float(a_arr[0]), float(a_arr[1]), float(b_arr[0]), float(b_arr[1]))
+        return self.valid_batch(a, b)
+
+    def valid_batch(self, a, b) -> np.ndarray | bool:
+        """numpy path of ``valid`` (roots of all segments at once, one ``Workspace.valid`` call)."""
+        single, m, rows, _, ok_pts = self._evaluate(a, b)
+        ok = np.ones(m, dtype=bool)
+        ok[rows[~ok_pts]] = False
+        return bool(ok[0]) if single else ok
+
+    def valid_xz_segment(self, ax: float, az: float, bx: float, bz: float) -> bool:
+        """Pure-Python exact test of one segment (plain floats [m]); ends first, then the midpoints."""
+        self.n_segments += 1
+        vxz = self._valid_xz
+        if not (vxz(ax, az) and vxz(bx, bz)):
+            return False
+        dx, dz = bx - ax, bz - az
+        dd = dx * dx + dz * dz
+        if dd == 0.0:
+            return True
+        ts: list[float] = []
+        for cx, cz, r2 in self._circ_py:
+            vx, vz = ax - cx, az - cz
+            _scalar_roots(dd, 2.0 * (dx * vx + dz * vz), vx * vx + vz * vz - r2, ts)
+        if self._has_tau2:
+            gx, gz = self._g
+            u1 = gx * dx + gz * dz
+            ga = gx * ax + gz * az
+            rho = self._rho
+            if rho > 0.0:
+                rr = rho * rho
+                qa = u1 * u1 - rr * dd
+                ad = ax * dx + az * dz
+                aa = ax * ax + az * az
+                for c in self._t2c_py:
+                    u0 = ga - c
+                    _scalar_roots(qa, 2.0 * (u0 * u1 - rr * ad), u0 * u0 - rr * aa, ts)
+            elif u1 != 0.0:
+                for c in self._t2c_py:
+                    t = (c - ga) / u1
+                    if 0.0 < t < 1.0:
+                        ts.append(t)
+        ts.sort()
+        prev = 0.0
+        for t in ts:
+            if t > prev:
+                m = 0.5 * (prev + t)
+                if not vxz(ax + m * dx, az + m * dz):
+                    return False
+                prev = t
+        m = 0.5 * (prev + 1.0)
+        return bool(vxz(ax + m * dx, az + m * dz))
+
+    def witness(self, a, b) -> np.ndarray | float:
+        """Smallest test parameter t in [0, 1] whose point is invalid, NaN for valid segments.
+
+        (2,), (2,) -> float; (m, 2), (m, 2) -> (m,). ``Workspace.valid(a + t (b - a))`` is False there.
+        """
+        single, m, rows, tt, ok_pts = self._evaluate(a, b)
+        w = np.full(m, np.inf)
+        np.minimum.at(w, rows[~ok_pts], tt[~ok_pts])
+        w[np.isinf(w)] = np.nan
+        return float(w[0]) if single else w
+
+    def valid_path(self, path) -> np.ndarray:
+        """Per-edge validity of a polyline of TCP points: (K, 2) -> (K - 1,) bool ((1, 2) -> (0,))."""
+        p = np.asarray(path, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 1:
+            raise InvalidInputError("path", f"expected shape (K, 2) with K >= 1, got {p.shape}")
+        if p.shape[0] == 1:
+            return np.zeros(0, dtype=bool)
+        return np.asarray(self.valid_batch(p[:-1], p[1:]), dtype=bool)
+
+
+def q1_segment_valid(ws: Workspace, q1a_rad: float, q1b_rad: float) -> bool:
+    """q1 interpolates linearly and its range is an interval: both ends in range suffice."""
+    lo, hi = ws.torso.q1_range_rad
+    return bool(lo <= q1a_rad <= hi and lo <= q1b_rad <= hi)
+
+
+class ExactMotionValidator(ob.MotionValidator):
+    """OMPL motion validator that decides straight segments exactly with ``SegmentChecker``.
+
+    Only the 2-argument ``checkMotion`` is overridable in OMPL 2.0.1 (the 3-argument form calls it
+    and never fills ``lastValid``). Keeps no reference to ``si`` (notes §9: that leaks).
+
+    Args:
+        si: the ``SpaceInformation`` (passed to the base class only).
+        checker: the segment checker of the workspace.
+        with_q1: states are (q1, x, z) instead of (x, z).
+
+    Attributes:
+        n_checks: number of ``checkMotion`` calls.
+    """
+
+    def __init__(self, si, checker: SegmentChecker, with_q1: bool = False):
+        super().__init__(si)
+        if not isinstance(checker, SegmentChecker):
+            raise InvalidInputError("checker", f"expected a SegmentChecker, got {type(checker).__name__}")
+        self.checker = checker
+        self.with_q1 = bool(with_q1)
+        self._q1lo, self._q1hi = checker.ws.torso.q1_range_rad
+        self.n_checks = 0
+
+    def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL name)
+        self.n_checks += 1
+        if self.with_q1:
+            q1a, q1b = s1[0], s2[0]
+            if not (self._q1lo <= q1a <= self._q1hi and self._q1lo <= q1b <= self._q1hi):
+                return False
+            a, b = (s1[1], s1[2]), (s2[1], s2[2])
+        else:
+            a, b = (s1[0], s1[1]), (s2[0], s2[1])
+        return self.checker.valid_xz_segment(a[0], a[1], b[0], b[1])
