@@ -1,0 +1,294 @@
+"""Per-boundary repulsion and its combination (paper Sec. II-E, eq. 18-23).
+
+For a configuration q = (q2, q3) with TCP p = p(q) and for every boundary i of the workspace
+(the six Table II arcs, the two tau2 lines, the tau3 semicircles), all taken from a
+``feasibility.Workspace`` (``Margins.none()`` by default, i.e. the paper's boundaries):
+
+* ``d_i(F)``: Cartesian distance from p to the primitive (``Arc.distance``, ``Line``), signed
+  positive on the valid side. The sign is decided in joint space at q (the joint inequality of
+  the arc, the torque inequality of the tau2 / tau3 limit with the load F), so a crossed boundary
+  gives a negative distance even where the Cartesian picture folds (q3 < 0).
+* ``n_i``: unit normal into the valid side, ``-outward_normal(p)`` (kinematic arcs and tau3
+  semicircles: radial, towards or away from the circle centre as the side requires; tau2 lines:
+  perpendicular into the belt). Where the point is on the primitive's locally invalid side of
+  its circle although the constraint holds (or the reverse), the normal is flipped, so that
+  ``n_i`` always points away from the boundary for a valid point and back across it for a
+  violated one. This matters for the thin tau3 wedge (two semicircles about 0.07 m apart at
+  470 N / 140 N m, closer than d_start): without the flip the far semicircle of the wedge
+  would push a valid point into the wedge. It also gives the right direction when the folded
+  configuration q3 < 0 lies inside the q3 = 0 circle.
+* Dynamic boundaries only (implicit-load fix, eq. 18-19): the worst-case repulsion
+  ``F_rep,max,i = f_max n_i`` adds the load ``-F_rep,max,i``, so the boundary is recomputed for
+  ``F_new,i = F - F_rep,max,i`` with the same torque bounds (same primitives as a
+  ``Margins.none()`` workspace of F_new,i, built with ``feasibility.boundaries``), and
+  ``d_i = min(d_i(F), d_i(F_new,i))``; the direction stays ``n_i(F)``.
+* eq. 20: ``F_rep,i = F(d_i) n_i``; eq. 21: ``n = sum_i F_rep,i / |sum_i F_rep,i|``;
+  eq. 22: ``d_min = min_i d_i``; eq. 23: ``F_rep = F(d_min) n``.
+
+With margins (``margins=`` a ``feasibility.Margins``), the tau3 semicircles come from the
+workspace's shifted bounds (headroom + l3 rho of the load disc) and the tau2 lines from the bounds
+with headroom only (the |p| rho disc shift of tau2 is not a line; it is not represented here).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from feasibility import Load, Margins, Torso, Workspace
+from feasibility._validate import as_points
+from feasibility import Arc, Line
+from feasibility.boundaries import tau2_lines, tau3_centres_angles
+from feasibility.errors import InvalidInputError
+
+from .potential import CubicPotential
+
+KINEMATIC, TAU2, TAU3 = "kinematic", "tau2", "tau3"
+
+
+class _FastArc:
+    """Scalar (plain-float) twin of ``Arc.distance`` / ``Arc.outward_normal`` for the 1 kHz loop.
+
+    Same arithmetic as ``feasibility.geometry.Arc`` (span test, end-point distance, radial normal);
+    ``tests/test_control.py`` checks it against the primitive on random points.
+    """
+
+    __slots__ = ("name", "cx", "cz", "r", "s0", "c0", "s1", "c1", "full", "wide", "e0", "e1", "u0", "u1", "sign")
+
+    def __init__(self, arc: Arc):
+        self.name = arc.name
+        self.cx, self.cz, self.r = arc.center[0], arc.center[1], arc.radius_m
+        a, b = arc.theta_start_rad, arc.theta_end_rad
+        self.s0, self.c0, self.s1, self.c1 = math.sin(a), math.cos(a), math.sin(b), math.cos(b)
+        self.full, self.wide = arc.span_rad >= 2.0 * math.pi, arc.span_rad > math.pi
+        self.u0, self.u1 = (self.s0, self.c0), (self.s1, self.c1)
+        self.e0 = (self.cx + self.r * self.s0, self.cz + self.r * self.c0)
+        self.e1 = (self.cx + self.r * self.s1, self.cz + self.r * self.c1)
+        self.sign = 1.0 if arc.valid_inside else -1.0   # valid inside: invalid side is away from the centre
+
+    def local_valid(self, x: float, z: float) -> bool:
+        """``Arc.signed_distance >= 0``: the point is on the arc's valid side of its circle."""
+        return (math.hypot(x - self.cx, z - self.cz) <= self.r) == (self.sign > 0.0)
+
+    def distance_normal(self, x: float, z: float) -> tuple[float, float, float]:
+        """(distance [m], outward normal x, outward normal z) at the point (x, z)."""
+        vx, vz = x - self.cx, z - self.cz
+        rho = math.hypot(vx, vz)
+        if self.full:
+            inside = True
+        else:
+            after, before = self.c0 * vx - self.s0 * vz >= 0.0, self.s1 * vz - self.c1 * vx >= 0.0
+            inside = (after or before) if self.wide else (after and before)
+        if inside:
+            dist = abs(rho - self.r)
+            ux, uz = (vx / rho, vz / rho) if rho > 0.0 else self.u0
+        else:
+            d0 = math.hypot(x - self.e0[0], z - self.e0[1])
+            d1 = math.hypot(x - self.e1[0], z - self.e1[1])
+            dist = min(d0, d1)
+            ux, uz = self.u0 if d0 <= d1 else self.u1
+        return dist, self.sign * ux, self.sign * uz
+
+
+class _FastLine:
+    """Scalar twin of ``Line.distance`` / ``Line.outward_normal``."""
+
+    __slots__ = ("name", "nx", "nz", "off")
+
+    def __init__(self, line: Line):
+        self.name, (self.nx, self.nz), self.off = line.name, line.normal, line.offset_m
+
+    def local_valid(self, x: float, z: float) -> bool:
+        return self.off - self.nx * x - self.nz * z >= 0.0
+
+    def distance_normal(self, x: float, z: float) -> tuple[float, float, float]:
+        return abs(self.off - self.nx * x - self.nz * z), self.nx, self.nz
+
+
+@dataclass(frozen=True)
+class BoundaryTerm:
+    """One boundary's contribution at one configuration.
+
+    Attributes:
+        name: primitive name (``"arc3 q2+q3=135deg"``, ``"tau2_min"``, ``"tau3_min+"``).
+        kind: ``"kinematic"``, ``"tau2"`` or ``"tau3"``.
+        distance_m: d_i used for the force (eq. 19 for dynamic boundaries), signed, > 0 inside [m].
+        distance_f_m: d_i(F) [m].
+        distance_new_m: d_i(F_new,i) [m]; NaN for kinematic boundaries; +inf where the boundary
+            does not exist for F_new,i (eq. 10) and the constraint holds.
+        normal: (2,) unit normal into the valid side, n_i(F).
+        force_n: (2,) F_rep,i = F(d_i) n_i [N] (eq. 20).
+    """
+
+    name: str
+    kind: str
+    distance_m: float
+    distance_f_m: float
+    distance_new_m: float
+    normal: tuple[float, float]
+    force_n: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Repulsion:
+    """The combined repulsion at one configuration (eq. 21-23).
+
+    Attributes:
+        force_n: (2,) F_rep [N] in (x, z).
+        direction: (2,) n (eq. 21); zeros where no boundary is within d_start or the sum vanishes.
+        d_min_m: eq. 22 [m] (signed).
+        stiffness_n_m: K(d_min), the potential stiffness along n [N/m] (0 when inactive).
+        binding: name of the boundary attaining d_min.
+        terms: every boundary's ``BoundaryTerm``.
+    """
+
+    force_n: np.ndarray
+    direction: np.ndarray
+    d_min_m: float
+    stiffness_n_m: float
+    binding: str
+    terms: tuple[BoundaryTerm, ...]
+
+    @property
+    def active(self) -> bool:
+        """True when a repulsive force acts (some boundary within d_start and a defined direction)."""
+        return bool(np.any(self.direction != 0.0))
+
+
+def load_from_vector(force_n) -> Load:
+    """The ``Load`` with force vector (F_x, F_z) [N] (inverse of eq. 4: alpha = atan2(-F_z, F_x))."""
+    fx, fz = float(force_n[0]), float(force_n[1])
+    return Load(force_n=math.hypot(fx, fz), alpha_deg=math.degrees(math.atan2(-fz, fx)))
+
+
+class RepulsionField:
+    """Distances, normals and repulsive forces from every workspace boundary (eq. 18-23).
+
+    Args:
+        torso: the robot model.
+        load: the (static) load case the boundaries are computed for, F of eq. (4).
+        potential: eq. (24) parameters.
+        tau_limits_nm: ((tau2_min, tau2_max), (tau3_min, tau3_max)) [N m]; default the torso's.
+        margins: ``feasibility.Margins`` for the boundaries; default ``Margins.none()`` (paper).
+        implicit_load_fix: apply eq. (18)-(19) (default True); False uses d_i(F) only.
+    """
+
+    def __init__(self, torso: Torso, load: Load, potential: CubicPotential | None = None,
+                 tau_limits_nm=None, margins: Margins | None = None, implicit_load_fix: bool = True):
+        self.potential = CubicPotential() if potential is None else potential
+        if not isinstance(self.potential, CubicPotential):
+            raise InvalidInputError("potential", f"expected a CubicPotential, got {type(potential).__name__}")
+        self.workspace = Workspace(torso, load, tau_limits_nm, Margins.none() if margins is None else margins)
+        self.torso, self.load = torso, load
+        self.implicit_load_fix = bool(implicit_load_fix)
+        ws = self.workspace
+        self._force = load.force_vector
+        self._t2, self._t3 = ws.tau2_bounds_nm, ws.tau3_bounds_nm
+        (a0, a1), (b0, b1), (s0, s1) = torso.q2_range_rad, torso.q3_range_rad, torso.q23_range_rad
+        slack = {"arc1": lambda q2, q3: q2 - a0, "arc2": lambda q2, q3: b1 - q3,
+                 "arc3": lambda q2, q3: s1 - q2 - q3, "arc4": lambda q2, q3: a1 - q2,
+                 "arc5": lambda q2, q3: q3 - b0, "arc6": lambda q2, q3: q2 + q3 - s0}
+        self._kin = [(_FastArc(arc), slack[arc.name.split(" ")[0]]) for arc in ws.kinematic_arcs]
+        self._dyn = ([(TAU2, _FastLine(ln)) for ln in ws.tau2_lines]
+                     + [(TAU3, _FastArc(arc)) for arc in ws.tau3_arcs])
+        self._tau2_new = {}
+        for ln in ws.tau2_lines:
+            new = self.new_boundary(ln.name, -np.asarray(ln.normal))
+            self._tau2_new[ln.name] = None if new is None else _FastLine(new)
+
+    # ------------------------------------------------------------ helpers
+    def _holds(self, name: str, jac: np.ndarray, force) -> bool:
+        """Torque inequality of a tau2 / tau3 limit at the configuration with Jacobian ``jac`` for load ``force``."""
+        t2, t3 = -(jac.T @ np.asarray(force))                          # eq. (5)
+        if name == "tau2_min":
+            return t2 >= self._t2[0]
+        if name == "tau2_max":
+            return t2 <= self._t2[1]
+        if name.startswith("tau3_min"):
+            return t3 >= self._t3[0]
+        return t3 <= self._t3[1]
+
+    def new_boundary(self, name: str, normal) -> Line | Arc | None:
+        """The boundary ``name`` recomputed for F_new,i = F - f_max n_i (eq. 18), or None if it vanishes (eq. 10).
+
+        Same primitive as in a ``Margins.none()`` workspace of F_new,i with this field's torque
+        bounds (``feasibility.boundaries.tau2_lines`` / ``tau3_semicircles``).
+        """
+        f_new = self._force - self.potential.f_max_n * np.asarray(normal, dtype=float)
+        new_load = load_from_vector(f_new)
+        if name.startswith("tau2"):
+            return next((b for b in tau2_lines(new_load, self._t2) if b.name == name), None)
+        lim = self._t3[0] if name.startswith("tau3_min") else self._t3[1]
+        angles = tau3_centres_angles(new_load, lim, self.torso.l3_m)
+        if angles is None:
+            return None
+        # the one semicircle of tau3_semicircles(torso, new_load, bounds) with this name
+        s = angles[1] if name.endswith("+") else angles[0]
+        inside = name.startswith("tau3_min") == name.endswith("+")
+        l2, l3 = self.torso.l2_m, self.torso.l3_m
+        return Arc(name, (l3 * math.sin(s), l3 * math.cos(s)), l2, s - math.pi, s, inside)
+
+    def _new_distance(self, name: str, x: float, z: float, normal: np.ndarray, jac: np.ndarray) -> float:
+        if name.startswith("tau2"):
+            new = self._tau2_new[name]                                  # constant normal: precomputed
+        else:
+            arc = self.new_boundary(name, normal)
+            new = None if arc is None else _FastArc(arc)
+        f_new = self._force - self.potential.f_max_n * normal
+        holds = self._holds(name, jac, f_new)
+        if new is None:                                                 # vanished for F_new (eq. 10)
+            return math.inf if holds else math.nan
+        d = new.distance_normal(x, z)[0]
+        return d if holds else -d
+
+    # ----------------------------------------------------------- evaluation
+    def evaluate(self, q) -> Repulsion:
+        """The repulsion at one configuration ``q`` = (q2, q3) [rad], shape (2,)."""
+        arr, single = as_points(q, "q")
+        if not single:
+            raise InvalidInputError("q", f"expected one (q2, q3) configuration, got shape {arr.shape}; use forces_n for a stack")
+        q2, q3 = float(arr[0, 0]), float(arr[0, 1])
+        p = self.torso.fk(arr[0])
+        jac = self.torso.jacobian(arr[0])
+        pot = self.potential
+        terms: list[BoundaryTerm] = []
+
+        def add(name, kind, d_f, normal, d_new):
+            d = d_f if math.isnan(d_new) else min(d_f, d_new)             # eq. (19)
+            f = float(pot.force_n(d)) * normal
+            terms.append(BoundaryTerm(name, kind, float(d), float(d_f), float(d_new),
+                                      (float(normal[0]), float(normal[1])), (float(f[0]), float(f[1]))))
+
+        x, z = float(p[0]), float(p[1])
+        for arc, slack in self._kin:
+            dist, nx, nz = arc.distance_normal(x, z)
+            holds = slack(q2, q3) >= 0.0
+            o = -1.0 if arc.local_valid(x, z) == holds else 1.0
+            add(arc.name, KINEMATIC, dist if holds else -dist, np.array([o * nx, o * nz]), math.nan)
+        for kind, prim in self._dyn:
+            dist, nx, nz = prim.distance_normal(x, z)
+            holds = self._holds(prim.name, jac, self._force)
+            d_f = dist if holds else -dist
+            o = -1.0 if prim.local_valid(x, z) == holds else 1.0
+            normal = np.array([o * nx, o * nz])
+            d_new = self._new_distance(prim.name, x, z, normal, jac) if self.implicit_load_fix else math.nan
+            add(prim.name, kind, d_f, normal, d_new)
+
+        total = np.sum([t.force_n for t in terms], axis=0)
+        k_min = int(np.argmin([t.distance_m for t in terms]))
+        d_min = terms[k_min].distance_m
+        norm = float(np.hypot(*total))
+        if norm > 1e-12 * pot.f_max_n:
+            direction = total / norm                                  # eq. (21)
+            force = float(pot.force_n(d_min)) * direction             # eq. (22)-(23)
+            stiff = float(pot.stiffness_n_m(d_min))
+        else:
+            direction, force, stiff = np.zeros(2), np.zeros(2), 0.0
+        return Repulsion(force, direction, float(d_min), stiff, terms[k_min].name, tuple(terms))
+
+    def forces_n(self, q) -> np.ndarray:
+        """F_rep (eq. 23) for a stack of configurations: (2,) -> (2,), (N, 2) -> (N, 2) [N]."""
+        arr, single = as_points(q, "q")
+        out = np.array([self.evaluate(row).force_n for row in arr])
+        return out[0] if single else out
