@@ -1,0 +1,123 @@
+"""OMPL planners by name (DESIGN.md §6.9): a small registry failing with the list of choices.
+
+Registered (ompl 2.0.1 geometric planners that work with Python validity checkers and the exact
+Python motion validator, notes/ompl-2-python.md §3, §7):
+
+* ``RRTConnect`` (default): bidirectional, stops at the first solution; fastest for the lift task.
+* ``RRTstar``, ``InformedRRTstar``, ``BITstar``, ``AORRTC``: asymptotically optimal (path length);
+  they use the whole time limit unless stopped otherwise, so their result is reproducible only up
+  to the iteration count (``plan_tcp_path(max_iterations=...)`` makes them exact repeats).
+  AORRTC returns INVALID_GOAL when the straight start-goal segment is valid ("zero-length path"):
+  ``plan_tcp_path`` tests that segment first.
+* ``KPIECE1``: projection-based (the space's default projection).
+
+Excluded, with the reason (asking for them raises ``ExcludedPlannerError``):
+
+* ``PRM`` / ``PRMstar``: their roadmap-construction thread calls the Python validity checker while
+  the main thread holds the GIL and waits for PRM's graph mutex, a confirmed deadlock (gdb) with
+  Python callbacks; ompl 2.0.1's ``solve()`` never releases the GIL.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from ompl import geometric as og
+
+from feasibility._validate import finite_scalar
+from feasibility.errors import UnknownNameError
+
+DEFAULT_PLANNER = "RRTConnect"
+
+
+def _rrtconnect(si):
+    return og.RRTConnect(si)
+
+
+def _rrtstar(si):
+    return og.RRTstar(si)
+
+
+def _informed(si):
+    return og.InformedRRTstar(si)
+
+
+def _bitstar(si):
+    return og.BITstar(si)
+
+
+def _aorrtc(si):
+    return og.AORRTC(si)
+
+
+def _kpiece(si):
+    return og.KPIECE1(si)
+
+
+PLANNERS: dict[str, Callable] = {
+    "RRTConnect": _rrtconnect,
+    "RRTstar": _rrtstar,
+    "InformedRRTstar": _informed,
+    "BITstar": _bitstar,
+    "AORRTC": _aorrtc,
+    "KPIECE1": _kpiece,
+}
+"""Planner name -> factory taking a ``SpaceInformation``."""
+
+OPTIMIZING = frozenset({"RRTstar", "InformedRRTstar", "BITstar", "AORRTC"})
+"""Planners that keep improving until the time limit (or iteration limit)."""
+
+EXCLUDED: dict[str, str] = {
+    "PRM": "PRM's roadmap thread calls the Python validity checker and deadlocks on the GIL "
+           "(ompl 2.0.1 holds the GIL during solve(); see notes/ompl-2-python.md §7, §12)",
+    "PRMstar": "same deadlock as PRM: its roadmap thread calls the Python validity checker while "
+               "the main thread holds the GIL (notes/ompl-2-python.md §7, §12)",
+}
+"""Planners deliberately not offered, with the reason."""
+
+
+class ExcludedPlannerError(UnknownNameError):
+    """A planner that OMPL has but this project refuses, with the reason and the choices."""
+
+    def __init__(self, name: str, reason: str):
+        super().__init__("planner", name, PLANNERS)
+        self.reason = reason
+        self.detail = f"planner {name!r} is not supported: {reason}; choose one of {', '.join(self.choices)}"
+        self.args = (f"{self.argument}: {self.detail}",)
+
+
+def planner_names() -> tuple[str, ...]:
+    """Registered planner names, the default first."""
+    return (DEFAULT_PLANNER,) + tuple(n for n in PLANNERS if n != DEFAULT_PLANNER)
+
+
+def check_planner_name(name: str) -> str:
+    """Return ``name`` if registered; raise ``ExcludedPlannerError`` / ``UnknownNameError`` otherwise."""
+    if name in PLANNERS:
+        return name
+    if name in EXCLUDED:
+        raise ExcludedPlannerError(name, EXCLUDED[name])
+    raise UnknownNameError("planner", str(name), PLANNERS)
+
+
+def make_planner(name: str, si, range_m: float | None = None):
+    """A new OMPL planner by name for a ``SpaceInformation``.
+
+    Args:
+        name: one of ``planner_names()``.
+        si: the OMPL ``SpaceInformation`` (set up with validity checker and motion validator).
+        range_m: maximum extension length of tree planners [state-space units: m for (x, z)];
+            ``None`` keeps OMPL's default (20 % of the space's extent). Ignored by BITstar, which
+            has no range.
+
+    Raises:
+        UnknownNameError: unknown name (the message lists the choices).
+        ExcludedPlannerError: PRM / PRMstar (with the reason).
+        InvalidInputError: ``range_m`` not a positive number.
+    """
+    check_planner_name(name)
+    planner = PLANNERS[name](si)
+    if range_m is not None:
+        r = finite_scalar(range_m, "range_m", positive=True)
+        if hasattr(planner, "setRange"):
+            planner.setRange(r)
+    return planner
