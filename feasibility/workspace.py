@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import math
 import os
+import sys
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -40,12 +42,38 @@ _CHUNK = 16384            # points per numpy pass: keeps temporaries in cache
 _THREADS = max(1, min(4, os.cpu_count() or 1))
 _pool: ThreadPoolExecutor | None = None
 
+# Cell lookup table (a conservative, exact prefilter of ``valid`` for big batches): an
+# _LUT_CELLS x _LUT_CELLS grid over the reachable disc; a cell is "pure" when no zero set of any
+# sign test of ``_valid_chunk`` comes within its half-diagonal, so every point in it has the
+# centre's answer; points in the other cells take the exact path. Built lazily, once a
+# Workspace has checked _LUT_AFTER_POINTS points in batches of at least _LUT_MIN_BATCH.
+_LUT_CELLS = 256          # one byte per axis: the (x, z) cell bytes read as a uint16 are the index
+_LUT_AFTER_POINTS = 1 << 20
+_LUT_MIN_BATCH = 4096
+_LUT_IMPURE, _LUT_INVALID, _LUT_VALID = 2, 0, 1
+_LUT_OK = sys.byteorder == "little"
+
 
 def _executor() -> ThreadPoolExecutor:
     global _pool
     if _pool is None:
         _pool = ThreadPoolExecutor(max_workers=_THREADS, thread_name_prefix="feasibility")
     return _pool
+
+
+def _map_chunks(n: int, work, dtype) -> np.ndarray:
+    """(n,) array with ``out[i:j] = work(i, j)`` over chunks of _CHUNK, on the thread pool if big."""
+    if n <= 2 * _CHUNK or _THREADS == 1:
+        return np.asarray(work(0, n), dtype=dtype)
+    out = np.empty(n, dtype=dtype)
+
+    def one(i: int) -> None:
+        j = min(i + _CHUNK, n)
+        out[i:j] = work(i, j)
+
+    for _ in _executor().map(one, range(0, n, _CHUNK)):
+        pass
+    return out
 
 
 def _half_planes(start: float, end: float):
@@ -130,6 +158,10 @@ class Workspace:
                             for a in self.kinematic_arcs]
         self._circle_quick = [(cx, cz, (max(R - self._dmargin, 0.0)) ** 2, (R + self._dmargin) ** 2)
                               for cx, cz, R, *_ in self._arc_consts]
+        # cell lookup table of ``valid`` for big batches (``_build_lut``), built lazily
+        self._lut: tuple | None = None
+        self._lut_seen = 0
+        self._lut_lock = threading.Lock()
 
     # ----------------------------------------------------------------- repr
     def __repr__(self) -> str:
@@ -211,14 +243,130 @@ class Workspace:
         return best
 
     def _run(self, arr: np.ndarray, fn) -> np.ndarray:
+        """Apply ``fn(x, z) -> (n,) bool`` to an (N, 2) array in chunks, threaded for big N.
+
+        ``x``, ``z`` are strided column views (no copy). For ``_valid_chunk`` on big batches the
+        cell lookup table takes over (``_valid_lut``), with the same answers.
+        """
         n = arr.shape[0]
-        x = np.ascontiguousarray(arr[:, 0])
-        z = np.ascontiguousarray(arr[:, 1])
-        if n <= 2 * _CHUNK or _THREADS == 1:
-            return fn(x, z)
-        bounds = list(range(0, n, _CHUNK)) + [n]
-        parts = list(_executor().map(lambda ij: fn(x[ij[0]:ij[1]], z[ij[0]:ij[1]]), zip(bounds[:-1], bounds[1:])))
-        return np.concatenate(parts)
+        if fn == self._valid_chunk and n >= _LUT_MIN_BATCH and _LUT_OK:
+            if self._lut is None:
+                self._lut_seen += n
+                if self._lut_seen >= _LUT_AFTER_POINTS:
+                    self._ensure_lut()
+            if self._lut is not None:
+                return self._valid_lut(arr)
+        x, z = arr[:, 0], arr[:, 1]
+        return _map_chunks(n, lambda i, j: fn(x[i:j], z[i:j]), bool)
+
+    # ------------------------------------------------- cell lookup table
+    def _ensure_lut(self) -> None:
+        with self._lut_lock:
+            if self._lut is None:
+                self._lut = self._build_lut()
+
+    def _valid_lut(self, arr: np.ndarray) -> np.ndarray:
+        """``valid`` through the cell table: pure cells answer directly, the others exactly."""
+        arr = np.ascontiguousarray(arr)
+        table, scale, offset = self._lut
+
+        def state(i: int, j: int) -> np.ndarray:
+            f = arr[i:j] * scale                       # (n, 2) cell coordinates, one byte each
+            f += offset
+            np.clip(f, 0.0, _LUT_CELLS - 1.0, out=f)
+            cell = f.astype(np.uint8).view(np.uint16).reshape(-1)   # little endian: iz * 256 + ix
+            return table.take(cell)
+
+        st = _map_chunks(arr.shape[0], state, np.uint8)
+        ok = st == _LUT_VALID
+        rest = np.flatnonzero(st == _LUT_IMPURE)
+        if rest.size:
+            sub = arr[rest]
+            x, z = sub[:, 0], sub[:, 1]
+            ok[rest] = _map_chunks(rest.size, lambda i, j: self._valid_chunk(x[i:j], z[i:j]), bool)
+        return ok
+
+    def _build_lut(self):
+        """The cell table: (256^2,) uint8 states (index iz * 256 + ix), cells of side h over [-R - 2h, R + 2h]^2.
+
+        R is the outer radius of the reachable annulus, so the two outer rings of cells (where
+        clipped outside points land) are purely invalid. A cell is pure (valid or invalid) only
+        if each sign test of ``_valid_chunk`` keeps its sign on the disc of radius
+        ``m = half-diagonal (1 + 1e-6) + 1e-9`` about the cell centre c, proved with a lower
+        bound of the distance from c to the test's zero set:
+
+        * r^2 tests: circles about 0 of radii sqrt(r2_lo), sqrt(r2_hi); also |c| > m.
+        * inside that annulus e = elbow, d = p - e = l3 u(q2 + q3) are continuous; the
+          half-plane test n . e >= 0 vanishes where e = +-l2 w (w a unit vector normal to n),
+          i.e. on circles of radius l3 about +-l2 w; n . d >= 0 on circles of radius l2 about
+          +-l3 w; tau3 = r^2 k . d with k = (F_z, -F_x) hits a limit on circles of radius l2
+          about the (at most two) d with k . d = lim, |d| = l3.
+        * tau2 -+ rho |p| - limit is (|F| + rho)-Lipschitz: distance >= |value| / (|F| + rho).
+        * clearance: the distance to the Table II arcs is 1-Lipschitz: >= |dist - margin|.
+
+        Pure valid: inside the annulus and every test holds. Pure invalid: outside the annulus
+        by more than m, or inside it and some test fails by more than m. Otherwise: exact path.
+        """
+        ncell = _LUT_CELLS
+        r_out = math.sqrt(self._r2_hi)
+        h = 2.0 * r_out / (ncell - 4)
+        x0 = -r_out - 2.0 * h
+        c = x0 + (np.arange(ncell) + 0.5) * h
+        px, pz = (a.ravel() for a in np.meshgrid(c, c, indexing="xy"))   # flat index iz * ncell + ix
+        m = 0.5 * math.sqrt(2.0) * h * (1.0 + 1e-6) + 1e-9
+        l2, l3 = self.torso.l2_m, self.torso.l3_m
+        r2 = px * px + pz * pz
+        r = np.sqrt(r2)
+
+        def circle_gap(cx: float, cz: float, radius: float) -> np.ndarray:
+            return np.abs(np.hypot(px - cx, pz - cz) - radius)
+
+        in_lo, in_hi = r2 >= self._r2_lo, r2 <= self._r2_hi
+        g_lo, g_hi = circle_gap(0.0, 0.0, math.sqrt(self._r2_lo)), circle_gap(0.0, 0.0, r_out)
+        annulus = in_lo & in_hi & (g_lo > m) & (g_hi > m) & (r > m)
+        outside = (~in_lo & (g_lo > m)) | (~in_hi & (g_hi > m))
+
+        a = 0.5 * r2 + self._a
+        hh = np.sqrt(np.maximum(self._l2sq * r2 - a * a, 0.0))
+        ex, ez = a * px - hh * pz, a * pz + hh * px
+        dx, dz = r2 * px - ex, r2 * pz - ez
+        tests: list[tuple[np.ndarray, np.ndarray]] = []          # (holds at c, distance bound)
+        for planes, vx, vz, arm, rad in ((self._e_planes, ex, ez, l2, l3), (self._d_planes, dx, dz, l3, l2)):
+            for nx, nz in planes:
+                nn = math.hypot(nx, nz)
+                wx, wz = nz / nn, -nx / nn
+                gap = np.minimum(circle_gap(arm * wx, arm * wz, rad), circle_gap(-arm * wx, -arm * wz, rad))
+                tests.append(((nx * vx + nz * vz) >= 0.0, gap))
+        fx, fz = self._fx, self._fz
+        fnorm = math.hypot(fx, fz)
+        t2 = fz * px - fx * pz
+        sh = self.rho_n * r
+        lip = fnorm + self.rho_n
+        for val in (t2 - sh - self._t2lo, self._t2hi - t2 - sh):
+            tests.append((val >= 0.0, np.abs(val) / lip if lip > 0.0 else np.full(val.shape, np.inf)))
+        t3 = fz * dx - fx * dz
+        for lim, holds in ((self._t3lo, t3 >= self._t3lo * r2), (self._t3hi, t3 <= self._t3hi * r2)):
+            gap = np.full(px.shape, np.inf)
+            if fnorm > 0.0 and abs(lim) / fnorm <= l3 * (1.0 + 1e-9):
+                kx, kz = fz / fnorm, -fx / fnorm
+                along = max(-l3, min(l3, lim / fnorm))
+                across = math.sqrt(max(l3 * l3 - along * along, 0.0))
+                for sgn in (1.0, -1.0):
+                    gap = np.minimum(gap, circle_gap(along * kx - sgn * across * kz, along * kz + sgn * across * kx, l2))
+            tests.append((holds, gap))
+        if self._dmargin > 0.0:
+            dk = self._kin_distance(px, pz)
+            tests.append((dk >= self._dmargin, np.abs(dk - self._dmargin)))
+        all_hold = annulus.copy()
+        some_fails = np.zeros(px.shape, dtype=bool)
+        for holds, gap in tests:
+            far = gap > m
+            all_hold &= holds & far
+            some_fails |= ~holds & far
+        table = np.full(px.shape, _LUT_IMPURE, dtype=np.uint8)
+        table[outside | (annulus & some_fails)] = _LUT_INVALID
+        table[all_hold] = _LUT_VALID
+        return table, 1.0 / h, -x0 / h
 
     # --------------------------------------------------------- public API
     def valid(self, points) -> np.ndarray | bool:
