@@ -1,0 +1,228 @@
+"""Dense, independent re-check of a sampled joint trajectory of the coupled torso.
+
+Checks per sample (nothing is taken from the retimer; torques are recomputed):
+
+* Table I joint ranges: q1 in ``torso.q1_range_rad``; q2, q3 and q2 + q3 exactly as
+  ``Torso.within_joint_limits`` (q3 range and the coupled bound on q2 + q3);
+* joint speed limits ``torso.speed_limits_rad_s`` (+ ``speed_tol_rad_s``);
+* motor torques tau2, tau3 from ``dynamics.inverse_dynamics(q, qd, qdd)`` inside ``tau_limits_nm``
+  (+ ``tau_tol_nm``);
+* optionally the tendon coupling q4 = -(q2 + q3) (tolerance 1e-9 rad) for a given q4 column.
+
+Constraint names used in violations: ``q1``, ``q2``, ``q3``, ``q2+q3`` (joint ranges, rad),
+``qd1``, ``qd2``, ``qd3`` (speeds, rad/s), ``tau2``, ``tau3`` (N m), ``q4_coupling`` (rad).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from feasibility.errors import InvalidInputError
+from feasibility.torso import Torso
+
+COUPLING_TOL_RAD = 1e-9
+"""Tolerance of the q4 = -(q2 + q3) coupling check [rad]."""
+
+_UNITS = {"q1": "rad", "q2": "rad", "q3": "rad", "q2+q3": "rad", "qd1": "rad/s", "qd2": "rad/s",
+          "qd3": "rad/s", "tau2": "N m", "tau3": "N m", "q4_coupling": "rad"}
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One sample that breaks one constraint.
+
+    Attributes:
+        time_s: sample time [s].
+        constraint: constraint name (see the module docstring).
+        amount: how far past the limit (always > 0), in the constraint's unit.
+        message: e.g. ``"tau2 = -231.20 N m below the limit -230.00 N m by 1.2 N m at t = 0.5120 s"``.
+    """
+
+    time_s: float
+    constraint: str
+    amount: float
+    message: str
+
+
+@dataclass(frozen=True)
+class VerifyReport:
+    """Result of ``verify``.
+
+    Attributes:
+        ok: no violation at all.
+        n_samples: samples checked.
+        violations: the first ``max_per_constraint`` violations of each constraint, sorted by time.
+        total_violations: number of (sample, constraint) pairs that violate.
+        by_constraint: {name: (count, worst amount)} for each violated constraint.
+        max_tau_ratio: peak |tau| / |limit| over tau2 and tau3 (limit on the side of the torque's sign).
+        tau_ratios: (tau2, tau3) peak ratios separately.
+        max_speed_ratio: peak |qd_j| / speed limit_j over the three joints.
+        elapsed_s: wall-clock time of the check [s].
+    """
+
+    ok: bool
+    n_samples: int
+    violations: tuple
+    total_violations: int
+    by_constraint: dict = field(default_factory=dict)
+    max_tau_ratio: float = 0.0
+    tau_ratios: tuple = (0.0, 0.0)
+    max_speed_ratio: float = 0.0
+    elapsed_s: float = 0.0
+
+    def summary(self, limit: int = 5) -> str:
+        """A few lines for humans: verdict, peaks and the first violations."""
+        head = (f"{'OK' if self.ok else 'FAILED'}: {self.n_samples} samples, {self.total_violations} violations, "
+                f"peak tau ratio {self.max_tau_ratio:.3f}, peak speed ratio {self.max_speed_ratio:.3f}")
+        lines = [head] + [f"  {v.message}" for v in self.violations[:limit]]
+        if len(self.violations) > limit:
+            lines.append(f"  ... ({self.total_violations - limit} more)")
+        return "\n".join(lines)
+
+
+def _stack3(value, name: str, k: int) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(name, f"expected numbers of shape ({k}, 3), got {type(value).__name__}") from exc
+    if a.shape != (k, 3):
+        raise InvalidInputError(name, f"expected shape ({k}, 3) to match t_s, got shape {a.shape}")
+    if not np.isfinite(a).all():
+        bad = int(np.flatnonzero(~np.isfinite(a).all(axis=1))[0])
+        raise InvalidInputError(name, f"contains NaN or inf (first at sample {bad}: {a[bad].tolist()})")
+    return a
+
+
+def _limits2(tau_limits_nm) -> np.ndarray:
+    try:
+        lim = np.asarray(tau_limits_nm, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError("tau_limits_nm", f"expected ((lo, hi), (lo, hi)) [N m], got {tau_limits_nm!r}") from exc
+    if lim.shape != (2, 2) or not np.isfinite(lim).all() or (lim[:, 0] > lim[:, 1]).any():
+        raise InvalidInputError("tau_limits_nm", f"expected finite ((tau2_lo, tau2_hi), (tau3_lo, tau3_hi)) with "
+                                                 f"lo <= hi [N m], got {tau_limits_nm!r}")
+    return lim
+
+
+def _side_ratio(tau: np.ndarray, lo: float, hi: float) -> float:
+    """Peak |tau| / |limit on the side of tau's sign|; inf if that side's limit does not bound it."""
+    pos, neg = tau[tau > 0.0], tau[tau < 0.0]
+    r = 0.0
+    if pos.size:
+        r = max(r, pos.max() / hi if hi > 0.0 else math.inf)
+    if neg.size:
+        r = max(r, neg.min() / lo if lo < 0.0 else math.inf)
+    return float(r)
+
+
+def verify(t_s, q, qd, qdd, torso: Torso, dynamics, tau_limits_nm, *, tau_tol_nm: float = 0.01,
+           speed_tol_rad_s: float = 1e-3, coupling_q4=None, q_tol_rad: float = 0.0,
+           max_per_constraint: int = 5) -> VerifyReport:
+    """Check a sampled trajectory against Table I, the speed limits, the torque limits (and the coupling).
+
+    Args:
+        t_s: (K,) strictly increasing sample times [s].
+        q, qd, qdd: (K, 3) reduced joint positions/velocities/accelerations (q1, q2, q3) [rad, rad/s, rad/s^2].
+        torso: joint ranges and speed limits.
+        dynamics: object with batch ``inverse_dynamics(q, qd, qdd) -> (K, 3)`` [N m] (``TorsoDynamics``).
+        tau_limits_nm: ((tau2_lo, tau2_hi), (tau3_lo, tau3_hi)) [N m].
+        tau_tol_nm: a torque counts as a violation when it is more than this past its limit [N m].
+        speed_tol_rad_s: likewise for speeds [rad/s].
+        coupling_q4: optional (K,) passive joint q4 [rad], checked against -(q2 + q3) to 1e-9 rad.
+        q_tol_rad: likewise for joint ranges [rad]; 0 is exactly ``Torso.within_joint_limits``.
+        max_per_constraint: how many violations of each constraint to list.
+    Returns:
+        VerifyReport.
+    """
+    t0 = time.perf_counter()
+    if not isinstance(torso, Torso):
+        raise InvalidInputError("torso", f"expected a feasibility.Torso, got {type(torso).__name__}")
+    try:
+        t = np.asarray(t_s, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError("t_s", f"expected numbers of shape (K,), got {type(t_s).__name__}") from exc
+    if t.ndim != 1 or t.size < 1:
+        raise InvalidInputError("t_s", f"expected shape (K,) with K >= 1, got shape {t.shape}")
+    if not np.isfinite(t).all():
+        raise InvalidInputError("t_s", f"contains NaN or inf (first at sample {int(np.flatnonzero(~np.isfinite(t))[0])})")
+    if t.size > 1 and (np.diff(t) <= 0.0).any():
+        i = int(np.flatnonzero(np.diff(t) <= 0.0)[0])
+        raise InvalidInputError("t_s", f"must increase strictly, got t[{i}] = {t[i]:.9g} s, t[{i + 1}] = {t[i + 1]:.9g} s")
+    k = t.size
+    q, qd, qdd = _stack3(q, "q", k), _stack3(qd, "qd", k), _stack3(qdd, "qdd", k)
+    lim = _limits2(tau_limits_nm)
+    for nm, v in (("tau_tol_nm", tau_tol_nm), ("speed_tol_rad_s", speed_tol_rad_s), ("q_tol_rad", q_tol_rad)):
+        if not (math.isfinite(float(v)) and float(v) >= 0.0):
+            raise InvalidInputError(nm, f"must be finite and >= 0, got {v!r}")
+    q4 = None
+    if coupling_q4 is not None:
+        q4 = np.asarray(coupling_q4, dtype=float)
+        if q4.shape != (k,):
+            raise InvalidInputError("coupling_q4", f"expected shape ({k},) to match t_s, got shape {q4.shape}")
+        if not np.isfinite(q4).all():
+            raise InvalidInputError("coupling_q4", "contains NaN or inf")
+
+    # (name, value (K,), amount past the limit (K,), tolerance, lower limit, upper limit)
+    checks = []
+
+    def _range(name, value, lo, hi, tol):
+        below, above = lo - value, value - hi
+        amount = np.maximum(below, above)
+        checks.append((name, value, amount, tol, lo, hi))
+
+    (a0, a1), (b0, b1), (s0, s1) = torso.q2_range_rad, torso.q3_range_rad, torso.q23_range_rad
+    _range("q1", q[:, 0], *torso.q1_range_rad, q_tol_rad)
+    _range("q2", q[:, 1], a0, a1, q_tol_rad)
+    _range("q3", q[:, 2], b0, b1, q_tol_rad)
+    _range("q2+q3", q[:, 1] + q[:, 2], s0, s1, q_tol_rad)
+    vmax = np.asarray(torso.speed_limits_rad_s, dtype=float)
+    for j in range(3):
+        _range(f"qd{j + 1}", qd[:, j], -vmax[j], vmax[j], speed_tol_rad_s)
+    tau = np.asarray(dynamics.inverse_dynamics(q, qd, qdd), dtype=float)
+    if tau.shape != (k, 3):
+        raise InvalidInputError("dynamics", f"inverse_dynamics returned shape {tau.shape}, expected ({k}, 3)")
+    for j in range(2):
+        _range(f"tau{j + 2}", tau[:, j + 1], lim[j, 0], lim[j, 1], tau_tol_nm)
+    if q4 is not None:
+        _range("q4_coupling", q4 + q[:, 1] + q[:, 2], 0.0, 0.0, COUPLING_TOL_RAD)
+
+    violations, by_constraint, total = [], {}, 0
+    for name, value, amount, tol, lo, hi in checks:
+        bad = np.flatnonzero(amount > tol)
+        if not bad.size:
+            continue
+        total += int(bad.size)
+        by_constraint[name] = (int(bad.size), float(amount[bad].max()))
+        unit = _UNITS[name]
+        for i in bad[:max(0, int(max_per_constraint))]:
+            v = float(value[i])
+            if name == "q4_coupling":
+                msg = (f"q4 = {q4[i]:.9g} rad differs from -(q2 + q3) = {-(q[i, 1] + q[i, 2]):.9g} rad "
+                       f"by {amount[i]:.3g} rad at t = {t[i]:.4f} s")
+            else:
+                side, limv = ("below", lo) if v < lo else ("above", hi)
+                msg = (f"{name} = {v:.6g} {unit} {side} the limit {limv:.6g} {unit} by {amount[i]:.4g} {unit} "
+                       f"at t = {t[i]:.4f} s")
+            violations.append(Violation(float(t[i]), name, float(amount[i]), msg))
+    violations.sort(key=lambda v: (v.time_s, v.constraint))
+
+    ratios = tuple(_side_ratio(tau[:, j + 1], lim[j, 0], lim[j, 1]) for j in range(2))
+    speed_ratio = float((np.abs(qd) / vmax).max())
+    return VerifyReport(ok=total == 0, n_samples=k, violations=tuple(violations), total_violations=total,
+                        by_constraint=by_constraint, max_tau_ratio=max(ratios), tau_ratios=ratios,
+                        max_speed_ratio=speed_ratio, elapsed_s=time.perf_counter() - t0)
+
+
+def verify_trajectory(traj, torso: Torso, dynamics, tau_limits_nm, rate_hz: float = 1000.0, **kwargs) -> VerifyReport:
+    """``verify`` a ``planner.retime.Trajectory`` sampled uniformly at >= ``rate_hz`` incl. both endpoints.
+
+    Extra keyword arguments go to ``verify`` (tolerances, ``max_per_constraint``).
+    """
+    t, q, qd, qdd = traj.sample_uniform(rate_hz)
+    return verify(t, q, qd, qdd, torso, dynamics, tau_limits_nm, **kwargs)
+
+
+__all__ = ["verify", "verify_trajectory", "VerifyReport", "Violation", "COUPLING_TOL_RAD"]

@@ -1,0 +1,224 @@
+"""TOPP-RA retiming: the notes' worked example, dense torque/speed checks, infeasibility reasons,
+grid convergence, the fast pass loop against toppra's own, and input validation."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import toppra as ta
+import toppra.algorithm as ta_algo
+import toppra.constraint as ta_constraint
+
+from feasibility import InvalidInputError, Torso
+from feasibility.dynamics import TorsoDynamics
+from planner import Status
+from planner.retime import RetimeResult, Trajectory, retime
+
+D = math.radians
+STAND = np.array([0.0, D(-10.0), D(20.0)])
+GRASP = np.array([0.0, D(40.0), D(95.0)])
+
+
+class NotesModel:
+    """The test model of notes/toppra-pinocchio.md §0 (massive links, chest COM offset, 10 kg in the
+    hand) with a q1 axis, S-projected with a plain per-sample rnea loop: an independent dynamics."""
+
+    S = np.array([[1.0, 0, 0], [0, 1, 0], [0, 0, 1], [0, -1, -1]])
+
+    def __init__(self):
+        m = pin.Model()
+        rod = lambda mass, l: np.diag([mass * l * l / 12, mass * l * l / 12, 0.0])
+        j1 = m.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "q1")
+        j2 = m.addJoint(j1, pin.JointModelRY(), pin.SE3.Identity(), "q2")
+        m.appendBodyToJoint(j2, pin.Inertia(6.0, np.array([0, 0, 0.15]), rod(6.0, 0.3)), pin.SE3.Identity())
+        j3 = m.addJoint(j2, pin.JointModelRY(), pin.SE3(np.eye(3), np.array([0, 0, 0.3])), "q3")
+        m.appendBodyToJoint(j3, pin.Inertia(4.0, np.array([0, 0, 0.15]), rod(4.0, 0.3)), pin.SE3.Identity())
+        j4 = m.addJoint(j3, pin.JointModelRY(), pin.SE3(np.eye(3), np.array([0, 0, 0.3])), "q4")
+        m.appendBodyToJoint(j4, pin.Inertia(48.0, np.array([0.06, 0, 0.25]), np.diag([1.2, 1.0, 0.6])), pin.SE3.Identity())
+        m.appendBodyToJoint(j4, pin.Inertia(10.0, np.array([0.45, 0, 0.15]), np.zeros((3, 3))), pin.SE3.Identity())
+        self.model, self.data = m, m.createData()
+
+    def inverse_dynamics(self, q, qd, qdd):
+        S = self.S
+        return np.array([S.T @ pin.rnea(self.model, self.data, S @ a, S @ b, S @ c)
+                         for a, b, c in zip(np.atleast_2d(q), np.atleast_2d(qd), np.atleast_2d(qdd))])
+
+    def gravity(self, q):
+        q = np.atleast_2d(q)
+        return self.inverse_dynamics(q, np.zeros_like(q), np.zeros_like(q))
+
+
+NOTES_WP = np.array([[0, 0, 0], [0, 0.25, -0.175], [0, 0.5, -0.35], [0, 0.25, -0.175], [0, 0, 0]], dtype=float)
+NOTES_S = np.linspace(0.0, 1.0, 5)
+NOTES_LIM = ((-140.0, 140.0), (-140.0, 140.0))
+
+
+def lift_path(a, b, m=30):
+    """(m, 3) waypoints from a to b with a smooth (cosine) progression."""
+    w = 0.5 - 0.5 * np.cos(np.pi * np.linspace(0.0, 1.0, m))
+    return a[None] + (b - a)[None] * w[:, None]
+
+
+@pytest.fixture(scope="module")
+def justin():
+    return Torso.justin()
+
+
+@pytest.fixture(scope="module")
+def lifted(justin):
+    """Approach (no payload) and lift back (5 kg) on the typical two-phase path, retimed at N = 200."""
+    out = {}
+    for name, payload, (a, b) in (("approach", 0.0, (STAND, GRASP)), ("lift", 5.0, (GRASP, STAND))):
+        dyn = TorsoDynamics(justin, payload)
+        wp = lift_path(a, b)
+        res = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s)
+        out[name] = (dyn, wp, res)
+    return out
+
+
+def test_notes_worked_example_durations_reproduce():
+    model = NotesModel()
+    kw = dict(s=NOTES_S, tau_backoff_nm=0.0, speed_backoff=1.0, gridpoints=200)
+    res = retime(NOTES_WP, model, NOTES_LIM, (1.0, 1.0, 1.0), **kw)
+    assert res.status is Status.OK and res.reason == ""
+    assert res.duration_s == pytest.approx(1.6189, abs=5e-4)
+    res_a = retime(NOTES_WP, model, NOTES_LIM, (1.0, 1.0, 1.0), accel_limits_rad_s2=(2.0, 2.0, 2.0), **kw)
+    assert res_a.duration_s == pytest.approx(2.096, abs=1e-3)
+    # the q2 torque limit is active; without backoff the excess between gridpoints is the notes'
+    # 0.010 N m at N = 200
+    t, q, qd, qdd = res.trajectory.sample_uniform(5000.0)
+    tau = model.inverse_dynamics(q, qd, qdd)
+    assert 139.9 < np.abs(tau[:, 1]).max() <= 140.02
+    _, _, qdd_a = res_a.trajectory.sample(np.linspace(0, res_a.duration_s, 4000))
+    assert np.abs(qdd_a).max() <= 2.0 * 1.001
+
+
+@pytest.mark.parametrize("phase", ["approach", "lift"])
+def test_retimed_trajectory_respects_torque_and_speed_limits_densely(lifted, justin, phase):
+    dyn, wp, res = lifted[phase]
+    assert res.ok, res.reason
+    traj = res.trajectory
+    t, q, qd, qdd = traj.sample_uniform(20000.0)
+    assert t[0] == 0.0 and t[-1] == traj.duration_s and np.diff(t).max() <= 1.0 / 20000.0 + 1e-12
+    tau = dyn.inverse_dynamics(q, qd, qdd)
+    (lo2, hi2), (lo3, hi3) = justin.tau_limits_nm
+    assert tau[:, 1].min() >= lo2 - 0.01 and tau[:, 1].max() <= hi2 + 0.01
+    assert tau[:, 2].min() >= lo3 - 0.01 and tau[:, 2].max() <= hi3 + 0.01
+    assert (np.abs(qd) <= np.asarray(justin.speed_limits_rad_s) + 1e-3).all()
+    # a torque or a speed limit is active somewhere (time optimal), i.e. the test is not vacuous
+    peak_tau = max(np.abs(tau[:, 1]).max() / hi2, np.abs(tau[:, 2]).max() / hi3)
+    peak_v = (np.abs(qd) / np.asarray(justin.speed_limits_rad_s)).max()
+    assert max(peak_tau, peak_v) > 0.98
+    # rest at both ends, on the waypoints
+    q0, qd0, _ = traj.sample(0.0)
+    q1, qd1, _ = traj.sample(traj.duration_s)
+    assert np.allclose(q0, wp[0], atol=1e-12) and np.allclose(q1, wp[-1], atol=1e-12)
+    assert np.abs(qd0).max() == 0.0 and np.abs(qd1).max() < 1e-12
+    assert traj.sd[0] == 0.0 and traj.sd[-1] == 0.0
+
+
+def test_sampling_clamps_time_and_preserves_shapes(lifted):
+    traj = lifted["approach"][2].trajectory
+    q, qd, qdd = traj.sample([-1.0, traj.duration_s + 1.0])
+    qa, _, _ = traj.sample(0.0)
+    qb, qdb, _ = traj.sample(traj.duration_s)
+    assert q.shape == qd.shape == qdd.shape == (2, 3)
+    assert np.array_equal(q[0], qa) and np.array_equal(q[1], qb) and np.array_equal(qd[1], qdb)
+    assert traj.sample(0.3)[0].shape == (3,)
+    with pytest.raises(InvalidInputError, match="t_s: contains NaN"):
+        traj.sample([0.1, np.nan])
+    with pytest.raises(InvalidInputError, match="rate_hz"):
+        traj.sample_uniform(0.0)
+
+
+def test_trajectory_equals_toppra_const_accel_parametrizer(lifted):
+    traj = lifted["lift"][2].trajectory
+    ref = ta.parametrizer.ParametrizeConstAccel(traj.path, traj.grid_s, traj.sd)
+    assert ref.duration == pytest.approx(traj.duration_s, rel=1e-14)
+    ts = np.linspace(0.0, traj.duration_s, 777)
+    q, qd, qdd = traj.sample(ts)
+    assert np.abs(q - ref(ts)).max() < 1e-12
+    assert np.abs(qd - ref(ts, 1)).max() < 1e-9
+    assert np.abs(qdd - ref(ts, 2)).max() < 1e-7
+
+
+def test_fast_pass_loop_equals_toppra_and_its_torque_constraint(lifted, justin):
+    dyn, wp, res = lifted["lift"]
+    ref = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s, backend="toppra")
+    assert np.array_equal(ref.trajectory.sd, res.trajectory.sd)
+    # toppra's stock JointVelocityConstraint + JointTorqueConstraint (per-sample inv_dyn) agree
+    path, grid = res.trajectory.path, res.trajectory.grid_s
+    lim = np.array([[-1e9, 1e9], [-229.8, 229.8], [-229.8, 229.8]])
+    cons = [ta_constraint.JointVelocityConstraint(np.asarray(justin.speed_limits_rad_s) * 0.995),
+            ta_constraint.JointTorqueConstraint(lambda q, v, a: dyn.inverse_dynamics(q, v, a), lim, np.zeros(3),
+                                                discretization_scheme=ta_constraint.DiscretizationType.Interpolation)]
+    inst = ta_algo.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel", parametrizer="ParametrizeConstAccel")
+    stock = inst.compute_trajectory(0.0, 0.0)
+    assert stock.duration == pytest.approx(res.duration_s, rel=1e-6)
+
+
+def test_duration_converges_with_the_grid(lifted, justin):
+    for name in ("approach", "lift"):
+        dyn, wp, res = lifted[name]
+        fine = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s, gridpoints=800)
+        assert fine.ok
+        assert res.duration_s >= fine.duration_s * (1 - 1e-9)          # converges from above
+        assert res.duration_s <= fine.duration_s * 1.02
+
+
+def test_statically_infeasible_path_names_joint_torque_and_s_range():
+    model = NotesModel()
+    wp = NOTES_WP.copy()
+    wp[2] = [0.0, 0.6, -0.4]                       # static tau2 = -143.1 N m at the turnaround
+    res = retime(wp, model, NOTES_LIM, (1.0, 1.0, 1.0), s=NOTES_S)
+    assert isinstance(res, RetimeResult) and res.status is Status.RETIME_INFEASIBLE
+    assert res.trajectory is None and res.return_code == "static_precheck"
+    assert "static tau2 = -143.1 N m below -139.8 N m" in res.reason
+    lo, hi = (float(x) for x in res.reason.split("s in [")[1].rstrip("]").split(", "))
+    assert 0.40 < lo < 0.5 < hi < 0.60 and lo <= res.failing_s <= hi
+
+
+def test_lift_with_too_heavy_payload_is_infeasible_at_the_grasp_end(justin):
+    dyn = TorsoDynamics(justin, 10.0)              # static tau2 at the grasp pose is about -245 N m
+    res = retime(lift_path(GRASP, STAND), dyn, justin.tau_limits_nm, justin.speed_limits_rad_s)
+    assert res.status is Status.RETIME_INFEASIBLE
+    assert res.reason.startswith("static tau2 = -245.") and "at s in [0, " in res.reason
+
+
+def test_toppra_failure_reports_return_code_and_grid_position():
+    model = NotesModel()
+    grid = np.linspace(0.0, 1.0, 201)
+    peak = float(np.abs(model.gravity(ta.SplineInterpolator(NOTES_S, NOTES_WP)(grid))[:, 1]).max())
+    lim = ((-peak, peak), (-140.0, 140.0))        # exactly at the static peak: passes the pre-check
+    for backend in ("fast", "toppra"):
+        res = retime(NOTES_WP, model, lim, (1.0, 1.0, 1.0), s=NOTES_S, tau_backoff_nm=0.0, backend=backend)
+        assert res.status is Status.RETIME_INFEASIBLE
+        assert res.reason.startswith("TOPP-RA ErrUnknown") and "grid index 100 / 200 (s = 0.5)" in res.reason
+        assert res.failing_s == 0.5
+
+
+def test_bad_inputs_raise_clear_errors(justin):
+    dyn = TorsoDynamics(justin)
+    lim, v = justin.tau_limits_nm, justin.speed_limits_rad_s
+    wp = lift_path(STAND, GRASP, 5)
+    with pytest.raises(InvalidInputError, match=r"waypoints: expected shape \(M, 3\)"):
+        retime(wp[:, :2], dyn, lim, v)
+    with pytest.raises(InvalidInputError, match="rows 1 and 2 are identical"):
+        retime(np.vstack([wp[:2], wp[1:]]), dyn, lim, v)
+    with pytest.raises(InvalidInputError, match=r"s: must increase strictly, got s\[1\] = 0.1, s\[2\] = 0.1"):
+        retime(wp, dyn, lim, v, s=[0, 0.1, 0.1, 0.5, 1.0])
+    with pytest.raises(InvalidInputError, match="gridpoints"):
+        retime(wp, dyn, lim, v, gridpoints=1)
+    with pytest.raises(InvalidInputError, match="tau2 limits .* leave no room"):
+        retime(wp, dyn, ((-0.1, 0.1), (-230, 230)), v)
+    with pytest.raises(InvalidInputError, match="speed_limits_rad_s"):
+        retime(wp, dyn, lim, (1.0, -1.0, 1.0))
+    with pytest.raises(InvalidInputError, match="backend"):
+        retime(wp, dyn, lim, v, backend="qpoases")
+    res = retime(wp, dyn, lim, v)
+    with pytest.raises(Exception):
+        res.status = Status.OK                     # frozen
+    assert isinstance(res.trajectory, Trajectory)
+    assert set(res.timings) == {"setup_s", "solve_s", "total_s"}
