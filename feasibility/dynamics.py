@@ -157,10 +157,11 @@ class TorsoDynamics:
     @staticmethod
     def _full(q: np.ndarray) -> np.ndarray:
         """(N, 3) reduced -> (4, N) full, column-major for Pinocchio."""
-        f = np.empty((4, q.shape[0]), order="F")
-        f[:3] = q.T
-        f[3] = -(q[:, 1] + q[:, 2])
-        return f
+        f = np.empty((q.shape[0], 4))
+        f[:, :3] = q
+        np.add(q[:, 1], q[:, 2], out=f[:, 3])
+        np.negative(f[:, 3], out=f[:, 3])
+        return f.T                                  # a Fortran-ordered (4, N) view, no copy
 
     def _rnea_reduced(self, q, qd, qdd) -> np.ndarray:
         """(N,3) x3 -> (N,3) motor torques S^T rnea(Sq, Sqd, Sqdd)."""

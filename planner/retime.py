@@ -52,7 +52,7 @@ _JOINTS = ("q1", "q2", "q3")
 
 
 # ---------------------------------------------------------------------------------- trajectory
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Trajectory:
     """A retimed joint trajectory: path q(s) and a piecewise constant-sdd time law s(t).
 
@@ -138,7 +138,7 @@ class Trajectory:
 
 
 # ---------------------------------------------------------------------------------- result
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RetimeResult:
     """Outcome of ``retime``.
 
