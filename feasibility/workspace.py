@@ -48,7 +48,7 @@ _pool: ThreadPoolExecutor | None = None
 # centre's answer; points in the other cells take the exact path. Built lazily, once a
 # Workspace has checked _LUT_AFTER_POINTS points in batches of at least _LUT_MIN_BATCH.
 _LUT_CELLS = 256          # one byte per axis: the (x, z) cell bytes read as a uint16 are the index
-_LUT_AFTER_POINTS = 1 << 20
+_LUT_AFTER_POINTS = 1 << 19
 _LUT_MIN_BATCH = 4096
 _LUT_IMPURE, _LUT_INVALID, _LUT_VALID = 2, 0, 1
 _LUT_OK = sys.byteorder == "little"
@@ -156,8 +156,16 @@ class Workspace:
         self._arc_consts = [(a.center[0], a.center[1], a.radius_m, a.endpoints(),
                              _half_planes(a.theta_start_rad, a.theta_end_rad) if a.span_rad <= math.pi else None, a)
                             for a in self.kinematic_arcs]
-        self._circle_quick = [(cx, cz, (max(R - self._dmargin, 0.0)) ** 2, (R + self._dmargin) ** 2)
-                              for cx, cz, R, *_ in self._arc_consts]
+        # clearance test "distance to arc k < d" (``_too_close``): a point is within d of a clipped
+        # arc iff it is in the band lo2 < |p - c|^2 < hi2 of its circle and in its angular span,
+        # or within d of an endpoint (which also puts it in the band); lo2 = None when R <= d.
+        d = self._dmargin
+        self._clear_d2 = d * d
+        self._clear_consts = tuple(
+            (cx, cz, cx == 0.0 and cz == 0.0, (R - d) ** 2 if R > d else None, (R + d) ** 2,
+             planes if planes is not None else (arc.theta_start_rad, arc.theta_end_rad),
+             tuple((float(e[0]), float(e[1])) for e in ends))
+            for cx, cz, R, ends, planes, arc in self._arc_consts)
         # cell lookup table of ``valid`` for big batches (``_build_lut``), built lazily
         self._lut: tuple | None = None
         self._lut_seen = 0
@@ -215,16 +223,44 @@ class Workspace:
         if self._dmargin > 0.0:
             idx = np.flatnonzero(ok)
             if idx.size:
-                near = np.zeros(idx.size, dtype=bool)
-                xi, zi = x[idx], z[idx]
-                for cx, cz, lo2, hi2 in self._circle_quick:
-                    q = (xi - cx) ** 2 + (zi - cz) ** 2
-                    near |= (q > lo2) & (q < hi2)
-                cand = idx[near]
-                if cand.size:
-                    dk = self._kin_distance(x[cand], z[cand])
-                    ok[cand[dk < self._dmargin]] = False
+                ok[idx[self._too_close(x[idx], z[idx], r2[idx])]] = False
         return ok
+
+    def _too_close(self, x: np.ndarray, z: np.ndarray, r2: np.ndarray) -> np.ndarray:
+        """(n,) bool: exact distance to some Table II arc < clearance margin (same ops as ``valid_xz``)."""
+        close = np.zeros(x.shape, dtype=bool)
+        d2 = self._clear_d2
+        for cx, cz, at_origin, lo2, hi2, span, ends in self._clear_consts:
+            if at_origin:
+                q = r2
+            else:
+                vx = x - cx
+                vz = z - cz
+                q = vx * vx
+                q += vz * vz
+            band = q < hi2
+            if lo2 is not None:
+                band &= q > lo2
+            b = np.flatnonzero(band)
+            if not b.size:
+                continue
+            xb, zb = x[b], z[b]
+            vx = xb - cx
+            vz = zb - cz
+            if isinstance(span[0], tuple):
+                hit = np.ones(b.size, dtype=bool)
+                for px, pz in span:
+                    hit &= (px * vx + pz * vz) >= 0.0
+            else:
+                hit = in_sector(vx, vz, span[0], span[1])
+            for ex, ez in ends:
+                wx = xb - ex
+                wz = zb - ez
+                w = wx * wx
+                w += wz * wz
+                hit |= w < d2
+            close[b[hit]] = True
+        return close
 
     def _kin_distance(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
         """Exact distance to the nearest Table II arc (clipped), (n,) [m]."""
@@ -237,8 +273,9 @@ class Workspace:
                 span = np.ones(x.shape, dtype=bool)
                 for px, pz in planes:
                     span &= (px * vx + pz * vz) >= 0.0
-            d_end = np.minimum(np.hypot(x - ends[0, 0], z - ends[0, 1]), np.hypot(x - ends[1, 0], z - ends[1, 1]))
-            d = np.where(span, np.abs(np.hypot(vx, vz) - R), d_end)
+            d_end = np.sqrt(np.minimum((x - ends[0, 0]) ** 2 + (z - ends[0, 1]) ** 2,
+                                       (x - ends[1, 0]) ** 2 + (z - ends[1, 1]) ** 2))
+            d = np.where(span, np.abs(np.sqrt(vx * vx + vz * vz) - R), d_end)
             np.minimum(best, d, out=best)
         return best
 
@@ -412,10 +449,29 @@ class Workspace:
         if t3 < self._t3lo * r2 or t3 > self._t3hi * r2:
             return False
         if self._dmargin > 0.0:
-            for cx, cz, lo2, hi2 in self._circle_quick:
-                q = (x - cx) ** 2 + (z - cz) ** 2
-                if lo2 < q < hi2:
-                    return bool(self._kin_distance(np.array([x]), np.array([z]))[0] >= self._dmargin)
+            d2 = self._clear_d2
+            for cx, cz, at_origin, lo2, hi2, span, ends in self._clear_consts:
+                if at_origin:
+                    q = r2
+                else:
+                    vx = x - cx
+                    vz = z - cz
+                    q = vx * vx + vz * vz
+                if not q < hi2 or (lo2 is not None and not q > lo2):
+                    continue
+                vx = x - cx
+                vz = z - cz
+                if isinstance(span[0], tuple):
+                    hit = all(px * vx + pz * vz >= 0.0 for px, pz in span)
+                else:
+                    hit = bool(in_sector(vx, vz, span[0], span[1]))
+                if hit:
+                    return False
+                for ex, ez in ends:
+                    wx = x - ex
+                    wz = z - ez
+                    if wx * wx + wz * wz < d2:
+                        return False
         return True
 
     def torques(self, points) -> np.ndarray:

@@ -1,0 +1,31 @@
+"""Dispatcher: ``python -m benchmarks NAME [options]``; ``python -m benchmarks --list``.
+
+Sub-benchmarks are imported lazily by module path, so one benchmark's dependencies (OMPL,
+TOPP-RA, Dask) are not needed to run another.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+
+BENCHMARKS: dict[str, str] = {
+    "feasibility": "benchmarks.bench_feasibility",
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help", "--list"):
+        print("usage: python -m benchmarks NAME [options]   (NAME --help for its options)")
+        print("benchmarks: " + ", ".join(sorted(BENCHMARKS)))
+        return 0 if argv else 2
+    name, rest = argv[0], argv[1:]
+    if name not in BENCHMARKS:
+        print(f"unknown benchmark {name!r}; choices: {', '.join(sorted(BENCHMARKS))}", file=sys.stderr)
+        return 2
+    module = importlib.import_module(BENCHMARKS[name])
+    return int(module.main(rest) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
