@@ -88,6 +88,12 @@ def boundary_points(ws: Workspace, rng: np.random.Generator, per_curve: int = 40
         out.append(c + rad[:, None] * np.column_stack([np.sin(th), np.cos(th)]))
         out.append(arc.endpoints()[rng.integers(0, 2, per_curve)]
                    + rng.choice(offsets, (per_curve, 2)))
+    if d > 0.0:                                            # rings about the arc ends (clearance)
+        for arc in ws.kinematic_arcs:
+            phi = rng.uniform(-math.pi, math.pi, per_curve)
+            rad = d * rng.choice([0.3, 0.9, 1.0 - 1e-7, 1.0 + 1e-7, 1.1], per_curve)
+            out.append(arc.endpoints()[rng.integers(0, 2, per_curve)]
+                       + rad[:, None] * np.column_stack([np.sin(phi), np.cos(phi)]))
     for line in ws.tau2_lines:
         n = np.asarray(line.normal)
         s = rng.uniform(-0.7, 0.7, per_curve)
@@ -244,3 +250,17 @@ def test_clearance_margin_removes_exactly_the_band():
         keep = np.abs(dist - d) >= EPS_D_M
         np.testing.assert_array_equal(ws.valid(pts)[keep], (base.valid(pts) & (dist >= d))[keep])
         assert np.any(base.valid(pts) & (dist < d))           # the margin does remove points
+
+
+@pytest.mark.parametrize("d", [0.005, 0.05, 0.4])
+def test_too_close_equals_arc_distance_everywhere(d):
+    """The clearance refinement alone, on all points (not only the otherwise valid ones)."""
+    rng = np.random.default_rng(13)
+    ws = Workspace(Torso.justin(), Load.lift(10.0), TAU, Margins(clearance_margin_m=d))
+    pts = mixed_points(ws, rng, 20_000)
+    dist = arc_distance(ws, pts)
+    keep = np.abs(dist - d) >= EPS_D_M
+    x, z = pts[:, 0].copy(), pts[:, 1].copy()
+    close = ws._too_close(x, z, x * x + z * z)
+    np.testing.assert_array_equal(close[keep], (dist < d)[keep])
+    assert close.any() and not close.all()
