@@ -23,8 +23,9 @@ open interval (its midpoint) are valid: a crossing point between two valid inter
 because the valid set is closed (all tests are non-strict inequalities of continuous functions).
 The exact point checker ``Workspace.valid`` (batch) or ``Workspace.valid_xz`` (single segment,
 pure Python: OMPL's callback, where numpy's per-call overhead dominates) decides the test points.
-To survive near-tangencies where a rounded discriminant turns negative, the vertex of such a
-quadratic (the closest approach to a circle's centre) is added as an extra root. q1 interpolates linearly and its range is an
+To survive near-tangencies where a rounded discriminant turns negative, such a quadratic yields
+the pair of roots bounding the rounding uncertainty about its vertex (the closest approach to a
+circle's centre), so the tangency point itself is tested. q1 interpolates linearly and its range is an
 interval, so checking both ends suffices.
 
 Every rejection comes with a *witness*: a parameter t whose point ``Workspace.valid`` rejects, so a
@@ -43,37 +44,43 @@ from feasibility.boundaries import tau3_centres_angles
 from feasibility.errors import InvalidInputError
 
 
-_TANGENT_RTOL = 1e-10
-"""A discriminant in (-rtol * scale, 0) counts as a rounded tangency: its vertex becomes a test root."""
+_TANGENT_RTOL = 1e-13
+"""Relative tolerance of a rounded discriminant: a discriminant in (-tol, 0) counts as a tangency.
+
+``tol = _TANGENT_RTOL * (qb^2 + 4 |qa|' |qc|')`` with |qa|', |qc|' the sums of the magnitudes of the
+terms that were cancelled to form qa and qc (e.g. |v|^2 + R^2 for a circle), which bounds their
+rounding error (about 30x the worst case of a few eps).
+"""
 
 
-def _quadratic_roots(qa: np.ndarray, qb: np.ndarray, qc: np.ndarray) -> np.ndarray:
-    """Real roots of qa t^2 + qb t + qc = 0, elementwise, plus the vertex at near-tangency.
+def _quadratic_roots(qa, qb, qc, sa, sc) -> np.ndarray:
+    """Real roots of qa t^2 + qb t + qc = 0, elementwise; an uncertainty pair at near-tangency.
 
-    Inputs broadcast to a common shape S; returns S + (3,) with NaN where a root does not exist.
-    The vertex -qb / (2 qa) is returned only where the discriminant is negative by no more than
-    rounding (``_TANGENT_RTOL``), so that a rounded-away double root still yields a test point.
-    Linear equations (qa ~ 0 relative to qb, qc) give their single root.
+    ``sa``, ``sc``: magnitude scales of qa, qc (see ``_TANGENT_RTOL``). Inputs broadcast to a
+    common shape S; returns S + (2,) with NaN where a root does not exist. Where the discriminant
+    is negative by no more than its rounding tolerance ``tol`` (a double root may have been rounded
+    away), the pair ``tv -+ sqrt(tol) / (2 |qa|)`` around the vertex ``tv = -qb / (2 qa)`` is
+    returned instead: the interval that may hold the true roots, whose midpoint (the tangency
+    point) then becomes a test point. Linear equations (qa ~ 0) give their single root.
     """
-    qa, qb, qc = np.broadcast_arrays(qa, qb, qc)
+    qa, qb, qc, sa, sc = np.broadcast_arrays(qa, qb, qc, sa, sc)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        four_ac = 4.0 * qa * qc
-        disc = qb * qb - four_ac
+        disc = qb * qb - 4.0 * qa * qc
         sq = np.sqrt(np.maximum(disc, 0.0))
         q = -0.5 * (qb + np.copysign(sq, qb))
-        neg = disc < 0.0
-        r1 = np.where(neg, np.nan, q / qa)
-        r2 = np.where(neg, np.nan, qc / q)
-        near = neg & (disc > -_TANGENT_RTOL * (qb * qb + np.abs(four_ac)))
-        rv = np.where(near, -qb / (2.0 * qa), np.nan)
+        tol = _TANGENT_RTOL * (qb * qb + 4.0 * sa * sc)
+        tv = -qb / (2.0 * qa)
+        w = np.sqrt(tol) / (2.0 * np.abs(qa))
+        near = (disc < 0.0) & (disc > -tol)
+        r1 = np.where(disc >= 0.0, q / qa, np.where(near, tv - w, np.nan))
+        r2 = np.where(disc >= 0.0, qc / q, np.where(near, tv + w, np.nan))
         lin = np.abs(qa) <= 1e-14 * (np.abs(qb) + np.abs(qc))
         r1 = np.where(lin, -qc / qb, r1)
         r2 = np.where(lin, np.nan, r2)
-        rv = np.where(lin, np.nan, rv)
-    return np.stack([r1, r2, rv], axis=-1)
+    return np.stack([r1, r2], axis=-1)
 
 
-def _scalar_roots(qa: float, qb: float, qc: float, out: list) -> None:
+def _scalar_roots(qa: float, qb: float, qc: float, sa: float, sc: float, out: list) -> None:
     """Append the roots of qa t^2 + qb t + qc in (0, 1) to ``out`` (same rules as ``_quadratic_roots``)."""
     if abs(qa) <= 1e-14 * (abs(qb) + abs(qc)):
         if qb != 0.0:
@@ -81,8 +88,7 @@ def _scalar_roots(qa: float, qb: float, qc: float, out: list) -> None:
             if 0.0 < t < 1.0:
                 out.append(t)
         return
-    four_ac = 4.0 * qa * qc
-    disc = qb * qb - four_ac
+    disc = qb * qb - 4.0 * qa * qc
     if disc >= 0.0:
         q = -0.5 * (qb + math.copysign(math.sqrt(disc), qb))
         t = q / qa
@@ -92,10 +98,14 @@ def _scalar_roots(qa: float, qb: float, qc: float, out: list) -> None:
             t = qc / q
             if 0.0 < t < 1.0:
                 out.append(t)
-    elif disc > -_TANGENT_RTOL * (qb * qb + abs(four_ac)):
-        t = -qb / (2.0 * qa)
-        if 0.0 < t < 1.0:
-            out.append(t)
+    else:
+        tol = _TANGENT_RTOL * (qb * qb + 4.0 * sa * sc)
+        if disc > -tol:
+            tv = -qb / (2.0 * qa)
+            w = math.sqrt(tol) / (2.0 * abs(qa))
+            for t in (tv - w, tv + w):
+                if 0.0 < t < 1.0:
+                    out.append(t)
 
 
 class SegmentChecker:
@@ -151,7 +161,10 @@ class SegmentChecker:
                     circ.append((cx, cz, arc.radius_m - dm))
                 for ex, ez in arc.endpoints():
                     circ.append((float(ex), float(ez), dm))
-        self.circles = np.array(sorted(set(circ)), dtype=float)
+        uniq: dict[tuple[float, float, float], tuple[float, float, float]] = {}
+        for c in circ:                                           # e.g. -l2 u(90deg) == l2 u(-90deg)
+            uniq.setdefault(tuple(round(v, 12) + 0.0 for v in c), c)
+        self.circles = np.array([uniq[k] for k in sorted(uniq)], dtype=float)
         self._ccx = self.circles[:, 0]
         self._ccz = self.circles[:, 1]
         self._cr2 = self.circles[:, 2] ** 2
@@ -177,18 +190,21 @@ class SegmentChecker:
         dd = dx * dx + dz * dz                                   # (m, 1)
         vx, vz = ax - self._ccx, az - self._ccz                  # (m, C)
         qb = 2.0 * (dx * vx + dz * vz)
-        qc = vx * vx + vz * vz - self._cr2
-        parts = [_quadratic_roots(dd, qb, qc).reshape(a.shape[0], -1)]
+        vv = vx * vx + vz * vz
+        qc = vv - self._cr2
+        parts = [_quadratic_roots(dd, qb, qc, dd, vv + self._cr2).reshape(a.shape[0], -1)]
         if self._has_tau2:
             gx, gz = self._g
             u0 = (gx * ax + gz * az) - self._t2c                 # (m, 2)
             u1 = gx * dx + gz * dz                               # (m, 1)
             if self._rho > 0.0:
                 r2 = self._rho * self._rho
+                aa = ax * ax + az * az
                 qa = u1 * u1 - r2 * dd
                 qb2 = 2.0 * (u0 * u1 - r2 * (ax * dx + az * dz))
-                qc2 = u0 * u0 - r2 * (ax * ax + az * az)
-                parts.append(_quadratic_roots(qa, qb2, qc2).reshape(a.shape[0], -1))
+                qc2 = u0 * u0 - r2 * aa
+                parts.append(_quadratic_roots(qa, qb2, qc2, u1 * u1 + r2 * dd, u0 * u0 + r2 * aa)
+                             .reshape(a.shape[0], -1))
             else:
                 with np.errstate(divide="ignore", invalid="ignore"):
                     parts.append(-u0 / u1)
@@ -204,7 +220,9 @@ class SegmentChecker:
         m = a.shape[0]
         t = np.concatenate([np.zeros((m, 1)), np.ones((m, 1)), self.roots(a, b)], axis=1)
         t.sort(axis=1)                                           # NaN last; 0 first, then roots, then 1
-        mids = 0.5 * (t[:, :-1] + t[:, 1:])                      # NaN where the next root is absent
+        with np.errstate(invalid="ignore"):
+            # NaN where the next root is absent or equal (as the scalar path skips duplicates)
+            mids = np.where(t[:, 1:] > t[:, :-1], 0.5 * (t[:, :-1] + t[:, 1:]), np.nan)
         out = np.concatenate([t[:, :1], mids, np.ones((m, 1))], axis=1)
         out.sort(axis=1)                                         # increasing t, NaN last
         return out
@@ -264,7 +282,8 @@ class SegmentChecker:
         ts: list[float] = []
         for cx, cz, r2 in self._circ_py:
             vx, vz = ax - cx, az - cz
-            _scalar_roots(dd, 2.0 * (dx * vx + dz * vz), vx * vx + vz * vz - r2, ts)
+            vv = vx * vx + vz * vz
+            _scalar_roots(dd, 2.0 * (dx * vx + dz * vz), vv - r2, dd, vv + r2, ts)
         if self._has_tau2:
             gx, gz = self._g
             u1 = gx * dx + gz * dz
@@ -273,11 +292,12 @@ class SegmentChecker:
             if rho > 0.0:
                 rr = rho * rho
                 qa = u1 * u1 - rr * dd
+                sa = u1 * u1 + rr * dd
                 ad = ax * dx + az * dz
                 aa = ax * ax + az * az
                 for c in self._t2c_py:
                     u0 = ga - c
-                    _scalar_roots(qa, 2.0 * (u0 * u1 - rr * ad), u0 * u0 - rr * aa, ts)
+                    _scalar_roots(qa, 2.0 * (u0 * u1 - rr * ad), u0 * u0 - rr * aa, sa, u0 * u0 + rr * aa, ts)
             elif u1 != 0.0:
                 for c in self._t2c_py:
                     t = (c - ga) / u1
