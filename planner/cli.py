@@ -14,6 +14,8 @@ from feasibility.errors import TorsoError
 
 SUBCOMMANDS = (
     "feasibility.cli_workspace",
+    "planner.cli_lift",
+    "planner.cli_check",
 )
 
 

@@ -1,0 +1,167 @@
+"""Re-verify a trajectory file independently of how it was made (``torso check``).
+
+The torques are recomputed from q, dq, ddq and the payload column with the Pinocchio model and
+checked against the limits; the file's own tau columns must be inside the limits and agree with
+the recomputation; joint limits (Table I), the coupling q4 = -(q2 + q3), speed limits, and the
+consistency of q, dq, ddq (trapezoidal integration between samples) are checked too.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+from xml.sax.saxutils import escape, quoteattr
+
+import numpy as np
+
+from feasibility import Torso
+from feasibility.dynamics import TorsoDynamics
+
+from .table import TrajectoryTable
+from .verify import VerifyReport, Violation, verify
+
+TAU_COLUMN_TOL_NM = 0.05
+"""Allowed difference between a file's tau column and the recomputed torque [N m] (CSV rounding)."""
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """Outcome of checking one trajectory table.
+
+    Attributes:
+        ok: no violation of any kind.
+        report: the dense verification (recomputed torques, limits, speeds, coupling).
+        violations: all violations (verification plus file-level checks), sorted by time.
+        checks: per check family, the number of violations (for the JUnit report).
+        elapsed_s: time taken [s].
+    """
+
+    ok: bool
+    report: VerifyReport
+    violations: tuple[Violation, ...]
+    checks: dict
+    n_samples: int
+    elapsed_s: float
+
+
+def _family(constraint: str) -> str:
+    c = constraint.lower()
+    if c.startswith("tau") and "column" in c:
+        return "torque_columns"
+    if c.startswith("tau"):
+        return "torque_recomputed"
+    if "coupling" in c or c.startswith("q4"):
+        return "coupling"
+    if c.startswith("dq") or "speed" in c:
+        return "speed_limits"
+    if "consisten" in c:
+        return "kinematic_consistency"
+    return "joint_limits"
+
+
+def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | None = None,
+                tau_limits_nm=None) -> CheckResult:
+    """Check a table. ``payload_kg`` overrides the file's payload column; ``tau_limits_nm`` the torso's."""
+    t0 = time.perf_counter()
+    if tau_limits_nm is not None:
+        torso = torso.with_tau_limits(tau_limits_nm)
+    limits = torso.tau_limits_nm
+    payload = table.payload_kg if payload_kg is None else np.full(len(table), float(payload_kg))
+    tau_re = np.empty((len(table), 2))
+    reports = []
+    for m in np.unique(payload):
+        sel = payload == m
+        dyn = TorsoDynamics(torso, payload_kg=float(m))
+        q3 = table.q[sel, :3]
+        reports.append(verify(table.t_s[sel], q3, table.dq[sel, :3], table.ddq[sel, :3], torso, dyn, limits,
+                              coupling_q4=table.q[sel, 3]))
+        tau_re[sel] = dyn.inverse_dynamics(q3, table.dq[sel, :3], table.ddq[sel, :3])[:, 1:]
+    extra: list[Violation] = []
+    t = table.t_s
+    for i, name in enumerate(("tau2", "tau3")):
+        lo, hi = limits[i]
+        col = table.tau[:, i]
+        for k in np.flatnonzero((col < lo - 0.01) | (col > hi + 0.01))[:5]:
+            side, lim = ("below", lo) if col[k] < lo else ("above", hi)
+            extra.append(Violation(float(t[k]), f"{name} column", float(abs(col[k] - lim)),
+                                   f"t = {t[k]:.3f} s: file's {name}_nm = {col[k]:.2f} N m {side} the limit {lim:g} N m"))
+        diff = np.abs(col - tau_re[:, i])
+        for k in np.flatnonzero(diff > TAU_COLUMN_TOL_NM)[:5]:
+            extra.append(Violation(float(t[k]), f"{name} column", float(diff[k]),
+                                   f"t = {t[k]:.3f} s: file's {name}_nm = {col[k]:.2f} N m but the dynamics give "
+                                   f"{tau_re[k, i]:.2f} N m (difference {diff[k]:.2f} N m)"))
+    extra += _consistency(table)
+    merged = list(v for r in reports for v in r.violations) + extra
+    merged.sort(key=lambda v: v.time_s)
+    report = _merge_reports(reports)
+    checks = {f: 0 for f in ("joint_limits", "coupling", "speed_limits", "torque_recomputed", "torque_columns",
+                             "kinematic_consistency")}
+    for v in merged:
+        checks[_family(v.constraint)] += 1
+    return CheckResult(ok=not merged, report=report, violations=tuple(merged), checks=checks,
+                       n_samples=len(table), elapsed_s=time.perf_counter() - t0)
+
+
+def _merge_reports(reports: list[VerifyReport]) -> VerifyReport:
+    if len(reports) == 1:
+        return reports[0]
+    first = reports[0]
+    return replace(first, ok=all(r.ok for r in reports), n_samples=sum(r.n_samples for r in reports),
+                   violations=tuple(sorted((v for r in reports for v in r.violations), key=lambda v: v.time_s)),
+                   total_violations=sum(r.total_violations for r in reports),
+                   tau_ratios=tuple(max(r.tau_ratios[i] for r in reports) for i in range(2)),
+                   max_tau_ratio=max(r.max_tau_ratio for r in reports),
+                   max_speed_ratio=max(r.max_speed_ratio for r in reports),
+                   elapsed_s=sum(r.elapsed_s for r in reports))
+
+
+def _consistency(table: TrajectoryTable) -> list[Violation]:
+    """q, dq, ddq must fit together: trapezoidal integration between neighbouring samples.
+
+    The error of the trapezoidal rule is O(h^3 jerk); the retimed trajectories have piecewise
+    smooth accelerations with jumps at TOPP-RA gridpoints, so the tolerance allows h^2 (|a| + jump)
+    in q and h (|a| + jump) in dq plus small floors. An edited angle (one sample moved by 0.01 rad)
+    or velocity is far above it at 100 Hz and more.
+    """
+    h = np.diff(table.t_s)[:, None]
+    q, dq, ddq = table.q, table.dq, table.ddq
+    jump = np.abs(np.diff(ddq, axis=0))
+    amax = np.maximum(np.abs(ddq[1:]), np.abs(ddq[:-1]))
+    err_q = np.abs(np.diff(q, axis=0) - h * 0.5 * (dq[1:] + dq[:-1]))
+    tol_q = 1e-5 + h ** 2 * (amax + jump)
+    err_v = np.abs(np.diff(dq, axis=0) - h * 0.5 * (ddq[1:] + ddq[:-1]))
+    tol_v = 1e-3 + h * (amax + jump)
+    out = []
+    for err, tol, what in ((err_q, tol_q, "q vs dq"), (err_v, tol_v, "dq vs ddq")):
+        bad = np.argwhere(err > tol)
+        for k, j in bad[:5]:
+            out.append(Violation(float(table.t_s[k + 1]), f"consistency {what} q{j + 1}", float(err[k, j]),
+                                 f"t = {table.t_s[k + 1]:.3f} s: q{j + 1} samples are inconsistent ({what}: "
+                                 f"step error {err[k, j]:.2e} above tolerance {tol[k, j]:.2e})"))
+    return out
+
+
+def check_file(path, torso: Torso | None = None, **kw) -> CheckResult:
+    """Read (TrajectoryFileError on malformed input) and check a trajectory CSV."""
+    table = TrajectoryTable.read_csv(path)
+    return check_table(table, torso or Torso.justin(), **kw)
+
+
+def write_junit(result: CheckResult, path, name: str) -> Path:
+    """A JUnit XML report: one test case per check family, failures carrying the first violations."""
+    path = Path(path)
+    cases = []
+    for family, count in result.checks.items():
+        if count:
+            msgs = [v.message for v in result.violations if _family(v.constraint) == family][:10]
+            body = escape("\n".join(msgs))
+            cases.append(f'    <testcase classname="torso.check" name={quoteattr(family)}>\n'
+                         f'      <failure message={quoteattr(msgs[0])}>{body}</failure>\n    </testcase>')
+        else:
+            cases.append(f'    <testcase classname="torso.check" name={quoteattr(family)}/>')
+    failures = sum(1 for c in result.checks.values() if c)
+    xml = (f'<?xml version="1.0" encoding="UTF-8"?>\n<testsuites>\n'
+           f'  <testsuite name={quoteattr("torso check " + name)} tests="{len(result.checks)}" failures="{failures}" '
+           f'errors="0" time="{result.elapsed_s:.4f}">\n' + "\n".join(cases) + "\n  </testsuite>\n</testsuites>\n")
+    path.write_text(xml)
+    return path

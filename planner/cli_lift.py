@@ -1,0 +1,84 @@
+"""``torso lift`` (one lift-from-floor task) and ``torso demo`` (the main job: a 10 kg lift with figures)."""
+from __future__ import annotations
+
+import json
+import sys
+
+from feasibility.errors import TorsoError
+
+
+def _add_task_args(p, payload_default: float) -> None:
+    p.add_argument("--object-distance-m", type=float, default=0.5, help="object distance from the hip axis [m]")
+    p.add_argument("--payload-kg", type=float, default=payload_default, help="payload mass [kg]")
+    p.add_argument("--object-azimuth-deg", type=float, default=0.0, help="object direction about the vertical [deg]")
+    p.add_argument("--tau-limit-nm", type=float, default=None, help="symmetric tau2/tau3 limit [N m] (default 230)")
+    p.add_argument("--margins", default="default", help="safety margins: default | none (exactly the paper's region)")
+    p.add_argument("--planner", default="RRTConnect", help="OMPL planner (RRTConnect, RRTstar, BITstar, ...)")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.add_argument("--time-limit-s", type=float, default=1.0, help="planning time limit per phase [s]")
+    p.add_argument("--gridpoints", type=int, default=200, help="TOPP-RA gridpoints per phase")
+    p.add_argument("--rate-hz", type=float, default=200.0, help="CSV sample rate [Hz] (>= 100)")
+    p.add_argument("--out", default="out/lift", help="output directory")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--no-figures", action="store_true", help="write only the CSV and JSON")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("lift", help="plan, retime and verify a lift-from-floor task", description=__doc__)
+    _add_task_args(p, 10.0)
+    p.set_defaults(func=run)
+    d = sub.add_parser("demo", help="the main job: a 10 kg lift from 0.5 m, figures and trajectory in --out")
+    _add_task_args(d, 10.0)
+    d.set_defaults(func=run, demo=True)
+
+
+def _print_summary(res, files, out=sys.stdout) -> None:
+    s = res.summary()
+    w = lambda *a: print(*a, file=out)  # noqa: E731
+    w(f"status: {s['status']}" + (f" ({s['reason']})" if s["reason"] else ""))
+    w(f"task: {res.task.payload_kg:g} kg at {res.task.object_distance_m:g} m, azimuth {res.task.object_azimuth_deg:g} deg, "
+      f"margins {res.task.margins if isinstance(res.task.margins, str) else 'custom'}, planner {res.task.planner}, seed {res.task.seed}")
+    if s["grasp_tcp_m"]:
+        w(f"grasp pose: TCP = ({s['grasp_tcp_m'][0]:.3f}, {s['grasp_tcp_m'][1]:.3f}) m, "
+          f"clearance {res.grasp.clearance_m * 1000:.1f} mm")
+    for ph in s["phases"]:
+        w(f"  {ph['name']:<9s} {ph['status']:<18s} {ph['duration_s']:7.3f} s  payload {ph['payload_kg']:g} kg"
+          + ("  (direct segment)" if ph["direct"] else ""))
+    if res.ok:
+        w(f"total duration: {s['duration_s']:.3f} s; peak |tau|/limit: tau2 {s['peak_tau_ratio'][0]:.3f}, "
+          f"tau3 {s['peak_tau_ratio'][1]:.3f}; verified at 1 kHz")
+    t = s["timings_s"]
+    w("timings: " + ", ".join(f"{k[:-2]} {v * 1000:.1f} ms" for k, v in t.items()))
+    for k, v in files.items():
+        w(f"wrote {v}")
+
+
+def run(args) -> int:
+    from .export import export_result
+    from .lift import LiftTask, solve_lift
+
+    if args.rate_hz < 100:
+        print(f"torso {args.command}: error: --rate-hz must be >= 100, got {args.rate_hz:g}", file=sys.stderr)
+        return 2
+    try:
+        task = LiftTask(object_distance_m=args.object_distance_m, payload_kg=args.payload_kg,
+                        object_azimuth_deg=args.object_azimuth_deg, tau_limit_nm=args.tau_limit_nm,
+                        margins=args.margins, planner=args.planner, seed=args.seed,
+                        time_limit_s=args.time_limit_s, gridpoints=args.gridpoints)
+        res = solve_lift(task, export_rate_hz=args.rate_hz)
+        files = export_result(res, args.out, figures_too=not args.no_figures)
+    except TorsoError as exc:
+        print(f"torso {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    if getattr(args, "demo", False) and not args.no_figures:
+        from feasibility.plots import plot_load_cases
+        from feasibility import Load
+        torso = task.torso_model()
+        files["load_cases_png"] = str(plot_load_cases(
+            torso, [Load.upper_body(), Load.lift(0.0 + task.payload_kg), Load.lift(20.0), Load(550.0, 90.0)],
+            torso.tau_limits_nm, task.margins_obj(), path=f"{args.out}/load_cases.png"))
+    if args.json:
+        print(json.dumps(dict(res.summary(), files=files)))
+    else:
+        _print_summary(res, files)
+    return 0 if res.ok else 1

@@ -1,0 +1,99 @@
+"""Figures of a lift result: TCP path on both workspaces, torques with the belts, joints and speeds.
+
+matplotlib is imported lazily (Agg backend); functions write PNG files and return their paths.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from feasibility import Load, Workspace
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _phase_spans(ax, table):
+    colors = {"approach": "#e8f1fb", "grasp": "#fdf2e0", "lift": "#e9f7ea"}
+    names = table.phase
+    start = 0
+    for k in range(1, len(names) + 1):
+        if k == len(names) or names[k] != names[start]:
+            ax.axvspan(table.t_s[start], table.t_s[k - 1], color=colors.get(names[start], "#f0f0f0"), zorder=0)
+            ax.text(0.5 * (table.t_s[start] + table.t_s[k - 1]), 1.0, names[start], ha="center", va="bottom",
+                    transform=ax.get_xaxis_transform(), fontsize=8)
+            start = k
+
+
+def workspace_figure(result, path) -> Path:
+    """Both load cases' workspaces (approach, lift) with the phase's TCP path drawn on each."""
+    from feasibility.plots import plot_workspace
+    plt = _plt()
+    task = result.task
+    torso, margins = task.torso_model(), task.margins_obj()
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.6))
+    cases = (("approach", Load.upper_body()), ("lift", Load.lift(task.payload_kg)))
+    for ax, (name, load) in zip(axes, cases):
+        ws = Workspace(torso, load, torso.tau_limits_nm, margins)
+        ph = next((p for p in result.phases if p.name == name), None)
+        path_xz = None if ph is None or ph.joint_path is None else ph.joint_path.tcp
+        plot_workspace(ws, ax=ax, path=path_xz, title=f"{name}: {load.describe()}")
+        if result.grasp is not None:
+            ax.plot(*result.grasp.tcp, marker="*", ms=14, color="crimson", label="grasp pose", zorder=6)
+            ax.legend(loc="lower left", fontsize=7)
+    fig.suptitle(f"Lift of {task.payload_kg:g} kg at {task.object_distance_m:g} m: TCP path on the workspace")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def torque_figure(table, tau_limits_nm, path) -> Path:
+    """Predicted motor torques tau2, tau3 vs time with their limit belts."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for i, ax in enumerate(axes):
+        lo, hi = tau_limits_nm[i]
+        _phase_spans(ax, table)
+        ax.fill_between(table.t_s, lo, hi, color="0.92", zorder=0.5, label="limit belt")
+        ax.axhline(lo, color="k", lw=0.8, ls="--")
+        ax.axhline(hi, color="k", lw=0.8, ls="--")
+        ax.plot(table.t_s, table.tau[:, i], color="C3" if i == 0 else "C0", label=f"tau{i + 2} predicted")
+        ax.set_ylabel(f"tau{i + 2} [N m]")
+        ax.set_ylim(lo * 1.15, hi * 1.15)
+        ax.legend(loc="lower right", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def joints_figure(table, speed_limits_rad_s, path) -> Path:
+    """Joint angles and speeds vs time, with the speed limits."""
+    plt = _plt()
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for ax in (a1, a2):
+        _phase_spans(ax, table)
+        ax.grid(alpha=0.3)
+    for j in range(4):
+        a1.plot(table.t_s, np.degrees(table.q[:, j]), label=f"q{j + 1}")
+        a2.plot(table.t_s, np.degrees(table.dq[:, j]), label=f"dq{j + 1}")
+    vmax = np.degrees(max(speed_limits_rad_s))
+    a2.axhline(vmax, color="k", ls="--", lw=0.8, label="speed limit")
+    a2.axhline(-vmax, color="k", ls="--", lw=0.8)
+    a1.set_ylabel("angle [deg]")
+    a2.set_ylabel("speed [deg/s]")
+    a2.set_xlabel("time [s]")
+    a1.legend(loc="upper right", fontsize=8, ncol=4)
+    a2.legend(loc="upper right", fontsize=8, ncol=5)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)

@@ -1,0 +1,326 @@
+"""The lift-from-floor task: stand -> approach (upper body only) -> grasp (load switch) -> lift.
+
+Building a task (``LiftTask``, serializable to JSON/TOML-like dicts) is separate from solving it
+(``solve_lift``). Each phase is planned in TCP space with OMPL against the workspace of its load
+case, mapped to joints by the unique IK, re-checked as a spline, retimed rest-to-rest by TOPP-RA
+with the Pinocchio torques of its load, and verified densely (>= 1 kHz). The grasp is a dwell at
+rest while holding the payload. A trajectory that fails verification is never returned as ok.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import asdict, dataclass, field, fields, replace
+
+import numpy as np
+
+from feasibility import Load, Margins, Torso, Workspace
+from feasibility._validate import finite_scalar
+from feasibility.dynamics import TorsoDynamics
+
+from .errors import InvalidInputError
+from .grasp import GraspChoice, ReachModel, choose_grasp
+from .joint_path import JointPath, recheck, tcp_to_joint_path
+from .registry import PLANNERS
+from .retime import retime
+from .status import Status
+from .table import TrajectoryTable
+from .tcp_plan import plan_tcp_path
+from .verify import VerifyReport, verify
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class LiftTask:
+    """Parameters of one lift (all have defaults; units in the names).
+
+    Attributes:
+        object_distance_m: horizontal distance of the object from the hip axis.
+        payload_kg: mass of the object.
+        object_azimuth_deg: direction of the object about the vertical axis; q1 turns toward it
+            during the approach and stays there.
+        tau_limit_nm: symmetric motor limit for tau2 and tau3 (None: the torso preset's).
+        margins: "default", "none" or a Margins.
+        planner, seed, time_limit_s: OMPL planner by name, seed, time limit per phase.
+        stand_q_deg: standing pose (q2, q3) [deg], start and end of the task.
+        grasp_dwell_s: time at rest at the grasp pose after the load switch.
+        gridpoints: TOPP-RA gridpoints per phase.
+        torso: torso preset name.
+        reach: the reach model of the grasp.
+    """
+
+    object_distance_m: float = 0.5
+    payload_kg: float = 10.0
+    object_azimuth_deg: float = 0.0
+    tau_limit_nm: float | None = None
+    margins: str | Margins = "default"
+    planner: str = "RRTConnect"
+    seed: int = 0
+    time_limit_s: float = 1.0
+    stand_q_deg: tuple[float, float] = (-10.0, 20.0)
+    grasp_dwell_s: float = 0.5
+    gridpoints: int = 200
+    torso: str = "justin"
+    reach: ReachModel = field(default_factory=ReachModel)
+
+    def __post_init__(self):
+        finite_scalar(self.object_distance_m, "object_distance_m")
+        finite_scalar(self.payload_kg, "payload_kg", nonnegative=True)
+        finite_scalar(self.object_azimuth_deg, "object_azimuth_deg")
+        if self.tau_limit_nm is not None:
+            finite_scalar(self.tau_limit_nm, "tau_limit_nm", positive=True)
+        if isinstance(self.margins, str):
+            Margins.named(self.margins)
+        elif not isinstance(self.margins, Margins):
+            raise InvalidInputError("margins", f"expected 'default', 'none' or Margins, got {self.margins!r}")
+        if self.planner not in PLANNERS:
+            from feasibility.errors import UnknownNameError
+            raise UnknownNameError("planner", self.planner, PLANNERS)
+        finite_scalar(self.time_limit_s, "time_limit_s", positive=True)
+        finite_scalar(self.grasp_dwell_s, "grasp_dwell_s", nonnegative=True)
+        if int(self.gridpoints) != self.gridpoints or self.gridpoints < 10:
+            raise InvalidInputError("gridpoints", f"must be an integer >= 10, got {self.gridpoints!r}")
+        if len(self.stand_q_deg) != 2:
+            raise InvalidInputError("stand_q_deg", f"expected (q2, q3) in deg, got {self.stand_q_deg!r}")
+        object.__setattr__(self, "stand_q_deg", tuple(float(v) for v in self.stand_q_deg))
+        if isinstance(self.reach, dict):
+            object.__setattr__(self, "reach", ReachModel(**self.reach))
+        Torso.preset(self.torso)
+
+    # ------------------------------------------------------------ derived
+    def torso_model(self) -> Torso:
+        t = Torso.preset(self.torso)
+        if self.tau_limit_nm is not None:
+            lim = float(self.tau_limit_nm)
+            t = t.with_tau_limits(((-lim, lim), (-lim, lim)))
+        return t
+
+    def margins_obj(self) -> Margins:
+        return Margins.named(self.margins) if isinstance(self.margins, str) else self.margins
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["margins"] = self.margins if isinstance(self.margins, str) else self.margins.as_dict()
+        d["stand_q_deg"] = list(self.stand_q_deg)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "LiftTask":
+        known = {f.name for f in fields(cls)}
+        extra = set(d) - known
+        if extra:
+            raise InvalidInputError("task", f"unknown field(s) {', '.join(sorted(extra))}; known: {', '.join(sorted(known))}")
+        d = dict(d)
+        if isinstance(d.get("margins"), dict):
+            d["margins"] = Margins(**d["margins"])
+        if isinstance(d.get("reach"), dict):
+            d["reach"] = ReachModel(**d["reach"])
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class PhaseResult:
+    """One phase of the lift: its plan, joint path, retiming and verification."""
+
+    name: str
+    payload_kg: float
+    status: Status
+    reason: str
+    tcp_path: np.ndarray | None = None
+    joint_path: JointPath | None = None
+    duration_s: float = 0.0
+    verify: VerifyReport | None = None
+    plan_timings: dict = field(default_factory=dict)
+    retime_timings: dict = field(default_factory=dict)
+    n_validity_checks: int = 0
+    planner_direct: bool = False
+    trajectory: object | None = None
+
+
+@dataclass(frozen=True)
+class LiftResult:
+    """Outcome of ``solve_lift``.
+
+    Attributes:
+        status, reason: overall status; the reason names the phase and the constraint.
+        task: the task solved.
+        grasp: the grasp-pose choice (None if the start was invalid).
+        phases: the phase results in order (approach, grasp, lift), as far as they got.
+        table: the verified trajectory sampled at ``export_rate_hz`` (None unless ok).
+        timings: seconds per step: grasp_s, plan_s, retime_s, verify_s, total_s.
+    """
+
+    status: Status
+    reason: str
+    task: LiftTask
+    grasp: GraspChoice | None
+    phases: tuple[PhaseResult, ...]
+    table: TrajectoryTable | None
+    timings: dict
+    peak_tau_ratio: tuple[float, float] | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status is Status.OK
+
+    @property
+    def duration_s(self) -> float:
+        return sum(p.duration_s for p in self.phases)
+
+    def check(self, rate_hz: float = 1000.0) -> VerifyReport:
+        """Re-verify the returned trajectory from scratch (joint limits, speeds, recomputed torques)."""
+        if self.table is None:
+            raise InvalidInputError("result", f"has no trajectory (status {self.status})")
+        from .check import check_table
+        return check_table(self.table, self.task.torso_model()).report
+
+    def summary(self) -> dict:
+        """A JSON-ready summary: status, reason, durations, peak torque ratio, timings."""
+        return {
+            "status": str(self.status), "reason": self.reason,
+            "object_distance_m": self.task.object_distance_m, "payload_kg": self.task.payload_kg,
+            "grasp_tcp_m": None if self.grasp is None else [round(float(v), 4) for v in self.grasp.tcp],
+            "phases": [{"name": p.name, "status": str(p.status), "duration_s": round(p.duration_s, 4),
+                        "payload_kg": p.payload_kg, "direct": p.planner_direct,
+                        "validity_checks": p.n_validity_checks} for p in self.phases],
+            "duration_s": round(self.duration_s, 4),
+            "peak_tau_ratio": None if self.peak_tau_ratio is None else [round(v, 4) for v in self.peak_tau_ratio],
+            "timings_s": {k: round(v, 6) for k, v in self.timings.items()},
+        }
+
+
+def _fail(status, reason, task, grasp, phases, timings, t0):
+    timings = dict(timings, total_s=time.perf_counter() - t0)
+    log.info("lift %s: %s", status, reason)
+    return LiftResult(status, reason, task, grasp, tuple(phases), None, timings)
+
+
+def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task, payload_kg):
+    """Plan, map to joints, re-check, retime and verify one rest-to-rest phase."""
+    plan = plan_tcp_path(ws, start, goal, planner=task.planner, seed=task.seed, time_limit_s=task.time_limit_s)
+    base = dict(name=name, payload_kg=payload_kg, plan_timings=dict(plan.timings),
+                n_validity_checks=plan.n_validity_checks, planner_direct=bool(getattr(plan, "direct", False)))
+    if plan.status is not Status.OK:
+        return PhaseResult(status=plan.status, reason=f"{name}: {plan.reason}", **base)
+    jp = tcp_to_joint_path(torso, plan.path, q1_start_rad=q1a, q1_end_rad=q1b)
+    ok, s_bad = recheck(ws, jp)
+    if not ok:
+        return PhaseResult(status=Status.PATH_INVALID, tcp_path=plan.path, joint_path=jp,
+                           reason=f"{name}: the joint spline leaves the workspace at s = {s_bad:.3f}", **base)
+    rt = retime(jp.q, dyn, tau_limits, torso.speed_limits_rad_s, s=jp.s, gridpoints=task.gridpoints)
+    base["retime_timings"] = dict(rt.timings)
+    if rt.status is not Status.OK:
+        return PhaseResult(status=rt.status, reason=f"{name}: {rt.reason}", tcp_path=plan.path, joint_path=jp, **base)
+    t, q, qd, qdd = rt.trajectory.sample_uniform(1000.0)
+    rep = verify(t, q, qd, qdd, torso, dyn, tau_limits, coupling_q4=-(q[:, 1] + q[:, 2]))
+    status = Status.OK if rep.ok else Status.VERIFY_FAILED
+    reason = "" if rep.ok else f"{name}: dense verification failed: {rep.violations[0].message}"
+    return PhaseResult(status=status, reason=reason, tcp_path=plan.path, joint_path=jp,
+                       duration_s=rt.trajectory.duration_s, verify=rep, trajectory=rt.trajectory, **base)
+
+
+def solve_lift(task: LiftTask, *, export_rate_hz: float = 200.0) -> LiftResult:
+    """Solve a lift task; never raises for expected failures (see ``LiftResult.status``)."""
+    t0 = time.perf_counter()
+    timings: dict = {}
+    torso = task.torso_model()
+    margins = task.margins_obj()
+    tau_limits = torso.tau_limits_nm
+    load_a, load_l = Load.upper_body(), Load.lift(task.payload_kg)
+    ws_a = Workspace(torso, load_a, tau_limits, margins)
+    ws_l = Workspace(torso, load_l, tau_limits, margins)
+    az = math.radians(task.object_azimuth_deg)
+    lo, hi = torso.q1_range_rad
+    if not lo <= az <= hi:
+        return _fail(Status.GOAL_UNREACHABLE, f"object azimuth {task.object_azimuth_deg:g} deg is outside the q1 range "
+                     f"[{math.degrees(lo):g}, {math.degrees(hi):g}] deg", task, None, [], timings, t0)
+    stand_q = np.radians(task.stand_q_deg)
+    stand = torso.fk(stand_q)
+    for ws, case in ((ws_a, "approach"), (ws_l, "lift")):
+        if not ws.valid(stand):
+            return _fail(Status.START_INVALID, f"start is infeasible for the {case} load case: {ws.explain(stand).message}",
+                         task, None, [], timings, t0)
+
+    tg = time.perf_counter()
+    grasp = choose_grasp(task.reach, task.object_distance_m, ws_a, ws_l)
+    timings["grasp_s"] = time.perf_counter() - tg
+    if not grasp.feasible:
+        return _fail(Status.GOAL_UNREACHABLE, grasp.reason, task, grasp, [], timings, t0)
+
+    dyn_a = TorsoDynamics(torso, payload_kg=0.0)
+    dyn_l = TorsoDynamics(torso, payload_kg=task.payload_kg)
+    phases = []
+    approach = _motion_phase("approach", ws_a, dyn_a, torso, tau_limits, stand, grasp.tcp, 0.0, az, task, 0.0)
+    phases.append(approach)
+    if approach.status is not Status.OK:
+        return _fail(approach.status, approach.reason, task, grasp, phases, _sum_timings(timings, phases), t0)
+    # the grasp: at rest at the grasp pose, holding the payload; static torques must be inside the limits
+    qg = approach.joint_path.q[-1]
+    static = dyn_l.gravity(qg)
+    dwell_rep = verify(np.array([0.0, task.grasp_dwell_s]), np.vstack([qg, qg]), np.zeros((2, 3)), np.zeros((2, 3)),
+                       torso, dyn_l, tau_limits, coupling_q4=-(np.array([qg[1], qg[1]]) + qg[2]))
+    grasp_phase = PhaseResult(name="grasp", payload_kg=task.payload_kg,
+                              status=Status.OK if dwell_rep.ok else Status.VERIFY_FAILED,
+                              reason="" if dwell_rep.ok else f"grasp: {dwell_rep.violations[0].message}",
+                              duration_s=task.grasp_dwell_s, verify=dwell_rep)
+    phases.append(grasp_phase)
+    if not dwell_rep.ok:
+        return _fail(Status.VERIFY_FAILED, grasp_phase.reason, task, grasp, phases, _sum_timings(timings, phases), t0)
+    lift = _motion_phase("lift", ws_l, dyn_l, torso, tau_limits, grasp.tcp, stand, az, az, task, task.payload_kg)
+    phases.append(lift)
+    if lift.status is not Status.OK:
+        return _fail(lift.status, lift.reason, task, grasp, phases, _sum_timings(timings, phases), t0)
+    log.debug("static torques at the grasp with payload: %s", static)
+
+    table = _assemble(torso, phases, (dyn_a, dyn_l), export_rate_hz)
+    peak = tuple(float(max(p.verify.tau_ratios[i] for p in phases)) for i in range(2))
+    timings = _sum_timings(timings, phases)
+    timings["total_s"] = time.perf_counter() - t0
+    return LiftResult(Status.OK, "", task, grasp, tuple(phases), table, timings, peak)
+
+
+def _sum_timings(timings, phases):
+    out = dict(timings)
+    out["plan_s"] = sum(p.plan_timings.get("total_s", 0.0) for p in phases)
+    out["retime_s"] = sum(p.retime_timings.get("total_s", 0.0) for p in phases)
+    out["verify_s"] = sum((p.verify.elapsed_s if p.verify is not None else 0.0) for p in phases)
+    return out
+
+
+def _assemble(torso: Torso, phases, dyns, rate_hz: float) -> TrajectoryTable:
+    """Concatenate the phases, sampled at ``rate_hz`` (each phase including its end point)."""
+    dyn_by_payload = {0.0: dyns[0], phases[-1].payload_kg: dyns[1]}
+    parts = []
+    t_offset = 0.0
+    for ph in phases:
+        if ph.trajectory is not None:
+            n = max(2, int(math.ceil(ph.duration_s * rate_hz)) + 1)
+            tt = np.linspace(0.0, ph.duration_s, n)
+            q, qd, qdd = ph.trajectory.sample(tt)
+        else:   # the dwell
+            n = max(2, int(math.ceil(ph.duration_s * rate_hz)) + 1)
+            tt = np.linspace(0.0, ph.duration_s, n)
+            qg = phases[0].joint_path.q[-1]
+            q, qd, qdd = np.tile(qg, (n, 1)), np.zeros((n, 3)), np.zeros((n, 3))
+        if parts:   # drop the first sample, it repeats the previous phase's last time stamp
+            tt, q, qd, qdd = tt[1:], q[1:], qd[1:], qdd[1:]
+        tau = dyn_by_payload[ph.payload_kg].inverse_dynamics(q, qd, qdd)[:, 1:]
+        parts.append((tt + t_offset, np.full(tt.shape, ph.name, dtype=object), np.full(tt.shape, ph.payload_kg),
+                      q, qd, qdd, tau))
+        t_offset += ph.duration_s
+    t = np.concatenate([p[0] for p in parts])
+    q3 = np.vstack([p[3] for p in parts])
+    qd3 = np.vstack([p[4] for p in parts])
+    qdd3 = np.vstack([p[5] for p in parts])
+    full = lambda a: np.column_stack([a, -(a[:, 1] + a[:, 2])])  # noqa: E731
+    return TrajectoryTable(t_s=t, phase=np.concatenate([p[1] for p in parts]),
+                           payload_kg=np.concatenate([p[2] for p in parts]),
+                           tcp=torso.fk(q3[:, 1:]), q=full(q3), dq=full(qd3), ddq=full(qdd3),
+                           tau=np.vstack([p[6] for p in parts]))
+
+
+def with_overrides(task: LiftTask, **kw) -> LiftTask:
+    """A copy of ``task`` with some fields replaced (None values are ignored)."""
+    return replace(task, **{k: v for k, v in kw.items() if v is not None})

@@ -1,0 +1,98 @@
+"""`torso lift` and `torso check` from the command line: files, exit codes, rejection of edited files."""
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from planner.cli import main
+from planner.table import COLUMNS, TrajectoryTable
+
+
+@pytest.fixture(scope="module")
+def lift_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("lift")
+    rc = main(["lift", "--payload-kg", "10", "--object-distance-m", "0.5", "--out", str(out), "--no-figures"])
+    assert rc == 0
+    return out
+
+
+def _edit(src, dst, row, column, fn):
+    rows = list(csv.reader(open(src)))
+    j = rows[0].index(column)
+    rows[row][j] = repr(fn(float(rows[row][j])))
+    with open(dst, "w", newline="") as fh:
+        csv.writer(fh).writerows(rows)
+    return dst
+
+
+def test_lift_writes_csv_with_named_columns_and_sidecar(lift_dir):
+    header = next(csv.reader(open(lift_dir / "trajectory.csv")))
+    assert tuple(header) == COLUMNS
+    side = json.loads((lift_dir / "trajectory.json").read_text())
+    for key in ("model", "margins", "tau_limits_nm", "planner", "summary"):
+        assert key in side
+    assert side["planner"]["seed"] == 0 and side["summary"]["status"] == "ok"
+    tab = TrajectoryTable.read_csv(lift_dir / "trajectory.csv")
+    assert len(tab) == side["csv"]["rows"]
+
+
+def test_check_accepts_the_planners_own_output(lift_dir, capsys, tmp_path):
+    junit = tmp_path / "r.xml"
+    assert main(["check", str(lift_dir / "trajectory.csv"), "--junit", str(junit)]) == 0
+    assert "VALID" in capsys.readouterr().out
+    assert 'failures="0"' in junit.read_text()
+
+
+def test_check_rejects_a_pushed_torque(lift_dir, tmp_path, capsys):
+    f = _edit(lift_dir / "trajectory.csv", tmp_path / "t.csv", 40, "tau2_nm", lambda v: -235.0)
+    assert main(["check", str(f)]) == 1
+    out = capsys.readouterr().out
+    assert "tau2" in out and "INVALID" in out
+
+
+def test_check_rejects_a_pushed_angle(lift_dir, tmp_path, capsys):
+    f = _edit(lift_dir / "trajectory.csv", tmp_path / "q.csv", 60, "q2_rad", lambda v: np.radians(91.0))
+    assert main(["check", str(f)]) == 1
+    out = capsys.readouterr().out
+    assert "q2" in out
+
+
+def test_check_with_a_tighter_limit_fails_on_recomputed_torques(lift_dir, capsys):
+    assert main(["check", str(lift_dir / "trajectory.csv"), "--tau-limit-nm", "200"]) == 1
+    assert "torque_recomputed" in capsys.readouterr().out
+
+
+def test_check_heavier_payload_override_fails(lift_dir, capsys):
+    assert main(["check", str(lift_dir / "trajectory.csv"), "--payload-kg", "30"]) == 1
+
+
+@pytest.mark.parametrize("mutate,msg", [
+    (lambda rows: [r[:3] + r[4:] for r in rows], "missing column"),
+    (lambda rows: rows[:1] + [rows[1][:5] + ["nan"] + rows[1][6:]] + rows[2:], "NaN"),
+    (lambda rows: rows[:1] + [rows[2], rows[1]] + rows[3:], "not strictly increasing"),
+    (lambda rows: rows[:1] + [rows[1][:6] + ["abc"] + rows[1][7:]] + rows[2:], "not a number"),
+])
+def test_check_malformed_files_exit_2_with_message(lift_dir, tmp_path, capsys, mutate, msg):
+    rows = list(csv.reader(open(lift_dir / "trajectory.csv")))
+    f = tmp_path / "bad.csv"
+    with open(f, "w", newline="") as fh:
+        csv.writer(fh).writerows(mutate(rows))
+    assert main(["check", str(f)]) == 2
+    assert msg in capsys.readouterr().err
+
+
+def test_check_missing_file_exits_2(tmp_path, capsys):
+    assert main(["check", str(tmp_path / "nope.csv")]) == 2
+    assert "cannot read" in capsys.readouterr().err
+
+
+def test_lift_json_summary_and_infeasible_exit_code(tmp_path, capsys):
+    assert main(["lift", "--payload-kg", "40", "--json", "--no-figures", "--out", str(tmp_path)]) == 1
+    s = json.loads(capsys.readouterr().out)
+    assert s["status"] == "goal_unreachable" and "tau2" in s["reason"]
+
+
+def test_lift_bad_input_exit_2(tmp_path, capsys):
+    assert main(["lift", "--payload-kg", "-1", "--out", str(tmp_path)]) == 2
+    assert "payload_kg" in capsys.readouterr().err
