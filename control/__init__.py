@@ -8,7 +8,10 @@ from ``feasibility.Workspace`` primitives, implicit-load fix eq. 18-19, combinat
 -> ``RepulsionController`` (control law eq. 16, damping design eq. 17) -> ``simulate`` ->
 ``experiments``. Pinocchio is imported only through ``feasibility.dynamics`` (simulator, law).
 """
+from .law import ControlOutput, RepulsionController, damping_matrix
 from .potential import CubicPotential, JointLimitPotential
 from .repulsion import BoundaryTerm, Repulsion, RepulsionField
+from .simulator import SimResult, simulate
 
-__all__ = ["CubicPotential", "JointLimitPotential", "BoundaryTerm", "Repulsion", "RepulsionField"]
+__all__ = ["CubicPotential", "JointLimitPotential", "BoundaryTerm", "Repulsion", "RepulsionField",
+           "RepulsionController", "ControlOutput", "damping_matrix", "SimResult", "simulate"]

@@ -38,8 +38,8 @@ from feasibility.errors import InvalidInputError
 from .potential import JointLimitPotential
 from .repulsion import Repulsion, RepulsionField
 
-DEFAULT_SINGULARITY = JointLimitPotential(index=2, lower_rad=0.0, tau_max_nm=30.0, start_rad=math.radians(20.0))
-"""Singularity avoidance used by default: 30 N m at q3 = 0, field over q3 < 20 deg (documented choice)."""
+DEFAULT_SINGULARITY = JointLimitPotential(index=2, lower_rad=0.0, tau_max_nm=50.0, start_rad=math.radians(20.0))
+"""Singularity avoidance used by default: 50 N m at q3 = 0, field over q3 < 20 deg (documented choice)."""
 
 
 @dataclass(frozen=True)

@@ -10,10 +10,12 @@ For a configuration q = (q2, q3) with TCP p = p(q) and for every boundary i of t
   gives a negative distance even where the Cartesian picture folds (q3 < 0).
 * ``n_i``: unit normal into the valid side, ``-outward_normal(p)`` (kinematic arcs and tau3
   semicircles: radial, towards or away from the circle centre as the side requires; tau2 lines:
-  perpendicular into the belt). Where the point is on the primitive's locally invalid side of
-  its circle although the constraint holds (or the reverse), the normal is flipped, so that
-  ``n_i`` always points away from the boundary for a valid point and back across it for a
-  violated one. This matters for the thin tau3 wedge (two semicircles about 0.07 m apart at
+  perpendicular into the belt). Precisely, n_i is the unit vector from the nearest point of
+  the primitive to p (the gradient of the exact distance; equal to +-``outward_normal`` wherever
+  the nearest point is inside the arc's span, and pointing away from the arc's end point
+  otherwise), taken as is when the constraint holds and reversed when it is violated. So n_i
+  always points away from the boundary for a valid point and back across it for a violated one,
+  also where the point lies on the primitive's locally invalid side of its circle. This matters for the thin tau3 wedge (two semicircles about 0.07 m apart at
   470 N / 140 N m, closer than d_start): without the flip the far semicircle of the wedge
   would push a valid point into the wedge. It also gives the right direction when the folded
   configuration q3 < 0 lies inside the q3 = 0 circle.
@@ -90,6 +92,21 @@ class _FastArc:
             ux, uz = self.u0 if d0 <= d1 else self.u1
         return dist, self.sign * ux, self.sign * uz
 
+    def away(self, x: float, z: float) -> tuple[float, float] | None:
+        """Unit vector from the nearest point of the arc to (x, z) (the distance gradient), or None on the arc."""
+        vx, vz = x - self.cx, z - self.cz
+        rho = math.hypot(vx, vz)
+        dist, ox, oz = self.distance_normal(x, z)
+        if dist <= 0.0:
+            return None
+        d0 = math.hypot(x - self.e0[0], z - self.e0[1])
+        d1 = math.hypot(x - self.e1[0], z - self.e1[1])
+        if dist < min(d0, d1) and rho > 0.0:          # nearest point inside the span: radial
+            s = 1.0 if rho > self.r else -1.0
+            return s * vx / rho, s * vz / rho
+        e = self.e0 if d0 <= d1 else self.e1           # nearest point is an end of the arc
+        return (x - e[0]) / dist, (z - e[1]) / dist
+
 
 class _FastLine:
     """Scalar twin of ``Line.distance`` / ``Line.outward_normal``."""
@@ -101,6 +118,10 @@ class _FastLine:
 
     def local_valid(self, x: float, z: float) -> bool:
         return self.off - self.nx * x - self.nz * z >= 0.0
+
+    def away(self, x: float, z: float) -> tuple[float, float] | None:
+        sd = self.off - self.nx * x - self.nz * z
+        return None if sd == 0.0 else ((-self.nx, -self.nz) if sd > 0.0 else (self.nx, self.nz))
 
     def distance_normal(self, x: float, z: float) -> tuple[float, float, float]:
         return abs(self.off - self.nx * x - self.nz * z), self.nx, self.nz
@@ -209,6 +230,15 @@ class RepulsionField:
             return t3 >= self._t3[0]
         return t3 <= self._t3[1]
 
+    @staticmethod
+    def _normal(prim, x: float, z: float, holds: bool, nx: float, nz: float) -> np.ndarray:
+        """n_i: away from the boundary if the constraint holds, back across it if violated."""
+        away = prim.away(x, z)
+        if away is None:                                   # on the boundary: into the valid side
+            return np.array([-nx, -nz])
+        s = 1.0 if holds else -1.0
+        return np.array([s * away[0], s * away[1]])
+
     def new_boundary(self, name: str, normal) -> Line | Arc | None:
         """The boundary ``name`` recomputed for F_new,i = F - f_max n_i (eq. 18), or None if it vanishes (eq. 10).
 
@@ -264,14 +294,12 @@ class RepulsionField:
         for arc, slack in self._kin:
             dist, nx, nz = arc.distance_normal(x, z)
             holds = slack(q2, q3) >= 0.0
-            o = -1.0 if arc.local_valid(x, z) == holds else 1.0
-            add(arc.name, KINEMATIC, dist if holds else -dist, np.array([o * nx, o * nz]), math.nan)
+            add(arc.name, KINEMATIC, dist if holds else -dist, self._normal(arc, x, z, holds, nx, nz), math.nan)
         for kind, prim in self._dyn:
             dist, nx, nz = prim.distance_normal(x, z)
             holds = self._holds(prim.name, jac, self._force)
             d_f = dist if holds else -dist
-            o = -1.0 if prim.local_valid(x, z) == holds else 1.0
-            normal = np.array([o * nx, o * nz])
+            normal = self._normal(prim, x, z, holds, nx, nz)
             d_new = self._new_distance(prim.name, x, z, normal, jac) if self.implicit_load_fix else math.nan
             add(prim.name, kind, d_f, normal, d_new)
 

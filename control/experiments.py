@@ -1,0 +1,281 @@
+"""Experiments 1 and 2 of the paper (Sec. III) in simulation, with figures like Fig. 5-8 and metrics.
+
+Setup (paper Sec. III-A): F_load = 470 N, alpha = 90 deg, torque limits +-140 N m for the
+boundaries (the actuators saturate at +-230 N m), f_max = 50 N. The plant is ``TorsoDynamics``
+(47.9 kg lumped at the TCP), the controller assumes the static 470 N load.
+
+* Experiment 1 (gravity compensation, xi = 0.3, d_start = 0.1 m): a scripted "hand-guiding"
+  user. The hand is a spring-damper (``HandGuide``: 400 N/m, 80 N s/m, saturated at 70 N, more
+  than f_max) pulling the TCP toward a hand target that moves along waypoints *outside* the
+  workspace: forward past the tau2 line, up past the stretched pose, back past arcs 6/1, down
+  into the inner arc 2, forward-down through the tau3 wedge, and back.
+* Experiment 2 (d_start = 0.14 m, xi in {0, 0.3, 0.6}): the same fixed joint torque profile
+  (``EXP2_PROFILE``) added to the controller for each damping ratio.
+
+Metrics (JSON): per boundary the maximum penetration [m] of the paper's boundaries (static load,
+``Margins.none()``, the sign decided in joint space), and every excursion of the commanded tau2,
+tau3 beyond +-140 N m (start, end, duration, peak excess). Experiment 1 is also run with the
+controller's boundaries built with load-dependent ``feasibility.Margins`` to show their effect.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from feasibility import Load, Margins, Torso, Workspace
+from feasibility.dynamics import TorsoDynamics
+
+from .law import RepulsionController
+from .potential import CubicPotential
+from .repulsion import RepulsionField
+from .simulator import SimResult, simulate
+
+log = logging.getLogger(__name__)
+
+TAU_LIMITS_NM = ((-140.0, 140.0), (-140.0, 140.0))
+"""Conservative limits of the experiments (Sec. III-A) [N m]."""
+
+EXP1_START_DEG = (-30.0, 80.0)
+"""Start configuration (q2, q3) [deg] of both experiments: TCP at about (0.08, 0.45) m."""
+
+EXP1_WAYPOINTS = ((0.0, (0.08, 0.45)), (4.0, (0.45, 0.40)), (5.0, (0.45, 0.40)),
+                  (9.0, (0.05, 0.75)), (10.0, (0.05, 0.75)), (14.0, (-0.45, 0.35)), (15.0, (-0.45, 0.35)),
+                  (19.0, (-0.05, 0.05)), (20.0, (-0.05, 0.05)), (24.0, (0.30, 0.02)), (25.0, (0.30, 0.02)),
+                  (29.0, (0.08, 0.45)), (30.0, (0.08, 0.45)))
+"""Hand target (time [s], (x, z) [m]) of experiment 1; linear in between."""
+
+EXP2_PROFILE = ((0.0, 0.8, (0.0, 7.0, 3.0)), (2.5, 3.5, (0.0, -8.0, 2.0)))
+"""Experiment 2 torque pulses (start [s], end [s], (tau1, tau2, tau3) [N m]) added to the control law."""
+
+MARGINS_DEMO = Margins(accel_margin_m_s2=0.5, force_margin_n=20.0, tau_margin_nm=0.0, clearance_margin_m=0.0,
+                       q3_min_deg=0.0)
+"""Load-disc margin for the comparison run of experiment 1: rho = 47.9 kg * 0.5 m/s^2 + 20 N = 44 N."""
+
+
+@dataclass(frozen=True)
+class HandGuide:
+    """A user's hand: spring-damper toward a moving target, force saturated at ``f_max_n``."""
+
+    waypoints: tuple = EXP1_WAYPOINTS
+    stiffness_n_m: float = 400.0
+    damping_n_s_m: float = 80.0
+    f_max_n: float = 70.0
+
+    def target(self, t_s: float) -> np.ndarray:
+        ts = np.array([w[0] for w in self.waypoints])
+        ps = np.array([w[1] for w in self.waypoints])
+        return np.array([np.interp(t_s, ts, ps[:, 0]), np.interp(t_s, ts, ps[:, 1])])
+
+    def __call__(self, t_s: float, tcp_m, tcp_vel_m_s) -> np.ndarray:
+        f = self.stiffness_n_m * (self.target(t_s) - tcp_m) - self.damping_n_s_m * np.asarray(tcp_vel_m_s)
+        norm = float(np.hypot(*f))
+        return f if norm <= self.f_max_n else f * (self.f_max_n / norm)
+
+
+def torque_profile(profile=EXP2_PROFILE):
+    """``t_s -> (3,)`` piecewise-constant joint torque [N m] from (start, end, torque) pulses."""
+    def extra(t_s: float) -> np.ndarray:
+        for t0, t1, tau in profile:
+            if t0 <= t_s < t1:
+                return np.asarray(tau, dtype=float)
+        return np.zeros(3)
+    return extra
+
+
+# ---------------------------------------------------------------------- metrics
+def torque_excursions(result: SimResult, limits_nm=TAU_LIMITS_NM) -> list[dict]:
+    """Every contiguous interval where commanded tau2 or tau3 leaves its limit."""
+    out = []
+    for j, name in ((1, "tau2"), (2, "tau3")):
+        lo, hi = limits_nm[j - 1]
+        tau = result.tau_nm[:, j]
+        for side, excess in (("min", lo - tau), ("max", tau - hi)):
+            bad = excess > 0.0
+            if not bad.any():
+                continue
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(int), [0]])))
+            for a, b in zip(edges[::2], edges[1::2]):
+                out.append({"torque": name, "limit": f"{name}_{side}", "limit_nm": lo if side == "min" else hi,
+                            "t_start_s": round(float(result.t_s[a]), 4), "t_end_s": round(float(result.t_s[b - 1]), 4),
+                            "duration_s": round(float((b - a) * result.dt_s), 4),
+                            "peak_excess_nm": round(float(excess[a:b].max()), 3)})
+    return sorted(out, key=lambda e: e["t_start_s"])
+
+
+def penetrations(result: SimResult, torso: Torso, load: Load, stride: int = 10) -> dict:
+    """Max penetration [m] of each paper boundary (static load, Margins.none()) over the run (every ``stride`` step)."""
+    ref = RepulsionField(torso, load, tau_limits_nm=TAU_LIMITS_NM, margins=Margins.none(), implicit_load_fix=False)
+    worst: dict[str, float] = {}
+    for q in result.q[::stride, 1:]:
+        for term in ref.evaluate(q).terms:
+            worst[term.name] = max(worst.get(term.name, 0.0), -term.distance_f_m)
+    return {k: round(max(v, 0.0), 5) for k, v in worst.items()}
+
+
+def summarize(result: SimResult, torso: Torso, load: Load) -> dict:
+    exc = torque_excursions(result)
+    return {"status": result.status, "duration_s": float(result.t_s[-1]), "dt_s": result.dt_s,
+            "max_penetration_m": penetrations(result, torso, load),
+            "torque_excursions": exc,
+            "max_torque_excess_nm": {n: max([e["peak_excess_nm"] for e in exc if e["torque"] == n], default=0.0)
+                                     for n in ("tau2", "tau3")},
+            "time_outside_torque_limits_s": round(sum(e["duration_s"] for e in exc), 4),
+            "max_abs_tau_nm": [round(float(v), 2) for v in np.abs(result.tau_nm[:, 1:]).max(axis=0)],
+            "max_repulsive_force_n": round(float(np.hypot(*result.f_rep_n.T).max()), 2),
+            "max_user_force_n": round(float(np.hypot(*result.f_ext_n.T).max()), 2),
+            "dissipated_j": round(result.dissipated_j, 4),
+            "active_fraction": round(float(result.active.mean()), 4)}
+
+
+# ---------------------------------------------------------------------- runs
+def _setup(d_start_m: float, xi: float, margins: Margins | None):
+    torso = Torso.justin()
+    load = Load.upper_body()
+    dyn = TorsoDynamics(torso)
+    field = RepulsionField(torso, load, CubicPotential(50.0, d_start_m), tau_limits_nm=TAU_LIMITS_NM, margins=margins)
+    return torso, load, dyn, RepulsionController(dyn, field, xi=xi)
+
+
+def run_exp1(duration_s: float = 30.0, margins: Margins | None = None, xi: float = 0.3, dt_s: float = 1e-3,
+             hand: HandGuide | None = None) -> tuple[SimResult, dict]:
+    """Experiment 1: hand guiding in gravity-compensation mode. Returns (result, metrics)."""
+    torso, load, dyn, ctl = _setup(0.1, xi, margins)
+    q0 = np.array([0.0, *np.radians(EXP1_START_DEG)])
+    res = simulate(dyn, ctl, q0, duration_s, dt_s=dt_s, external_force=HandGuide() if hand is None else hand)
+    return res, summarize(res, torso, load)
+
+
+def run_exp2(xi: float, duration_s: float = 5.0, dt_s: float = 1e-3) -> tuple[SimResult, dict]:
+    """Experiment 2: the fixed torque profile with d_start = 0.14 m and damping ratio ``xi``."""
+    torso, load, dyn, ctl = _setup(0.14, xi, None)
+    q0 = np.array([0.0, *np.radians(EXP1_START_DEG)])
+    res = simulate(dyn, ctl, q0, duration_s, dt_s=dt_s, extra_torque=torque_profile())
+    return res, summarize(res, torso, load)
+
+
+# ---------------------------------------------------------------------- figures
+def _workspace_axes(ax, torso: Torso, load: Load):
+    ws = Workspace(torso, load, TAU_LIMITS_NM, Margins.none())
+    xs, zs = np.linspace(-0.65, 0.65, 400), np.linspace(-0.45, 0.75, 370)
+    gx, gz = np.meshgrid(xs, zs)
+    ok = ws.valid(np.column_stack([gx.ravel(), gz.ravel()])).reshape(gx.shape)
+    ax.contourf(gx, gz, ok.astype(float), levels=[0.5, 1.5], colors=["#fff3b0"])
+    kin_ok = Workspace(torso, Load(0.0), margins=Margins.none()).valid(np.column_stack([gx.ravel(), gz.ravel()]))
+    ax.contour(gx, gz, kin_ok.reshape(gx.shape).astype(float), levels=[0.5], colors="0.4", linewidths=0.8)
+    for arc in ws.kinematic_arcs:
+        pts = arc.sample(80)
+        ax.plot(pts[:, 0], pts[:, 1], color="k", lw=1.2)
+    for arc in ws.tau3_arcs:
+        pts = arc.sample(120)
+        ax.plot(pts[:, 0], pts[:, 1], color="tab:red", lw=0.9, ls="--")
+    for line in ws.tau2_lines:
+        seg = line.clip((-0.65, 0.65, -0.45, 0.75))
+        if seg is not None:
+            ax.plot(seg[:, 0], seg[:, 1], color="tab:blue", lw=0.9, ls="--")
+    ax.set_aspect("equal")
+    ax.set_xlim(-0.65, 0.65)
+    ax.set_ylim(-0.45, 0.8)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
+
+
+def _plot_time(axes, res: SimResult, label: str = "", color=None, limits=True):
+    t = res.t_s
+    axes[0].plot(t, np.hypot(*res.f_rep_n.T), color=color, lw=1, label=f"|F_rep| {label}")
+    axes[0].plot(t, np.hypot(*res.f_damp_n.T), color=color, lw=1, ls=":", label=f"|F_damp| {label}")
+    axes[1].plot(t, res.active.astype(float), color=color, lw=1, label=label)
+    for ax, j, nm in ((axes[2], 1, "tau2"), (axes[3], 2, "tau3")):
+        ax.plot(t, res.tau_nm[:, j], color=color, lw=1, label=label)
+        if limits:
+            for lim in TAU_LIMITS_NM[j - 1]:
+                ax.axhline(lim, color="r", lw=0.8, ls="--")
+        ax.set_ylabel(f"{nm} [N m]")
+    axes[0].set_ylabel("force [N]")
+    axes[1].set_ylabel("active")
+    axes[-1].set_xlabel("t [s]")
+
+
+def write_exp1(out_dir, duration_s: float = 30.0) -> dict:
+    """Run experiment 1 (paper boundaries and with ``MARGINS_DEMO``), write figures and metrics JSON."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    torso, load = Torso.justin(), Load.upper_body()
+    runs = {"paper": run_exp1(duration_s), "margins": run_exp1(duration_s, margins=MARGINS_DEMO)}
+    hand = HandGuide()
+    fig, axs = plt.subplots(1, 2, figsize=(12, 5.5))
+    for ax, (name, (res, _)) in zip(axs, runs.items()):
+        _workspace_axes(ax, torso, load)
+        tgt = np.array([hand.target(t) for t in res.t_s[::50]])
+        ax.plot(tgt[:, 0], tgt[:, 1], color="0.6", lw=0.8, ls=":", label="hand target")
+        ax.plot(res.tcp_m[:, 0], res.tcp_m[:, 1], color="tab:green", lw=1.3, label="TCP")
+        for i, tw in enumerate(w[0] for w in EXP1_WAYPOINTS[::2]):
+            k = min(int(round(tw / res.dt_s)), len(res.t_s) - 1)
+            ax.annotate(f"({i})", res.tcp_m[k], fontsize=8)
+        ax.set_title(f"Exp. 1 ({name}): TCP path, 470 N, +-140 N m")
+        ax.legend(loc="lower left", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "exp1_path.png", dpi=120)
+    plt.close(fig)
+    fig, axes = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
+    for (name, (res, _)), color in zip(runs.items(), ("tab:blue", "tab:orange")):
+        _plot_time(axes, res, name, color)
+        axes[0].plot(res.t_s, np.hypot(*res.f_ext_n.T), color=color, lw=0.6, alpha=0.5, label=f"|F_user| {name}")
+    axes[0].legend(fontsize=7, ncol=3)
+    axes[3].legend(fontsize=7)
+    fig.suptitle("Exp. 1: repulsive / damping / user forces, active state, tau2, tau3 (commanded)")
+    fig.tight_layout()
+    fig.savefig(out / "exp1_forces_torques.png", dpi=120)
+    plt.close(fig)
+    metrics = {"experiment": 1, "setup": {"F_load_n": 470.0, "alpha_deg": 90.0, "tau_limits_nm": TAU_LIMITS_NM,
+                                          "f_max_n": 50.0, "d_start_m": 0.1, "xi": 0.3, "dt_s": 1e-3,
+                                          "hand": asdict(hand) | {"waypoints": None},
+                                          "margins_demo": MARGINS_DEMO.as_dict(),
+                                          "margins_demo_rho_n": MARGINS_DEMO.force_radius_n(load)},
+               "runs": {name: m for name, (_, m) in runs.items()}}
+    (out / "exp1_metrics.json").write_text(json.dumps(metrics, indent=2))
+    return metrics
+
+
+def write_exp2(out_dir, duration_s: float = 5.0, xis=(0.0, 0.3, 0.6)) -> dict:
+    """Run experiment 2 for each damping ratio, write figures and metrics JSON."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    torso, load = Torso.justin(), Load.upper_body()
+    runs = {xi: run_exp2(xi, duration_s) for xi in xis}
+    colors = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
+    fig, ax = plt.subplots(figsize=(7, 6))
+    _workspace_axes(ax, torso, load)
+    for (xi, (res, _)), c in zip(runs.items(), colors):
+        ax.plot(res.tcp_m[:, 0], res.tcp_m[:, 1], color=c, lw=1.2, label=f"xi = {xi:g}")
+    ax.legend(fontsize=8)
+    ax.set_title("Exp. 2: TCP path, d_start = 0.14 m")
+    fig.tight_layout()
+    fig.savefig(out / "exp2_paths.png", dpi=120)
+    plt.close(fig)
+    fig, axes = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
+    for (xi, (res, _)), c in zip(runs.items(), colors):
+        _plot_time(axes, res, f"xi={xi:g}", c)
+    axes[0].legend(fontsize=7, ncol=3)
+    fig.suptitle("Exp. 2: repulsive and damping forces, active state, tau2, tau3")
+    fig.tight_layout()
+    fig.savefig(out / "exp2_forces_torques.png", dpi=120)
+    plt.close(fig)
+    metrics = {"experiment": 2, "setup": {"F_load_n": 470.0, "alpha_deg": 90.0, "tau_limits_nm": TAU_LIMITS_NM,
+                                          "f_max_n": 50.0, "d_start_m": 0.14, "dt_s": 1e-3,
+                                          "torque_profile": EXP2_PROFILE},
+               "runs": {f"xi={xi:g}": m for xi, (_, m) in runs.items()}}
+    (out / "exp2_metrics.json").write_text(json.dumps(metrics, indent=2))
+    return metrics
