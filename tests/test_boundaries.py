@@ -330,8 +330,6 @@ def test_arc_distance_is_exact_against_dense_sampling(source, justin):
         assert ((sd >= 0) == valid_side).all()
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: Arc.outward_normal points to the valid side "
-                   "(geometry.py: n = -radial if valid_inside else radial has the sign flipped)")
 @pytest.mark.parametrize("source", ["table2", "tau3", "random"])
 def test_arc_outward_normal_points_to_the_invalid_side(source, justin):
     """Stepping 1e-4 m along the outward normal lowers the signed distance by exactly 1e-4 m."""

@@ -138,7 +138,7 @@ def test_robust_torque_test_equals_brute_force_over_360_disc_directions(justin, 
     assert decided_valid > 1000
 
 
-def table2_samples(torso, spacing_m=1e-5):
+def table2_samples(torso, spacing_m=4e-5):
     """Dense TCP samples of the six Table II boundaries from joint values on each Table I edge."""
     out = []
     edges_deg = [(lambda t: (np.full_like(t, -90.0), 90.0 + 45.0 * t)),

@@ -156,12 +156,13 @@ def test_clearance_sign_is_validity(justin, disc_points):
         assert decided.mean() > 0.999
 
 
-def on_boundary_points(ws: Workspace, torso: Torso, rng) -> np.ndarray:
+def on_boundary_points(ws: Workspace, torso: Torso, rng, with_normals: bool = False):
     """Points on the boundary of the valid set, confirmed by the joint-space truth.
 
     Candidates are sampled on every primitive (Table II arcs, tau2 lines, tau3 semicircles);
     a candidate is kept when the truth says valid 1e-7 m to one side along the normal and
-    invalid 1e-7 m to the other side.
+    invalid 1e-7 m to the other side. With ``with_normals`` also return the (K, 2) unit normals
+    pointing into the valid set.
     """
     cands = [a.sample(400) for a in ws.kinematic_arcs + ws.tau3_arcs]
     for ln in ws.tau2_lines:
@@ -170,20 +171,18 @@ def on_boundary_points(ws: Workspace, torso: Torso, rng) -> np.ndarray:
             cands.append(seg[0] + np.linspace(0, 1, 400)[:, None] * (seg[1] - seg[0]))
     # the normal: a finite-difference gradient of the primitive's own signed distance
     keep = []
-    for prim_pts, prim in zip(cands, list(ws.kinematic_arcs + ws.tau3_arcs) + list(ws.tau2_lines)):
-        h = 1e-7
-        for q in prim_pts:
-            gx = prim.signed_distance(q + [h, 0]) - prim.signed_distance(q - [h, 0])
-            gz = prim.signed_distance(q + [0, h]) - prim.signed_distance(q - [0, h])
-            n = np.array([gx, gz])
-            if not np.linalg.norm(n) > 0:
-                continue
-            n /= np.linalg.norm(n)
-            pair = np.array([q + 1e-7 * n, q - 1e-7 * n])
-            t = joint_space_valid(torso, ws.load, ws.tau_limits_nm, ws.margins, pair)
-            if t[0] and not t[1]:
-                keep.append(q)
-    return np.array(keep)
+    h = 1e-7
+    for q, prim in zip(cands, list(ws.kinematic_arcs + ws.tau3_arcs) + list(ws.tau2_lines)):
+        gx = prim.signed_distance(q + [h, 0]) - prim.signed_distance(q - [h, 0])
+        gz = prim.signed_distance(q + [0, h]) - prim.signed_distance(q - [0, h])
+        n = np.column_stack([gx, gz])
+        norm = np.linalg.norm(n, axis=1)
+        q, n = q[norm > 0], n[norm > 0] / norm[norm > 0, None]
+        t_in = joint_space_valid(torso, ws.load, ws.tau_limits_nm, ws.margins, q + 1e-7 * n)
+        t_out = joint_space_valid(torso, ws.load, ws.tau_limits_nm, ws.margins, q - 1e-7 * n)
+        keep.append(np.hstack([q, n])[t_in & ~t_out])
+    keep = np.concatenate(keep)
+    return (keep[:, :2], keep[:, 2:]) if with_normals else keep[:, :2]
 
 
 BOUNDARY_CASES = ((Load(550.0), 230.0), (Load(1500.0, 60.0), 230.0), (Load(1100.0, 100.0), 140.0))
@@ -204,16 +203,14 @@ def test_clearance_is_zero_on_the_boundary(justin):
 
 
 def test_clearance_is_tiny_just_inside_the_boundary(justin):
-    """Boundary points nudged 1e-9 m into the valid set: 0 < clearance <= 1e-9 m (+ rounding)."""
+    """Boundary points nudged 1e-9 m into the valid set along the normal: 0 < clearance <= 1e-9 m."""
     rng = np.random.default_rng(106)
     for load, lims in BOUNDARY_CASES:
         ws = Workspace(justin, load, ((-lims, lims), (-lims, lims)), Margins.none())
-        pts = on_boundary_points(ws, justin, rng)
+        pts, inward = on_boundary_points(ws, justin, rng, with_normals=True)
         assert len(pts) > 300
-        step = np.array([ws.clearance(p + 1e-9 * d) for p in pts[:: 7]
-                         for d in np.array([(1, 0), (-1, 0), (0, 1), (0, -1)])]).reshape(-1, 4)
-        best = step.max(axis=1)                                      # the most inward of 4 nudges
-        assert (best > 0).all() and (best < 1e-9 + 1e-12).all(), (best.min(), best.max())
+        c = ws.clearance(pts + 1e-9 * inward)
+        assert (c > 0).all() and (c < 1e-9 + 1e-12).all(), (c.min(), c.max())
 
 
 @pytest.mark.xfail(strict=True, reason=Q2_BUG)
