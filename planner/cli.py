@@ -16,6 +16,7 @@ SUBCOMMANDS = (
     "feasibility.cli_workspace",
     "planner.cli_lift",
     "planner.cli_check",
+    "control.cli_control",
 )
 
 
