@@ -61,18 +61,25 @@ def _executor() -> ThreadPoolExecutor:
     return _pool
 
 
+def _for_chunks(n: int, work) -> None:
+    """Call ``work(i, j)`` on consecutive chunks [i, j) of _CHUNK covering [0, n), threaded if big."""
+    if n <= 2 * _CHUNK or _THREADS == 1:
+        work(0, n)
+        return
+    for _ in _executor().map(lambda i: work(i, min(i + _CHUNK, n)), range(0, n, _CHUNK)):
+        pass
+
+
 def _map_chunks(n: int, work, dtype) -> np.ndarray:
     """(n,) array with ``out[i:j] = work(i, j)`` over chunks of _CHUNK, on the thread pool if big."""
     if n <= 2 * _CHUNK or _THREADS == 1:
         return np.asarray(work(0, n), dtype=dtype)
     out = np.empty(n, dtype=dtype)
 
-    def one(i: int) -> None:
-        j = min(i + _CHUNK, n)
+    def one(i: int, j: int) -> None:
         out[i:j] = work(i, j)
 
-    for _ in _executor().map(one, range(0, n, _CHUNK)):
-        pass
+    _for_chunks(n, one)
     return out
 
 
@@ -305,20 +312,26 @@ class Workspace:
     def _valid_lut(self, arr: np.ndarray) -> np.ndarray:
         """``valid`` through the cell table: pure cells answer directly, the others exactly."""
         arr = np.ascontiguousarray(arr)
+        n = arr.shape[0]
         table, scale, offset = self._lut
+        ok = np.empty(n, dtype=bool)
+        pending: list[np.ndarray] = []
 
-        def state(i: int, j: int) -> np.ndarray:
+        def lookup(i: int, j: int) -> None:
             f = arr[i:j] * scale                       # (n, 2) cell coordinates, one byte each
             f += offset
             np.clip(f, 0.0, _LUT_CELLS - 1.0, out=f)
-            cell = f.astype(np.uint8).view(np.uint16).reshape(-1)   # little endian: iz * 256 + ix
-            return table.take(cell)
+            state = table.take(f.astype(np.uint8).view(np.uint16).reshape(-1))  # iz * 256 + ix
+            np.equal(state, _LUT_VALID, out=ok[i:j])
+            rest = np.flatnonzero(state == _LUT_IMPURE)
+            if rest.size:
+                rest += i
+                pending.append(rest)                   # list.append is atomic under the GIL
 
-        st = _map_chunks(arr.shape[0], state, np.uint8)
-        ok = st == _LUT_VALID
-        rest = np.flatnonzero(st == _LUT_IMPURE)
-        if rest.size:
-            sub = arr[rest]
+        _for_chunks(n, lookup)
+        if pending:
+            rest = np.concatenate(pending)
+            sub = arr.take(rest, axis=0)
             x, z = sub[:, 0], sub[:, 1]
             ok[rest] = _map_chunks(rest.size, lambda i, j: self._valid_chunk(x[i:j], z[i:j]), bool)
         return ok
