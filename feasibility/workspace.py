@@ -52,6 +52,7 @@ _LUT_AFTER_POINTS = 1 << 19
 _LUT_MIN_BATCH = 4096
 _LUT_IMPURE, _LUT_INVALID, _LUT_VALID = 2, 0, 1
 _LUT_OK = sys.byteorder == "little"
+_LUT_LOCK = threading.Lock()   # module level, so that a Workspace stays picklable
 
 
 def _executor() -> ThreadPoolExecutor:
@@ -176,7 +177,6 @@ class Workspace:
         # cell lookup table of ``valid`` for big batches (``_build_lut``), built lazily
         self._lut: tuple | None = None
         self._lut_seen = 0
-        self._lut_lock = threading.Lock()
 
     # ----------------------------------------------------------------- repr
     def __repr__(self) -> str:
@@ -305,7 +305,7 @@ class Workspace:
 
     # ------------------------------------------------- cell lookup table
     def _ensure_lut(self) -> None:
-        with self._lut_lock:
+        with _LUT_LOCK:
             if self._lut is None:
                 self._lut = self._build_lut()
 

@@ -264,3 +264,14 @@ def test_too_close_equals_arc_distance_everywhere(d):
     close = ws._too_close(x, z, x * x + z * z)
     np.testing.assert_array_equal(close[keep], (dist < d)[keep])
     assert close.any() and not close.all()
+
+
+def test_workspace_with_cell_table_pickles():
+    """Sweeps ship Workspaces to worker processes: the lazy table must not break pickling."""
+    import pickle
+    ws = Workspace(Torso.justin(), Load.lift(10.0), TAU, Margins())
+    pts = np.random.default_rng(1).uniform(-0.65, 0.65, (5000, 2))
+    before = ws.valid(pts)
+    ws._ensure_lut()
+    clone = pickle.loads(pickle.dumps(ws))
+    np.testing.assert_array_equal(clone._valid_lut(pts), before)
