@@ -53,31 +53,42 @@ rounding error (about 30x the worst case of a few eps).
 """
 
 
-def _quadratic_roots(qa, qb, qc, sa, sc) -> np.ndarray:
-    """Real roots of qa t^2 + qb t + qc = 0, elementwise; an uncertainty pair at near-tangency.
+def _quadratic_roots(qa, qb, qc, sa, sc) -> tuple[np.ndarray, np.ndarray]:
+    """Real roots (r1, r2) of qa t^2 + qb t + qc = 0, elementwise; an uncertainty pair at near-tangency.
 
     ``sa``, ``sc``: magnitude scales of qa, qc (see ``_TANGENT_RTOL``). Inputs broadcast to a
-    common shape S; returns S + (2,) with NaN where a root does not exist. Where the discriminant
-    is negative by no more than its rounding tolerance ``tol`` (a double root may have been rounded
-    away), the pair ``tv -+ sqrt(tol) / (2 |qa|)`` around the vertex ``tv = -qb / (2 qa)`` is
-    returned instead: the interval that may hold the true roots, whose midpoint (the tangency
-    point) then becomes a test point. Linear equations (qa ~ 0) give their single root.
+    common shape S; returns two arrays of shape S, NaN where a root does not exist. Where the
+    discriminant is negative by no more than its rounding tolerance ``tol`` (a double root may
+    have been rounded away), the pair ``tv -+ sqrt(tol) / (2 |qa|)`` around the vertex
+    ``tv = -qb / (2 qa)`` is returned instead: the interval that may hold the true roots, whose
+    midpoint (the tangency point) then becomes a test point. Linear equations (qa ~ 0) give their
+    single root. Same arithmetic, operation by operation, as ``_scalar_roots``. Call inside
+    ``np.errstate(all="ignore")``.
     """
-    qa, qb, qc, sa, sc = np.broadcast_arrays(qa, qb, qc, sa, sc)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        disc = qb * qb - 4.0 * qa * qc
-        sq = np.sqrt(np.maximum(disc, 0.0))
-        q = -0.5 * (qb + np.copysign(sq, qb))
-        tol = _TANGENT_RTOL * (qb * qb + 4.0 * sa * sc)
-        tv = -qb / (2.0 * qa)
-        w = np.sqrt(tol) / (2.0 * np.abs(qa))
-        near = (disc < 0.0) & (disc > -tol)
-        r1 = np.where(disc >= 0.0, q / qa, np.where(near, tv - w, np.nan))
-        r2 = np.where(disc >= 0.0, qc / q, np.where(near, tv + w, np.nan))
-        lin = np.abs(qa) <= 1e-14 * (np.abs(qb) + np.abs(qc))
-        r1 = np.where(lin, -qc / qb, r1)
-        r2 = np.where(lin, np.nan, r2)
-    return np.stack([r1, r2], axis=-1)
+    qbb = qb * qb
+    disc = qbb - 4.0 * qa * qc
+    q = -0.5 * (qb + np.copysign(np.sqrt(np.abs(disc)), qb))
+    r1 = q / qa
+    r2 = qc / q
+    neg = disc < 0.0
+    if neg.any():
+        shape = disc.shape
+        tol = _TANGENT_RTOL * (qbb + 4.0 * sa * sc)
+        near = neg & (disc > -np.broadcast_to(tol, shape))
+        r1[neg] = np.nan
+        r2[neg] = np.nan
+        if near.any():
+            qa_n = np.broadcast_to(qa, shape)[near]
+            tv = -np.broadcast_to(qb, shape)[near] / (2.0 * qa_n)
+            w = np.sqrt(np.broadcast_to(tol, shape)[near]) / (2.0 * np.abs(qa_n))
+            r1[near] = tv - w
+            r2[near] = tv + w
+    lin = np.abs(qa) <= 1e-14 * (np.abs(qb) + np.abs(qc))
+    if lin.any():
+        lin = np.broadcast_to(lin, r1.shape)
+        r1[lin] = (-np.broadcast_to(qc, r1.shape) / np.broadcast_to(qb, r1.shape))[lin]
+        r2[lin] = np.nan
+    return r1, r2
 
 
 def _scalar_roots(qa: float, qb: float, qc: float, sa: float, sc: float, out: list) -> None:
@@ -187,44 +198,50 @@ class SegmentChecker:
         """
         ax, az = a[:, 0:1], a[:, 1:2]
         dx, dz = b[:, 0:1] - ax, b[:, 1:2] - az
-        dd = dx * dx + dz * dz                                   # (m, 1)
-        vx, vz = ax - self._ccx, az - self._ccz                  # (m, C)
-        qb = 2.0 * (dx * vx + dz * vz)
-        vv = vx * vx + vz * vz
-        qc = vv - self._cr2
-        parts = [_quadratic_roots(dd, qb, qc, dd, vv + self._cr2).reshape(a.shape[0], -1)]
-        if self._has_tau2:
-            gx, gz = self._g
-            u0 = (gx * ax + gz * az) - self._t2c                 # (m, 2)
-            u1 = gx * dx + gz * dz                               # (m, 1)
-            if self._rho > 0.0:
-                r2 = self._rho * self._rho
-                aa = ax * ax + az * az
-                qa = u1 * u1 - r2 * dd
-                qb2 = 2.0 * (u0 * u1 - r2 * (ax * dx + az * dz))
-                qc2 = u0 * u0 - r2 * aa
-                parts.append(_quadratic_roots(qa, qb2, qc2, u1 * u1 + r2 * dd, u0 * u0 + r2 * aa)
-                             .reshape(a.shape[0], -1))
-            else:
-                with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(all="ignore"):
+            dd = dx * dx + dz * dz                               # (m, 1)
+            vx, vz = ax - self._ccx, az - self._ccz              # (m, C)
+            qb = 2.0 * (dx * vx + dz * vz)
+            vv = vx * vx + vz * vz
+            parts = list(_quadratic_roots(dd, qb, vv - self._cr2, dd, vv + self._cr2))
+            if self._has_tau2:
+                gx, gz = self._g
+                u0 = (gx * ax + gz * az) - self._t2c             # (m, 2)
+                u1 = gx * dx + gz * dz                           # (m, 1)
+                if self._rho > 0.0:
+                    r2 = self._rho * self._rho
+                    aa = ax * ax + az * az
+                    uu = u1 * u1
+                    u00 = u0 * u0
+                    qa = uu - r2 * dd
+                    qb2 = 2.0 * (u0 * u1 - r2 * (ax * dx + az * dz))
+                    parts += _quadratic_roots(qa, qb2, u00 - r2 * aa, uu + r2 * dd, u00 + r2 * aa)
+                else:
                     parts.append(-u0 / u1)
-        t = np.concatenate(parts, axis=1)
-        with np.errstate(invalid="ignore"):
-            inside = (t > 0.0) & (t < 1.0)
-        t[~inside] = np.nan
+            t = np.concatenate(parts, axis=1)
+            t[~((t > 0.0) & (t < 1.0))] = np.nan
         t[dd[:, 0] == 0.0] = np.nan                               # a point: only its end is tested
         return t
 
     def test_parameters(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Sorted test parameters per segment: 0, midpoints between crossings, 1; (m, K + 2), NaN-padded."""
-        m = a.shape[0]
-        t = np.concatenate([np.zeros((m, 1)), np.ones((m, 1)), self.roots(a, b)], axis=1)
+        """Test parameters per segment, (m, K + 4), NaN-padded, not sorted: 0, 1/2, 1 and the
+        midpoints between consecutive distinct crossings (the same set as ``valid_xz_segment``)."""
+        r = self.roots(a, b)
+        m, k = r.shape
+        t = np.empty((m, k + 2))
+        t[:, 0] = 0.0
+        t[:, 1] = 1.0
+        t[:, 2:] = r
         t.sort(axis=1)                                           # NaN last; 0 first, then roots, then 1
+        lo, hi = t[:, :-1], t[:, 1:]
+        out = np.empty((m, k + 4))
+        out[:, 0] = 0.0
+        out[:, 1] = 0.5
+        out[:, 2] = 1.0
         with np.errstate(invalid="ignore"):
-            # NaN where the next root is absent or equal (as the scalar path skips duplicates)
-            mids = np.where(t[:, 1:] > t[:, :-1], 0.5 * (t[:, :-1] + t[:, 1:]), np.nan)
-        out = np.concatenate([t[:, :1], mids, np.ones((m, 1))], axis=1)
-        out.sort(axis=1)                                         # increasing t, NaN last
+            mids = 0.5 * (lo + hi)
+            mids[~(hi > lo)] = np.nan                            # absent or duplicate roots (as the scalar path)
+        out[:, 3:] = mids
         return out
 
     def _evaluate(self, a, b):
@@ -279,11 +296,32 @@ class SegmentChecker:
         dd = dx * dx + dz * dz
         if dd == 0.0:
             return True
+        if not vxz(ax + 0.5 * dx, az + 0.5 * dz):             # cheap early exit: an invalid witness
+            return False
         ts: list[float] = []
-        for cx, cz, r2 in self._circ_py:
-            vx, vz = ax - cx, az - cz
+        append = ts.append
+        sqrt, copysign, rtol = math.sqrt, math.copysign, _TANGENT_RTOL
+        for cx, cz, r2 in self._circ_py:              # inlined _scalar_roots(dd, qb, qc, dd, vv + r2)
+            vx = ax - cx
+            vz = az - cz
             vv = vx * vx + vz * vz
-            _scalar_roots(dd, 2.0 * (dx * vx + dz * vz), vv - r2, dd, vv + r2, ts)
+            qb = 2.0 * (dx * vx + dz * vz)
+            qc = vv - r2
+            if dd <= 1e-14 * (abs(qb) + abs(qc)):
+                _scalar_roots(dd, qb, qc, dd, vv + r2, ts)
+                continue
+            disc = qb * qb - 4.0 * dd * qc
+            if disc >= 0.0:
+                q = -0.5 * (qb + copysign(sqrt(disc), qb))
+                t = q / dd
+                if 0.0 < t < 1.0:
+                    append(t)
+                if q != 0.0:
+                    t = qc / q
+                    if 0.0 < t < 1.0:
+                        append(t)
+            elif disc > -rtol * (qb * qb + 4.0 * dd * (vv + r2)):
+                _scalar_roots(dd, qb, qc, dd, vv + r2, ts)
         if self._has_tau2:
             gx, gz = self._g
             u1 = gx * dx + gz * dz

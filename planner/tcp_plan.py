@@ -141,7 +141,7 @@ def _state_problem(ws: Workspace, state: np.ndarray, with_q1: bool) -> str | Non
             return (f"q1_range: q1 = {math.degrees(q1):.2f} deg outside "
                     f"[{math.degrees(lo):g}, {math.degrees(hi):g}] deg")
     xz = state[-2:]
-    if ws.valid(xz):
+    if ws.valid_xz(float(xz[0]), float(xz[1])):                 # == ws.valid (tested), no numpy overhead
         return None
     v = ws.explain(xz)
     return f"{v.constraint}: {v.message}"
@@ -312,13 +312,15 @@ def plan_tcp_path(ws: Workspace, start, goal, *, planner: str = DEFAULT_PLANNER,
     path = og.PathGeometric(pdef.getSolutionPath())
     raw = _to_numpy(path, dim)
     raw[0], raw[-1] = start_a, goal_a                              # snap (goal tolerance 1e-9)
-    tr = time.perf_counter()
-    raw_ok = _path_ok(sc, ws, raw, with_q1)
-    timings["recheck_s"] += time.perf_counter() - tr
-    if not raw_ok:
-        return _result(Status.PATH_INVALID, f"the raw {planner} path failed the exact edge re-check",
-                       timings=timings, t0=t0, n_validity_checks=checker.n_checks,
-                       n_motion_checks=mv.n_checks, **common)
+    raw_checked: list[bool] = []
+
+    def raw_ok() -> bool:                                          # re-checked only if it is needed
+        if not raw_checked:
+            tr_ = time.perf_counter()
+            raw_checked.append(_path_ok(sc, ws, raw, with_q1))
+            timings["recheck_s"] += time.perf_counter() - tr_
+        return raw_checked[0]
+
     best, post, notes = raw, "raw", []
     ps = og.PathSimplifier(si) if (simplify or smooth) else None
     if simplify:
@@ -352,6 +354,10 @@ def plan_tcp_path(ws: Workspace, start, goal, *, planner: str = DEFAULT_PLANNER,
             best, post = cand, "smoothed"
         else:
             notes.append(f"the smoothed path failed its re-check; kept the {post} path")
+    if post == "raw" and not raw_ok():
+        return _result(Status.PATH_INVALID, f"the raw {planner} path failed the exact edge re-check"
+                       + ("; " + "; ".join(notes) if notes else ""), timings=timings, t0=t0,
+                       n_validity_checks=checker.n_checks, n_motion_checks=mv.n_checks, **common)
     reason = f"{planner} found a path ({post}, {best.shape[0]} states)" + ("; " + "; ".join(notes) if notes else "")
     for n in notes:
         log.warning("plan_tcp_path: %s", n)
