@@ -519,10 +519,10 @@ class Workspace:
         ex, ez = a * x - h * z, a * z + h * x
         dx, dz = r2 * x - ex, r2 * z - ez
         (a0, a1), _, (s0, s1) = self.torso.q2_range_rad, self.torso.q3_range_rad, self.torso.q23_range_rad
-        tests = {"arc1": lambda: self._sign_test(ex, ez, a0, lower=True),
-                 "arc4": lambda: self._sign_test(ex, ez, a1, lower=False),
-                 "arc6": lambda: self._sign_test(dx, dz, s0, lower=True),
-                 "arc3": lambda: self._sign_test(dx, dz, s1, lower=False)}
+        tests = {"arc1": lambda: self._bound_test(ex, ez, a0, a1, lower=True),
+                 "arc4": lambda: self._bound_test(ex, ez, a0, a1, lower=False),
+                 "arc6": lambda: self._bound_test(dx, dz, s0, s1, lower=True),
+                 "arc3": lambda: self._bound_test(dx, dz, s0, s1, lower=False)}
         cols = []
         for arc in self.kinematic_arcs:
             num = arc.name.split(" ")[0]
@@ -557,11 +557,17 @@ class Workspace:
         return np.column_stack(cols)
 
     @staticmethod
-    def _sign_test(vx, vz, s, lower: bool):
-        """Half-plane test of a single angular bound: angle >= s (lower) or <= s, for span <= pi."""
-        if lower:
-            return math.cos(s) * vx - math.sin(s) * vz >= 0.0
-        return math.sin(s) * vz - math.cos(s) * vx >= 0.0
+    def _bound_test(vx, vz, lo: float, hi: float, lower: bool):
+        """Whether one bound of the angular interval [lo, hi] (span <= pi) holds for vectors (vx, vz).
+
+        Inside the sector both hold. Outside it, the violation is attributed to the bound on the
+        side of the sector's mid-direction the vector lies on: sin(angle - mid) < 0 -> below ``lo``,
+        else above ``hi`` (for a 180 deg span a single half-plane would blame both bounds).
+        """
+        inside = in_sector(vx, vz, lo, hi)
+        mid = 0.5 * (lo + hi)
+        above_mid = math.cos(mid) * vx - math.sin(mid) * vz >= 0.0      # sin(angle - mid) >= 0
+        return inside | (above_mid if lower else ~above_mid)
 
     def clearance(self, points) -> np.ndarray | float:
         """Signed clearance [m]: (2,) -> float, (N, 2) -> (N,). Positive inside the valid set.

@@ -191,7 +191,6 @@ Q2_BUG = ("core bug: Workspace.constraint_table tests each q2 (and q2+q3) bound 
           "'violates' q2 <= 90 deg and gets -(distance to arc4) ~ -0.9 m: wrong clearance and binding")
 
 
-@pytest.mark.xfail(strict=True, reason=Q2_BUG)
 def test_clearance_is_zero_on_the_boundary(justin):
     rng = np.random.default_rng(106)
     for load, lims in BOUNDARY_CASES:
@@ -213,7 +212,6 @@ def test_clearance_is_tiny_just_inside_the_boundary(justin):
         assert (c > 0).all() and (c < 1e-9 + 1e-12).all(), (c.min(), c.max())
 
 
-@pytest.mark.xfail(strict=True, reason=Q2_BUG)
 @pytest.mark.parametrize("q_deg, expect", [((-95.0, 100.0), "arc1 q2=-90deg"), ((-91.0, 100.0), "arc1 q2=-90deg"),
                                            ((95.0, 10.0), "arc4 q2=90deg")])
 def test_binding_and_clearance_just_past_the_q2_end_stops(justin, q_deg, expect):
