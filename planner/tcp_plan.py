@@ -48,6 +48,9 @@ CLEARANCE_SPACING_M = 0.01
 """Sample spacing along the path for ``min_clearance_m`` [m] (vertices always included)."""
 
 TIMING_KEYS = ("setup_s", "solve_s", "simplify_s", "smooth_s", "recheck_s", "metrics_s", "total_s")
+"""Keys of ``TcpPlanResult.timings`` [s]: OMPL setup (seed, space, checker, planner), solve,
+simplification, smoothing, exact segment checks outside OMPL (the direct segment and every
+re-check), length/clearance metrics, and the whole call."""
 
 _checkers: "weakref.WeakKeyDictionary[Workspace, SegmentChecker]" = weakref.WeakKeyDictionary()
 
@@ -76,7 +79,7 @@ class TcpPlanResult:
         n_motion_checks: OMPL motion validator calls (``checkMotion``).
         length_m: TCP path length in the x-z plane [m] (NaN unless ok).
         min_clearance_m: smallest ``Workspace.clearance`` on the path, sampled every
-            ``CLEARANCE_SPACING_M`` and at the vertices [m] (NaN unless ok).
+            ``CLEARANCE_SPACING_M`` and at the vertices [m] (NaN unless ok or when not measured).
         direct: True when the straight start -> goal segment was returned without OMPL.
         with_q1: True for (q1, x, z) states.
         post: which post-processing the returned path had: "raw", "simplified" or "smoothed".
@@ -172,10 +175,12 @@ def _path_ok(sc: SegmentChecker, ws: Workspace, pts: np.ndarray, with_q1: bool) 
     return bool(sc.valid_path(pts[:, -2:]).all())
 
 
-def _metrics(ws: Workspace, pts: np.ndarray) -> tuple[float, float]:
+def _metrics(ws: Workspace, pts: np.ndarray, clearance: bool = True) -> tuple[float, float]:
     xz = pts[:, -2:]
     seg = np.diff(xz, axis=0)
     lens = np.hypot(seg[:, 0], seg[:, 1])
+    if not clearance:
+        return float(lens.sum()), math.nan
     samples = [xz[:1]]
     for i, ln in enumerate(lens):
         n = max(1, int(math.ceil(ln / CLEARANCE_SPACING_M)))
@@ -201,7 +206,7 @@ def _result(status, reason, planner, seed, timings, t0, **kw) -> TcpPlanResult:
 def plan_tcp_path(ws: Workspace, start, goal, *, planner: str = DEFAULT_PLANNER, seed: int = 0,
                   time_limit_s: float = 1.0, simplify: bool = True, smooth: bool = True,
                   with_q1: bool = False, allow_direct: bool = True, range_m: float | None = None,
-                  max_iterations: int | None = None) -> TcpPlanResult:
+                  max_iterations: int | None = None, measure_clearance: bool = True) -> TcpPlanResult:
     """Plan a collision-free (workspace-valid) TCP path from ``start`` to ``goal``.
 
     Args:
@@ -219,6 +224,8 @@ def plan_tcp_path(ws: Workspace, start, goal, *, planner: str = DEFAULT_PLANNER,
         allow_direct: return a valid straight start -> goal segment without calling OMPL.
         range_m: planner extension range (state-space units), None for OMPL's default.
         max_iterations: also stop after this many termination-condition polls (deterministic).
+        measure_clearance: compute ``min_clearance_m`` (``Workspace.clearance`` along the path,
+            about 0.5 ms); False leaves it NaN (for timing the planner alone).
 
     Returns:
         ``TcpPlanResult``; expected failures are statuses, never exceptions.
@@ -254,7 +261,7 @@ def plan_tcp_path(ws: Workspace, start, goal, *, planner: str = DEFAULT_PLANNER,
 
     def finish(pts, reason, post, n_valid=0, n_motion=0, direct=False):
         tm = time.perf_counter()
-        length, clr = _metrics(ws, pts)
+        length, clr = _metrics(ws, pts, measure_clearance)
         timings["metrics_s"] = time.perf_counter() - tm
         return _result(Status.OK, reason, path=pts, timings=timings, t0=t0, n_validity_checks=n_valid,
                        n_motion_checks=n_motion, length_m=length, min_clearance_m=clr, direct=direct,

@@ -97,6 +97,9 @@ def test_direct_segment_skips_ompl_unless_disabled(ws20):
     assert r.ok and r.direct and r.planner == "BITstar" and "direct" in r.reason
     np.testing.assert_array_equal(r.path, [stand, grasp])
     assert r.n_validity_checks == 0 and r.timings["solve_s"] == 0.0
+    assert r.min_clearance_m > 0.0
+    fast = plan_tcp_path(ws20, stand, grasp, measure_clearance=False)
+    assert fast.ok and math.isnan(fast.min_clearance_m) and fast.length_m == pytest.approx(r.length_m)
     p = plan_tcp_path(ws20, stand, grasp, allow_direct=False, seed=1)
     assert p.ok and not p.direct and p.n_motion_checks > 0 and dense_edges_valid(ws20, p.path)
     a = plan_tcp_path(ws20, stand, grasp, planner="AORRTC", allow_direct=False, time_limit_s=0.05)
