@@ -64,6 +64,11 @@ RANGE_INSET_M = 0.01
 HEAVY_RANGE_M = (0.35, 0.45)
 SEGMENT_REACH_M = 0.35
 REFERENCE_TASK = dict(object_distance_m=0.5, payload_kg=10.0)
+CPU_FIGURES = {   # target name -> the same figure in CPU time (process_time), where one is measured
+    "plan_ompl_median": "ompl.ompl_cpu_ms.median",
+    "retime_200": "toppra.by_gridpoints.200.cpu_median_ms",
+    "end_to_end_median": "lift.cpu_ms.median",
+}
 TARGETS = {   # name: (figure key path, limit, unit, description)
     "plan_lift_median": ("plan.lift_phase_plan_ms.median", 1.0, "ms", "2-D plan median (lift phases, direct shortcut)"),
     "plan_ompl_median": ("plan.ompl_total_ms.median", 1.0, "ms", "2-D plan median (OMPL RRTConnect, allow_direct=False)"),
@@ -360,17 +365,21 @@ def _bench_toppra(results: list, ref, gridpoints, repeats: int) -> dict:
     jp = lift_phase.joint_path
     dyn = dyn_for(torso, lift_phase.payload_kg)
     by_n = {}
+    meas = {n: {"wall": [], "cpu": [], "solve": [], "dur": math.nan} for n in gridpoints}
     for n in gridpoints:
         retime(jp.q, dyn, torso.tau_limits_nm, torso.speed_limits_rad_s, s=jp.s, gridpoints=n)   # warm-up
-        walls, cpus, inner, dur = [], [], [], math.nan
-        for _ in range(repeats):
+    for _ in range(repeats):            # round robin: load from other processes hits every grid size alike
+        for n in gridpoints:
             rt, w, c = _timed(lambda: retime(jp.q, dyn, torso.tau_limits_nm, torso.speed_limits_rad_s, s=jp.s, gridpoints=n))
-            walls.append(w)
-            cpus.append(c)
-            inner.append(rt.timings["solve_s"])
-            dur = rt.duration_s if rt.ok else math.nan
-        by_n[str(n)] = {"median_ms": float(np.median(walls)) * 1e3, "cpu_median_ms": float(np.median(cpus)) * 1e3,
-                        "solve_median_ms": float(np.median(inner)) * 1e3, "duration_s": dur}
+            m = meas[n]
+            m["wall"].append(w)
+            m["cpu"].append(c)
+            m["solve"].append(rt.timings["solve_s"])
+            m["dur"] = rt.duration_s if rt.ok else math.nan
+    for n, m in meas.items():
+        by_n[str(n)] = {"median_ms": float(np.median(m["wall"])) * 1e3, "min_ms": float(np.min(m["wall"])) * 1e3,
+                        "cpu_median_ms": float(np.median(m["cpu"])) * 1e3,
+                        "solve_median_ms": float(np.median(m["solve"])) * 1e3, "duration_s": m["dur"]}
     fine_n = ref.task.gridpoints * FINE_FACTOR
     diffs, rows = [], []
     for res in results:
@@ -387,11 +396,16 @@ def _bench_toppra(results: list, ref, gridpoints, repeats: int) -> dict:
                 continue
             d = 100.0 * (p.duration_s - rt.duration_s) / rt.duration_s
             diffs.append(d)
-            rows.append({"seed": res.task.seed, "phase": p.name, "duration_s": p.duration_s,
+            rows.append({"seed": res.task.seed, "phase": p.name, "payload_kg": p.payload_kg,
+                         "task_payload_kg": res.task.payload_kg, "duration_s": p.duration_s,
                          "duration_fine_s": rt.duration_s, "diff_pct": d})
     return {"reference": {"task": ref.task.to_dict(), "phase": "lift", "waypoints": int(jp.q.shape[0])},
             "repeats": repeats, "by_gridpoints": by_n, "gridpoints": ref.task.gridpoints, "fine_gridpoints": fine_n,
-            "duration_diff_pct": _stats(diffs), "duration_diff_abs_pct_max": float(np.max(np.abs(diffs))) if diffs else math.nan,
+            "duration_diff_pct": _stats(diffs),
+            "duration_diff_pct_by_task_payload": {
+                str(pl): _stats([r["diff_pct"] for r in rows if r.get("task_payload_kg") == pl and "diff_pct" in r])
+                for pl in sorted({r["task_payload_kg"] for r in rows if "task_payload_kg" in r})},
+            "phases_over_1pct": sum(1 for d in diffs if d > 1.0), "duration_diff_abs_pct_max": float(np.max(np.abs(diffs))) if diffs else math.nan,
             "phases": rows}
 
 
@@ -486,8 +500,15 @@ def evaluate_targets(result: dict) -> dict:
             value = float(_lookup(result, path))
         except (KeyError, TypeError):
             value = math.nan
+        cpu = math.nan
+        if name in CPU_FIGURES:
+            try:
+                cpu = float(_lookup(result, CPU_FIGURES[name]))
+            except (KeyError, TypeError):
+                pass
         out[name] = {"value": value, "limit": limit, "unit": unit, "description": desc,
-                     "pass": bool(math.isfinite(value) and value <= limit)}
+                     "pass": bool(math.isfinite(value) and value <= limit), "cpu_value": cpu,
+                     "cpu_pass": bool(math.isfinite(cpu) and cpu <= limit) if math.isfinite(cpu) else None}
     return out
 
 
@@ -551,15 +572,23 @@ def table(result: dict) -> str:
     out += ["", f"Mismatches vs batch: Python {S['mismatches_py_vs_batch']}, OMPL {S['mismatches_ompl_vs_batch']}.", "",
             f"## TOPP-RA (reference: lift phase of 10 kg at {T['reference']['task']['object_distance_m']} m, "
             f"{T['reference']['waypoints']} waypoints, median of {T['repeats']})", "",
-            "| gridpoints | retime wall [ms] | CPU [ms] | passes [ms] | duration [s] |", "| ---: | ---: | ---: | ---: | ---: |"]
+            "| gridpoints | retime wall median [ms] | wall min [ms] | CPU median [ms] | passes [ms] | duration [s] |",
+            "| ---: | ---: | ---: | ---: | ---: | ---: |"]
     for n, v in T["by_gridpoints"].items():
-        out.append(f"| {n} | {v['median_ms']:.2f} | {v['cpu_median_ms']:.2f} | {v['solve_median_ms']:.2f} | {v['duration_s']:.4f} |")
+        out.append(f"| {n} | {v['median_ms']:.2f} | {v['min_ms']:.2f} | {v['cpu_median_ms']:.2f} | "
+                   f"{v['solve_median_ms']:.2f} | {v['duration_s']:.4f} |")
     d = T["duration_diff_pct"]
     out += ["", f"Duration at {T['gridpoints']} vs {T['fine_gridpoints']} gridpoints over {d['n']} phases: median "
-            f"{d['median']:+.3f} %, max {d['max']:+.3f} %, min {d['min']:+.3f} % (positive: the coarse grid is slower).", "",
-            "## Targets (issue 3)", "", "| target | value | limit | result |", "| --- | ---: | ---: | --- |"]
+            f"{d['median']:+.3f} %, max {d['max']:+.3f} %, min {d['min']:+.3f} % (positive: the coarse grid is slower); "
+            f"{T['phases_over_1pct']} phases above 1 %. By task payload (kg: median / max %): "
+            + ", ".join(f"{k}: {v['median']:+.2f} / {v['max']:+.2f}" for k, v in T["duration_diff_pct_by_task_payload"].items())
+            + ".", "",
+            "## Targets (issue 3)", "", "Result on wall time; the CPU column is the same figure in process time "
+            "(what the process itself spent, less sensitive to the shared cores).", "",
+            "| target | value (wall) | CPU | limit | result |", "| --- | ---: | ---: | ---: | --- |"]
     for t in result["targets"].values():
-        out.append(f"| {t['description']} | {t['value']:.3f} {t['unit']} | {t['limit']:g} {t['unit']} | "
+        cpu = f"{t['cpu_value']:.3f} {t['unit']}" if math.isfinite(t["cpu_value"]) else "-"
+        out.append(f"| {t['description']} | {t['value']:.3f} {t['unit']} | {cpu} | {t['limit']:g} {t['unit']} | "
                    f"{'PASS' if t['pass'] else 'MISS'} |")
     if "profile" in result:
         P = result["profile"]
