@@ -55,10 +55,11 @@ def _axes(ax, figsize=(6.4, 5.6)):
     return fig, fig.add_subplot(1, 1, 1)
 
 
-def _check_out(path, suffixes=_IMAGE_SUFFIXES) -> Path:
+def check_output_path(path, suffixes=_IMAGE_SUFFIXES, argument: str = "path") -> Path:
+    """``path`` as a Path with one of ``suffixes`` (else InvalidInputError); creates its directory."""
     p = Path(path)
     if p.suffix.lower() not in suffixes:
-        raise InvalidInputError("path", f"file type must be one of {', '.join(suffixes)}, got {str(p)!r}")
+        raise InvalidInputError(argument, f"file type must be one of {', '.join(suffixes)}, got {str(p)!r}")
     p.parent.mkdir(parents=True, exist_ok=True)
     return p
 
@@ -264,7 +265,7 @@ def plot_load_cases(torso: Torso, loads=FIG4_LOADS, tau_limits_nm=None, margins:
     if not 1 <= len(loads) <= 4 or not all(isinstance(ld, Load) for ld in loads):
         raise InvalidInputError("loads", f"expected 1 to 4 Load objects, got {len(loads)} items")
     margins = Margins.none() if margins is None else margins
-    out = None if path is None else _check_out(path)
+    out = None if path is None else check_output_path(path)
     rows = 1 if len(loads) <= 2 else 2
     cols = 1 if len(loads) == 1 else 2
     fig = _new_figure((6.2 * cols, 5.4 * rows))
@@ -306,12 +307,15 @@ def animate_load_sweep(torso: Torso, forces_n, alpha_deg, tau_limits_nm, out_pat
     f = np.atleast_1d(np.asarray(forces_n, dtype=float))
     if f.ndim != 1 or f.size == 0 or not np.isfinite(f).all() or (f < 0).any():
         raise InvalidInputError("forces_n", f"expected a non-empty (K,) array of finite forces >= 0 N, got {forces_n!r}")
-    a = np.broadcast_to(np.asarray(alpha_deg, dtype=float), f.shape) if np.ndim(alpha_deg) <= 1 else None
-    if a is None or a.shape != f.shape or not np.isfinite(a).all():
-        raise InvalidInputError("alpha_deg", f"expected a scalar or {f.shape} angles [deg], got {alpha_deg!r}")
+    try:
+        a = np.broadcast_to(np.asarray(alpha_deg, dtype=float), f.shape)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or not np.isfinite(a).all():
+        raise InvalidInputError("alpha_deg", f"expected a scalar or {f.shape} finite angles [deg], got {alpha_deg!r}")
     if not (math.isfinite(fps) and fps > 0):
         raise InvalidInputError("fps", f"must be > 0, got {fps!r}")
-    out = _check_out(out_path, (".gif",))
+    out = check_output_path(out_path, (".gif",), "out_path")
     margins = Margins.none() if margins is None else margins
     fig = _new_figure((6.4, 5.6))
     writer = PillowWriter(fps=fps)
@@ -329,6 +333,6 @@ def animate_load_sweep(torso: Torso, forces_n, alpha_deg, tau_limits_nm, out_pat
 
 def save_figure(fig, path, dpi: int = 120) -> Path:
     """Write a Figure returned by the functions above to ``path`` (.png/.pdf/.svg)."""
-    out = _check_out(path)
+    out = check_output_path(path)
     fig.savefig(out, dpi=dpi)
     return out
