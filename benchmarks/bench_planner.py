@@ -77,6 +77,7 @@ TARGETS = {   # name: (figure key path, limit, unit, description)
     "retime_200": ("toppra.by_gridpoints.200.median_ms", 5.0, "ms", "retime at 200 gridpoints (reference phase)"),
     "retime_phase_median": ("lift.retime_phase_ms.median", 5.0, "ms", "retime per phase median (lift tasks, 200 gridpoints)"),
     "end_to_end_median": ("lift.total_ms.median", 50.0, "ms", "end to end median (solve_lift)"),
+    "duration_vs_fine_median": ("toppra.duration_diff_pct.median", 1.0, "%", "duration at 200 vs 800 gridpoints, median"),
     "duration_vs_fine_max": ("toppra.duration_diff_pct.max", 1.0, "%", "duration at 200 vs 800 gridpoints, max"),
 }
 
