@@ -20,7 +20,8 @@ from .torso import Torso
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "workspace", help="draw the workspace of the torso for a load case (Fig. 3/4, GIF)",
-        description=__doc__.split("\n\n")[0], epilog="Bad input exits with code 2 and a message.",
+        description="Draw the load-dependent workspace of the torso (paper Fig. 3 / Fig. 4, the load-sweep video).",
+        epilog="examples:" + __doc__.split("Examples::")[1].rstrip() + "\n\nBad input exits with code 2 and a message.",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     load = p.add_mutually_exclusive_group()
     load.add_argument("--force-n", type=float, default=None,
