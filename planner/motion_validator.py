@@ -12,9 +12,16 @@ curve:
 * tau3 bound tau (shifted by the margins): q2 + q3 = alpha +- arccos(-tau / (F l3)) when
   |.| <= 1, i.e. circles about l3 u(s) of radius l2;
 * tau2 bound c: the line F n . p = c, or with a load disc rho > 0 the curves
-  t2(p) +- rho |p| = c, whose squared form is a quadratic in the segment parameter;
+  t2(p) +- rho |p| = c, whose squared form is a quadratic in the segment parameter (convex: see
+  below);
 * clearance margin d > 0 (``_kin_distance(p) >= d``, a continuous function): circles of radius
   R +- d about each Table II arc centre and circles of radius d about each arc endpoint.
+
+Curves of convex constraints need no roots: the tau2 set is a slab (or, with a load disc, the
+intersection of two second-order cones) and r <= R(q3_min') is a disc, so they hold on the whole
+segment when they hold at both ends, which are tested. Origin circles outside
+[R(q3_max), R(q3_min')) cross only where the r^2 test fails on both sides. ``SegmentChecker``
+leaves these out by default (``prune=False`` keeps the full superset; both are tested).
 
 So along a segment ``a + t (b - a)``, t in [0, 1], the truth value of "valid" is constant on each
 open interval between consecutive crossings of these curves (the set of curves is a superset;
@@ -124,13 +131,16 @@ class SegmentChecker:
 
     Args:
         ws: the workspace (load case, torque limits, margins).
+        prune: leave out the curves of convex constraints (the tau2 set, the outer disc
+            r <= R(q3_min)) and origin circles that lie where the r^2 test fails on both sides:
+            the end tests decide those. ``prune=False`` uses the full superset (for verification).
 
     Attributes:
         circles: (C, 3) array of (cx, cz, R) [m] of all circles whose crossings are roots.
         n_segments: number of segments checked since construction.
     """
 
-    def __init__(self, ws: Workspace):
+    def __init__(self, ws: Workspace, prune: bool = True):
         if not isinstance(ws, Workspace):
             raise InvalidInputError("ws", f"expected a Workspace, got {type(ws).__name__}")
         self.ws = ws
@@ -144,7 +154,8 @@ class SegmentChecker:
         # q3 range: circles about the origin (and the reach limits, where the elbow degenerates)
         (a0, a1), (b0, b1), (s0, s1) = torso.q2_range_rad, torso.q3_range_rad, torso.q23_range_rad
         q3min = min(max(b0, ws.margins.q3_min_rad), b1)
-        for rad in (float(torso.radius_at_q3(b1)), float(torso.radius_at_q3(q3min)), l2 + l3, abs(l2 - l3)):
+        r_lo, r_hi = float(torso.radius_at_q3(b1)), float(torso.radius_at_q3(q3min))
+        for rad in (r_lo, r_hi, l2 + l3, abs(l2 - l3)):
             if rad > 0.0:
                 circ.append((0.0, 0.0, rad))
         # q2 bounds: elbow half-plane tests -> circles about +-l2 u(a), radius l3
@@ -172,6 +183,10 @@ class SegmentChecker:
                     circ.append((cx, cz, arc.radius_m - dm))
                 for ex, ez in arc.endpoints():
                     circ.append((float(ex), float(ez), dm))
+        if prune:
+            # origin circles outside [r_lo, r_hi) cross only where the r^2 test fails on both sides,
+            # and r <= r_hi is a convex (disc) constraint that the end tests already decide
+            circ = [c for c in circ if not (c[0] == 0.0 and c[1] == 0.0 and not r_lo <= c[2] < r_hi)]
         uniq: dict[tuple[float, float, float], tuple[float, float, float]] = {}
         for c in circ:                                           # e.g. -l2 u(90deg) == l2 u(-90deg)
             uniq.setdefault(tuple(round(v, 12) + 0.0 for v in c), c)
@@ -185,7 +200,9 @@ class SegmentChecker:
         self._g = (fz, -fx)
         self._t2c = np.array(ws.tau2_bounds_nm, dtype=float)
         self._rho = float(ws.rho_n)
-        self._has_tau2 = (fx != 0.0 or fz != 0.0)
+        # the tau2 set {t2 - rho |p| >= lo, t2 + rho |p| <= hi} is convex (a slab, or two
+        # second-order cones with a load disc): valid at both ends -> valid in between
+        self._has_tau2 = (fx != 0.0 or fz != 0.0) and not prune
         self._t2c_py = tuple(float(c) for c in self._t2c)
         self._valid_xz = ws.valid_xz
         self.n_segments = 0

@@ -93,6 +93,10 @@ def test_validator_never_accepts_what_dense_rejects(case, justin, unequal_torso)
     # the scalar (OMPL callback) path decides exactly like the batch path
     scalar = np.array([sc.valid_xz_segment(*ai, *bi) for ai, bi in zip(a.tolist(), b.tolist())])
     np.testing.assert_array_equal(scalar, ok)
+    # the full curve superset (no pruning of convex constraints) decides the same
+    full = SegmentChecker(ws, prune=False)
+    assert len(full.circles) >= len(sc.circles)
+    np.testing.assert_array_equal(full.valid(a, b), ok)
     # the set is not trivial: valid ends with an invalid interior occur, and agreement is near total
     ends_ok = ws.valid(a) & ws.valid(b)
     assert (ends_ok & ~dense).sum() >= 10
@@ -110,13 +114,14 @@ def test_random_load_cases(seed, justin, random_case, random_margins):
             break
     else:
         pytest.skip("no non-empty random case")
-    sc = SegmentChecker(ws)
     a, b = random_segments(ws, rng, 300)
-    ok = sc.valid(a, b)
     dense = dense_valid(ws, a, b)
-    assert not (ok & ~dense).any()
-    w = sc.witness(a, b)
-    assert not ws.valid(a[~ok] + w[~ok, None] * (b[~ok] - a[~ok])).any()
+    for prune in (True, False):
+        sc = SegmentChecker(ws, prune=prune)
+        ok = sc.valid(a, b)
+        assert not (ok & ~dense).any()
+        w = sc.witness(a, b)
+        assert not ws.valid(a[~ok] + w[~ok, None] * (b[~ok] - a[~ok])).any()
 
 
 def _tangent_segment(ws, which, theta_frac, offset_m, length_m, shift):
