@@ -1,0 +1,167 @@
+"""Run a lift-from-floor sweep: ``python -m benchmarks sweep SPEC [options]`` (or ``torso bench``).
+
+SPEC is a TOML file or a shipped name (``default``: 17 payloads x 100 draws x 2 planners,
+``small``: 3 x 4 x 2); options override its keys. Output in ``--out`` (default
+``out/sweep/<name>``): ``runs.jsonl`` (every finished run, fsynced as it finishes), ``runs.csv``
+(the tidy table), ``ompl/*.log`` (OMPL benchmark logs, one per payload x margins x torque limit),
+``sweep.db`` (the logs converted by OMPL's ``ompl_benchmark_statistics``), ``figures/*.png`` and
+``summary.json``. Rerunning the same command resumes: finished runs are skipped.
+
+    python -m benchmarks sweep default                       # all local cores
+    python -m benchmarks sweep small --jobs 2 --out /tmp/s   # a quick one
+    python -m benchmarks sweep default --dask local          # a Dask LocalCluster
+    python -m benchmarks sweep default --dask-scheduler tcp://10.0.0.5:8786
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+import time
+from pathlib import Path
+
+from feasibility.errors import TorsoError
+
+log = logging.getLogger(__name__)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The sweep options (shared by ``python -m benchmarks sweep`` and ``torso bench``)."""
+    p.add_argument("spec", help="sweep TOML file, or a shipped name: default, small")
+    p.add_argument("--out", default=None, help="output directory (default out/sweep/<name>)")
+    g = p.add_argument_group("overrides of the spec's keys")
+    g.add_argument("--name", default=None, help="sweep name")
+    g.add_argument("--payloads", dest="payloads_kg", default=None, help="payloads [kg]: 'start:stop:step' or 'a,b,c'")
+    g.add_argument("--planners", default=None, help="comma-separated OMPL planners")
+    g.add_argument("--margins", default=None, help="comma-separated margin settings: default, none")
+    g.add_argument("--tau-limits", dest="tau_limits_nm", default=None, help="comma-separated torque limits [N m]")
+    g.add_argument("--positions", default=None, choices=("random", "grid"), help="random draws or a grid")
+    g.add_argument("--draws", type=int, default=None, help="random positions per payload")
+    g.add_argument("--distances", dest="distances_m", default=None, help="grid: comma-separated distances [m]")
+    g.add_argument("--azimuths", dest="azimuths_deg", default=None, help="grid: comma-separated azimuths [deg]")
+    g.add_argument("--repetitions", type=int, default=None, help="OMPL seeds per position")
+    g.add_argument("--seed", type=int, default=None, help="master seed")
+    g.add_argument("--time-limit-s", type=float, default=None, help="planner time limit per phase [s]")
+    g.add_argument("--gridpoints", type=int, default=None, help="TOPP-RA gridpoints per phase")
+    g.add_argument("--run-timeout-s", type=float, default=None, help="per-run timeout [s] (then recorded run_timeout)")
+    e = p.add_argument_group("execution")
+    e.add_argument("--jobs", "-j", type=int, default=None, help="worker processes (default: all cores)")
+    x = e.add_mutually_exclusive_group()
+    x.add_argument("--dask-scheduler", default=None, metavar="tcp://HOST:PORT", help="run on an existing Dask cluster")
+    x.add_argument("--dask", default=None, choices=("local",), help="'local': start a Dask LocalCluster of --jobs workers")
+    e.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    e.add_argument("--dry-run", action="store_true", help="print the number of runs (total, already done) and exit")
+    o = p.add_argument_group("outputs")
+    o.add_argument("--no-logs", action="store_true", help="skip the OMPL logs and the SQLite database")
+    o.add_argument("--no-db", action="store_true", help="write the OMPL logs but do not convert them")
+    o.add_argument("--no-plots", action="store_true", help="skip the figures")
+    o.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+
+
+OVERRIDE_KEYS = ("name", "payloads_kg", "planners", "margins", "tau_limits_nm", "positions", "draws", "distances_m",
+                 "azimuths_deg", "repetitions", "seed", "time_limit_s", "gridpoints", "run_timeout_s")
+
+
+def _success_by_payload(records) -> dict:
+    out: dict = {}
+    for r in records:
+        k = f"{float(r['payload_kg']):g}"
+        ok, n = out.get(k, (0, 0))
+        out[k] = (ok + bool(r["success"]), n + 1)
+    return out
+
+
+def write_outputs(spec, runs, store, out_dir: Path, *, logs: bool = True, db: bool = True, plots: bool = True) -> dict:
+    """Table, OMPL logs (+ database) and figures from what is in the store; returns {name: path}."""
+    files = {"jsonl": str(store.path), "csv": str(store.write_csv(runs))}
+    records = store.records(runs)
+    if logs and records:
+        from .ompl_log import to_database, write_logs
+        paths = write_logs(spec, records, out_dir / "ompl")
+        files["ompl_logs"] = str(out_dir / "ompl")
+        if db:
+            files["db"] = str(to_database(paths, out_dir / "sweep.db"))
+    if plots and records:
+        from .sweep_plots import plot_all
+        files.update({k: str(v) for k, v in plot_all(records, out_dir / "figures").items()})
+    return files
+
+
+def run(args) -> int:
+    from .sweep import load_spec
+    from .sweep_run import run_dask, run_local
+    from .sweep_store import SweepStore
+
+    overrides = {k: getattr(args, k) for k in OVERRIDE_KEYS}
+    spec = load_spec(args.spec, **overrides)
+    runs = spec.runs()
+    out_dir = Path(args.out or Path("out/sweep") / spec.name)
+    store = SweepStore(out_dir)
+    n_done = len({r.run_id for r in runs} & store.done_ids())
+    if args.dry_run:
+        print(f"sweep {spec.name}: {len(runs)} runs, {n_done} already in {store.path}, {len(runs) - n_done} to run")
+        return 0
+    (out_dir / "spec.json").write_text(json.dumps(spec.to_dict(), indent=1))
+    t0 = time.monotonic()
+    interrupted = False
+    summary = None
+    try:
+        if args.dask_scheduler or args.dask:
+            summary = run_dask(runs, store, scheduler=args.dask_scheduler or args.dask, jobs=args.jobs,
+                               timeout_s=spec.run_timeout_s, progress=not args.no_progress)
+        else:
+            summary = run_local(runs, store, jobs=args.jobs, timeout_s=spec.run_timeout_s,
+                                progress=not args.no_progress, worker_log=out_dir / "workers.log")
+    except KeyboardInterrupt:
+        interrupted = True
+        print(f"\ninterrupted: {len(store)} runs are on disk in {store.path}; run the same command to resume",
+              file=sys.stderr)
+    finally:
+        store.close()
+    t_run = time.monotonic() - t0
+    tw = time.monotonic()
+    files = write_outputs(spec, runs, store, out_dir, logs=not args.no_logs, db=not (args.no_logs or args.no_db),
+                          plots=not args.no_plots)
+    records = store.records(runs)
+    result = {
+        "sweep": spec.name, "spec_hash": spec.spec_hash(), "out": str(out_dir), "n_runs": len(runs),
+        "n_on_disk": len(records), "n_ok": sum(bool(r["success"]) for r in records),
+        "session": summary.as_dict() if summary else None, "interrupted": interrupted,
+        "session_wall_s": round(t_run, 3), "outputs_s": round(time.monotonic() - tw, 3),
+        "executor": (f"dask {args.dask_scheduler or args.dask}" if (args.dask_scheduler or args.dask)
+                     else f"local x{args.jobs or os.cpu_count()}"),
+        "success_by_payload": _success_by_payload(records), "files": files,
+    }
+    (out_dir / "summary.json").write_text(json.dumps(result, indent=1))
+    if args.json:
+        print(json.dumps(result))
+    else:
+        s = summary
+        print(f"sweep {spec.name}: {len(records)}/{len(runs)} runs on disk, {result['n_ok']} ok; "
+              + (f"this session ran {s.n_executed} ({s.n_skipped} resumed) in {s.wall_s:.1f} s = "
+                 f"{s.runs_per_s:.1f} runs/s on {result['executor']}" if s else "interrupted"))
+        print("success by payload [kg]: " + ", ".join(f"{k}: {a}/{b}" for k, (a, b) in result["success_by_payload"].items()))
+        for k, v in files.items():
+            print(f"wrote {k}: {v}")
+    return 130 if interrupted else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m benchmarks sweep", description=__doc__.splitlines()[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
+    add_arguments(p)
+    p.add_argument("-v", "--verbose", action="count", default=0, help="log more (-v info, -vv debug)")
+    args = p.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2), format="%(levelname)s %(name)s: %(message)s")
+    logging.getLogger("toppra").setLevel(logging.ERROR)
+    try:
+        return run(args)
+    except TorsoError as exc:
+        print(f"sweep: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,207 @@
+"""Figures of a sweep (matplotlib, imported lazily, Agg backend): from the records of ``SweepStore``.
+
+* ``success_vs_payload.png``: lift success rate vs payload with 95 % Wilson score intervals, one
+  line per setting (planner x margins x torque limit);
+* ``plan_times.png``: distributions of the plan time and of the end-to-end time per setting;
+* ``duration_vs_payload.png``: trajectory duration of the successful lifts vs payload (median and
+  the individual runs);
+* ``workspace_map.png``: grasp positions (TCP x, z) of successful lifts, each cell shaded by the
+  largest payload lifted from it.
+"""
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from feasibility.errors import InvalidInputError
+
+Z95 = 1.959963984540054
+"""Standard normal quantile for a two-sided 95 % interval."""
+
+
+def wilson_interval(successes, trials, z: float = Z95) -> tuple[np.ndarray, np.ndarray]:
+    """Wilson score interval of a binomial proportion.
+
+    Args:
+        successes, trials: (N,) counts (or scalars), 0 <= successes <= trials, trials >= 1.
+        z: normal quantile (1.96 for 95 %).
+
+    Returns:
+        (lo, hi): (N,) bounds in [0, 1] (scalars for scalar input).
+    """
+    k = np.asarray(successes, dtype=float)
+    n = np.asarray(trials, dtype=float)
+    if np.any(n < 1) or np.any(k < 0) or np.any(k > n) or not np.all(np.isfinite(k)):
+        raise InvalidInputError("successes/trials", f"need 0 <= successes <= trials and trials >= 1, got {k} / {n}")
+    p = k / n
+    den = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    lo, hi = np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+    return (float(lo), float(hi)) if lo.ndim == 0 else (lo, hi)
+
+
+def _setting(r: dict) -> tuple:
+    return (r["planner"], r["margins"], float(r["tau_limit_nm"]))
+
+
+def _labels(settings) -> dict:
+    """Label each setting by the parts that vary between them."""
+    settings = list(settings)
+    vary = [len({s[i] for s in settings}) > 1 for i in range(3)]
+    fmt = (lambda v: str(v), lambda v: f"margins {v}", lambda v: f"{v:g} N m")
+    out = {}
+    for s in settings:
+        parts = [fmt[i](s[i]) for i in range(3) if vary[i] or i == 0]
+        out[s] = ", ".join(parts)
+    return out
+
+
+def success_table(records) -> dict:
+    """{setting: (payloads (P,), successes (P,), trials (P,))}; setting = (planner, margins, tau_limit_nm)."""
+    acc: dict = defaultdict(lambda: defaultdict(lambda: [0, 0]))
+    for r in records:
+        cell = acc[_setting(r)][float(r["payload_kg"])]
+        cell[0] += bool(r["success"])
+        cell[1] += 1
+    out = {}
+    for s, by_p in acc.items():
+        ps = np.array(sorted(by_p))
+        out[s] = (ps, np.array([by_p[p][0] for p in ps]), np.array([by_p[p][1] for p in ps]))
+    return out
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_success_vs_payload(records, path) -> Path:
+    plt = _plt()
+    table = success_table(records)
+    labels = _labels(table)
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for s, (ps, k, n) in sorted(table.items()):
+        lo, hi = wilson_interval(k, n)
+        rate = k / n
+        line, = ax.plot(ps, rate, "o-", ms=3, label=f"{labels[s]} (n = {int(n.min())}..{int(n.max())} per payload)")
+        ax.fill_between(ps, lo, hi, color=line.get_color(), alpha=0.18, lw=0)
+    ax.set(xlabel="payload [kg]", ylabel="lift success rate", ylim=(-0.02, 1.02),
+           title="Lift-from-floor success vs payload (95 % Wilson intervals)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_plan_times(records, path) -> Path:
+    plt = _plt()
+    groups: dict = defaultdict(lambda: ([], []))
+    for r in records:
+        if r["status"] in ("crashed", "error", "run_timeout"):
+            continue
+        g = groups[_setting(r)]
+        for lst, key in ((g[0], "plan_s"), (g[1], "total_s")):
+            v = r.get(key)
+            if isinstance(v, (int, float)) and math.isfinite(v) and v > 0:
+                lst.append(1e3 * v)
+    labels = _labels(groups)
+    keys = sorted(groups)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 4))
+    for ax, i, title in ((axes[0], 0, "plan time (both phases, runs that planned)"), (axes[1], 1, "end-to-end time")):
+        data = [groups[k][i] or [math.nan] for k in keys]
+        ax.boxplot(data, showfliers=True, flierprops=dict(ms=2))
+        ax.set_xticks(range(1, len(keys) + 1), [labels[k] for k in keys], rotation=20, fontsize=8)
+        ax.set_yscale("log")
+        ax.set(ylabel="time [ms]", title=title)
+        ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_duration_vs_payload(records, path) -> Path:
+    plt = _plt()
+    groups: dict = defaultdict(lambda: defaultdict(list))
+    for r in records:
+        if r["success"] and math.isfinite(float(r["duration_s"])):
+            groups[_setting(r)][float(r["payload_kg"])].append(float(r["duration_s"]))
+    labels = _labels(groups) if groups else {}
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for j, (s, by_p) in enumerate(sorted(groups.items())):
+        ps = np.array(sorted(by_p))
+        off = (j - (len(groups) - 1) / 2) * 0.25
+        for p in ps:
+            ax.plot(np.full(len(by_p[p]), p + off), by_p[p], ".", ms=2, alpha=0.3, color=f"C{j}")
+        ax.plot(ps + off, [np.median(by_p[p]) for p in ps], "o-", ms=4, color=f"C{j}", label=f"{labels[s]} (median)")
+    ax.set(xlabel="payload [kg]", ylabel="trajectory duration [s]",
+           title="Duration of the verified lifts (approach + grasp + lift)")
+    ax.grid(alpha=0.3)
+    if groups:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def liftable_map(records, cell_m: float = 0.02):
+    """Largest payload lifted successfully per grasp cell: (x edges (X+1,), z edges (Z+1,), (Z, X) kg or NaN)."""
+    pts = np.array([(float(r["grasp_x_m"]), float(r["grasp_z_m"]), float(r["payload_kg"])) for r in records
+                    if r["success"] and math.isfinite(float(r["grasp_x_m"]))]).reshape(-1, 3)
+    if pts.shape[0] == 0:
+        return np.array([0.0, cell_m]), np.array([0.0, cell_m]), np.full((1, 1), np.nan)
+    x0, z0 = np.floor(pts[:, :2].min(axis=0) / cell_m) * cell_m
+    x1, z1 = np.ceil(pts[:, :2].max(axis=0) / cell_m + 1e-9) * cell_m + cell_m
+    xe = np.arange(x0, x1 + cell_m / 2, cell_m)
+    ze = np.arange(z0, z1 + cell_m / 2, cell_m)
+    grid = np.full((len(ze) - 1, len(xe) - 1), np.nan)
+    ix = np.clip(((pts[:, 0] - x0) / cell_m).astype(int), 0, len(xe) - 2)
+    iz = np.clip(((pts[:, 1] - z0) / cell_m).astype(int), 0, len(ze) - 2)
+    for i, j, p in zip(iz, ix, pts[:, 2]):
+        grid[i, j] = p if np.isnan(grid[i, j]) else max(grid[i, j], p)
+    return xe, ze, grid
+
+
+def plot_workspace_map(records, path, cell_m: float = 0.02) -> Path:
+    plt = _plt()
+    xe, ze, grid = liftable_map(records, cell_m)
+    fig, ax = plt.subplots(figsize=(6, 5.5))
+    mesh = ax.pcolormesh(xe, ze, np.ma.masked_invalid(grid), cmap="viridis", shading="flat")
+    fig.colorbar(mesh, ax=ax, label="largest payload lifted [kg]")
+    t = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(0.6 * np.sin(t), 0.6 * np.cos(t), "k:", lw=0.8, label="l2 + l3 reach")
+    ax.plot([0], [0], "k+", ms=10, label="q2 axis (hip)")
+    ax.set(xlabel="grasp TCP x [m]", ylabel="grasp TCP z [m]", aspect="equal",
+           title=f"Largest liftable payload by grasp position ({cell_m * 100:g} cm cells)")
+    pad = 0.05
+    ax.set_xlim(min(xe[0], 0.0) - pad, max(xe[-1], 0.0) + pad)
+    ax.set_ylim(min(ze[0], 0.0) - pad, max(ze[-1], 0.0) + pad)
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_all(records, out_dir) -> dict[str, Path]:
+    """All four figures into ``out_dir``; returns {name: path}."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    records = list(records)
+    if not records:
+        raise InvalidInputError("records", "no runs to plot")
+    return {
+        "success_vs_payload": plot_success_vs_payload(records, out_dir / "success_vs_payload.png"),
+        "plan_times": plot_plan_times(records, out_dir / "plan_times.png"),
+        "duration_vs_payload": plot_duration_vs_payload(records, out_dir / "duration_vs_payload.png"),
+        "workspace_map": plot_workspace_map(records, out_dir / "workspace_map.png"),
+    }
