@@ -197,11 +197,6 @@ def on_boundary_points(ws: Workspace, torso: Torso, rng, with_normals: bool = Fa
 
 
 BOUNDARY_CASES = ((Load(550.0), 230.0), (Load(1500.0, 60.0), 230.0), (Load(1100.0, 100.0), 140.0))
-Q2_BUG = ("core bug: Workspace.constraint_table tests each q2 (and q2+q3) bound with a half-plane that "
-          "covers [s - 180, s] deg, so for Justin's 180 deg q2 range a point just past q2 = -90 deg also "
-          "'violates' q2 <= 90 deg and gets -(distance to arc4) ~ -0.9 m: wrong clearance and binding")
-
-
 def test_clearance_is_zero_on_the_boundary(justin):
     rng = np.random.default_rng(106)
     for load, lims in BOUNDARY_CASES:
