@@ -197,6 +197,8 @@ def on_boundary_points(ws: Workspace, torso: Torso, rng, with_normals: bool = Fa
 
 
 BOUNDARY_CASES = ((Load(550.0), 230.0), (Load(1500.0, 60.0), 230.0), (Load(1100.0, 100.0), 140.0))
+
+
 def test_clearance_is_zero_on_the_boundary(justin):
     rng = np.random.default_rng(106)
     for load, lims in BOUNDARY_CASES:
