@@ -410,6 +410,14 @@ def _bench_toppra(results: list, ref, gridpoints, repeats: int) -> dict:
             "phases": rows}
 
 
+def _short(fname: str) -> str:
+    """A profile file name relative to site-packages or the repository."""
+    for marker in ("/site-packages/", str(Path(__file__).resolve().parents[1]) + "/"):
+        if marker in fname:
+            return fname.split(marker, 1)[1]
+    return fname
+
+
 def _profile(calls: int, top: int = 15) -> dict:
     task = LiftTask(**REFERENCE_TASK)
     solve_lift(task)                                    # warm-up
@@ -422,17 +430,14 @@ def _profile(calls: int, top: int = 15) -> dict:
     total = max(st.total_tt, 1e-12)
     rows = []
     for (fname, line, func), (cc, nc, tt, ct, _) in sorted(st.stats.items(), key=lambda kv: -kv[1][3]):
-        short = fname
-        for marker in ("/site-packages/", "/work/main/"):
-            if marker in fname:
-                short = fname.split(marker, 1)[1]
+        short = _short(fname)
         rows.append({"function": f"{short}:{line}({func})", "ncalls": nc, "tottime_ms": tt * 1e3,
                      "cumtime_ms": ct * 1e3, "cum_per_call_ms": ct / calls * 1e3, "cum_pct": 100.0 * ct / total})
         if len(rows) >= top:
             break
     by_tot = []
     for (fname, line, func), (cc, nc, tt, ct, _) in sorted(st.stats.items(), key=lambda kv: -kv[1][2])[:top]:
-        short = fname.split("/site-packages/", 1)[-1].split("/work/main/", 1)[-1]
+        short = _short(fname)
         by_tot.append({"function": f"{short}:{line}({func})", "ncalls": nc, "tottime_ms": tt * 1e3})
     buf = io.StringIO()
     pstats.Stats(prof, stream=buf).sort_stats("cumulative").print_stats(top)
@@ -477,9 +482,22 @@ def run(n_tasks: int = 100, *, seed: int = 0, n_states: int = 100_000, n_segment
     result.update({
         "elapsed_wall_s": time.perf_counter() - w0, "elapsed_cpu_s": time.process_time() - c0,
         "loadavg_start": load_start, "loadavg_end": list(os.getloadavg()), "cpu_count": os.cpu_count(),
-        "python": platform.python_version(), "numpy": np.__version__, "versions": _versions(),
+        "python": platform.python_version(), "numpy": np.__version__, "versions": _versions(), "git": _git(),
     })
     return result
+
+
+def _git() -> dict:
+    """Commit and locally modified files of the repository the benchmark ran in (figures depend on them)."""
+    import subprocess
+    root = Path(__file__).resolve().parents[1]
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True,
+                               text=True, timeout=10).stdout.split("\n")
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": "?", "modified": []}
+    return {"commit": head, "modified": sorted(line[3:] for line in dirty if line.strip())}
 
 
 def _versions() -> dict:
@@ -531,7 +549,9 @@ def table(result: dict) -> str:
            f"{la1[2]:.2f} on {result['cpu_count']} cores; whole run {result['elapsed_wall_s']:.1f} s wall, "
            f"{result['elapsed_cpu_s']:.1f} s CPU. Tasks: {L['payload_counts']} (payload kg: count), feasible "
            f"distance ranges {result['feasible_ranges_m']} m (default margins), 20 kg with margins none in "
-           f"{result['heavy_range_m']} m; statuses {L['statuses']}. Warm-up call {L['warmup_ms']['wall']:.1f} ms.", "",
+           f"{result['heavy_range_m']} m; statuses {L['statuses']}. Warm-up call {L['warmup_ms']['wall']:.1f} ms. "
+           f"Commit {result['git']['commit'][:10]}" + (f" with local changes in {', '.join(result['git']['modified'])}"
+                                                       if result["git"]["modified"] else "") + ".", "",
            "## Lift tasks (LiftResult timings, successful tasks) [ms]", "",
            "| figure | median | p95 |", "| --- | ---: | ---: |"]
     rows = [("end to end (total_s)", L["total_ms"]), ("end to end wall, around the call", L["wall_ms"]),
