@@ -14,8 +14,10 @@ curve:
 * tau2 bound c: the line F n . p = c, or with a load disc rho > 0 the curves
   t2(p) +- rho |p| = c, whose squared form is a quadratic in the segment parameter (convex: see
   below);
-* clearance margin d > 0 (``_kin_distance(p) >= d``, a continuous function): circles of radius
-  R +- d about each Table II arc centre and circles of radius d about each arc endpoint.
+* clearance margin d > 0 (invalid where the distance to a Table II arc is < d; the workspace
+  tests "in the band |rho - R| < d and in the arc's span, or within d of an arc end", the same
+  set, whose truth does not change across the span rays inside the band because the end discs
+  cover them): circles of radius R +- d about each arc centre and of radius d about each end.
 
 Curves of convex constraints need no roots: the tau2 set is a slab (or, with a load disc, the
 intersection of two second-order cones) and r <= R(q3_min') is a disc, so they hold on the whole
@@ -32,8 +34,8 @@ The exact point checker ``Workspace.valid`` (batch) or ``Workspace.valid_xz`` (s
 pure Python: OMPL's callback, where numpy's per-call overhead dominates) decides the test points.
 To survive near-tangencies where a rounded discriminant turns negative, such a quadratic yields
 the pair of roots bounding the rounding uncertainty about its vertex (the closest approach to a
-circle's centre), so the tangency point itself is tested. q1 interpolates linearly and its range is an
-interval, so checking both ends suffices.
+circle's centre), so the tangency point itself is tested. q1 interpolates linearly and its range
+is an interval, so checking both ends suffices.
 
 Every rejection comes with a *witness*: a parameter t whose point ``Workspace.valid`` rejects, so a
 rejected segment is provably invalid and an accepted one is valid up to floating-point rounding of
@@ -124,6 +126,10 @@ def _scalar_roots(qa: float, qb: float, qc: float, sa: float, sc: float, out: li
             for t in (tv - w, tv + w):
                 if 0.0 < t < 1.0:
                     out.append(t)
+
+
+_SCALAR_MAX_EDGES = 8
+"""``valid_path`` checks paths with at most this many edges edge by edge in pure Python (same decisions)."""
 
 
 class SegmentChecker:
@@ -387,6 +393,11 @@ class SegmentChecker:
             raise InvalidInputError("path", f"expected shape (K, 2) with K >= 1, got {p.shape}")
         if p.shape[0] == 1:
             return np.zeros(0, dtype=bool)
+        if not np.isfinite(p).all():
+            raise InvalidInputError("path", "contains NaN or inf")
+        if p.shape[0] <= _SCALAR_MAX_EDGES + 1:                # numpy's fixed cost dominates short paths
+            pl = p.tolist()
+            return np.array([self.valid_xz_segment(*pl[i], *pl[i + 1]) for i in range(len(pl) - 1)], dtype=bool)
         return np.asarray(self.valid_batch(p[:-1], p[1:]), dtype=bool)
 
 

@@ -3,7 +3,9 @@
 State spaces (``ompl.base.RealVectorStateSpace``):
 
 * 2-D ``(x, z)`` [m], bounds the reach box ``|x|, |z| <= l2 + l3`` (every reachable TCP lies in it);
-* 3-D ``(q1, x, z)`` [rad, m, m] with ``q1`` bounded by ``torso.q1_range_rad``.
+* 3-D ``(q1, x, z)`` [rad, m, m] with ``q1`` bounded by ``torso.q1_range_rad``; OMPL's Euclidean
+  metric then weighs 1 rad of q1 like 1 m of TCP motion (q1 is free of the workspace constraints,
+  so this only shapes path length, not validity).
 
 The validity checker calls ``Workspace.valid_xz`` on plain Python floats (OMPL calls it 10^3 -
 10^5 times per plan; numpy per call would cost ~10x more) and returns a real ``bool`` (OMPL 2.0.1
