@@ -71,12 +71,12 @@ def run(args) -> int:
         print(f"torso {args.command}: error: {exc}", file=sys.stderr)
         return 2
     if getattr(args, "demo", False) and not args.no_figures:
-        from feasibility.plots import plot_load_cases
-        from feasibility import Load
+        from feasibility import Margins
+        from feasibility.plots import plot_kinematic_workspace, plot_load_cases, save_figure
         torso = task.torso_model()
-        files["load_cases_png"] = str(plot_load_cases(
-            torso, [Load.upper_body(), Load.lift(0.0 + task.payload_kg), Load.lift(20.0), Load(550.0, 90.0)],
-            torso.tau_limits_nm, task.margins_obj(), path=f"{args.out}/load_cases.png"))
+        files["paper_fig4_png"] = str(plot_load_cases(torso, tau_limits_nm=torso.tau_limits_nm, margins=Margins.none(),
+                                                      path=f"{args.out}/paper_fig4.png"))
+        files["paper_fig3_png"] = str(save_figure(plot_kinematic_workspace(torso), f"{args.out}/paper_fig3.png"))
     if args.json:
         print(json.dumps(dict(res.summary(), files=files)))
     else:
