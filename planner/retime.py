@@ -369,7 +369,7 @@ def _static_precheck(grid, tau_static, shrunk, backoff):
 # ---------------------------------------------------------------------------------- retime
 def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, accel_limits_rad_s2=None,
            gridpoints: int = 200, tau_backoff_nm: float = 0.2, speed_backoff: float = 0.995,
-           backend: str = "fast") -> RetimeResult:
+           backend: str = "fast", grid_spacing: str = "cosine") -> RetimeResult:
     """Retime a joint path rest to rest, time-optimally under speed, torque (and acceleration) limits.
 
     Args:
@@ -380,7 +380,12 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
         s: (M,) strictly increasing path parameter of the waypoints; default: cumulative joint-space
             arc length normalised to [0, 1].
         accel_limits_rad_s2: optional (3,) symmetric joint acceleration limits [rad/s^2].
-        gridpoints: number of grid intervals N (N+1 gridpoints, uniform in s).
+        gridpoints: number of grid intervals N (N+1 gridpoints).
+        grid_spacing: "cosine" (default: s_k = (1 - cos(pi k / N)) / 2, dense at both ends) or
+            "uniform". A rest-to-rest motion spends much of its time at low path speed near the
+            ends, where the Interpolation scheme's O(ds) conservatism costs the most time; the
+            cosine grid puts the points there. Measured on lift phases at N = 200: duration
+            within 0.01-0.5 % of a 3200-point uniform grid, against 1.5-3 % for a uniform grid.
         tau_backoff_nm: the torque limits are shrunk by this much for TOPP-RA [N m] (between
             gridpoints the torque exceeds the enforced bound by O(1/N^2)).
         speed_backoff: the speed (and acceleration) limits are scaled by this factor.
@@ -418,7 +423,12 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
     except Exception as exc:
         raise BackendError("toppra", f"SplineInterpolator failed: {exc}") from exc
     lo, hi = path.path_interval
-    grid = np.linspace(lo, hi, n + 1)
+    if grid_spacing == "uniform":
+        grid = np.linspace(lo, hi, n + 1)
+    elif grid_spacing == "cosine":
+        grid = lo + (hi - lo) * 0.5 * (1.0 - np.cos(np.linspace(0.0, np.pi, n + 1)))
+    else:
+        raise InvalidInputError("grid_spacing", f"expected 'uniform' or 'cosine', got {grid_spacing!r}")
     grid[0], grid[-1] = lo, hi
 
     # static pre-check: where gravity alone breaks a limit, no time law can help

@@ -80,7 +80,7 @@ def lifted(justin):
 
 def test_notes_worked_example_durations_reproduce():
     model = NotesModel()
-    kw = dict(s=NOTES_S, tau_backoff_nm=0.0, speed_backoff=1.0, gridpoints=200)
+    kw = dict(s=NOTES_S, tau_backoff_nm=0.0, speed_backoff=1.0, gridpoints=200, grid_spacing="uniform")
     res = retime(NOTES_WP, model, NOTES_LIM, (1.0, 1.0, 1.0), **kw)
     assert res.status is Status.OK and res.reason == ""
     assert res.duration_s == pytest.approx(1.6189, abs=5e-4)
@@ -193,7 +193,8 @@ def test_toppra_failure_reports_return_code_and_grid_position():
     peak = float(np.abs(model.gravity(ta.SplineInterpolator(NOTES_S, NOTES_WP)(grid))[:, 1]).max())
     lim = ((-peak, peak), (-140.0, 140.0))        # exactly at the static peak: passes the pre-check
     for backend in ("fast", "toppra"):
-        res = retime(NOTES_WP, model, lim, (1.0, 1.0, 1.0), s=NOTES_S, tau_backoff_nm=0.0, backend=backend)
+        res = retime(NOTES_WP, model, lim, (1.0, 1.0, 1.0), s=NOTES_S, tau_backoff_nm=0.0, backend=backend,
+                     grid_spacing="uniform")
         assert res.status is Status.RETIME_INFEASIBLE
         assert res.reason.startswith("TOPP-RA ErrUnknown") and "grid index 100 / 200 (s = 0.5)" in res.reason
         assert res.failing_s == 0.5
@@ -222,3 +223,17 @@ def test_bad_inputs_raise_clear_errors(justin):
         res.status = Status.OK                     # frozen
     assert isinstance(res.trajectory, Trajectory)
     assert set(res.timings) == {"setup_s", "solve_s", "total_s"}
+
+
+def test_cosine_grid_is_closer_to_time_optimal_than_uniform(lifted, justin):
+    """Same gridpoint count: the cosine grid (dense at the rest-to-rest ends) loses less time."""
+    dyn, wp, _ = lifted["lift"]
+    ref = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s, gridpoints=3200,
+                 grid_spacing="uniform").duration_s
+    uni = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s, gridpoints=200,
+                 grid_spacing="uniform").duration_s
+    cos = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s, gridpoints=200).duration_s
+    assert ref < cos < uni                           # discretization is conservative: both above the reference
+    assert cos / ref - 1.0 < 0.8 * (uni / ref - 1.0)
+    with pytest.raises(InvalidInputError, match="grid_spacing"):
+        retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s, grid_spacing="chebyshev")
