@@ -99,10 +99,20 @@ def choose_grasp(reach: ReachModel, object_distance_m: float, approach: Workspac
         gx, gz = np.meshgrid(xs, zs)
         return np.column_stack([gx.ravel(), gz.ravel()])
 
-    pts = grid(0.0, 0.0, rmax, grid_m)
-    slack = radius - np.hypot(pts[:, 0] - centre[0], pts[:, 1] - centre[1])
-    keep = (slack >= 0.0) & (np.hypot(pts[:, 0], pts[:, 1]) <= rmax)
-    pts, slack = pts[keep], slack[keep]
+    # grid over the part of the reach disc's bounding box that the TCP can reach at all
+    x0, x1 = max(centre[0] - radius, -rmax), min(centre[0] + radius, rmax)
+    z0, z1 = max(centre[1] - radius, -rmax), min(centre[1] + radius, rmax)
+    if x0 > x1 or z0 > z1:
+        pts = np.empty((0, 2))
+    else:
+        xs = np.arange(x0, x1 + grid_m / 2, grid_m)
+        zs = np.arange(z0, z1 + grid_m / 2, grid_m)
+        gx, gz = np.meshgrid(xs, zs)
+        pts = np.column_stack([gx.ravel(), gz.ravel()])
+    d2 = (pts[:, 0] - centre[0]) ** 2 + (pts[:, 1] - centre[1]) ** 2
+    keep = (d2 <= radius * radius) & (pts[:, 0] ** 2 + pts[:, 1] ** 2 <= rmax * rmax)
+    pts = pts[keep]
+    slack = radius - np.sqrt(d2[keep])
     if pts.shape[0] == 0:
         return GraspChoice(False, centre, -float("inf"),
                            f"the object at {object_distance_m:g} m is out of the arm reach for any TCP pose", 0)
@@ -126,14 +136,33 @@ def choose_grasp(reach: ReachModel, object_distance_m: float, approach: Workspac
 
 
 def _closest_infeasible(pts, slack, approach: Workspace, lift: Workspace, d: float) -> GraspChoice:
-    """No pose is valid for both loads: report the binding constraint where the violation is smallest."""
-    ca, cl = approach.clearance(pts), lift.clearance(pts)
-    worst = np.minimum(ca, cl)
-    k = int(np.argmax(worst))
-    p = pts[k]
-    ws = approach if ca[k] < cl[k] else lift
+    """No pose is valid for both loads: report the binding constraint at the pose that comes closest.
+
+    If some reachable poses are valid for the approach and kinematically valid for the lift (the
+    usual case: the payload is too heavy), the best pose is the one with the most torque slack in
+    the lift case, and the message says which torque it needs against which limit. Otherwise the
+    pose with the largest approach clearance is reported with the approach case's binding constraint.
+    """
+    ok_a = approach.valid(pts)
+    if ok_a.any():
+        cand = pts[ok_a]
+        table = lift.constraint_table(cand)
+        kin = np.array([not n.startswith("tau") for n in lift.names])
+        kin_ok = (table[:, kin] >= 0.0).all(axis=1)
+        if kin_ok.any():
+            cand, table = cand[kin_ok], table[kin_ok]
+            k = int(np.argmax(table[:, ~kin].min(axis=1)))
+            p, ws, case = cand[k], lift, "lift (with payload)"
+            worst = float(table[k].min())
+        else:
+            ca = lift.clearance(cand)
+            k = int(np.argmax(ca))
+            p, ws, case, worst = cand[k], lift, "lift (with payload)", float(ca[k])
+    else:
+        ca = approach.clearance(pts)
+        k = int(np.argmax(ca))
+        p, ws, case, worst = pts[k], approach, "approach (no payload)", float(ca[k])
     verdict = ws.explain(p)
-    case = "approach (no payload)" if ws is approach else "lift (with payload)"
     reason = (f"no grasp pose for an object at {d:g} m is valid for both load cases; at the best pose "
               f"TCP = ({p[0]:.3f}, {p[1]:.3f}) m the {case} case fails: {verdict.message}")
-    return GraspChoice(False, p, float(worst[k]), reason, 0)
+    return GraspChoice(False, p, worst, reason, 0)

@@ -169,6 +169,19 @@ class LiftResult:
     def duration_s(self) -> float:
         return sum(p.duration_s for p in self.phases)
 
+    def min_clearance_m(self) -> float:
+        """Smallest workspace clearance along the TCP paths of the motion phases, each in its own
+        load case's workspace (computed on demand: it is a report, not part of the solve) [m]."""
+        torso, margins = self.task.torso_model(), self.task.margins_obj()
+        out = float("inf")
+        for p in self.phases:
+            if p.joint_path is None:
+                continue
+            load = Load.upper_body() if p.payload_kg == 0.0 and p.name == "approach" else Load.lift(p.payload_kg)
+            ws = Workspace(torso, load, torso.tau_limits_nm, margins)
+            out = min(out, float(np.min(ws.clearance(p.joint_path.tcp))))
+        return out
+
     def check(self, rate_hz: float = 1000.0) -> VerifyReport:
         """Re-verify the returned trajectory from scratch (joint limits, speeds, recomputed torques)."""
         if self.table is None:
@@ -199,7 +212,8 @@ def _fail(status, reason, task, grasp, phases, timings, t0):
 
 def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task, payload_kg):
     """Plan, map to joints, re-check, retime and verify one rest-to-rest phase."""
-    plan = plan_tcp_path(ws, start, goal, planner=task.planner, seed=task.seed, time_limit_s=task.time_limit_s)
+    plan = plan_tcp_path(ws, start, goal, planner=task.planner, seed=task.seed, time_limit_s=task.time_limit_s,
+                         measure_clearance=False)
     base = dict(name=name, payload_kg=payload_kg, plan_timings=dict(plan.timings),
                 n_validity_checks=plan.n_validity_checks, planner_direct=bool(getattr(plan, "direct", False)))
     if plan.status is not Status.OK:
