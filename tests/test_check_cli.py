@@ -20,7 +20,7 @@ def lift_dir(tmp_path_factory):
 def _edit(src, dst, row, column, fn):
     rows = list(csv.reader(open(src)))
     j = rows[0].index(column)
-    rows[row][j] = repr(fn(float(rows[row][j])))
+    rows[row][j] = repr(float(fn(float(rows[row][j]))))
     with open(dst, "w", newline="") as fh:
         csv.writer(fh).writerows(rows)
     return dst
