@@ -3,7 +3,7 @@
 
     python3 dev.py demo     # create .venv, install the project, run the lift-from-floor demo -> out/demo/
     python3 dev.py test     # create .venv, install the project with its dev extra, run the tests
-    python3 dev.py bench    # the performance benchmarks -> out/bench/
+    python3 dev.py bench [NAME]   # the performance benchmarks (default: all) -> out/bench/
 """
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ def main(argv: list[str]) -> int:
         return run([str(PY), "-m", "pytest", *rest])
     if task == "bench":
         ensure_env()
-        return run([str(PY), "-m", "benchmarks", "--out", "out/bench", *rest])
+        return run([str(PY), "-m", "benchmarks", *(rest or ["all"]), "--out", "out/bench"])
     print(__doc__)
     return 0 if task == "help" else 2
 

@@ -10,16 +10,22 @@ import sys
 
 BENCHMARKS: dict[str, str] = {
     "feasibility": "benchmarks.bench_feasibility",
+    "planner": "benchmarks.bench_planner",
 }
+ALL = ("feasibility", "planner")
+"""What ``python -m benchmarks all [--out DIR]`` runs, in order."""
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help", "--list"):
         print("usage: python -m benchmarks NAME [options]   (NAME --help for its options)")
-        print("benchmarks: " + ", ".join(sorted(BENCHMARKS)))
+        print("benchmarks: " + ", ".join(sorted(BENCHMARKS)) + ", all (" + ", ".join(ALL) + ")")
         return 0 if argv else 2
     name, rest = argv[0], argv[1:]
+    if name == "all":
+        codes = [int(importlib.import_module(BENCHMARKS[n]).main(list(rest)) or 0) for n in ALL]
+        return max(codes)
     if name not in BENCHMARKS:
         print(f"unknown benchmark {name!r}; choices: {', '.join(sorted(BENCHMARKS))}", file=sys.stderr)
         return 2
