@@ -5,10 +5,13 @@ boundaries (the actuators saturate at +-230 N m), f_max = 50 N. The plant is ``T
 (47.9 kg lumped at the TCP), the controller assumes the static 470 N load.
 
 * Experiment 1 (gravity compensation, xi = 0.3, d_start = 0.1 m): a scripted "hand-guiding"
-  user. The hand is a spring-damper (``HandGuide``: 400 N/m, 80 N s/m, saturated at 70 N, more
-  than f_max) pulling the TCP toward a hand target that moves along waypoints *outside* the
-  workspace: forward past the tau2 line, up past the stretched pose, back past arcs 6/1, down
-  into the inner arc 2, forward-down through the tau3 wedge, and back.
+  user. The hand is a spring-damper (``HandGuide``: 400 N/m, 80 N s/m, saturated at 45 N, a
+  user who does not overpower the f_max = 50 N field) pulling the TCP toward a hand target that
+  moves along waypoints *outside* the workspace: forward past the tau2 line, up past the
+  stretched pose, back past arcs 6/1, down into the inner arc 2, forward-down through the tau3
+  wedge, and back. Three runs: the paper's boundaries, the boundaries with ``MARGINS_DEMO``
+  (load disc), and the paper's boundaries with a strong hand (70 N > f_max) that overpowers the
+  saturated torque-boundary force (the bound of a push larger than f_max).
 * Experiment 2 (d_start = 0.14 m, xi in {0, 0.3, 0.6}): the same fixed joint torque profile
   (``EXP2_PROFILE``) added to the controller for each damping ratio.
 
@@ -64,7 +67,7 @@ class HandGuide:
     waypoints: tuple = EXP1_WAYPOINTS
     stiffness_n_m: float = 400.0
     damping_n_s_m: float = 80.0
-    f_max_n: float = 70.0
+    f_max_n: float = 45.0
 
     def target(self, t_s: float) -> np.ndarray:
         ts = np.array([w[0] for w in self.waypoints])
@@ -88,9 +91,20 @@ def torque_profile(profile=EXP2_PROFILE):
 
 
 # ---------------------------------------------------------------------- metrics
-def torque_excursions(result: SimResult, limits_nm=TAU_LIMITS_NM) -> list[dict]:
-    """Every contiguous interval where commanded tau2 or tau3 leaves its limit."""
+MERGE_GAP_S = 0.05
+"""Excursions of the same limit separated by less than this are merged into one [s]."""
+
+
+def torque_excursions(result: SimResult, limits_nm=TAU_LIMITS_NM, merge_gap_s: float = MERGE_GAP_S) -> list[dict]:
+    """Every excursion of commanded tau2 or tau3 beyond its limit, as a list of dicts sorted by start.
+
+    Runs of samples outside the same limit that are separated by less than ``merge_gap_s`` are one
+    excursion (a chattering contact is one event, not hundreds). Each dict: ``torque``, ``limit``,
+    ``limit_nm``, ``t_start_s``, ``t_end_s`` (first / last sample outside), ``span_s`` (t_end - t_start
+    + dt), ``time_outside_s`` (samples outside x dt), ``peak_excess_nm`` [N m] and ``t_peak_s``.
+    """
     out = []
+    gap = max(1, int(round(merge_gap_s / result.dt_s)))
     for j, name in ((1, "tau2"), (2, "tau3")):
         lo, hi = limits_nm[j - 1]
         tau = result.tau_nm[:, j]
@@ -99,11 +113,20 @@ def torque_excursions(result: SimResult, limits_nm=TAU_LIMITS_NM) -> list[dict]:
             if not bad.any():
                 continue
             edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(int), [0]])))
-            for a, b in zip(edges[::2], edges[1::2]):
+            runs = [[a, b] for a, b in zip(edges[::2], edges[1::2])]      # [first, one past last)
+            merged = [runs[0]]
+            for a, b in runs[1:]:
+                if a - merged[-1][1] < gap:
+                    merged[-1][1] = b
+                else:
+                    merged.append([a, b])
+            for a, b in merged:
+                k = a + int(np.argmax(excess[a:b]))
                 out.append({"torque": name, "limit": f"{name}_{side}", "limit_nm": lo if side == "min" else hi,
                             "t_start_s": round(float(result.t_s[a]), 4), "t_end_s": round(float(result.t_s[b - 1]), 4),
-                            "duration_s": round(float((b - a) * result.dt_s), 4),
-                            "peak_excess_nm": round(float(excess[a:b].max()), 3)})
+                            "span_s": round(float((b - a) * result.dt_s), 4),
+                            "time_outside_s": round(float(np.count_nonzero(bad[a:b]) * result.dt_s), 4),
+                            "peak_excess_nm": round(float(excess[k]), 3), "t_peak_s": round(float(result.t_s[k]), 4)})
     return sorted(out, key=lambda e: e["t_start_s"])
 
 
@@ -124,11 +147,12 @@ def summarize(result: SimResult, torso: Torso, load: Load) -> dict:
             "torque_excursions": exc,
             "max_torque_excess_nm": {n: max([e["peak_excess_nm"] for e in exc if e["torque"] == n], default=0.0)
                                      for n in ("tau2", "tau3")},
-            "time_outside_torque_limits_s": round(sum(e["duration_s"] for e in exc), 4),
+            "time_outside_torque_limits_s": round(sum(e["time_outside_s"] for e in exc), 4),
             "max_abs_tau_nm": [round(float(v), 2) for v in np.abs(result.tau_nm[:, 1:]).max(axis=0)],
             "max_repulsive_force_n": round(float(np.hypot(*result.f_rep_n.T).max()), 2),
             "max_user_force_n": round(float(np.hypot(*result.f_ext_n.T).max()), 2),
             "dissipated_j": round(result.dissipated_j, 4),
+            "base_dissipated_j": round(result.base_dissipated_j, 4),
             "active_fraction": round(float(result.active.mean()), 4)}
 
 
@@ -209,9 +233,11 @@ def write_exp1(out_dir, duration_s: float = 30.0) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     torso, load = Torso.justin(), Load.upper_body()
-    runs = {"paper": run_exp1(duration_s), "margins": run_exp1(duration_s, margins=MARGINS_DEMO)}
+    strong = HandGuide(f_max_n=70.0)
+    runs = {"paper": run_exp1(duration_s), "margins": run_exp1(duration_s, margins=MARGINS_DEMO),
+            "strong_hand_70N": run_exp1(duration_s, hand=strong)}
     hand = HandGuide()
-    fig, axs = plt.subplots(1, 2, figsize=(12, 5.5))
+    fig, axs = plt.subplots(1, 3, figsize=(18, 5.8))
     for ax, (name, (res, _)) in zip(axs, runs.items()):
         _workspace_axes(ax, torso, load)
         tgt = np.array([hand.target(t) for t in res.t_s[::50]])
@@ -220,13 +246,13 @@ def write_exp1(out_dir, duration_s: float = 30.0) -> dict:
         for i, tw in enumerate(w[0] for w in EXP1_WAYPOINTS[::2]):
             k = min(int(round(tw / res.dt_s)), len(res.t_s) - 1)
             ax.annotate(f"({i})", res.tcp_m[k], fontsize=8)
-        ax.set_title(f"Exp. 1 ({name}): TCP path, 470 N, +-140 N m")
+        ax.set_title(f"Exp. 1 ({name}): TCP path, 470 N, +-140 N m", fontsize=10)
         ax.legend(loc="lower left", fontsize=7)
     fig.tight_layout()
     fig.savefig(out / "exp1_path.png", dpi=120)
     plt.close(fig)
-    fig, axes = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
-    for (name, (res, _)), color in zip(runs.items(), ("tab:blue", "tab:orange")):
+    fig, axes = plt.subplots(4, 1, figsize=(11, 10), sharex=True)
+    for (name, (res, _)), color in zip(runs.items(), ("tab:blue", "tab:orange", "tab:green")):
         _plot_time(axes, res, name, color)
         axes[0].plot(res.t_s, np.hypot(*res.f_ext_n.T), color=color, lw=0.6, alpha=0.5, label=f"|F_user| {name}")
     axes[0].legend(fontsize=7, ncol=3)
@@ -238,6 +264,7 @@ def write_exp1(out_dir, duration_s: float = 30.0) -> dict:
     metrics = {"experiment": 1, "setup": {"F_load_n": 470.0, "alpha_deg": 90.0, "tau_limits_nm": TAU_LIMITS_NM,
                                           "f_max_n": 50.0, "d_start_m": 0.1, "xi": 0.3, "dt_s": 1e-3,
                                           "hand": asdict(hand) | {"waypoints": None},
+                                          "strong_hand_f_max_n": strong.f_max_n,
                                           "margins_demo": MARGINS_DEMO.as_dict(),
                                           "margins_demo_rho_n": MARGINS_DEMO.force_radius_n(load)},
                "runs": {name: m for name, (_, m) in runs.items()}}

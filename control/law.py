@@ -20,10 +20,21 @@ k = K(d_min) the potential stiffness along n (eq. 24), and M(q) the reduced mass
 
 so the TCP motion along n sees m x'' + c x' + k x = 0 with damping ratio xi. The singularity
 potential gets the same design on q3: m_3 = 1 / (e3^T M^-1 e3), c_3 = 2 xi sqrt(k_3 m_3),
-D_sing = c_3 e3 e3^T. D = D_rep + D_sing + diag(q1 damping, 0, 0). D is positive definite on the
-directions where a potential acts and zero elsewhere (no damping far from every boundary, as in
-gravity-compensation mode). The reported Cartesian damping force is F_damp = -c (n . v) n with
-v = J qd the TCP velocity (what Fig. 6 / 8 plot).
+D_sing = c_3 e3 e3^T.
+
+Baseline damping (design choice). The paper calls D(q) positive definite; D_rep + D_sing is only
+rank 1 or 2 and zero outside every field, so without more the gravity-compensated torso never
+comes to rest (the eq. 21-23 combination is not a gradient field, and nothing dissipates outside
+the fields), and a push builds up speed in free space that the potential (barrier V(0) =
+f_max d_start / 3 = 1.7 J at the paper's parameters) cannot absorb. So D also has an always-on
+isotropic Cartesian damping at the TCP, D_0 = c_0 J^T J with c_0 = ``base_damping_n_s_m``
+(default 40 N s/m: time constant M / c_0 = 1.2 s on the 47.9 kg body, 12 N against a hand moving
+at 0.3 m/s), which makes D positive definite wherever J has full rank:
+
+    D = D_rep + D_sing + c_0 J^T J + diag(q1 damping, 0, 0).
+
+The reported Cartesian damping force is F_damp = -c (n . v) n (eq. 17 part, what Fig. 6 / 8 plot)
+with v = J qd the TCP velocity; the baseline part -c_0 v is reported separately.
 """
 from __future__ import annotations
 
@@ -53,9 +64,11 @@ class ControlOutput:
         tau_damping_nm: -D(q) qd.
         tau_gravity_nm: g(q).
         f_rep_n: F_rep (eq. 23).
-        f_damp_n: Cartesian damping force -c (n . v) n along the repulsion direction.
+        f_damp_n: Cartesian damping force -c (n . v) n along the repulsion direction (eq. 17).
+        f_base_damp_n: baseline Cartesian damping force -c_0 v.
         damping_n_s_m: c of eq. (17) [N s/m] (0 when inactive).
-        damping_power_w: qd^T D qd [W] (>= 0), the power the damping dissipates.
+        damping_power_w: qd^T (D_rep + D_sing) qd [W] (>= 0), the power the eq. (17) damping dissipates.
+        base_damping_power_w: c_0 |v|^2 [W], the power of the baseline damping.
         repulsion: the full ``Repulsion`` (per-boundary terms, d_min, binding).
     """
 
@@ -66,8 +79,10 @@ class ControlOutput:
     tau_gravity_nm: np.ndarray
     f_rep_n: np.ndarray
     f_damp_n: np.ndarray
+    f_base_damp_n: np.ndarray
     damping_n_s_m: float
     damping_power_w: float
+    base_damping_power_w: float
     repulsion: Repulsion
 
 
@@ -99,11 +114,13 @@ class RepulsionController:
         field: the ``RepulsionField`` (boundaries for the assumed static load, eq. 18-23).
         xi: damping ratio along the repulsion direction (eq. 17), >= 0.
         singularity: joint potential on q3 (default ``DEFAULT_SINGULARITY``), or None.
+        base_damping_n_s_m: c_0, the always-on Cartesian damping at the TCP [N s/m], >= 0 (module docstring).
         q1_ref_rad: q1 set point; q1_stiffness_nm_rad, q1_damping_nms_rad: its PD gains.
     """
 
     def __init__(self, dynamics, field: RepulsionField, xi: float = 0.3,
                  singularity: JointLimitPotential | None = DEFAULT_SINGULARITY,
+                 base_damping_n_s_m: float = 40.0,
                  q1_ref_rad: float = 0.0, q1_stiffness_nm_rad: float = 100.0, q1_damping_nms_rad: float = 20.0):
         if not isinstance(field, RepulsionField):
             raise InvalidInputError("field", f"expected a RepulsionField, got {type(field).__name__}")
@@ -114,6 +131,7 @@ class RepulsionController:
         self.dynamics, self.field = dynamics, field
         self.xi = finite_scalar(xi, "xi", nonnegative=True)
         self.singularity = singularity
+        self.base_damping_n_s_m = finite_scalar(base_damping_n_s_m, "base_damping_n_s_m", nonnegative=True)
         self.q1_ref_rad = finite_scalar(q1_ref_rad, "q1_ref_rad")
         self.q1_k = finite_scalar(q1_stiffness_nm_rad, "q1_stiffness_nm_rad", nonnegative=True)
         self.q1_d = finite_scalar(q1_damping_nms_rad, "q1_damping_nms_rad", nonnegative=True)
@@ -141,11 +159,14 @@ class RepulsionController:
             if k_s > 0.0 and self.xi > 0.0:
                 m_s = 1.0 / float(np.linalg.solve(mass, np.eye(3)[i])[i])
                 damp[i, i] += 2.0 * self.xi * math.sqrt(float(k_s) * m_s)
+        v = jac @ qd
+        power = float(qd @ damp @ qd)                       # eq. (17) part (rep + singularity)
+        c0 = self.base_damping_n_s_m
+        damp += c0 * (jac.T @ jac)
         damp[0, 0] += self.q1_d
         tau_q1 = np.array([-self.q1_k * (q[0] - self.q1_ref_rad), 0.0, 0.0])
         tau_damp = -damp @ qd
         tau = tau_rep + tau_sing + tau_damp + grav + tau_q1
-        v = jac @ qd
         f_damp = -c * float(rep.direction @ v) * rep.direction
-        power = float(qd @ (damp - np.diag([self.q1_d, 0.0, 0.0])) @ qd)
-        return ControlOutput(tau, tau_rep, tau_sing, tau_damp, grav, rep.force_n, f_damp, c, power, rep)
+        return ControlOutput(tau, tau_rep, tau_sing, tau_damp, grav, rep.force_n, f_damp, -c0 * v, c, power,
+                             c0 * float(v @ v), rep)

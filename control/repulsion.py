@@ -19,13 +19,28 @@ For a configuration q = (q2, q3) with TCP p = p(q) and for every boundary i of t
   470 N / 140 N m, closer than d_start): without the flip the far semicircle of the wedge
   would push a valid point into the wedge. It also gives the right direction when the folded
   configuration q3 < 0 lies inside the q3 = 0 circle.
+* One dynamic boundary per one-sided torque limit: ``tau2_min``, ``tau2_max`` (one line each),
+  ``tau3_min``, ``tau3_max`` (the *pair* of semicircles of that limit, eq. 11-15). Reason: the
+  invalid set of tau3 >= tau3_min is the wedge between its two semicircles, so a point that
+  violates it is at depth min(distance to either semicircle), not at the distance to one chosen
+  semicircle. Treating the semicircles as separate boundaries made a point just outside the
+  (moved) wedge on one side count as ~0.2 m deep behind the far semicircle: F(-0.19 m) = 426 N
+  spikes and the 230 N m chattering of experiment 1 (measured before this change). d_i is the
+  distance to the nearer semicircle, n_i the distance gradient from the nearest point of the pair.
 * Dynamic boundaries only (implicit-load fix, eq. 18-19): the worst-case repulsion
   ``F_rep,max,i = f_max n_i`` adds the load ``-F_rep,max,i``, so the boundary is recomputed for
   ``F_new,i = F - F_rep,max,i`` with the same torque bounds (same primitives as a
   ``Margins.none()`` workspace of F_new,i, built with ``feasibility.boundaries``), and
   ``d_i = min(d_i(F), d_i(F_new,i))``; the direction stays ``n_i(F)``.
-* eq. 20: ``F_rep,i = F(d_i) n_i``; eq. 21: ``n = sum_i F_rep,i / |sum_i F_rep,i|``;
-  eq. 22: ``d_min = min_i d_i``; eq. 23: ``F_rep = F(d_min) n``.
+* Magnitudes (eq. 20, 24): kinematic boundaries use the cubic also beyond d = 0 (potential.py);
+  torque boundaries saturate at f_max for d <= 0. Reason: eq. (18) assumes |F_rep| <= f_max; a
+  larger force near a torque boundary would move that boundary further than accounted for (the
+  implicit problem again: repulsion from a tau boundary raises the same torque). Torque limits
+  are not physical stops, the actuators still have +-230 N m. For the damping design the
+  stiffness of a crossed torque boundary is taken at d = 0 (K(0)), not 0.
+* eq. 21: ``n = sum_i F_rep,i / |sum_i F_rep,i|``; eq. 22-23: ``F_rep = F(d_min) n``, evaluated as
+  max_i F_i(d_i) (equal to F(d_min) for one F since F is decreasing; with two branches it keeps
+  F_rep continuous where the binding boundary switches between a kinematic and a torque one).
 
 With margins (``margins=`` a ``feasibility.Margins``), the tau3 semicircles come from the
 workspace's shifted bounds (headroom + l3 rho of the load disc) and the tau2 lines from the bounds
@@ -41,7 +56,7 @@ import numpy as np
 from feasibility import Load, Margins, Torso, Workspace
 from feasibility._validate import as_points
 from feasibility import Arc, Line
-from feasibility.boundaries import tau2_lines, tau3_centres_angles
+from feasibility.boundaries import tau2_lines, tau3_semicircles
 from feasibility.errors import InvalidInputError
 
 from .potential import CubicPotential
@@ -59,15 +74,25 @@ class _FastArc:
     __slots__ = ("name", "cx", "cz", "r", "s0", "c0", "s1", "c1", "full", "wide", "e0", "e1", "u0", "u1", "sign")
 
     def __init__(self, arc: Arc):
-        self.name = arc.name
-        self.cx, self.cz, self.r = arc.center[0], arc.center[1], arc.radius_m
-        a, b = arc.theta_start_rad, arc.theta_end_rad
+        self._set(arc.name, arc.center[0], arc.center[1], arc.radius_m, arc.theta_start_rad, arc.theta_end_rad,
+                  arc.span_rad, arc.valid_inside)
+
+    @classmethod
+    def raw(cls, name: str, cx: float, cz: float, r: float, a: float, b: float, valid_inside: bool) -> "_FastArc":
+        """The arc from plain floats (no ``Arc`` validation): used for the 1 kHz implicit-load boundaries."""
+        self = cls.__new__(cls)
+        self._set(name, cx, cz, r, a, b, b - a, valid_inside)
+        return self
+
+    def _set(self, name, cx, cz, r, a, b, span, valid_inside):
+        self.name = name
+        self.cx, self.cz, self.r = cx, cz, r
         self.s0, self.c0, self.s1, self.c1 = math.sin(a), math.cos(a), math.sin(b), math.cos(b)
-        self.full, self.wide = arc.span_rad >= 2.0 * math.pi, arc.span_rad > math.pi
+        self.full, self.wide = span >= 2.0 * math.pi, span > math.pi
         self.u0, self.u1 = (self.s0, self.c0), (self.s1, self.c1)
         self.e0 = (self.cx + self.r * self.s0, self.cz + self.r * self.c0)
         self.e1 = (self.cx + self.r * self.s1, self.cz + self.r * self.c1)
-        self.sign = 1.0 if arc.valid_inside else -1.0   # valid inside: invalid side is away from the centre
+        self.sign = 1.0 if valid_inside else -1.0   # valid inside: invalid side is away from the centre
 
     def local_valid(self, x: float, z: float) -> bool:
         """``Arc.signed_distance >= 0``: the point is on the arc's valid side of its circle."""
@@ -211,12 +236,16 @@ class RepulsionField:
                  "arc3": lambda q2, q3: s1 - q2 - q3, "arc4": lambda q2, q3: a1 - q2,
                  "arc5": lambda q2, q3: q3 - b0, "arc6": lambda q2, q3: q2 + q3 - s0}
         self._kin = [(_FastArc(arc), slack[arc.name.split(" ")[0]]) for arc in ws.kinematic_arcs]
-        self._dyn = ([(TAU2, _FastLine(ln)) for ln in ws.tau2_lines]
-                     + [(TAU3, _FastArc(arc)) for arc in ws.tau3_arcs])
+        # one dynamic boundary per one-sided torque limit (see the module docstring)
+        self._dyn = [(TAU2, ln.name, (_FastLine(ln),)) for ln in ws.tau2_lines]
+        for label in ("tau3_min", "tau3_max"):
+            arcs = tuple(_FastArc(arc) for arc in ws.tau3_arcs if arc.name.startswith(label))
+            if arcs:
+                self._dyn.append((TAU3, label, arcs))
         self._tau2_new = {}
-        for ln in ws.tau2_lines:
-            new = self.new_boundary(ln.name, -np.asarray(ln.normal))
-            self._tau2_new[ln.name] = None if new is None else _FastLine(new)
+        for ln in ws.tau2_lines:                             # constant normal: F_new precomputed
+            new = self._new_fast(ln.name, -np.asarray(ln.normal))
+            self._tau2_new[ln.name] = new
 
     # ------------------------------------------------------------ helpers
     def _holds(self, name: str, jac: np.ndarray, force) -> bool:
@@ -231,6 +260,16 @@ class RepulsionField:
         return t3 <= self._t3[1]
 
     @staticmethod
+    def _nearest(prims, x: float, z: float):
+        """(distance [m], outward normal x, z, primitive) of the nearest primitive of one boundary."""
+        best = None
+        for prim in prims:
+            dist, nx, nz = prim.distance_normal(x, z)
+            if best is None or dist < best[0]:
+                best = (dist, nx, nz, prim)
+        return best
+
+    @staticmethod
     def _normal(prim, x: float, z: float, holds: bool, nx: float, nz: float) -> np.ndarray:
         """n_i: away from the boundary if the constraint holds, back across it if violated."""
         away = prim.away(x, z)
@@ -239,37 +278,41 @@ class RepulsionField:
         s = 1.0 if holds else -1.0
         return np.array([s * away[0], s * away[1]])
 
-    def new_boundary(self, name: str, normal) -> Line | Arc | None:
-        """The boundary ``name`` recomputed for F_new,i = F - f_max n_i (eq. 18), or None if it vanishes (eq. 10).
+    def new_boundary(self, name: str, normal) -> tuple[Line | Arc, ...]:
+        """The boundary ``name`` recomputed for F_new,i = F - f_max n_i (eq. 18); () if it vanishes (eq. 10).
 
-        Same primitive as in a ``Margins.none()`` workspace of F_new,i with this field's torque
-        bounds (``feasibility.boundaries.tau2_lines`` / ``tau3_semicircles``).
+        ``name``: ``"tau2_min"``, ``"tau2_max"``, ``"tau3_min"`` or ``"tau3_max"``. The same
+        primitives as in a ``Margins.none()`` workspace of F_new,i with this field's torque bounds
+        (``feasibility.boundaries.tau2_lines`` / ``tau3_semicircles``): one line, or the two
+        semicircles of the tau3 limit.
         """
-        f_new = self._force - self.potential.f_max_n * np.asarray(normal, dtype=float)
-        new_load = load_from_vector(f_new)
+        new_load = load_from_vector(self._force - self.potential.f_max_n * np.asarray(normal, dtype=float))
         if name.startswith("tau2"):
-            return next((b for b in tau2_lines(new_load, self._t2) if b.name == name), None)
-        lim = self._t3[0] if name.startswith("tau3_min") else self._t3[1]
-        angles = tau3_centres_angles(new_load, lim, self.torso.l3_m)
-        if angles is None:
-            return None
-        # the one semicircle of tau3_semicircles(torso, new_load, bounds) with this name
-        s = angles[1] if name.endswith("+") else angles[0]
-        inside = name.startswith("tau3_min") == name.endswith("+")
+            return tuple(b for b in tau2_lines(new_load, self._t2) if b.name == name)
+        return tuple(a for a in tau3_semicircles(self.torso, new_load, self._t3) if a.name.startswith(name))
+
+    def _new_fast(self, name: str, normal) -> tuple:
+        """``new_boundary`` as scalar twins, built without ``Arc`` validation (called every step for tau3)."""
+        f_new = self._force - self.potential.f_max_n * np.asarray(normal, dtype=float)
+        if name.startswith("tau2"):
+            return tuple(_FastLine(b) for b in tau2_lines(load_from_vector(f_new), self._t2) if b.name == name)
+        fmag = math.hypot(f_new[0], f_new[1])
+        lim = self._t3[0] if name == "tau3_min" else self._t3[1]
+        if fmag == 0.0 or not -1.0 <= -lim / (fmag * self.torso.l3_m) <= 1.0:
+            return ()                                                   # eq. (10): vanished
+        alpha, w = math.atan2(-f_new[1], f_new[0]), math.acos(-lim / (fmag * self.torso.l3_m))
         l2, l3 = self.torso.l2_m, self.torso.l3_m
-        return Arc(name, (l3 * math.sin(s), l3 * math.cos(s)), l2, s - math.pi, s, inside)
+        inside_plus = name == "tau3_min"                                # as tau3_semicircles
+        return tuple(_FastArc.raw(f"{name}{tag}", l3 * math.sin(c), l3 * math.cos(c), l2, c - math.pi, c, inside)
+                     for c, inside, tag in ((alpha + w, inside_plus, "+"), (alpha - w, not inside_plus, "-")))
 
     def _new_distance(self, name: str, x: float, z: float, normal: np.ndarray, jac: np.ndarray) -> float:
-        if name.startswith("tau2"):
-            new = self._tau2_new[name]                                  # constant normal: precomputed
-        else:
-            arc = self.new_boundary(name, normal)
-            new = None if arc is None else _FastArc(arc)
-        f_new = self._force - self.potential.f_max_n * normal
-        holds = self._holds(name, jac, f_new)
-        if new is None:                                                 # vanished for F_new (eq. 10)
+        """d_i(F_new,i) [m], signed in joint space like d_i(F)."""
+        new = self._tau2_new[name] if name.startswith("tau2") else self._new_fast(name, normal)
+        holds = self._holds(name, jac, self._force - self.potential.f_max_n * normal)
+        if not new:                                                     # vanished for F_new (eq. 10)
             return math.inf if holds else math.nan
-        d = new.distance_normal(x, z)[0]
+        d = self._nearest(new, x, z)[0]
         return d if holds else -d
 
     # ----------------------------------------------------------- evaluation
@@ -286,7 +329,7 @@ class RepulsionField:
 
         def add(name, kind, d_f, normal, d_new):
             d = d_f if math.isnan(d_new) else min(d_f, d_new)             # eq. (19)
-            f = float(pot.force_n(d)) * normal
+            f = self._magnitude(kind, d) * normal                        # eq. (20)
             terms.append(BoundaryTerm(name, kind, float(d), float(d_f), float(d_new),
                                       (float(normal[0]), float(normal[1])), (float(f[0]), float(f[1]))))
 
@@ -295,25 +338,35 @@ class RepulsionField:
             dist, nx, nz = arc.distance_normal(x, z)
             holds = slack(q2, q3) >= 0.0
             add(arc.name, KINEMATIC, dist if holds else -dist, self._normal(arc, x, z, holds, nx, nz), math.nan)
-        for kind, prim in self._dyn:
-            dist, nx, nz = prim.distance_normal(x, z)
-            holds = self._holds(prim.name, jac, self._force)
+        for kind, name, prims in self._dyn:
+            dist, nx, nz, prim = self._nearest(prims, x, z)
+            holds = self._holds(name, jac, self._force)
             d_f = dist if holds else -dist
             normal = self._normal(prim, x, z, holds, nx, nz)
-            d_new = self._new_distance(prim.name, x, z, normal, jac) if self.implicit_load_fix else math.nan
-            add(prim.name, kind, d_f, normal, d_new)
+            d_new = self._new_distance(name, x, z, normal, jac) if self.implicit_load_fix else math.nan
+            add(name, kind, d_f, normal, d_new)
 
         total = np.sum([t.force_n for t in terms], axis=0)
+        mags = [self._magnitude(t.kind, t.distance_m) for t in terms]
         k_min = int(np.argmin([t.distance_m for t in terms]))
+        k_max = int(np.argmax(mags))
         d_min = terms[k_min].distance_m
         norm = float(np.hypot(*total))
         if norm > 1e-12 * pot.f_max_n:
             direction = total / norm                                  # eq. (21)
-            force = float(pot.force_n(d_min)) * direction             # eq. (22)-(23)
-            stiff = float(pot.stiffness_n_m(d_min))
+            force = mags[k_max] * direction                           # eq. (22)-(23): F(d_min) = max_i F_i(d_i)
+            stiff = self._stiffness(terms[k_max].kind, terms[k_max].distance_m)
         else:
             direction, force, stiff = np.zeros(2), np.zeros(2), 0.0
         return Repulsion(force, direction, float(d_min), stiff, terms[k_min].name, tuple(terms))
+
+    def _magnitude(self, kind: str, d_m: float) -> float:
+        """F_rep(d) [N]: eq. (24); for torque boundaries saturated at f_max for d <= 0 (module docstring)."""
+        return self.potential.force_stiffness(d_m if kind == KINEMATIC else max(d_m, 0.0))[0]
+
+    def _stiffness(self, kind: str, d_m: float) -> float:
+        """K(d) [N/m] for the damping design; for torque boundaries K(max(d, 0)) (K(0) beyond the boundary)."""
+        return self.potential.force_stiffness(d_m if kind == KINEMATIC else max(d_m, 0.0))[1]
 
     def forces_n(self, q) -> np.ndarray:
         """F_rep (eq. 23) for a stack of configurations: (2,) -> (2,), (N, 2) -> (N, 2) [N]."""

@@ -46,7 +46,8 @@ class SimResult:
         f_ext_n: (T, 2) external (user) force at the TCP [N]; tau_extra_nm: (T, 3) extra torque profile.
         f_rep_n, f_damp_n: (T, 2) repulsive force (eq. 23) and Cartesian damping force [N].
         d_min_m: (T,) eq. (22) [m]; active: (T,) repulsion active; binding: (T,) nearest boundary name.
-        damping_power_w: (T,) power dissipated by the controller's damping [W].
+        damping_power_w: (T,) power dissipated by the eq. (17) damping [W].
+        base_damping_power_w: (T,) power dissipated by the baseline damping c_0 [W].
         distances_m: {boundary name: (T,) d_i (eq. 19)} [m].
     """
 
@@ -66,12 +67,18 @@ class SimResult:
     active: np.ndarray
     binding: np.ndarray
     damping_power_w: np.ndarray
+    base_damping_power_w: np.ndarray
     distances_m: dict = field(default_factory=dict)
 
     @property
     def dissipated_j(self) -> float:
-        """Energy dissipated by the controller's damping, sum of qd^T D qd dt [J]."""
+        """Energy dissipated by the eq. (17) damping, sum of qd^T (D_rep + D_sing) qd dt [J]."""
         return float(np.sum(self.damping_power_w) * self.dt_s)
+
+    @property
+    def base_dissipated_j(self) -> float:
+        """Energy dissipated by the baseline damping, sum of c_0 |v|^2 dt [J]."""
+        return float(np.sum(self.base_damping_power_w) * self.dt_s)
 
     @property
     def kinetic_energy_j(self) -> np.ndarray:
@@ -104,7 +111,7 @@ def simulate(dynamics, controller: RepulsionController, q0, duration_s: float, *
     torso = dynamics.torso
     rec = {k: np.zeros((n, w)) for k, w in (("q", 3), ("qd", 3), ("tau", 3), ("tcp", 2), ("vel", 2),
                                             ("fext", 2), ("textra", 3), ("frep", 2), ("fdamp", 2))}
-    d_min, active, power = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n)
+    d_min, active, power, base_power = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n), np.zeros(n)
     binding = np.empty(n, dtype=object)
     dist: dict[str, np.ndarray] = {}
     status, last = "ok", n
@@ -122,6 +129,7 @@ def simulate(dynamics, controller: RepulsionController, q0, duration_s: float, *
             rec[key][k] = val
         rep = out.repulsion
         d_min[k], active[k], binding[k], power[k] = rep.d_min_m, rep.active, rep.binding, out.damping_power_w
+        base_power[k] = out.base_damping_power_w
         for term in rep.terms:
             dist.setdefault(term.name, np.full(n, np.nan))[k] = term.distance_m
         if k == n - 1:
@@ -140,5 +148,5 @@ def simulate(dynamics, controller: RepulsionController, q0, duration_s: float, *
     sl = slice(0, last)
     return SimResult(dt, status, np.arange(last) * dt, rec["q"][sl], rec["qd"][sl], rec["tau"][sl], rec["tcp"][sl],
                      rec["vel"][sl], rec["fext"][sl], rec["textra"][sl], rec["frep"][sl], rec["fdamp"][sl],
-                     d_min[sl], active[sl], binding[sl], power[sl], {k: v[sl] for k, v in dist.items()},
+                     d_min[sl], active[sl], binding[sl], power[sl], base_power[sl], {k: v[sl] for k, v in dist.items()},
                      _mass_kg=dynamics.total_mass_kg)
