@@ -21,7 +21,9 @@ SUBCOMMANDS = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="torso", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="torso", description="Feasibility-aware motion planning for the tendon-coupled torso of DLR's "
+        "Rollin' Justin: workspace analysis, lift planning with OMPL + TOPP-RA, trajectory checks.")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="log more (-v info, -vv debug)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in SUBCOMMANDS:
