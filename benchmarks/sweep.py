@@ -238,7 +238,7 @@ class SweepSpec:
     def positions_for(self, payload_index: int) -> list[tuple[int, float, float]]:
         """(draw, object_distance_m, object_azimuth_deg) of the positions at one payload."""
         if self.positions == "grid":
-            pts = [(d, a) for d in self.distances_m for a in self.azimuths_deg]
+            pts = list(dict.fromkeys((d, a) for d in self.distances_m for a in self.azimuths_deg))  # unique, in order
             return [(k, d, a) for k, (d, a) in enumerate(pts)]
         out = []
         dlo, dhi = self.distance_range_m

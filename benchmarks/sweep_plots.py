@@ -40,7 +40,8 @@ def wilson_interval(successes, trials, z: float = Z95) -> tuple[np.ndarray, np.n
     den = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / den
     half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    lo, hi = np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+    lo = np.where(k == 0, 0.0, np.clip(centre - half, 0.0, 1.0))        # exact at the ends (no rounding)
+    hi = np.where(k == n, 1.0, np.clip(centre + half, 0.0, 1.0))
     return (float(lo), float(hi)) if lo.ndim == 0 else (lo, hi)
 
 
@@ -86,11 +87,15 @@ def plot_success_vs_payload(records, path) -> Path:
     table = success_table(records)
     labels = _labels(table)
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    for s, (ps, k, n) in sorted(table.items()):
+    span = max((max(ps) - min(ps) for ps, _, _ in table.values()), default=0.0) or 1.0
+    for j, (s, (ps, k, n)) in enumerate(sorted(table.items())):
         lo, hi = wilson_interval(k, n)
         rate = k / n
-        line, = ax.plot(ps, rate, "o-", ms=3, label=f"{labels[s]} (n = {int(n.min())}..{int(n.max())} per payload)")
-        ax.fill_between(ps, lo, hi, color=line.get_color(), alpha=0.18, lw=0)
+        off = (j - (len(table) - 1) / 2) * 0.004 * span      # a small shift so that equal lines stay visible
+        ns = f"{int(n.min())}" if n.min() == n.max() else f"{int(n.min())}..{int(n.max())}"
+        line, = ax.plot(ps + off, rate, "o-", ms=3, label=f"{labels[s]} (n = {ns} per payload)")
+        ax.fill_between(ps + off, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
+        ax.vlines(ps + off, lo, hi, color=line.get_color(), lw=0.8, alpha=0.7)
     ax.set(xlabel="payload [kg]", ylabel="lift success rate", ylim=(-0.02, 1.02),
            title="Lift-from-floor success vs payload (95 % Wilson intervals)")
     ax.grid(alpha=0.3)
