@@ -120,7 +120,7 @@ def plot_plan_times(records, path) -> Path:
     labels = _labels(groups)
     keys = sorted(groups)
     fig, axes = plt.subplots(1, 2, figsize=(9, 4))
-    for ax, i, title in ((axes[0], 0, "plan time (both phases, runs that planned)"), (axes[1], 1, "end-to-end time")):
+    for ax, i, title in ((axes[0], 0, "plan time (both phases, incl. direct-segment checks)"), (axes[1], 1, "end-to-end time")):
         data = [groups[k][i] or [math.nan] for k in keys]
         ax.boxplot(data, showfliers=True, flierprops=dict(ms=2))
         ax.set_xticks(range(1, len(keys) + 1), [labels[k] for k in keys], rotation=20, fontsize=8)
@@ -179,17 +179,17 @@ def liftable_map(records, cell_m: float = 0.02):
 def plot_workspace_map(records, path, cell_m: float = 0.02) -> Path:
     plt = _plt()
     xe, ze, grid = liftable_map(records, cell_m)
-    fig, ax = plt.subplots(figsize=(6, 5.5))
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
     mesh = ax.pcolormesh(xe, ze, np.ma.masked_invalid(grid), cmap="viridis", shading="flat")
-    fig.colorbar(mesh, ax=ax, label="largest payload lifted [kg]")
+    fig.colorbar(mesh, ax=ax, label="largest payload lifted [kg]", shrink=0.8)
     t = np.linspace(0, 2 * np.pi, 200)
     ax.plot(0.6 * np.sin(t), 0.6 * np.cos(t), "k:", lw=0.8, label="l2 + l3 reach")
     ax.plot([0], [0], "k+", ms=10, label="q2 axis (hip)")
     ax.set(xlabel="grasp TCP x [m]", ylabel="grasp TCP z [m]", aspect="equal",
            title=f"Largest liftable payload by grasp position ({cell_m * 100:g} cm cells)")
-    pad = 0.05
+    pad = 0.1
     ax.set_xlim(min(xe[0], 0.0) - pad, max(xe[-1], 0.0) + pad)
-    ax.set_ylim(min(ze[0], 0.0) - pad, max(ze[-1], 0.0) + pad)
+    ax.set_ylim(min(ze[0], 0.0) - 2 * pad, max(ze[-1], 0.0) + 2 * pad)
     ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
