@@ -11,6 +11,7 @@ import sys
 BENCHMARKS: dict[str, str] = {
     "feasibility": "benchmarks.bench_feasibility",
     "planner": "benchmarks.bench_planner",
+    "sweep": "benchmarks.sweep_cli",
 }
 ALL = ("feasibility", "planner")
 """What ``python -m benchmarks all [--out DIR]`` runs, in order."""

@@ -17,6 +17,7 @@ SUBCOMMANDS = (
     "planner.cli_lift",
     "planner.cli_check",
     "control.cli_control",
+    "benchmarks.cli_bench",
 )
 
 

@@ -146,6 +146,15 @@ def _closest_infeasible(pts, slack, approach: Workspace, lift: Workspace, d: flo
     ok_a = approach.valid(pts)
     if ok_a.any():
         cand = pts[ok_a]
+        if cand.shape[0] > 2000:     # coarse pass on a subset, then all candidates within 2 cm of its best
+            sub = cand[:: cand.shape[0] // 1000]
+            t_sub = lift.constraint_table(sub)
+            kin_s = np.array([not n.startswith("tau") for n in lift.names])
+            ok_s = (t_sub[:, kin_s] >= 0.0).all(axis=1)
+            score_s = np.where(ok_s, t_sub[:, ~kin_s].min(axis=1), -np.inf)
+            if np.isfinite(score_s).any():
+                best = sub[int(np.argmax(score_s))]
+                cand = cand[np.hypot(cand[:, 0] - best[0], cand[:, 1] - best[1]) <= 0.02]
         table = lift.constraint_table(cand)
         kin = np.array([not n.startswith("tau") for n in lift.names])
         kin_ok = (table[:, kin] >= 0.0).all(axis=1)

@@ -44,6 +44,8 @@ class LiftTask:
         tau_limit_nm: symmetric motor limit for tau2 and tau3 (None: the torso preset's).
         margins: "default", "none" or a Margins.
         planner, seed, time_limit_s: OMPL planner by name, seed, time limit per phase.
+        allow_direct: take the straight TCP segment when the exact motion validator accepts it,
+            without calling OMPL (False: always plan with OMPL, e.g. to compare planners).
         stand_q_deg: standing pose (q2, q3) [deg], start and end of the task.
         grasp_dwell_s: time at rest at the grasp pose after the load switch.
         gridpoints: TOPP-RA gridpoints per phase.
@@ -59,6 +61,7 @@ class LiftTask:
     planner: str = "RRTConnect"
     seed: int = 0
     time_limit_s: float = 1.0
+    allow_direct: bool = True
     stand_q_deg: tuple[float, float] = (-10.0, 20.0)
     grasp_dwell_s: float = 0.5
     gridpoints: int = 200
@@ -213,7 +216,7 @@ def _fail(status, reason, task, grasp, phases, timings, t0):
 def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task, payload_kg):
     """Plan, map to joints, re-check, retime and verify one rest-to-rest phase."""
     plan = plan_tcp_path(ws, start, goal, planner=task.planner, seed=task.seed, time_limit_s=task.time_limit_s,
-                         measure_clearance=False)
+                         measure_clearance=False, allow_direct=task.allow_direct)
     base = dict(name=name, payload_kg=payload_kg, plan_timings=dict(plan.timings),
                 n_validity_checks=plan.n_validity_checks, planner_direct=bool(getattr(plan, "direct", False)))
     if plan.status is not Status.OK:
