@@ -15,7 +15,7 @@ def _print_runs(metrics: dict) -> None:
         pen = {k: v for k, v in m["max_penetration_m"].items() if v > 0.0}
         print(f"{name}: {m['status']}; max penetration {json.dumps(pen)} m; torque excess "
               f"{json.dumps(m['max_torque_excess_nm'])} N m over {m['time_outside_torque_limits_s']} s; "
-              f"dissipated {m['dissipated_j']} J")
+              f"dissipated {m['dissipated_j']} J (eq. 17) + {m['base_dissipated_j']} J (baseline)")
 
 
 def _run(args) -> int:
