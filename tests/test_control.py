@@ -250,14 +250,16 @@ def test_push_above_f_max_is_held_at_the_static_depth(loop):
 
 def test_higher_damping_dissipates_more_in_experiment_2():
     """Same torque profile, xi in {0, 0.3, 0.6}: the eq. (17) damping dissipates nothing at xi = 0
-    and more with higher xi, the total dissipation (eq. 17 + baseline c_0) grows with xi, and the
-    motion after the first pulse carries less kinetic energy."""
+    and more with higher xi, its share of all dissipation (eq. 17 + baseline c_0) grows with xi, and
+    the motion after the first pulse carries less kinetic energy. (The total is not monotone: at
+    xi = 0 the torso moves faster, so the baseline dissipates more; measured over 5 s:
+    10.3 / 10.0 / 9.8 J.)"""
     from control.experiments import run_exp2
     runs = {xi: run_exp2(xi, duration_s=3.5)[0] for xi in (0.0, 0.3, 0.6)}
     assert runs[0.0].dissipated_j == 0.0
     assert 0.0 < runs[0.3].dissipated_j < runs[0.6].dissipated_j
-    total = {xi: r.dissipated_j + r.base_dissipated_j for xi, r in runs.items()}
-    assert total[0.0] < total[0.3] < total[0.6]
+    share = {xi: r.dissipated_j / (r.dissipated_j + r.base_dissipated_j) for xi, r in runs.items()}
+    assert share[0.0] < share[0.3] < share[0.6]
     ke = {xi: r.kinetic_energy_j[1000:].mean() for xi, r in runs.items()}
     assert ke[0.6] < ke[0.0]
 
