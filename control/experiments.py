@@ -15,9 +15,13 @@ boundaries (the actuators saturate at +-230 N m), f_max = 50 N. The plant is ``T
 * Experiment 2 (d_start = 0.14 m, xi in {0, 0.3, 0.6}): the same fixed joint torque profile
   (``EXP2_PROFILE``) added to the controller for each damping ratio.
 
+The controller has the baseline damping c_0 = 40 N s/m in every run (law.py); metrics report its
+dissipation (``base_dissipated_j``) apart from the eq. (17) part (``dissipated_j``).
+
 Metrics (JSON): per boundary the maximum penetration [m] of the paper's boundaries (static load,
 ``Margins.none()``, the sign decided in joint space), and every excursion of the commanded tau2,
-tau3 beyond +-140 N m (start, end, duration, peak excess). Experiment 1 is also run with the
+tau3 beyond +-140 N m (start, end, time outside, peak excess and its time; runs less than
+``MERGE_GAP_S`` = 50 ms apart are one excursion). Experiment 1 is also run with the
 controller's boundaries built with load-dependent ``feasibility.Margins`` to show their effect.
 """
 from __future__ import annotations
