@@ -25,6 +25,7 @@ File format (all keys optional; defaults below)::
     seed = 0                             # master seed
     time_limit_s = 1.0                   # planner time limit per phase
     gridpoints = 200                     # TOPP-RA gridpoints per phase
+    allow_direct = true                  # take a valid straight TCP segment without OMPL (false: always plan)
     run_timeout_s = 30.0                 # a run still going after this is killed and recorded "run_timeout"
 
 Seeds: position draw k uses ``numpy.random.default_rng([seed, k])`` (``[seed, k, payload index]``
@@ -163,6 +164,7 @@ class SweepSpec:
     seed: int = 0
     time_limit_s: float = 1.0
     gridpoints: int = 200
+    allow_direct: bool = True
     run_timeout_s: float = 30.0
 
     def __post_init__(self):
@@ -193,6 +195,8 @@ class SweepSpec:
         set_("seed", int(self.seed))
         set_("time_limit_s", finite_scalar(self.time_limit_s, "time_limit_s", positive=True))
         set_("gridpoints", _positive_int(self.gridpoints, "gridpoints"))
+        if not isinstance(self.allow_direct, bool):
+            raise InvalidInputError("allow_direct", f"expected true or false, got {self.allow_direct!r}")
         set_("run_timeout_s", finite_scalar(self.run_timeout_s, "run_timeout_s", positive=True))
 
     # ------------------------------------------------------------ construction
@@ -268,7 +272,7 @@ class SweepSpec:
                                 task = LiftTask(object_distance_m=dist, payload_kg=payload, object_azimuth_deg=az,
                                                 tau_limit_nm=tau, margins=margins, planner=planner,
                                                 seed=self.planner_seed(draw, rep), time_limit_s=self.time_limit_s,
-                                                gridpoints=self.gridpoints).to_dict()
+                                                gridpoints=self.gridpoints, allow_direct=self.allow_direct).to_dict()
                                 rid = run_id_of(task)
                                 if rid in seen:        # identical task (e.g. repeated grid point): run once
                                     continue

@@ -45,6 +45,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--seed", type=int, default=None, help="master seed")
     g.add_argument("--time-limit-s", type=float, default=None, help="planner time limit per phase [s]")
     g.add_argument("--gridpoints", type=int, default=None, help="TOPP-RA gridpoints per phase")
+    g.add_argument("--no-direct", dest="allow_direct", action="store_const", const=False, default=None,
+                   help="always plan with OMPL (no straight-segment shortcut), to compare planners")
     g.add_argument("--run-timeout-s", type=float, default=None, help="per-run timeout [s] (then recorded run_timeout)")
     e = p.add_argument_group("execution")
     e.add_argument("--jobs", "-j", type=int, default=None, help="worker processes (default: all cores)")
@@ -61,7 +63,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 OVERRIDE_KEYS = ("name", "payloads_kg", "planners", "margins", "tau_limits_nm", "positions", "draws", "distances_m",
-                 "azimuths_deg", "repetitions", "seed", "time_limit_s", "gridpoints", "run_timeout_s")
+                 "azimuths_deg", "repetitions", "seed", "time_limit_s", "gridpoints", "allow_direct", "run_timeout_s")
 
 
 def _success_by_payload(records) -> dict:
