@@ -12,8 +12,10 @@ BENCHMARKS: dict[str, str] = {
     "feasibility": "benchmarks.bench_feasibility",
     "planner": "benchmarks.bench_planner",
     "sweep": "benchmarks.sweep_cli",
+    "throughput": "benchmarks.bench_throughput",
+    "summary": "benchmarks.summary",
 }
-ALL = ("feasibility", "planner")
+ALL = ("feasibility", "planner", "throughput", "summary")
 """What ``python -m benchmarks all [--out DIR]`` runs, in order."""
 
 
