@@ -234,7 +234,8 @@ def _bench_ompl(results: list) -> dict:
         stand = torso.fk(np.radians(task.stand_q_deg))
         for name, ws, a, b in (("approach", ws_a, stand, res.grasp.tcp), ("lift", ws_l, res.grasp.tcp, stand)):
             plan, wall, cpu = _timed(lambda: plan_tcp_path(ws, a, b, planner="RRTConnect", seed=task.seed,
-                                                           time_limit_s=task.time_limit_s, allow_direct=False))
+                                                           time_limit_s=task.time_limit_s, allow_direct=False,
+                                                           measure_clearance=False))   # as the lift calls it
             rows.append({"seed": task.seed, "phase": name, "status": str(plan.status), "direct": plan.direct,
                          "wall_s": wall, "cpu_s": cpu,
                          "timings": dict(plan.timings), "n_validity_checks": plan.n_validity_checks,

@@ -8,6 +8,7 @@ rest while holding the payload. A trajectory that fails verification is never re
 """
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import time
@@ -30,6 +31,17 @@ from .tcp_plan import plan_tcp_path
 from .verify import VerifyReport, verify
 
 log = logging.getLogger(__name__)
+
+
+@functools.lru_cache(maxsize=64)
+def _workspace(torso: Torso, load: Load, tau_limits, margins: Margins) -> Workspace:
+    """Workspaces are immutable; reusing them keeps their lookup tables and segment checkers warm."""
+    return Workspace(torso, load, tau_limits, margins)
+
+
+@functools.lru_cache(maxsize=32)
+def _dynamics(torso: Torso, payload_kg: float) -> TorsoDynamics:
+    return TorsoDynamics(torso, payload_kg=payload_kg)
 
 
 @dataclass(frozen=True)
@@ -246,8 +258,8 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 200.0) -> LiftResult:
     margins = task.margins_obj()
     tau_limits = torso.tau_limits_nm
     load_a, load_l = Load.upper_body(), Load.lift(task.payload_kg)
-    ws_a = Workspace(torso, load_a, tau_limits, margins)
-    ws_l = Workspace(torso, load_l, tau_limits, margins)
+    ws_a = _workspace(torso, load_a, tau_limits, margins)
+    ws_l = _workspace(torso, load_l, tau_limits, margins)
     az = math.radians(task.object_azimuth_deg)
     lo, hi = torso.q1_range_rad
     if not lo <= az <= hi:
@@ -266,8 +278,8 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 200.0) -> LiftResult:
     if not grasp.feasible:
         return _fail(Status.GOAL_UNREACHABLE, grasp.reason, task, grasp, [], timings, t0)
 
-    dyn_a = TorsoDynamics(torso, payload_kg=0.0)
-    dyn_l = TorsoDynamics(torso, payload_kg=task.payload_kg)
+    dyn_a = _dynamics(torso, 0.0)
+    dyn_l = _dynamics(torso, float(task.payload_kg))
     phases = []
     approach = _motion_phase("approach", ws_a, dyn_a, torso, tau_limits, stand, grasp.tcp, 0.0, az, task, 0.0)
     phases.append(approach)
