@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import os
 import sys
 
 from feasibility.errors import TorsoError
@@ -40,6 +41,9 @@ def main(argv: list[str] | None = None) -> int:
     logging.getLogger("toppra").setLevel(logging.ERROR)
     try:
         return int(args.func(args) or 0)
+    except BrokenPipeError:            # e.g. `torso lift ... | head`: stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except TorsoError as exc:
         print(f"torso {args.command}: error: {exc}", file=sys.stderr)
         return 2

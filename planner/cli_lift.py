@@ -7,16 +7,29 @@ import sys
 from feasibility.errors import TorsoError
 
 
+TASK_OPTIONS = {   # option dest -> LiftTask field (defaults: LiftTask's, so a --task file is only overridden on purpose)
+    "object_distance_m": "object_distance_m", "payload_kg": "payload_kg", "object_azimuth_deg": "object_azimuth_deg",
+    "tau_limit_nm": "tau_limit_nm", "margins": "margins", "planner": "planner", "seed": "seed",
+    "time_limit_s": "time_limit_s", "gridpoints": "gridpoints", "allow_direct": "allow_direct",
+}
+
+
 def _add_task_args(p, payload_default: float) -> None:
-    p.add_argument("--object-distance-m", type=float, default=0.5, help="object distance from the hip axis [m]")
-    p.add_argument("--payload-kg", type=float, default=payload_default, help="payload mass [kg]")
-    p.add_argument("--object-azimuth-deg", type=float, default=0.0, help="object direction about the vertical [deg]")
-    p.add_argument("--tau-limit-nm", type=float, default=None, help="symmetric tau2/tau3 limit [N m] (default 230)")
-    p.add_argument("--margins", default="default", help="safety margins: default | none (exactly the paper's region)")
-    p.add_argument("--planner", default="RRTConnect", help="OMPL planner (RRTConnect, RRTstar, BITstar, ...)")
-    p.add_argument("--seed", type=int, default=0, help="random seed")
-    p.add_argument("--time-limit-s", type=float, default=1.0, help="planning time limit per phase [s]")
-    p.add_argument("--gridpoints", type=int, default=200, help="TOPP-RA gridpoints per phase")
+    p.add_argument("--task", default=None, metavar="FILE",
+                   help="start from a task file: JSON or TOML with the LiftTask fields (a trajectory.json sidecar "
+                        "works too: its 'task' is used); the options below override it")
+    p.add_argument("--object-distance-m", type=float, default=None, help="object distance from the hip axis [m] (0.5)")
+    p.add_argument("--payload-kg", type=float, default=None, help=f"payload mass [kg] ({payload_default:g})")
+    p.add_argument("--object-azimuth-deg", type=float, default=None, help="object direction about the vertical [deg] (0)")
+    p.add_argument("--tau-limit-nm", type=float, default=None, help="symmetric tau2/tau3 limit [N m] (230)")
+    p.add_argument("--margins", default=None, help="safety margins: default | none (exactly the paper's region)")
+    p.add_argument("--planner", default=None, help="OMPL planner: RRTConnect (default), RRTstar, BITstar, ...")
+    p.add_argument("--seed", type=int, default=None, help="random seed (0)")
+    p.add_argument("--time-limit-s", type=float, default=None, help="planning time limit per phase [s] (1)")
+    p.add_argument("--gridpoints", type=int, default=None, help="TOPP-RA gridpoints per phase (200)")
+    p.add_argument("--no-direct", dest="allow_direct", action="store_const", const=False, default=None,
+                   help="always plan with OMPL, even when the straight TCP segment is valid")
+    p.set_defaults(payload_default=payload_default)
     p.add_argument("--rate-hz", type=float, default=200.0, help="CSV sample rate [Hz] (>= 100)")
     p.add_argument("--out", default="out/lift", help="output directory")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -53,6 +66,39 @@ def _print_summary(res, files, out=sys.stdout) -> None:
         w(f"wrote {v}")
 
 
+def _load_task_file(path) -> dict:
+    from pathlib import Path
+
+    from .errors import TrajectoryFileError
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise TrajectoryFileError(p, f"cannot read task file: {exc}") from exc
+    try:
+        if p.suffix.lower() == ".toml":
+            import tomllib
+            d = tomllib.loads(text)
+        else:
+            d = json.loads(text)
+    except ValueError as exc:
+        raise TrajectoryFileError(p, f"not valid {'TOML' if p.suffix.lower() == '.toml' else 'JSON'}: {exc}") from exc
+    if isinstance(d, dict) and isinstance(d.get("task"), dict):
+        d = d["task"]
+    if not isinstance(d, dict):
+        raise TrajectoryFileError(p, "expected a table of LiftTask fields")
+    return d
+
+
+def _task_from_args(args, task_cls):
+    over = {field: getattr(args, dest) for dest, field in TASK_OPTIONS.items() if getattr(args, dest) is not None}
+    if args.task:
+        from dataclasses import replace
+        return replace(task_cls.from_dict(_load_task_file(args.task)), **over)
+    over.setdefault("payload_kg", args.payload_default)
+    return task_cls(**over)
+
+
 def run(args) -> int:
     from .export import export_result
     from .lift import LiftTask, solve_lift
@@ -61,10 +107,7 @@ def run(args) -> int:
         print(f"torso {args.command}: error: --rate-hz must be >= 100, got {args.rate_hz:g}", file=sys.stderr)
         return 2
     try:
-        task = LiftTask(object_distance_m=args.object_distance_m, payload_kg=args.payload_kg,
-                        object_azimuth_deg=args.object_azimuth_deg, tau_limit_nm=args.tau_limit_nm,
-                        margins=args.margins, planner=args.planner, seed=args.seed,
-                        time_limit_s=args.time_limit_s, gridpoints=args.gridpoints)
+        task = _task_from_args(args, LiftTask)
         res = solve_lift(task, export_rate_hz=args.rate_hz)
         files = export_result(res, args.out, figures_too=not args.no_figures)
     except TorsoError as exc:

@@ -96,3 +96,18 @@ def test_lift_json_summary_and_infeasible_exit_code(tmp_path, capsys):
 def test_lift_bad_input_exit_2(tmp_path, capsys):
     assert main(["lift", "--payload-kg", "-1", "--out", str(tmp_path)]) == 2
     assert "payload_kg" in capsys.readouterr().err
+
+
+def test_lift_task_file_reproduces_the_sidecar_run_and_options_override(lift_dir, tmp_path, capsys):
+    """`--task trajectory.json` re-runs the same task (identical CSV); an option overrides one field."""
+    out = tmp_path / "again"
+    assert main(["lift", "--task", str(lift_dir / "trajectory.json"), "--no-figures", "--out", str(out)]) == 0
+    assert (out / "trajectory.csv").read_bytes() == (lift_dir / "trajectory.csv").read_bytes()
+    toml = tmp_path / "t.toml"
+    toml.write_text('payload_kg = 40.0\nobject_distance_m = 0.5\n')
+    assert main(["lift", "--task", str(toml), "--json", "--no-figures", "--out", str(tmp_path / "x")]) == 1
+    assert json.loads(capsys.readouterr().out.splitlines()[-1])["payload_kg"] == 40.0
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"payload": 3}')
+    assert main(["lift", "--task", str(bad), "--out", str(tmp_path / "y")]) == 2
+    assert "unknown field" in capsys.readouterr().err
