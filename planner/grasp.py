@@ -119,7 +119,7 @@ def choose_grasp(reach: ReachModel, object_distance_m: float, approach: Workspac
     both = approach.valid(pts) & lift.valid(pts)
     n_ok = int(both.sum())
     if n_ok == 0:
-        return _closest_infeasible(pts, slack, approach, lift, object_distance_m)
+        return _closest_infeasible(pts, approach, lift, object_distance_m, grid_m)
 
     def score(p, s):
         return np.minimum(np.minimum(approach.clearance(p), lift.clearance(p)), s)
@@ -135,38 +135,39 @@ def choose_grasp(reach: ReachModel, object_distance_m: float, approach: Workspac
     return GraspChoice(True, fine[fok][k], float(fsc[k]), "", n_ok)
 
 
-def _closest_infeasible(pts, slack, approach: Workspace, lift: Workspace, d: float) -> GraspChoice:
+def _torque_scores(ws: Workspace, pts: np.ndarray):
+    """(kinematically valid (n,) bool, torque score (n,) [m]: the smallest tau-constraint column)."""
+    table = ws.constraint_table(pts)
+    kin = np.array([not n.startswith("tau") for n in ws.names])
+    return (table[:, kin] >= 0.0).all(axis=1), table[:, ~kin].min(axis=1)
+
+
+def _closest_infeasible(pts, approach: Workspace, lift: Workspace, d: float, grid_m: float) -> GraspChoice:
     """No pose is valid for both loads: report the binding constraint at the pose that comes closest.
 
-    If some reachable poses are valid for the approach and kinematically valid for the lift (the
-    usual case: the payload is too heavy), the best pose is the one with the most torque slack in
-    the lift case, and the message says which torque it needs against which limit. Otherwise the
-    pose with the largest approach clearance is reported with the approach case's binding constraint.
+    Among the reachable poses that are kinematically valid (Table I/II with the margins: the same
+    for both load cases), the best is the one with the most torque slack in the worse of the two
+    load cases, and the message says which torque it needs against which limit (e.g. "tau2 =
+    -302.6 N m below -220.0 N m (limit -230 N m) at F = 862 N ..."). If no reachable pose is
+    kinematically valid, the pose with the largest clearance is reported with its kinematic constraint.
+    The search runs on a 4x coarser grid first, then on every pose within 3 coarse cells of its best.
     """
-    ok_a = approach.valid(pts)
-    if ok_a.any():
-        cand = pts[ok_a]
-        if cand.shape[0] > 2000:     # coarse pass on a subset, then all candidates within 2 cm of its best
-            sub = cand[:: cand.shape[0] // 1000]
-            t_sub = lift.constraint_table(sub)
-            kin_s = np.array([not n.startswith("tau") for n in lift.names])
-            ok_s = (t_sub[:, kin_s] >= 0.0).all(axis=1)
-            score_s = np.where(ok_s, t_sub[:, ~kin_s].min(axis=1), -np.inf)
-            if np.isfinite(score_s).any():
-                best = sub[int(np.argmax(score_s))]
-                cand = cand[np.hypot(cand[:, 0] - best[0], cand[:, 1] - best[1]) <= 0.02]
-        table = lift.constraint_table(cand)
-        kin = np.array([not n.startswith("tau") for n in lift.names])
-        kin_ok = (table[:, kin] >= 0.0).all(axis=1)
-        if kin_ok.any():
-            cand, table = cand[kin_ok], table[kin_ok]
-            k = int(np.argmax(table[:, ~kin].min(axis=1)))
-            p, ws, case = cand[k], lift, "lift (with payload)"
-            worst = float(table[k].min())
-        else:
-            ca = lift.clearance(cand)
-            k = int(np.argmax(ca))
-            p, ws, case, worst = cand[k], lift, "lift (with payload)", float(ca[k])
+    def best_of(cand):
+        kin_ok, ta = _torque_scores(approach, cand)
+        _, tl = _torque_scores(lift, cand)
+        score = np.where(kin_ok, np.minimum(ta, tl), -np.inf)
+        k = int(np.argmax(score))
+        return k, score[k], ta[k], tl[k]
+
+    idx = np.rint((pts - pts.min(axis=0)) / grid_m).astype(int)
+    sub = pts[(idx % 4 == 0).all(axis=1)]
+    k, score, _, _ = best_of(sub)
+    if np.isfinite(score):
+        near = pts[np.hypot(pts[:, 0] - sub[k, 0], pts[:, 1] - sub[k, 1]) <= 12 * grid_m]
+        k, score, ta, tl = best_of(near)
+        p = near[k]
+        ws, case = (approach, "approach (no payload)") if ta <= tl else (lift, "lift (with payload)")
+        worst = float(score)
     else:
         ca = approach.clearance(pts)
         k = int(np.argmax(ca))
