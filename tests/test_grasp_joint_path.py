@@ -100,3 +100,16 @@ def test_joint_path_rejects_unreachable_and_zero_length():
         tcp_to_joint_path(T, np.array([[0.0, 0.5], [0.0, 0.9]]))
     with pytest.raises(InvalidInputError, match="zero length"):
         tcp_to_joint_path(T, np.array([[0.0, 0.5], [0.0, 0.5]]))
+
+
+def test_conservative_limits_report_the_torque_not_a_kinematic_arc():
+    """At +-140 N m (Sec. III-A) even the upper body alone cannot reach the floor at 0.5 m: the report
+    must name tau2 and its amount at a kinematically valid pose."""
+    t140 = T.with_tau_limits(((-140, 140), (-140, 140)))
+    ws_a = Workspace(t140, Load.upper_body())
+    ws_l = Workspace(t140, Load.lift(0.0))
+    g = choose_grasp(ReachModel(), 0.5, ws_a, ws_l)
+    assert not g.feasible and "approach (no payload)" in g.reason
+    assert "tau2 = -" in g.reason and "limit -140 N m" in g.reason
+    q, reach = T.ik(g.tcp)
+    assert reach and T.within_joint_limits(q)
