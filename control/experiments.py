@@ -144,9 +144,23 @@ def penetrations(result: SimResult, torso: Torso, load: Load, stride: int = 10) 
     return {k: round(max(v, 0.0), 5) for k, v in worst.items()}
 
 
+def joint_limit_excess_deg(result: SimResult, torso: Torso) -> dict:
+    """Largest excursion past each Table I bound (the simulated torso has no mechanical end stops) [deg]."""
+    q2, q3 = result.q[:, 1], result.q[:, 2]
+    (a0, a1), (b0, b1), (s0, s1) = torso.q2_range_rad, torso.q3_range_rad, torso.q23_range_rad
+    ex = {"q2_min": a0 - q2, "q2_max": q2 - a1, "q3_min": b0 - q3, "q3_max": q3 - b1,
+          "q2+q3_min": s0 - (q2 + q3), "q2+q3_max": (q2 + q3) - s1}
+    return {k: round(float(np.degrees(v.max())), 3) for k, v in ex.items() if v.max() > 0}
+
+
 def summarize(result: SimResult, torso: Torso, load: Load) -> dict:
     exc = torque_excursions(result)
-    return {"status": result.status, "duration_s": float(result.t_s[-1]), "dt_s": result.dt_s,
+    past = joint_limit_excess_deg(result, torso)
+    status = result.status
+    if status == "ok" and past:   # the simulation ran, but a real torso would have hit its end stops
+        status = "ok, but past Table I: " + ", ".join(f"{k} by {v:g} deg" for k, v in past.items())
+    return {"status": status, "duration_s": float(result.t_s[-1]), "dt_s": result.dt_s,
+            "joint_limit_excess_deg": past,
             "max_penetration_m": penetrations(result, torso, load),
             "torque_excursions": exc,
             "max_torque_excess_nm": {n: max([e["peak_excess_nm"] for e in exc if e["torque"] == n], default=0.0)

@@ -616,11 +616,19 @@ class Workspace:
                 lim = self._t2hi - shift
                 msg = f"tau2 = {tau[0]:.1f} N m {'above' if tau[0] > lim else 'below'} {lim:.1f} N m"
             msg += f" (limit {self.tau_limits_nm[0][name == 'tau2_max']:g} N m) at {load_txt}"
+            if self._t2lo + shift > self._t2hi - shift:
+                msg = (f"the margins leave no tau2 band here: limits {self.tau_limits_nm[0]} N m minus "
+                       f"{self.margins.tau_margin_nm:g} N m headroom and |p| rho = {shift:.1f} N m (load disc "
+                       f"rho = {self.rho_n:.1f} N) on each side, at {load_txt}")
         elif name.startswith("tau3"):
             lim = self._t3lo if name == "tau3_min" else self._t3hi
             lim0 = self.tau_limits_nm[1][name == "tau3_max"]
             rel = "below" if tau[1] < lim else "above"
             msg = f"tau3 = {tau[1]:.1f} N m {rel} {lim:.1f} N m (limit {lim0:g} N m) at {load_txt}"
+            if self._t3lo > self._t3hi:
+                msg = (f"the margins leave no tau3 band: limits {self.tau_limits_nm[1]} N m minus "
+                       f"{self.margins.tau_margin_nm:g} N m headroom and l3 rho = {self.torso.l3_m * self.rho_n:.1f} N m "
+                       f"(load disc rho = {self.rho_n:.1f} N) on each side, at {load_txt}")
         elif name.startswith("q3_min"):
             msg = f"q3 = {np.degrees(q[1]):.2f} deg, singularity margin needs >= {np.degrees(self._q3min):.4g} deg"
         else:

@@ -17,11 +17,18 @@ import numpy as np
 from feasibility import Torso
 from feasibility.dynamics import TorsoDynamics
 
+from .errors import TrajectoryFileError
 from .table import TrajectoryTable
 from .verify import VerifyReport, Violation, verify
 
 TAU_COLUMN_TOL_NM = 0.05
 """Allowed difference between a file's tau column and the recomputed torque [N m] (CSV rounding)."""
+MIN_RATE_HZ = 100.0
+"""A file sampled more coarsely than this somewhere cannot be verified between its samples."""
+REST_TOL_RAD_S = 1e-3
+"""Joint speed allowed at the first and last sample (a trajectory starts and ends at rest) [rad/s]."""
+TCP_TOL_M = 1e-6
+"""Allowed difference between the x_m, z_m columns and FK(q2, q3) [m]."""
 
 
 @dataclass(frozen=True)
@@ -52,16 +59,29 @@ def _family(constraint: str) -> str:
         return "torque_recomputed"
     if "coupling" in c or c.startswith("q4"):
         return "coupling"
-    if c.startswith("dq") or "speed" in c:
+    if c.startswith(("qd", "dq")) or "speed" in c or c.startswith("rest"):
         return "speed_limits"
-    if "consisten" in c:
+    if "consisten" in c or c.startswith("sampling") or c.startswith("tcp"):
         return "kinematic_consistency"
+    if c.startswith("payload"):
+        return "payload"
     return "joint_limits"
 
 
 def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | None = None,
-                tau_limits_nm=None) -> CheckResult:
-    """Check a table. ``payload_kg`` overrides the file's payload column; ``tau_limits_nm`` the torso's."""
+                tau_limits_nm=None, task_payload_kg: float | None = None,
+                min_rate_hz: float = MIN_RATE_HZ) -> CheckResult:
+    """Check a table.
+
+    Args:
+        table: the trajectory.
+        torso: the robot model (its torque limits unless ``tau_limits_nm`` is given).
+        payload_kg: override the file's payload column for every row [kg].
+        tau_limits_nm: ((tau2_lo, tau2_hi), (tau3_lo, tau3_hi)) [N m], overriding the torso's.
+        task_payload_kg: the payload the task was planned for (e.g. from the JSON sidecar); the
+            payload column must then be 0 in the ``approach`` phase and this value in ``grasp``/``lift``.
+        min_rate_hz: the largest allowed time step is 1 / min_rate_hz (coarser files cannot be verified).
+    """
     t0 = time.perf_counter()
     if tau_limits_nm is not None:
         torso = torso.with_tau_limits(tau_limits_nm)
@@ -91,11 +111,12 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
                                    f"t = {t[k]:.3f} s: file's {name}_nm = {col[k]:.2f} N m but the dynamics give "
                                    f"{tau_re[k, i]:.2f} N m (difference {diff[k]:.2f} N m)"))
     extra += _consistency(table)
+    extra += _file_level(table, torso, task_payload_kg, min_rate_hz)
     merged = list(v for r in reports for v in r.violations) + extra
     merged.sort(key=lambda v: v.time_s)
     report = _merge_reports(reports)
     checks = {f: 0 for f in ("joint_limits", "coupling", "speed_limits", "torque_recomputed", "torque_columns",
-                             "kinematic_consistency")}
+                             "kinematic_consistency", "payload")}
     for v in merged:
         checks[_family(v.constraint)] += 1
     return CheckResult(ok=not merged, report=report, violations=tuple(merged), checks=checks,
@@ -118,19 +139,18 @@ def _merge_reports(reports: list[VerifyReport]) -> VerifyReport:
 def _consistency(table: TrajectoryTable) -> list[Violation]:
     """q, dq, ddq must fit together: trapezoidal integration between neighbouring samples.
 
-    The error of the trapezoidal rule is O(h^3 jerk); the retimed trajectories have piecewise
-    smooth accelerations with jumps at TOPP-RA gridpoints, so the tolerance allows h^2 (|a| + jump)
-    in q and h (|a| + jump) in dq plus small floors. An edited angle (one sample moved by 0.01 rad)
-    or velocity is far above it at 100 Hz and more.
+    The trapezoidal rule is exact for constant or linear acceleration, so the tolerance only
+    allows for an acceleration *jump* inside a step (TOPP-RA's piecewise-constant path
+    acceleration): h^2 |jump| / 4 in q and h |jump| / 2 in dq, plus small floors. It does not grow
+    with |ddq| itself, so scaling the ddq columns down (which would hide torque) is caught.
     """
     h = np.diff(table.t_s)[:, None]
     q, dq, ddq = table.q, table.dq, table.ddq
     jump = np.abs(np.diff(ddq, axis=0))
-    amax = np.maximum(np.abs(ddq[1:]), np.abs(ddq[:-1]))
     err_q = np.abs(np.diff(q, axis=0) - h * 0.5 * (dq[1:] + dq[:-1]))
-    tol_q = 1e-5 + h ** 2 * (amax + jump)
+    tol_q = 1e-5 + 0.25 * h ** 2 * jump
     err_v = np.abs(np.diff(dq, axis=0) - h * 0.5 * (ddq[1:] + ddq[:-1]))
-    tol_v = 1e-3 + h * (amax + jump)
+    tol_v = 1e-2 + 0.5 * h * jump
     out = []
     for err, tol, what in ((err_q, tol_q, "q vs dq"), (err_v, tol_v, "dq vs ddq")):
         bad = np.argwhere(err > tol)
@@ -141,9 +161,65 @@ def _consistency(table: TrajectoryTable) -> list[Violation]:
     return out
 
 
-def check_file(path, torso: Torso | None = None, **kw) -> CheckResult:
-    """Read (TrajectoryFileError on malformed input) and check a trajectory CSV."""
+def _file_level(table: TrajectoryTable, torso: Torso, task_payload_kg, min_rate_hz: float) -> list[Violation]:
+    """Sampling density, rest at both ends, TCP columns vs FK, payload per phase."""
+    out = []
+    t = table.t_s
+    dt = np.diff(t)
+    k = int(np.argmax(dt))
+    if dt[k] > 1.0 / min_rate_hz + 1e-9:
+        out.append(Violation(float(t[k + 1]), "sampling", float(dt[k]),
+                             f"t = {t[k]:.3f}..{t[k + 1]:.3f} s: a step of {dt[k] * 1000:.1f} ms "
+                             f"({1.0 / dt[k]:.1f} Hz); at least {min_rate_hz:g} Hz is needed to verify between samples"))
+    for k, where in ((0, "start"), (len(table) - 1, "end")):
+        v = float(np.abs(table.dq[k, :3]).max())
+        if v > REST_TOL_RAD_S:
+            out.append(Violation(float(t[k]), f"rest at the {where}", v,
+                                 f"t = {t[k]:.3f} s: the trajectory does not {where} at rest (|dq| = {v:.3g} rad/s)"))
+    err = np.hypot(*(torso.fk(table.q[:, 1:3]) - table.tcp).T)
+    for k in np.flatnonzero(err > TCP_TOL_M)[:5]:
+        out.append(Violation(float(t[k]), "tcp columns", float(err[k]),
+                             f"t = {t[k]:.3f} s: x_m, z_m are {err[k] * 1000:.3g} mm from FK(q2, q3)"))
+    if task_payload_kg is not None:
+        expect = np.where(table.phase == "approach", 0.0, float(task_payload_kg))
+        known = np.isin(table.phase, ("approach", "grasp", "lift"))
+        bad = np.flatnonzero(known & (np.abs(table.payload_kg - expect) > 1e-9))
+        for k in bad[:5]:
+            out.append(Violation(float(t[k]), "payload column", float(abs(table.payload_kg[k] - expect[k])),
+                                 f"t = {t[k]:.3f} s: payload_kg = {table.payload_kg[k]:g} in phase {table.phase[k]}, "
+                                 f"the task carries {expect[k]:g} kg there"))
+    return out
+
+
+def read_sidecar(csv_path) -> dict | None:
+    """The JSON sidecar written next to a trajectory CSV (same name, .json), or None."""
+    import json
+    side = Path(csv_path).with_suffix(".json")
+    if not side.is_file():
+        return None
+    try:
+        d = json.loads(side.read_text())
+    except (OSError, ValueError) as exc:
+        raise TrajectoryFileError(side, f"sidecar is not readable JSON: {exc}") from exc
+    return d if isinstance(d, dict) else None
+
+
+def check_file(path, torso: Torso | None = None, *, use_sidecar: bool = True, **kw) -> CheckResult:
+    """Read (TrajectoryFileError on malformed input) and check a trajectory CSV.
+
+    With ``use_sidecar`` and a ``.json`` sidecar next to the file, its torque limits (unless
+    ``tau_limits_nm`` is given) and its task payload (the payload column must match it per phase)
+    are used.
+    """
     table = TrajectoryTable.read_csv(path)
+    side = read_sidecar(path) if use_sidecar else None
+    if side is not None:
+        lims = side.get("tau_limits_nm")
+        if kw.get("tau_limits_nm") is None and lims is not None:
+            kw["tau_limits_nm"] = tuple(tuple(float(v) for v in pair) for pair in lims)
+        pay = (side.get("task") or {}).get("payload_kg")
+        if pay is not None and kw.get("payload_kg") is None:
+            kw.setdefault("task_payload_kg", float(pay))
     return check_table(table, torso or Torso.justin(), **kw)
 
 

@@ -47,6 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     except TorsoError as exc:
         print(f"torso {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:             # cannot write an output file or directory: bad input, not a crash
+        print(f"torso {args.command}: error: {exc.strerror or exc}: {exc.filename or ''}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -103,8 +103,8 @@ def run(args) -> int:
     from .export import export_result
     from .lift import LiftTask, solve_lift
 
-    if args.rate_hz < 100:
-        print(f"torso {args.command}: error: --rate-hz must be >= 100, got {args.rate_hz:g}", file=sys.stderr)
+    if not 100.0 <= args.rate_hz <= 1e5:     # also rejects NaN
+        print(f"torso {args.command}: error: --rate-hz must be in [100, 1e5] Hz, got {args.rate_hz:g}", file=sys.stderr)
         return 2
     try:
         task = _task_from_args(args, LiftTask)

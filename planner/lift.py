@@ -243,7 +243,7 @@ def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task,
     if rt.status is not Status.OK:
         return PhaseResult(status=rt.status, reason=f"{name}: {rt.reason}", tcp_path=plan.path, joint_path=jp, **base)
     t, q, qd, qdd = rt.trajectory.sample_uniform(1000.0)
-    rep = verify(t, q, qd, qdd, torso, dyn, tau_limits, coupling_q4=-(q[:, 1] + q[:, 2]))
+    rep = verify(t, q, qd, qdd, torso, dyn, tau_limits)
     status = Status.OK if rep.ok else Status.VERIFY_FAILED
     reason = "" if rep.ok else f"{name}: dense verification failed: {rep.violations[0].message}"
     return PhaseResult(status=status, reason=reason, tcp_path=plan.path, joint_path=jp,
@@ -260,11 +260,11 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 200.0) -> LiftResult:
     load_a, load_l = Load.upper_body(), Load.lift(task.payload_kg)
     ws_a = _workspace(torso, load_a, tau_limits, margins)
     ws_l = _workspace(torso, load_l, tau_limits, margins)
-    az = math.radians(task.object_azimuth_deg)
     lo, hi = torso.q1_range_rad
-    if not lo <= az <= hi:
-        return _fail(Status.GOAL_UNREACHABLE, f"object azimuth {task.object_azimuth_deg:g} deg is outside the q1 range "
-                     f"[{math.degrees(lo):g}, {math.degrees(hi):g}] deg", task, None, [], timings, t0)
+    az = _azimuth_in_range(math.radians(task.object_azimuth_deg), lo, hi)
+    if az is None:
+        return _fail(Status.GOAL_UNREACHABLE, f"object azimuth {task.object_azimuth_deg:g} deg (mod 360) is outside "
+                     f"the q1 range [{math.degrees(lo):g}, {math.degrees(hi):g}] deg", task, None, [], timings, t0)
     stand_q = np.radians(task.stand_q_deg)
     stand = torso.fk(stand_q)
     for ws, case in ((ws_a, "approach"), (ws_l, "lift")):
@@ -289,7 +289,7 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 200.0) -> LiftResult:
     qg = approach.joint_path.q[-1]
     static = dyn_l.gravity(qg)
     dwell_rep = verify(np.array([0.0, task.grasp_dwell_s]), np.vstack([qg, qg]), np.zeros((2, 3)), np.zeros((2, 3)),
-                       torso, dyn_l, tau_limits, coupling_q4=-(np.array([qg[1], qg[1]]) + qg[2]))
+                       torso, dyn_l, tau_limits)
     grasp_phase = PhaseResult(name="grasp", payload_kg=task.payload_kg,
                               status=Status.OK if dwell_rep.ok else Status.VERIFY_FAILED,
                               reason="" if dwell_rep.ok else f"grasp: {dwell_rep.violations[0].message}",
@@ -304,10 +304,27 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 200.0) -> LiftResult:
     log.debug("static torques at the grasp with payload: %s", static)
 
     table = _assemble(torso, phases, (dyn_a, dyn_l), export_rate_hz)
+    # the exported table is checked by the same code as `torso check` (coupling q4, FK of the TCP
+    # columns, payload per phase, sampling, rest at the ends, recomputed torques, q/dq/ddq consistency)
+    from .check import check_table
+    tc = time.perf_counter()
+    final = check_table(table, torso, task_payload_kg=float(task.payload_kg), min_rate_hz=min(export_rate_hz, 100.0))
+    if not final.ok:
+        v = final.violations[0]
+        return _fail(Status.VERIFY_FAILED, f"exported trajectory failed its check: {v.message}", task, grasp, phases,
+                     _sum_timings(timings, phases), t0)
     peak = tuple(float(max(p.verify.tau_ratios[i] for p in phases)) for i in range(2))
     timings = _sum_timings(timings, phases)
+    timings["check_s"] = time.perf_counter() - tc
     timings["total_s"] = time.perf_counter() - t0
     return LiftResult(Status.OK, "", task, grasp, tuple(phases), table, timings, peak)
+
+
+def _azimuth_in_range(az_rad: float, lo: float, hi: float) -> float | None:
+    """The q1 angle equivalent to ``az_rad`` (mod 2 pi) inside [lo, hi] closest to 0, or None."""
+    cands = [az_rad + 2.0 * math.pi * k for k in range(-3, 4)]
+    ok = [a for a in cands if lo <= a <= hi]
+    return min(ok, key=abs) if ok else None
 
 
 def _sum_timings(timings, phases):

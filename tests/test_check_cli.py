@@ -111,3 +111,82 @@ def test_lift_task_file_reproduces_the_sidecar_run_and_options_override(lift_dir
     bad.write_text('{"payload": 3}')
     assert main(["lift", "--task", str(bad), "--out", str(tmp_path / "y")]) == 2
     assert "unknown field" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- forged files that look self-consistent
+from dataclasses import replace  # noqa: E402
+
+from feasibility import Torso  # noqa: E402
+from feasibility.dynamics import TorsoDynamics  # noqa: E402
+from planner.check import check_file, check_table  # noqa: E402
+
+
+def _retau(tab, payload_of_row):
+    """Recompute the tau columns so that only the physics (not the column comparison) can catch a forgery."""
+    torso = Torso.justin()
+    tau = np.empty_like(tab.tau)
+    for m in np.unique(payload_of_row):
+        sel = payload_of_row == m
+        tau[sel] = TorsoDynamics(torso, float(m)).inverse_dynamics(tab.q[sel, :3], tab.dq[sel, :3], tab.ddq[sel, :3])[:, 1:]
+    return replace(tab, tau=tau)
+
+
+@pytest.fixture(scope="module")
+def table(lift_dir):
+    return TrajectoryTable.read_csv(lift_dir / "trajectory.csv")
+
+
+def test_heavier_payload_with_shrunk_accelerations_is_caught(table):
+    """11 kg instead of 10 exceeds the torque limit; shrinking ddq (and re-deriving tau) must not hide it."""
+    pay = np.where(table.payload_kg > 0, 11.0, 0.0)
+    honest = _retau(replace(table, payload_kg=pay), pay)
+    r = check_table(honest, Torso.justin())
+    assert not r.ok and r.checks["torque_recomputed"] > 0
+    forged = _retau(replace(table, payload_kg=pay, ddq=table.ddq * 0.9), pay)
+    r = check_table(forged, Torso.justin())
+    assert not r.ok and r.checks["kinematic_consistency"] > 0
+
+
+def test_sparse_or_gapped_files_are_rejected(table):
+    r = check_table(replace(table, **{f: getattr(table, f)[::20] for f in
+                                      ("t_s", "phase", "payload_kg", "tcp", "q", "dq", "ddq", "tau")}), Torso.justin())
+    assert not r.ok and any(v.constraint == "sampling" for v in r.violations)
+
+
+def test_payload_column_must_match_the_task_in_the_sidecar(lift_dir, tmp_path):
+    tab = TrajectoryTable.read_csv(lift_dir / "trajectory.csv")
+    pay = np.zeros(len(tab))
+    forged = _retau(replace(tab, payload_kg=pay), pay)
+    forged.write_csv(tmp_path / "trajectory.csv")
+    (tmp_path / "trajectory.json").write_text((lift_dir / "trajectory.json").read_text())
+    r = check_file(tmp_path / "trajectory.csv")
+    assert not r.ok and r.checks["payload"] > 0
+    assert check_file(tmp_path / "trajectory.csv", use_sidecar=False).ok      # without the sidecar it is consistent
+
+
+def test_sidecar_torque_limits_are_used(lift_dir, tmp_path):
+    import json
+    side = json.loads((lift_dir / "trajectory.json").read_text())
+    side["tau_limits_nm"] = [[-200.0, 200.0], [-200.0, 200.0]]
+    (tmp_path / "trajectory.json").write_text(json.dumps(side))
+    (tmp_path / "trajectory.csv").write_bytes((lift_dir / "trajectory.csv").read_bytes())
+    r = check_file(tmp_path / "trajectory.csv")
+    assert not r.ok and r.checks["torque_recomputed"] > 0
+
+
+def test_too_fast_file_is_a_speed_violation_and_truncated_file_not_at_rest(table):
+    k = 2.0                                                  # the same path twice as fast
+    fast = replace(table, t_s=table.t_s / k, dq=table.dq * k, ddq=table.ddq * k * k)
+    fast = _retau(fast, fast.payload_kg)
+    r = check_table(fast, Torso.justin(), min_rate_hz=50.0)
+    assert not r.ok and r.checks["speed_limits"] > 0
+    n = len(table) // 3
+    cut = replace(table, **{f: getattr(table, f)[:n] for f in ("t_s", "phase", "payload_kg", "tcp", "q", "dq", "ddq", "tau")})
+    r = check_table(cut, Torso.justin())
+    assert not r.ok and any(v.constraint == "rest at the end" for v in r.violations)
+
+
+def test_tcp_columns_must_match_fk(table):
+    bad = replace(table, tcp=table.tcp + np.array([0.01, 0.0]))
+    r = check_table(bad, Torso.justin())
+    assert not r.ok and any(v.constraint == "tcp columns" for v in r.violations)

@@ -89,7 +89,10 @@ def test_azimuth_turns_q1_during_the_approach_and_stays():
 
 
 def test_out_of_range_azimuth_and_bad_task_fields():
-    assert solve_lift(LiftTask(object_azimuth_deg=250.0)).status is Status.GOAL_UNREACHABLE
+    # q1 covers [-140, 200] deg: 210 deg (= -150 deg) is out of range, 250 deg (= -110 deg) is not
+    assert solve_lift(LiftTask(object_azimuth_deg=210.0)).status is Status.GOAL_UNREACHABLE
+    res = solve_lift(LiftTask(object_azimuth_deg=250.0, payload_kg=5.0))
+    assert res.ok and res.table.q[-1, 0] == pytest.approx(np.radians(-110.0))
     from feasibility import InvalidInputError
     with pytest.raises(InvalidInputError, match="payload_kg"):
         LiftTask(payload_kg=float("nan"))

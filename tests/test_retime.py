@@ -219,7 +219,8 @@ def test_bad_inputs_raise_clear_errors(justin):
     with pytest.raises(InvalidInputError, match="backend"):
         retime(wp, dyn, lim, v, backend="qpoases")
     res = retime(wp, dyn, lim, v)
-    with pytest.raises(Exception):
+    import dataclasses
+    with pytest.raises(dataclasses.FrozenInstanceError):
         res.status = Status.OK                     # frozen
     assert isinstance(res.trajectory, Trajectory)
     assert set(res.timings) == {"setup_s", "solve_s", "total_s"}

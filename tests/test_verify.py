@@ -35,7 +35,9 @@ def test_retimed_trajectory_passes(case):
     assert isinstance(rep, VerifyReport) and rep.ok, rep.summary()
     assert rep.violations == () and rep.total_violations == 0 and rep.by_constraint == {}
     assert rep.n_samples >= traj.duration_s * 1000.0 + 1
-    assert 0.9 < rep.max_tau_ratio <= 1.0 + 0.01 / 230.0 or 0.98 < rep.max_speed_ratio <= 1.0 + 1e-3
+    # never past a limit (beyond the tolerances), and time-optimal: some limit is active
+    assert rep.max_tau_ratio <= 1.0 + 0.01 / 230.0 and rep.max_speed_ratio <= 1.0 + 1e-3
+    assert rep.max_tau_ratio > 0.9 or rep.max_speed_ratio > 0.98
     assert rep.elapsed_s >= 0.0 and rep.summary().startswith("OK")
 
 
