@@ -59,6 +59,8 @@ def _family(constraint: str) -> str:
         return "torque_recomputed"
     if "coupling" in c or c.startswith("q4"):
         return "coupling"
+    if c.startswith(("qdd", "ddq")):
+        return "acceleration_limits"
     if c.startswith(("qd", "dq")) or "speed" in c or c.startswith("rest"):
         return "speed_limits"
     if "consisten" in c or c.startswith("sampling") or c.startswith("tcp"):
@@ -116,7 +118,7 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
     merged.sort(key=lambda v: v.time_s)
     report = _merge_reports(reports)
     checks = {f: 0 for f in ("joint_limits", "coupling", "speed_limits", "torque_recomputed", "torque_columns",
-                             "kinematic_consistency", "payload")}
+                             "kinematic_consistency", "payload", "acceleration_limits")}
     for v in merged:
         checks[_family(v.constraint)] += 1
     return CheckResult(ok=not merged, report=report, violations=tuple(merged), checks=checks,

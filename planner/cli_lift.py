@@ -11,6 +11,7 @@ TASK_OPTIONS = {   # option dest -> LiftTask field (defaults: LiftTask's, so a -
     "object_distance_m": "object_distance_m", "payload_kg": "payload_kg", "object_azimuth_deg": "object_azimuth_deg",
     "tau_limit_nm": "tau_limit_nm", "margins": "margins", "planner": "planner", "seed": "seed",
     "time_limit_s": "time_limit_s", "gridpoints": "gridpoints", "allow_direct": "allow_direct",
+    "accel_limit_rad_s2": "accel_limit_rad_s2",
 }
 
 
@@ -27,6 +28,8 @@ def _add_task_args(p, payload_default: float) -> None:
     p.add_argument("--seed", type=int, default=None, help="random seed (0)")
     p.add_argument("--time-limit-s", type=float, default=None, help="planning time limit per phase [s] (1)")
     p.add_argument("--gridpoints", type=int, default=None, help="TOPP-RA gridpoints per phase (200)")
+    p.add_argument("--accel-limit-rad-s2", type=float, default=None,
+                   help="joint acceleration limit for the retiming [rad/s^2] (default: none)")
     p.add_argument("--no-direct", dest="allow_direct", action="store_const", const=False, default=None,
                    help="always plan with OMPL, even when the straight TCP segment is valid")
     p.set_defaults(payload_default=payload_default)

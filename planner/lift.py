@@ -60,6 +60,8 @@ class LiftTask:
             without calling OMPL (False: always plan with OMPL, e.g. to compare planners).
         stand_q_deg: standing pose (q2, q3) [deg], start and end of the task.
         grasp_dwell_s: time at rest at the grasp pose after the load switch.
+        accel_limit_rad_s2: optional symmetric joint acceleration limit for q1..q3 in the retiming
+            [rad/s^2] (None: only speed and torque limits).
         gridpoints: TOPP-RA gridpoints per phase.
         torso: torso preset name.
         reach: the reach model of the grasp.
@@ -76,6 +78,7 @@ class LiftTask:
     allow_direct: bool = True
     stand_q_deg: tuple[float, float] = (-10.0, 20.0)
     grasp_dwell_s: float = 0.5
+    accel_limit_rad_s2: float | None = None
     gridpoints: int = 200
     torso: str = "justin"
     reach: ReachModel = field(default_factory=ReachModel)
@@ -95,6 +98,8 @@ class LiftTask:
             raise UnknownNameError("planner", self.planner, PLANNERS)
         finite_scalar(self.time_limit_s, "time_limit_s", positive=True)
         finite_scalar(self.grasp_dwell_s, "grasp_dwell_s", nonnegative=True)
+        if self.accel_limit_rad_s2 is not None:
+            finite_scalar(self.accel_limit_rad_s2, "accel_limit_rad_s2", positive=True)
         if int(self.gridpoints) != self.gridpoints or self.gridpoints < 10:
             raise InvalidInputError("gridpoints", f"must be an integer >= 10, got {self.gridpoints!r}")
         if len(self.stand_q_deg) != 2:
@@ -238,12 +243,14 @@ def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task,
     if not ok:
         return PhaseResult(status=Status.PATH_INVALID, tcp_path=plan.path, joint_path=jp,
                            reason=f"{name}: the joint spline leaves the workspace at s = {s_bad:.3f}", **base)
-    rt = retime(jp.q, dyn, tau_limits, torso.speed_limits_rad_s, s=jp.s, gridpoints=task.gridpoints)
+    amax = None if task.accel_limit_rad_s2 is None else (float(task.accel_limit_rad_s2),) * 3
+    rt = retime(jp.q, dyn, tau_limits, torso.speed_limits_rad_s, s=jp.s, gridpoints=task.gridpoints,
+                accel_limits_rad_s2=amax)
     base["retime_timings"] = dict(rt.timings)
     if rt.status is not Status.OK:
         return PhaseResult(status=rt.status, reason=f"{name}: {rt.reason}", tcp_path=plan.path, joint_path=jp, **base)
     t, q, qd, qdd = rt.trajectory.sample_uniform(1000.0)
-    rep = verify(t, q, qd, qdd, torso, dyn, tau_limits)
+    rep = verify(t, q, qd, qdd, torso, dyn, tau_limits, accel_limits_rad_s2=amax)
     status = Status.OK if rep.ok else Status.VERIFY_FAILED
     reason = "" if rep.ok else f"{name}: dense verification failed: {rep.violations[0].message}"
     return PhaseResult(status=status, reason=reason, tcp_path=plan.path, joint_path=jp,

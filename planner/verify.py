@@ -27,7 +27,8 @@ COUPLING_TOL_RAD = 1e-9
 """Tolerance of the q4 = -(q2 + q3) coupling check [rad]."""
 
 _UNITS = {"q1": "rad", "q2": "rad", "q3": "rad", "q2+q3": "rad", "qd1": "rad/s", "qd2": "rad/s",
-          "qd3": "rad/s", "tau2": "N m", "tau3": "N m", "q4_coupling": "rad"}
+          "qd3": "rad/s", "qdd1": "rad/s^2", "qdd2": "rad/s^2", "qdd3": "rad/s^2", "tau2": "N m", "tau3": "N m",
+          "q4_coupling": "rad"}
 
 
 @dataclass(frozen=True)
@@ -120,7 +121,7 @@ def _side_ratio(tau: np.ndarray, lo: float, hi: float) -> float:
 
 def verify(t_s, q, qd, qdd, torso: Torso, dynamics, tau_limits_nm, *, tau_tol_nm: float = 0.01,
            speed_tol_rad_s: float = 1e-3, coupling_q4=None, q_tol_rad: float = 0.0,
-           max_per_constraint: int = 5) -> VerifyReport:
+           max_per_constraint: int = 5, accel_limits_rad_s2=None, accel_tol_rad_s2: float = 1e-2) -> VerifyReport:
     """Check a sampled trajectory against Table I, the speed limits, the torque limits (and the coupling).
 
     Args:
@@ -134,6 +135,8 @@ def verify(t_s, q, qd, qdd, torso: Torso, dynamics, tau_limits_nm, *, tau_tol_nm
         coupling_q4: optional (K,) passive joint q4 [rad], checked against -(q2 + q3) to 1e-9 rad.
         q_tol_rad: likewise for joint ranges [rad]; 0 is exactly ``Torso.within_joint_limits``.
         max_per_constraint: how many violations of each constraint to list.
+        accel_limits_rad_s2: optional (3,) symmetric joint acceleration limits [rad/s^2], checked with
+            ``accel_tol_rad_s2``.
     Returns:
         VerifyReport.
     """
@@ -181,6 +184,12 @@ def verify(t_s, q, qd, qdd, torso: Torso, dynamics, tau_limits_nm, *, tau_tol_nm
     vmax = np.asarray(torso.speed_limits_rad_s, dtype=float)
     for j in range(3):
         _range(f"qd{j + 1}", qd[:, j], -vmax[j], vmax[j], speed_tol_rad_s)
+    if accel_limits_rad_s2 is not None:
+        amax = np.broadcast_to(np.asarray(accel_limits_rad_s2, dtype=float), (3,))
+        if not (np.isfinite(amax).all() and (amax > 0).all()):
+            raise InvalidInputError("accel_limits_rad_s2", f"expected 3 positive limits, got {accel_limits_rad_s2!r}")
+        for j in range(3):
+            _range(f"qdd{j + 1}", qdd[:, j], -amax[j], amax[j], accel_tol_rad_s2)
     tau = np.asarray(dynamics.inverse_dynamics(q, qd, qdd), dtype=float)
     if tau.shape != (k, 3):
         raise InvalidInputError("dynamics", f"inverse_dynamics returned shape {tau.shape}, expected ({k}, 3)")

@@ -116,3 +116,18 @@ def test_verification_is_not_a_formality():
     dyn = TorsoDynamics(torso, payload_kg=10.0)
     rep = verify(tab.t_s[sel], tab.q[sel, :3], tab.dq[sel, :3], tab.ddq[sel, :3], torso, dyn, ((-200, 200), (-200, 200)))
     assert not rep.ok and rep.violations[0].constraint in ("tau2", "tau3")
+
+
+def test_acceleration_limit_is_respected_and_verified():
+    fast = solve_lift(LiftTask(payload_kg=5.0))
+    slow = solve_lift(LiftTask(payload_kg=5.0, accel_limit_rad_s2=2.0))
+    assert fast.ok and slow.ok, slow.reason
+    assert np.abs(slow.table.ddq[:, :3]).max() <= 2.0 * (1 + 1e-3)
+    assert np.abs(fast.table.ddq[:, :3]).max() > 2.0          # the limit really binds
+    assert slow.duration_s > fast.duration_s
+    tab = slow.table
+    sel = tab.phase == "lift"
+    rep = verify(tab.t_s[sel], tab.q[sel, :3], tab.dq[sel, :3], tab.ddq[sel, :3], slow.task.torso_model(),
+                 TorsoDynamics(slow.task.torso_model(), 5.0), slow.task.torso_model().tau_limits_nm,
+                 accel_limits_rad_s2=(1.0, 1.0, 1.0))
+    assert not rep.ok and rep.violations[0].constraint.startswith("qdd")
