@@ -72,7 +72,7 @@ def _family(constraint: str) -> str:
 
 def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | None = None,
                 tau_limits_nm=None, task_payload_kg: float | None = None,
-                min_rate_hz: float = MIN_RATE_HZ) -> CheckResult:
+                min_rate_hz: float = MIN_RATE_HZ, accel_limit_rad_s2: float | None = None) -> CheckResult:
     """Check a table.
 
     Args:
@@ -83,6 +83,7 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
         task_payload_kg: the payload the task was planned for (e.g. from the JSON sidecar); the
             payload column must then be 0 in the ``approach`` phase and this value in ``grasp``/``lift``.
         min_rate_hz: the largest allowed time step is 1 / min_rate_hz (coarser files cannot be verified).
+        accel_limit_rad_s2: optional symmetric joint acceleration limit (q1..q3) [rad/s^2].
     """
     t0 = time.perf_counter()
     if tau_limits_nm is not None:
@@ -96,7 +97,8 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
         dyn = TorsoDynamics(torso, payload_kg=float(m))
         q3 = table.q[sel, :3]
         reports.append(verify(table.t_s[sel], q3, table.dq[sel, :3], table.ddq[sel, :3], torso, dyn, limits,
-                              coupling_q4=table.q[sel, 3]))
+                              coupling_q4=table.q[sel, 3],
+                              accel_limits_rad_s2=None if accel_limit_rad_s2 is None else (accel_limit_rad_s2,) * 3))
         tau_re[sel] = dyn.inverse_dynamics(q3, table.dq[sel, :3], table.ddq[sel, :3])[:, 1:]
     extra: list[Violation] = []
     t = table.t_s
@@ -219,6 +221,9 @@ def check_file(path, torso: Torso | None = None, *, use_sidecar: bool = True, **
         lims = side.get("tau_limits_nm")
         if kw.get("tau_limits_nm") is None and lims is not None:
             kw["tau_limits_nm"] = tuple(tuple(float(v) for v in pair) for pair in lims)
+        acc = (side.get("task") or {}).get("accel_limit_rad_s2")
+        if acc is not None and kw.get("accel_limit_rad_s2") is None:
+            kw["accel_limit_rad_s2"] = float(acc)
         pay = (side.get("task") or {}).get("payload_kg")
         if pay is not None and kw.get("payload_kg") is None:
             kw.setdefault("task_payload_kg", float(pay))
