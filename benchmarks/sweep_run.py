@@ -101,7 +101,7 @@ def execute_run(run: Run) -> dict:
 
     t0 = time.perf_counter()
     try:
-        result = solve_lift(run.lift_task(), export_rate_hz=100.0)
+        result = solve_lift(run.lift_task())
         return record_of(run, result, time.perf_counter() - t0)
     except Exception as exc:  # noqa: BLE001 -- any exception is a bug in a run; record it, keep sweeping
         log.exception("run %s raised", run.run_id)

@@ -27,6 +27,8 @@ MIN_RATE_HZ = 100.0
 """A file sampled more coarsely than this somewhere cannot be verified between its samples."""
 REST_TOL_RAD_S = 1e-3
 """Joint speed allowed at the first and last sample (a trajectory starts and ends at rest) [rad/s]."""
+DENSE_STEP_S = 2e-3
+"""Steps up to this are dense enough (>= 500 Hz) for a tight q/dq/ddq consistency check [s]."""
 TCP_TOL_M = 1e-6
 """Allowed difference between the x_m, z_m columns and FK(q2, q3) [m]."""
 
@@ -41,6 +43,7 @@ class CheckResult:
         violations: all violations (verification plus file-level checks), sorted by time.
         checks: per check family, the number of violations (for the JUnit report).
         elapsed_s: time taken [s].
+        notes: limits of what could be verified (e.g. a file too coarse for a tight ddq check).
     """
 
     ok: bool
@@ -49,6 +52,7 @@ class CheckResult:
     checks: dict
     n_samples: int
     elapsed_s: float
+    notes: tuple[str, ...] = ()
 
 
 def _family(constraint: str) -> str:
@@ -123,8 +127,13 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
                              "kinematic_consistency", "payload", "acceleration_limits")}
     for v in merged:
         checks[_family(v.constraint)] += 1
+    notes = []
+    dt_max = float(np.diff(table.t_s).max())
+    if dt_max > DENSE_STEP_S:
+        notes.append(f"sampled at {1.0 / dt_max:.0f} Hz in places: the ddq columns are checked only loosely and "
+                     f"nothing between samples is seen; export at >= {1.0 / DENSE_STEP_S:.0f} Hz for a dense check")
     return CheckResult(ok=not merged, report=report, violations=tuple(merged), checks=checks,
-                       n_samples=len(table), elapsed_s=time.perf_counter() - t0)
+                       n_samples=len(table), elapsed_s=time.perf_counter() - t0, notes=tuple(notes))
 
 
 def _merge_reports(reports: list[VerifyReport]) -> VerifyReport:
@@ -144,17 +153,33 @@ def _consistency(table: TrajectoryTable) -> list[Violation]:
     """q, dq, ddq must fit together: trapezoidal integration between neighbouring samples.
 
     The trapezoidal rule is exact for constant or linear acceleration, so the tolerance only
-    allows for an acceleration *jump* inside a step (TOPP-RA's piecewise-constant path
-    acceleration): h^2 |jump| / 4 in q and h |jump| / 2 in dq, plus small floors. It does not grow
-    with |ddq| itself, so scaling the ddq columns down (which would hide torque) is caught.
+    allows for acceleration *jumps* inside a step (TOPP-RA's piecewise-constant path
+    acceleration), plus small floors. It does not grow with |ddq| itself, so scaling the ddq
+    columns down (which would hide torque) is caught.
     """
     h = np.diff(table.t_s)[:, None]
     q, dq, ddq = table.q, table.dq, table.ddq
     jump = np.abs(np.diff(ddq, axis=0))
+    # a step can hold several acceleration jumps: take the largest jump of the step and its two
+    # neighbours, and allow twice the single-jump error
+    jn = jump.copy()
+    jn[1:] = np.maximum(jn[1:], jump[:-1])
+    jn[:-1] = np.maximum(jn[:-1], jump[1:])
     err_q = np.abs(np.diff(q, axis=0) - h * 0.5 * (dq[1:] + dq[:-1]))
-    tol_q = 1e-5 + 0.25 * h ** 2 * jump
     err_v = np.abs(np.diff(dq, axis=0) - h * 0.5 * (ddq[1:] + ddq[:-1]))
-    tol_v = 1e-2 + 0.5 * h * jump
+    tol_q = 1e-5 + 0.5 * h ** 2 * jn
+    tol_v = 1e-5 + h * jn
+    # Coarser than DENSE_STEP_S, a step can hide whole TOPP-RA grid intervals (short bursts of
+    # acceleration that no sample sees), so there the tolerance also admits accelerations of the
+    # size seen around the step. Such a file cannot prove its ddq columns (see ``CheckResult.notes``).
+    coarse = h > DENSE_STEP_S
+    if coarse.any():
+        a = np.abs(ddq)
+        an = np.maximum(a[1:], a[:-1])
+        an[1:] = np.maximum(an[1:], an[:-1])
+        an[:-1] = np.maximum(an[:-1], an[1:])
+        tol_q = np.where(coarse, tol_q + 0.5 * h ** 2 * an, tol_q)
+        tol_v = np.where(coarse, tol_v + 3e-3 + h * an, tol_v)
     out = []
     for err, tol, what in ((err_q, tol_q, "q vs dq"), (err_v, tol_v, "dq vs ddq")):
         bad = np.argwhere(err > tol)

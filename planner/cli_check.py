@@ -58,6 +58,8 @@ def run(args) -> int:
               + ", ".join(f"{k}={v}" for k, v in res.checks.items() if v))
         for v in res.violations[: args.max_violations]:
             print(f"  t = {v.time_s:8.3f} s  {v.constraint:<24s} by {v.amount:.4g}: {v.message}")
+    for note in res.notes:
+        print(f"note: {note}")
     if args.junit:
         write_junit(res, args.junit, args.trajectory)
         print(f"wrote {args.junit}")

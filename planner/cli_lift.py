@@ -33,7 +33,8 @@ def _add_task_args(p, payload_default: float) -> None:
     p.add_argument("--no-direct", dest="allow_direct", action="store_const", const=False, default=None,
                    help="always plan with OMPL, even when the straight TCP segment is valid")
     p.set_defaults(payload_default=payload_default)
-    p.add_argument("--rate-hz", type=float, default=200.0, help="CSV sample rate [Hz] (>= 100)")
+    p.add_argument("--rate-hz", type=float, default=1000.0,
+                   help="CSV sample rate [Hz] (>= 100; default 1000, dense enough for `torso check` to verify ddq)")
     p.add_argument("--out", default="out/lift", help="output directory")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--no-figures", action="store_true", help="write only the CSV and JSON")

@@ -257,7 +257,7 @@ def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task,
                        duration_s=rt.trajectory.duration_s, verify=rep, trajectory=rt.trajectory, **base)
 
 
-def solve_lift(task: LiftTask, *, export_rate_hz: float = 200.0) -> LiftResult:
+def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     """Solve a lift task; never raises for expected failures (see ``LiftResult.status``)."""
     t0 = time.perf_counter()
     timings: dict = {}

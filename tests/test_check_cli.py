@@ -190,3 +190,20 @@ def test_tcp_columns_must_match_fk(table):
     bad = replace(table, tcp=table.tcp + np.array([0.01, 0.0]))
     r = check_table(bad, Torso.justin())
     assert not r.ok and any(v.constraint == "tcp columns" for v in r.violations)
+
+
+def test_a_100_hz_export_of_a_good_lift_passes_with_a_note(tmp_path, capsys):
+    """Coarse files cannot prove their ddq columns, but a correct planner output must not be rejected."""
+    out = tmp_path / "l100"
+    assert main(["lift", "--payload-kg", "5", "--object-distance-m", "0.4", "--rate-hz", "100", "--no-figures",
+                 "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["check", str(out / "trajectory.csv")]) == 0
+    assert "note: sampled at 100 Hz" in capsys.readouterr().out
+
+
+def test_default_export_is_dense_enough_to_catch_slightly_shrunk_accelerations(table):
+    assert np.diff(table.t_s).max() <= 1e-3 + 1e-9
+    forged = _retau(replace(table, ddq=table.ddq * 0.95), table.payload_kg)
+    r = check_table(forged, Torso.justin())
+    assert not r.ok and r.checks["kinematic_consistency"] > 0 and not r.notes
