@@ -1,7 +1,8 @@
 """Sweep throughput: lift plans per second end to end, on all cores versus one.
 
 ``python -m benchmarks throughput [--out DIR] [--draws N] [--jobs J]``. A fixed seeded sweep
-(payloads 0, 5, 10, 15, 20, 40 kg x N random object positions, RRTConnect, default margins) runs
+(payloads 0, 5, 10, 15, 20, 40 kg x N random object positions, RRTConnect, default margins; about
+half of them cannot be lifted and fail fast in the grasp search) runs
 three ways in the same process, so the ratios survive a noisy machine:
 
 * in-process serial loop of ``solve_lift`` (no worker processes: the per-plan cost);
@@ -43,11 +44,13 @@ def run(draws: int = 50, jobs: int | None = None) -> dict:
     serial_s = time.perf_counter() - t0
     out = {"benchmark": "throughput", "n_runs": len(runs), "n_ok": n_ok, "jobs": jobs,
            "cpu_count": os.cpu_count(), "loadavg_start": os.getloadavg(),
-           "serial_in_process": {"wall_s": serial_s, "plans_per_s": len(runs) / serial_s}}
+           "serial_in_process": {"wall_s": serial_s, "plans_per_s": len(runs) / serial_s, "n_ok": n_ok,
+                                 "ok_plans_per_s": n_ok / serial_s}}
     for label, j in (("executor_1_worker", 1), (f"executor_{jobs}_workers", jobs)):
         with tempfile.TemporaryDirectory() as tmp:
             summ = run_local(runs, SweepStore(tmp), jobs=j, timeout_s=60.0)
-        out[label] = {"wall_s": summ.wall_s, "plans_per_s": summ.runs_per_s, "n_ok": summ.n_ok}
+        out[label] = {"wall_s": summ.wall_s, "plans_per_s": summ.runs_per_s, "n_ok": summ.n_ok,
+                      "ok_plans_per_s": summ.n_ok / summ.wall_s if summ.wall_s > 0 else float("nan")}
     best = out[f"executor_{jobs}_workers"]["plans_per_s"]
     out["speedup_all_cores_vs_1_worker"] = best / out["executor_1_worker"]["plans_per_s"]
     out["target_plans_per_s"] = TARGET_PLANS_PER_S
@@ -63,8 +66,11 @@ def table(res: dict) -> str:
             (f"sweep executor, {j} workers", res[f"executor_{j}_workers"])]
     lines = [f"# Sweep throughput ({res['n_runs']} lift runs, {res['n_ok']} ok)", "",
              f"Load average at start {tuple(round(v, 2) for v in res['loadavg_start'])} on {res['cpu_count']} cores.", "",
-             "| mode | wall [s] | plans/s |", "| --- | ---: | ---: |"]
-    lines += [f"| {name} | {r['wall_s']:.2f} | {r['plans_per_s']:.1f} |" for name, r in rows]
+             "Plans/s counts every run (a payload that cannot be lifted fails fast in the grasp search); "
+             "successful lifts/s counts only verified trajectories.", "",
+             "| mode | wall [s] | plans/s | successful lifts | successful lifts/s |", "| --- | ---: | ---: | ---: | ---: |"]
+    lines += [f"| {name} | {r['wall_s']:.2f} | {r['plans_per_s']:.1f} | {r['n_ok']} | {r['ok_plans_per_s']:.1f} |"
+              for name, r in rows]
     lines += ["", f"{j} workers vs 1 worker: {res['speedup_all_cores_vs_1_worker']:.2f}x; target >= "
               f"{res['target_plans_per_s']:g} plans/s: {'PASS' if res['pass'] else 'MISS'}"]
     return "\n".join(lines)

@@ -67,6 +67,7 @@ def collect(out: Path) -> dict:
         j = d["jobs"]
         row(f"sweep throughput, {j} workers", _get(d, f"executor_{j}_workers.plans_per_s"), "plans/s",
             _get(d, "executor_1_worker.plans_per_s"), "1 worker", target=40.0, better="higher")
+        row(f"  successful (verified) lifts/s, {j} workers", _get(d, f"executor_{j}_workers.ok_plans_per_s"), "lifts/s")
         row("  serial in-process loop", _get(d, "serial_in_process.plans_per_s"), "plans/s")
     else:
         missing.append("throughput")

@@ -67,6 +67,8 @@ def parse_payloads(value) -> tuple[float, ...]:
             if step <= 0 or stop < start:
                 raise InvalidInputError("payloads_kg", f"need step > 0 and stop >= start, got {value!r}")
             n = int(math.floor((stop - start) / step + 1e-9)) + 1
+            if n > 10_000:
+                raise InvalidInputError("payloads_kg", f"{value!r} gives {n} payloads; at most 10000")
             return tuple(round(start + i * step, 9) for i in range(n))
         value = [v for v in text.split(",") if v.strip()]
     if isinstance(value, (int, float)):
@@ -102,9 +104,17 @@ def _floats(value, argument: str, **kw) -> tuple[float, ...]:
     return out
 
 
+MAX_RUNS = 1_000_000
+"""A sweep larger than this is refused (a typo such as draws = 1e12 would otherwise hang)."""
+
+
 def _positive_int(value, argument: str) -> int:
-    if isinstance(value, bool) or int(value) != value or int(value) < 1:
-        raise InvalidInputError(argument, f"expected a positive integer, got {value!r}")
+    try:
+        ok = not isinstance(value, bool) and int(value) == value and 1 <= int(value) <= MAX_RUNS
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise InvalidInputError(argument, f"expected a positive integer (at most {MAX_RUNS}), got {value!r}")
     return int(value)
 
 
@@ -190,7 +200,11 @@ class SweepSpec:
         if not isinstance(self.paired, bool):
             raise InvalidInputError("paired", f"expected true or false, got {self.paired!r}")
         set_("repetitions", _positive_int(self.repetitions, "repetitions"))
-        if isinstance(self.seed, bool) or int(self.seed) != self.seed or self.seed < 0:
+        try:
+            seed_ok = not isinstance(self.seed, bool) and int(self.seed) == self.seed and self.seed >= 0
+        except (TypeError, ValueError, OverflowError):
+            seed_ok = False
+        if not seed_ok:
             raise InvalidInputError("seed", f"expected an integer >= 0, got {self.seed!r}")
         set_("seed", int(self.seed))
         set_("time_limit_s", finite_scalar(self.time_limit_s, "time_limit_s", positive=True))
@@ -220,6 +234,8 @@ class SweepSpec:
         except tomllib.TOMLDecodeError as exc:
             raise InvalidInputError("spec", f"{p}: not valid TOML: {exc}") from exc
         table = data.get("sweep", data)
+        if not isinstance(table, dict):
+            raise InvalidInputError("spec", f"{p}: [sweep] must be a table of keys, got {type(table).__name__}")
         if "name" not in table:
             table = dict(table, name=p.stem)
         return cls.from_dict(table)
@@ -260,6 +276,10 @@ class SweepSpec:
 
     def runs(self) -> list[Run]:
         """All runs, ordered payload, margins, tau limit, planner, draw, repetition."""
+        n = (len(self.payloads_kg) * len(self.margins) * len(self.tau_limits_nm) * len(self.planners)
+             * self.repetitions * (self.draws if self.positions == "random" else len(self.distances_m) * len(self.azimuths_deg)))
+        if n > MAX_RUNS:
+            raise InvalidInputError("sweep", f"{n} runs; at most {MAX_RUNS} (fewer payloads, draws or planners)")
         out: list[Run] = []
         seen: set[str] = set()
         for ip, payload in enumerate(self.payloads_kg):

@@ -81,6 +81,8 @@ def write_outputs(spec, runs, store, out_dir: Path, *, logs: bool = True, db: bo
     records = store.records(runs)
     if logs and records:
         from .ompl_log import to_database, write_logs
+        for old in (out_dir / "ompl").glob("*.log"):   # logs of an earlier spec must not be converted with these
+            old.unlink()
         paths = write_logs(spec, records, out_dir / "ompl")
         files["ompl_logs"] = str(out_dir / "ompl")
         if db:
@@ -101,7 +103,13 @@ def run(args) -> int:
     runs = spec.runs()
     out_dir = Path(args.out or Path("out/sweep") / spec.name)
     store = SweepStore(out_dir)
-    n_done = len({r.run_id for r in runs} & store.done_ids())
+    ids = {r.run_id for r in runs}
+    n_done = len(ids & store.done_ids())
+    n_foreign = len(store.done_ids() - ids)
+    if n_foreign:
+        print(f"warning: {n_foreign} record(s) in {store.path} belong to another spec or code version (their task "
+              f"parameters differ); they stay in the file but are left out of this sweep's table, logs and figures",
+              file=sys.stderr)
     if args.dry_run:
         print(f"sweep {spec.name}: {len(runs)} runs, {n_done} already in {store.path}, {len(runs) - n_done} to run")
         return 0

@@ -32,7 +32,7 @@ import time
 from collections import Counter, deque
 from dataclasses import dataclass, field
 
-from feasibility.errors import InvalidInputError
+from feasibility.errors import BackendError, InvalidInputError
 
 from .sweep import Run
 from .sweep_store import (STATUS_CRASHED, STATUS_ERROR, STATUS_RUN_TIMEOUT, SweepStore, empty_record,
@@ -40,6 +40,10 @@ from .sweep_store import (STATUS_CRASHED, STATUS_ERROR, STATUS_RUN_TIMEOUT, Swee
 
 log = logging.getLogger(__name__)
 
+READY_LINE = '{"ready": true}'
+"""What a worker child prints once its imports are done."""
+STARTUP_TIMEOUT_S = 120.0
+"""How long a worker child may take to import everything before it counts as crashed [s]."""
 CLEARANCE_SPACING_M = 0.01
 """Sample spacing for the path clearance [m] (the same as ``planner.tcp_plan``'s metric)."""
 
@@ -119,6 +123,8 @@ def _child_main() -> int:
     from ompl import util as ou
     ou.setLogLevel(ou.LOG_ERROR)
     import planner.lift  # noqa: F401 -- import before the first run so the first run's time is not the import
+    proto.write(READY_LINE + "\n")    # the parent starts a run's clock only after this
+    proto.flush()
     for line in sys.stdin:
         if not line.strip():
             continue
@@ -141,6 +147,27 @@ class WorkerChild:
         self.proc: subprocess.Popen | None = None
         self.run: Run | None = None
         self.started_at = 0.0
+        self._ready = False
+
+    def start(self) -> None:
+        """Start the child if it is not running (it imports OMPL, Pinocchio, TOPP-RA: about 1.5 s)."""
+        if self.proc is None or self.proc.poll() is not None:
+            self._spawn()
+            self._ready = False
+
+    def _wait_ready(self) -> None:
+        """Wait for the child's ready line, so that start-up never counts against a run's timeout.
+
+        A child that does not get ready within STARTUP_TIMEOUT_S is killed; its run is then
+        recorded as crashed by ``receive``.
+        """
+        if self._ready:
+            return
+        r, _, _ = select.select([self.proc.stdout], [], [], STARTUP_TIMEOUT_S)
+        line = self.proc.stdout.readline() if r else ""
+        self._ready = line.strip() == READY_LINE
+        if not self._ready and self.proc.poll() is None:
+            self.proc.kill()
 
     def _spawn(self) -> None:
         env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1",
@@ -150,8 +177,8 @@ class WorkerChild:
                                      text=True, encoding="utf-8", bufsize=1, env=env)
 
     def send(self, run: Run) -> None:
-        if self.proc is None or self.proc.poll() is not None:
-            self._spawn()
+        self.start()
+        self._wait_ready()
         self.run = run
         self.started_at = time.monotonic()
         try:
@@ -326,7 +353,7 @@ def run_local(runs, store: SweepStore, *, jobs: int | None = None, timeout_s: fl
     Ctrl-C (KeyboardInterrupt) kills the children and re-raises; everything stored stays stored.
     """
     timeout_s = _check_timeout(timeout_s)
-    jobs = jobs or os.cpu_count() or 1
+    jobs = (os.cpu_count() or 1) if jobs is None else jobs
     if int(jobs) != jobs or jobs < 1:
         raise InvalidInputError("jobs", f"expected a positive integer, got {jobs!r}")
     runs = list(runs)
@@ -339,6 +366,8 @@ def run_local(runs, store: SweepStore, *, jobs: int | None = None, timeout_s: fl
     errf = open(worker_log, "a", encoding="utf-8") if worker_log is not None else None
     children = [WorkerChild(stderr=errf) for _ in range(min(int(jobs), len(queue)))]
     try:
+        for ch in children:            # start them all first: their imports run in parallel
+            ch.start()
         for ch in children:
             ch.send(queue.popleft())
         while True:
@@ -400,11 +429,14 @@ def run_dask(runs, store: SweepStore, *, scheduler: str = "local", jobs: int | N
     prog = progress if isinstance(progress, Progress) else Progress(len(runs), skipped, enabled=bool(progress))
     cluster = None
     if scheduler == "local":
-        cluster = LocalCluster(n_workers=jobs or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+        cluster = LocalCluster(n_workers=(os.cpu_count() or 1) if jobs is None else int(jobs), threads_per_worker=1, processes=True,
                                dashboard_address=None)
         client = Client(cluster)
     elif isinstance(scheduler, str) and scheduler.startswith(("tcp://", "tls://", "inproc://", "ws://", "wss://")):
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler, timeout=30)
+        except (OSError, TimeoutError) as exc:
+            raise BackendError("dask", f"cannot connect to the scheduler {scheduler}: {exc}") from exc
     else:
         raise InvalidInputError("scheduler", f"expected 'local' or an address like tcp://HOST:8786, got {scheduler!r}")
     t0 = time.monotonic()

@@ -139,7 +139,8 @@ class SweepStore:
         """Records in the order of ``runs`` (those on disk only), or in file order if None."""
         if runs is None:
             return list(self._records.values())
-        return [self._records[r.run_id] for r in runs if r.run_id in self._records]
+        # the run's parameters (e.g. its index) come from the current spec, the metrics from disk
+        return [dict(self._records[r.run_id], **params_of(r)) for r in runs if r.run_id in self._records]
 
     def __len__(self) -> int:
         return len(self._records)

@@ -21,9 +21,9 @@ def _print_runs(metrics: dict) -> None:
 def _run(args) -> int:
     from . import experiments
     if args.experiment == "exp1":
-        metrics = experiments.write_exp1(args.out, duration_s=args.duration or 30.0)
+        metrics = experiments.write_exp1(args.out, duration_s=30.0 if args.duration is None else args.duration)
     else:
-        metrics = experiments.write_exp2(args.out, duration_s=args.duration or 5.0)
+        metrics = experiments.write_exp2(args.out, duration_s=5.0 if args.duration is None else args.duration)
     _print_runs(metrics)
     print(f"wrote figures and {args.experiment}_metrics.json to {args.out}")
     return 0

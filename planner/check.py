@@ -7,6 +7,7 @@ consistency of q, dq, ddq (trapezoidal integration between samples) are checked 
 """
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -55,6 +56,11 @@ class CheckResult:
     notes: tuple[str, ...] = ()
 
 
+@functools.lru_cache(maxsize=16)
+def _dynamics(torso: Torso, payload_kg: float) -> TorsoDynamics:
+    return TorsoDynamics(torso, payload_kg=payload_kg)
+
+
 def _family(constraint: str) -> str:
     c = constraint.lower()
     if c.startswith("tau") and "column" in c:
@@ -98,12 +104,13 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
     reports = []
     for m in np.unique(payload):
         sel = payload == m
-        dyn = TorsoDynamics(torso, payload_kg=float(m))
+        dyn = _dynamics(torso, float(m))
         q3 = table.q[sel, :3]
+        tau3 = dyn.inverse_dynamics(q3, table.dq[sel, :3], table.ddq[sel, :3])
         reports.append(verify(table.t_s[sel], q3, table.dq[sel, :3], table.ddq[sel, :3], torso, dyn, limits,
-                              coupling_q4=table.q[sel, 3],
+                              coupling_q4=table.q[sel, 3], tau_nm=tau3,
                               accel_limits_rad_s2=None if accel_limit_rad_s2 is None else (accel_limit_rad_s2,) * 3))
-        tau_re[sel] = dyn.inverse_dynamics(q3, table.dq[sel, :3], table.ddq[sel, :3])[:, 1:]
+        tau_re[sel] = tau3[:, 1:]
     extra: list[Violation] = []
     t = table.t_s
     for i, name in enumerate(("tau2", "tau3")):

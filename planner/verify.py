@@ -121,7 +121,8 @@ def _side_ratio(tau: np.ndarray, lo: float, hi: float) -> float:
 
 def verify(t_s, q, qd, qdd, torso: Torso, dynamics, tau_limits_nm, *, tau_tol_nm: float = 0.01,
            speed_tol_rad_s: float = 1e-3, coupling_q4=None, q_tol_rad: float = 0.0,
-           max_per_constraint: int = 5, accel_limits_rad_s2=None, accel_tol_rad_s2: float = 1e-2) -> VerifyReport:
+           max_per_constraint: int = 5, accel_limits_rad_s2=None, accel_tol_rad_s2: float = 1e-2,
+           tau_nm=None) -> VerifyReport:
     """Check a sampled trajectory against Table I, the speed limits, the torque limits (and the coupling).
 
     Args:
@@ -137,6 +138,8 @@ def verify(t_s, q, qd, qdd, torso: Torso, dynamics, tau_limits_nm, *, tau_tol_nm
         max_per_constraint: how many violations of each constraint to list.
         accel_limits_rad_s2: optional (3,) symmetric joint acceleration limits [rad/s^2], checked with
             ``accel_tol_rad_s2``.
+        tau_nm: optional (K, 3) torques already computed with ``dynamics.inverse_dynamics(q, qd, qdd)``
+            by the caller (saves a second evaluation); None: computed here.
     Returns:
         VerifyReport.
     """
@@ -190,7 +193,7 @@ def verify(t_s, q, qd, qdd, torso: Torso, dynamics, tau_limits_nm, *, tau_tol_nm
             raise InvalidInputError("accel_limits_rad_s2", f"expected 3 positive limits, got {accel_limits_rad_s2!r}")
         for j in range(3):
             _range(f"qdd{j + 1}", qdd[:, j], -amax[j], amax[j], accel_tol_rad_s2)
-    tau = np.asarray(dynamics.inverse_dynamics(q, qd, qdd), dtype=float)
+    tau = np.asarray(dynamics.inverse_dynamics(q, qd, qdd) if tau_nm is None else tau_nm, dtype=float)
     if tau.shape != (k, 3):
         raise InvalidInputError("dynamics", f"inverse_dynamics returned shape {tau.shape}, expected ({k}, 3)")
     for j in range(2):
