@@ -44,6 +44,8 @@ READY_LINE = '{"ready": true}'
 """What a worker child prints once its imports are done."""
 STARTUP_TIMEOUT_S = 120.0
 """How long a worker child may take to import everything before it counts as crashed [s]."""
+SWEEP_TABLE_RATE_HZ = 200.0
+"""Sample rate of the (discarded) trajectory table of a sweep run [Hz]."""
 CLEARANCE_SPACING_M = 0.01
 """Sample spacing for the path clearance [m] (the same as ``planner.tcp_plan``'s metric)."""
 
@@ -105,7 +107,9 @@ def execute_run(run: Run) -> dict:
 
     t0 = time.perf_counter()
     try:
-        result = solve_lift(run.lift_task())
+        # A sweep keeps no trajectory files, so the table is assembled at 200 Hz (each phase is still
+        # verified at 1 kHz inside solve_lift; the 200 Hz table gets the same final check as `torso check`).
+        result = solve_lift(run.lift_task(), export_rate_hz=SWEEP_TABLE_RATE_HZ)
         return record_of(run, result, time.perf_counter() - t0)
     except Exception as exc:  # noqa: BLE001 -- any exception is a bug in a run; record it, keep sweeping
         log.exception("run %s raised", run.run_id)
@@ -171,7 +175,7 @@ class WorkerChild:
 
     def _spawn(self) -> None:
         env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1",
-                   PYTHONUNBUFFERED="1")
+                   TORSO_FEASIBILITY_THREADS="1", PYTHONUNBUFFERED="1")   # one core per worker process
         self.proc = subprocess.Popen([sys.executable, "-m", "benchmarks.sweep_run", "--child"],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.stderr,
                                      text=True, encoding="utf-8", bufsize=1, env=env)

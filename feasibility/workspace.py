@@ -39,7 +39,13 @@ from .margins import Margins
 from .torso import Torso
 
 _CHUNK = 16384            # points per numpy pass: keeps temporaries in cache
-_THREADS = max(1, min(4, os.cpu_count() or 1))
+def _threads_from_env() -> int:
+    txt = os.environ.get("TORSO_FEASIBILITY_THREADS", "").strip()
+    return int(txt) if txt.isdigit() and int(txt) > 0 else min(4, os.cpu_count() or 1)
+
+
+_THREADS = _threads_from_env()
+"""Threads for big batches (> 2 chunks); ``TORSO_FEASIBILITY_THREADS=1`` when processes already use every core."""
 _pool: ThreadPoolExecutor | None = None
 
 # Cell lookup table (a conservative, exact prefilter of ``valid`` for big batches): an
