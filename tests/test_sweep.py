@@ -225,10 +225,10 @@ def test_dask_local_cluster_matches_local_pool(small_sweep, tmp_path):
 def test_run_timeout_and_crash_are_recorded(tmp_path):
     runs = SweepSpec(name="t", payloads_kg=[0.0], planners=["RRTConnect"], draws=2).runs()
     with SweepStore(tmp_path / "timeout") as st:
-        summary = run_local(runs, st, jobs=1, timeout_s=0.05)        # shorter than a worker's start-up
+        summary = run_local(runs, st, jobs=1, timeout_s=1e-4)        # far shorter than any lift (>= 2 ms)
     recs = SweepStore(tmp_path / "timeout").records(runs)
     assert summary.statuses == {"run_timeout": 2} and [r["status"] for r in recs] == ["run_timeout"] * 2
-    assert all("0.05 s run timeout" in r["reason"] and not r["success"] for r in recs)
+    assert all("0.0001 s run timeout" in r["reason"] and not r["success"] for r in recs)
     # a worker that dies during a run (here: SIGKILL from outside) gives a 'crashed' record
     child = WorkerChild(stderr=subprocess.DEVNULL)
     try:
@@ -264,3 +264,12 @@ def test_liftable_map_takes_the_largest_successful_payload():
 def test_plot_all_rejects_empty(tmp_path):
     with pytest.raises(InvalidInputError, match="no runs"):
         plot_all([], tmp_path)
+
+
+def test_worker_start_up_does_not_count_against_the_run_timeout(tmp_path):
+    """A worker needs about 1.5 s to import OMPL/Pinocchio/TOPP-RA; a 1 s run timeout must still let
+    every (much shorter) run finish, also after a worker was killed for a timeout."""
+    runs = SweepSpec(name="t", payloads_kg=[0.0], planners=["RRTConnect"], draws=3).runs()
+    with SweepStore(tmp_path / "s") as st:
+        summary = run_local(runs, st, jobs=1, timeout_s=1.0)
+    assert summary.statuses == {"ok": 3}
