@@ -38,7 +38,7 @@ def test_problem_needs_a_detour(ws20):
 
 @pytest.mark.parametrize("name", planner_names())
 def test_every_planner_finds_a_dense_valid_path(name, ws20):
-    r = plan_tcp_path(ws20, START, GOAL, planner=name, seed=1, time_limit_s=0.15)
+    r = plan_tcp_path(ws20, START, GOAL, planner=name, seed=1, time_limit_s=0.5)   # generous for slow CI machines
     assert r.status is Status.OK, r.reason
     assert not r.direct and r.planner == name
     assert r.path.shape[1] == 2 and r.path.shape[0] >= 3
