@@ -330,6 +330,16 @@ def plan_tcp_path(ws: Workspace, start, goal, *, planner: str = DEFAULT_PLANNER,
 
     best, post, notes = raw, "raw", []
     ps = og.PathSimplifier(si) if (simplify or smooth) else None
+
+    def recheck(path_obj):
+        """The post-processed path as (K, dim) with exact endpoints, and whether every edge is valid."""
+        cand_ = _to_numpy(path_obj, dim)
+        cand_[0], cand_[-1] = start_a, goal_a
+        tr = time.perf_counter()
+        ok_ = _path_ok(sc, ws, cand_, with_q1)
+        timings["recheck_s"] += time.perf_counter() - tr
+        return cand_, ok_
+
     if simplify:
         tm = time.perf_counter()
         ps.reduceVertices(path)
@@ -338,11 +348,7 @@ def plan_tcp_path(ws: Workspace, start, goal, *, planner: str = DEFAULT_PLANNER,
             if not ps.partialShortcutPath(path):
                 break
         timings["simplify_s"] = time.perf_counter() - tm
-        cand = _to_numpy(path, dim)
-        cand[0], cand[-1] = start_a, goal_a
-        tr = time.perf_counter()
-        good = _path_ok(sc, ws, cand, with_q1)
-        timings["recheck_s"] += time.perf_counter() - tr
+        cand, good = recheck(path)
         if good:
             best, post = cand, "simplified"
         else:
@@ -352,11 +358,7 @@ def plan_tcp_path(ws: Workspace, start, goal, *, planner: str = DEFAULT_PLANNER,
         tm = time.perf_counter()
         ps.smoothBSpline(path, 3)
         timings["smooth_s"] = time.perf_counter() - tm
-        cand = _to_numpy(path, dim)
-        cand[0], cand[-1] = start_a, goal_a
-        tr = time.perf_counter()
-        good = _path_ok(sc, ws, cand, with_q1)
-        timings["recheck_s"] += time.perf_counter() - tr
+        cand, good = recheck(path)
         if good:
             best, post = cand, "smoothed"
         else:
