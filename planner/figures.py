@@ -86,7 +86,7 @@ def joints_figure(table, speed_limits_rad_s, path) -> Path:
         a1.plot(table.t_s, np.degrees(table.q[:, j]), label=f"q{j + 1}")
         a2.plot(table.t_s, np.degrees(table.dq[:, j]), label=f"dq{j + 1}")
     vmax = np.degrees(max(speed_limits_rad_s))
-    a2.axhline(vmax, color="k", ls="--", lw=0.8, label="speed limit")
+    a2.axhline(vmax, color="k", ls="--", lw=0.8, label="speed limit q1-q3 (q4 is passive)")
     a2.axhline(-vmax, color="k", ls="--", lw=0.8)
     a1.set_ylabel("angle [deg]")
     a2.set_ylabel("speed [deg/s]")
