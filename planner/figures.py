@@ -18,6 +18,13 @@ def _plt():
     return plt
 
 
+def _save(plt, fig, path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
 def _phase_spans(ax, table):
     colors = {"approach": "#e8f1fb", "grasp": "#fdf2e0", "lift": "#e9f7ea"}
     names = table.phase
@@ -47,10 +54,7 @@ def workspace_figure(result, path) -> Path:
             ax.plot(*result.grasp.tcp, marker="*", ms=14, color="crimson", label="grasp pose", zorder=6)
             ax.legend(loc="lower left", fontsize=7)
     fig.suptitle(f"Lift of {task.payload_kg:g} kg at {task.object_distance_m:g} m: TCP path on the workspace")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(plt, fig, path)
 
 
 def torque_figure(table, tau_limits_nm, path) -> Path:
@@ -69,10 +73,7 @@ def torque_figure(table, tau_limits_nm, path) -> Path:
         ax.legend(loc="lower right", fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(plt, fig, path)
 
 
 def joints_figure(table, speed_limits_rad_s, path) -> Path:
@@ -93,7 +94,4 @@ def joints_figure(table, speed_limits_rad_s, path) -> Path:
     a2.set_xlabel("time [s]")
     a1.legend(loc="upper right", fontsize=8, ncol=4)
     a2.legend(loc="upper right", fontsize=8, ncol=5)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(plt, fig, path)
