@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from ._validate import finite_scalar
+from ._validate import finite_scalar, number
 from .errors import InvalidInputError, UnknownNameError
 from .load import Load
 
@@ -59,6 +59,17 @@ class Margins:
         if name not in table:
             raise UnknownNameError("margins", name, table)
         return table[name]()
+
+    @classmethod
+    def from_dict(cls, d) -> "Margins":
+        """Margins from a table of its fields (task files); unknown keys are refused by name."""
+        if not isinstance(d, dict):
+            raise InvalidInputError("margins", f"expected a table of Margins fields, got {d!r}")
+        known = [f.name for f in fields(cls)]
+        extra = sorted(set(d) - set(known))
+        if extra:
+            raise InvalidInputError("margins", f"unknown field(s) {', '.join(map(str, extra))}; known: {', '.join(known)}")
+        return cls(**{k: number(v, f"margins.{k}", lo=0.0) for k, v in d.items()})
 
     @property
     def q3_min_rad(self) -> float:

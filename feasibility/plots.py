@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InvalidInputError
+from .files import atomic_output
 from .load import Load
 from .margins import Margins
 from .torso import Torso
@@ -334,5 +335,6 @@ def animate_load_sweep(torso: Torso, forces_n, alpha_deg, tau_limits_nm, out_pat
 def save_figure(fig, path, dpi: int = 120) -> Path:
     """Write a Figure returned by the functions above to ``path`` (.png/.pdf/.svg)."""
     out = check_output_path(path)
-    fig.savefig(out, dpi=dpi)
+    with atomic_output(out) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=out.suffix.lower().lstrip("."))
     return out

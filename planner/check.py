@@ -18,7 +18,8 @@ import numpy as np
 from feasibility import Torso
 from feasibility.dynamics import TorsoDynamics
 
-from .errors import TrajectoryFileError
+from .check_basis import CheckBasis, resolve_basis
+from .sidecar import LIFT_PHASES, Sidecar, read_sidecar
 from .table import TrajectoryTable
 from .verify import VerifyReport, Violation, verify
 
@@ -30,6 +31,8 @@ REST_TOL_RAD_S = 1e-3
 """Joint speed allowed at the first and last sample (a trajectory starts and ends at rest) [rad/s]."""
 DENSE_STEP_S = 2e-3
 """Steps up to this are dense enough (>= 500 Hz) for a tight q/dq/ddq consistency check [s]."""
+DURATION_TOL_S = 1e-3
+"""Allowed difference between the file's duration and its sidecar's (which rounds to 0.1 ms) [s]."""
 TCP_TOL_M = 1e-6
 """Allowed difference between the x_m, z_m columns and FK(q2, q3) [m]."""
 
@@ -45,6 +48,7 @@ class CheckResult:
         checks: per check family, the number of violations (for the JUnit report).
         elapsed_s: time taken [s].
         notes: limits of what could be verified (e.g. a file too coarse for a tight ddq check).
+        basis: what the file was checked against and where each number came from (``check_file``).
     """
 
     ok: bool
@@ -54,6 +58,7 @@ class CheckResult:
     n_samples: int
     elapsed_s: float
     notes: tuple[str, ...] = ()
+    basis: CheckBasis | None = None
 
 
 @functools.lru_cache(maxsize=16)
@@ -77,12 +82,15 @@ def _family(constraint: str) -> str:
         return "kinematic_consistency"
     if c.startswith("payload"):
         return "payload"
+    if c.startswith(("phase", "sidecar")):
+        return "task_match"
     return "joint_limits"
 
 
 def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | None = None,
                 tau_limits_nm=None, task_payload_kg: float | None = None,
-                min_rate_hz: float = MIN_RATE_HZ, accel_limit_rad_s2: float | None = None) -> CheckResult:
+                min_rate_hz: float = MIN_RATE_HZ, accel_limit_rad_s2: float | None = None,
+                sidecar: Sidecar | None = None) -> CheckResult:
     """Check a table.
 
     Args:
@@ -91,15 +99,25 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
         payload_kg: override the file's payload column for every row [kg].
         tau_limits_nm: ((tau2_lo, tau2_hi), (tau3_lo, tau3_hi)) [N m], overriding the torso's.
         task_payload_kg: the payload the task was planned for (e.g. from the JSON sidecar); the
-            payload column must then be 0 in the ``approach`` phase and this value in ``grasp``/``lift``.
+            file must then hold exactly the phases approach, grasp, lift in this order, the payload
+            column must be 0 in ``approach`` and this value in ``grasp``/``lift``, and the torques
+            are recomputed with these payloads.
         min_rate_hz: the largest allowed time step is 1 / min_rate_hz (coarser files cannot be verified).
         accel_limit_rad_s2: optional symmetric joint acceleration limit (q1..q3) [rad/s^2].
+        sidecar: the file's sidecar: the file must then have its number of rows and duration, and
+            the sidecar must record a successful run.
     """
     t0 = time.perf_counter()
     if tau_limits_nm is not None:
         torso = torso.with_tau_limits(tau_limits_nm)
     limits = torso.tau_limits_nm
-    payload = table.payload_kg if payload_kg is None else np.full(len(table), float(payload_kg))
+    if payload_kg is not None:
+        payload = np.full(len(table), float(payload_kg))
+    elif task_payload_kg is not None:
+        expect = np.where(table.phase == "approach", 0.0, float(task_payload_kg))
+        payload = np.where(np.isin(table.phase, LIFT_PHASES), expect, table.payload_kg)
+    else:
+        payload = table.payload_kg
     tau_re = np.empty((len(table), 2))
     reports = []
     for m in np.unique(payload):
@@ -121,17 +139,21 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
             extra.append(Violation(float(t[k]), f"{name} column", float(abs(col[k] - lim)),
                                    f"t = {t[k]:.3f} s: file's {name}_nm = {col[k]:.2f} N m {side} the limit {lim:g} N m"))
         diff = np.abs(col - tau_re[:, i])
-        for k in np.flatnonzero(diff > TAU_COLUMN_TOL_NM)[:5]:
+        for k in np.flatnonzero(~(diff <= TAU_COLUMN_TOL_NM))[:5]:
             extra.append(Violation(float(t[k]), f"{name} column", float(diff[k]),
                                    f"t = {t[k]:.3f} s: file's {name}_nm = {col[k]:.2f} N m but the dynamics give "
                                    f"{tau_re[k, i]:.2f} N m (difference {diff[k]:.2f} N m)"))
     extra += _consistency(table)
     extra += _file_level(table, torso, task_payload_kg, min_rate_hz)
+    if task_payload_kg is not None:
+        extra += _phase_sequence(table)
+    if sidecar is not None:
+        extra += _sidecar_match(table, sidecar)
     merged = list(v for r in reports for v in r.violations) + extra
     merged.sort(key=lambda v: v.time_s)
     report = _merge_reports(reports)
     checks = {f: 0 for f in ("joint_limits", "coupling", "speed_limits", "torque_recomputed", "torque_columns",
-                             "kinematic_consistency", "payload", "acceleration_limits")}
+                             "kinematic_consistency", "payload", "task_match", "acceleration_limits")}
     for v in merged:
         checks[_family(v.constraint)] += 1
     notes = []
@@ -156,16 +178,46 @@ def _merge_reports(reports: list[VerifyReport]) -> VerifyReport:
                    elapsed_s=sum(r.elapsed_s for r in reports))
 
 
+def _rounding_bounds(table: TrajectoryTable):
+    """Per-cell bounds on how far t, q, dq, ddq may be from the values they were written from.
+
+    The file's own rounding (``TrajectoryTable.rounding``: half a unit of each cell's last digit)
+    plus float64 representation (4 ulp); an in-memory table has only the latter.
+    """
+    eps = 4.0 * np.finfo(float).eps
+    r = table.rounding
+    out = []
+    for name in ("t_s", "q", "dq", "ddq"):
+        v = getattr(table, name)
+        b = eps * np.abs(v)
+        if r is not None:
+            b = b + getattr(r, name)
+        out.append(b)
+    return out
+
+
 def _consistency(table: TrajectoryTable) -> list[Violation]:
     """q, dq, ddq must fit together: trapezoidal integration between neighbouring samples.
 
-    The trapezoidal rule is exact for constant or linear acceleration, so the tolerance only
-    allows for acceleration *jumps* inside a step (TOPP-RA's piecewise-constant path
-    acceleration), plus small floors. It does not grow with |ddq| itself, so scaling the ddq
-    columns down (which would hide torque) is caught.
+    Tolerance model, per step k -> k+1 of length h and joint j (all terms are bounds):
+
+    * trajectory model: the trapezoidal rule is exact for constant or linear acceleration, so
+      only acceleration *jumps* inside a step (TOPP-RA's piecewise-constant path acceleration)
+      make an error: at most 0.5 h^2 J for q and h J for dq, J the largest ddq jump of the step and
+      its two neighbours, doubled for steps that hold several jumps; plus floors of 1e-5 rad,
+      1e-5 rad/s for smooth curvature;
+    * the file's rounding (``_rounding_bounds``: e_t, e_q, e_dq, e_ddq per cell): the step error
+      of q can move by e_q[k] + e_q[k+1] + (e_t[k] + e_t[k+1]) |dq[k] + dq[k+1]| / 2
+      + h (e_dq[k] + e_dq[k+1]) / 2, and likewise one derivative down for dq.
+
+    It does not grow with |ddq| itself (only with the file's own time rounding times |ddq|), so
+    scaling the ddq columns down, which would hide torque, is caught: at 1 kHz with times written
+    to 1 ns, a 1 % scaling is far above the tolerance.
     """
     h = np.diff(table.t_s)[:, None]
     q, dq, ddq = table.q, table.dq, table.ddq
+    e_t, e_q, e_dq, e_ddq = _rounding_bounds(table)
+    e_h = (e_t[1:] + e_t[:-1])[:, None]
     jump = np.abs(np.diff(ddq, axis=0))
     # a step can hold several acceleration jumps: take the largest jump of the step and its two
     # neighbours, and allow twice the single-jump error
@@ -174,8 +226,10 @@ def _consistency(table: TrajectoryTable) -> list[Violation]:
     jn[:-1] = np.maximum(jn[:-1], jump[1:])
     err_q = np.abs(np.diff(q, axis=0) - h * 0.5 * (dq[1:] + dq[:-1]))
     err_v = np.abs(np.diff(dq, axis=0) - h * 0.5 * (ddq[1:] + ddq[:-1]))
-    tol_q = 1e-5 + 0.5 * h ** 2 * jn
-    tol_v = 1e-5 + h * jn
+    tol_q = (1e-5 + 0.5 * h ** 2 * jn + (e_q[1:] + e_q[:-1]) + e_h * 0.5 * np.abs(dq[1:] + dq[:-1])
+             + 0.5 * h * (e_dq[1:] + e_dq[:-1]))
+    tol_v = (1e-5 + h * jn + (e_dq[1:] + e_dq[:-1]) + e_h * 0.5 * np.abs(ddq[1:] + ddq[:-1])
+             + 0.5 * h * (e_ddq[1:] + e_ddq[:-1]))
     # Coarser than DENSE_STEP_S, a step can hide whole TOPP-RA grid intervals (short bursts of
     # acceleration that no sample sees), so there the tolerance also admits accelerations of the
     # size seen around the step. Such a file cannot prove its ddq columns (see ``CheckResult.notes``).
@@ -189,7 +243,7 @@ def _consistency(table: TrajectoryTable) -> list[Violation]:
         tol_v = np.where(coarse, tol_v + 3e-3 + h * an, tol_v)
     out = []
     for err, tol, what in ((err_q, tol_q, "q vs dq"), (err_v, tol_v, "dq vs ddq")):
-        bad = np.argwhere(err > tol)
+        bad = np.argwhere(~(err <= tol))
         for k, j in bad[:5]:
             out.append(Violation(float(table.t_s[k + 1]), f"consistency {what} q{j + 1}", float(err[k, j]),
                                  f"t = {table.t_s[k + 1]:.3f} s: q{j + 1} samples are inconsistent ({what}: "
@@ -227,39 +281,62 @@ def _file_level(table: TrajectoryTable, torso: Torso, task_payload_kg, min_rate_
     return out
 
 
-def read_sidecar(csv_path) -> dict | None:
-    """The JSON sidecar written next to a trajectory CSV (same name, .json), or None."""
-    import json
-    side = Path(csv_path).with_suffix(".json")
-    if not side.is_file():
-        return None
-    try:
-        d = json.loads(side.read_text())
-    except (OSError, ValueError) as exc:
-        raise TrajectoryFileError(side, f"sidecar is not readable JSON: {exc}") from exc
-    return d if isinstance(d, dict) else None
+def _phase_sequence(table: TrajectoryTable) -> list[Violation]:
+    """The phases must be approach, grasp, lift: each once, contiguous, in this order."""
+    t = table.t_s
+    starts = np.flatnonzero(np.r_[True, table.phase[1:] != table.phase[:-1]])
+    runs = [str(table.phase[k]) for k in starts]
+    out = []
+    for k, name in zip(starts, runs):
+        if name not in LIFT_PHASES:
+            out.append(Violation(float(t[k]), "phase name", 1.0,
+                                 f"t = {t[k]:.3f} s: phase {name[:40]!r} is not one of the task's phases "
+                                 f"{', '.join(LIFT_PHASES)}"))
+    if tuple(runs) != LIFT_PHASES and not out:
+        missing = [p for p in LIFT_PHASES if p not in runs]
+        what = (f"missing {', '.join(missing)}" if missing else "out of order or repeated")
+        out.append(Violation(float(t[0]), "phase sequence", 1.0,
+                             f"the file's phases are {' -> '.join(runs[:8])}{' ...' if len(runs) > 8 else ''}; "
+                             f"the task's are {' -> '.join(LIFT_PHASES)} ({what})"))
+    return out
 
 
-def check_file(path, torso: Torso | None = None, *, use_sidecar: bool = True, **kw) -> CheckResult:
+def _sidecar_match(table: TrajectoryTable, side: Sidecar) -> list[Violation]:
+    """The sidecar must record a successful run that wrote exactly this many rows over this duration."""
+    out = []
+    t_end = float(table.t_s[-1])
+    if side.status != "ok":
+        out.append(Violation(0.0, "sidecar status", 1.0,
+                             f"the sidecar {side.path.name} records a run with status {side.status[:40]!r}, "
+                             f"not a verified trajectory (a file left from another run?)"))
+    if side.rows is None:
+        out.append(Violation(0.0, "sidecar rows", 1.0, f"the sidecar {side.path.name} records no trajectory rows"))
+    elif side.rows != len(table):
+        out.append(Violation(t_end, "sidecar rows", float(abs(side.rows - len(table))),
+                             f"the file has {len(table)} rows, its sidecar {side.path.name} says {side.rows} "
+                             f"(cut, padded or from another run)"))
+    if side.duration_s is not None and abs(side.duration_s - table.duration_s) > DURATION_TOL_S:
+        out.append(Violation(t_end, "sidecar duration", abs(side.duration_s - table.duration_s),
+                             f"the file lasts {table.duration_s:.4f} s, its sidecar says {side.duration_s:.4f} s"))
+    return out
+
+
+def check_file(path, torso: str | Torso | None = None, *, use_sidecar: bool = True, payload_kg: float | None = None,
+               tau_limit_nm: float | None = None, accel_limit_rad_s2: float | None = None,
+               min_rate_hz: float = MIN_RATE_HZ) -> CheckResult:
     """Read (TrajectoryFileError on malformed input) and check a trajectory CSV.
 
-    With ``use_sidecar`` and a ``.json`` sidecar next to the file, its torque limits (unless
-    ``tau_limits_nm`` is given) and its task payload (the payload column must match it per phase)
-    are used.
+    The robot, limits and payloads come from the arguments (None: not given), then from the
+    ``.json`` sidecar next to the file (with ``use_sidecar``), then from the default preset; see
+    ``planner.check_basis`` for the precedence. The result's ``basis`` says what was applied.
     """
     table = TrajectoryTable.read_csv(path)
     side = read_sidecar(path) if use_sidecar else None
-    if side is not None:
-        lims = side.get("tau_limits_nm")
-        if kw.get("tau_limits_nm") is None and lims is not None:
-            kw["tau_limits_nm"] = tuple(tuple(float(v) for v in pair) for pair in lims)
-        acc = (side.get("task") or {}).get("accel_limit_rad_s2")
-        if acc is not None and kw.get("accel_limit_rad_s2") is None:
-            kw["accel_limit_rad_s2"] = float(acc)
-        pay = (side.get("task") or {}).get("payload_kg")
-        if pay is not None and kw.get("payload_kg") is None:
-            kw.setdefault("task_payload_kg", float(pay))
-    return check_table(table, torso or Torso.justin(), **kw)
+    basis = resolve_basis(side, torso=torso, tau_limit_nm=tau_limit_nm, payload_kg=payload_kg,
+                          accel_limit_rad_s2=accel_limit_rad_s2)
+    res = check_table(table, basis.torso, payload_kg=basis.payload_override_kg, task_payload_kg=basis.task_payload_kg,
+                      min_rate_hz=min_rate_hz, accel_limit_rad_s2=basis.accel_limit_rad_s2, sidecar=side)
+    return replace(res, basis=basis, notes=basis.notes + res.notes)
 
 
 def write_junit(result: CheckResult, path, name: str) -> Path:

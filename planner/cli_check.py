@@ -1,10 +1,15 @@
-"""``torso check TRAJ.csv``: re-verify a trajectory file; exit 0 valid, 1 invalid, 2 unreadable."""
+"""``torso check TRAJ.csv``: re-verify a trajectory file; exit 0 valid, 1 invalid, 2 unreadable.
+
+The robot, limits and payloads come from the flags, else from the ``.json`` sidecar next to the
+file, else from the default preset (a sidecar can only tighten the robot's torque limits); the
+output says which were applied and where they came from.
+"""
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
-from feasibility import Torso
 from feasibility.errors import TorsoError
 
 
@@ -12,46 +17,53 @@ def register(sub) -> None:
     p = sub.add_parser("check", help="re-verify a trajectory CSV (exit 0 valid, 1 invalid, 2 unreadable)",
                        description=__doc__)
     p.add_argument("trajectory", help="trajectory CSV written by `torso lift` (or any file with its columns)")
-    p.add_argument("--payload-kg", type=float, default=None, help="override the file's payload_kg column")
-    p.add_argument("--tau-limit-nm", type=float, default=None, help="symmetric tau2/tau3 limit [N m] (default: preset)")
-    p.add_argument("--torso", default="justin", help="torso preset (default: justin)")
+    p.add_argument("--payload-kg", type=float, default=None,
+                   help="check every row with this payload [kg] instead of the file's column and the sidecar's task")
+    p.add_argument("--tau-limit-nm", type=float, default=None,
+                   help="symmetric tau2/tau3 limit [N m] (default: the robot's, tightened by the sidecar's)")
+    p.add_argument("--accel-limit-rad-s2", type=float, default=None,
+                   help="symmetric joint acceleration limit q1..q3 [rad/s^2] (default: the sidecar task's, else none)")
+    p.add_argument("--torso", default=None,
+                   help="torso preset: justin, justin-conservative (default: the sidecar task's, else justin)")
     p.add_argument("--junit", default=None, metavar="XML", help="also write a JUnit XML report")
     p.add_argument("--max-violations", type=int, default=10, help="how many violations to print (>= 0)")
     p.add_argument("--min-rate-hz", type=float, default=100.0,
                    help="coarsest sampling that can be verified between samples [Hz] (default 100)")
     p.add_argument("--no-sidecar", action="store_true",
-                   help="ignore the .json sidecar next to the file (its torque limits and task payload)")
+                   help="ignore the .json sidecar next to the file (its robot, limits, task payload and phases)")
     p.set_defaults(func=run)
+
+
+def _error(msg: str) -> int:
+    print(f"torso check: error: {msg}", file=sys.stderr)
+    return 2
 
 
 def run(args) -> int:
     from .check import check_file, write_junit
 
+    if args.junit and not Path(args.junit).resolve().parent.is_dir():
+        return _error(f"--junit: directory of {args.junit} does not exist")
+    if not (0.0 < args.min_rate_hz <= 1e6) or not (0 <= args.max_violations <= 10 ** 6):
+        return _error("--min-rate-hz must be in (0, 1e6] Hz and --max-violations in [0, 1e6]")
+    for flag, v in (("--tau-limit-nm", args.tau_limit_nm), ("--accel-limit-rad-s2", args.accel_limit_rad_s2)):
+        if v is not None and not (0.0 < v < math.inf):
+            return _error(f"{flag} must be a positive finite number, got {v:g}")
     try:
-        torso = Torso.preset(args.torso)
-        lim = args.tau_limit_nm
-        if lim is not None and not lim > 0:
-            print(f"torso check: error: --tau-limit-nm must be > 0, got {lim:g}", file=sys.stderr)
-            return 2
-        if args.junit and not Path(args.junit).resolve().parent.is_dir():
-            print(f"torso check: error: --junit: directory of {args.junit} does not exist", file=sys.stderr)
-            return 2
-        if not (args.min_rate_hz > 0 and args.min_rate_hz < float("inf")) or args.max_violations < 0:
-            print("torso check: error: --min-rate-hz must be a positive number and --max-violations >= 0",
-                  file=sys.stderr)
-            return 2
-        res = check_file(args.trajectory, torso, payload_kg=args.payload_kg, use_sidecar=not args.no_sidecar,
-                         tau_limits_nm=None if lim is None else ((-lim, lim), (-lim, lim)),
-                         min_rate_hz=args.min_rate_hz)
+        res = check_file(args.trajectory, args.torso, payload_kg=args.payload_kg,
+                                use_sidecar=not args.no_sidecar, tau_limit_nm=args.tau_limit_nm,
+                                accel_limit_rad_s2=args.accel_limit_rad_s2, min_rate_hz=args.min_rate_hz)
     except TorsoError as exc:
-        print(f"torso check: error: {exc}", file=sys.stderr)
-        return 2
-    r = res.report
+        return _error(str(exc))
+    r, basis = res.report, res.basis
     print(f"{args.trajectory}: {res.n_samples} samples, peak |tau|/limit = {r.tau_ratios[0]:.3f} (tau2), "
           f"{r.tau_ratios[1]:.3f} (tau3), peak speed ratio {r.max_speed_ratio:.3f}")
+    print("checked against:")
+    for line in basis.describe():
+        print(f"  {line}")
     if res.ok:
         print("VALID: joint limits, coupling, speeds and rest at the ends, recomputed torques, torque columns, "
-              "payload, sampling and q/dq/ddq/TCP consistency all pass")
+              "payload, phases, sampling and q/dq/ddq/TCP consistency all pass")
     else:
         n = len(res.violations)
         print(f"INVALID: {n} violation(s) (showing {min(n, args.max_violations)}) in the checks "
@@ -61,6 +73,9 @@ def run(args) -> int:
     for note in res.notes:
         print(f"note: {note}")
     if args.junit:
-        write_junit(res, args.junit, args.trajectory)
+        try:
+            write_junit(res, args.junit, args.trajectory)
+        except OSError as exc:
+            return _error(f"--junit: cannot write {args.junit}: {exc.strerror or exc}")
         print(f"wrote {args.junit}")
     return 0 if res.ok else 1

@@ -5,6 +5,7 @@ import json
 import sys
 
 from feasibility.errors import TorsoError
+from feasibility.files import locked_directory, output_directory
 
 
 TASK_OPTIONS = {   # option dest -> LiftTask field (defaults: LiftTask's, so a --task file is only overridden on purpose)
@@ -107,23 +108,27 @@ def run(args) -> int:
     from .export import export_result
     from .lift import LiftTask, solve_lift
 
-    if not 100.0 <= args.rate_hz <= 1e5:     # also rejects NaN
-        print(f"torso {args.command}: error: --rate-hz must be in [100, 1e5] Hz, got {args.rate_hz:g}", file=sys.stderr)
+    if not 100.0 <= args.rate_hz <= 1e4:     # also rejects NaN; 1e4 Hz keeps the table below ~1 GB
+        print(f"torso {args.command}: error: --rate-hz must be in [100, 1e4] Hz, got {args.rate_hz:g}", file=sys.stderr)
         return 2
+    demo_figures = getattr(args, "demo", False) and not args.no_figures
     try:
         task = _task_from_args(args, LiftTask)
+        out = output_directory(args.out)
         res = solve_lift(task, export_rate_hz=args.rate_hz)
-        files = export_result(res, args.out, figures_too=not args.no_figures)
+        with locked_directory(out, f"torso {args.command}"):
+            files = export_result(res, out, figures_too=not args.no_figures,
+                                  also_written=("paper_fig3.png", "paper_fig4.png") if demo_figures else ())
+            if demo_figures:
+                from feasibility import Margins
+                from feasibility.plots import plot_kinematic_workspace, plot_load_cases, save_figure
+                torso = task.torso_model()
+                files["paper_fig4_png"] = str(plot_load_cases(torso, tau_limits_nm=torso.tau_limits_nm,
+                                                              margins=Margins.none(), path=out / "paper_fig4.png"))
+                files["paper_fig3_png"] = str(save_figure(plot_kinematic_workspace(torso), out / "paper_fig3.png"))
     except TorsoError as exc:
         print(f"torso {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    if getattr(args, "demo", False) and not args.no_figures:
-        from feasibility import Margins
-        from feasibility.plots import plot_kinematic_workspace, plot_load_cases, save_figure
-        torso = task.torso_model()
-        files["paper_fig4_png"] = str(plot_load_cases(torso, tau_limits_nm=torso.tau_limits_nm, margins=Margins.none(),
-                                                      path=f"{args.out}/paper_fig4.png"))
-        files["paper_fig3_png"] = str(save_figure(plot_kinematic_workspace(torso), f"{args.out}/paper_fig3.png"))
     if args.json:
         print(json.dumps(dict(res.summary(), files=files)))
     else:

@@ -1,4 +1,9 @@
-"""Write a lift result: trajectory CSV, JSON sidecar (model, limits, margins, planner, timings), figures."""
+"""Write a lift result: trajectory CSV, JSON sidecar (model, limits, margins, planner, timings), figures.
+
+Every file is written atomically. The sidecar is written last and removed first, so a directory
+never pairs a new CSV with an old sidecar; outputs of an earlier run that this run does not
+produce (e.g. the CSV and figures of a success, after a failure) are removed.
+"""
 from __future__ import annotations
 
 import json
@@ -6,13 +11,34 @@ import platform
 from dataclasses import asdict
 from pathlib import Path
 
+from feasibility.files import write_text_atomic
+
 from . import figures
 
 
-def export_result(result, out_dir, *, figures_too: bool = True) -> dict:
-    """Write ``trajectory.csv``, ``trajectory.json`` and (if ok) the figures; return {kind: path}."""
+OUTPUT_FILES = ("trajectory.csv", "trajectory.json", "workspace.png", "torques.png", "joints.png",
+                "paper_fig3.png", "paper_fig4.png")
+"""Every file ``torso lift`` / ``torso demo`` may write into its output directory."""
+
+
+def export_result(result, out_dir, *, figures_too: bool = True, also_written=()) -> dict:
+    """Write ``trajectory.csv``, ``trajectory.json`` and (if ok) the figures; return {kind: path}.
+
+    ``also_written``: names of further files of ``OUTPUT_FILES`` the caller writes next (kept).
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    written = {"trajectory.json", *also_written}
+    if result.table is not None:
+        written.add("trajectory.csv")
+    if figures_too:
+        written.add("workspace.png")
+        if result.table is not None:
+            written |= {"torques.png", "joints.png"}
+    (out / "trajectory.json").unlink(missing_ok=True)
+    for name in OUTPUT_FILES:
+        if name not in written:
+            (out / name).unlink(missing_ok=True)
     task = result.task
     torso = task.torso_model()
     files = {}
@@ -42,6 +68,6 @@ def export_result(result, out_dir, *, figures_too: bool = True) -> dict:
             files["joints_png"] = str(figures.joints_figure(result.table, torso.speed_limits_rad_s, out / "joints.png"))
     sidecar["files"] = {k: Path(v).name for k, v in files.items()}
     jpath = out / "trajectory.json"
-    jpath.write_text(json.dumps(sidecar, indent=2, default=str))
+    write_text_atomic(jpath, json.dumps(sidecar, indent=2, default=str))
     files["json"] = str(jpath)
     return files

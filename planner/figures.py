@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from feasibility import Load, Workspace
+from feasibility.files import atomic_output
 
 
 def _plt():
@@ -20,7 +21,8 @@ def _plt():
 
 def _save(plt, fig, path) -> Path:
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=120, format=Path(path).suffix.lower().lstrip("."))
     plt.close(fig)
     return Path(path)
 

@@ -17,9 +17,10 @@ from dataclasses import asdict, dataclass, field, fields, replace
 import numpy as np
 
 from feasibility import Load, Margins, Torso, Workspace
-from feasibility._validate import finite_scalar
+from feasibility._validate import boolean, integer, number, text
 from feasibility.dynamics import TorsoDynamics
 
+from .check_basis import MAX_PAYLOAD_KG
 from .errors import InvalidInputError
 from .grasp import GraspChoice, ReachModel, choose_grasp
 from .joint_path import JointPath, recheck, tcp_to_joint_path
@@ -44,6 +45,20 @@ def _dynamics(torso: Torso, payload_kg: float) -> TorsoDynamics:
     return TorsoDynamics(torso, payload_kg=payload_kg)
 
 
+MAX_DISTANCE_M = 100.0
+"""Largest |object distance| accepted [m] (anything beyond the arms is unreachable anyway)."""
+MAX_TAU_LIMIT_NM = 1e6
+"""Largest torque limit accepted [N m]."""
+MAX_TIME_LIMIT_S = 3600.0
+"""Largest planning time limit per phase [s]."""
+MIN_DWELL_S, MAX_DWELL_S = 0.05, 60.0
+"""Range of the grasp dwell [s]: hands need time to close, and the exported table grows with it."""
+MAX_ACCEL_RAD_S2 = 1e6
+"""Largest joint acceleration limit accepted [rad/s^2]."""
+MAX_GRIDPOINTS = 20000
+"""Most TOPP-RA gridpoints per phase (time and memory grow linearly)."""
+
+
 @dataclass(frozen=True)
 class LiftTask:
     """Parameters of one lift (all have defaults; units in the names).
@@ -59,7 +74,7 @@ class LiftTask:
         allow_direct: take the straight TCP segment when the exact motion validator accepts it,
             without calling OMPL (False: always plan with OMPL, e.g. to compare planners).
         stand_q_deg: standing pose (q2, q3) [deg], start and end of the task.
-        grasp_dwell_s: time at rest at the grasp pose after the load switch.
+        grasp_dwell_s: time at rest at the grasp pose after the load switch, in [0.05, 60] s.
         accel_limit_rad_s2: optional symmetric joint acceleration limit for q1..q3 in the retiming
             [rad/s^2] (None: only speed and torque limits).
         gridpoints: TOPP-RA gridpoints per phase.
@@ -84,30 +99,46 @@ class LiftTask:
     reach: ReachModel = field(default_factory=ReachModel)
 
     def __post_init__(self):
-        finite_scalar(self.object_distance_m, "object_distance_m")
-        finite_scalar(self.payload_kg, "payload_kg", nonnegative=True)
-        finite_scalar(self.object_azimuth_deg, "object_azimuth_deg")
+        # Typed, bounded fields: task files are user input (no "5" -> 5 kg, no "no" -> True), and
+        # every duration-like value has an upper bound so that no task can ask for unbounded memory.
+        set_ = lambda name, v: object.__setattr__(self, name, v)  # noqa: E731
+        set_("object_distance_m", number(self.object_distance_m, "object_distance_m", lo=-MAX_DISTANCE_M,
+                                         hi=MAX_DISTANCE_M, unit="m"))
+        set_("payload_kg", number(self.payload_kg, "payload_kg", lo=0.0, hi=MAX_PAYLOAD_KG, unit="kg"))
+        set_("object_azimuth_deg", number(self.object_azimuth_deg, "object_azimuth_deg", lo=-3600.0, hi=3600.0,
+                                          unit="deg"))
         if self.tau_limit_nm is not None:
-            finite_scalar(self.tau_limit_nm, "tau_limit_nm", positive=True)
+            set_("tau_limit_nm", number(self.tau_limit_nm, "tau_limit_nm", lo=0.0, lo_open=True,
+                                        hi=MAX_TAU_LIMIT_NM, unit="N m"))
         if isinstance(self.margins, str):
             Margins.named(self.margins)
+        elif isinstance(self.margins, dict):
+            set_("margins", Margins.from_dict(self.margins))
         elif not isinstance(self.margins, Margins):
-            raise InvalidInputError("margins", f"expected 'default', 'none' or Margins, got {self.margins!r}")
+            raise InvalidInputError("margins", f"expected 'default', 'none' or a table of Margins fields, "
+                                               f"got {self.margins!r}")
+        text(self.planner, "planner")
         if self.planner not in PLANNERS:
             from feasibility.errors import UnknownNameError
             raise UnknownNameError("planner", self.planner, PLANNERS)
-        finite_scalar(self.time_limit_s, "time_limit_s", positive=True)
-        finite_scalar(self.grasp_dwell_s, "grasp_dwell_s", nonnegative=True)
+        set_("seed", integer(self.seed, "seed", lo=0, hi=2 ** 31 - 1))
+        set_("time_limit_s", number(self.time_limit_s, "time_limit_s", lo=0.0, lo_open=True, hi=MAX_TIME_LIMIT_S,
+                                    unit="s"))
+        set_("allow_direct", boolean(self.allow_direct, "allow_direct"))
+        set_("grasp_dwell_s", number(self.grasp_dwell_s, "grasp_dwell_s", lo=MIN_DWELL_S, hi=MAX_DWELL_S, unit="s"))
         if self.accel_limit_rad_s2 is not None:
-            finite_scalar(self.accel_limit_rad_s2, "accel_limit_rad_s2", positive=True)
-        if int(self.gridpoints) != self.gridpoints or self.gridpoints < 10:
-            raise InvalidInputError("gridpoints", f"must be an integer >= 10, got {self.gridpoints!r}")
-        if len(self.stand_q_deg) != 2:
+            set_("accel_limit_rad_s2", number(self.accel_limit_rad_s2, "accel_limit_rad_s2", lo=0.0, lo_open=True,
+                                              hi=MAX_ACCEL_RAD_S2, unit="rad/s^2"))
+        set_("gridpoints", integer(self.gridpoints, "gridpoints", lo=10, hi=MAX_GRIDPOINTS))
+        if isinstance(self.stand_q_deg, (str, bytes, dict)) or not hasattr(self.stand_q_deg, "__len__") \
+                or len(self.stand_q_deg) != 2:
             raise InvalidInputError("stand_q_deg", f"expected (q2, q3) in deg, got {self.stand_q_deg!r}")
-        object.__setattr__(self, "stand_q_deg", tuple(float(v) for v in self.stand_q_deg))
+        set_("stand_q_deg", tuple(number(v, "stand_q_deg", lo=-360.0, hi=360.0, unit="deg") for v in self.stand_q_deg))
         if isinstance(self.reach, dict):
-            object.__setattr__(self, "reach", ReachModel(**self.reach))
-        Torso.preset(self.torso)
+            set_("reach", ReachModel.from_dict(self.reach))
+        elif not isinstance(self.reach, ReachModel):
+            raise InvalidInputError("reach", f"expected a table of ReachModel fields, got {self.reach!r}")
+        Torso.preset(text(self.torso, "torso"))
 
     # ------------------------------------------------------------ derived
     def torso_model(self) -> Torso:
@@ -132,11 +163,6 @@ class LiftTask:
         extra = set(d) - known
         if extra:
             raise InvalidInputError("task", f"unknown field(s) {', '.join(sorted(extra))}; known: {', '.join(sorted(known))}")
-        d = dict(d)
-        if isinstance(d.get("margins"), dict):
-            d["margins"] = Margins(**d["margins"])
-        if isinstance(d.get("reach"), dict):
-            d["reach"] = ReachModel(**d["reach"])
         return cls(**d)
 
 
@@ -357,11 +383,20 @@ def _assemble(torso: Torso, phases, dyns, rate_hz: float) -> TrajectoryTable:
             tt = np.linspace(0.0, ph.duration_s, n)
             qg = phases[0].joint_path.q[-1]
             q, qd, qdd = np.tile(qg, (n, 1)), np.zeros((n, 3)), np.zeros((n, 3))
-        if parts:   # drop the first sample, it repeats the previous phase's last time stamp
-            tt, q, qd, qdd = tt[1:], q[1:], qd[1:], qdd[1:]
         tau = dyn_by_payload[ph.payload_kg].inverse_dynamics(q, qd, qdd)[:, 1:]
-        parts.append((tt + t_offset, np.full(tt.shape, ph.name, dtype=object), np.full(tt.shape, ph.payload_kg),
-                      q, qd, qdd, tau))
+        part = [tt + t_offset, np.full(tt.shape, ph.name, dtype=object), np.full(tt.shape, ph.payload_kg),
+                q, qd, qdd, tau]
+        if parts:
+            # Two phases meet at rest at one time stamp, where the acceleration jumps (e.g. from the
+            # dwell's 0 to the lift's first push). Keep the sample whose acceleration is larger, so
+            # that the jump is seen by the step after it; the other value is seen by its own phase's
+            # neighbouring samples.
+            prev = parts[-1]
+            if np.abs(qdd[0]).max() > np.abs(prev[5][-1]).max():
+                parts[-1] = [a[:-1] for a in prev]
+            else:
+                part = [a[1:] for a in part]
+        parts.append(part)
         t_offset += ph.duration_s
     t = np.concatenate([p[0] for p in parts])
     q3 = np.vstack([p[3] for p in parts])

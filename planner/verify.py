@@ -177,6 +177,7 @@ def verify(t_s, q, qd, qdd, torso: Torso, dynamics, tau_limits_nm, *, tau_tol_nm
     def _range(name, value, lo, hi, tol):
         below, above = lo - value, value - hi
         amount = np.maximum(below, above)
+        amount = np.where(np.isnan(amount), np.inf, amount)   # an overflow (NaN) is a violation, never a pass
         checks.append((name, value, amount, tol, lo, hi))
 
     (a0, a1), (b0, b1), (s0, s1) = torso.q2_range_rad, torso.q3_range_rad, torso.q23_range_rad

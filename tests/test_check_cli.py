@@ -148,8 +148,7 @@ def test_heavier_payload_with_shrunk_accelerations_is_caught(table):
 
 
 def test_sparse_or_gapped_files_are_rejected(table):
-    r = check_table(replace(table, **{f: getattr(table, f)[::20] for f in
-                                      ("t_s", "phase", "payload_kg", "tcp", "q", "dq", "ddq", "tau")}), Torso.justin())
+    r = check_table(table.take(slice(None, None, 20)), Torso.justin())
     assert not r.ok and any(v.constraint == "sampling" for v in r.violations)
 
 
@@ -181,7 +180,7 @@ def test_too_fast_file_is_a_speed_violation_and_truncated_file_not_at_rest(table
     r = check_table(fast, Torso.justin(), min_rate_hz=50.0)
     assert not r.ok and r.checks["speed_limits"] > 0
     n = len(table) // 3
-    cut = replace(table, **{f: getattr(table, f)[:n] for f in ("t_s", "phase", "payload_kg", "tcp", "q", "dq", "ddq", "tau")})
+    cut = table.take(slice(0, n))
     r = check_table(cut, Torso.justin())
     assert not r.ok and any(v.constraint == "rest at the end" for v in r.violations)
 

@@ -1,0 +1,139 @@
+"""What ``torso check`` holds a trajectory to, and where each number comes from.
+
+Precedence, highest first: an explicit flag (``--torso``, ``--tau-limit-nm``, ``--payload-kg``,
+``--accel-limit-rad-s2``), then the JSON sidecar next to the file, then the default preset. A
+sidecar can only make the torque limits *stricter* than the robot's: a sidecar that asks for looser
+limits than the robot (preset) has is noted and the robot's limits are applied; only an explicit
+``--tau-limit-nm`` checks against limits other than the robot's.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from feasibility import Torso
+from feasibility.errors import TorsoError
+
+from .errors import InvalidInputError, TrajectoryFileError
+from .sidecar import LIFT_PHASES, Sidecar
+
+MAX_PAYLOAD_KG = 1000.0
+"""Largest payload accepted anywhere [kg]: far beyond any torso (1000 kg at 0.5 m needs ~5 kN m),
+and it keeps every force finite."""
+
+
+@dataclass(frozen=True)
+class CheckBasis:
+    """The robot, limits and payloads a check applies, each with its source.
+
+    Attributes:
+        torso: the robot model, with the torque limits that are applied.
+        torso_source, tau_source, accel_source, payload_source: where each came from.
+        accel_limit_rad_s2: symmetric joint acceleration limit (q1..q3) [rad/s^2] or None.
+        payload_override_kg: a payload for every row [kg] (``--payload-kg``) or None.
+        task_payload_kg: the task's payload [kg] when a sidecar names it: then the file must have
+            the phases approach, grasp, lift and the payload column 0 / this / this in them.
+        sidecar: the validated sidecar, or None.
+        notes: what was overridden or ignored, for the user.
+    """
+
+    torso: Torso
+    torso_source: str
+    tau_source: str
+    accel_limit_rad_s2: float | None = None
+    accel_source: str = "none"
+    payload_override_kg: float | None = None
+    task_payload_kg: float | None = None
+    payload_source: str = "the file's payload_kg column"
+    sidecar: Sidecar | None = None
+    notes: tuple[str, ...] = ()
+
+    def describe(self) -> list[str]:
+        """Lines for humans: what was checked against and where from."""
+        (a, b), (c, d) = self.torso.tau_limits_nm
+        v = ", ".join(f"{math.degrees(x):g}" for x in self.torso.speed_limits_rad_s)
+        lines = [f"robot: {self.torso.name} ({self.torso_source}); speed limits q1..q3 {v} deg/s",
+                 f"torque limits: tau2 [{a:g}, {b:g}] N m, tau3 [{c:g}, {d:g}] N m ({self.tau_source})",
+                 "acceleration limit: " + ("none" if self.accel_limit_rad_s2 is None else
+                                           f"{self.accel_limit_rad_s2:g} rad/s^2 ({self.accel_source})")]
+        if self.task_payload_kg is not None and self.payload_override_kg is None:
+            lines.append(f"payload per phase: approach 0 kg, grasp {self.task_payload_kg:g} kg, lift "
+                         f"{self.task_payload_kg:g} kg ({self.payload_source})")
+        else:
+            lines.append(f"payload: {self.payload_source}")
+        return lines
+
+
+def _payload(value, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InvalidInputError(what, f"expected a number [kg], got {value!r}")
+    v = float(value)
+    if not (0.0 <= v <= MAX_PAYLOAD_KG):
+        raise InvalidInputError(what, f"must be in [0, {MAX_PAYLOAD_KG:g}] kg, got {v:g}")
+    return v
+
+
+def resolve_basis(sidecar: Sidecar | None, *, torso: str | Torso | None = None, tau_limit_nm: float | None = None,
+                  payload_kg: float | None = None, accel_limit_rad_s2: float | None = None) -> CheckBasis:
+    """Combine the flags (None: not given) with the sidecar (None: none) into a ``CheckBasis``."""
+    notes = []
+    if isinstance(torso, Torso):
+        robot, torso_src = torso, "given"
+    elif torso is not None:
+        robot, torso_src = Torso.preset(torso), "--torso"
+    elif sidecar is not None:
+        try:
+            robot = Torso.preset(sidecar.torso)
+        except TorsoError as exc:
+            raise TrajectoryFileError(sidecar.path, f"task.torso: {exc}") from None
+        torso_src = "sidecar task.torso"
+    else:
+        robot, torso_src = Torso.preset("justin"), "default preset"
+
+    if tau_limit_nm is not None:
+        lim = float(tau_limit_nm)
+        if not (0.0 < lim < math.inf):
+            raise InvalidInputError("--tau-limit-nm", f"must be a positive number [N m], got {tau_limit_nm!r}")
+        robot, tau_src = robot.with_tau_limits(((-lim, lim), (-lim, lim))), "--tau-limit-nm"
+    else:
+        tau_src = f"robot {robot.name}"
+        if sidecar is not None:
+            own = robot.tau_limits_nm
+            side = sidecar.tau_limits_nm
+            tight = tuple((max(o[0], s[0]), min(o[1], s[1])) for o, s in zip(own, side))
+            if any(s[0] < o[0] or s[1] > o[1] for o, s in zip(own, side)):
+                notes.append(f"the sidecar's torque limits {_fmt(side)} are looser than the robot's {_fmt(own)} "
+                             f"on some side; the robot's apply there (give --tau-limit-nm to check other limits)")
+            if tight != own:
+                robot = robot.with_tau_limits(tight)
+                tau_src = f"sidecar tau_limits_nm, stricter than robot {robot.name}"
+
+    if accel_limit_rad_s2 is not None:
+        acc = float(accel_limit_rad_s2)
+        if not (0.0 < acc < math.inf):
+            raise InvalidInputError("--accel-limit-rad-s2", f"must be a positive number, got {accel_limit_rad_s2!r}")
+        acc_src = "--accel-limit-rad-s2"
+    elif sidecar is not None and sidecar.accel_limit_rad_s2 is not None:
+        acc, acc_src = sidecar.accel_limit_rad_s2, "sidecar task.accel_limit_rad_s2"
+    else:
+        acc, acc_src = None, "none"
+
+    override = task_payload = None
+    if payload_kg is not None:
+        override = _payload(payload_kg, "--payload-kg")
+        pay_src = f"--payload-kg {override:g} for every row (the file's column and the sidecar's task are not used)"
+    elif sidecar is not None:
+        task_payload = sidecar.payload_kg
+        if task_payload > MAX_PAYLOAD_KG:
+            raise TrajectoryFileError(sidecar.path, f"task.payload_kg must be at most {MAX_PAYLOAD_KG:g} kg, "
+                                                    f"got {task_payload:g}")
+        pay_src = f"sidecar task.payload_kg; the file must hold the phases {', '.join(LIFT_PHASES)}"
+    else:
+        pay_src = "the file's payload_kg column"
+    return CheckBasis(torso=robot, torso_source=torso_src, tau_source=tau_src, accel_limit_rad_s2=acc,
+                      accel_source=acc_src, payload_override_kg=override, task_payload_kg=task_payload,
+                      payload_source=pay_src, sidecar=sidecar, notes=tuple(notes))
+
+
+def _fmt(lims) -> str:
+    return "[" + ", ".join(f"[{a:g}, {b:g}]" for a, b in lims) + "] N m"

@@ -1,0 +1,117 @@
+"""The JSON sidecar written next to a trajectory CSV by ``torso lift``, read back with validation.
+
+The sidecar (``trajectory.json``) records the task a trajectory was planned for. ``torso check``
+uses it to know what to hold the file to: the robot preset, the torque and acceleration limits of
+the task, the payload of each phase, the phase sequence, the number of rows and the status of the
+run that wrote it. Every field it uses is validated here; a sidecar that is not a JSON object or
+holds a wrong-typed field is unreadable (``TrajectoryFileError``), never silently skipped.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import TrajectoryFileError
+
+LIFT_PHASES = ("approach", "grasp", "lift")
+"""The phases of a lift, in order; ``approach`` carries no payload, ``grasp`` and ``lift`` the task's."""
+
+
+@dataclass(frozen=True)
+class Sidecar:
+    """What a sidecar says about its trajectory.
+
+    Attributes:
+        path: the sidecar file.
+        status: the status of the run that wrote it ("ok" for a verified trajectory).
+        torso: the robot preset name of the task.
+        payload_kg: the task's payload [kg].
+        tau_limits_nm: ((tau2_lo, tau2_hi), (tau3_lo, tau3_hi)) the task was planned with [N m].
+        accel_limit_rad_s2: the task's joint acceleration limit [rad/s^2] or None.
+        rows: the number of CSV rows it wrote, or None if it records none.
+        duration_s: the trajectory's duration [s] as recorded (rounded to 0.1 ms), or None.
+        phases: the phase names in order.
+    """
+
+    path: Path
+    status: str
+    torso: str
+    payload_kg: float
+    tau_limits_nm: tuple[tuple[float, float], tuple[float, float]]
+    accel_limit_rad_s2: float | None
+    rows: int | None
+    duration_s: float | None
+    phases: tuple[str, ...] = LIFT_PHASES
+
+    def phase_payload_kg(self, phase: str) -> float | None:
+        """The payload the task carries in ``phase`` [kg] (None for a phase the task does not have)."""
+        if phase not in self.phases:
+            return None
+        return 0.0 if phase == "approach" else self.payload_kg
+
+
+def sidecar_path(csv_path) -> Path:
+    return Path(csv_path).with_suffix(".json")
+
+
+def _number(d: dict, key: str, where: str, path: Path, *, optional: bool = False, lo: float | None = None,
+            positive: bool = False):
+    v = d.get(key)
+    if v is None and optional:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise TrajectoryFileError(path, f"{where}{key} must be a finite number, got {json.dumps(v)[:60]}")
+    if lo is not None and v < lo:
+        raise TrajectoryFileError(path, f"{where}{key} must be >= {lo:g}, got {v:g}")
+    if positive and v <= 0:
+        raise TrajectoryFileError(path, f"{where}{key} must be > 0, got {v:g}")
+    return float(v)
+
+
+def read_sidecar(csv_path) -> Sidecar | None:
+    """The validated sidecar next to ``csv_path`` (same name, ``.json``), or None if there is none."""
+    path = sidecar_path(csv_path)
+    if not path.is_file():
+        return None
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise TrajectoryFileError(path, f"sidecar is not readable JSON: {exc}") from None
+    if not isinstance(d, dict):
+        raise TrajectoryFileError(path, f"sidecar must be a JSON object, got a {type(d).__name__}")
+    task = d.get("task")
+    if not isinstance(task, dict):
+        raise TrajectoryFileError(path, f"sidecar 'task' must be an object, got {json.dumps(task)[:60]}")
+    payload = _number(task, "payload_kg", "task.", path, lo=0.0)
+    accel = _number(task, "accel_limit_rad_s2", "task.", path, optional=True, positive=True)
+    torso = task.get("torso", "justin")
+    if not isinstance(torso, str):
+        raise TrajectoryFileError(path, f"task.torso must be a preset name, got {json.dumps(torso)[:60]}")
+    lims = d.get("tau_limits_nm")
+    try:
+        pairs = tuple((float(a), float(b)) for a, b in lims)
+        ok = (len(pairs) == 2 and all(not isinstance(v, bool) for pr in lims for v in pr)
+              and all(math.isfinite(v) for pr in pairs for v in pr) and all(a < 0.0 < b for a, b in pairs))
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise TrajectoryFileError(path, "tau_limits_nm must be [[tau2_lo, tau2_hi], [tau3_lo, tau3_hi]] with "
+                                        f"lo < 0 < hi [N m], got {json.dumps(lims)[:80]}")
+    summary = d.get("summary")
+    if not isinstance(summary, dict) or not isinstance(summary.get("status"), str):
+        raise TrajectoryFileError(path, "sidecar 'summary' must be an object with a 'status' string")
+    dur = _number(summary, "duration_s", "summary.", path, optional=True, lo=0.0)
+    rows = None
+    csv_info = d.get("csv")
+    if csv_info is not None:
+        if not isinstance(csv_info, dict):
+            raise TrajectoryFileError(path, "sidecar 'csv' must be an object")
+        r = csv_info.get("rows")
+        if isinstance(r, bool) or not isinstance(r, int) or r < 0:
+            raise TrajectoryFileError(path, f"csv.rows must be an integer >= 0, got {json.dumps(r)[:60]}")
+        rows = r
+    return Sidecar(path=path, status=summary["status"], torso=torso, payload_kg=payload, tau_limits_nm=pairs,
+                   accel_limit_rad_s2=accel, rows=rows, duration_s=dur)
+
