@@ -10,6 +10,7 @@ import importlib
 import logging
 import os
 import sys
+import warnings
 
 from feasibility.errors import TorsoError
 
@@ -39,6 +40,8 @@ def main(argv: list[str] | None = None) -> int:
     level = logging.WARNING - 10 * min(args.verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("toppra").setLevel(logging.ERROR)
+    if args.verbose == 0:               # numeric warnings are handled as violations or errors, not shown raw
+        warnings.simplefilter("ignore", RuntimeWarning)
     try:
         return int(args.func(args) or 0)
     except BrokenPipeError:            # e.g. `torso lift ... | head`: stop quietly
@@ -49,6 +52,15 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except OSError as exc:             # cannot write an output file or directory: bad input, not a crash
         print(f"torso {args.command}: error: {exc.strerror or exc}: {exc.filename or ''}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"torso {args.command}: error: out of memory (reduce the rate, duration or size of the request)",
+              file=sys.stderr)
+        return 2
+    except Exception as exc:           # a bug of ours: one line for the user, the traceback with -vv
+        logging.getLogger("torso").debug("internal error", exc_info=True)
+        print(f"torso {args.command}: internal error: {type(exc).__name__}: {str(exc)[:300]} "
+              f"(please report it; -vv shows the traceback)", file=sys.stderr)
         return 2
 
 

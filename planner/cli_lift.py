@@ -77,7 +77,9 @@ def _load_task_file(path) -> dict:
     from .errors import TrajectoryFileError
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError:
+        raise TrajectoryFileError(p, "is not a text file (not UTF-8): expected a JSON or TOML task file") from None
     except OSError as exc:
         raise TrajectoryFileError(p, f"cannot read task file: {exc}") from exc
     try:

@@ -138,7 +138,7 @@ class TrajectoryTable:
         path = Path(path)
         try:
             with path.open(newline="", encoding="utf-8-sig") as fh:
-                return _read(path, csv.reader(fh))
+                return _read(path, csv.reader(fh, strict=True))
         except (OSError, UnicodeDecodeError) as exc:
             raise TrajectoryFileError(path, f"cannot read: {exc}") from exc
 

@@ -1,0 +1,248 @@
+"""`torso check` never calls a forged or mismatched file VALID (issue: a validity check users can trust).
+
+Every forgery is written to disk and checked through the CLI, as a user's CI would; the expected
+outcome is INVALID (exit 1) or unreadable (exit 2) with a message naming what is wrong.
+"""
+import csv
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from planner.cli import main
+from planner.table import TrajectoryTable
+
+
+def _lift(out, *args):
+    rc = main(["lift", "--no-figures", "--out", str(out), *args])
+    assert rc == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def lifts(tmp_path_factory):
+    base = tmp_path_factory.mktemp("forge")
+    return {"10": _lift(base / "l10", "--payload-kg", "10", "--object-distance-m", "0.5"),
+            "0": _lift(base / "l0", "--payload-kg", "0", "--object-distance-m", "0.5")}
+
+
+def _rows(path):
+    return list(csv.reader(open(path)))
+
+
+def _write_rows(path, rows):
+    with open(path, "w", newline="") as fh:
+        csv.writer(fh).writerows(rows)
+    return path
+
+
+def _pair(tmp_path, csv_rows, sidecar: dict | str | None, name="trajectory"):
+    f = _write_rows(tmp_path / f"{name}.csv", csv_rows)
+    if sidecar is not None:
+        (tmp_path / f"{name}.json").write_text(sidecar if isinstance(sidecar, str) else json.dumps(sidecar))
+    return f
+
+
+def _check(capsys, *args):
+    rc = main(["check", *map(str, args)])
+    cap = capsys.readouterr()
+    assert "Traceback" not in cap.err and "internal error" not in cap.err
+    return rc, cap.out + cap.err
+
+
+def _relabel(rows, fn):
+    j = rows[0].index("phase")
+    out = [rows[0]]
+    for r in rows[1:]:
+        r = list(r)
+        r[j] = fn(r[j])
+        out.append(r)
+    return out
+
+
+def _set_column(rows, column, fn):
+    j = rows[0].index(column)
+    return [rows[0]] + [r[:j] + [fn(r)] + r[j + 1:] for r in rows[1:]]
+
+
+@pytest.mark.parametrize("relabel", [lambda p: {"grasp": "Grasp", "lift": "Lift"}.get(p, p), lambda p: "approach"])
+def test_a_0_kg_plan_beside_a_10_kg_sidecar_with_relabelled_phases_is_invalid(lifts, tmp_path, capsys, relabel):
+    side = json.loads((lifts["10"] / "trajectory.json").read_text())
+    rows = _relabel(_rows(lifts["0"] / "trajectory.csv"), relabel)
+    side["csv"]["rows"] = len(rows) - 1          # even with a matching row count
+    f = _pair(tmp_path, rows, side)
+    rc, out = _check(capsys, f)
+    assert rc == 1 and "INVALID" in out and "phase" in out
+
+
+def test_a_0_kg_plan_with_the_right_labels_and_payload_column_fails_on_torque(lifts, tmp_path, capsys):
+    """The 0 kg plan of the same task, payload column set to 10 kg: the recomputed torques exceed."""
+    side = json.loads((lifts["10"] / "trajectory.json").read_text())
+    rows = _rows(lifts["0"] / "trajectory.csv")
+    rows = _set_column(rows, "payload_kg", lambda r: "0" if r[1] == "approach" else "10")
+    side["csv"]["rows"] = len(rows) - 1
+    side["summary"]["duration_s"] = float(rows[-1][0])
+    rc, out = _check(capsys, _pair(tmp_path, rows, side))
+    assert rc == 1 and "torque_recomputed" in out
+
+
+@pytest.mark.parametrize("column,value", [("payload_kg", "1e308"), ("ddq2_rad_s2", "1e308"),
+                                          ("ddq2_rad_s2", "-1e308"), ("dq3_rad_s", "1e300")])
+def test_overflowing_cells_are_unreadable(lifts, tmp_path, capsys, column, value):
+    rows = _rows(lifts["10"] / "trajectory.csv")
+    j = rows[0].index(column)
+    rows[100][j] = value
+    rc, out = _check(capsys, _pair(tmp_path, rows, None), "--no-sidecar")
+    assert rc == 2 and column in out and "magnitude" in out
+
+
+def test_a_huge_but_representable_acceleration_is_invalid_not_valid(lifts, tmp_path, capsys):
+    rows = _rows(lifts["10"] / "trajectory.csv")
+    j = rows[0].index("ddq2_rad_s2")
+    rows[100][j] = "1e11"
+    rc, out = _check(capsys, _pair(tmp_path, rows, None), "--no-sidecar")
+    assert rc == 1 and "INVALID" in out
+
+
+def test_payload_flag_out_of_range_is_bad_input(lifts, capsys):
+    for v in ("1e308", "-1", "nan", "inf"):
+        rc, out = _check(capsys, lifts["10"] / "trajectory.csv", "--payload-kg", v)
+        assert rc == 2 and "--payload-kg" in out
+
+
+def test_an_explicit_torso_wins_over_the_sidecar(lifts, capsys):
+    rc, out = _check(capsys, lifts["10"] / "trajectory.csv", "--torso", "justin-conservative")
+    assert rc == 1 and "[-140, 140]" in out and "(--torso)" in out
+    assert "looser than the robot's" in out                 # the sidecar's 230 N m are not applied
+
+
+def test_a_sidecar_cannot_loosen_the_robots_limits(lifts, tmp_path, capsys):
+    """A 12 kg claim on the 10 kg plan exceeds 230 N m; a sidecar with +-1e9 N m must not hide that."""
+    side = json.loads((lifts["10"] / "trajectory.json").read_text())
+    side["tau_limits_nm"] = [[-1e9, 1e9], [-1e9, 1e9]]
+    side["task"]["payload_kg"] = 12.0
+    rows = _set_column(_rows(lifts["10"] / "trajectory.csv"), "payload_kg",
+                       lambda r: "0" if r[1] == "approach" else "12")
+    f = _pair(tmp_path, rows, side)
+    rc, out = _check(capsys, f)
+    assert rc == 1 and "torque_recomputed" in out
+    assert "looser than the robot's" in out and "tau2 [-230, 230]" in out
+    rc, out = _check(capsys, f, "--tau-limit-nm", "1e4")    # an explicit flag is applied as given
+    assert "tau2 [-10000, 10000]" in out and "(--tau-limit-nm)" in out
+
+
+@pytest.mark.parametrize("edit", [
+    lambda s: s["task"].__setitem__("payload_kg", None),
+    lambda s: s["task"].__setitem__("payload_kg", float("nan")),
+    lambda s: s["task"].__setitem__("payload_kg", "10"),
+    lambda s: s["task"].__setitem__("payload_kg", True),
+    lambda s: s.__setitem__("task", [1, 2]),
+    lambda s: s.__setitem__("task", None),
+    lambda s: s.__setitem__("tau_limits_nm", "230"),
+    lambda s: s.__setitem__("tau_limits_nm", [[0, 230], [-230, 230]]),
+    lambda s: s.__setitem__("tau_limits_nm", [[-230, 230]]),
+    lambda s: s["task"].__setitem__("accel_limit_rad_s2", "fast"),
+    lambda s: s["task"].__setitem__("torso", "atlas"),
+    lambda s: s["csv"].__setitem__("rows", "3589"),
+    lambda s: s.__setitem__("summary", None),
+])
+def test_wrong_typed_sidecars_are_unreadable(lifts, tmp_path, capsys, edit):
+    side = json.loads((lifts["10"] / "trajectory.json").read_text())
+    edit(side)
+    f = _pair(tmp_path, _rows(lifts["10"] / "trajectory.csv"), json.dumps(side))
+    rc, out = _check(capsys, f)
+    assert rc == 2 and "trajectory.json" in out
+
+
+@pytest.mark.parametrize("text", ["[1, 2]", "5", "null", "{", "\x00\x01binary"])
+def test_a_sidecar_that_is_not_an_object_is_unreadable(lifts, tmp_path, capsys, text):
+    f = _pair(tmp_path, _rows(lifts["10"] / "trajectory.csv"), text)
+    rc, out = _check(capsys, f)
+    assert rc == 2 and "sidecar" in out
+
+
+def test_a_file_cut_after_its_approach_is_invalid(lifts, tmp_path, capsys):
+    rows = _rows(lifts["10"] / "trajectory.csv")
+    approach = [r for r in rows[1:] if r[1] == "approach"]
+    f = _pair(tmp_path, [rows[0]] + approach, (lifts["10"] / "trajectory.json").read_text())
+    rc, out = _check(capsys, f)
+    assert rc == 1 and "rows" in out and "missing grasp, lift" in out
+
+
+def test_a_stale_sidecar_of_a_failed_run_is_invalid(lifts, tmp_path, capsys):
+    side = json.loads((lifts["10"] / "trajectory.json").read_text())
+    side["summary"]["status"] = "goal_unreachable"
+    f = _pair(tmp_path, _rows(lifts["10"] / "trajectory.csv"), side)
+    rc, out = _check(capsys, f)
+    assert rc == 1 and "goal_unreachable" in out
+
+
+def test_a_failed_lift_removes_the_previous_success_outputs(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["lift", "--payload-kg", "5", "--out", str(out)]) == 0
+    assert (out / "trajectory.csv").exists() and (out / "torques.png").exists()
+    assert main(["lift", "--payload-kg", "40", "--out", str(out)]) == 1
+    assert not (out / "trajectory.csv").exists() and not (out / "torques.png").exists()
+    assert json.loads((out / "trajectory.json").read_text())["summary"]["status"] == "goal_unreachable"
+    capsys.readouterr()
+
+
+def test_a_second_writer_into_the_same_out_is_refused(tmp_path, capsys):
+    from feasibility.files import locked_directory
+    out = tmp_path / "busy"
+    out.mkdir()
+    with locked_directory(out, "a test"):
+        import subprocess
+        import sys
+        p = subprocess.run([sys.executable, "-m", "planner.cli", "lift", "--payload-kg", "5", "--no-figures",
+                            "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "another process is writing" in p.stderr and "Traceback" not in p.stderr
+    assert not (out / "trajectory.csv").exists()
+
+
+@pytest.mark.parametrize("text,msg", [
+    ('t_s,phase\n"0.0,approach\n', "missing column"),
+    (None, "line"),                                         # an unterminated quote in a data row
+    ("x" * (140 * 1024), "not a valid CSV"),                 # a 140 KiB field
+])
+def test_malformed_csv_is_unreadable_with_one_line(lifts, tmp_path, capsys, text, msg):
+    f = tmp_path / "bad.csv"
+    if text is None:
+        raw = (lifts["10"] / "trajectory.csv").read_text().splitlines()
+        raw[5] = raw[5].replace("approach", '"approach', 1)
+        text = "\n".join(raw[:8]) + "\n"
+    elif text.startswith("x"):
+        head = (lifts["10"] / "trajectory.csv").read_text().splitlines()[0]
+        text = head + "\n" + text + "\n"
+    f.write_text(text)
+    rc, out = _check(capsys, f)
+    assert rc == 2 and msg in out and len([ln for ln in out.splitlines() if ln.strip()]) == 1
+
+
+def test_a_bom_prefixed_csv_is_read(lifts, tmp_path, capsys):
+    f = tmp_path / "bom.csv"
+    f.write_bytes(b"\xef\xbb\xbf" + (lifts["10"] / "trajectory.csv").read_bytes())
+    rc, out = _check(capsys, f, "--no-sidecar")
+    assert rc == 0, out
+
+
+def test_rounded_time_stamps_are_accepted_and_rounding_is_recorded(lifts, tmp_path, capsys):
+    """The file's own rounding is part of the tolerance: t rounded to 6 decimals (1 us) still passes."""
+    rows = _rows(lifts["10"] / "trajectory.csv")
+    rows = _set_column(rows, "t_s", lambda r: f"{float(r[0]):.6f}")
+    f = _pair(tmp_path, rows, (lifts["10"] / "trajectory.json").read_text())
+    rc, out = _check(capsys, f)
+    assert rc == 0, out
+    tab = TrajectoryTable.read_csv(f)
+    assert np.allclose(tab.rounding.t_s, 5e-7)
+
+
+def test_shrunk_accelerations_are_caught_even_with_rounded_times(lifts, tmp_path, capsys):
+    rows = _rows(lifts["10"] / "trajectory.csv")
+    rows = _set_column(rows, "t_s", lambda r: f"{float(r[0]):.6f}")
+    for c in ("ddq1_rad_s2", "ddq2_rad_s2", "ddq3_rad_s2", "ddq4_rad_s2"):
+        rows = _set_column(rows, c, lambda r, j=rows[0].index(c): repr(0.97 * float(r[j])))
+    f = _pair(tmp_path, rows, None)
+    rc, out = _check(capsys, f, "--no-sidecar")
+    assert rc == 1 and "inconsistent" in out
