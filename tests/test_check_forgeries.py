@@ -246,3 +246,25 @@ def test_shrunk_accelerations_are_caught_even_with_rounded_times(lifts, tmp_path
     f = _pair(tmp_path, rows, None)
     rc, out = _check(capsys, f, "--no-sidecar")
     assert rc == 1 and "inconsistent" in out
+
+
+def test_an_easier_problem_does_not_fail(tmp_path, capsys):
+    """At +-1e4 N m the retimer is speed-limited and starts with a burst of acceleration: the
+    exported file must still verify (the rest-boundary sample keeps the acceleration jump visible)."""
+    out = tmp_path / "easy"
+    assert main(["lift", "--tau-limit-nm", "1e4", "--no-figures", "--out", str(out)]) == 0
+    rc, text = _check(capsys, out / "trajectory.csv", "--tau-limit-nm", "1e4")
+    assert rc == 0, text
+
+
+@pytest.mark.parametrize("flag,value", [("--grasp-dwell-s", None), ("--time-limit-s", "1e10"),
+                                        ("--rate-hz", "1e6"), ("--payload-kg", "1e308"), ("--gridpoints", "10000000")])
+def test_lift_bounds_are_bad_input_with_the_bound(tmp_path, capsys, flag, value):
+    if value is None:
+        (tmp_path / "t.json").write_text('{"grasp_dwell_s": 1e6}')
+        args = ["--task", str(tmp_path / "t.json")]
+    else:
+        args = [flag, value]
+    assert main(["lift", *args, "--no-figures", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "must be" in err and len(err.strip().splitlines()) == 1
