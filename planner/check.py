@@ -31,6 +31,8 @@ REST_TOL_RAD_S = 1e-3
 """Joint speed allowed at the first and last sample (a trajectory starts and ends at rest) [rad/s]."""
 DENSE_STEP_S = 2e-3
 """Steps up to this are dense enough (>= 500 Hz) for a tight q/dq/ddq consistency check [s]."""
+CHUNK_ROWS = 1 << 17
+"""Rows per block of the per-sample checks (bounds their memory on long files)."""
 DURATION_TOL_S = 1e-3
 """Allowed difference between the file's duration and its sidecar's (which rounds to 0.1 ms) [s]."""
 TCP_TOL_M = 1e-6
@@ -120,15 +122,17 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
         payload = table.payload_kg
     tau_re = np.empty((len(table), 2))
     reports = []
+    amax = None if accel_limit_rad_s2 is None else (accel_limit_rad_s2,) * 3
     for m in np.unique(payload):
-        sel = payload == m
         dyn = _dynamics(torso, float(m))
-        q3 = table.q[sel, :3]
-        tau3 = dyn.inverse_dynamics(q3, table.dq[sel, :3], table.ddq[sel, :3])
-        reports.append(verify(table.t_s[sel], q3, table.dq[sel, :3], table.ddq[sel, :3], torso, dyn, limits,
-                              coupling_q4=table.q[sel, 3], tau_nm=tau3,
-                              accel_limits_rad_s2=None if accel_limit_rad_s2 is None else (accel_limit_rad_s2,) * 3))
-        tau_re[sel] = tau3[:, 1:]
+        rows = np.flatnonzero(payload == m)
+        for c in range(0, rows.size, CHUNK_ROWS):
+            sel = rows[c:c + CHUNK_ROWS]
+            q3 = table.q[sel, :3]
+            tau3 = dyn.inverse_dynamics(q3, table.dq[sel, :3], table.ddq[sel, :3])
+            reports.append(verify(table.t_s[sel], q3, table.dq[sel, :3], table.ddq[sel, :3], torso, dyn, limits,
+                                  coupling_q4=table.q[sel, 3], tau_nm=tau3, accel_limits_rad_s2=amax))
+            tau_re[sel] = tau3[:, 1:]
     extra: list[Violation] = []
     t = table.t_s
     for i, name in enumerate(("tau2", "tau3")):
@@ -169,7 +173,12 @@ def _merge_reports(reports: list[VerifyReport]) -> VerifyReport:
     if len(reports) == 1:
         return reports[0]
     first = reports[0]
-    return replace(first, ok=all(r.ok for r in reports), n_samples=sum(r.n_samples for r in reports),
+    by: dict = {}
+    for r in reports:
+        for name, (count, worst) in r.by_constraint.items():
+            c0, w0 = by.get(name, (0, 0.0))
+            by[name] = (c0 + count, max(w0, worst))
+    return replace(first, ok=all(r.ok for r in reports), n_samples=sum(r.n_samples for r in reports), by_constraint=by,
                    violations=tuple(sorted((v for r in reports for v in r.violations), key=lambda v: v.time_s)),
                    total_violations=sum(r.total_violations for r in reports),
                    tau_ratios=tuple(max(r.tau_ratios[i] for r in reports) for i in range(2)),
@@ -214,6 +223,24 @@ def _consistency(table: TrajectoryTable) -> list[Violation]:
     scaling the ddq columns down, which would hide torque, is caught: at 1 kHz with times written
     to 1 ns, a 1 % scaling is far above the tolerance.
     """
+    out: dict = {"q vs dq": [], "dq vs ddq": []}
+    n = len(table)
+    for a in range(0, n - 1, CHUNK_ROWS):           # chunks of steps a..b-1 with one row of context each side
+        b = min(a + CHUNK_ROWS, n - 1)
+        lo, hi = max(a - 1, 0), min(b + 2, n)
+        sub = table.take(slice(lo, hi))
+        for what, err, tol in _step_errors(sub):
+            err, tol = err[a - lo:b - lo], tol[a - lo:b - lo]
+            for k, j in np.argwhere(~(err <= tol))[:5 - len(out[what])]:
+                t = float(table.t_s[a + k + 1])
+                out[what].append(Violation(t, f"consistency {what} q{j + 1}", float(err[k, j]),
+                                           f"t = {t:.3f} s: q{j + 1} samples are inconsistent ({what}: "
+                                           f"step error {err[k, j]:.2e} above tolerance {tol[k, j]:.2e})"))
+    return out["q vs dq"] + out["dq vs ddq"]
+
+
+def _step_errors(table: TrajectoryTable):
+    """(what, error (K-1, 4), tolerance (K-1, 4)) of the trapezoidal steps of ``table``."""
     h = np.diff(table.t_s)[:, None]
     q, dq, ddq = table.q, table.dq, table.ddq
     e_t, e_q, e_dq, e_ddq = _rounding_bounds(table)
@@ -241,14 +268,7 @@ def _consistency(table: TrajectoryTable) -> list[Violation]:
         an[:-1] = np.maximum(an[:-1], an[1:])
         tol_q = np.where(coarse, tol_q + 0.5 * h ** 2 * an, tol_q)
         tol_v = np.where(coarse, tol_v + 3e-3 + h * an, tol_v)
-    out = []
-    for err, tol, what in ((err_q, tol_q, "q vs dq"), (err_v, tol_v, "dq vs ddq")):
-        bad = np.argwhere(~(err <= tol))
-        for k, j in bad[:5]:
-            out.append(Violation(float(table.t_s[k + 1]), f"consistency {what} q{j + 1}", float(err[k, j]),
-                                 f"t = {table.t_s[k + 1]:.3f} s: q{j + 1} samples are inconsistent ({what}: "
-                                 f"step error {err[k, j]:.2e} above tolerance {tol[k, j]:.2e})"))
-    return out
+    return (("q vs dq", err_q, tol_q), ("dq vs ddq", err_v, tol_v))
 
 
 def _file_level(table: TrajectoryTable, torso: Torso, task_payload_kg, min_rate_hz: float) -> list[Violation]:

@@ -50,7 +50,8 @@ class Rounding:
     """How much each cell of a file may differ from the value it was rounded from.
 
     Each entry is half a unit of the cell's last written digit ("0.001000" -> 5e-7), in the
-    column's unit; an exact in-memory table has no Rounding.
+    column's unit (float32: an order of magnitude is all that matters); an exact in-memory table
+    has no Rounding.
 
     Attributes:
         t_s: (K,) [s].
@@ -168,7 +169,7 @@ def _read(path: Path, reader) -> TrajectoryTable:
         ridx = [NUMERIC_COLUMNS.index(c) for c in _ROUNDED]
         i_phase = header.index("phase")
         width = len(header)
-        blocks, rblocks, buf, rbuf, phases = [], [], [], [], []
+        blocks, rblocks, buf, rbuf, phases, names = [], [], [], [], [], {}
         for r in reader:
             line = reader.line_num
             if len(r) != width:
@@ -195,7 +196,7 @@ def _read(path: Path, reader) -> TrajectoryTable:
             if len(name) > MAX_CELL_CHARS:
                 raise TrajectoryFileError(path, f"line {line}, column phase: a {len(name)}-character phase name "
                                                 f"(at most {MAX_CELL_CHARS})")
-            phases.append(name)
+            phases.append(names.setdefault(name, name))     # one string object per phase name
             buf.append(vals)
             rbuf.append([cell_rounding(cells[j]) for j in ridx])
             if len(buf) == _BLOCK_ROWS:
@@ -212,7 +213,7 @@ def _read(path: Path, reader) -> TrajectoryTable:
         raise TrajectoryFileError(path, f"needs at least 2 samples, has {n}")
     data = np.concatenate(blocks)
     del blocks
-    rdata = np.concatenate(rblocks).astype(float)
+    rdata = np.concatenate(rblocks)
     col = {c: data[:, j] for j, c in enumerate(NUMERIC_COLUMNS)}
     t = col["t_s"]
     dt = np.diff(t)
