@@ -15,7 +15,8 @@ def as_points(value, argument: str = "points", width: int = 2) -> tuple[np.ndarr
     """
     raw = np.asarray(value) if not isinstance(value, np.ndarray) else value
     if raw.dtype.kind in "bcSUV":      # bool, complex, strings, raw bytes: never coerced silently
-        raise InvalidInputError(argument, f"expected real numbers of shape (N, {width}), got dtype {raw.dtype}")
+        raise InvalidInputError(argument, f"expected numbers of shape (N, {width}), got dtype {raw.dtype} "
+                                          f"(strings, booleans and complex numbers are not converted)")
     try:
         arr = np.asarray(raw, dtype=float)
     except (TypeError, ValueError) as exc:

@@ -12,9 +12,9 @@ import argparse
 import math
 
 from .errors import InvalidInputError
-from .load import Load
+from .load import MAX_FORCE_N, UPPER_BODY_FORCE_N, Load
 from .margins import Margins
-from .torso import Torso
+from .torso import GRAVITY_M_S2, Torso
 
 
 def register(subparsers) -> None:
@@ -62,8 +62,14 @@ def _load(args) -> Load:
         if args.alpha_deg is not None and args.alpha_deg != 90.0:
             raise InvalidInputError("--alpha-deg", f"cannot be combined with --payload-kg (a payload hangs "
                                     f"straight down, alpha = 90 deg), got {args.alpha_deg:g}")
-        return Load.lift(_finite(args.payload_kg, "--payload-kg", nonnegative=True))
+        m = _finite(args.payload_kg, "--payload-kg", nonnegative=True)
+        if m > (MAX_FORCE_N - UPPER_BODY_FORCE_N) / GRAVITY_M_S2:
+            raise InvalidInputError("--payload-kg", f"must be at most {(MAX_FORCE_N - UPPER_BODY_FORCE_N) / GRAVITY_M_S2:g} kg"
+                                                    f" (a load of {MAX_FORCE_N:g} N), got {m:g}")
+        return Load.lift(m)
     force = 550.0 if args.force_n is None else _finite(args.force_n, "--force-n", nonnegative=True)
+    if force > MAX_FORCE_N:
+        raise InvalidInputError("--force-n", f"must be at most {MAX_FORCE_N:g} N, got {force:g}")
     alpha = 90.0 if args.alpha_deg is None else _finite(args.alpha_deg, "--alpha-deg")
     return Load(force, alpha)
 
@@ -87,9 +93,11 @@ def run(args) -> int:
     margins = Margins.named(args.margins)
     limits = _limits(args, torso)
     load = _load(args)
-    if args.gif_frames < 2:
-        raise InvalidInputError("--gif-frames", f"must be >= 2, got {args.gif_frames}")
+    if not 2 <= args.gif_frames <= 500:
+        raise InvalidInputError("--gif-frames", f"must be in [2, 500], got {args.gif_frames}")
     gif_max = _finite(args.gif_max_n, "--gif-max-n", positive=True)
+    if gif_max > MAX_FORCE_N:
+        raise InvalidInputError("--gif-max-n", f"must be at most {MAX_FORCE_N:g} N, got {gif_max:g}")
     ws = Workspace(torso, load, limits, margins)             # validates the limits before any drawing
     plots.check_output_path(args.out, argument="--out")
     if args.kinematic:

@@ -12,6 +12,8 @@ from .torso import GRAVITY_M_S2
 
 UPPER_BODY_FORCE_N = 470.0
 """Weight of chest, arms and head at the TCP (paper Sec. III-A)."""
+MAX_FORCE_N = 1e6
+"""Largest load magnitude accepted [N] (about 100 t; far beyond any torso, and every torque stays finite)."""
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,8 @@ class Load:
         f = finite_scalar(self.force_n, "force_n")
         if f < 0.0:
             raise InvalidInputError("force_n", f"must be >= 0 (use alpha_deg for the direction), got {f:g} N")
+        if f > MAX_FORCE_N:
+            raise InvalidInputError("force_n", f"must be at most {MAX_FORCE_N:g} N, got {f:g} N")
         object.__setattr__(self, "force_n", f)
         object.__setattr__(self, "alpha_deg", finite_scalar(self.alpha_deg, "alpha_deg"))
         if self.mass_kg is None:

@@ -156,7 +156,7 @@ def test_cli_workspace_panel_gif_kinematic_payload(tmp_path, capsys):
     (["--payload-kg", "5", "--alpha-deg", "30"], "cannot be combined with --payload-kg"),
     (["--out", "fig.jpg"], "--out: file type must be one of .png, .pdf, .svg"),
     (["--gif", "sweep.png"], r"--gif: file type must be one of \.gif"),
-    (["--gif-frames", "1", "--gif", "s.gif"], "--gif-frames: must be >= 2"),
+    (["--gif-frames", "1", "--gif", "s.gif"], "--gif-frames: must be in \\[2, 500\\]"),
 ])
 def test_cli_bad_values_exit_2_with_a_message(argv, match, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
