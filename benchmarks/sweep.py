@@ -6,10 +6,10 @@ Every run is fully determined by its ``LiftTask`` (which holds the OMPL seed), a
 hash of that task, so the same spec always gives the same runs with the same ids, whatever order
 they are executed in, and a resumed sweep can skip the ids it already has.
 
-File format (all keys optional; defaults below)::
+File format (all keys optional; defaults below; a UTF-8 TOML file of at most 1 MiB)::
 
     [sweep]
-    name = "default"
+    name = "default"                     # letters, digits, '.', '_', '-' (at most 100; not '.' or '..')
     payloads_kg = "0:40:2.5"             # "start:stop:step" (stop included) or a list [0, 10, 20]
     planners = ["RRTConnect", "KPIECE1"]
     margins = ["default"]                # "default" and/or "none"
@@ -23,10 +23,14 @@ File format (all keys optional; defaults below)::
     paired = true                        # random: draw k is the same position at every payload
     repetitions = 1                      # OMPL seeds per position
     seed = 0                             # master seed
-    time_limit_s = 1.0                   # planner time limit per phase
+    time_limit_s = 1.0                   # planner time limit per phase [s], in (0, 3600]
     gridpoints = 200                     # TOPP-RA gridpoints per phase
     allow_direct = true                  # take a valid straight TCP segment without OMPL (false: always plan)
-    run_timeout_s = 30.0                 # a run still going after this is killed and recorded "run_timeout"
+    run_timeout_s = 30.0                 # [s], in (0, 86400]: a run still going after this is killed and
+                                         # recorded "run_timeout"
+
+Every key is type-checked (a list where a list is expected, a number where a number is, ...);
+a wrong type, an out-of-range value or an unknown key raises ``InvalidInputError`` naming the key.
 
 Seeds: position draw k uses ``numpy.random.default_rng([seed, k])`` (``[seed, k, payload index]``
 when not paired); the OMPL seed of (draw k, repetition r) is drawn from ``SeedSequence([seed, k, r, 1])``
@@ -35,8 +39,11 @@ and is shared by all planners, payloads, margins and torque limits (common rando
 from __future__ import annotations
 
 import hashlib
+import importlib.resources
 import json
 import math
+import numbers
+import re
 import tomllib
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
@@ -48,7 +55,22 @@ from feasibility.errors import InvalidInputError
 from planner.lift import LiftTask
 from planner.registry import check_planner_name
 
+from .sweep_limits import MAX_NAME_LEN, MAX_RUN_TIMEOUT_S, MAX_TIME_LIMIT_S
+
 POSITION_MODES = ("random", "grid")
+
+
+def _is_number(v) -> bool:
+    """A real number, not a bool (TOML's true would otherwise pass as 1)."""
+    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+
+
+def _shown(value) -> str:
+    """``value`` for a message: its repr (shortened) and its type."""
+    text = repr(value)
+    if len(text) > 60:
+        text = text[:57] + "..."
+    return f"{text} ({type(value).__name__})"
 
 
 def parse_payloads(value) -> tuple[float, ...]:
@@ -71,8 +93,11 @@ def parse_payloads(value) -> tuple[float, ...]:
                 raise InvalidInputError("payloads_kg", f"{value!r} gives {n} payloads; at most 10000")
             return tuple(round(start + i * step, 9) for i in range(n))
         value = [v for v in text.split(",") if v.strip()]
-    if isinstance(value, (int, float)):
+    if _is_number(value):
         value = [value]
+    if not isinstance(value, (list, tuple)) or not all(_is_number(v) or isinstance(v, str) for v in value):
+        raise InvalidInputError("payloads_kg", f"expected 'start:stop:step', a number or a list of numbers [kg], "
+                                f"got {_shown(value)}")
     try:
         out = tuple(finite_scalar(v, "payloads_kg", nonnegative=True) for v in value)
     except TypeError as exc:
@@ -85,7 +110,9 @@ def parse_payloads(value) -> tuple[float, ...]:
 def _names(value, argument: str) -> tuple[str, ...]:
     if isinstance(value, str):
         value = [v.strip() for v in value.split(",") if v.strip()]
-    out = tuple(str(v) for v in value)
+    if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+        raise InvalidInputError(argument, f"expected a list of names (strings), got {_shown(value)}")
+    out = tuple(value)
     if not out:
         raise InvalidInputError(argument, "is empty")
     if len(set(out)) != len(out):
@@ -96,8 +123,10 @@ def _names(value, argument: str) -> tuple[str, ...]:
 def _floats(value, argument: str, **kw) -> tuple[float, ...]:
     if isinstance(value, str):
         value = [v for v in value.split(",") if v.strip()]
-    if isinstance(value, (int, float)):
+    if _is_number(value):
         value = [value]
+    if not isinstance(value, (list, tuple)) or not all(_is_number(v) or isinstance(v, str) for v in value):
+        raise InvalidInputError(argument, f"expected a number or a list of numbers, got {_shown(value)}")
     out = tuple(finite_scalar(v, argument, **kw) for v in value)
     if not out:
         raise InvalidInputError(argument, "is empty")
@@ -116,6 +145,62 @@ def _positive_int(value, argument: str) -> int:
     if not ok:
         raise InvalidInputError(argument, f"expected a positive integer (at most {MAX_RUNS}), got {value!r}")
     return int(value)
+
+
+NAME_PATTERN = re.compile(r"[A-Za-z0-9._-]{1,%d}" % MAX_NAME_LEN)
+"""What a sweep name may be (it becomes a directory name): no '/', no spaces; '.' and '..' are refused too."""
+
+
+def _duration(value, argument: str, upper: float) -> float:
+    """A duration in (0, upper] seconds."""
+    if not _is_number(value):
+        raise InvalidInputError(argument, f"expected a number of seconds in (0, {upper:g}], got {_shown(value)}")
+    v = float(value)
+    if not (math.isfinite(v) and 0.0 < v <= upper):
+        raise InvalidInputError(argument, f"must be in (0, {upper:g}] s, got {value!r}")
+    return v
+
+
+def check_name(name) -> str:
+    """A safe sweep name (``NAME_PATTERN``), or raise InvalidInputError naming ``name``."""
+    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name) or name in (".", ".."):
+        raise InvalidInputError("name", f"expected 1-{MAX_NAME_LEN} letters, digits, '.', '_' or '-' (not '.' or '..'; "
+                                f"it becomes a directory name), got {_shown(name)}")
+    return name
+
+
+def _check_type(key: str, value) -> None:
+    """Reject a value of the wrong type (TOML gives bools, dates and tables where numbers are expected)."""
+    kind = _KEY_KINDS[key]
+    is_list = isinstance(value, (list, tuple))
+    if kind == "bool":
+        ok, what = isinstance(value, bool), "true or false"
+    elif kind == "number":
+        ok, what = _is_number(value), "a number"
+    elif kind == "int":
+        ok, what = _is_number(value), "an integer"
+    elif kind == "str":
+        ok, what = isinstance(value, str), "a string"
+    elif kind == "names":
+        ok = isinstance(value, str) or (is_list and all(isinstance(v, str) for v in value))
+        what = "a list of strings (or one comma-separated string)"
+    elif kind == "numbers":
+        ok = _is_number(value) or isinstance(value, str) or (is_list and all(_is_number(v) for v in value))
+        what = "'start:stop:step', a number or a list of numbers" if key == "payloads_kg" else \
+            "a number or a list of numbers"
+    else:  # "pair"
+        ok = is_list and len(value) == 2 and all(_is_number(v) for v in value)
+        what = "a [lo, hi] pair of numbers"
+    if not ok:
+        raise InvalidInputError(key, f"expected {what}, got {_shown(value)}")
+
+
+_KEY_KINDS = {"name": "str", "payloads_kg": "numbers", "planners": "names", "margins": "names",
+              "tau_limits_nm": "numbers", "positions": "str", "draws": "int", "distance_range_m": "pair",
+              "azimuth_range_deg": "pair", "distances_m": "numbers", "azimuths_deg": "numbers", "paired": "bool",
+              "repetitions": "int", "seed": "int", "time_limit_s": "number", "gridpoints": "int",
+              "allow_direct": "bool", "run_timeout_s": "number"}
+"""The type of every spec key (checked before its value)."""
 
 
 @dataclass(frozen=True)
@@ -179,8 +264,9 @@ class SweepSpec:
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
-        if not isinstance(self.name, str) or not self.name or any(c.isspace() for c in self.name):
-            raise InvalidInputError("name", f"expected a non-empty name without spaces, got {self.name!r}")
+        for f in fields(self):
+            _check_type(f.name, getattr(self, f.name))
+        check_name(self.name)
         set_("payloads_kg", parse_payloads(self.payloads_kg))
         set_("planners", _names(self.planners, "planners"))
         for p in self.planners:
@@ -207,11 +293,11 @@ class SweepSpec:
         if not seed_ok:
             raise InvalidInputError("seed", f"expected an integer >= 0, got {self.seed!r}")
         set_("seed", int(self.seed))
-        set_("time_limit_s", finite_scalar(self.time_limit_s, "time_limit_s", positive=True))
+        set_("time_limit_s", _duration(self.time_limit_s, "time_limit_s", MAX_TIME_LIMIT_S))
         set_("gridpoints", _positive_int(self.gridpoints, "gridpoints"))
         if not isinstance(self.allow_direct, bool):
             raise InvalidInputError("allow_direct", f"expected true or false, got {self.allow_direct!r}")
-        set_("run_timeout_s", finite_scalar(self.run_timeout_s, "run_timeout_s", positive=True))
+        set_("run_timeout_s", _duration(self.run_timeout_s, "run_timeout_s", MAX_RUN_TIMEOUT_S))
 
     # ------------------------------------------------------------ construction
     @classmethod
@@ -224,20 +310,19 @@ class SweepSpec:
         return cls(**d)
 
     @classmethod
-    def from_toml(cls, path) -> "SweepSpec":
-        """Read a sweep file (keys in a ``[sweep]`` table, or at the top level)."""
-        p = Path(path)
-        try:
-            data = tomllib.loads(p.read_text())
-        except FileNotFoundError as exc:
-            raise InvalidInputError("spec", f"no such file: {p}") from exc
-        except tomllib.TOMLDecodeError as exc:
-            raise InvalidInputError("spec", f"{p}: not valid TOML: {exc}") from exc
-        table = data.get("sweep", data)
-        if not isinstance(table, dict):
-            raise InvalidInputError("spec", f"{p}: [sweep] must be a table of keys, got {type(table).__name__}")
+    def from_toml(cls, path, **overrides) -> "SweepSpec":
+        """Read a sweep file (keys in a ``[sweep]`` table, or at the top level), overrides applied on top.
+
+        The name defaults to the file's stem. ``path`` is a path or an ``importlib.resources`` file.
+        """
+        table = read_spec_table(path)
+        table.update({k: v for k, v in overrides.items() if v is not None})
         if "name" not in table:
-            table = dict(table, name=p.stem)
+            stem = Path(getattr(path, "name", str(path))).stem
+            if not (NAME_PATTERN.fullmatch(stem) and stem not in (".", "..")):
+                raise InvalidInputError("name", f"the file name {stem!r} is not a valid sweep name (letters, digits, "
+                                        "'.', '_', '-'); set name = \"...\" in [sweep] or pass --name")
+            table["name"] = stem
         return cls.from_dict(table)
 
     def with_overrides(self, **kw) -> "SweepSpec":
@@ -302,14 +387,70 @@ class SweepSpec:
 
 
 SPEC_DIR = Path(__file__).with_name("sweeps")
+"""Where the shipped specs live in a source checkout (``shipped_specs`` also finds them when installed)."""
+MAX_SPEC_BYTES = 1 << 20
+"""A spec file larger than this (1 MiB) is refused (it is not a sweep spec)."""
+
+
+def shipped_specs() -> dict:
+    """{name: importlib.resources file} of the specs shipped in ``benchmarks/sweeps`` (package data)."""
+    try:
+        root = importlib.resources.files("benchmarks").joinpath("sweeps")
+        return {e.name[:-5]: e for e in root.iterdir() if e.name.endswith(".toml") and e.is_file()}
+    except (FileNotFoundError, NotADirectoryError, ModuleNotFoundError):
+        return {}
+
+
+def read_spec_table(path) -> dict:
+    """The ``[sweep]`` table (or the top-level keys) of a spec file; InvalidInputError for anything else."""
+    if isinstance(path, (str, Path)):
+        p = Path(path)
+        if not p.exists():
+            raise InvalidInputError("spec", f"no such file: {p}")
+        if not p.is_file():
+            raise InvalidInputError("spec", f"{p} is not a regular file (a directory or a device?)")
+        if p.stat().st_size > MAX_SPEC_BYTES:
+            raise InvalidInputError("spec", f"{p} has {p.stat().st_size} bytes; a sweep spec has at most "
+                                    f"{MAX_SPEC_BYTES} (is it the right file?)")
+    else:
+        p = path                                    # an importlib.resources Traversable
+    data = p.read_bytes()[:MAX_SPEC_BYTES + 1]
+    if len(data) > MAX_SPEC_BYTES:
+        raise InvalidInputError("spec", f"{p} has more than {MAX_SPEC_BYTES} bytes; is it the right file?")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InvalidInputError("spec", f"{p} is not a TOML text file (not UTF-8 at byte {exc.start})") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InvalidInputError("spec", f"{p}: not valid TOML: {exc}") from None
+    table = doc.get("sweep", doc)
+    if not isinstance(table, dict):
+        raise InvalidInputError("spec", f"{p}: [sweep] must be a table of keys, got {type(table).__name__}")
+    if "sweep" in doc and len(doc) > 1:
+        extra = sorted(set(doc) - {"sweep"})
+        raise InvalidInputError("spec", f"{p}: unknown top-level key(s) {', '.join(extra)} next to [sweep] "
+                                "(put every key in the [sweep] table)")
+    return dict(table)
 
 
 def load_spec(name_or_path, **overrides) -> SweepSpec:
-    """A spec from a TOML path or a shipped name (``default``, ``small``), with overrides applied."""
-    p = Path(str(name_or_path))
-    if not p.exists() and (SPEC_DIR / f"{name_or_path}.toml").exists():
-        p = SPEC_DIR / f"{name_or_path}.toml"
-    return SweepSpec.from_toml(p).with_overrides(**overrides)
+    """A spec from a TOML path or a shipped name (``default``, ``small``), with overrides applied.
+
+    A path that is an existing file wins over a shipped name; overrides (None values are ignored)
+    replace the file's keys before validation, so a valid override fixes a bad file value.
+    """
+    text = str(name_or_path)
+    p = Path(text)
+    if not p.is_file():
+        shipped = shipped_specs()
+        if text in shipped:
+            return SweepSpec.from_toml(shipped[text], **overrides)
+        if not p.exists():
+            names = ", ".join(sorted(shipped)) or "none found (installed without benchmarks/sweeps/*.toml?)"
+            raise InvalidInputError("spec", f"no such file: {text}; shipped specs: {names}")
+    return SweepSpec.from_toml(p, **overrides)
 
 
 @dataclass(frozen=True)
@@ -329,5 +470,5 @@ def experiment_key(record: dict) -> ExperimentKey:
     return ExperimentKey(float(record["payload_kg"]), str(record["margins"]), float(record["tau_limit_nm"]))
 
 
-__all__ = ["SweepSpec", "Run", "run_id_of", "parse_payloads", "load_spec", "ExperimentKey", "experiment_key",
-           "SPEC_DIR"]
+__all__ = ["SweepSpec", "Run", "run_id_of", "parse_payloads", "load_spec", "read_spec_table", "shipped_specs",
+           "check_name", "ExperimentKey", "experiment_key", "SPEC_DIR", "MAX_TIME_LIMIT_S", "MAX_RUN_TIMEOUT_S"]

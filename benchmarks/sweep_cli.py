@@ -5,7 +5,10 @@ SPEC is a TOML file or a shipped name (``default``: 17 payloads x 100 draws x 2 
 ``out/sweep/<name>``): ``runs.jsonl`` (every finished run, fsynced as it finishes), ``runs.csv``
 (the tidy table), ``ompl/*.log`` (OMPL benchmark logs, one per payload x margins x torque limit),
 ``sweep.db`` (the logs converted by OMPL's ``ompl_benchmark_statistics``), ``figures/*.png`` and
-``summary.json``. Rerunning the same command resumes: finished runs are skipped.
+``summary.json``. Rerunning the same command resumes: finished runs are skipped. One sweep at a
+time writes to a directory (a second one is refused at once); ``--dry-run`` creates nothing.
+Bounds: ``--time-limit-s`` in (0, 3600], ``--run-timeout-s`` in (0, 86400], ``--jobs`` in 1..1024;
+a sweep name is letters, digits, '.', '_' and '-'.
 
     python -m benchmarks sweep default                       # all local cores
     python -m benchmarks sweep small --jobs 2 --out /tmp/s   # a quick one
@@ -22,7 +25,9 @@ import sys
 import time
 from pathlib import Path
 
-from feasibility.errors import TorsoError
+from feasibility.errors import InvalidInputError, TorsoError
+
+from .sweep_limits import MAX_JOBS, MAX_NAME_LEN, MAX_RUN_TIMEOUT_S, MAX_TIME_LIMIT_S
 
 log = logging.getLogger(__name__)
 
@@ -30,9 +35,10 @@ log = logging.getLogger(__name__)
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The sweep options (shared by ``python -m benchmarks sweep`` and ``torso bench``)."""
     p.add_argument("spec", help="sweep TOML file, or a shipped name: default, small")
-    p.add_argument("--out", default=None, help="output directory (default out/sweep/<name>)")
+    p.add_argument("--out", default=None, help="output directory (default out/sweep/<name>); one sweep at a time "
+                                               "writes to it")
     g = p.add_argument_group("overrides of the spec's keys")
-    g.add_argument("--name", default=None, help="sweep name")
+    g.add_argument("--name", default=None, help=f"sweep name: letters, digits, '.', '_', '-' (at most {MAX_NAME_LEN})")
     g.add_argument("--payloads", dest="payloads_kg", default=None, help="payloads [kg]: 'start:stop:step' or 'a,b,c'")
     g.add_argument("--planners", default=None, help="comma-separated OMPL planners")
     g.add_argument("--margins", default=None, help="comma-separated margin settings: default, none")
@@ -43,18 +49,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--azimuths", dest="azimuths_deg", default=None, help="grid: comma-separated azimuths [deg]")
     g.add_argument("--repetitions", type=int, default=None, help="OMPL seeds per position")
     g.add_argument("--seed", type=int, default=None, help="master seed")
-    g.add_argument("--time-limit-s", type=float, default=None, help="planner time limit per phase [s]")
+    g.add_argument("--time-limit-s", type=float, default=None,
+                   help=f"planner time limit per phase [s], in (0, {MAX_TIME_LIMIT_S:g}]")
     g.add_argument("--gridpoints", type=int, default=None, help="TOPP-RA gridpoints per phase")
     g.add_argument("--no-direct", dest="allow_direct", action="store_const", const=False, default=None,
                    help="always plan with OMPL (no straight-segment shortcut), to compare planners")
-    g.add_argument("--run-timeout-s", type=float, default=None, help="per-run timeout [s] (then recorded run_timeout)")
+    g.add_argument("--run-timeout-s", type=float, default=None,
+                   help=f"per-run timeout [s], in (0, {MAX_RUN_TIMEOUT_S:g}] (then recorded run_timeout)")
     e = p.add_argument_group("execution")
-    e.add_argument("--jobs", "-j", type=int, default=None, help="worker processes (default: all cores)")
+    e.add_argument("--jobs", "-j", type=int, default=None,
+                   help=f"worker processes, 1..{MAX_JOBS} (default: all cores; with --dask local: Dask workers)")
     x = e.add_mutually_exclusive_group()
     x.add_argument("--dask-scheduler", default=None, metavar="tcp://HOST:PORT", help="run on an existing Dask cluster")
     x.add_argument("--dask", default=None, choices=("local",), help="'local': start a Dask LocalCluster of --jobs workers")
     e.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    e.add_argument("--dry-run", action="store_true", help="print the number of runs (total, already done) and exit")
+    e.add_argument("--dry-run", action="store_true",
+                   help="print the number of runs (total, already done) and exit; creates and changes nothing")
     o = p.add_argument_group("outputs")
     o.add_argument("--no-logs", action="store_true", help="skip the OMPL logs and the SQLite database")
     o.add_argument("--no-db", action="store_true", help="write the OMPL logs but do not convert them")
@@ -64,6 +74,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 OVERRIDE_KEYS = ("name", "payloads_kg", "planners", "margins", "tau_limits_nm", "positions", "draws", "distances_m",
                  "azimuths_deg", "repetitions", "seed", "time_limit_s", "gridpoints", "allow_direct", "run_timeout_s")
+FLAGS = {"name": "--name", "payloads_kg": "--payloads", "planners": "--planners", "margins": "--margins",
+         "tau_limits_nm": "--tau-limits", "positions": "--positions", "draws": "--draws", "distances_m": "--distances",
+         "azimuths_deg": "--azimuths", "repetitions": "--repetitions", "seed": "--seed",
+         "time_limit_s": "--time-limit-s", "gridpoints": "--gridpoints", "allow_direct": "--no-direct",
+         "run_timeout_s": "--run-timeout-s"}
+"""The command-line flag of each spec key (error messages name the flag when the value came from it)."""
+_ARGUMENT_KEY = {"planner": "planners"}
+"""Error arguments that are not spec keys -> the key they come from."""
 
 
 def _success_by_payload(records) -> dict:
@@ -93,26 +111,62 @@ def write_outputs(spec, runs, store, out_dir: Path, *, logs: bool = True, db: bo
     return files
 
 
-def run(args) -> int:
+def _load(args):
+    """The spec with the command line's overrides; an error in an override names its flag."""
     from .sweep import load_spec
-    from .sweep_run import run_dask, run_local
-    from .sweep_store import SweepStore
 
     overrides = {k: getattr(args, k) for k in OVERRIDE_KEYS}
-    spec = load_spec(args.spec, **overrides)
+    try:
+        return load_spec(args.spec, **overrides)
+    except InvalidInputError as exc:
+        key = _ARGUMENT_KEY.get(exc.argument, exc.argument)
+        if overrides.get(key) is not None:
+            raise InvalidInputError(FLAGS[key], exc.detail) from None
+        raise
+
+
+def run(args) -> int:
+    from .sweep_run import check_jobs
+    from .sweep_store import OutDirLock, SweepStore, lock_holder
+
+    check_jobs(args.jobs, "--jobs")        # before anything else: --jobs 0 is refused for every executor
+    spec = _load(args)
     runs = spec.runs()
     out_dir = Path(args.out or Path("out/sweep") / spec.name)
-    store = SweepStore(out_dir)
+    if args.dry_run:                       # reads only: creates, repairs and locks nothing
+        store = SweepStore(out_dir, read_only=True)
+        n_done = _report_foreign(store, runs)
+        print(f"sweep {spec.name}: {len(runs)} runs, {n_done} already in {store.path}, {len(runs) - n_done} to run")
+        holder = lock_holder(out_dir)
+        if holder is not None:
+            print(f"note: another sweep is writing to {out_dir} (pid {holder or 'unknown'}) at the moment",
+                  file=sys.stderr)
+        return 0
+    if spec.run_timeout_s < 2 * spec.time_limit_s:
+        print(f"warning: run_timeout_s ({spec.run_timeout_s:g} s) is shorter than two planner time limits "
+              f"(2 x time_limit_s = {2 * spec.time_limit_s:g} s; a lift plans two phases): runs that need the "
+              "planner's full time will be recorded run_timeout", file=sys.stderr)
+    with OutDirLock(out_dir):              # a second sweep into the same directory is refused at once
+        return _run_locked(args, spec, runs, out_dir)
+
+
+def _report_foreign(store, runs) -> int:
+    """Warn about records of another spec in the store; return the number of this sweep's runs on disk."""
     ids = {r.run_id for r in runs}
-    n_done = len(ids & store.done_ids())
     n_foreign = len(store.done_ids() - ids)
     if n_foreign:
         print(f"warning: {n_foreign} record(s) in {store.path} belong to another spec or code version (their task "
               f"parameters differ); they stay in the file but are left out of this sweep's table, logs and figures",
               file=sys.stderr)
-    if args.dry_run:
-        print(f"sweep {spec.name}: {len(runs)} runs, {n_done} already in {store.path}, {len(runs) - n_done} to run")
-        return 0
+    return len(ids & store.done_ids())
+
+
+def _run_locked(args, spec, runs, out_dir: Path) -> int:
+    from .sweep_run import run_dask, run_local
+    from .sweep_store import SweepStore
+
+    store = SweepStore(out_dir)
+    _report_foreign(store, runs)
     (out_dir / "spec.json").write_text(json.dumps(spec.to_dict(), indent=1))
     t0 = time.monotonic()
     interrupted = False
@@ -170,6 +224,9 @@ def main(argv: list[str] | None = None) -> int:
         return run(args)
     except TorsoError as exc:
         print(f"sweep: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:             # cannot write an output file or directory: bad input, not a crash
+        print(f"sweep: error: {exc.strerror or exc}: {exc.filename or ''}", file=sys.stderr)
         return 2
 
 

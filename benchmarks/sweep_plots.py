@@ -124,7 +124,10 @@ def plot_plan_times(records, path) -> Path:
         data = [groups[k][i] or [math.nan] for k in keys]
         ax.boxplot(data, showfliers=True, flierprops=dict(ms=2))
         ax.set_xticks(range(1, len(keys) + 1), [labels[k] for k in keys], rotation=20, fontsize=8)
-        ax.set_yscale("log")
+        if any(groups[k][i] for k in keys):
+            ax.set_yscale("log")
+        else:                          # e.g. every run failed before planning: nothing to put on a log axis
+            ax.text(0.5, 0.5, "no timed runs", transform=ax.transAxes, ha="center", va="center", color="0.4")
         ax.set(ylabel="time [ms]", title=title)
         ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()

@@ -19,11 +19,13 @@ Records are equal between the two paths (and between repeats) except for ``TIMIN
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import math
 import os
 import select
+import signal
 import socket
 import subprocess
 import sys
@@ -35,6 +37,7 @@ from dataclasses import dataclass, field
 from feasibility.errors import BackendError, InvalidInputError
 
 from .sweep import Run
+from .sweep_limits import MAX_JOBS, MAX_RUN_TIMEOUT_S
 from .sweep_store import (STATUS_CRASHED, STATUS_ERROR, STATUS_RUN_TIMEOUT, SweepStore, empty_record,
                           failure_record)
 
@@ -176,9 +179,11 @@ class WorkerChild:
     def _spawn(self) -> None:
         env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1",
                    TORSO_FEASIBILITY_THREADS="1", PYTHONUNBUFFERED="1")   # one core per worker process
+        # its own session: a Ctrl-C in the terminal reaches only the parent, which stops the children itself
+        # (no KeyboardInterrupt tracebacks from every child); a child whose parent died exits at EOF on stdin
         self.proc = subprocess.Popen([sys.executable, "-m", "benchmarks.sweep_run", "--child"],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.stderr,
-                                     text=True, encoding="utf-8", bufsize=1, env=env)
+                                     text=True, encoding="utf-8", bufsize=1, env=env, start_new_session=True)
 
     def send(self, run: Run) -> None:
         self.start()
@@ -335,10 +340,53 @@ def _pending(runs, store: SweepStore) -> list[Run]:
 
 
 def _check_timeout(timeout_s) -> float:
-    t = float(timeout_s)
-    if not (t > 0 and math.isfinite(t)):
-        raise InvalidInputError("timeout_s", f"must be a positive number of seconds, got {timeout_s!r}")
+    try:
+        t = float(timeout_s)
+    except (TypeError, ValueError):
+        t = math.nan
+    if isinstance(timeout_s, bool) or not (0 < t <= MAX_RUN_TIMEOUT_S):
+        raise InvalidInputError("timeout_s", f"must be in (0, {MAX_RUN_TIMEOUT_S:g}] s, got {timeout_s!r}")
     return t
+
+
+def check_jobs(jobs, argument: str = "jobs") -> int:
+    """The number of workers: ``jobs`` (a positive integer, at most ``MAX_JOBS``), or all cores if None."""
+    if jobs is None:
+        return os.cpu_count() or 1
+    try:
+        ok = not isinstance(jobs, bool) and int(jobs) == jobs and 1 <= int(jobs) <= MAX_JOBS
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise InvalidInputError(argument, f"expected a positive integer (at most {MAX_JOBS}), got {jobs!r}")
+    return int(jobs)
+
+
+@contextlib.contextmanager
+def _sigint_ignored_by_children():
+    """Processes started inside inherit SIGINT ignored (Python keeps an inherited SIG_IGN), so a Ctrl-C
+    reaches only this process, which then closes the cluster in order. Main thread only (else a no-op)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+@contextlib.contextmanager
+def _quiet_distributed():
+    """Dask's own INFO lines (scheduler, nanny, connections) stay hidden unless the root logger shows INFO (-v)."""
+    dlog = logging.getLogger("distributed")
+    old = dlog.level
+    if logging.getLogger().getEffectiveLevel() > logging.INFO:
+        dlog.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        dlog.setLevel(old)
 
 
 # ====================================================================== local pool
@@ -357,9 +405,7 @@ def run_local(runs, store: SweepStore, *, jobs: int | None = None, timeout_s: fl
     Ctrl-C (KeyboardInterrupt) kills the children and re-raises; everything stored stays stored.
     """
     timeout_s = _check_timeout(timeout_s)
-    jobs = (os.cpu_count() or 1) if jobs is None else jobs
-    if int(jobs) != jobs or jobs < 1:
-        raise InvalidInputError("jobs", f"expected a positive integer, got {jobs!r}")
+    jobs = check_jobs(jobs)
     runs = list(runs)
     queue = deque(_pending(runs, store))
     skipped = len(runs) - len(queue)
@@ -422,52 +468,61 @@ def run_dask(runs, store: SweepStore, *, scheduler: str = "local", jobs: int | N
             closed at the end) or a scheduler address ``tcp://HOST:PORT`` of an existing cluster.
         jobs, timeout_s, progress: as ``run_local`` (``jobs`` only sizes the LocalCluster).
     """
+    timeout_s = _check_timeout(timeout_s)
+    n_local = check_jobs(jobs)
+    local = scheduler == "local"
+    if not local and not (isinstance(scheduler, str)
+                          and scheduler.startswith(("tcp://", "tls://", "inproc://", "ws://", "wss://"))):
+        raise InvalidInputError("scheduler", f"expected 'local' or an address like tcp://HOST:8786, got {scheduler!r}")
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError as exc:
         raise InvalidInputError("dask", "the Dask path needs dask[distributed]: pip install 'torso-planner[dask]'") from exc
-    timeout_s = _check_timeout(timeout_s)
     runs = list(runs)
     pending = _pending(runs, store)
     skipped = len(runs) - len(pending)
     prog = progress if isinstance(progress, Progress) else Progress(len(runs), skipped, enabled=bool(progress))
-    cluster = None
-    if scheduler == "local":
-        cluster = LocalCluster(n_workers=(os.cpu_count() or 1) if jobs is None else int(jobs), threads_per_worker=1, processes=True,
-                               dashboard_address=None)
-        client = Client(cluster)
-    elif isinstance(scheduler, str) and scheduler.startswith(("tcp://", "tls://", "inproc://", "ws://", "wss://")):
-        try:
-            client = Client(scheduler, timeout=30)
-        except (OSError, TimeoutError) as exc:
-            raise BackendError("dask", f"cannot connect to the scheduler {scheduler}: {exc}") from exc
-    else:
-        raise InvalidInputError("scheduler", f"expected 'local' or an address like tcp://HOST:8786, got {scheduler!r}")
     t0 = time.monotonic()
     counts: Counter = Counter()
     n_ok = 0
-    try:
-        by_key = {}
-        futures = []
-        for r in pending:
-            fut = client.submit(dask_execute, r.to_dict(), timeout_s, key=f"lift-{r.run_id}", pure=False)
-            by_key[fut.key] = r
-            futures.append(fut)
-        for fut in as_completed(futures):
-            run = by_key[fut.key]
+    if not pending:                    # nothing to do: no cluster to start (or to connect to)
+        prog.show(final=True)
+        return RunSummary(len(runs), skipped, 0, 0, time.monotonic() - t0, {})
+    with _quiet_distributed():
+        cluster = None
+        if local:
+            # no more workers than runs; dashboard on a free port (":8787" warns when another cluster has it)
+            with _sigint_ignored_by_children():
+                cluster = LocalCluster(n_workers=min(n_local, len(pending)), threads_per_worker=1, processes=True,
+                                       dashboard_address=":0")
+            client = Client(cluster)
+        else:
             try:
-                rec = fut.result()
-            except Exception as exc:  # noqa: BLE001 -- KilledWorker and friends: the run is recorded, not dropped
-                rec = failure_record(run, STATUS_CRASHED, f"dask: {type(exc).__name__}: {exc}")
-            store.append(rec)
-            prog.update(rec)
-            counts[rec["status"]] += 1
-            n_ok += bool(rec["success"])
-            fut.release()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+                client = Client(scheduler, timeout=30)
+            except (OSError, TimeoutError) as exc:
+                raise BackendError("dask", f"cannot connect to the scheduler {scheduler}: {exc}") from exc
+        try:
+            by_key = {}
+            futures = []
+            for r in pending:
+                fut = client.submit(dask_execute, r.to_dict(), timeout_s, key=f"lift-{r.run_id}", pure=False)
+                by_key[fut.key] = r
+                futures.append(fut)
+            for fut in as_completed(futures):
+                run = by_key[fut.key]
+                try:
+                    rec = fut.result()
+                except Exception as exc:  # noqa: BLE001 -- KilledWorker and friends: the run is recorded, not dropped
+                    rec = failure_record(run, STATUS_CRASHED, f"dask: {type(exc).__name__}: {exc}")
+                store.append(rec)
+                prog.update(rec)
+                counts[rec["status"]] += 1
+                n_ok += bool(rec["success"])
+                fut.release()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
     prog.show(final=True)
     return RunSummary(len(runs), skipped, sum(counts.values()), n_ok, time.monotonic() - t0, dict(counts))
 

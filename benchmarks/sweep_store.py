@@ -4,7 +4,15 @@
 line and flushed + fsynced before the next is accepted, so killing the sweep (Ctrl-C, kill -9, a
 power cut) loses at most the runs that were still executing. On restart, ``done_ids()`` lists the
 runs already on disk, which the runner skips. A torn last line (a kill in the middle of a write) is
-cut off when the store is opened. Runs that crashed, raised or timed out are recorded with that
+cut off when the store is opened. Any other line that is not a run record (not JSON, or JSON that
+is not an object with a string ``run_id``, a boolean ``success`` and a string ``status``: a foreign
+or hand-edited file) is skipped with a warning naming the file and the line; it stays in the file,
+and its run, if it belongs to the sweep, is run again.
+
+One sweep at a time writes to a directory: ``OutDirLock`` takes an exclusive, non-blocking
+``fcntl.flock`` on ``out_dir/.sweep.lock`` (holding the writer's pid) and raises
+``SweepLockedError`` when another process holds it. ``SweepStore(out_dir, read_only=True)`` reads
+without creating, repairing or locking anything (``--dry-run``). Runs that crashed, raised or timed out are recorded with that
 status (``STATUS_CRASHED``, ``STATUS_ERROR``, ``STATUS_RUN_TIMEOUT``), never dropped, and are not
 retried on resume (delete their lines to retry them).
 
@@ -14,6 +22,7 @@ order), ordered as the sweep lists its runs.
 from __future__ import annotations
 
 import csv
+import fcntl
 import json
 import logging
 import math
@@ -48,6 +57,101 @@ FIELDS = PARAM_FIELDS + METRIC_FIELDS + TIMING_FIELDS
 
 JSONL_NAME = "runs.jsonl"
 CSV_NAME = "runs.csv"
+LOCK_NAME = ".sweep.lock"
+MAX_LISTED_BAD_LINES = 5
+"""Skipped lines listed one warning each when a store is opened; the rest are counted in one more warning."""
+
+
+class SweepLockedError(InvalidInputError):
+    """Another process is writing a sweep to this output directory (it holds ``OutDirLock``).
+
+    Attributes:
+        out_dir: the directory.
+        pid: the process id of the holder (0 if it has not written it yet).
+    """
+
+    def __init__(self, out_dir, pid: int):
+        self.out_dir = Path(out_dir)
+        self.pid = int(pid)
+        who = f"pid {self.pid}" if self.pid else "pid unknown"
+        super().__init__("--out", f"another sweep is writing to {self.out_dir} ({who}); wait for it to finish "
+                                  "or choose another --out")
+
+
+def _read_pid(fd: int) -> int:
+    try:
+        text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+        return int(text) if text.isdigit() else 0
+    except OSError:
+        return 0
+
+
+def lock_holder(out_dir) -> int | None:
+    """The pid holding ``out_dir``'s lock (0: unknown), or None if nobody does. Creates nothing.
+
+    The calling process itself counts as a holder if it holds the lock (its own pid is returned).
+    """
+    try:
+        fd = os.open(Path(out_dir) / LOCK_NAME, os.O_RDONLY)
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return _read_pid(fd)
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return None
+    finally:
+        os.close(fd)
+
+
+class OutDirLock:
+    """Exclusive lock on a sweep's output directory: ``fcntl.flock(LOCK_EX | LOCK_NB)`` on ``.sweep.lock``.
+
+    ``acquire`` creates the directory and the lock file, writes this process's pid into it, and
+    raises ``SweepLockedError`` at once (no waiting) if another process holds the lock. The lock
+    goes with the process: a killed sweep leaves no stale lock (the file stays; it is not the lock).
+    """
+
+    def __init__(self, out_dir):
+        self.out_dir = Path(out_dir)
+        self.path = self.out_dir / LOCK_NAME
+        self._fd: int | None = None
+
+    def acquire(self) -> "OutDirLock":
+        if self._fd is not None:
+            return self
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            pid = _read_pid(fd)
+            os.close(fd)
+            raise SweepLockedError(self.out_dir, pid) from None
+        except BaseException:
+            os.close(fd)
+            raise
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        self._fd = fd
+        return self
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)             # closing the descriptor releases the flock
+            self._fd = None
+
+    @property
+    def held(self) -> bool:
+        return self._fd is not None
+
+    def __enter__(self):
+        return self.acquire()
+
+    def __exit__(self, *exc):
+        self.release()
 
 
 def params_of(run) -> dict:
@@ -86,6 +190,37 @@ def _clean(value):
     return value
 
 
+_JSON_KIND = {int: "number", float: "number", str: "string", list: "array", bool: "boolean", type(None): "null"}
+
+
+def _not_a_record(obj) -> str | None:
+    """Why a parsed JSON line is not a run record (None if it is one)."""
+    if not isinstance(obj, dict):
+        return f"not a run record (a JSON {_JSON_KIND.get(type(obj), type(obj).__name__)}, not an object)"
+    rid = obj.get("run_id")
+    if not isinstance(rid, str) or not rid:
+        return "not a run record (no string run_id)"
+    if not isinstance(obj.get("success"), bool):
+        return f"not a run record (run {rid}: success is not true/false)"
+    if not isinstance(obj.get("status"), str):
+        return f"not a run record (run {rid}: status is not a string)"
+    return None
+
+
+_RECORD_START = b'{"run_id": '
+"""How every line written by ``SweepStore.append`` starts (a torn write is a prefix of such a line)."""
+
+
+def _parse_line(line: bytes):
+    """(record, None) or (None, why it is skipped)."""
+    try:
+        obj = json.loads(line)
+    except (ValueError, RecursionError) as exc:     # JSONDecodeError, UnicodeDecodeError, nesting too deep
+        return None, f"not JSON ({type(exc).__name__})"
+    why = _not_a_record(obj)
+    return (None, why) if why else (obj, None)
+
+
 def _restore(rec: dict) -> dict:
     out = dict.fromkeys(FIELDS, math.nan)
     out.update({k: (math.nan if v is None else v) for k, v in rec.items()})
@@ -96,40 +231,73 @@ class SweepStore:
     """Append-only run records in ``out_dir/runs.jsonl`` (see the module docstring).
 
     Args:
-        out_dir: directory (created).
+        out_dir: directory (created, unless ``read_only``).
         fsync: fsync after every record (default True; False only for throwaway output).
+        read_only: only read: create nothing, repair nothing, ``append`` refuses (e.g. ``--dry-run``,
+            or a look at a sweep that is running).
+
+    A store that is not read-only also leaves the file alone (no repair) and refuses to append
+    while another process holds the directory's ``OutDirLock``.
     """
 
-    def __init__(self, out_dir, *, fsync: bool = True):
+    def __init__(self, out_dir, *, fsync: bool = True, read_only: bool = False):
         self.out_dir = Path(out_dir)
-        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.read_only = bool(read_only)
+        if not self.read_only:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
         self.path = self.out_dir / JSONL_NAME
         self.fsync = bool(fsync)
         self._records: dict[str, dict] = {}
-        self._repair_and_load()
+        self.n_skipped_lines = 0
         self._fh = None
+        self._repair_and_load()
 
     # ------------------------------------------------------------ reading
+    def _other_writer(self) -> int | None:
+        holder = lock_holder(self.out_dir)
+        return None if holder is None or holder == os.getpid() else holder
+
     def _repair_and_load(self) -> None:
-        if not self.path.exists():
+        if not self.path.is_file():
             return
         data = self.path.read_bytes()
         good_end = data.rfind(b"\n") + 1          # everything after the last newline is a torn write
-        if good_end < len(data):
-            log.warning("%s: cutting off a torn last line (%d bytes)", self.path, len(data) - good_end)
-            with open(self.path, "r+b") as fh:
-                fh.truncate(good_end)
-                fh.flush()
-                os.fsync(fh.fileno())
-        for n, line in enumerate(data[:good_end].splitlines(), 1):
+        tail = data[good_end:]
+        may_write = not self.read_only and self._other_writer() is None
+        if tail:
+            rec, _ = _parse_line(tail)
+            ours = tail.startswith(_RECORD_START) or _RECORD_START.startswith(tail)
+            if rec is not None or not ours:
+                # a whole record whose newline is missing, or a foreign line: keep it (as a line of its own)
+                data += b"\n"
+                if may_write:
+                    with open(self.path, "ab") as fh:
+                        fh.write(b"\n")
+                        fh.flush()
+                        os.fsync(fh.fileno())
+            elif may_write:
+                log.warning("%s: cutting off a torn last line (%d bytes)", self.path, len(tail))
+                with open(self.path, "r+b") as fh:
+                    fh.truncate(good_end)
+                    fh.flush()
+                    os.fsync(fh.fileno())
+                data = data[:good_end]
+            else:
+                data = data[:good_end]             # ignore it in memory; the writer may still be writing it
+        for n, line in enumerate(data.splitlines(), 1):
             if not line.strip():
                 continue
-            try:
-                rec = json.loads(line)
-            except json.JSONDecodeError:
-                log.warning("%s:%d: skipping an unreadable line", self.path, n)
+            rec, why = _parse_line(line)
+            if rec is None:
+                self.n_skipped_lines += 1
+                if self.n_skipped_lines <= MAX_LISTED_BAD_LINES:
+                    log.warning("%s:%d: skipping a line: %s", self.path, n, why)
                 continue
             self._records[rec["run_id"]] = _restore(rec)
+        if self.n_skipped_lines > MAX_LISTED_BAD_LINES:
+            log.warning("%s: skipped %d lines that are not run records in all (the first %d are listed above); "
+                        "they stay in the file and are ignored", self.path, self.n_skipped_lines,
+                        MAX_LISTED_BAD_LINES)
 
     def done_ids(self) -> set[str]:
         """Ids of the runs on disk (any status)."""
@@ -148,6 +316,8 @@ class SweepStore:
     # ------------------------------------------------------------ writing
     def append(self, record: dict) -> None:
         """Write one finished run (flush + fsync before returning). A run id already on disk is ignored."""
+        if self.read_only:
+            raise InvalidInputError("store", f"{self.path} was opened read-only")
         rid = record.get("run_id")
         if not rid:
             raise InvalidInputError("record", f"has no run_id: {sorted(record)[:5]}...")
@@ -159,6 +329,9 @@ class SweepStore:
             raise InvalidInputError("record", f"unknown field(s) {', '.join(sorted(unknown))}")
         line = json.dumps({k: _clean(record.get(k, math.nan)) for k in FIELDS}, allow_nan=False) + "\n"
         if self._fh is None:
+            other = self._other_writer()
+            if other is not None:
+                raise SweepLockedError(self.out_dir, other)
             self._fh = open(self.path, "a", encoding="utf-8")
         self._fh.write(line)
         self._fh.flush()
