@@ -130,7 +130,6 @@ def plot_kinematic_workspace(torso: Torso, ax=None, title: str | None = None):
     box = _box(torso)
     xs, zs, ok = valid_grid(ws, box)
     _shade(ax, xs, zs, ok, KINEMATIC_COLOR, 0.75)
-    cmap_idx = 0
     for arc in ws.kinematic_arcs:
         num = arc.name.split(" ")[0][3:]
         pts = arc.sample(200)
@@ -146,7 +145,6 @@ def plot_kinematic_workspace(torso: Torso, ax=None, title: str | None = None):
         lab = mid + 0.035 * out
         ax.annotate(num, lab, ha="center", va="center", fontsize=11, fontweight="bold",
                     bbox=dict(boxstyle="circle,pad=0.2", fc="white", ec="k", lw=0.8), zorder=7)
-        cmap_idx += 1
     # an example pose: q2 = 30 deg, q3 = 45 deg, links drawn
     q = np.radians([30.0, 45.0])
     elbow = torso.l2_m * np.array([math.sin(q[0]), math.cos(q[0])])

@@ -21,7 +21,7 @@ from feasibility.dynamics import TorsoDynamics
 from .check_basis import CheckBasis, resolve_basis
 from .sidecar import LIFT_PHASES, Sidecar, read_sidecar
 from .table import TrajectoryTable
-from .verify import VerifyReport, Violation, verify
+from .verify import FAMILIES, VerifyReport, Violation, verify
 
 TAU_COLUMN_TOL_NM = 0.05
 """Allowed difference between a file's tau column and the recomputed torque [N m] (CSV rounding)."""
@@ -66,27 +66,6 @@ class CheckResult:
 @functools.lru_cache(maxsize=16)
 def _dynamics(torso: Torso, payload_kg: float) -> TorsoDynamics:
     return TorsoDynamics(torso, payload_kg=payload_kg)
-
-
-def _family(constraint: str) -> str:
-    c = constraint.lower()
-    if c.startswith("tau") and "column" in c:
-        return "torque_columns"
-    if c.startswith("tau"):
-        return "torque_recomputed"
-    if "coupling" in c or c.startswith("q4"):
-        return "coupling"
-    if c.startswith(("qdd", "ddq")):
-        return "acceleration_limits"
-    if c.startswith(("qd", "dq")) or "speed" in c or c.startswith("rest"):
-        return "speed_limits"
-    if "consisten" in c or c.startswith("sampling") or c.startswith("tcp"):
-        return "kinematic_consistency"
-    if c.startswith("payload"):
-        return "payload"
-    if c.startswith(("phase", "sidecar")):
-        return "task_match"
-    return "joint_limits"
 
 
 def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | None = None,
@@ -141,12 +120,12 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
         for k in np.flatnonzero((col < lo - 0.01) | (col > hi + 0.01))[:5]:
             side, lim = ("below", lo) if col[k] < lo else ("above", hi)
             extra.append(Violation(float(t[k]), f"{name} column", float(abs(col[k] - lim)),
-                                   f"t = {t[k]:.3f} s: file's {name}_nm = {col[k]:.2f} N m {side} the limit {lim:g} N m"))
+                                   f"t = {t[k]:.3f} s: file's {name}_nm = {col[k]:.2f} N m {side} the limit {lim:g} N m", family="torque_columns"))
         diff = np.abs(col - tau_re[:, i])
         for k in np.flatnonzero(~(diff <= TAU_COLUMN_TOL_NM))[:5]:
             extra.append(Violation(float(t[k]), f"{name} column", float(diff[k]),
                                    f"t = {t[k]:.3f} s: file's {name}_nm = {col[k]:.2f} N m but the dynamics give "
-                                   f"{tau_re[k, i]:.2f} N m (difference {diff[k]:.2f} N m)"))
+                                   f"{tau_re[k, i]:.2f} N m (difference {diff[k]:.2f} N m)", family="torque_columns"))
     extra += _consistency(table)
     extra += _file_level(table, torso, task_payload_kg, min_rate_hz)
     if task_payload_kg is not None:
@@ -156,10 +135,9 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
     merged = list(v for r in reports for v in r.violations) + extra
     merged.sort(key=lambda v: v.time_s)
     report = _merge_reports(reports)
-    checks = {f: 0 for f in ("joint_limits", "coupling", "speed_limits", "torque_recomputed", "torque_columns",
-                             "kinematic_consistency", "payload", "task_match", "acceleration_limits")}
+    checks = {f: 0 for f in FAMILIES}
     for v in merged:
-        checks[_family(v.constraint)] += 1
+        checks[v.family] += 1
     notes = []
     dt_max = float(np.diff(table.t_s).max())
     if dt_max > DENSE_STEP_S:
@@ -235,7 +213,7 @@ def _consistency(table: TrajectoryTable) -> list[Violation]:
                 t = float(table.t_s[a + k + 1])
                 out[what].append(Violation(t, f"consistency {what} q{j + 1}", float(err[k, j]),
                                            f"t = {t:.3f} s: q{j + 1} samples are inconsistent ({what}: "
-                                           f"step error {err[k, j]:.2e} above tolerance {tol[k, j]:.2e})"))
+                                           f"step error {err[k, j]:.2e} above tolerance {tol[k, j]:.2e})", family="kinematic_consistency"))
     return out["q vs dq"] + out["dq vs ddq"]
 
 
@@ -280,16 +258,16 @@ def _file_level(table: TrajectoryTable, torso: Torso, task_payload_kg, min_rate_
     if dt[k] > 1.0 / min_rate_hz + 1e-9:
         out.append(Violation(float(t[k + 1]), "sampling", float(dt[k]),
                              f"t = {t[k]:.3f}..{t[k + 1]:.3f} s: a step of {dt[k] * 1000:.1f} ms "
-                             f"({1.0 / dt[k]:.1f} Hz); at least {min_rate_hz:g} Hz is needed to verify between samples"))
+                             f"({1.0 / dt[k]:.1f} Hz); at least {min_rate_hz:g} Hz is needed to verify between samples", family="kinematic_consistency"))
     for k, where in ((0, "start"), (len(table) - 1, "end")):
         v = float(np.abs(table.dq[k, :3]).max())
         if v > REST_TOL_RAD_S:
             out.append(Violation(float(t[k]), f"rest at the {where}", v,
-                                 f"t = {t[k]:.3f} s: the trajectory does not {where} at rest (|dq| = {v:.3g} rad/s)"))
+                                 f"t = {t[k]:.3f} s: the trajectory does not {where} at rest (|dq| = {v:.3g} rad/s)", family="speed_limits"))
     err = np.hypot(*(torso.fk(table.q[:, 1:3]) - table.tcp).T)
     for k in np.flatnonzero(err > TCP_TOL_M)[:5]:
         out.append(Violation(float(t[k]), "tcp columns", float(err[k]),
-                             f"t = {t[k]:.3f} s: x_m, z_m are {err[k] * 1000:.3g} mm from FK(q2, q3)"))
+                             f"t = {t[k]:.3f} s: x_m, z_m are {err[k] * 1000:.3g} mm from FK(q2, q3)", family="kinematic_consistency"))
     if task_payload_kg is not None:
         expect = np.where(table.phase == "approach", 0.0, float(task_payload_kg))
         known = np.isin(table.phase, ("approach", "grasp", "lift"))
@@ -297,7 +275,7 @@ def _file_level(table: TrajectoryTable, torso: Torso, task_payload_kg, min_rate_
         for k in bad[:5]:
             out.append(Violation(float(t[k]), "payload column", float(abs(table.payload_kg[k] - expect[k])),
                                  f"t = {t[k]:.3f} s: payload_kg = {table.payload_kg[k]:g} in phase {table.phase[k]}, "
-                                 f"the task carries {expect[k]:g} kg there"))
+                                 f"the task carries {expect[k]:g} kg there", family="payload"))
     return out
 
 
@@ -311,13 +289,13 @@ def _phase_sequence(table: TrajectoryTable) -> list[Violation]:
         if name not in LIFT_PHASES:
             out.append(Violation(float(t[k]), "phase name", 1.0,
                                  f"t = {t[k]:.3f} s: phase {name[:40]!r} is not one of the task's phases "
-                                 f"{', '.join(LIFT_PHASES)}"))
+                                 f"{', '.join(LIFT_PHASES)}", family="task_match"))
     if tuple(runs) != LIFT_PHASES and not out:
         missing = [p for p in LIFT_PHASES if p not in runs]
         what = (f"missing {', '.join(missing)}" if missing else "out of order or repeated")
         out.append(Violation(float(t[0]), "phase sequence", 1.0,
                              f"the file's phases are {' -> '.join(runs[:8])}{' ...' if len(runs) > 8 else ''}; "
-                             f"the task's are {' -> '.join(LIFT_PHASES)} ({what})"))
+                             f"the task's are {' -> '.join(LIFT_PHASES)} ({what})", family="task_match"))
     return out
 
 
@@ -328,16 +306,16 @@ def _sidecar_match(table: TrajectoryTable, side: Sidecar) -> list[Violation]:
     if side.status != "ok":
         out.append(Violation(0.0, "sidecar status", 1.0,
                              f"the sidecar {side.path.name} records a run with status {side.status[:40]!r}, "
-                             f"not a verified trajectory (a file left from another run?)"))
+                             f"not a verified trajectory (a file left from another run?)", family="task_match"))
     if side.rows is None:
-        out.append(Violation(0.0, "sidecar rows", 1.0, f"the sidecar {side.path.name} records no trajectory rows"))
+        out.append(Violation(0.0, "sidecar rows", 1.0, f"the sidecar {side.path.name} records no trajectory rows", family="task_match"))
     elif side.rows != len(table):
         out.append(Violation(t_end, "sidecar rows", float(abs(side.rows - len(table))),
                              f"the file has {len(table)} rows, its sidecar {side.path.name} says {side.rows} "
-                             f"(cut, padded or from another run)"))
+                             f"(cut, padded or from another run)", family="task_match"))
     if side.duration_s is not None and abs(side.duration_s - table.duration_s) > DURATION_TOL_S:
         out.append(Violation(t_end, "sidecar duration", abs(side.duration_s - table.duration_s),
-                             f"the file lasts {table.duration_s:.4f} s, its sidecar says {side.duration_s:.4f} s"))
+                             f"the file lasts {table.duration_s:.4f} s, its sidecar says {side.duration_s:.4f} s", family="task_match"))
     return out
 
 
@@ -365,7 +343,7 @@ def write_junit(result: CheckResult, path, name: str) -> Path:
     cases = []
     for family, count in result.checks.items():
         if count:
-            msgs = [v.message for v in result.violations if _family(v.constraint) == family][:10]
+            msgs = [v.message for v in result.violations if v.family == family][:10]
             body = escape("\n".join(msgs))
             cases.append(f'    <testcase classname="torso.check" name={quoteattr(family)}>\n'
                          f'      <failure message={quoteattr(msgs[0])}>{body}</failure>\n    </testcase>')

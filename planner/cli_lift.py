@@ -74,14 +74,14 @@ def _print_summary(res, files, out=sys.stdout) -> None:
 def _load_task_file(path) -> dict:
     from pathlib import Path
 
-    from .errors import TrajectoryFileError
+    from .errors import TaskFileError
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError:
-        raise TrajectoryFileError(p, "is not a text file (not UTF-8): expected a JSON or TOML task file") from None
+        raise TaskFileError(p, "is not a text file (not UTF-8): expected a JSON or TOML task file") from None
     except OSError as exc:
-        raise TrajectoryFileError(p, f"cannot read task file: {exc}") from exc
+        raise TaskFileError(p, f"cannot read task file: {exc}") from exc
     try:
         if p.suffix.lower() == ".toml":
             import tomllib
@@ -89,11 +89,11 @@ def _load_task_file(path) -> dict:
         else:
             d = json.loads(text)
     except ValueError as exc:
-        raise TrajectoryFileError(p, f"not valid {'TOML' if p.suffix.lower() == '.toml' else 'JSON'}: {exc}") from exc
+        raise TaskFileError(p, f"not valid {'TOML' if p.suffix.lower() == '.toml' else 'JSON'}: {exc}") from exc
     if isinstance(d, dict) and isinstance(d.get("task"), dict):
         d = d["task"]
     if not isinstance(d, dict):
-        raise TrajectoryFileError(p, "expected a table of LiftTask fields")
+        raise TaskFileError(p, "expected a table of LiftTask fields")
     return d
 
 

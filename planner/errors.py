@@ -22,4 +22,18 @@ class TrajectoryFileError(PlannerError, ValueError):
         super().__init__(f"{self.path}: {detail}")
 
 
-__all__ = ["PlannerError", "TrajectoryFileError", "BackendError", "InvalidInputError", "UnknownNameError"]
+class TaskFileError(PlannerError, ValueError):
+    """A task file (JSON/TOML of LiftTask fields) cannot be read or is not a table.
+
+    Attributes:
+        path: the file.
+        detail: what is wrong.
+    """
+
+    def __init__(self, path, detail: str):
+        self.path = str(path)
+        self.detail = detail
+        super().__init__(f"{self.path}: {detail}")
+
+
+__all__ = ["PlannerError", "TrajectoryFileError", "TaskFileError", "BackendError", "InvalidInputError", "UnknownNameError"]

@@ -24,7 +24,7 @@ from .check_basis import MAX_PAYLOAD_KG
 from .errors import InvalidInputError
 from .grasp import GraspChoice, ReachModel, choose_grasp
 from .joint_path import JointPath, recheck, tcp_to_joint_path
-from .registry import PLANNERS
+from .registry import check_planner_name
 from .retime import retime
 from .status import Status
 from .table import TrajectoryTable
@@ -117,10 +117,7 @@ class LiftTask:
         elif not isinstance(self.margins, Margins):
             raise InvalidInputError("margins", f"expected 'default', 'none' or a table of Margins fields, "
                                                f"got {self.margins!r}")
-        text(self.planner, "planner")
-        if self.planner not in PLANNERS:
-            from feasibility.errors import UnknownNameError
-            raise UnknownNameError("planner", self.planner, PLANNERS)
+        check_planner_name(text(self.planner, "planner"))     # an excluded planner keeps its reason
         set_("seed", integer(self.seed, "seed", lo=0, hi=2 ** 31 - 1))
         set_("time_limit_s", number(self.time_limit_s, "time_limit_s", lo=0.0, lo_open=True, hi=MAX_TIME_LIMIT_S,
                                     unit="s"))
@@ -215,25 +212,24 @@ class LiftResult:
     def duration_s(self) -> float:
         return sum(p.duration_s for p in self.phases)
 
-    def min_clearance_m(self) -> float:
-        """Smallest workspace clearance along the TCP paths of the motion phases, each in its own
-        load case's workspace (computed on demand: it is a report, not part of the solve) [m]."""
-        torso, margins = self.task.torso_model(), self.task.margins_obj()
-        out = float("inf")
-        for p in self.phases:
-            if p.joint_path is None:
-                continue
-            load = Load.upper_body() if p.payload_kg == 0.0 and p.name == "approach" else Load.lift(p.payload_kg)
-            ws = Workspace(torso, load, torso.tau_limits_nm, margins)
-            out = min(out, float(np.min(ws.clearance(p.joint_path.tcp))))
-        return out
+    def check(self, rate_hz: float | None = None) -> VerifyReport:
+        """Re-verify the returned trajectory from scratch with ``torso check``'s code (joint limits,
+        coupling, speeds, recomputed torques, payload per phase, consistency).
 
-    def check(self, rate_hz: float = 1000.0) -> VerifyReport:
-        """Re-verify the returned trajectory from scratch (joint limits, speeds, recomputed torques)."""
+        ``rate_hz``: None checks the returned table; a rate re-samples the retimed phases at that
+        rate first (e.g. 5000 Hz for a denser look than the export).
+        """
         if self.table is None:
             raise InvalidInputError("result", f"has no trajectory (status {self.status})")
         from .check import check_table
-        return check_table(self.table, self.task.torso_model()).report
+        torso = self.task.torso_model()
+        table = self.table
+        if rate_hz is not None:
+            rate = number(rate_hz, "rate_hz", lo=1.0, hi=1e5, unit="Hz")
+            table = _assemble(torso, self.phases, (_dynamics(torso, 0.0), _dynamics(torso, float(self.task.payload_kg))),
+                              rate)
+        return check_table(table, torso, task_payload_kg=float(self.task.payload_kg),
+                           min_rate_hz=min(100.0, float(rate_hz or 100.0))).report
 
     def summary(self) -> dict:
         """A JSON-ready summary: status, reason, durations, peak torque ratio, timings."""
@@ -320,7 +316,6 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
         return _fail(approach.status, approach.reason, task, grasp, phases, _sum_timings(timings, phases), t0)
     # the grasp: at rest at the grasp pose, holding the payload; static torques must be inside the limits
     qg = approach.joint_path.q[-1]
-    static = dyn_l.gravity(qg)
     dwell_rep = verify(np.array([0.0, task.grasp_dwell_s]), np.vstack([qg, qg]), np.zeros((2, 3)), np.zeros((2, 3)),
                        torso, dyn_l, tau_limits)
     grasp_phase = PhaseResult(name="grasp", payload_kg=task.payload_kg,
@@ -334,7 +329,6 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     phases.append(lift)
     if lift.status is not Status.OK:
         return _fail(lift.status, lift.reason, task, grasp, phases, _sum_timings(timings, phases), t0)
-    log.debug("static torques at the grasp with payload: %s", static)
 
     table = _assemble(torso, phases, (dyn_a, dyn_l), export_rate_hz)
     # the exported table is checked by the same code as `torso check` (coupling q4, FK of the TCP

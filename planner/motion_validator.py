@@ -401,12 +401,6 @@ class SegmentChecker:
         return np.asarray(self.valid_batch(p[:-1], p[1:]), dtype=bool)
 
 
-def q1_segment_valid(ws: Workspace, q1a_rad: float, q1b_rad: float) -> bool:
-    """q1 interpolates linearly and its range is an interval: both ends in range suffice."""
-    lo, hi = ws.torso.q1_range_rad
-    return bool(lo <= q1a_rad <= hi and lo <= q1b_rad <= hi)
-
-
 class ExactMotionValidator(ob.MotionValidator):
     """OMPL motion validator that decides straight segments exactly with ``SegmentChecker``.
 

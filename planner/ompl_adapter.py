@@ -126,7 +126,3 @@ class WorkspaceValidityChecker(ob.StateValidityChecker):
         return ok
 
 
-def q1_in_range(ws: Workspace, q1_rad: float) -> bool:
-    """True when q1 lies in the torso's Table I range."""
-    lo, hi = ws.torso.q1_range_rad
-    return bool(lo <= q1_rad <= hi) and math.isfinite(q1_rad)

@@ -63,9 +63,6 @@ PLANNERS: dict[str, Callable] = {
 }
 """Planner name -> factory taking a ``SpaceInformation``."""
 
-OPTIMIZING = frozenset({"RRTstar", "InformedRRTstar", "BITstar", "AORRTC"})
-"""Planners that keep improving until the time limit (or iteration limit)."""
-
 EXCLUDED: dict[str, str] = {
     "PRM": "PRM's roadmap thread calls the Python validity checker and deadlocks on the GIL "
            "(ompl 2.0.1 holds the GIL during solve(); see notes/ompl-2-python.md §7, §12)",

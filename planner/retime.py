@@ -48,7 +48,6 @@ from .status import Status
 logger = logging.getLogger(__name__)
 logging.getLogger("toppra").setLevel(logging.ERROR)   # its warnings/debug output cost time and say little
 
-_JOINTS = ("q1", "q2", "q3")
 
 
 # ---------------------------------------------------------------------------------- trajectory
@@ -400,6 +399,8 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
         BackendError: TOPP-RA failed in an unexpected way (an exception, not a return code).
     """
     t0 = time.perf_counter()
+    if backend not in ("fast", "toppra"):
+        raise InvalidInputError("backend", f"expected 'fast' or 'toppra', got {backend!r}")
     w = _as_waypoints(waypoints)
     sv = _path_parameter(w, s)
     if not isinstance(gridpoints, (int, np.integer)) or isinstance(gridpoints, bool) or gridpoints < 2:
@@ -440,8 +441,6 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
         return RetimeResult(Status.RETIME_INFEASIBLE, reason, None, n, _timings(time.perf_counter() - t0, 0.0),
                             return_code="static_precheck", failing_s=s_fail)
 
-    if backend not in ("fast", "toppra"):
-        raise InvalidInputError("backend", f"expected 'fast' or 'toppra', got {backend!r}")
     try:
         cons = [SpeedConstraint(vmax), BatchedTorqueConstraint(dynamics, shrunk)]
         if amax is not None:

@@ -26,6 +26,14 @@ from feasibility.torso import Torso
 COUPLING_TOL_RAD = 1e-9
 """Tolerance of the q4 = -(q2 + q3) coupling check [rad]."""
 
+FAMILIES = ("joint_limits", "coupling", "speed_limits", "torque_recomputed", "torque_columns",
+            "kinematic_consistency", "payload", "task_match", "acceleration_limits")
+"""The check families of ``verify`` and ``torso check`` (one JUnit test case each)."""
+_FAMILY = {"q1": "joint_limits", "q2": "joint_limits", "q3": "joint_limits", "q2+q3": "joint_limits",
+           "qd1": "speed_limits", "qd2": "speed_limits", "qd3": "speed_limits", "qdd1": "acceleration_limits",
+           "qdd2": "acceleration_limits", "qdd3": "acceleration_limits", "tau2": "torque_recomputed",
+           "tau3": "torque_recomputed", "q4_coupling": "coupling"}
+
 _UNITS = {"q1": "rad", "q2": "rad", "q3": "rad", "q2+q3": "rad", "qd1": "rad/s", "qd2": "rad/s",
           "qd3": "rad/s", "qdd1": "rad/s^2", "qdd2": "rad/s^2", "qdd3": "rad/s^2", "tau2": "N m", "tau3": "N m",
           "q4_coupling": "rad"}
@@ -40,12 +48,14 @@ class Violation:
         constraint: constraint name (see the module docstring).
         amount: how far past the limit (always > 0), in the constraint's unit.
         message: e.g. ``"tau2 = -231.20 N m below the limit -230.00 N m by 1.2 N m at t = 0.5120 s"``.
+        family: the check family it belongs to (``FAMILIES``), e.g. ``"torque_recomputed"``.
     """
 
     time_s: float
     constraint: str
     amount: float
     message: str
+    family: str = ""
 
 
 @dataclass(frozen=True)
@@ -219,7 +229,7 @@ def verify(t_s, q, qd, qdd, torso: Torso, dynamics, tau_limits_nm, *, tau_tol_nm
                 side, limv = ("below", lo) if v < lo else ("above", hi)
                 msg = (f"{name} = {v:.6g} {unit} {side} the limit {limv:.6g} {unit} by {amount[i]:.4g} {unit} "
                        f"at t = {t[i]:.4f} s")
-            violations.append(Violation(float(t[i]), name, float(amount[i]), msg))
+            violations.append(Violation(float(t[i]), name, float(amount[i]), msg, _FAMILY[name]))
     violations.sort(key=lambda v: (v.time_s, v.constraint))
 
     ratios = tuple(_side_ratio(tau[:, j + 1], lim[j, 0], lim[j, 1]) for j in range(2))
@@ -238,4 +248,4 @@ def verify_trajectory(traj, torso: Torso, dynamics, tau_limits_nm, rate_hz: floa
     return verify(t, q, qd, qdd, torso, dynamics, tau_limits_nm, **kwargs)
 
 
-__all__ = ["verify", "verify_trajectory", "VerifyReport", "Violation", "COUPLING_TOL_RAD"]
+__all__ = ["verify", "verify_trajectory", "VerifyReport", "Violation", "COUPLING_TOL_RAD", "FAMILIES"]
