@@ -1,6 +1,6 @@
 """Planner performance benchmark: lift task timings, validity checks, motion validator, TOPP-RA.
 
-What it measures (issue 3, "Benchmarks"; DESIGN.md section 5):
+What it measures:
 
 * **lift tasks**: ``solve_lift`` on ``n_tasks`` seeded tasks (seed k = 0 .. n_tasks - 1, also the
   OMPL seed). Task k: payload 20 kg with ``margins="none"`` at a distance uniform in
@@ -605,7 +605,7 @@ def table(result: dict) -> str:
             f"{T['phases_over_1pct']} phases above 1 %. By task payload (kg: median / max %): "
             + ", ".join(f"{k}: {v['median']:+.2f} / {v['max']:+.2f}" for k, v in T["duration_diff_pct_by_task_payload"].items())
             + ".", "",
-            "## Targets (issue 3)", "", "Result on wall time; the CPU column is the same figure in process time "
+            "## Targets", "", "Result on wall time; the CPU column is the same figure in process time "
             "(what the process itself spent, less sensitive to the shared cores).", "",
             "| target | value (wall) | CPU | limit | result |", "| --- | ---: | ---: | ---: | --- |"]
     for t in result["targets"].values():

@@ -1,6 +1,6 @@
 """Rigid-body dynamics of the coupled torso (Pinocchio), reduced to the motor coordinates by S-projection.
 
-The model (paper Sec. II-A, DESIGN.md §2) is built in code:
+The model (paper Sec. II-A, docs/model.md §1) is built in code:
 
 * q1: revolute about the vertical z axis (the base), at the origin;
 * q2: revolute about y at the origin (the hip); q3: revolute about y, l2 above q2 along the link;

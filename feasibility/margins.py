@@ -1,4 +1,4 @@
-"""Load-dependent safety margins (DESIGN.md §3).
+"""Load-dependent safety margins (docs/model.md §2).
 
 A state is valid with margins when, for every load F' in the disc |F' - F| <= rho with
 ``rho = mass_kg * accel_margin_m_s2 + force_margin_n`` (mass of the load case, so it grows with

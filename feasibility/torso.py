@@ -83,7 +83,7 @@ class Torso:
     # ------------------------------------------------------------------ presets
     @classmethod
     def justin(cls, tau_limit_nm: float = 230.0) -> "Torso":
-        """Rollin' Justin (DESIGN.md §2): l2 = l3 = 0.30 m, Table I ranges, +-230 N m, 100 deg/s."""
+        """Rollin' Justin (docs/model.md §1): l2 = l3 = 0.30 m, Table I ranges, +-230 N m, 100 deg/s."""
         t = finite_scalar(tau_limit_nm, "tau_limit_nm", positive=True)
         d = math.radians
         return cls(

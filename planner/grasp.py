@@ -1,4 +1,4 @@
-"""Where the TCP can be to grasp an object on the floor (DESIGN.md, "Lift-from-floor reach model").
+"""Where the TCP can be to grasp an object on the floor (docs/model.md §3).
 
 The hands reach the object when the shoulder midpoint (a fixed offset from the TCP in the
 upright chest frame) is within the usable arm reach of the grasp point, with the hands +-lateral
@@ -26,7 +26,7 @@ from .errors import InvalidInputError
 
 @dataclass(frozen=True)
 class ReachModel:
-    """Reach geometry of the lift task (all lengths in metres, defaults from DESIGN.md).
+    """Reach geometry of the lift task (all lengths in metres, defaults and sources in docs/model.md §3).
 
     Attributes:
         hip_height_m: height of the q2 axis above the floor.

@@ -12,7 +12,7 @@ The validity checker calls ``Workspace.valid_xz`` on plain Python floats (OMPL c
 raises ``std::bad_cast`` on ``np.bool_``). It counts its calls in ``n_checks``. ``clearance``
 returns ``Workspace.clearance`` (no OMPL planner uses it in 2.0.1, only path statistics do).
 
-Per notes/ompl-2-python.md: callbacks keep no reference to ``si``; states from ``si.allocState()``
+Per docs/implementation-notes.md: callbacks keep no reference to ``si``; states from ``si.allocState()``
 are never freed by hand.
 """
 from __future__ import annotations

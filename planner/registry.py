@@ -1,7 +1,7 @@
-"""OMPL planners by name (DESIGN.md §6.9): a small registry failing with the list of choices.
+"""OMPL planners by name: a small registry failing with the list of choices.
 
 Registered (ompl 2.0.1 geometric planners that work with Python validity checkers and the exact
-Python motion validator, notes/ompl-2-python.md §3, §7):
+Python motion validator, docs/implementation-notes.md):
 
 * ``RRTConnect`` (default): bidirectional, stops at the first solution; fastest for the lift task.
 * ``RRTstar``, ``InformedRRTstar``, ``BITstar``, ``AORRTC``: asymptotically optimal (path length);
@@ -65,9 +65,9 @@ PLANNERS: dict[str, Callable] = {
 
 EXCLUDED: dict[str, str] = {
     "PRM": "PRM's roadmap thread calls the Python validity checker and deadlocks on the GIL "
-           "(ompl 2.0.1 holds the GIL during solve(); see notes/ompl-2-python.md §7, §12)",
+           "(ompl 2.0.1 holds the GIL during solve(); docs/implementation-notes.md)",
     "PRMstar": "same deadlock as PRM: its roadmap thread calls the Python validity checker while "
-               "the main thread holds the GIL (notes/ompl-2-python.md §7, §12)",
+               "the main thread holds the GIL (docs/implementation-notes.md)",
 }
 """Planners deliberately not offered, with the reason."""
 

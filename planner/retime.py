@@ -10,7 +10,7 @@ The path (q1, q2, q3)(s) is a not-a-knot cubic spline through the waypoints (TOP
   ``LinearConstraint``: the coefficients a(s), b(s), c(s) of tau = a sdd + b sd^2 + c come from
   one vectorized inverse-dynamics call over the whole grid, and are converted to TOPP-RA's
   *Interpolation* scheme (the default Collocation scheme violates the limits by tens to hundreds
-  of N m between gridpoints, ``notes/toppra-pinocchio.md`` §3);
+  of N m between gridpoints, ``docs/implementation-notes.md``);
 * optionally ``JointAccelerationConstraint`` (Interpolation scheme).
 
 The solver is ``seidel`` and the time law is *constant path acceleration per grid interval*

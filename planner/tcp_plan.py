@@ -1,6 +1,6 @@
 """Plan a TCP path (x, z) or (q1, x, z) inside a ``Workspace`` with OMPL, exactly edge-checked.
 
-Pipeline (DESIGN.md §6.10, re-check after every transformation):
+Pipeline (re-check after every transformation):
 
 1. validate the inputs; start and goal states are tested (``START_INVALID`` / ``GOAL_INVALID``
    with ``Workspace.explain``'s constraint and amount);

@@ -43,7 +43,7 @@ def test_tasks_follow_the_documented_mix():
 
 def test_feasible_range_ends_are_feasible_and_just_outside_is_not():
     lo, hi = bp.feasible_range_m(10.0, tol_m=0.01)
-    assert 0.2 < lo < 0.5 < hi < 0.8                      # DESIGN.md: about 0.25-0.75 m without margins
+    assert 0.2 < lo < 0.5 < hi < 0.8                      # docs/model.md §3: about 0.25-0.75 m without margins
     for d, expect in ((lo, True), (hi, True), (lo - 0.011, False), (hi + 0.011, False)):
         assert solve_lift(LiftTask(object_distance_m=d, payload_kg=10.0)).grasp.feasible is expect
 

@@ -1,4 +1,4 @@
-"""Tests of the boundary-repulsion controller (paper Sec. II-E, issue 5)."""
+"""Tests of the boundary-repulsion controller (paper Sec. II-E)."""
 from __future__ import annotations
 
 import math

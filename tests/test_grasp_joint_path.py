@@ -57,7 +57,7 @@ def test_heavy_payload_reports_binding_torque_and_amount():
 
 
 def test_paper_claim_10kg_and_20kg_can_be_lifted_from_the_floor_without_margins():
-    """Sec. II-C: 10 kg 'easily', 20 kg 'still' from the floor at +-230 N m (DESIGN.md reach model)."""
+    """Sec. II-C: 10 kg 'easily', 20 kg 'still' from the floor at +-230 N m (docs/model.md §3 reach model)."""
     found = {}
     for payload in (10.0, 20.0, 30.0):
         ws_a, ws_l = _ws(payload, Margins(0, 0, 0, 0, 5.0))

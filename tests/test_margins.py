@@ -1,4 +1,4 @@
-"""Load-dependent safety margins (DESIGN.md §3) against brute-force and literal oracles."""
+"""Load-dependent safety margins (docs/model.md §2) against brute-force and literal oracles."""
 from __future__ import annotations
 
 import math
@@ -88,7 +88,7 @@ def test_valid_set_shrinks_monotonically_with_the_payload(margins, justin, disc_
         assert not (small & ~big).any(), f"a point valid at {kg} kg is invalid at {kg - 2.5} kg"
     counts = [int(s.sum()) for s in sets]
     assert counts[0] > 10000 and counts[-1] < 0.8 * counts[0], counts
-    # DESIGN.md §3: the margin itself grows with the payload (same force, more mass, smaller set)
+    # docs/model.md §2: the margin itself grows with the payload (same force, more mass, smaller set)
     light = Workspace(justin, Load(600.0, mass_kg=50.0), margins=Margins(accel_margin_m_s2=1.0)).valid(pts)
     heavy = Workspace(justin, Load(600.0, mass_kg=90.0), margins=Margins(accel_margin_m_s2=1.0)).valid(pts)
     assert not (heavy & ~light).any() and (light & ~heavy).sum() > 100

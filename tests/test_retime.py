@@ -22,7 +22,7 @@ GRASP = np.array([0.0, D(40.0), D(95.0)])
 
 
 class NotesModel:
-    """The test model of notes/toppra-pinocchio.md §0 (massive links, chest COM offset, 10 kg in the
+    """A test model (massive links, chest COM offset, 10 kg in the
     hand) with a q1 axis, S-projected with a plain per-sample rnea loop: an independent dynamics."""
 
     S = np.array([[1.0, 0, 0], [0, 1, 0], [0, 0, 1], [0, -1, -1]])

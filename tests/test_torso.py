@@ -48,7 +48,7 @@ def test_fk_matches_eq2_and_jacobian_matches_finite_differences(torso_name, just
         dq[k] = h
         fd = (torso.fk(q + dq) - torso.fk(q - dq)) / (2 * h)
         assert np.abs(j[:, :, k] - fd).max() < 1e-9
-    # DESIGN.md §2: column 1 of J is (z, -x), column 2 has norm l3
+    # docs/model.md §1: column 1 of J is (z, -x), column 2 has norm l3
     assert np.allclose(j[:, 0, 0], p[:, 1]) and np.allclose(j[:, 1, 0], -p[:, 0])
     assert np.allclose(np.linalg.norm(j[:, :, 1], axis=1), l3)
 
