@@ -18,6 +18,12 @@ boundaries (the actuators saturate at +-230 N m), f_max = 50 N. The plant is ``T
 The controller has the baseline damping c_0 = 40 N s/m in every run (law.py); metrics report its
 dissipation (``base_dissipated_j``) apart from the eq. (17) part (``dissipated_j``).
 
+Durations are bounded: ``duration_s`` in (0, ``MAX_DURATION_S``] = (0, 600] s (checked before
+anything runs; at 1 ms steps a run records about 0.3 kB per step). ``write_exp1`` / ``write_exp2``
+take an optional ``progress`` callback, called with a ``RunProgress`` about every 10 % of each
+simulated run (``run_exp1`` / ``run_exp2`` pass ``simulate``'s ``(t_s, duration_s)`` callback
+through); the library does not print, ``torso control`` shows it on stderr.
+
 Metrics (JSON): per boundary the maximum penetration [m] of the paper's boundaries (static load,
 ``Margins.none()``, the sign decided in joint space), and every excursion of the commanded tau2,
 tau3 beyond +-140 N m (start, end, time outside, peak excess and its time; runs less than
@@ -36,6 +42,7 @@ import numpy as np
 
 from feasibility import Load, Margins, Torso, Workspace
 from feasibility.dynamics import TorsoDynamics
+from feasibility.errors import InvalidInputError
 
 from .law import RepulsionController
 from .potential import CubicPotential
@@ -43,6 +50,49 @@ from .repulsion import RepulsionField
 from .simulator import SimResult, simulate
 
 log = logging.getLogger(__name__)
+
+MAX_DURATION_S = 600.0
+"""Longest simulated time of one experiment run [s] (10 min: 6e5 steps, ~0.2 GB of records per run)."""
+
+
+def check_duration(duration_s) -> float:
+    """``duration_s`` as a float in (0, MAX_DURATION_S] [s], or InvalidInputError (also for NaN, inf)."""
+    try:
+        v = float(duration_s)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError("duration_s", f"expected a number of seconds, got {duration_s!r}") from exc
+    if not 0.0 < v <= MAX_DURATION_S:           # also rejects NaN
+        raise InvalidInputError("duration_s", f"must be in (0, {MAX_DURATION_S:g}] s, got {v:g}")
+    return v
+
+
+@dataclass(frozen=True)
+class RunProgress:
+    """Where an experiment is: run ``index`` of ``total`` (``name``) has simulated ``t_s`` of ``duration_s``."""
+
+    name: str
+    index: int
+    total: int
+    t_s: float
+    duration_s: float
+
+    @property
+    def fraction(self) -> float:
+        """Share of the whole experiment (all runs) simulated so far, in [0, 1]."""
+        return (self.index - 1 + self.t_s / self.duration_s) / self.total
+
+
+def _check_progress(progress) -> None:
+    if progress is not None and not callable(progress):
+        raise InvalidInputError("progress", f"expected a callable taking a RunProgress, got {type(progress).__name__}")
+
+
+def _run_progress(progress, name: str, index: int, total: int):
+    """``simulate``'s ``(t_s, duration_s)`` callback for run ``index`` of ``total``, or None."""
+    if progress is None:
+        return None
+    return lambda t_s, duration_s: progress(RunProgress(name, index, total, t_s, duration_s))
+
 
 TAU_LIMITS_NM = ((-140.0, 140.0), (-140.0, 140.0))
 """Conservative limits of the experiments (Sec. III-A) [N m]."""
@@ -184,19 +234,28 @@ def _setup(d_start_m: float, xi: float, margins: Margins | None):
 
 
 def run_exp1(duration_s: float = 30.0, margins: Margins | None = None, xi: float = 0.3, dt_s: float = 1e-3,
-             hand: HandGuide | None = None) -> tuple[SimResult, dict]:
-    """Experiment 1: hand guiding in gravity-compensation mode. Returns (result, metrics)."""
+             hand: HandGuide | None = None, progress=None) -> tuple[SimResult, dict]:
+    """Experiment 1: hand guiding in gravity-compensation mode. Returns (result, metrics).
+
+    ``duration_s`` in (0, 600] s; ``progress``: ``simulate``'s ``(t_s, duration_s)`` callback.
+    """
+    duration_s = check_duration(duration_s)
     torso, load, dyn, ctl = _setup(0.1, xi, margins)
     q0 = np.array([0.0, *np.radians(EXP1_START_DEG)])
-    res = simulate(dyn, ctl, q0, duration_s, dt_s=dt_s, external_force=HandGuide() if hand is None else hand)
+    res = simulate(dyn, ctl, q0, duration_s, dt_s=dt_s, external_force=HandGuide() if hand is None else hand,
+                   progress=progress)
     return res, summarize(res, torso, load)
 
 
-def run_exp2(xi: float, duration_s: float = 5.0, dt_s: float = 1e-3) -> tuple[SimResult, dict]:
-    """Experiment 2: the fixed torque profile with d_start = 0.14 m and damping ratio ``xi``."""
+def run_exp2(xi: float, duration_s: float = 5.0, dt_s: float = 1e-3, progress=None) -> tuple[SimResult, dict]:
+    """Experiment 2: the fixed torque profile with d_start = 0.14 m and damping ratio ``xi``.
+
+    ``duration_s`` in (0, 600] s; ``progress``: ``simulate``'s ``(t_s, duration_s)`` callback.
+    """
+    duration_s = check_duration(duration_s)
     torso, load, dyn, ctl = _setup(0.14, xi, None)
     q0 = np.array([0.0, *np.radians(EXP1_START_DEG)])
-    res = simulate(dyn, ctl, q0, duration_s, dt_s=dt_s, extra_torque=torque_profile())
+    res = simulate(dyn, ctl, q0, duration_s, dt_s=dt_s, extra_torque=torque_profile(), progress=progress)
     return res, summarize(res, torso, load)
 
 
@@ -242,8 +301,14 @@ def _plot_time(axes, res: SimResult, label: str = "", color=None, limits=True):
     axes[-1].set_xlabel("t [s]")
 
 
-def write_exp1(out_dir, duration_s: float = 30.0) -> dict:
-    """Run experiment 1 (paper boundaries and with ``MARGINS_DEMO``), write figures and metrics JSON."""
+def write_exp1(out_dir, duration_s: float = 30.0, progress=None) -> dict:
+    """Run experiment 1 (paper boundaries and with ``MARGINS_DEMO``), write figures and metrics JSON.
+
+    ``duration_s`` in (0, 600] s (InvalidInputError before anything runs or is written);
+    ``progress``: optional callable taking a ``RunProgress``, about every 10 % of each of the three runs.
+    """
+    duration_s = check_duration(duration_s)
+    _check_progress(progress)
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -252,8 +317,9 @@ def write_exp1(out_dir, duration_s: float = 30.0) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     torso, load = Torso.justin(), Load.upper_body()
     strong = HandGuide(f_max_n=70.0)
-    runs = {"paper": run_exp1(duration_s), "margins": run_exp1(duration_s, margins=MARGINS_DEMO),
-            "strong_hand_70N": run_exp1(duration_s, hand=strong)}
+    kinds = {"paper": {}, "margins": {"margins": MARGINS_DEMO}, "strong_hand_70N": {"hand": strong}}
+    runs = {name: run_exp1(duration_s, progress=_run_progress(progress, name, i, len(kinds)), **kw)
+            for i, (name, kw) in enumerate(kinds.items(), 1)}
     hand = HandGuide()
     fig, axs = plt.subplots(1, 3, figsize=(18, 5.8))
     for ax, (name, (res, _)) in zip(axs, runs.items()):
@@ -290,8 +356,14 @@ def write_exp1(out_dir, duration_s: float = 30.0) -> dict:
     return metrics
 
 
-def write_exp2(out_dir, duration_s: float = 5.0, xis=(0.0, 0.3, 0.6)) -> dict:
-    """Run experiment 2 for each damping ratio, write figures and metrics JSON."""
+def write_exp2(out_dir, duration_s: float = 5.0, xis=(0.0, 0.3, 0.6), progress=None) -> dict:
+    """Run experiment 2 for each damping ratio, write figures and metrics JSON.
+
+    ``duration_s`` in (0, 600] s (InvalidInputError before anything runs or is written);
+    ``progress``: optional callable taking a ``RunProgress``, about every 10 % of each run (one per xi).
+    """
+    duration_s = check_duration(duration_s)
+    _check_progress(progress)
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -299,7 +371,9 @@ def write_exp2(out_dir, duration_s: float = 5.0, xis=(0.0, 0.3, 0.6)) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     torso, load = Torso.justin(), Load.upper_body()
-    runs = {xi: run_exp2(xi, duration_s) for xi in xis}
+    xis = tuple(xis)
+    runs = {xi: run_exp2(xi, duration_s, progress=_run_progress(progress, f"xi={xi:g}", i, len(xis)))
+            for i, xi in enumerate(xis, 1)}
     colors = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
     fig, ax = plt.subplots(figsize=(7, 6))
     _workspace_axes(ax, torso, load)

@@ -14,6 +14,10 @@ controller, as a 1 kHz torque controller would run:
     qd_k+1  = qd_k + dt qdd_k
     q_k+1   = q_k + dt qd_k+1
 
+The run length is bounded: at most ``MAX_STEPS`` steps (every step is recorded, about 0.3 kB).
+An optional ``progress(t_s, duration_s)`` callback is called about every 10 % of the run (the
+library does not print; the CLI shows it on stderr).
+
 First order; for the mass-spring part (k <= 1400 N/m on 48 kg, omega <= 5.4 rad/s) and dt = 1 ms
 the step is about 1/1000 of a period. ``sat`` clips to the *actuator* limits (default +-230 N m,
 Sec. III-A); the conservative +-140 N m limits of the experiments are not enforced by the plant,
@@ -33,6 +37,12 @@ from feasibility.errors import InvalidInputError
 from .law import RepulsionController
 
 log = logging.getLogger(__name__)
+
+MAX_STEPS = 10_000_000
+"""Most simulation steps of one run (every step is recorded: about 3 GB of ``SimResult`` arrays)."""
+
+PROGRESS_STEPS = 10
+"""``progress`` is called this many times per run (every ~10 % of the steps) [-]."""
 
 
 @dataclass(frozen=True)
@@ -89,7 +99,8 @@ class SimResult:
 
 
 def simulate(dynamics, controller: RepulsionController, q0, duration_s: float, *, dt_s: float = 1e-3,
-             qd0=None, external_force=None, extra_torque=None, actuator_limit_nm: float = 230.0) -> SimResult:
+             qd0=None, external_force=None, extra_torque=None, actuator_limit_nm: float = 230.0,
+             progress=None) -> SimResult:
     """Simulate the closed loop for ``duration_s``.
 
     Args:
@@ -100,6 +111,12 @@ def simulate(dynamics, controller: RepulsionController, q0, duration_s: float, *
         external_force: optional callable ``(t_s, tcp_m (2,), tcp_vel_m_s (2,)) -> (2,)`` force at the TCP [N].
         extra_torque: optional callable ``t_s -> (3,)`` joint torque added to the control law [N m].
         actuator_limit_nm: saturation of tau2 and tau3 [N m] (the actuators, not the experiment limits).
+        progress: optional callable ``(t_s, duration_s) -> None``, called about every 10 % of the
+            steps and once at the end (also when the run stops early) with the simulated time [s].
+
+    Raises:
+        InvalidInputError: a bad state, a non-positive or non-finite duration / step / limit, or
+            more than ``MAX_STEPS`` steps (duration_s / dt_s).
     """
     q, _ = as_points(q0, "q0", width=3)
     qd, _ = as_points(np.zeros(3) if qd0 is None else qd0, "qd0", width=3)
@@ -107,7 +124,14 @@ def simulate(dynamics, controller: RepulsionController, q0, duration_s: float, *
     duration = finite_scalar(duration_s, "duration_s", positive=True)
     dt = finite_scalar(dt_s, "dt_s", positive=True)
     sat = finite_scalar(actuator_limit_nm, "actuator_limit_nm", positive=True)
-    n = int(round(duration / dt)) + 1
+    steps = duration / dt
+    if not steps <= MAX_STEPS:
+        raise InvalidInputError("duration_s", f"{duration:g} s at dt_s = {dt:g} s is {steps:.3g} steps; "
+                                f"at most {MAX_STEPS:.0e} are allowed")
+    if progress is not None and not callable(progress):
+        raise InvalidInputError("progress", f"expected a callable (t_s, duration_s), got {type(progress).__name__}")
+    n = int(round(steps)) + 1
+    every = max(1, (n - 1) // PROGRESS_STEPS)
     torso = dynamics.torso
     rec = {k: np.zeros((n, w)) for k, w in (("q", 3), ("qd", 3), ("tau", 3), ("tcp", 2), ("vel", 2),
                                             ("fext", 2), ("textra", 3), ("frep", 2), ("fdamp", 2))}
@@ -132,6 +156,8 @@ def simulate(dynamics, controller: RepulsionController, q0, duration_s: float, *
         base_power[k] = out.base_damping_power_w
         for term in rep.terms:
             dist.setdefault(term.name, np.full(n, np.nan))[k] = term.distance_m
+        if progress is not None and k > 0 and (k % every == 0 or k == n - 1):
+            progress(t, duration)
         if k == n - 1:
             break
         try:
@@ -145,6 +171,8 @@ def simulate(dynamics, controller: RepulsionController, q0, duration_s: float, *
         if not np.all(np.isfinite(q)):
             status, last = f"stopped: at t = {t:.3f} s: state not finite", k + 1
             break
+    if progress is not None and last < n:
+        progress((last - 1) * dt, duration)
     sl = slice(0, last)
     return SimResult(dt, status, np.arange(last) * dt, rec["q"][sl], rec["qd"][sl], rec["tau"][sl], rec["tcp"][sl],
                      rec["vel"][sl], rec["fext"][sl], rec["textra"][sl], rec["frep"][sl], rec["fdamp"][sl],

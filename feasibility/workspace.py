@@ -70,18 +70,25 @@ def _executor() -> ThreadPoolExecutor:
 
 def _for_chunks(n: int, work) -> None:
     """Call ``work(i, j)`` on consecutive chunks [i, j) of _CHUNK covering [0, n), threaded if big."""
-    if n <= 2 * _CHUNK or _THREADS == 1:
+    if n <= 2 * _CHUNK:
         work(0, n)
+        return
+    if _THREADS == 1:
+        for i in range(0, n, _CHUNK):
+            work(i, min(i + _CHUNK, n))
         return
     for _ in _executor().map(lambda i: work(i, min(i + _CHUNK, n)), range(0, n, _CHUNK)):
         pass
 
 
-def _map_chunks(n: int, work, dtype) -> np.ndarray:
-    """(n,) array with ``out[i:j] = work(i, j)`` over chunks of _CHUNK, on the thread pool if big."""
-    if n <= 2 * _CHUNK or _THREADS == 1:
+def _map_chunks(n: int, work, dtype, tail: tuple[int, ...] = ()) -> np.ndarray:
+    """(n, *tail) array with ``out[i:j] = work(i, j)`` over chunks of _CHUNK, on the thread pool if big.
+
+    Memory beyond ``out``: one chunk's temporaries per thread (``work`` sees at most _CHUNK rows).
+    """
+    if n <= 2 * _CHUNK:
         return np.asarray(work(0, n), dtype=dtype)
-    out = np.empty(n, dtype=dtype)
+    out = np.empty((n, *tail), dtype=dtype)
 
     def one(i: int, j: int) -> None:
         out[i:j] = work(i, j)
@@ -96,6 +103,61 @@ def _half_planes(start: float, end: float):
     if abs(hp[0][0] - hp[1][0]) < 1e-15 and abs(hp[0][1] - hp[1][1]) < 1e-15:
         hp = hp[:1]
     return tuple(hp)
+
+
+def _arc_consts(a: Arc) -> tuple:
+    """(cx, cz, R, (2, 2) end points, half-planes of the span or None if span > pi, arc) for ``_arc_distance``."""
+    return (a.center[0], a.center[1], a.radius_m, a.endpoints(),
+            _half_planes(a.theta_start_rad, a.theta_end_rad) if a.span_rad <= math.pi else None, a)
+
+
+def _arc_distance(x: np.ndarray, z: np.ndarray, consts: tuple) -> np.ndarray:
+    """Exact distance [m] of points (x, z), each (n,), to one clipped arc (``Arc.distance``, trig-free)."""
+    cx, cz, R, ends, planes, arc = consts
+    vx = x - cx
+    vz = z - cz
+    if planes is None:
+        span = in_sector(vx, vz, arc.theta_start_rad, arc.theta_end_rad)
+    else:
+        span = np.ones(x.shape, dtype=bool)
+        for px, pz in planes:
+            span &= (px * vx + pz * vz) >= 0.0
+    w0x, w0z, w1x, w1z = x - ends[0, 0], z - ends[0, 1], x - ends[1, 0], z - ends[1, 1]
+    w0x *= w0x
+    w0z *= w0z
+    w0x += w0z
+    w1x *= w1x
+    w1z *= w1z
+    w1x += w1z
+    np.minimum(w0x, w1x, out=w0x)
+    np.sqrt(w0x, out=w0x)                       # distance to the nearer end point
+    vx *= vx
+    vz *= vz
+    vx += vz
+    np.sqrt(vx, out=vx)
+    vx -= R
+    np.abs(vx, out=vx)                          # distance to the circle
+    np.copyto(w0x, vx, where=span)
+    return w0x
+
+
+def _argmin_rows(t: np.ndarray) -> np.ndarray:
+    """Column-wise argmin of a (K, n) array (first index on ties), as (n,) int8; K elementwise passes."""
+    best = t[0].copy()
+    idx = np.zeros(t.shape[1], dtype=np.int8)
+    for k in range(1, t.shape[0]):
+        less = t[k] < best
+        idx[less] = k
+        np.minimum(best, t[k], out=best)
+    return idx
+
+
+def _min_rows(t: np.ndarray) -> np.ndarray:
+    """Column-wise minimum of a (K, n) array, (n,); K - 1 elementwise passes."""
+    best = t[0].copy()
+    for k in range(1, t.shape[0]):
+        np.minimum(best, t[k], out=best)
+    return best
 
 
 @dataclass(frozen=True)
@@ -167,9 +229,7 @@ class Workspace:
         self.names: tuple[str, ...] = (tuple(a.name for a in self.kinematic_arcs)
                                        + ((f"q3_min={math.degrees(self._q3min):.4g}deg",) if self.q3_min_radius_m else ())
                                        + ("tau2_min", "tau2_max", "tau3_min", "tau3_max"))
-        self._arc_consts = [(a.center[0], a.center[1], a.radius_m, a.endpoints(),
-                             _half_planes(a.theta_start_rad, a.theta_end_rad) if a.span_rad <= math.pi else None, a)
-                            for a in self.kinematic_arcs]
+        self._arc_consts = [_arc_consts(a) for a in self.kinematic_arcs]
         # clearance test "distance to arc k < d" (``_too_close``): a point is within d of a clipped
         # arc iff it is in the band lo2 < |p - c|^2 < hi2 of its circle and in its angular span,
         # or within d of an endpoint (which also puts it in the band); lo2 = None when R <= d.
@@ -180,6 +240,15 @@ class Workspace:
              planes if planes is not None else (arc.theta_start_rad, arc.theta_end_rad),
              tuple((float(e[0]), float(e[1])) for e in ends))
             for cx, cz, R, ends, planes, arc in self._arc_consts)
+        # signed-distance table (``_table_chunk``): the Table II region with q3 >= q3_min of the
+        # torso (its boundary is exactly the clipped arcs), the reach annulus |l2 - l3| <= r <= l2 + l3
+        # (where the elbow, and so tau3, is defined), the tau2 Lipschitz constant |F| + rho and the
+        # tau3 semicircles of each limit, as constants of ``_arc_distance``
+        self._r2_kin_hi = float(torso.radius_at_q3(b0)) ** 2
+        self._reach_lo, self._reach_hi = abs(l2 - l3), l2 + l3
+        self._tau2_lip = math.hypot(self._fx, self._fz) + self.rho_n
+        self._tau3_consts = tuple(
+            tuple(_arc_consts(c) for c in self.tau3_arcs if c.name.startswith(label)) for label in ("tau3_min", "tau3_max"))
         # cell lookup table of ``valid`` for big batches (``_build_lut``), built lazily
         self._lut: tuple | None = None
         self._lut_seen = 0
@@ -278,19 +347,66 @@ class Workspace:
     def _kin_distance(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
         """Exact distance to the nearest Table II arc (clipped), (n,) [m]."""
         best = np.full(x.shape, np.inf)
-        for cx, cz, R, ends, planes, arc in self._arc_consts:
-            vx, vz = x - cx, z - cz
-            if planes is None:
-                span = in_sector(vx, vz, arc.theta_start_rad, arc.theta_end_rad)
-            else:
-                span = np.ones(x.shape, dtype=bool)
-                for px, pz in planes:
-                    span &= (px * vx + pz * vz) >= 0.0
-            d_end = np.sqrt(np.minimum((x - ends[0, 0]) ** 2 + (z - ends[0, 1]) ** 2,
-                                       (x - ends[1, 0]) ** 2 + (z - ends[1, 1]) ** 2))
-            d = np.where(span, np.abs(np.sqrt(vx * vx + vz * vz) - R), d_end)
-            np.minimum(best, d, out=best)
+        for consts in self._arc_consts:
+            np.minimum(best, _arc_distance(x, z, consts), out=best)
         return best
+
+    def _table_chunk(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """``constraint_table`` of points (x, z), each (n,), *transposed*: (K, n) [m], rows as ``names``.
+
+        Each row's sign is the sign test of ``_valid_chunk`` for that constraint, and the column
+        minimum (``clearance``) is 1-Lipschitz (see ``constraint_table``). Transposed so that
+        each constraint fills a contiguous row and the minimum is K - 1 elementwise passes.
+        """
+        n = x.shape[0]
+        out = np.empty((len(self.names), n))
+        r2 = x * x + z * z
+        r = np.sqrt(r2)
+        a = 0.5 * r2 + self._a
+        h = np.sqrt(np.maximum(self._l2sq * r2 - a * a, 0.0))
+        ex, ez = a * x - h * z, a * z + h * x
+        dx, dz = r2 * x - ex, r2 * z - ez
+        # kinematic: the exact signed distance to the Table II region, minus the clearance margin
+        nk = len(self._arc_consts)
+        if nk:
+            in_kin = (r2 >= self._r2_lo) & (r2 <= self._r2_kin_hi)
+            for cx, cz in self._e_planes:
+                in_kin &= (cx * ex + cz * ez) >= 0.0
+            for cx, cz in self._d_planes:
+                in_kin &= (cx * dx + cz * dz) >= 0.0
+            for k, consts in enumerate(self._arc_consts):
+                out[k] = _arc_distance(x, z, consts)
+            rows = np.flatnonzero(~in_kin)
+            if rows.size:                     # outside: the nearest arc's entry is minus the distance
+                near = _argmin_rows(out[:nk, rows])
+                out[near, rows] *= -1.0
+            out[:nk] -= self._dmargin
+        k = nk
+        if self.q3_min_radius_m is not None:
+            np.subtract(self.q3_min_radius_m, r, out=out[k])
+            k += 1
+        # tau2: slack / (|F| + rho), the slack's Lipschitz constant
+        fx, fz = self._fx, self._fz
+        t2 = fz * x - fx * z
+        sh = self.rho_n * r
+        for slack in (t2 - sh - self._t2lo, self._t2hi - t2 - sh):
+            if self._tau2_lip > 0.0:
+                np.divide(slack, self._tau2_lip, out=out[k])
+            else:                             # no load and no disc: tau2 = 0 holds everywhere or nowhere
+                out[k] = np.where(slack >= 0.0, np.inf, -np.inf)
+            k += 1
+        # tau3: defined in the reach annulus; its sign changes there only on the semicircles
+        reach = (r >= self._reach_lo) & (r <= self._reach_hi)
+        edge = np.maximum(np.minimum(r - self._reach_lo, self._reach_hi - r), 0.0)   # to the annulus' circles
+        t3 = fz * dx - fx * dz
+        for consts, holds in zip(self._tau3_consts, (t3 >= self._t3lo * r2, t3 <= self._t3hi * r2)):
+            dist = np.full(n, np.inf)
+            for c in consts:
+                np.minimum(dist, _arc_distance(x, z, c), out=dist)
+            holds |= ~reach
+            np.copyto(out[k], np.where(holds, dist, -np.minimum(dist, edge)))
+            k += 1
+        return out
 
     def _run(self, arr: np.ndarray, fn) -> np.ndarray:
         """Apply ``fn(x, z) -> (n,) bool`` to an (N, 2) array in chunks, threaded for big N.
@@ -508,91 +624,63 @@ class Workspace:
     def constraint_table(self, points) -> np.ndarray:
         """Signed distance to each constraint's boundary, (N, K) [m], columns named by ``names``.
 
-        Positive where the constraint holds. Kinematic columns: exact distance to the Table II arc
-        minus the clearance margin, signed by the joint inequality of that arc. q3_min: exact.
-        tau3: exact distance to its semicircles (radius l2). tau2: the torque slack divided by its
-        gradient norm, which equals the distance to the line without a load disc and is a lower
-        bound of the distance otherwise (the slack is a concave function of p). +-inf where a
-        constraint can never bind / never hold for this load (eq. 10).
+        Positive where the constraint holds (the sign is the constraint's own test in ``valid``,
+        so a row is all >= 0 exactly where ``valid``, up to rounding on the boundaries).
+
+        * Kinematic columns (Table II arcs): the exact distance to the arc minus the clearance
+          margin. Inside the Table II region (Table I in joint space) every column is
+          positive-signed; outside it, the column of the nearest arc is minus (its distance + the
+          margin), which is minus (the exact distance to the region + the margin), and the
+          other arcs' columns keep their distance minus the margin.
+        * q3_min: R(q3_min) - |p|, exact.
+        * tau2: the torque slack divided by |F| + rho, its Lipschitz constant: the exact
+          distance to the line without a load disc, a lower bound of the distance otherwise.
+        * tau3 (defined where the elbow exists, |l2 - l3| <= |p| <= l2 + l3, the reach
+          annulus): where the limit holds or outside the annulus, the exact distance to its
+          semicircles (+inf if the limit can never bind, eq. 10); where it is violated, minus the
+          distance to the nearer of its semicircles and the annulus' circles (the boundary of the
+          violated set), which is finite even where the limit can never hold.
+
+        A violated column's magnitude is a lower bound of the distance to the valid set, and the
+        row minimum is 1-Lipschitz: why the Table II and tau3 columns take these values outside
+        (the sign of a single column may flip where its magnitude is not 0 -- between nearest
+        arcs, or on the reach circles, where the Table II region is already violated -- but the
+        minimum never jumps). -inf only for a tau2 limit without load and load disc
+        (|F| + rho = 0: tau2 = 0 everywhere) that excludes 0: the valid set is then empty.
+        Computed in chunks (memory O(chunk) beyond the (N, K) result), threaded for big N.
         """
         arr, _ = as_points(points)
         x, z = arr[:, 0], arr[:, 1]
-        n = arr.shape[0]
-        r2 = x * x + z * z
-        r = np.sqrt(r2)
-        a = 0.5 * r2 + self._a
-        h = np.sqrt(np.maximum(self._l2sq * r2 - a * a, 0.0))
-        ex, ez = a * x - h * z, a * z + h * x
-        dx, dz = r2 * x - ex, r2 * z - ez
-        (a0, a1), _, (s0, s1) = self.torso.q2_range_rad, self.torso.q3_range_rad, self.torso.q23_range_rad
-        tests = {"arc1": lambda: self._bound_test(ex, ez, a0, a1, lower=True),
-                 "arc4": lambda: self._bound_test(ex, ez, a0, a1, lower=False),
-                 "arc6": lambda: self._bound_test(dx, dz, s0, s1, lower=True),
-                 "arc3": lambda: self._bound_test(dx, dz, s0, s1, lower=False)}
-        cols = []
-        for arc in self.kinematic_arcs:
-            num = arc.name.split(" ")[0]
-            dist = arc.distance(arr)
-            if num in tests:
-                holds = tests[num]()
-            else:  # q3 arcs: arc2 is the upper bound of q3 (r >= R), arc5 the lower one (r <= R)
-                holds = (r >= arc.radius_m) if num == "arc2" else (r <= arc.radius_m)
-            cols.append(np.where(holds, dist, -dist) - self._dmargin)
-        if self.q3_min_radius_m is not None:
-            cols.append(self.q3_min_radius_m - r)
-        fx, fz = self._fx, self._fz
-        t2 = fz * x - fx * z
-        rho = self.rho_n
-        gx, gz = fz, -fx                      # gradient of tau2 w.r.t. p
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ux, uz = np.where(r > 0, x / r, 0.0), np.where(r > 0, z / r, 0.0)
-            g_lo = np.hypot(gx - rho * ux, gz - rho * uz)
-            g_hi = np.hypot(gx + rho * ux, gz + rho * uz)
-            s_lo = (t2 - rho * r - self._t2lo)
-            s_hi = (self._t2hi - t2 - rho * r)
-            cols.append(np.where(g_lo > 0, s_lo / g_lo, np.where(s_lo >= 0, np.inf, -np.inf)))
-            cols.append(np.where(g_hi > 0, s_hi / g_hi, np.where(s_hi >= 0, np.inf, -np.inf)))
-        t3r = fz * dx - fx * dz
-        for label, holds in (("tau3_min", t3r >= self._t3lo * r2), ("tau3_max", t3r <= self._t3hi * r2)):
-            arcs = [c for c in self.tau3_arcs if c.name.startswith(label)]
-            if arcs:
-                dist = np.minimum.reduce([c.distance(arr) for c in arcs])
-                cols.append(np.where(holds, dist, -dist))
-            else:
-                cols.append(np.where(holds, np.inf, -np.inf) * np.ones(n))
-        return np.column_stack(cols)
-
-    @staticmethod
-    def _bound_test(vx, vz, lo: float, hi: float, lower: bool):
-        """Whether one bound of the angular interval [lo, hi] (span <= pi) holds for vectors (vx, vz).
-
-        Inside the sector both hold. Outside it, the violation is attributed to the bound on the
-        side of the sector's mid-direction the vector lies on: sin(angle - mid) < 0 -> below ``lo``,
-        else above ``hi`` (for a 180 deg span a single half-plane would blame both bounds).
-        """
-        inside = in_sector(vx, vz, lo, hi)
-        mid = 0.5 * (lo + hi)
-        above_mid = math.cos(mid) * vx - math.sin(mid) * vz >= 0.0      # sin(angle - mid) >= 0
-        return inside | (above_mid if lower else ~above_mid)
+        table = _map_chunks(arr.shape[0], lambda i, j: self._table_chunk(x[i:j], z[i:j]).T, float, (len(self.names),))
+        return np.ascontiguousarray(table)
 
     def clearance(self, points) -> np.ndarray | float:
         """Signed clearance [m]: (2,) -> float, (N, 2) -> (N,). Positive inside the valid set.
 
-        Inside: the distance to the nearest boundary of the valid set (exact for every boundary
-        but the tau2 one with a load disc, where it is a lower bound). Outside: minus the largest
-        per-constraint violation distance (a lower bound of the distance to the valid set).
+        The row minimum of ``constraint_table``. Inside: the distance to the nearest boundary of
+        the valid set (exact for every boundary but the tau2 one with a load disc, where it is a
+        lower bound). Outside: minus the largest per-constraint violation distance (a lower
+        bound of the distance to the valid set; exact for the Table II region, the q3_min disc
+        and, without load disc, the tau2 half-planes). Finite for every finite point (but for a
+        tau2 limit that excludes the torque 0 of a zero load, -inf: the valid set is empty),
+        1-Lipschitz, and its sign is ``valid`` off the boundary. Chunked and threaded like
+        ``valid``: memory O(chunk) beyond the (N,) result.
         """
         arr, single = as_points(points)
-        c = self.constraint_table(arr).min(axis=1)
+        x, z = arr[:, 0], arr[:, 1]
+        c = _map_chunks(arr.shape[0], lambda i, j: _min_rows(self._table_chunk(x[i:j], z[i:j])), float)
         return float(c[0]) if single else c
 
     def binding(self, points):
         """Name of the binding constraint: the most violated one outside, the nearest one inside.
 
-        (2,) -> str, (N, 2) -> (N,) array of str.
+        (2,) -> str, (N, 2) -> (N,) array of str (the argmin of the ``constraint_table`` row;
+        outside the Table II region a kinematic constraint is named by the nearest arc).
+        Chunked and threaded like ``clearance``.
         """
         arr, single = as_points(points)
-        idx = self.constraint_table(arr).argmin(axis=1)
+        x, z = arr[:, 0], arr[:, 1]
+        idx = _map_chunks(arr.shape[0], lambda i, j: _argmin_rows(self._table_chunk(x[i:j], z[i:j])), np.int8)
         names = np.asarray(self.names, dtype=object)[idx]
         return str(names[0]) if single else names
 
