@@ -118,8 +118,8 @@ def _workspaces(task: LiftTask) -> tuple[Torso, Workspace, Workspace]:
     torso = task.torso_model()
     margins = task.margins_obj()
     tau = torso.tau_limits_nm
-    return (torso, Workspace(torso, Load.upper_body(), tau, margins),
-            Workspace(torso, Load.lift(task.payload_kg), tau, margins))
+    return (torso, Workspace(torso, Load.carried(torso), tau, margins),
+            Workspace(torso, Load.carried(torso, task.payload_kg), tau, margins))
 
 
 # ------------------------------------------------------------------------------ tasks

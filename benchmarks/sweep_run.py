@@ -90,7 +90,7 @@ def record_of(run: Run, result, wall_s: float) -> dict:
     for p in result.phases:
         if p.tcp_path is None:
             continue
-        load = Load.lift(p.payload_kg) if p.payload_kg > 0 else Load.upper_body()
+        load = Load.carried(torso, p.payload_kg)
         ws = Workspace(torso, load, torso.tau_limits_nm, margins)
         clr.append(float(np.min(ws.clearance(resample_polyline(p.tcp_path, CLEARANCE_SPACING_M)))))
     if clr:

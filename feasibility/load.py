@@ -60,6 +60,14 @@ class Load:
         return cls(force_n=ub + m * GRAVITY_M_S2, alpha_deg=90.0,
                    mass_kg=ub / GRAVITY_M_S2 + m, payload_kg=m)
 
+    @classmethod
+    def carried(cls, torso, payload_kg: float = 0.0) -> "Load":
+        """What ``torso`` carries at the TCP: its own upper body (``torso.upper_body_mass_kg``) plus
+        ``payload_kg`` [kg], straight down. The one rule for the load case of a lift phase:
+        approach = ``carried(torso)``, grasp and lift = ``carried(torso, payload_kg)``."""
+        ub = finite_scalar(torso.upper_body_mass_kg, "upper_body_mass_kg", nonnegative=True)
+        return cls.lift(payload_kg, upper_body_force_n=ub * GRAVITY_M_S2)
+
     @property
     def alpha_rad(self) -> float:
         return math.radians(self.alpha_deg)

@@ -23,7 +23,9 @@ from .load import Load
 class Margins:
     """Safety margins; all zero (``Margins.none()``) gives exactly the paper's region.
 
-    Defaults (documented choices, small enough that a 20 kg lift stays possible at +-230 N m):
+    Defaults (documented choices of this project, docs/model.md §2; they cost payload: at +-230 N m
+    and the default reach model, lifts with them succeed up to about 15 kg, while ``Margins.none()``
+    keeps the paper's 20 kg possible):
         accel_margin_m_s2 = 0.2: TCP acceleration the planner keeps headroom for [m/s^2].
         force_margin_n = 5.0: bound on unmodelled external force at the TCP [N].
         tau_margin_nm = 2.0: torque headroom on every motor limit [N m].

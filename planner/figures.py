@@ -46,7 +46,7 @@ def workspace_figure(result, path) -> Path:
     task = result.task
     torso, margins = task.torso_model(), task.margins_obj()
     fig, axes = plt.subplots(1, 2, figsize=(12, 5.6))
-    cases = (("approach", Load.upper_body()), ("lift", Load.lift(task.payload_kg)))
+    cases = (("approach", Load.carried(torso)), ("lift", Load.carried(torso, task.payload_kg)))
     for ax, (name, load) in zip(axes, cases):
         ws = Workspace(torso, load, torso.tau_limits_nm, margins)
         ph = next((p for p in result.phases if p.name == name), None)
