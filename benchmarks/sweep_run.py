@@ -58,7 +58,7 @@ def record_of(run: Run, result, wall_s: float) -> dict:
     """The table record of a finished ``solve_lift`` (see ``sweep_store.FIELDS``)."""
     import numpy as np
     from feasibility import Load, Workspace
-    from planner.joint_path import resample_polyline
+    from feasibility.paths import min_clearance_along
     from planner.status import Status
 
     rec = empty_record(run)
@@ -92,7 +92,7 @@ def record_of(run: Run, result, wall_s: float) -> dict:
             continue
         load = Load.carried(torso, p.payload_kg)
         ws = Workspace(torso, load, torso.tau_limits_nm, margins)
-        clr.append(float(np.min(ws.clearance(resample_polyline(p.tcp_path, CLEARANCE_SPACING_M)))))
+        clr.append(min_clearance_along(ws, p.tcp_path, CLEARANCE_SPACING_M))
     if clr:
         rec["path_min_clearance_m"] = min(clr)
     cands = [v for v in (rec["path_min_clearance_m"], rec["grasp_clearance_m"]) if math.isfinite(v)]

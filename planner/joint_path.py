@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from feasibility import Torso, Workspace
+from feasibility.paths import resample_polyline  # noqa: F401 (also re-exported from here)
 from feasibility._validate import as_points, finite_scalar
 
 from .errors import InvalidInputError
@@ -38,17 +39,6 @@ class JointPath:
     def q_full(self) -> np.ndarray:
         """(M, 4) (q1, q2, q3, q4) [rad]."""
         return np.column_stack([self.q, -(self.q[:, 1] + self.q[:, 2])])
-
-
-def resample_polyline(path, spacing_m: float) -> np.ndarray:
-    """(K, 2) polyline -> (M, 2) points with at most ``spacing_m`` between neighbours, vertices kept."""
-    pts, _ = as_points(path, "path")
-    out = [pts[:1]]
-    for a, b in zip(pts[:-1], pts[1:]):
-        n = max(1, int(np.ceil(np.hypot(*(b - a)) / spacing_m)))
-        t = np.arange(1, n + 1)[:, None] / n
-        out.append(a + t * (b - a))
-    return np.vstack(out)
 
 
 def tcp_to_joint_path(torso: Torso, tcp_path, *, q1_start_rad: float = 0.0, q1_end_rad: float | None = None,

@@ -31,6 +31,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from feasibility import Workspace
+from feasibility.paths import min_clearance_along
 from feasibility._validate import finite_scalar
 from feasibility.errors import InvalidInputError
 
@@ -181,13 +182,7 @@ def _metrics(ws: Workspace, pts: np.ndarray, clearance: bool = True) -> tuple[fl
     lens = np.hypot(seg[:, 0], seg[:, 1])
     if not clearance:
         return float(lens.sum()), math.nan
-    samples = [xz[:1]]
-    for i, ln in enumerate(lens):
-        n = max(1, int(math.ceil(ln / CLEARANCE_SPACING_M)))
-        s = np.arange(1, n + 1)[:, None] / n
-        samples.append(xz[i] + s * seg[i])
-    clr = np.asarray(ws.clearance(np.concatenate(samples)), dtype=float)
-    return float(lens.sum()), float(clr.min())
+    return float(lens.sum()), min_clearance_along(ws, xz, CLEARANCE_SPACING_M)
 
 
 def _result(status, reason, planner, seed, timings, t0, **kw) -> TcpPlanResult:
