@@ -86,7 +86,7 @@ class GraspChoice:
         tcp: chosen grasp pose (x, z) [m] (or the closest-to-feasible pose when not feasible).
         clearance_m: worst-case clearance at the pose over both workspaces and the reach disc [m].
         reason: empty when feasible; otherwise which constraint fails at the closest pose and by how much.
-        n_candidates: number of feasible grid poses.
+        n_candidates: number of feasible cell centres the certified search evaluated (0 when infeasible).
     """
 
     feasible: bool
@@ -96,57 +96,78 @@ class GraspChoice:
     n_candidates: int
 
 
+CERTIFY_TOL_M = 1e-6
+"""Cells of the certified search are refined down to this half-size [m]: a feasible region thinner
+than about this is not found (and is not a pose a robot can hold)."""
+OPTIMALITY_GAP_M = 1e-4
+"""The chosen pose's score is within this of the best possible score [m]."""
+
+
+def _score(approach: Workspace, lift: Workspace, centre: np.ndarray, radius: float, pts: np.ndarray) -> np.ndarray:
+    """min(clearance_approach, clearance_lift, reach-disc slack) at (N, 2) points [m].
+
+    Each term is 1-Lipschitz in the TCP position (signed distances), so is the minimum: a cell of
+    circumradius r around p holds no point scoring above score(p) + r.
+    """
+    slack = radius - np.hypot(pts[:, 0] - centre[0], pts[:, 1] - centre[1])
+    return np.minimum(np.minimum(approach.clearance(pts), lift.clearance(pts)), slack)
+
+
 def choose_grasp(reach: ReachModel, object_distance_m: float, approach: Workspace, lift: Workspace,
                  *, grid_m: float = 0.005) -> GraspChoice:
-    """Search the grasp disc on a grid (then refine 5x finer around the best) for the pose that
-    maximises min(clearance_approach, clearance_lift, reach-disc slack).
+    """The grasp pose that maximises min(clearance_approach, clearance_lift, reach-disc slack),
+    found by a certified branch and bound; "no grasp pose" is then a proof, not a sampling miss.
 
-    Deterministic (no randomness). ``grid_m`` is the coarse grid spacing [m].
+    The score is 1-Lipschitz (``_score``), so a square cell of half-size h with centre score v holds
+    no better point than v + sqrt(2) h. Cells over the reach disc are split into four until every
+    cell is either pruned (it cannot beat the best pose found, or cannot reach score 0 while no
+    feasible pose is known) or smaller than ``CERTIFY_TOL_M``. The chosen pose is within
+    ``OPTIMALITY_GAP_M`` of the best score. Deterministic. ``grid_m`` is the initial cell size [m].
     """
     centre, radius = reach.disc(object_distance_m)
     torso = approach.torso
     rmax = torso.l2_m + torso.l3_m
-
-    def grid(cx, cz, half, step):
-        xs = np.arange(cx - half, cx + half + step / 2, step)
-        zs = np.arange(cz - half, cz + half + step / 2, step)
-        gx, gz = np.meshgrid(xs, zs)
-        return np.column_stack([gx.ravel(), gz.ravel()])
-
-    # grid over the part of the reach disc's bounding box that the TCP can reach at all
     x0, x1 = max(centre[0] - radius, -rmax), min(centre[0] + radius, rmax)
     z0, z1 = max(centre[1] - radius, -rmax), min(centre[1] + radius, rmax)
-    if x0 > x1 or z0 > z1:
-        pts = np.empty((0, 2))
-    else:
-        xs = np.arange(x0, x1 + grid_m / 2, grid_m)
-        zs = np.arange(z0, z1 + grid_m / 2, grid_m)
-        gx, gz = np.meshgrid(xs, zs)
-        pts = np.column_stack([gx.ravel(), gz.ravel()])
-    d2 = (pts[:, 0] - centre[0]) ** 2 + (pts[:, 1] - centre[1]) ** 2
-    keep = (d2 <= radius * radius) & (pts[:, 0] ** 2 + pts[:, 1] ** 2 <= rmax * rmax)
-    pts = pts[keep]
-    slack = radius - np.sqrt(d2[keep])
+    if x0 > x1 or z0 > z1 or np.hypot(*centre) > radius + rmax:
+        return GraspChoice(False, centre, -float("inf"),
+                           f"the object at {object_distance_m:g} m is out of the arm reach for any TCP pose", 0)
+    h = grid_m / 2.0
+    xs = np.arange(x0 + h, x1 + h, grid_m)
+    zs = np.arange(z0 + h, z1 + h, grid_m)
+    gx, gz = np.meshgrid(xs, zs)
+    cells = np.column_stack([gx.ravel(), gz.ravel()])
+    best_v, best_p, n_feasible = -np.inf, None, 0
+    while cells.shape[0]:
+        v = _score(approach, lift, centre, radius, cells)
+        k = int(np.argmax(v))
+        if v[k] > best_v:
+            best_v, best_p = float(v[k]), cells[k].copy()
+        n_feasible += int((v >= 0.0).sum())
+        bar = best_v + OPTIMALITY_GAP_M if best_v >= 0.0 else 0.0
+        alive = v + math.sqrt(2.0) * h > bar
+        if h <= CERTIFY_TOL_M or not alive.any():
+            break
+        h /= 2.0
+        c = cells[alive]
+        cells = np.concatenate([c + (sx * h, sz * h) for sx in (-1, 1) for sz in (-1, 1)])
+    if best_v >= 0.0:
+        return GraspChoice(True, best_p, best_v, "", n_feasible)
+    pts = _grid_in_disc(centre, radius, rmax, x0, x1, z0, z1, grid_m)
     if pts.shape[0] == 0:
         return GraspChoice(False, centre, -float("inf"),
                            f"the object at {object_distance_m:g} m is out of the arm reach for any TCP pose", 0)
-    both = approach.valid(pts) & lift.valid(pts)
-    n_ok = int(both.sum())
-    if n_ok == 0:
-        return _closest_infeasible(pts, approach, lift, object_distance_m, grid_m)
+    return _closest_infeasible(pts, approach, lift, object_distance_m, grid_m)
 
-    def score(p, s):
-        return np.minimum(np.minimum(approach.clearance(p), lift.clearance(p)), s)
 
-    cand, cs = pts[both], slack[both]
-    sc = score(cand, cs)
-    best = cand[int(np.argmax(sc))]
-    fine = grid(best[0], best[1], 2 * grid_m, grid_m / 5)
-    fslack = radius - np.hypot(fine[:, 0] - centre[0], fine[:, 1] - centre[1])
-    fok = (fslack >= 0) & approach.valid(fine) & lift.valid(fine)
-    fsc = score(fine[fok], fslack[fok])
-    k = int(np.argmax(fsc))
-    return GraspChoice(True, fine[fok][k], float(fsc[k]), "", n_ok)
+def _grid_in_disc(centre, radius, rmax, x0, x1, z0, z1, step) -> np.ndarray:
+    """Grid points of spacing ``step`` inside the reach disc and the TCP's reach (for the failure report)."""
+    xs = np.arange(x0, x1 + step / 2, step)
+    zs = np.arange(z0, z1 + step / 2, step)
+    gx, gz = np.meshgrid(xs, zs)
+    pts = np.column_stack([gx.ravel(), gz.ravel()])
+    keep = (np.hypot(pts[:, 0] - centre[0], pts[:, 1] - centre[1]) <= radius) & (np.hypot(*pts.T) <= rmax)
+    return pts[keep]
 
 
 def _torque_scores(ws: Workspace, pts: np.ndarray):
