@@ -1,0 +1,153 @@
+"""``retime``: time-optimal rest-to-rest retiming of a joint path under speed, torque (and acceleration) limits."""
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numpy as np
+import toppra as ta
+import toppra.algorithm as ta_algo
+import toppra.constraint as ta_constraint
+from toppra.solverwrapper.cy_seidel_solverwrapper import seidelWrapper
+
+from feasibility.errors import BackendError, InvalidInputError
+
+from ..status import Status
+from .constraints import BatchedTorqueConstraint, SpeedConstraint
+from .inputs import as_waypoints, fmt_s, path_parameter, positive3, tau_limits
+from .passes import controllable_sets, forward_pass
+from .precheck import static_precheck
+from .result import RetimeResult
+from .trajectory import Trajectory
+
+logger = logging.getLogger("planner.retime")
+logging.getLogger("toppra").setLevel(logging.ERROR)   # its warnings/debug output cost time and say little
+
+
+def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, accel_limits_rad_s2=None,
+           gridpoints: int = 200, tau_backoff_nm: float = 0.2, speed_backoff: float = 0.995,
+           backend: str = "fast", grid_spacing: str = "cosine") -> RetimeResult:
+    """Retime a joint path rest to rest, time-optimally under speed, torque (and acceleration) limits.
+
+    Args:
+        waypoints: (M, 3) joint positions (q1, q2, q3) [rad], M >= 2.
+        dynamics: ``TorsoDynamics`` (or any object with batch ``inverse_dynamics`` and ``gravity``).
+        tau_limits_nm: ((tau2_lo, tau2_hi), (tau3_lo, tau3_hi)) motor torque limits [N m].
+        speed_limits_rad_s: (3,) symmetric joint speed limits (q1, q2, q3) [rad/s].
+        s: (M,) strictly increasing path parameter of the waypoints; default: cumulative joint-space
+            arc length normalised to [0, 1].
+        accel_limits_rad_s2: optional (3,) symmetric joint acceleration limits [rad/s^2].
+        gridpoints: number of grid intervals N (N+1 gridpoints).
+        grid_spacing: "cosine" (default: s_k = (1 - cos(pi k / N)) / 2, dense at both ends) or
+            "uniform". A rest-to-rest motion spends much of its time at low path speed near the
+            ends, where the Interpolation scheme's O(ds) conservatism costs the most time; the
+            cosine grid puts the points there. Measured on lift phases at N = 200: duration
+            within 0.01-0.5 % of a 3200-point uniform grid, against 1.5-3 % for a uniform grid.
+        tau_backoff_nm: the torque limits are shrunk by this much for TOPP-RA [N m] (between
+            gridpoints the torque exceeds the enforced bound by O(1/N^2)).
+        speed_backoff: the speed (and acceleration) limits are scaled by this factor.
+        backend: "fast" (default: the TOPP-RA backward/forward passes as a tight loop over toppra's
+            seidel solver wrapper, the same arithmetic as toppra's own loop) or "toppra"
+            (``toppra.algorithm.TOPPRA.compute_parameterization``, the reference).
+    Returns:
+        RetimeResult (``Status.OK`` with a Trajectory, or ``Status.RETIME_INFEASIBLE`` with a reason
+        naming the joint, the path position and the torque).
+    Raises:
+        InvalidInputError: malformed arguments.
+        BackendError: TOPP-RA failed in an unexpected way (an exception, not a return code).
+    """
+    t0 = time.perf_counter()
+    if backend not in ("fast", "toppra"):
+        raise InvalidInputError("backend", f"expected 'fast' or 'toppra', got {backend!r}")
+    w = as_waypoints(waypoints)
+    sv = path_parameter(w, s)
+    if not isinstance(gridpoints, (int, np.integer)) or isinstance(gridpoints, bool) or gridpoints < 2:
+        raise InvalidInputError("gridpoints", f"expected an int >= 2 (number of grid intervals), got {gridpoints!r}")
+    backoff = float(tau_backoff_nm)
+    if not (math.isfinite(backoff) and backoff >= 0.0):
+        raise InvalidInputError("tau_backoff_nm", f"must be finite and >= 0, got {tau_backoff_nm!r}")
+    sb = float(speed_backoff)
+    if not (math.isfinite(sb) and 0.0 < sb <= 1.0):
+        raise InvalidInputError("speed_backoff", f"must be in (0, 1], got {speed_backoff!r}")
+    shrunk = tau_limits(tau_limits_nm, backoff)
+    vmax = positive3(speed_limits_rad_s, "speed_limits_rad_s") * sb
+    amax = None if accel_limits_rad_s2 is None else positive3(accel_limits_rad_s2, "accel_limits_rad_s2") * sb
+    n = int(gridpoints)
+
+    def _timings(t_setup, t_solve):
+        return {"setup_s": t_setup, "solve_s": t_solve, "total_s": time.perf_counter() - t0}
+
+    try:
+        path = ta.SplineInterpolator(sv, w)
+    except Exception as exc:
+        raise BackendError("toppra", f"SplineInterpolator failed: {exc}") from exc
+    lo, hi = path.path_interval
+    if grid_spacing == "uniform":
+        grid = np.linspace(lo, hi, n + 1)
+    elif grid_spacing == "cosine":
+        grid = lo + (hi - lo) * 0.5 * (1.0 - np.cos(np.linspace(0.0, np.pi, n + 1)))
+    else:
+        raise InvalidInputError("grid_spacing", f"expected 'uniform' or 'cosine', got {grid_spacing!r}")
+    grid[0], grid[-1] = lo, hi
+
+    # static pre-check: where gravity alone breaks a limit, no time law can help
+    tau_static = np.asarray(dynamics.gravity(path(grid)))[:, 1:]
+    pre = static_precheck(grid, tau_static, shrunk, backoff)
+    if pre is not None:
+        reason, s_fail = pre
+        logger.info("retime infeasible: %s", reason)
+        return RetimeResult(Status.RETIME_INFEASIBLE, reason, None, n, _timings(time.perf_counter() - t0, 0.0),
+                            return_code="static_precheck", failing_s=s_fail)
+
+    try:
+        cons = [SpeedConstraint(vmax), BatchedTorqueConstraint(dynamics, shrunk)]
+        if amax is not None:
+            cons.append(ta_constraint.JointAccelerationConstraint(
+                amax, discretization_scheme=ta_constraint.DiscretizationType.Interpolation))
+        if backend == "fast":
+            sw = seidelWrapper(cons, path, grid, solve_lp1d=True)
+            t_setup = time.perf_counter() - t0
+            t1 = time.perf_counter()
+            K = controllable_sets(sw, n, 0.0)
+            if np.isnan(K).any():
+                xs, code_name = None, "FailUncontrollable"
+            else:
+                xs, code_name = forward_pass(sw, n, K, 0.0)
+            sd = None if xs is None else np.sqrt(xs)
+        else:
+            inst = ta_algo.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel",
+                                  parametrizer="ParametrizeConstAccel")
+            t_setup = time.perf_counter() - t0
+            t1 = time.perf_counter()
+            _, sd, _, K = inst.compute_parameterization(0.0, 0.0, return_data=True)
+            code = inst.problem_data.return_code
+            code_name = getattr(code, "name", str(code))
+        t_solve = time.perf_counter() - t1
+    except InvalidInputError:
+        raise
+    except Exception as exc:
+        raise BackendError("toppra", f"{type(exc).__name__}: {exc}") from exc
+
+    if sd is None or not np.isfinite(sd).all() or code_name != "Ok":
+        if K is not None and np.isnan(K).any():
+            i = int(np.flatnonzero(np.isnan(K).any(axis=1)).max())     # the backward pass stops here
+            where = f"the controllable set at grid index {i} / {n} (s = {fmt_s(grid[i])}) cannot be computed"
+        elif sd is not None and np.isnan(sd).any():
+            i = int(np.flatnonzero(np.isnan(sd))[0])
+            where = f"the forward pass failed at grid index {i} / {n} (s = {fmt_s(grid[i])})"
+        else:
+            i = 0
+            where = f"rest is not controllable at s = {fmt_s(grid[0])}"
+        peak = np.abs(tau_static).max(axis=0)
+        reason = (f"TOPP-RA {code_name}: {where}; peak static |tau2| = {peak[0]:.1f}, |tau3| = {peak[1]:.1f} N m "
+                  f"vs limits {shrunk[0].round(1).tolist()}, {shrunk[1].round(1).tolist()} N m")
+        logger.info("retime infeasible: %s", reason)
+        return RetimeResult(Status.RETIME_INFEASIBLE, reason, None, n, _timings(t_setup, t_solve),
+                            return_code=code_name, failing_s=float(grid[i]))
+
+    traj = Trajectory.from_grid(path, grid, np.maximum(sd, 0.0))
+    res = RetimeResult(Status.OK, "", traj, n, _timings(t_setup, t_solve), return_code=code_name)
+    logger.debug("retimed %d waypoints, N = %d: %.4f s in %.2f ms", w.shape[0], n, traj.duration_s,
+                 1e3 * res.timings["total_s"])
+    return res
