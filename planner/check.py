@@ -7,7 +7,6 @@ consistency of q, dq, ddq (trapezoidal integration between samples) are checked 
 """
 from __future__ import annotations
 
-import functools
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -16,8 +15,8 @@ from xml.sax.saxutils import escape, quoteattr
 import numpy as np
 
 from feasibility import Torso
-from feasibility.dynamics import TorsoDynamics
 
+from . import models
 from .check_basis import CheckBasis, resolve_basis
 from .sidecar import LIFT_PHASES, Sidecar, read_sidecar
 from .table import TrajectoryTable
@@ -63,11 +62,6 @@ class CheckResult:
     basis: CheckBasis | None = None
 
 
-@functools.lru_cache(maxsize=16)
-def _dynamics(torso: Torso, payload_kg: float) -> TorsoDynamics:
-    return TorsoDynamics(torso, payload_kg=payload_kg)
-
-
 def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | None = None,
                 tau_limits_nm=None, task_payload_kg: float | None = None,
                 min_rate_hz: float = MIN_RATE_HZ, accel_limit_rad_s2: float | None = None,
@@ -103,7 +97,7 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
     reports = []
     amax = None if accel_limit_rad_s2 is None else (accel_limit_rad_s2,) * 3
     for m in np.unique(payload):
-        dyn = _dynamics(torso, float(m))
+        dyn = models.dynamics(torso, float(m))
         rows = np.flatnonzero(payload == m)
         for c in range(0, rows.size, CHUNK_ROWS):
             sel = rows[c:c + CHUNK_ROWS]

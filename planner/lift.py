@@ -8,7 +8,6 @@ rest while holding the payload. A trajectory that fails verification is never re
 """
 from __future__ import annotations
 
-import functools
 import logging
 import math
 import time
@@ -16,10 +15,10 @@ from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
 
-from feasibility import Load, Margins, Torso, Workspace
+from feasibility import Load, Margins, Torso
 from feasibility._validate import boolean, integer, number, text
-from feasibility.dynamics import TorsoDynamics
 
+from . import models
 from .check_basis import MAX_PAYLOAD_KG
 from .errors import InvalidInputError
 from .grasp import GraspChoice, ReachModel, choose_grasp
@@ -32,17 +31,6 @@ from .tcp_plan import plan_tcp_path
 from .verify import VerifyReport, verify
 
 log = logging.getLogger(__name__)
-
-
-@functools.lru_cache(maxsize=64)
-def _workspace(torso: Torso, load: Load, tau_limits, margins: Margins) -> Workspace:
-    """Workspaces are immutable; reusing them keeps their lookup tables and segment checkers warm."""
-    return Workspace(torso, load, tau_limits, margins)
-
-
-@functools.lru_cache(maxsize=32)
-def _dynamics(torso: Torso, payload_kg: float) -> TorsoDynamics:
-    return TorsoDynamics(torso, payload_kg=payload_kg)
 
 
 MAX_DISTANCE_M = 100.0
@@ -226,7 +214,7 @@ class LiftResult:
         table = self.table
         if rate_hz is not None:
             rate = number(rate_hz, "rate_hz", lo=1.0, hi=1e5, unit="Hz")
-            table = _assemble(torso, self.phases, (_dynamics(torso, 0.0), _dynamics(torso, float(self.task.payload_kg))),
+            table = _assemble(torso, self.phases, (models.dynamics(torso, 0.0), models.dynamics(torso, float(self.task.payload_kg))),
                               rate)
         return check_table(table, torso, task_payload_kg=float(self.task.payload_kg),
                            min_rate_hz=min(100.0, float(rate_hz or 100.0))).report
@@ -287,8 +275,8 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     margins = task.margins_obj()
     tau_limits = torso.tau_limits_nm
     load_a, load_l = Load.carried(torso), Load.carried(torso, task.payload_kg)
-    ws_a = _workspace(torso, load_a, tau_limits, margins)
-    ws_l = _workspace(torso, load_l, tau_limits, margins)
+    ws_a = models.workspace(torso, load_a, tau_limits, margins)
+    ws_l = models.workspace(torso, load_l, tau_limits, margins)
     lo, hi = torso.q1_range_rad
     az = _azimuth_in_range(math.radians(task.object_azimuth_deg), lo, hi)
     if az is None:
@@ -307,8 +295,8 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     if not grasp.feasible:
         return _fail(Status.GOAL_UNREACHABLE, grasp.reason, task, grasp, [], timings, t0)
 
-    dyn_a = _dynamics(torso, 0.0)
-    dyn_l = _dynamics(torso, float(task.payload_kg))
+    dyn_a = models.dynamics(torso, 0.0)
+    dyn_l = models.dynamics(torso, float(task.payload_kg))
     phases = []
     approach = _motion_phase("approach", ws_a, dyn_a, torso, tau_limits, stand, grasp.tcp, 0.0, az, task, 0.0)
     phases.append(approach)

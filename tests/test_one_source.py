@@ -23,17 +23,17 @@ def test_a_heavier_upper_body_moves_the_workspace_torques_and_pinocchio_alike():
 
 def test_the_lift_uses_the_torsos_upper_body():
     from planner.lift import LiftTask, solve_lift
-    import planner.lift as lift_mod
+    from planner import models
     seen = []
-    orig = lift_mod._workspace
+    orig = models.workspace
 
     def spy(torso, load, tau, margins):
         seen.append((torso.upper_body_mass_kg, load.mass_kg))
         return orig(torso, load, tau, margins)
-    lift_mod._workspace = spy
+    models.workspace = spy
     try:
         solve_lift(LiftTask(payload_kg=3.0))
     finally:
-        lift_mod._workspace = orig
+        models.workspace = orig
     ub = Torso.justin().upper_body_mass_kg
     assert [m for _, m in seen] == [ub, ub + 3.0]
