@@ -233,6 +233,14 @@ def _setup(d_start_m: float, xi: float, margins: Margins | None):
     return torso, load, dyn, RepulsionController(dyn, field, xi=xi)
 
 
+def controller_setup(ctl: RepulsionController, dt_s: float) -> dict:
+    """The parameters of the controller that ran (for the metrics; read from the objects, not restated)."""
+    pot, load = ctl.field.potential, ctl.field.load
+    return {"F_load_n": load.force_n, "alpha_deg": load.alpha_deg, "tau_limits_nm": ctl.field.workspace.tau_limits_nm,
+            "f_max_n": pot.f_max_n, "d_start_m": pot.d_start_m, "xi": ctl.xi,
+            "base_damping_n_s_m": ctl.base_damping_n_s_m, "dt_s": dt_s}
+
+
 def run_exp1(duration_s: float = 30.0, margins: Margins | None = None, xi: float = 0.3, dt_s: float = 1e-3,
              hand: HandGuide | None = None, progress=None) -> tuple[SimResult, dict]:
     """Experiment 1: hand guiding in gravity-compensation mode. Returns (result, metrics).
@@ -244,7 +252,7 @@ def run_exp1(duration_s: float = 30.0, margins: Margins | None = None, xi: float
     q0 = np.array([0.0, *np.radians(EXP1_START_DEG)])
     res = simulate(dyn, ctl, q0, duration_s, dt_s=dt_s, external_force=HandGuide() if hand is None else hand,
                    progress=progress)
-    return res, summarize(res, torso, load)
+    return res, dict(summarize(res, torso, load), setup=controller_setup(ctl, dt_s))
 
 
 def run_exp2(xi: float, duration_s: float = 5.0, dt_s: float = 1e-3, progress=None) -> tuple[SimResult, dict]:
@@ -256,7 +264,7 @@ def run_exp2(xi: float, duration_s: float = 5.0, dt_s: float = 1e-3, progress=No
     torso, load, dyn, ctl = _setup(0.14, xi, None)
     q0 = np.array([0.0, *np.radians(EXP1_START_DEG)])
     res = simulate(dyn, ctl, q0, duration_s, dt_s=dt_s, extra_torque=torque_profile(), progress=progress)
-    return res, summarize(res, torso, load)
+    return res, dict(summarize(res, torso, load), setup=controller_setup(ctl, dt_s))
 
 
 # ---------------------------------------------------------------------- figures
@@ -345,8 +353,7 @@ def write_exp1(out_dir, duration_s: float = 30.0, progress=None) -> dict:
     fig.tight_layout()
     fig.savefig(out / "exp1_forces_torques.png", dpi=120)
     plt.close(fig)
-    metrics = {"experiment": 1, "setup": {"F_load_n": 470.0, "alpha_deg": 90.0, "tau_limits_nm": TAU_LIMITS_NM,
-                                          "f_max_n": 50.0, "d_start_m": 0.1, "xi": 0.3, "dt_s": 1e-3,
+    metrics = {"experiment": 1, "setup": {**next(iter(runs.values()))[1]["setup"],
                                           "hand": asdict(hand) | {"waypoints": None},
                                           "strong_hand_f_max_n": strong.f_max_n,
                                           "margins_demo": MARGINS_DEMO.as_dict(),
@@ -392,8 +399,7 @@ def write_exp2(out_dir, duration_s: float = 5.0, xis=(0.0, 0.3, 0.6), progress=N
     fig.tight_layout()
     fig.savefig(out / "exp2_forces_torques.png", dpi=120)
     plt.close(fig)
-    metrics = {"experiment": 2, "setup": {"F_load_n": 470.0, "alpha_deg": 90.0, "tau_limits_nm": TAU_LIMITS_NM,
-                                          "f_max_n": 50.0, "d_start_m": 0.14, "dt_s": 1e-3,
+    metrics = {"experiment": 2, "setup": {**{k: v for k, v in next(iter(runs.values()))[1]["setup"].items() if k != "xi"},
                                           "torque_profile": EXP2_PROFILE},
                "runs": {f"xi={xi:g}": m for xi, (_, m) in runs.items()}}
     (out / "exp2_metrics.json").write_text(json.dumps(metrics, indent=2))

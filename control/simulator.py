@@ -98,6 +98,18 @@ class SimResult:
     _mass_kg: float = 0.0
 
 
+def _callback_value(value, name: str, width: int, t_s: float) -> np.ndarray:
+    """A caller's callback result as a finite (width,) array; a NaN, inf or wrong shape is the
+    caller's error (InvalidInputError), not a simulation that "stopped"."""
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidInputError(name, f"returned {value!r} at t = {t_s:.3f} s, expected {width} numbers") from None
+    if arr.shape != (width,) or not np.isfinite(arr).all():
+        raise InvalidInputError(name, f"returned {arr.tolist()} at t = {t_s:.3f} s, expected {width} finite numbers")
+    return arr
+
+
 def simulate(dynamics, controller: RepulsionController, q0, duration_s: float, *, dt_s: float = 1e-3,
              qd0=None, external_force=None, extra_torque=None, actuator_limit_nm: float = 230.0,
              progress=None) -> SimResult:
@@ -142,12 +154,12 @@ def simulate(dynamics, controller: RepulsionController, q0, duration_s: float, *
     for k in range(n):
         t = k * dt
         out = controller(q, qd)
-        extra = np.zeros(3) if extra_torque is None else np.asarray(extra_torque(t), dtype=float)
+        extra = np.zeros(3) if extra_torque is None else _callback_value(extra_torque(t), "extra_torque", 3, t)
         tau = out.tau_nm + extra
         tau[1:] = np.clip(tau[1:], -sat, sat)
         jac = torso.jacobian(q[1:])
         p, v = torso.fk(q[1:]), jac @ qd[1:]
-        f = np.zeros(2) if external_force is None else np.asarray(external_force(t, p, v), dtype=float)
+        f = np.zeros(2) if external_force is None else _callback_value(external_force(t, p, v), "external_force", 2, t)
         for key, val in (("q", q), ("qd", qd), ("tau", tau), ("tcp", p), ("vel", v), ("fext", f),
                          ("textra", extra), ("frep", out.f_rep_n), ("fdamp", out.f_damp_n)):
             rec[key][k] = val

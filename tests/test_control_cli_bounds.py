@@ -87,3 +87,25 @@ def test_write_exp_progress_is_a_run_progress(tmp_path):
     assert fr == sorted(fr) and fr[-1] == pytest.approx(1.0)
     with pytest.raises(InvalidInputError, match="progress"):
         experiments.write_exp2(tmp_path, duration_s=0.1, progress=3)
+
+
+def test_a_callers_nan_is_an_input_error_not_a_stopped_run():
+    import numpy as np
+    import pytest
+
+    from control.experiments import _setup
+    from control.simulator import simulate
+    from feasibility.errors import InvalidInputError
+    _, _, dyn, ctl = _setup(0.1, 0.3, None)
+    q0 = np.radians([0.0, -10.0, 20.0])
+    with pytest.raises(InvalidInputError, match="external_force"):
+        simulate(dyn, ctl, q0, 0.05, external_force=lambda t, p, v: np.array([np.nan, 0.0]))
+    with pytest.raises(InvalidInputError, match="extra_torque"):
+        simulate(dyn, ctl, q0, 0.05, extra_torque=lambda t: np.zeros(2))
+
+
+def test_the_metrics_record_the_controller_that_ran():
+    from control.experiments import run_exp2
+    _, m = run_exp2(0.6, duration_s=0.05, dt_s=2e-3)
+    s = m["setup"]
+    assert s["xi"] == 0.6 and s["d_start_m"] == 0.14 and s["dt_s"] == 2e-3 and s["f_max_n"] == 50.0
