@@ -26,8 +26,10 @@ from planner.lift import solve_lift
 from .sweep import SweepSpec
 from .sweep_run import SWEEP_TABLE_RATE_HZ, run_local
 from .sweep_store import SweepStore
+from .targets import target
 
-TARGET_PLANS_PER_S = 40.0
+TARGET = target("sweep_plans_per_s")
+"""The throughput target (``benchmarks.targets``): plans/s on all cores."""
 
 
 def make_spec(draws: int) -> SweepSpec:
@@ -53,8 +55,8 @@ def run(draws: int = 50, jobs: int | None = None) -> dict:
                       "ok_plans_per_s": summ.n_ok / summ.wall_s if summ.wall_s > 0 else float("nan")}
     best = out[f"executor_{jobs}_workers"]["plans_per_s"]
     out["speedup_all_cores_vs_1_worker"] = best / out["executor_1_worker"]["plans_per_s"]
-    out["target_plans_per_s"] = TARGET_PLANS_PER_S
-    out["pass"] = best >= TARGET_PLANS_PER_S
+    out["target_plans_per_s"] = TARGET.limit
+    out["pass"] = TARGET.passes(best) is True
     out["loadavg_end"] = os.getloadavg()
     return out
 
@@ -71,8 +73,8 @@ def table(res: dict) -> str:
              "| mode | wall [s] | plans/s | successful lifts | successful lifts/s |", "| --- | ---: | ---: | ---: | ---: |"]
     lines += [f"| {name} | {r['wall_s']:.2f} | {r['plans_per_s']:.1f} | {r['n_ok']} | {r['ok_plans_per_s']:.1f} |"
               for name, r in rows]
-    lines += ["", f"{j} workers vs 1 worker: {res['speedup_all_cores_vs_1_worker']:.2f}x; target >= "
-              f"{res['target_plans_per_s']:g} plans/s: {'PASS' if res['pass'] else 'MISS'}"]
+    lines += ["", f"{j} workers vs 1 worker: {res['speedup_all_cores_vs_1_worker']:.2f}x; target {TARGET.comparison} "
+              f"{res['target_plans_per_s']:g} {TARGET.unit}: {'PASS' if res['pass'] else 'MISS'}"]
     return "\n".join(lines)
 
 

@@ -2,75 +2,102 @@
 
 Reads the JSON files that the feasibility, planner and throughput benchmarks wrote into DIR
 (run them first, or ``python -m benchmarks all``) and writes ``summary.json`` and ``summary.md``:
-each figure with its baseline from the same run, the ratio, the issue's target and PASS/MISS.
-A benchmark that has not been run is listed as missing, never filled in.
+each figure with its baseline from the same run, the ratio, its target (``benchmarks.targets``)
+and PASS/MISS. A benchmark that has not been run is listed as missing, never filled in.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
+from .targets import Baseline, lookup, target
 
-def _get(d, dotted, default=math.nan):
-    for k in dotted.split("."):
-        if not isinstance(d, dict) or k not in d:
-            return default
-        d = d[k]
-    return d
+BENCHMARKS = ("feasibility", "planner", "throughput")
+"""The benchmarks summarized, in table order; each wrote ``<name>.json``."""
+
+
+@dataclass(frozen=True)
+class Row:
+    """One figure of the summary table.
+
+    A row with ``target`` takes its key, unit, baseline and comparison from that target
+    (``benchmarks.targets``); the other fields are for rows without a target.
+
+    Attributes:
+        label: the figure's name in the table (``{name}`` fields filled from the benchmark's JSON).
+        benchmark: the benchmark whose JSON holds it.
+        target: name of its target, or None.
+        key, unit, baseline: dotted key, unit and baseline of a row without a target.
+        higher_is_better: direction of the ratio for a row without a target.
+    """
+
+    label: str
+    benchmark: str
+    target: str | None = None
+    key: str = ""
+    unit: str = ""
+    baseline: Baseline | None = None
+    higher_is_better: bool = False
+
+
+ROWS: tuple[Row, ...] = tuple(
+    r for case in ("static", "margins") for r in (
+        Row(f"Workspace.valid, 1e6 points ({case})", "feasibility", f"valid_ns_{case}"),
+        Row(f"  speed-up vs truth ({case})", "feasibility", f"speedup_vs_truth_{case}"))
+) + (
+    Row("OMPL validity checks (si.isValid)", "planner", key="validity.ompl_isValid.per_s", unit="checks/s",
+        baseline=Baseline("validity.valid_xz_loop.per_s", "Workspace.valid_xz loop"), higher_is_better=True),
+    Row("lift end to end, median", "planner", "end_to_end_median"),
+    Row("lift end to end, p95", "planner", key="lift.total_ms.p95", unit="ms"),
+    Row("plan per phase (lift, exact straight segment when valid), median", "planner", "plan_lift_median"),
+    Row("plan per phase, OMPL RRTConnect forced, median", "planner", "plan_ompl_median"),
+    Row("retime at 200 gridpoints (reference phase)", "planner", "retime_200"),
+    Row("duration at 200 vs 800 gridpoints, median", "planner", "duration_vs_fine_median"),
+    Row("duration at 200 vs 800 gridpoints, max", "planner", "duration_vs_fine_max"),
+    Row("sweep throughput, {jobs} workers", "throughput", "sweep_plans_per_s"),
+    Row("  successful (verified) lifts/s, {jobs} workers", "throughput", key="executor_{jobs}_workers.ok_plans_per_s",
+        unit="lifts/s"),
+    Row("  serial in-process loop", "throughput", key="serial_in_process.plans_per_s", unit="plans/s"),
+)
+"""The table, in order."""
+
+
+def _ratio(value: float, baseline: float, higher_is_better: bool) -> float:
+    """How many times better than the baseline the figure is (NaN without a baseline)."""
+    if not higher_is_better and value:
+        return baseline / value
+    return value / baseline if baseline else math.nan
+
+
+def row_of(row: Row, result: dict) -> dict:
+    """The summary record of ``row`` on its benchmark's ``result``."""
+    label = row.label.format_map(result) if "{" in row.label else row.label
+    if row.target is not None:
+        t = target(row.target)
+        value, unit, baseline, higher = t.value(result), t.unit, t.baseline, t.higher_is_better
+        limit, ok = t.limit, t.passes(value)
+    else:
+        value, unit, baseline, higher = lookup(result, row.key), row.unit, row.baseline, row.higher_is_better
+        limit, ok = None, None
+    base = math.nan if baseline is None else lookup(result, baseline.key)
+    return {"figure": label, "value": value, "unit": unit, "baseline": base,
+            "baseline_name": "" if baseline is None else baseline.name,
+            "ratio": _ratio(value, base, higher), "target": limit, "pass": ok}
 
 
 def collect(out: Path) -> dict:
-    rows = []
-    missing = []
-
-    def row(name, value, unit, baseline=math.nan, baseline_name="", target=None, better="lower"):
-        ratio = baseline / value if better == "lower" and value else value / baseline if baseline else math.nan
-        ok = None
-        if target is not None and value == value:
-            ok = value <= target if better == "lower" else value >= target
-        rows.append({"figure": name, "value": value, "unit": unit, "baseline": baseline, "baseline_name": baseline_name,
-                     "ratio": ratio, "target": target, "pass": ok})
-
-    f = out / "feasibility.json"
-    if f.exists():
+    """``{"rows": [...], "missing": [benchmarks without a JSON in out]}``."""
+    rows, missing = [], []
+    for name in BENCHMARKS:
+        f = out / f"{name}.json"
+        if not f.exists():
+            missing.append(name)
+            continue
         d = json.loads(f.read_text())
-        for case in ("static", "margins"):
-            v = _get(d, f"cases.{case}.valid_ns_per_point")
-            b = _get(d, f"cases.{case}.truth_ns_per_point")
-            row(f"Workspace.valid, 1e6 points ({case})", v, "ns/point", b, "joint-space truth (IK + Table I + eq. 5)",
-                target=20.0)
-            row(f"  speed-up vs truth ({case})", b / v if v else math.nan, "x", target=7.0, better="higher")
-    else:
-        missing.append("feasibility")
-    f = out / "planner.json"
-    if f.exists():
-        d = json.loads(f.read_text())
-        xz = _get(d, "validity.valid_xz_loop.per_s")
-        row("OMPL validity checks (si.isValid)", _get(d, "validity.ompl_isValid.per_s"), "checks/s", xz,
-            "Workspace.valid_xz loop", better="higher")
-        row("lift end to end, median", _get(d, "lift.total_ms.median"), "ms", target=50.0)
-        row("lift end to end, p95", _get(d, "lift.total_ms.p95"), "ms")
-        row("plan per phase (lift, exact straight segment when valid), median", _get(d, "plan.lift_phase_plan_ms.median"),
-            "ms", target=1.0)
-        row("plan per phase, OMPL RRTConnect forced, median", _get(d, "plan.ompl_total_ms.median"), "ms", target=1.0)
-        row("retime at 200 gridpoints (reference phase)", _get(d, "toppra.by_gridpoints.200.median_ms"), "ms",
-            _get(d, "toppra.by_gridpoints.800.median_ms"), "800 gridpoints", target=5.0)
-        row("duration at 200 vs 800 gridpoints, median", _get(d, "toppra.duration_diff_pct.median"), "%", target=1.0)
-        row("duration at 200 vs 800 gridpoints, max", _get(d, "toppra.duration_diff_pct.max"), "%", target=1.0)
-    else:
-        missing.append("planner")
-    f = out / "throughput.json"
-    if f.exists():
-        d = json.loads(f.read_text())
-        j = d["jobs"]
-        row(f"sweep throughput, {j} workers", _get(d, f"executor_{j}_workers.plans_per_s"), "plans/s",
-            _get(d, "executor_1_worker.plans_per_s"), "1 worker", target=40.0, better="higher")
-        row(f"  successful (verified) lifts/s, {j} workers", _get(d, f"executor_{j}_workers.ok_plans_per_s"), "lifts/s")
-        row("  serial in-process loop", _get(d, "serial_in_process.plans_per_s"), "plans/s")
-    else:
-        missing.append("throughput")
+        rows += [row_of(r, d) for r in ROWS if r.benchmark == name]
     return {"rows": rows, "missing": missing}
 
 

@@ -12,6 +12,9 @@ import math
 import pytest
 
 from benchmarks import bench_planner as bp
+from benchmarks import bench_tasks
+from benchmarks.planner_report import table
+from benchmarks.targets import targets_of
 from planner.lift import LiftTask, solve_lift
 
 RANGES = {0.0: (0.15, 0.97), 10.0: (0.28, 0.67)}
@@ -27,22 +30,22 @@ def _positive_finite(x) -> bool:
 
 
 def test_tasks_follow_the_documented_mix():
-    tasks = bp.make_tasks(20, 0, RANGES)
+    tasks = bench_tasks.make_tasks(20, 0, RANGES)
     assert [t.seed for t in tasks] == list(range(20))
     for t in tasks:
         if t.seed % 10 == 2:
             assert (t.payload_kg, t.margins) == (20.0, "none")
-            assert bp.HEAVY_RANGE_M[0] <= t.object_distance_m <= bp.HEAVY_RANGE_M[1]
+            assert bench_tasks.HEAVY_RANGE_M[0] <= t.object_distance_m <= bench_tasks.HEAVY_RANGE_M[1]
         else:
             assert t.payload_kg == (0.0 if t.seed % 2 == 0 else 10.0) and t.margins == "default"
             lo, hi = RANGES[t.payload_kg]
-            assert lo + bp.RANGE_INSET_M <= t.object_distance_m <= hi - bp.RANGE_INSET_M
-    assert [t.object_distance_m for t in bp.make_tasks(20, 0, RANGES)] == [t.object_distance_m for t in tasks]
-    assert [t.object_distance_m for t in bp.make_tasks(20, 1, RANGES)] != [t.object_distance_m for t in tasks]
+            assert lo + bench_tasks.RANGE_INSET_M <= t.object_distance_m <= hi - bench_tasks.RANGE_INSET_M
+    assert [t.object_distance_m for t in bench_tasks.make_tasks(20, 0, RANGES)] == [t.object_distance_m for t in tasks]
+    assert [t.object_distance_m for t in bench_tasks.make_tasks(20, 1, RANGES)] != [t.object_distance_m for t in tasks]
 
 
 def test_feasible_range_ends_are_feasible_and_just_outside_is_not():
-    lo, hi = bp.feasible_range_m(10.0, tol_m=0.01)
+    lo, hi = bench_tasks.feasible_range_m(10.0, tol_m=0.01)
     assert 0.2 < lo < 0.5 < hi < 0.8                      # docs/model.md §3: about 0.25-0.75 m without margins
     for d, expect in ((lo, True), (hi, True), (lo - 0.011, False), (hi + 0.011, False)):
         assert solve_lift(LiftTask(object_distance_m=d, payload_kg=10.0)).grasp.feasible is expect
@@ -94,7 +97,7 @@ def test_toppra_and_targets(result):
     assert d["n"] == 6 and all(math.isfinite(d[k]) for k in ("median", "max", "min"))
     # the finer grid is at least as fast as the coarse one, up to rounding (TOPP-RA is conservative)
     assert d["min"] > -0.1
-    assert set(result["targets"]) == set(bp.TARGETS)
+    assert set(result["targets"]) == {t.name for t in targets_of("planner")}
     for tg in result["targets"].values():
         assert math.isfinite(tg["value"]) and tg["pass"] == (tg["value"] <= tg["limit"])
     assert len(result["profile"]["top_cumulative"]) == 15
@@ -103,8 +106,8 @@ def test_toppra_and_targets(result):
 
 
 def test_report_and_files(result, tmp_path):
-    md = bp.table(result)
-    assert "## Targets" in md and md.count("PASS") + md.count("MISS") == len(bp.TARGETS)
+    md = table(result)
+    assert "## Targets" in md and md.count("PASS") + md.count("MISS") == len(targets_of("planner"))
     json.loads(json.dumps(result, default=str))
 
 

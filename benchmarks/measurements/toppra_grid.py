@@ -1,0 +1,98 @@
+"""TOPP-RA: retime time vs gridpoints, and the duration at the tasks' grid vs a finer one.
+
+Retime time: the lift phase of the reference task (10 kg at 0.5 m), every gridpoint count of
+``gridpoints`` once as a warm-up, then ``repeats`` rounds over all counts (round robin, so load
+from other processes hits every grid size alike); median and min wall, median CPU, median solver
+passes, and the duration at each count. Convergence: every phase of the successful tasks retimed
+again at ``FINE_FACTOR`` times the tasks' gridpoints; the difference of the durations in % of the
+fine one (positive: the coarse grid is slower), overall and by task payload.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from feasibility.dynamics import TorsoDynamics
+from planner.retime import retime
+
+from ..bench_tasks import REFERENCE_TASK
+from ..clock import timed
+from ..stats import summary
+
+GRIDPOINTS = (50, 100, 200, 400, 800)
+"""Gridpoint counts of the retime-time measurement."""
+FINE_FACTOR = 4
+"""The fine grid of the convergence measurement: this many times the tasks' gridpoints."""
+SLOW_PCT = 1.0
+"""A phase whose coarse duration is more than this many % above the fine one is counted."""
+
+
+def measure_toppra(results: list, ref, gridpoints=GRIDPOINTS, repeats: int = 10) -> dict:
+    """Retime times on ``ref``'s lift phase and durations vs the finer grid on ``results``.
+
+    Args:
+        results: ``LiftResult`` of every task (only the successful ones are retimed again).
+        ref: ``LiftResult`` of the reference task (must be ok; else RuntimeError).
+        gridpoints: gridpoint counts to time.
+        repeats: rounds over the counts.
+    """
+    if not ref.ok:
+        raise RuntimeError(f"the reference lift {REFERENCE_TASK} failed: {ref.status}: {ref.reason}")
+    dyns: dict = {}
+
+    def dyn_for(torso, payload):
+        key = (torso.name, payload)
+        if key not in dyns:
+            dyns[key] = TorsoDynamics(torso, payload_kg=payload)
+        return dyns[key]
+
+    torso = ref.task.torso_model()
+    lift_phase = next(p for p in ref.phases if p.name == "lift")
+    jp = lift_phase.joint_path
+    dyn = dyn_for(torso, lift_phase.payload_kg)
+    by_n = {}
+    meas = {n: {"wall": [], "cpu": [], "solve": [], "dur": math.nan} for n in gridpoints}
+    for n in gridpoints:
+        retime(jp.q, dyn, torso.tau_limits_nm, torso.speed_limits_rad_s, s=jp.s, gridpoints=n)   # warm-up
+    for _ in range(repeats):            # round robin: load from other processes hits every grid size alike
+        for n in gridpoints:
+            rt, w, c = timed(lambda: retime(jp.q, dyn, torso.tau_limits_nm, torso.speed_limits_rad_s, s=jp.s,
+                                            gridpoints=n))
+            m = meas[n]
+            m["wall"].append(w)
+            m["cpu"].append(c)
+            m["solve"].append(rt.timings["solve_s"])
+            m["dur"] = rt.duration_s if rt.ok else math.nan
+    for n, m in meas.items():
+        by_n[str(n)] = {"median_ms": float(np.median(m["wall"])) * 1e3, "min_ms": float(np.min(m["wall"])) * 1e3,
+                        "cpu_median_ms": float(np.median(m["cpu"])) * 1e3,
+                        "solve_median_ms": float(np.median(m["solve"])) * 1e3, "duration_s": m["dur"]}
+    fine_n = ref.task.gridpoints * FINE_FACTOR
+    diffs, rows = [], []
+    for res in results:
+        if not res.ok:
+            continue
+        t = res.task.torso_model()
+        for p in res.phases:
+            if p.trajectory is None:
+                continue
+            jp_ = p.joint_path
+            rt = retime(jp_.q, dyn_for(t, p.payload_kg), t.tau_limits_nm, t.speed_limits_rad_s, s=jp_.s, gridpoints=fine_n)
+            if not rt.ok:
+                rows.append({"seed": res.task.seed, "phase": p.name, "status": str(rt.status)})
+                continue
+            d = 100.0 * (p.duration_s - rt.duration_s) / rt.duration_s
+            diffs.append(d)
+            rows.append({"seed": res.task.seed, "phase": p.name, "payload_kg": p.payload_kg,
+                         "task_payload_kg": res.task.payload_kg, "duration_s": p.duration_s,
+                         "duration_fine_s": rt.duration_s, "diff_pct": d})
+    return {"reference": {"task": ref.task.to_dict(), "phase": "lift", "waypoints": int(jp.q.shape[0])},
+            "repeats": repeats, "by_gridpoints": by_n, "gridpoints": ref.task.gridpoints, "fine_gridpoints": fine_n,
+            "duration_diff_pct": summary(diffs),
+            "duration_diff_pct_by_task_payload": {
+                str(pl): summary([r["diff_pct"] for r in rows if r.get("task_payload_kg") == pl and "diff_pct" in r])
+                for pl in sorted({r["task_payload_kg"] for r in rows if "task_payload_kg" in r})},
+            "phases_over_1pct": sum(1 for d in diffs if d > SLOW_PCT),
+            "duration_diff_abs_pct_max": float(np.max(np.abs(diffs))) if diffs else math.nan,
+            "phases": rows}

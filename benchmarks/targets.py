@@ -1,0 +1,197 @@
+"""Every performance target of the project, in one place: figure, limit, unit, comparison, baseline, source.
+
+A ``Target`` names the figure it judges by the benchmark that measures it (``benchmark``: the
+stem of the JSON file the benchmark writes, e.g. ``planner`` -> ``planner.json``) and the dotted
+key of the figure in that file (``key``; ``{name}`` fields are filled from the file's top-level
+values, e.g. ``{jobs}``). The figure passes when ``figure <comparison> limit``; a missing figure
+(NaN) has no verdict, an infinite one fails. ``baseline`` is the figure of the same run the
+target's figure is compared against in the reports (None: an absolute target). ``cpu_key`` is the
+same figure in CPU time (``time.process_time``), where one is measured: reported next to the wall
+figure, less sensitive to a shared machine.
+
+Who uses them: ``bench_planner`` (its ``targets`` section and report), ``bench_throughput``
+(its PASS/MISS line) and ``summary`` (the table of headline figures).
+"""
+from __future__ import annotations
+
+import math
+import operator
+from dataclasses import dataclass
+
+COMPARISONS = {"<=": operator.le, ">=": operator.ge, "<": operator.lt, ">": operator.gt}
+"""The comparisons a target may use: ``figure <comparison> limit`` passes."""
+PROJECT_GOAL = "project goal"
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """A figure of the same benchmark run that a target's figure is compared against.
+
+    Attributes:
+        key: dotted key in the benchmark's JSON (same rules as ``Target.key``).
+        name: what it is, for reports (e.g. "800 gridpoints").
+    """
+
+    key: str
+    name: str
+
+
+@dataclass(frozen=True)
+class Target:
+    """One performance target (see the module docstring).
+
+    Attributes:
+        name: identifier (unique), e.g. ``"end_to_end_median"``.
+        benchmark: the benchmark whose JSON holds the figure (``feasibility``, ``planner``,
+            ``throughput``, ``sweep``: the ``summary.json`` of a sweep).
+        key: dotted key of the figure in that JSON.
+        limit: the bound, in ``unit``.
+        unit: unit of figure and limit ("ms", "ns/point", "x", "%", "plans/s", "s").
+        comparison: one of ``COMPARISONS`` (``"<="``: at most ``limit``).
+        description: what the figure is, for reports.
+        source: where the target comes from.
+        baseline: the figure it is compared against in the same run, or None.
+        cpu_key: dotted key of the same figure in CPU time, or None.
+    """
+
+    name: str
+    benchmark: str
+    key: str
+    limit: float
+    unit: str
+    comparison: str
+    description: str
+    source: str = PROJECT_GOAL
+    baseline: Baseline | None = None
+    cpu_key: str | None = None
+
+    def __post_init__(self):
+        if self.comparison not in COMPARISONS:
+            raise ValueError(f"target {self.name}: comparison must be one of {', '.join(COMPARISONS)}, "
+                             f"got {self.comparison!r}")
+        if not math.isfinite(self.limit):
+            raise ValueError(f"target {self.name}: limit must be finite, got {self.limit}")
+
+    @property
+    def higher_is_better(self) -> bool:
+        return self.comparison in (">=", ">")
+
+    def passes(self, value) -> bool | None:
+        """Whether ``value`` (in ``unit``) meets the target: None for a missing figure (None, NaN), False if infinite."""
+        if value is None or value != value:
+            return None
+        value = float(value)
+        if not math.isfinite(value):
+            return False
+        return bool(COMPARISONS[self.comparison](value, self.limit))
+
+    def value(self, result: dict) -> float:
+        """The target's figure in ``result`` (the benchmark's JSON as a dict); NaN if it is missing."""
+        return lookup(result, self.key)
+
+    def cpu_value(self, result: dict) -> float:
+        """The figure in CPU time; NaN if the target has none or it is missing."""
+        return math.nan if self.cpu_key is None else lookup(result, self.cpu_key)
+
+    def baseline_value(self, result: dict) -> float:
+        """The baseline figure; NaN if the target has none or it is missing."""
+        return math.nan if self.baseline is None else lookup(result, self.baseline.key)
+
+    def verdict(self, result: dict) -> dict:
+        """``{value, limit, unit, description, pass, cpu_value, cpu_pass}`` of this target on ``result``.
+
+        ``pass`` is False for a missing figure; ``cpu_pass`` is None without a CPU figure.
+        """
+        value, cpu = self.value(result), self.cpu_value(result)
+        return {"value": value, "limit": self.limit, "unit": self.unit, "description": self.description,
+                "pass": self.passes(value) is True, "cpu_value": cpu,
+                "cpu_pass": self.passes(cpu) if math.isfinite(cpu) else None}
+
+    def statement(self) -> str:
+        """The target as text, e.g. ``"<= 50 ms"``."""
+        return f"{self.comparison} {self.limit:g} {self.unit}"
+
+
+def lookup(result: dict, key: str) -> float:
+    """The number at dotted ``key`` in ``result`` (``{name}`` fields filled from its top level); NaN if absent.
+
+    A key whose value is not a number (or a field that cannot be filled) is absent too.
+    """
+    try:
+        key = key.format_map(result) if "{" in key else key
+    except (KeyError, ValueError, IndexError):
+        return math.nan
+    d = result
+    for k in key.split("."):
+        if not isinstance(d, dict) or k not in d:
+            return math.nan
+        d = d[k]
+    if isinstance(d, bool) or not isinstance(d, (int, float)):
+        return math.nan
+    return float(d)
+
+
+TRUTH = "joint-space truth (IK + Table I + eq. 5)"
+
+
+def _feasibility_targets() -> tuple[Target, ...]:
+    out = []
+    for case in ("static", "margins"):
+        out.append(Target(f"valid_ns_{case}", "feasibility", f"cases.{case}.valid_ns_per_point", 20.0, "ns/point",
+                          "<=", f"Workspace.valid, 1e6 points ({case})",
+                          baseline=Baseline(f"cases.{case}.truth_ns_per_point", TRUTH)))
+        out.append(Target(f"speedup_vs_truth_{case}", "feasibility", f"cases.{case}.speedup_vs_truth", 7.0, "x",
+                          ">=", f"speed-up of Workspace.valid over the {TRUTH}, same points ({case}; the figure is "
+                          "the ratio of their times)"))
+    return tuple(out)
+
+
+TARGETS: tuple[Target, ...] = _feasibility_targets() + (
+    Target("plan_lift_median", "planner", "plan.lift_phase_plan_ms.median", 1.0, "ms", "<=",
+           "2-D plan median (lift phases, direct shortcut)"),
+    Target("plan_ompl_median", "planner", "plan.ompl_total_ms.median", 1.0, "ms", "<=",
+           "2-D plan median (OMPL RRTConnect, allow_direct=False)", cpu_key="ompl.ompl_cpu_ms.median"),
+    Target("plan_ompl_solve_median", "planner", "plan.ompl_setup_solve_ms.median", 1.0, "ms", "<=",
+           "2-D plan median, OMPL setup + solve only (no re-checks, simplify, metrics)"),
+    Target("retime_200", "planner", "toppra.by_gridpoints.200.median_ms", 5.0, "ms", "<=",
+           "retime at 200 gridpoints (reference phase)",
+           baseline=Baseline("toppra.by_gridpoints.800.median_ms", "800 gridpoints"),
+           cpu_key="toppra.by_gridpoints.200.cpu_median_ms"),
+    Target("retime_phase_median", "planner", "lift.retime_phase_ms.median", 5.0, "ms", "<=",
+           "retime per phase median (lift tasks, 200 gridpoints)"),
+    Target("end_to_end_median", "planner", "lift.total_ms.median", 50.0, "ms", "<=",
+           "end to end median (solve_lift)", cpu_key="lift.cpu_ms.median"),
+    Target("duration_vs_fine_median", "planner", "toppra.duration_diff_pct.median", 1.0, "%", "<=",
+           "duration at 200 vs 800 gridpoints, median"),
+    Target("duration_vs_fine_max", "planner", "toppra.duration_diff_pct.max", 1.0, "%", "<=",
+           "duration at 200 vs 800 gridpoints, max"),
+    Target("sweep_plans_per_s", "throughput", "executor_{jobs}_workers.plans_per_s", 40.0, "plans/s", ">=",
+           "sweep throughput on all cores (every run counted, worker start-up included)",
+           baseline=Baseline("executor_1_worker.plans_per_s", "1 worker")),
+    Target("default_sweep_wall", "sweep", "session_wall_s", 300.0, "s", "<",
+           "wall time of the full default sweep (torso bench default, from scratch); not checked by a benchmark: "
+           "read it from that sweep's summary.json"),
+)
+"""Every target, grouped by benchmark."""
+
+_BY_NAME = {t.name: t for t in TARGETS}
+if len(_BY_NAME) != len(TARGETS):   # pragma: no cover - a programming error, caught at import
+    raise ValueError("duplicate target names")
+
+
+def target(name: str) -> Target:
+    """The target called ``name`` (KeyError naming the known ones otherwise)."""
+    try:
+        return _BY_NAME[name]
+    except KeyError:
+        raise KeyError(f"no target {name!r}; known: {', '.join(_BY_NAME)}") from None
+
+
+def targets_of(benchmark: str) -> tuple[Target, ...]:
+    """The targets of one benchmark, in ``TARGETS`` order."""
+    return tuple(t for t in TARGETS if t.benchmark == benchmark)
+
+
+def verdicts(benchmark: str, result: dict) -> dict:
+    """``{name: Target.verdict(result)}`` for every target of ``benchmark``."""
+    return {t.name: t.verdict(result) for t in targets_of(benchmark)}
