@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ._validate import as_points, finite_scalar
+from .validate import as_points, finite_scalar
 from .errors import BackendError, InvalidInputError
 from .torso import GRAVITY_M_S2, Torso
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import as_points
+from .validate import as_points
 from .errors import InvalidInputError
 
 

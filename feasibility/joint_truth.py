@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validate import as_points
+from .validate import as_points
 from .load import Load
 from .margins import Margins
 from .torso import Torso

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import finite_scalar
+from .validate import finite_scalar
 from .errors import InvalidInputError
 from .torso import GRAVITY_M_S2
 

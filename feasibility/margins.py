@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from ._validate import finite_scalar, number
+from .validate import finite_scalar, number
 from .errors import InvalidInputError, UnknownNameError
 from .load import Load
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validate import as_points, finite_scalar
+from .validate import as_points, finite_scalar
 
 
 def resample_polyline(path, spacing_m: float) -> np.ndarray:

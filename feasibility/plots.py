@@ -221,7 +221,7 @@ def plot_workspace(ws: Workspace, ax=None, path=None, title: str | None = None, 
         labels.append("no tau3 boundary (eq. 10)")
 
     if path is not None:
-        from ._validate import as_points
+        from .validate import as_points
         p, _ = as_points(path, "path")
         ax.plot(p[:, 0], p[:, 1], color="#6a1b9a", lw=2.0, zorder=6)
         ax.plot(p[0, 0], p[0, 1], marker="o", color="#6a1b9a", ms=6, zorder=6)

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import as_points, finite_scalar, interval
+from .validate import as_points, finite_scalar, interval
 from .errors import InvalidInputError, UnknownNameError
 
 GRAVITY_M_S2 = 9.81
@@ -163,6 +163,22 @@ class Torso:
         arr, single = as_points(q, "q")
         v = -(arr[:, 0] + arr[:, 1])
         return v[0] if single else v
+
+    def q1_within(self, q1_rad, tol_rad: float = 0.0):
+        """The q1 range of Table I (closed, widened by ``tol_rad`` >= 0 on each side) [rad].
+
+        The one q1-range test of the project (OMPL states, segments, joint paths, plans). A plain
+        Python number -> bool (no numpy: the OMPL callback's path); an array of shape S -> bool
+        array of shape S (a 0-d array -> bool). NaN is outside. q1 is free of every workspace
+        constraint, and a path interpolates it linearly, so a segment is within the range iff
+        both its ends are.
+        """
+        lo, hi = self.q1_range_rad
+        if isinstance(q1_rad, (float, int)) and not isinstance(q1_rad, bool):
+            return bool(lo - tol_rad <= q1_rad <= hi + tol_rad)
+        q = np.asarray(q1_rad, dtype=float)
+        ok = (q >= lo - tol_rad) & (q <= hi + tol_rad)
+        return bool(ok) if ok.ndim == 0 else ok
 
     def within_joint_limits(self, q, *, q3_min_rad: float = 0.0) -> np.ndarray:
         """Table I test on (q2, q3), optionally with a raised lower q3 bound (singularity margin).

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import as_points, interval
+from .validate import as_points, interval
 from .boundaries import kinematic_arcs, tau2_lines, tau3_semicircles
 from .errors import InvalidInputError
 from .geometry import Arc, Line, in_sector

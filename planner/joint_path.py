@@ -14,7 +14,7 @@ import numpy as np
 
 from feasibility import Torso, Workspace
 from feasibility.paths import resample_polyline  # noqa: F401 (also re-exported from here)
-from feasibility._validate import as_points, finite_scalar
+from feasibility.validate import as_points, finite_scalar
 
 from .errors import InvalidInputError
 
@@ -76,9 +76,7 @@ def recheck(ws: Workspace, path: JointPath, *, samples_per_segment: int = 10) ->
     spline = ta.SplineInterpolator(path.s, path.q)
     ss = np.linspace(0.0, 1.0, samples_per_segment * (len(path.s) - 1) + 1)
     q = spline(ss)
-    torso = ws.torso
-    lo, hi = torso.q1_range_rad
-    ok = ws.valid_joints(q[:, 1:]) & (q[:, 0] >= lo) & (q[:, 0] <= hi)
+    ok = ws.valid_joints(q[:, 1:]) & ws.torso.q1_within(q[:, 0])
     if ok.all():
         return True, None
     return False, float(ss[int(np.flatnonzero(~ok)[0])])

@@ -422,14 +422,13 @@ class ExactMotionValidator(ob.MotionValidator):
             raise InvalidInputError("checker", f"expected a SegmentChecker, got {type(checker).__name__}")
         self.checker = checker
         self.with_q1 = bool(with_q1)
-        self._q1lo, self._q1hi = checker.ws.torso.q1_range_rad
+        self._q1_within = checker.ws.torso.q1_within
         self.n_checks = 0
 
     def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL name)
         self.n_checks += 1
         if self.with_q1:
-            q1a, q1b = s1[0], s2[0]
-            if not (self._q1lo <= q1a <= self._q1hi and self._q1lo <= q1b <= self._q1hi):
+            if not (self._q1_within(s1[0]) and self._q1_within(s2[0])):   # q1 is linear along the segment
                 return False
             a, b = (s1[1], s1[2]), (s2[1], s2[2])
         else:

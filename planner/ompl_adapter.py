@@ -62,6 +62,28 @@ def make_space(ws: Workspace, with_q1: bool = False) -> ob.RealVectorStateSpace:
     return space
 
 
+def space_information(ws: Workspace, with_q1: bool = False, segments=None):
+    """The one OMPL set-up of the TCP planning problem: ``(si, validity_checker, motion_validator)``.
+
+    ``si`` is an ``ob.SpaceInformation`` on ``make_space(ws, with_q1)`` with a
+    ``WorkspaceValidityChecker`` and, when ``segments`` (a ``feasibility.segments.SegmentChecker`` of
+    ``ws``) is given, the exact ``ExactMotionValidator`` (else OMPL's default resolution-based one,
+    and ``motion_validator`` is None); ``si.setup()`` has been called. Keep ``si`` alive while
+    OMPL uses the checkers (they hold no reference to it: docs/implementation-notes.md).
+    """
+    from .motion_validator import ExactMotionValidator
+
+    si = ob.SpaceInformation(make_space(ws, with_q1))
+    checker = WorkspaceValidityChecker(si, ws, with_q1)
+    si.setStateValidityChecker(checker)
+    mv = None
+    if segments is not None:
+        mv = ExactMotionValidator(si, segments, with_q1)
+        si.setMotionValidator(mv)
+    si.setup()
+    return si, checker, mv
+
+
 def state_to_array(state, dim: int) -> np.ndarray:
     """An OMPL RealVector state -> (dim,) float64 array (``s[0:dim]``; never ``np.array(s)``)."""
     return np.array(state[0:dim], dtype=float)
@@ -92,7 +114,7 @@ class WorkspaceValidityChecker(ob.StateValidityChecker):
         self.ws = ws
         self.with_q1 = bool(with_q1)
         self._valid_xz = ws.valid_xz
-        self._q1lo, self._q1hi = ws.torso.q1_range_rad
+        self._q1_within = ws.torso.q1_within
         self._ix = 1 if with_q1 else 0
         self.n_checks = 0
 
@@ -102,8 +124,7 @@ class WorkspaceValidityChecker(ob.StateValidityChecker):
     def isValid(self, state) -> bool:  # noqa: N802 (OMPL name)
         self.n_checks += 1
         if self.with_q1:
-            q1 = state[0]
-            if q1 < self._q1lo or q1 > self._q1hi:
+            if not self._q1_within(state[0]):
                 return False
             return bool(self._valid_xz(state[1], state[2]))
         return bool(self._valid_xz(state[0], state[1]))
@@ -122,7 +143,7 @@ class WorkspaceValidityChecker(ob.StateValidityChecker):
             raise InvalidInputError("states", f"expected shape (N, {dim}), got shape {arr.shape}")
         ok = np.asarray(self.ws.valid(arr[:, self._ix:self._ix + 2]), dtype=bool)
         if self.with_q1:
-            ok &= (arr[:, 0] >= self._q1lo) & (arr[:, 0] <= self._q1hi)
+            ok &= self.ws.torso.q1_within(arr[:, 0])
         return ok
 
 

@@ -32,11 +32,11 @@ from ompl import util as ou
 
 from feasibility import Workspace
 from feasibility.paths import min_clearance_along
-from feasibility._validate import finite_scalar
+from feasibility.validate import finite_scalar
 from feasibility.errors import InvalidInputError
 
-from .motion_validator import ExactMotionValidator, SegmentChecker
-from .ompl_adapter import WorkspaceValidityChecker, make_space, set_state, state_dim, state_to_array
+from .motion_validator import SegmentChecker
+from .ompl_adapter import set_state, space_information, state_dim, state_to_array
 from .registry import DEFAULT_PLANNER, check_planner_name, make_planner
 from .status import Status
 
@@ -118,8 +118,7 @@ class TcpPlanResult:
         edges_ok = bool(segment_checker(ws).valid_path(self.path[:, -2:]).all())
         xz_ok = bool(np.all(ws.valid(self.path[:, -2:])))
         if self.with_q1:
-            lo, hi = ws.torso.q1_range_rad
-            xz_ok &= bool(np.all((self.path[:, 0] >= lo) & (self.path[:, 0] <= hi)))
+            xz_ok &= bool(np.all(ws.torso.q1_within(self.path[:, 0])))
         return edges_ok and xz_ok
 
 
@@ -139,9 +138,9 @@ def _as_state(value, name: str, dim: int) -> np.ndarray:
 def _state_problem(ws: Workspace, state: np.ndarray, with_q1: bool) -> str | None:
     """None when the state is valid, else '<constraint>: <message>'."""
     if with_q1:
-        lo, hi = ws.torso.q1_range_rad
         q1 = float(state[0])
-        if not lo <= q1 <= hi:
+        if not ws.torso.q1_within(q1):
+            lo, hi = ws.torso.q1_range_rad
             return (f"q1_range: q1 = {math.degrees(q1):.2f} deg outside "
                     f"[{math.degrees(lo):g}, {math.degrees(hi):g}] deg")
     xz = state[-2:]
@@ -169,10 +168,8 @@ def _path_ok(sc: SegmentChecker, ws: Workspace, pts: np.ndarray, with_q1: bool) 
     """Exact re-check: every vertex and every edge (q1 range at every vertex)."""
     if pts.shape[0] < 2:
         return False
-    if with_q1:
-        lo, hi = ws.torso.q1_range_rad
-        if not np.all((pts[:, 0] >= lo) & (pts[:, 0] <= hi)):
-            return False
+    if with_q1 and not np.all(ws.torso.q1_within(pts[:, 0])):
+        return False
     return bool(sc.valid_path(pts[:, -2:]).all())
 
 
@@ -272,13 +269,7 @@ def plan_tcp_path(ws: Workspace, start, goal, *, planner: str = DEFAULT_PLANNER,
     # ------------------------------------------------------------ OMPL
     ts = time.perf_counter()
     _set_seed_quietly(seed + 1)
-    space = make_space(ws, with_q1)
-    si = ob.SpaceInformation(space)
-    checker = WorkspaceValidityChecker(si, ws, with_q1)
-    si.setStateValidityChecker(checker)
-    mv = ExactMotionValidator(si, sc, with_q1)
-    si.setMotionValidator(mv)
-    si.setup()
+    si, checker, mv = space_information(ws, with_q1, sc)
     s_state, g_state = si.allocState(), si.allocState()
     set_state(s_state, start_a)
     set_state(g_state, goal_a)

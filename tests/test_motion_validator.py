@@ -13,12 +13,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from ompl import base as ob
 
 from feasibility import Load, Margins, Torso, Workspace
 from feasibility.errors import InvalidInputError
 from planner.motion_validator import ExactMotionValidator, SegmentChecker
-from planner.ompl_adapter import WorkspaceValidityChecker, make_space, set_state
+from planner.ompl_adapter import set_state, space_information
 
 N_DENSE = 10_000
 S_DENSE = np.linspace(0.0, 1.0, N_DENSE)
@@ -172,12 +171,8 @@ def test_ompl_check_motion_uses_the_exact_validator(justin):
     ws = CASES["20kg-default"](justin, None)
     sc = SegmentChecker(ws)
     for with_q1 in (False, True):
-        space = make_space(ws, with_q1)
-        si = ob.SpaceInformation(space)
-        si.setStateValidityChecker(WorkspaceValidityChecker(si, ws, with_q1))
-        mv = ExactMotionValidator(si, sc, with_q1)
-        si.setMotionValidator(mv)
-        si.setup()
+        si, _, mv = space_information(ws, with_q1, sc)
+        assert isinstance(mv, ExactMotionValidator)
         rng = np.random.default_rng(5)
         a, b = random_segments(ws, rng, 200)
         expected = sc.valid(a, b)

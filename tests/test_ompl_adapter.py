@@ -9,15 +9,13 @@ from ompl import base as ob
 
 from feasibility import Load, Margins, Torso, Workspace
 from feasibility.errors import InvalidInputError
-from planner.ompl_adapter import WorkspaceValidityChecker, make_space, reach_bounds, set_state, state_to_array
+from planner.ompl_adapter import (WorkspaceValidityChecker, make_space, reach_bounds, set_state, space_information,
+                                  state_to_array)
 
 
 def _si(ws, with_q1=False):
-    space = make_space(ws, with_q1)
-    si = ob.SpaceInformation(space)
-    checker = WorkspaceValidityChecker(si, ws, with_q1)
-    si.setStateValidityChecker(checker)
-    si.setup()
+    si, checker, mv = space_information(ws, with_q1)
+    assert mv is None and si.getStateValidityChecker() is not None
     return si, checker
 
 

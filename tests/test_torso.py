@@ -116,6 +116,18 @@ def test_within_joint_limits_is_table_1(justin):
     assert justin.within_joint_limits(np.array([np.nan, 0.0]).reshape(1, 2)).tolist() == [False]
 
 
+def test_q1_within_is_table_1_for_floats_and_arrays(justin):
+    lo, hi = justin.q1_range_rad
+    assert justin.q1_within(lo) is True and justin.q1_within(hi) is True and justin.q1_within(0) is True
+    assert justin.q1_within(hi + 1e-12) is False and justin.q1_within(lo - 1e-12) is False
+    assert justin.q1_within(hi + 1e-3, tol_rad=2e-3) is True
+    assert justin.q1_within(float("nan")) is False
+    q = np.array([lo - 0.1, lo, 0.5 * (lo + hi), hi, hi + 0.1, np.nan])
+    np.testing.assert_array_equal(justin.q1_within(q), [False, True, True, True, False, False])
+    assert justin.q1_within(q.reshape(2, 3)).shape == (2, 3)
+    assert justin.q1_within(np.float64(hi)) is True and justin.q1_within(np.array(hi + 1.0)) is False
+
+
 def test_radius_at_q3_is_the_law_of_cosines(unequal_torso):
     q3 = np.linspace(0, math.pi, 7)
     p = unequal_torso.fk(np.column_stack([np.zeros(7), q3]))
