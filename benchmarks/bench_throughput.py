@@ -21,11 +21,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from planner.lift import solve_lift
-
 from .sweep import SweepSpec
-from .sweep_run import SWEEP_TABLE_RATE_HZ, run_local
+from .sweep_local import run_local
 from .sweep_store import SweepStore
+from .sweep_worker import solve_run
 from .targets import target
 
 TARGET = target("sweep_plans_per_s")
@@ -42,7 +41,7 @@ def run(draws: int = 50, jobs: int | None = None) -> dict:
     runs = spec.runs()
     jobs = jobs or os.cpu_count() or 1
     t0 = time.perf_counter()
-    n_ok = sum(solve_lift(r.lift_task(), export_rate_hz=SWEEP_TABLE_RATE_HZ).ok for r in runs)
+    n_ok = sum(solve_run(r).ok for r in runs)
     serial_s = time.perf_counter() - t0
     out = {"benchmark": "throughput", "n_runs": len(runs), "n_ok": n_ok, "jobs": jobs,
            "cpu_count": os.cpu_count(), "loadavg_start": os.getloadavg(),

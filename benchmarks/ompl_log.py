@@ -36,7 +36,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from .sweep import ExperimentKey, SweepSpec, experiment_key
-from .sweep_store import RUN_STATUSES
+from .sweep_records import RUN_STATUSES
 
 log = logging.getLogger(__name__)
 

@@ -151,8 +151,8 @@ NAME_PATTERN = re.compile(r"[A-Za-z0-9._-]{1,%d}" % MAX_NAME_LEN)
 """What a sweep name may be (it becomes a directory name): no '/', no spaces; '.' and '..' are refused too."""
 
 
-def _duration(value, argument: str, upper: float) -> float:
-    """A duration in (0, upper] seconds."""
+def check_duration(value, argument: str, upper: float) -> float:
+    """A duration in (0, upper] seconds: a real number (not a bool or a string), else InvalidInputError naming ``argument``."""
     if not _is_number(value):
         raise InvalidInputError(argument, f"expected a number of seconds in (0, {upper:g}], got {_shown(value)}")
     v = float(value)
@@ -293,11 +293,11 @@ class SweepSpec:
         if not seed_ok:
             raise InvalidInputError("seed", f"expected an integer >= 0, got {self.seed!r}")
         set_("seed", int(self.seed))
-        set_("time_limit_s", _duration(self.time_limit_s, "time_limit_s", MAX_TIME_LIMIT_S))
+        set_("time_limit_s", check_duration(self.time_limit_s, "time_limit_s", MAX_TIME_LIMIT_S))
         set_("gridpoints", _positive_int(self.gridpoints, "gridpoints"))
         if not isinstance(self.allow_direct, bool):
             raise InvalidInputError("allow_direct", f"expected true or false, got {self.allow_direct!r}")
-        set_("run_timeout_s", _duration(self.run_timeout_s, "run_timeout_s", MAX_RUN_TIMEOUT_S))
+        set_("run_timeout_s", check_duration(self.run_timeout_s, "run_timeout_s", MAX_RUN_TIMEOUT_S))
 
     # ------------------------------------------------------------ construction
     @classmethod
@@ -471,4 +471,4 @@ def experiment_key(record: dict) -> ExperimentKey:
 
 
 __all__ = ["SweepSpec", "Run", "run_id_of", "parse_payloads", "load_spec", "read_spec_table", "shipped_specs",
-           "check_name", "ExperimentKey", "experiment_key", "SPEC_DIR", "MAX_TIME_LIMIT_S", "MAX_RUN_TIMEOUT_S"]
+           "check_name", "check_duration", "ExperimentKey", "experiment_key", "SPEC_DIR", "MAX_TIME_LIMIT_S", "MAX_RUN_TIMEOUT_S"]

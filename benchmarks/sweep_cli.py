@@ -162,7 +162,8 @@ def _report_foreign(store, runs) -> int:
 
 
 def _run_locked(args, spec, runs, out_dir: Path) -> int:
-    from .sweep_run import run_dask, run_local
+    from .sweep_dask import run_dask            # imports Dask only when it runs
+    from .sweep_local import run_local
     from .sweep_store import SweepStore
 
     store = SweepStore(out_dir)

@@ -13,8 +13,8 @@ One sweep at a time writes to a directory: ``OutDirLock`` takes an exclusive, no
 ``fcntl.flock`` on ``out_dir/.sweep.lock`` (holding the writer's pid) and raises
 ``SweepLockedError`` when another process holds it. ``SweepStore(out_dir, read_only=True)`` reads
 without creating, repairing or locking anything (``--dry-run``). Runs that crashed, raised or timed out are recorded with that
-status (``STATUS_CRASHED``, ``STATUS_ERROR``, ``STATUS_RUN_TIMEOUT``), never dropped, and are not
-retried on resume (delete their lines to retry them).
+status (``sweep_records.RUN_STATUSES``), never dropped, and are not retried on resume (delete
+their lines to retry them). The records themselves (fields, statuses) are ``benchmarks.sweep_records``.
 
 ``write_csv`` writes the tidy table (one row per run, every parameter and metric, ``FIELDS``
 order), ordered as the sweep lists its runs.
@@ -31,29 +31,9 @@ from pathlib import Path
 
 from feasibility.errors import InvalidInputError
 
+from .sweep_records import FIELDS, params_of
+
 log = logging.getLogger(__name__)
-
-STATUS_CRASHED = "crashed"          # the worker process died during the run (segfault, killed, OOM)
-STATUS_ERROR = "error"              # solve_lift raised (a bug: expected failures are statuses)
-STATUS_RUN_TIMEOUT = "run_timeout"  # the run exceeded the sweep's per-run timeout and was killed
-RUN_STATUSES = (STATUS_CRASHED, STATUS_ERROR, STATUS_RUN_TIMEOUT)
-
-PARAM_FIELDS = ("run_id", "index", "draw", "repetition", "payload_kg", "object_distance_m", "object_azimuth_deg",
-                "planner", "margins", "tau_limit_nm", "seed", "time_limit_s", "gridpoints")
-"""Sweep parameters of a run (the task fields that a sweep varies, and the run's labels)."""
-
-METRIC_FIELDS = ("success", "status", "reason", "failed_phase",
-                 "grasp_x_m", "grasp_z_m", "grasp_clearance_m", "path_min_clearance_m", "min_clearance_m",
-                 "tcp_path_length_m", "duration_s", "peak_tau2_ratio", "peak_tau3_ratio",
-                 "n_validity_checks", "n_direct_phases")
-"""Deterministic outcome of a run: equal for equal tasks on any machine (up to float printing)."""
-
-TIMING_FIELDS = ("grasp_s", "plan_s", "retime_s", "verify_s", "total_s", "wall_s", "worker")
-"""Wall-clock timings [s] (``total_s``: solve_lift's own; ``wall_s``: around it in the worker) and
-the worker that ran it; they differ between repeats."""
-
-FIELDS = PARAM_FIELDS + METRIC_FIELDS + TIMING_FIELDS
-"""Columns of the tidy table, in order."""
 
 JSONL_NAME = "runs.jsonl"
 CSV_NAME = "runs.csv"
@@ -152,35 +132,6 @@ class OutDirLock:
 
     def __exit__(self, *exc):
         self.release()
-
-
-def params_of(run) -> dict:
-    """The ``PARAM_FIELDS`` of a ``benchmarks.sweep.Run``."""
-    t = run.task
-    return {"run_id": run.run_id, "index": run.index, "draw": run.draw, "repetition": run.repetition,
-            "payload_kg": t["payload_kg"], "object_distance_m": t["object_distance_m"],
-            "object_azimuth_deg": t["object_azimuth_deg"], "planner": t["planner"],
-            "margins": t["margins"] if isinstance(t["margins"], str) else "custom",
-            "tau_limit_nm": t["tau_limit_nm"], "seed": t["seed"], "time_limit_s": t["time_limit_s"],
-            "gridpoints": t["gridpoints"]}
-
-
-def empty_record(run) -> dict:
-    """A record with the run's parameters and every metric missing (NaN / empty)."""
-    rec = dict.fromkeys(FIELDS, math.nan)
-    rec.update(params_of(run))
-    rec.update(success=False, status="", reason="", failed_phase="", n_validity_checks=0, n_direct_phases=0,
-               worker="")
-    return rec
-
-
-def failure_record(run, status: str, reason: str, *, wall_s: float = math.nan, worker: str = "") -> dict:
-    """The record of a run that crashed, raised or timed out (``RUN_STATUSES``)."""
-    if status not in RUN_STATUSES:
-        raise InvalidInputError("status", f"expected one of {', '.join(RUN_STATUSES)}, got {status!r}")
-    rec = empty_record(run)
-    rec.update(status=status, reason=reason, wall_s=wall_s, worker=worker)
-    return rec
 
 
 def _clean(value):

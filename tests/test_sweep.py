@@ -16,8 +16,10 @@ import pytest
 
 from benchmarks.sweep import SweepSpec, load_spec, parse_payloads, run_id_of
 from benchmarks.sweep_plots import liftable_map, plot_all, wilson_interval
-from benchmarks.sweep_run import WorkerChild, run_local
-from benchmarks.sweep_store import FIELDS, METRIC_FIELDS, PARAM_FIELDS, SweepStore, read_csv
+from benchmarks.sweep_local import run_local
+from benchmarks.sweep_records import FIELDS, METRIC_FIELDS, PARAM_FIELDS
+from benchmarks.sweep_store import SweepStore, read_csv
+from benchmarks.sweep_worker import WorkerChild
 from feasibility.errors import InvalidInputError
 from planner.status import Status
 
@@ -210,7 +212,7 @@ def test_store_repairs_a_torn_last_line(tmp_path, small_sweep):
 
 def test_dask_local_cluster_matches_local_pool(small_sweep, tmp_path):
     pytest.importorskip("distributed")
-    from benchmarks.sweep_run import run_dask
+    from benchmarks.sweep_dask import run_dask
 
     _, spec, reference, _ = small_sweep
     runs = spec.runs()

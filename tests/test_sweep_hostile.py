@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from benchmarks.sweep import SweepSpec, load_spec
-from benchmarks.sweep_run import run_local
+from benchmarks.sweep_local import run_local
 from benchmarks.sweep_store import SweepStore
 from feasibility.errors import InvalidInputError
 from planner.cli import main
@@ -267,17 +267,17 @@ def test_dask_sweep_prints_no_log_noise_or_warnings(tmp_path, tiny):
 
 
 def test_quiet_distributed_respects_verbose():
-    from benchmarks.sweep_run import _quiet_distributed
+    from benchmarks.sweep_dask import quiet_distributed
     dlog, root = logging.getLogger("distributed"), logging.getLogger()
     old_d, old_root = dlog.level, root.level
     try:
         dlog.setLevel(logging.INFO)
         root.setLevel(logging.WARNING)
-        with _quiet_distributed():
+        with quiet_distributed():
             assert dlog.level == logging.WARNING
         assert dlog.level == logging.INFO
         root.setLevel(logging.INFO)                             # torso -v
-        with _quiet_distributed():
+        with quiet_distributed():
             assert dlog.level == logging.INFO
     finally:
         dlog.setLevel(old_d)

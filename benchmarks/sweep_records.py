@@ -1,0 +1,130 @@
+"""The record of one sweep run: its fields, its statuses, and how it is made from a lift result.
+
+A record is a flat dict with exactly the keys ``FIELDS``: the run's parameters (``PARAM_FIELDS``),
+its deterministic outcome (``METRIC_FIELDS``: equal for equal tasks on any machine, up to float
+printing) and its timings (``TIMING_FIELDS``: differ between repeats). Missing numbers are NaN.
+``status`` is a ``planner.status.Status`` value, or one of ``RUN_STATUSES`` for a run that never
+produced a result (the worker died, ``solve_lift`` raised, the per-run timeout killed it).
+These records are the rows of ``runs.jsonl`` / ``runs.csv`` and the runs of the OMPL logs.
+"""
+from __future__ import annotations
+
+import math
+import os
+import socket
+
+from feasibility.errors import InvalidInputError
+
+STATUS_CRASHED = "crashed"          # the worker process died during the run (segfault, killed, OOM)
+STATUS_ERROR = "error"              # solve_lift raised (a bug: expected failures are statuses)
+STATUS_RUN_TIMEOUT = "run_timeout"  # the run exceeded the sweep's per-run timeout and was killed
+RUN_STATUSES = (STATUS_CRASHED, STATUS_ERROR, STATUS_RUN_TIMEOUT)
+
+PARAM_FIELDS = ("run_id", "index", "draw", "repetition", "payload_kg", "object_distance_m", "object_azimuth_deg",
+                "planner", "margins", "tau_limit_nm", "seed", "time_limit_s", "gridpoints")
+"""Sweep parameters of a run (the task fields that a sweep varies, and the run's labels)."""
+
+METRIC_FIELDS = ("success", "status", "reason", "failed_phase",
+                 "grasp_x_m", "grasp_z_m", "grasp_clearance_m", "path_min_clearance_m", "min_clearance_m",
+                 "tcp_path_length_m", "duration_s", "peak_tau2_ratio", "peak_tau3_ratio",
+                 "n_validity_checks", "n_direct_phases")
+"""Deterministic outcome of a run: equal for equal tasks on any machine (up to float printing)."""
+
+TIMING_FIELDS = ("grasp_s", "plan_s", "retime_s", "verify_s", "total_s", "wall_s", "worker")
+"""Wall-clock timings [s] (``total_s``: solve_lift's own; ``wall_s``: around it in the worker) and
+the worker that ran it; they differ between repeats."""
+
+FIELDS = PARAM_FIELDS + METRIC_FIELDS + TIMING_FIELDS
+"""Columns of the tidy table, in order."""
+
+LIFT_TIMING_KEYS = ("grasp_s", "plan_s", "retime_s", "verify_s", "total_s")
+"""The ``LiftResult.timings`` a record keeps [s]."""
+CLEARANCE_SPACING_M = 0.01
+"""Sample spacing for the path clearance [m] (the same as ``planner.tcp_plan``'s metric)."""
+
+
+def worker_name() -> str:
+    """``host:pid`` of this process (the ``worker`` field)."""
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def params_of(run) -> dict:
+    """The ``PARAM_FIELDS`` of a ``benchmarks.sweep.Run``."""
+    t = run.task
+    return {"run_id": run.run_id, "index": run.index, "draw": run.draw, "repetition": run.repetition,
+            "payload_kg": t["payload_kg"], "object_distance_m": t["object_distance_m"],
+            "object_azimuth_deg": t["object_azimuth_deg"], "planner": t["planner"],
+            "margins": t["margins"] if isinstance(t["margins"], str) else "custom",
+            "tau_limit_nm": t["tau_limit_nm"], "seed": t["seed"], "time_limit_s": t["time_limit_s"],
+            "gridpoints": t["gridpoints"]}
+
+
+def empty_record(run) -> dict:
+    """A record with the run's parameters and every metric missing (NaN / empty)."""
+    rec = dict.fromkeys(FIELDS, math.nan)
+    rec.update(params_of(run))
+    rec.update(success=False, status="", reason="", failed_phase="", n_validity_checks=0, n_direct_phases=0,
+               worker="")
+    return rec
+
+
+def failure_record(run, status: str, reason: str, *, wall_s: float = math.nan, worker: str = "") -> dict:
+    """The record of a run that crashed, raised or timed out (``RUN_STATUSES``)."""
+    if status not in RUN_STATUSES:
+        raise InvalidInputError("status", f"expected one of {', '.join(RUN_STATUSES)}, got {status!r}")
+    rec = empty_record(run)
+    rec.update(status=status, reason=reason, wall_s=wall_s, worker=worker)
+    return rec
+
+
+def record_of(run, result, wall_s: float) -> dict:
+    """The record of a finished ``solve_lift`` (``result``, a ``LiftResult``) that took ``wall_s`` [s].
+
+    Clearances [m] are in the workspace of each phase's own load case (``Load.carried`` with the
+    phase's payload), sampled every ``CLEARANCE_SPACING_M`` along the planned TCP path; the
+    record's ``min_clearance_m`` is the smaller of the path's and the grasp pose's.
+    """
+    from feasibility import Load, Workspace
+    from feasibility.paths import min_clearance_along
+    from planner.status import Status
+
+    rec = empty_record(run)
+    task = result.task
+    ok = result.status is Status.OK
+    rec.update(success=ok, status=str(result.status), reason=result.reason, wall_s=wall_s, worker=worker_name())
+    for k in LIFT_TIMING_KEYS:
+        rec[k] = float(result.timings.get(k, math.nan))
+    if not ok:
+        if not result.phases:
+            rec["failed_phase"] = "grasp_search" if result.grasp is not None else "start"
+        else:
+            rec["failed_phase"] = result.phases[-1].name
+    if result.grasp is not None:
+        rec.update(grasp_x_m=float(result.grasp.tcp[0]), grasp_z_m=float(result.grasp.tcp[1]),
+                   grasp_clearance_m=float(result.grasp.clearance_m))
+    rec["n_validity_checks"] = int(sum(p.n_validity_checks for p in result.phases))
+    rec["n_direct_phases"] = int(sum(bool(p.planner_direct) for p in result.phases if p.tcp_path is not None))
+    ratios = [p.verify.tau_ratios for p in result.phases if p.verify is not None]
+    if result.peak_tau_ratio is not None:
+        rec["peak_tau2_ratio"], rec["peak_tau3_ratio"] = (float(v) for v in result.peak_tau_ratio)
+    elif ratios:
+        rec["peak_tau2_ratio"] = float(max(r[0] for r in ratios))
+        rec["peak_tau3_ratio"] = float(max(r[1] for r in ratios))
+    # clearance along the planned TCP paths, in the workspace of each phase's load case
+    torso, margins = task.torso_model(), task.margins_obj()
+    clr = []
+    for p in result.phases:
+        if p.tcp_path is None:
+            continue
+        load = Load.carried(torso, p.payload_kg)
+        ws = Workspace(torso, load, torso.tau_limits_nm, margins)
+        clr.append(min_clearance_along(ws, p.tcp_path, CLEARANCE_SPACING_M))
+    if clr:
+        rec["path_min_clearance_m"] = min(clr)
+    cands = [v for v in (rec["path_min_clearance_m"], rec["grasp_clearance_m"]) if math.isfinite(v)]
+    if cands:
+        rec["min_clearance_m"] = min(cands)
+    if ok:
+        rec["tcp_path_length_m"] = float(sum(p.joint_path.length_m for p in result.phases if p.joint_path is not None))
+        rec["duration_s"] = float(result.duration_s)
+    return rec
