@@ -14,10 +14,11 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
-from feasibility import Torso
+from feasibility import Margins, Torso
 
 from . import models
 from .check_basis import CheckBasis, resolve_basis
+from .robust import Robustness
 from .sidecar import LIFT_PHASES, Sidecar, read_sidecar
 from .table import TrajectoryTable
 from .verify import FAMILIES, VerifyReport, Violation, verify
@@ -65,7 +66,8 @@ class CheckResult:
 def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | None = None,
                 tau_limits_nm=None, task_payload_kg: float | None = None,
                 min_rate_hz: float = MIN_RATE_HZ, accel_limit_rad_s2: float | None = None,
-                sidecar: Sidecar | None = None) -> CheckResult:
+                sidecar: Sidecar | None = None, payload_tolerance_kg: float = 0.0, force_margin_n: float = 0.0,
+                headroom_nm: float = 0.0) -> CheckResult:
     """Check a table.
 
     Args:
@@ -81,6 +83,9 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
         accel_limit_rad_s2: optional symmetric joint acceleration limit (q1..q3) [rad/s^2].
         sidecar: the file's sidecar: the file must then have its number of rows and duration, and
             the sidecar must record a successful run.
+        payload_tolerance_kg, force_margin_n, headroom_nm: robustness (``planner.robust``): the
+            torques must stay inside the limits shrunk by ``headroom_nm + |J_i| force_margin_n`` for
+            every payload within +- ``payload_tolerance_kg`` of each row's (non-zero) payload.
     """
     t0 = time.perf_counter()
     if tau_limits_nm is not None:
@@ -98,13 +103,18 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
     amax = None if accel_limit_rad_s2 is None else (accel_limit_rad_s2,) * 3
     for m in np.unique(payload):
         dyn = models.dynamics(torso, float(m))
+        rob = Robustness.of(float(m), payload_tolerance_kg if m > 0 else 0.0,
+                            Margins(force_margin_n=force_margin_n, tau_margin_nm=headroom_nm))
+        ends = (dyn,) + tuple(models.dynamics(torso, e) for e in rob.payload_ends_kg if e != m)
         rows = np.flatnonzero(payload == m)
         for c in range(0, rows.size, CHUNK_ROWS):
             sel = rows[c:c + CHUNK_ROWS]
             q3 = table.q[sel, :3]
             tau3 = dyn.inverse_dynamics(q3, table.dq[sel, :3], table.ddq[sel, :3])
-            reports.append(verify(table.t_s[sel], q3, table.dq[sel, :3], table.ddq[sel, :3], torso, dyn, limits,
-                                  coupling_q4=table.q[sel, 3], tau_nm=tau3, accel_limits_rad_s2=amax))
+            shift = None if rob.shift_fn(torso) is None else rob.shift_nm(torso, q3[:, 1:3])
+            reports.append(verify(table.t_s[sel], q3, table.dq[sel, :3], table.ddq[sel, :3], torso, ends, limits,
+                                  coupling_q4=table.q[sel, 3], tau_nm=tau3, accel_limits_rad_s2=amax,
+                                  tau_shift_nm=shift))
             tau_re[sel] = tau3[:, 1:]
     extra: list[Violation] = []
     t = table.t_s
@@ -315,7 +325,8 @@ def _sidecar_match(table: TrajectoryTable, side: Sidecar) -> list[Violation]:
 
 def check_file(path, torso: str | Torso | None = None, *, use_sidecar: bool = True, payload_kg: float | None = None,
                tau_limit_nm: float | None = None, accel_limit_rad_s2: float | None = None,
-               min_rate_hz: float = MIN_RATE_HZ) -> CheckResult:
+               min_rate_hz: float = MIN_RATE_HZ, robust: bool | None = None, payload_tolerance_kg: float | None = None,
+               force_margin_n: float | None = None, headroom_nm: float | None = None) -> CheckResult:
     """Read (TrajectoryFileError on malformed input) and check a trajectory CSV.
 
     The robot, limits and payloads come from the arguments (None: not given), then from the
@@ -325,9 +336,11 @@ def check_file(path, torso: str | Torso | None = None, *, use_sidecar: bool = Tr
     table = TrajectoryTable.read_csv(path)
     side = read_sidecar(path) if use_sidecar else None
     basis = resolve_basis(side, torso=torso, tau_limit_nm=tau_limit_nm, payload_kg=payload_kg,
-                          accel_limit_rad_s2=accel_limit_rad_s2)
+                          accel_limit_rad_s2=accel_limit_rad_s2, robust=robust, payload_tolerance_kg=payload_tolerance_kg,
+                          force_margin_n=force_margin_n, headroom_nm=headroom_nm)
     res = check_table(table, basis.torso, payload_kg=basis.payload_override_kg, task_payload_kg=basis.task_payload_kg,
-                      min_rate_hz=min_rate_hz, accel_limit_rad_s2=basis.accel_limit_rad_s2, sidecar=side)
+                      min_rate_hz=min_rate_hz, accel_limit_rad_s2=basis.accel_limit_rad_s2, sidecar=side,
+                      **(basis.robust_kwargs or {}))
     return replace(res, basis=basis, notes=basis.notes + res.notes)
 
 

@@ -35,6 +35,8 @@ class CheckBasis:
             the phases approach, grasp, lift and the payload column 0 / this / this in them.
         sidecar: the validated sidecar, or None.
         notes: what was overridden or ignored, for the user.
+        robust_kwargs: the robustness the file is checked against (``check_table``'s
+            payload_tolerance_kg, force_margin_n, headroom_nm), and robust_source where it came from.
     """
 
     torso: Torso
@@ -47,6 +49,8 @@ class CheckBasis:
     payload_source: str = "the file's payload_kg column"
     sidecar: Sidecar | None = None
     notes: tuple[str, ...] = ()
+    robust_kwargs: dict | None = None
+    robust_source: str = "none (the nominal model only)"
 
     def describe(self) -> list[str]:
         """Lines for humans: what was checked against and where from."""
@@ -61,6 +65,12 @@ class CheckBasis:
                          f"{self.task_payload_kg:g} kg ({self.payload_source})")
         else:
             lines.append(f"payload: {self.payload_source}")
+        rk = self.robust_kwargs or {}
+        if rk:
+            lines.append(f"robustness: payload +-{rk['payload_tolerance_kg']:g} kg, |f_ext| <= {rk['force_margin_n']:g} N "
+                         f"at the TCP, headroom {rk['headroom_nm']:g} N m ({self.robust_source})")
+        else:
+            lines.append(f"robustness: {self.robust_source}")
         return lines
 
 
@@ -74,8 +84,15 @@ def _payload(value, what: str) -> float:
 
 
 def resolve_basis(sidecar: Sidecar | None, *, torso: str | Torso | None = None, tau_limit_nm: float | None = None,
-                  payload_kg: float | None = None, accel_limit_rad_s2: float | None = None) -> CheckBasis:
-    """Combine the flags (None: not given) with the sidecar (None: none) into a ``CheckBasis``."""
+                  payload_kg: float | None = None, accel_limit_rad_s2: float | None = None,
+                  robust: bool | None = None, payload_tolerance_kg: float | None = None,
+                  force_margin_n: float | None = None, headroom_nm: float | None = None) -> CheckBasis:
+    """Combine the flags (None: not given) with the sidecar (None: none) into a ``CheckBasis``.
+
+    Robustness: ``robust=False`` (``--robust none``) checks the nominal model only; any of
+    ``payload_tolerance_kg``, ``force_margin_n``, ``headroom_nm`` given sets that value (the others
+    from the sidecar's robust task, else 0); otherwise the sidecar's robust task, else none.
+    """
     notes = []
     if isinstance(torso, Torso):
         robot, torso_src = torso, "given"
@@ -130,9 +147,31 @@ def resolve_basis(sidecar: Sidecar | None, *, torso: str | Torso | None = None, 
         pay_src = f"sidecar task.payload_kg; the file must hold the phases {', '.join(LIFT_PHASES)}"
     else:
         pay_src = "the file's payload_kg column"
+    rob_kw, rob_src = _robust(sidecar, robust, payload_tolerance_kg, force_margin_n, headroom_nm)
     return CheckBasis(torso=robot, torso_source=torso_src, tau_source=tau_src, accel_limit_rad_s2=acc,
                       accel_source=acc_src, payload_override_kg=override, task_payload_kg=task_payload,
-                      payload_source=pay_src, sidecar=sidecar, notes=tuple(notes))
+                      payload_source=pay_src, sidecar=sidecar, notes=tuple(notes), robust_kwargs=rob_kw,
+                      robust_source=rob_src)
+
+
+def _robust(sidecar, robust, tol, force, headroom):
+    flags = {"payload_tolerance_kg": tol, "force_margin_n": force, "headroom_nm": headroom}
+    for name, v in flags.items():
+        if v is not None and not (0.0 <= float(v) < math.inf):
+            raise InvalidInputError("--" + name.replace("_", "-"), f"must be a finite number >= 0, got {v!r}")
+    if robust is False:
+        if any(v is not None for v in flags.values()):
+            raise InvalidInputError("--robust", "'none' cannot be combined with --payload-tolerance-kg, "
+                                                "--force-margin-n or --headroom-nm")
+        return None, "none (--robust none: the nominal model only)"
+    side = None if sidecar is None or sidecar.robust is None else sidecar.robust.check_kwargs(sidecar.payload_kg)
+    if all(v is None for v in flags.values()):
+        if side is None:
+            return None, "none (the nominal model only)" + ("" if sidecar is None else ": the sidecar's task is not robust")
+        return side, "sidecar task (robust)"
+    base = side or {"payload_tolerance_kg": 0.0, "force_margin_n": 0.0, "headroom_nm": 0.0}
+    given = {k: float(v) for k, v in flags.items() if v is not None}
+    return dict(base, **given), "flags" + (", the rest from the sidecar task" if side else "")
 
 
 def _fmt(lims) -> str:

@@ -25,6 +25,12 @@ def register(sub) -> None:
                    help="symmetric joint acceleration limit q1..q3 [rad/s^2] (default: the sidecar task's, else none)")
     p.add_argument("--torso", default=None,
                    help="torso preset: justin, justin-conservative (default: the sidecar task's, else justin)")
+    r = p.add_argument_group("robustness (default: the sidecar task's; without one, the nominal model only)")
+    r.add_argument("--robust", choices=("none",), default=None, help="'none': check the nominal model only")
+    r.add_argument("--payload-tolerance-kg", type=float, default=None,
+                   help="every payload within +- this of each row's non-zero payload must be inside the limits [kg]")
+    r.add_argument("--force-margin-n", type=float, default=None, help="bound on an external force at the TCP [N]")
+    r.add_argument("--headroom-nm", type=float, default=None, help="torque kept free on every motor limit [N m]")
     p.add_argument("--junit", default=None, metavar="XML", help="also write a JUnit XML report")
     p.add_argument("--max-violations", type=int, default=10, help="how many violations to print (>= 0)")
     p.add_argument("--min-rate-hz", type=float, default=100.0,
@@ -52,7 +58,10 @@ def run(args) -> int:
     try:
         res = check_file(args.trajectory, args.torso, payload_kg=args.payload_kg,
                                 use_sidecar=not args.no_sidecar, tau_limit_nm=args.tau_limit_nm,
-                                accel_limit_rad_s2=args.accel_limit_rad_s2, min_rate_hz=args.min_rate_hz)
+                                accel_limit_rad_s2=args.accel_limit_rad_s2, min_rate_hz=args.min_rate_hz,
+                                robust=False if args.robust == "none" else None,
+                                payload_tolerance_kg=args.payload_tolerance_kg, force_margin_n=args.force_margin_n,
+                                headroom_nm=args.headroom_nm)
     except TorsoError as exc:
         return _error(str(exc))
     r, basis = res.report, res.basis

@@ -12,7 +12,7 @@ TASK_OPTIONS = {   # option dest -> LiftTask field (defaults: LiftTask's, so a -
     "object_distance_m": "object_distance_m", "payload_kg": "payload_kg", "object_azimuth_deg": "object_azimuth_deg",
     "tau_limit_nm": "tau_limit_nm", "margins": "margins", "planner": "planner", "seed": "seed",
     "time_limit_s": "time_limit_s", "gridpoints": "gridpoints", "allow_direct": "allow_direct",
-    "accel_limit_rad_s2": "accel_limit_rad_s2",
+    "accel_limit_rad_s2": "accel_limit_rad_s2", "payload_tolerance_kg": "payload_tolerance_kg", "robust": "robust",
 }
 
 
@@ -22,6 +22,13 @@ def _add_task_args(p, payload_default: float) -> None:
                         "works too: its 'task' is used); the options below override it")
     p.add_argument("--object-distance-m", type=float, default=None, help="object distance from the hip axis [m] (0.5)")
     p.add_argument("--payload-kg", type=float, default=None, help=f"payload mass [kg] ({payload_default:g})")
+    p.add_argument("--payload-tolerance-kg", type=float, default=None,
+                   help="the payload is known to +- this [kg] (default 10 %% of --payload-kg); the lift is retimed "
+                        "for every payload in the interval")
+    p.add_argument("--robust", dest="robust", choices=("default", "none"), default=None, type=str,
+                   help="default: robust retiming (payload interval, the margins' force_margin_n as an external "
+                        "force bound and tau_margin_nm as controller headroom); none: time-optimal for the "
+                        "nominal model only")
     p.add_argument("--object-azimuth-deg", type=float, default=None, help="object direction about the vertical [deg] (0)")
     p.add_argument("--tau-limit-nm", type=float, default=None, help="symmetric tau2/tau3 limit [N m] (230)")
     p.add_argument("--margins", default=None, help="safety margins: default | none (exactly the paper's region)")
@@ -99,6 +106,8 @@ def _load_task_file(path) -> dict:
 
 def _task_from_args(args, task_cls):
     over = {field: getattr(args, dest) for dest, field in TASK_OPTIONS.items() if getattr(args, dest) is not None}
+    if "robust" in over:
+        over["robust"] = over["robust"] == "default"
     if args.task:
         from dataclasses import replace
         return replace(task_cls.from_dict(_load_task_file(args.task)), **over)

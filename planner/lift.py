@@ -24,6 +24,7 @@ from .errors import InvalidInputError
 from .grasp import GraspChoice, ReachModel, choose_grasp
 from .joint_path import JointPath, recheck, tcp_to_joint_path
 from .registry import check_planner_name
+from .robust import DEFAULT_PAYLOAD_TOLERANCE, Robustness
 from .retime import retime
 from .status import Status
 from .table import TrajectoryTable
@@ -53,7 +54,13 @@ class LiftTask:
 
     Attributes:
         object_distance_m: horizontal distance of the object from the hip axis.
-        payload_kg: mass of the object.
+        payload_kg: nominal mass of the object.
+        payload_tolerance_kg: the payload is known to +- this [kg] (None: 10 % of ``payload_kg``);
+            with ``robust`` the retimed lift keeps the torques inside the limits for every payload
+            in the interval (``planner.robust``), and the grasp pose is valid for its upper end.
+        robust: True (default): robust retiming (payload interval, the margins' ``force_margin_n``
+            as a bound on an external TCP force and their ``tau_margin_nm`` as controller
+            headroom); False: time-optimal for the nominal model only.
         object_azimuth_deg: direction of the object about the vertical axis; q1 turns toward it
             during the approach and stays there.
         tau_limit_nm: symmetric motor limit for tau2 and tau3 (None: the torso preset's).
@@ -72,6 +79,8 @@ class LiftTask:
 
     object_distance_m: float = 0.5
     payload_kg: float = 10.0
+    payload_tolerance_kg: float | None = None
+    robust: bool = True
     object_azimuth_deg: float = 0.0
     tau_limit_nm: float | None = None
     margins: str | Margins = "default"
@@ -93,6 +102,10 @@ class LiftTask:
         set_("object_distance_m", number(self.object_distance_m, "object_distance_m", lo=-MAX_DISTANCE_M,
                                          hi=MAX_DISTANCE_M, unit="m"))
         set_("payload_kg", number(self.payload_kg, "payload_kg", lo=0.0, hi=MAX_PAYLOAD_KG, unit="kg"))
+        if self.payload_tolerance_kg is not None:
+            set_("payload_tolerance_kg", number(self.payload_tolerance_kg, "payload_tolerance_kg", lo=0.0,
+                                                hi=MAX_PAYLOAD_KG, unit="kg"))
+        set_("robust", boolean(self.robust, "robust"))
         set_("object_azimuth_deg", number(self.object_azimuth_deg, "object_azimuth_deg", lo=-3600.0, hi=3600.0,
                                           unit="deg"))
         if self.tau_limit_nm is not None:
@@ -132,6 +145,16 @@ class LiftTask:
             lim = float(self.tau_limit_nm)
             t = t.with_tau_limits(((-lim, lim), (-lim, lim)))
         return t
+
+    def robustness(self, payload_kg: float | None = None) -> Robustness:
+        """What the retimed phases must tolerate when carrying ``payload_kg`` (default: the task's;
+        0 for the approach, whose upper body is known)."""
+        m = float(self.payload_kg if payload_kg is None else payload_kg)
+        if not self.robust:
+            return Robustness.nominal(m)
+        tol = 0.0 if m == 0.0 else (DEFAULT_PAYLOAD_TOLERANCE * m if self.payload_tolerance_kg is None
+                                     else self.payload_tolerance_kg)
+        return Robustness.of(m, tol, self.margins_obj())
 
     def margins_obj(self) -> Margins:
         return Margins.named(self.margins) if isinstance(self.margins, str) else self.margins
@@ -217,7 +240,8 @@ class LiftResult:
             table = _assemble(torso, self.phases, (models.dynamics(torso, 0.0), models.dynamics(torso, float(self.task.payload_kg))),
                               rate)
         return check_table(table, torso, task_payload_kg=float(self.task.payload_kg),
-                           min_rate_hz=min(100.0, float(rate_hz or 100.0))).report
+                           min_rate_hz=min(100.0, float(rate_hz or 100.0)),
+                           **self.task.robustness().check_kwargs(self.task.payload_kg)).report
 
     def summary(self) -> dict:
         """A JSON-ready summary: status, reason, durations, peak torque ratio, timings."""
@@ -240,7 +264,7 @@ def _fail(status, reason, task, grasp, phases, timings, t0):
     return LiftResult(status, reason, task, grasp, tuple(phases), None, timings)
 
 
-def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task, payload_kg):
+def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task, payload_kg, robust: Robustness):
     """Plan, map to joints, re-check, retime and verify one rest-to-rest phase."""
     plan = plan_tcp_path(ws, start, goal, planner=task.planner, seed=task.seed, time_limit_s=task.time_limit_s,
                          measure_clearance=False, allow_direct=task.allow_direct)
@@ -255,12 +279,13 @@ def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task,
                            reason=f"{name}: the joint spline leaves the workspace at s = {s_bad:.3f}", **base)
     amax = None if task.accel_limit_rad_s2 is None else (float(task.accel_limit_rad_s2),) * 3
     rt = retime(jp.q, dyn, tau_limits, torso.speed_limits_rad_s, s=jp.s, gridpoints=task.gridpoints,
-                accel_limits_rad_s2=amax)
+                accel_limits_rad_s2=amax, tau_shift_nm=robust.shift_fn(torso))
     base["retime_timings"] = dict(rt.timings)
     if rt.status is not Status.OK:
         return PhaseResult(status=rt.status, reason=f"{name}: {rt.reason}", tcp_path=plan.path, joint_path=jp, **base)
     t, q, qd, qdd = rt.trajectory.sample_uniform(1000.0)
-    rep = verify(t, q, qd, qdd, torso, dyn, tau_limits, accel_limits_rad_s2=amax)
+    rep = verify(t, q, qd, qdd, torso, dyn, tau_limits, accel_limits_rad_s2=amax,
+                 tau_shift_nm=robust.shift_nm(torso, q[:, 1:3]))
     status = Status.OK if rep.ok else Status.VERIFY_FAILED
     reason = "" if rep.ok else f"{name}: dense verification failed: {rep.violations[0].message}"
     return PhaseResult(status=status, reason=reason, tcp_path=plan.path, joint_path=jp,
@@ -274,7 +299,10 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     torso = task.torso_model()
     margins = task.margins_obj()
     tau_limits = torso.tau_limits_nm
-    load_a, load_l = Load.carried(torso), Load.carried(torso, task.payload_kg)
+    rob_a, rob_l = task.robustness(0.0), task.robustness()
+    # the grasp must hold for every payload of the interval: the lift workspace shrinks as the
+    # payload grows, so the interval's upper end decides
+    load_a, load_l = Load.carried(torso), Load.carried(torso, rob_l.payload_hi_kg)
     ws_a = models.workspace(torso, load_a, tau_limits, margins)
     ws_l = models.workspace(torso, load_l, tau_limits, margins)
     lo, hi = torso.q1_range_rad
@@ -293,19 +321,25 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     grasp = choose_grasp(task.reach, task.object_distance_m, ws_a, ws_l)
     timings["grasp_s"] = time.perf_counter() - tg
     if not grasp.feasible:
-        return _fail(Status.GOAL_UNREACHABLE, grasp.reason, task, grasp, [], timings, t0)
+        reason = grasp.reason
+        if rob_l.payload_hi_kg > task.payload_kg:
+            reason += (f"; the lift case must hold for every payload of the interval {rob_l.payload_lo_kg:g}-"
+                       f"{rob_l.payload_hi_kg:g} kg around the nominal {task.payload_kg:g} kg "
+                       f"(--payload-tolerance-kg, --robust none)")
+        return _fail(Status.GOAL_UNREACHABLE, reason, task, grasp, [], timings, t0)
 
     dyn_a = models.dynamics(torso, 0.0)
     dyn_l = models.dynamics(torso, float(task.payload_kg))
+    dyn_l_ends = tuple(models.dynamics(torso, m) for m in rob_l.payload_ends_kg)
     phases = []
-    approach = _motion_phase("approach", ws_a, dyn_a, torso, tau_limits, stand, grasp.tcp, 0.0, az, task, 0.0)
+    approach = _motion_phase("approach", ws_a, dyn_a, torso, tau_limits, stand, grasp.tcp, 0.0, az, task, 0.0, rob_a)
     phases.append(approach)
     if approach.status is not Status.OK:
         return _fail(approach.status, approach.reason, task, grasp, phases, _sum_timings(timings, phases), t0)
     # the grasp: at rest at the grasp pose, holding the payload; static torques must be inside the limits
     qg = approach.joint_path.q[-1]
     dwell_rep = verify(np.array([0.0, task.grasp_dwell_s]), np.vstack([qg, qg]), np.zeros((2, 3)), np.zeros((2, 3)),
-                       torso, dyn_l, tau_limits)
+                       torso, dyn_l_ends, tau_limits, tau_shift_nm=rob_l.shift_nm(torso, np.vstack([qg, qg])[:, 1:3]))
     grasp_phase = PhaseResult(name="grasp", payload_kg=task.payload_kg,
                               status=Status.OK if dwell_rep.ok else Status.VERIFY_FAILED,
                               reason="" if dwell_rep.ok else f"grasp: {dwell_rep.violations[0].message}",
@@ -313,7 +347,8 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     phases.append(grasp_phase)
     if not dwell_rep.ok:
         return _fail(Status.VERIFY_FAILED, grasp_phase.reason, task, grasp, phases, _sum_timings(timings, phases), t0)
-    lift = _motion_phase("lift", ws_l, dyn_l, torso, tau_limits, grasp.tcp, stand, az, az, task, task.payload_kg)
+    lift = _motion_phase("lift", ws_l, dyn_l_ends, torso, tau_limits, grasp.tcp, stand, az, az, task, task.payload_kg,
+                         rob_l)
     phases.append(lift)
     if lift.status is not Status.OK:
         return _fail(lift.status, lift.reason, task, grasp, phases, _sum_timings(timings, phases), t0)
@@ -323,7 +358,8 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     # columns, payload per phase, sampling, rest at the ends, recomputed torques, q/dq/ddq consistency)
     from .check import check_table
     tc = time.perf_counter()
-    final = check_table(table, torso, task_payload_kg=float(task.payload_kg), min_rate_hz=min(export_rate_hz, 100.0))
+    final = check_table(table, torso, task_payload_kg=float(task.payload_kg), min_rate_hz=min(export_rate_hz, 100.0),
+                        **rob_l.check_kwargs(task.payload_kg))
     if not final.ok:
         v = final.violations[0]
         return _fail(Status.VERIFY_FAILED, f"exported trajectory failed its check: {v.message}", task, grasp, phases,

@@ -33,6 +33,8 @@ class Sidecar:
         rows: the number of CSV rows it wrote, or None if it records none.
         duration_s: the trajectory's duration [s] as recorded (rounded to 0.1 ms), or None.
         phases: the phase names in order.
+        robust: the task's robustness: a ``planner.robust.Robustness`` for its payload-carrying
+            phases, or None for a nominal (not robust) task.
     """
 
     path: Path
@@ -44,6 +46,7 @@ class Sidecar:
     rows: int | None
     duration_s: float | None
     phases: tuple[str, ...] = LIFT_PHASES
+    robust: object = None
 
     def phase_payload_kg(self, phase: str) -> float | None:
         """The payload the task carries in ``phase`` [kg] (None for a phase the task does not have)."""
@@ -113,5 +116,23 @@ def read_sidecar(csv_path) -> Sidecar | None:
             raise TrajectoryFileError(path, f"csv.rows must be an integer >= 0, got {json.dumps(r)[:60]}")
         rows = r
     return Sidecar(path=path, status=summary["status"], torso=torso, payload_kg=payload, tau_limits_nm=pairs,
-                   accel_limit_rad_s2=accel, rows=rows, duration_s=dur)
+                   accel_limit_rad_s2=accel, rows=rows, duration_s=dur, robust=_robustness(d, task, payload, path))
+
+
+def _robustness(d: dict, task: dict, payload: float, path: Path):
+    """The task's robustness (sidecars of nominal tasks, or written before robust retiming: None)."""
+    from .robust import DEFAULT_PAYLOAD_TOLERANCE, Robustness
+    robust = task.get("robust", False)
+    if not isinstance(robust, bool):
+        raise TrajectoryFileError(path, f"task.robust must be true or false, got {json.dumps(robust)[:60]}")
+    if not robust:
+        return None
+    tol = _number(task, "payload_tolerance_kg", "task.", path, optional=True, lo=0.0)
+    tol = DEFAULT_PAYLOAD_TOLERANCE * payload if tol is None else tol
+    margins = d.get("margins")
+    if not isinstance(margins, dict):
+        raise TrajectoryFileError(path, "sidecar 'margins' must be an object for a robust task")
+    f = _number(margins, "force_margin_n", "margins.", path, lo=0.0)
+    h = _number(margins, "tau_margin_nm", "margins.", path, lo=0.0)
+    return Robustness(max(0.0, payload - tol), payload + tol, f, h)
 

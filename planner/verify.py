@@ -132,7 +132,7 @@ def _side_ratio(tau: np.ndarray, lo: float, hi: float) -> float:
 def verify(t_s, q, qd, qdd, torso: Torso, dynamics, tau_limits_nm, *, tau_tol_nm: float = 0.01,
            speed_tol_rad_s: float = 1e-3, coupling_q4=None, q_tol_rad: float = 0.0,
            max_per_constraint: int = 5, accel_limits_rad_s2=None, accel_tol_rad_s2: float = 1e-2,
-           tau_nm=None) -> VerifyReport:
+           tau_nm=None, tau_shift_nm=None) -> VerifyReport:
     """Check a sampled trajectory against Table I, the speed limits, the torque limits (and the coupling).
 
     Args:
@@ -149,7 +149,14 @@ def verify(t_s, q, qd, qdd, torso: Torso, dynamics, tau_limits_nm, *, tau_tol_nm
         accel_limits_rad_s2: optional (3,) symmetric joint acceleration limits [rad/s^2], checked with
             ``accel_tol_rad_s2``.
         tau_nm: optional (K, 3) torques already computed with ``dynamics.inverse_dynamics(q, qd, qdd)``
-            by the caller (saves a second evaluation); None: computed here.
+            by the caller (saves a second evaluation); None: computed here. With several models, the
+            torques of the first.
+        tau_shift_nm: optional (K, 2) amount [N m] by which each motor's limits are shrunk at each
+            sample (robustness: headroom + |J_i| f_ext, ``planner.robust``); None: 0.
+
+    ``dynamics`` may also be a sequence of models (e.g. the two ends of a payload interval): every
+    model's torques must then be inside the (shrunk) limits. Torques are affine in the payload, so
+    the two ends of an interval cover every payload between them.
     Returns:
         VerifyReport.
     """
@@ -204,11 +211,31 @@ def verify(t_s, q, qd, qdd, torso: Torso, dynamics, tau_limits_nm, *, tau_tol_nm
             raise InvalidInputError("accel_limits_rad_s2", f"expected 3 positive limits, got {accel_limits_rad_s2!r}")
         for j in range(3):
             _range(f"qdd{j + 1}", qdd[:, j], -amax[j], amax[j], accel_tol_rad_s2)
-    tau = np.asarray(dynamics.inverse_dynamics(q, qd, qdd) if tau_nm is None else tau_nm, dtype=float)
-    if tau.shape != (k, 3):
-        raise InvalidInputError("dynamics", f"inverse_dynamics returned shape {tau.shape}, expected ({k}, 3)")
+    models = tuple(dynamics) if isinstance(dynamics, (list, tuple)) else (dynamics,)
+    if not models:
+        raise InvalidInputError("dynamics", "expected a model or a non-empty sequence of models")
+    taus = []
+    for i, model in enumerate(models):
+        tau = np.asarray(model.inverse_dynamics(q, qd, qdd) if (tau_nm is None or i > 0) else tau_nm, dtype=float)
+        if tau.shape != (k, 3):
+            raise InvalidInputError("dynamics", f"inverse_dynamics returned shape {tau.shape}, expected ({k}, 3)")
+        taus.append(tau)
+    tau_min = np.minimum.reduce(taus) if len(taus) > 1 else taus[0]
+    tau_max = np.maximum.reduce(taus) if len(taus) > 1 else taus[0]
+    shift = np.zeros((k, 2))
+    if tau_shift_nm is not None:
+        shift = np.asarray(tau_shift_nm, dtype=float)
+        if shift.shape != (k, 2) or not np.isfinite(shift).all() or (shift < 0).any():
+            raise InvalidInputError("tau_shift_nm", f"expected finite, non-negative values of shape ({k}, 2), "
+                                                    f"got shape {shift.shape}")
     for j in range(2):
-        _range(f"tau{j + 2}", tau[:, j + 1], lim[j, 0], lim[j, 1], tau_tol_nm)
+        lo_j, hi_j = lim[j, 0] + shift[:, j], lim[j, 1] - shift[:, j]
+        below, above = lo_j - tau_min[:, j + 1], tau_max[:, j + 1] - hi_j
+        amount = np.maximum(below, above)
+        amount = np.where(np.isnan(amount), np.inf, amount)
+        value = np.where(below >= above, tau_min[:, j + 1], tau_max[:, j + 1])
+        checks.append((f"tau{j + 2}", value, amount, tau_tol_nm, lo_j, hi_j))
+    tau = tau_max if len(taus) == 1 else np.where(np.abs(tau_max) >= np.abs(tau_min), tau_max, tau_min)
     if q4 is not None:
         _range("q4_coupling", q4 + q[:, 1] + q[:, 2], 0.0, 0.0, COUPLING_TOL_RAD)
 
@@ -226,7 +253,9 @@ def verify(t_s, q, qd, qdd, torso: Torso, dynamics, tau_limits_nm, *, tau_tol_nm
                 msg = (f"q4 = {q4[i]:.9g} rad differs from -(q2 + q3) = {-(q[i, 1] + q[i, 2]):.9g} rad "
                        f"by {amount[i]:.3g} rad at t = {t[i]:.4f} s")
             else:
-                side, limv = ("below", lo) if v < lo else ("above", hi)
+                lo_i = float(lo[i]) if np.ndim(lo) else lo
+                hi_i = float(hi[i]) if np.ndim(hi) else hi
+                side, limv = ("below", lo_i) if v < lo_i else ("above", hi_i)
                 msg = (f"{name} = {v:.6g} {unit} {side} the limit {limv:.6g} {unit} by {amount[i]:.4g} {unit} "
                        f"at t = {t[i]:.4f} s")
             violations.append(Violation(float(t[i]), name, float(amount[i]), msg, _FAMILY[name]))

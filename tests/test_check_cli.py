@@ -137,8 +137,9 @@ def table(lift_dir):
 
 
 def test_heavier_payload_with_shrunk_accelerations_is_caught(table):
-    """11 kg instead of 10 exceeds the torque limit; shrinking ddq (and re-deriving tau) must not hide it."""
-    pay = np.where(table.payload_kg > 0, 11.0, 0.0)
+    """13 kg instead of 10 exceeds the torque limit (the lift is robust to 9-11 kg plus a 5 N push and
+    2 N m headroom); shrinking ddq (and re-deriving tau) must not hide it."""
+    pay = np.where(table.payload_kg > 0, 13.0, 0.0)
     honest = _retau(replace(table, payload_kg=pay), pay)
     r = check_table(honest, Torso.justin())
     assert not r.ok and r.checks["torque_recomputed"] > 0

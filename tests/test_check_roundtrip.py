@@ -51,7 +51,8 @@ def test_the_file_check_equals_the_in_memory_check(tmp_path, rate):
     res = solve_lift(LiftTask(payload_kg=20.0, object_distance_m=0.4, margins="none"), export_rate_hz=rate)
     assert res.ok
     export_result(res, tmp_path, figures_too=False)
-    a = check_table(res.table, res.task.torso_model(), task_payload_kg=20.0)
+    a = check_table(res.table, res.task.torso_model(), task_payload_kg=20.0,
+                    **res.task.robustness().check_kwargs(20.0))
     b = check_file(tmp_path / "trajectory.csv")
     assert a.ok and b.ok
     assert abs(a.report.max_tau_ratio - b.report.max_tau_ratio) < 1e-6

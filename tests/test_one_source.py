@@ -36,4 +36,5 @@ def test_the_lift_uses_the_torsos_upper_body():
     finally:
         models.workspace = orig
     ub = Torso.justin().upper_body_mass_kg
-    assert [m for _, m in seen] == [ub, ub + 3.0]
+    hi = LiftTask(payload_kg=3.0).robustness().payload_hi_kg          # the grasp holds for the interval's top
+    assert hi > 3.0 and [m for _, m in seen] == [ub, ub + hi]

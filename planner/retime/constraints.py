@@ -8,23 +8,39 @@ from toppra.constraint.linear_constraint import canlinear_colloc_to_interpolate
 
 
 class BatchedTorqueConstraint(ta_constraint.LinearConstraint):
-    """tau_lo <= tau_j <= tau_hi for the joints ``rows`` (default q2, q3), Interpolation scheme.
+    """tau_lo + d(q) <= tau_j <= tau_hi - d(q) for the joints ``rows`` (default q2, q3), for every
+    dynamics model given, Interpolation scheme.
 
-    a, b, c come from one batched call ``dynamics.inverse_dynamics`` over 3(N+1) states:
-    c = ID(q, 0, 0), a = ID(q, 0, q') - c, b = ID(q, q', q'') - c.
+    ``dynamics``: one model or a sequence (e.g. the two ends of a payload interval: torques are
+    affine in the payload, so the ends cover the interval). ``shift_nm``: optional callable
+    (N, 3) joint positions -> (N, len(rows)) non-negative, position-dependent shrink of the limits
+    [N m] (e.g. headroom + |J_i(q)| f_ext). For each model, a, b, c come from one batched call
+    ``inverse_dynamics`` over 3(N+1) states: c = ID(q, 0, 0), a = ID(q, 0, q') - c,
+    b = ID(q, q', q'') - c; the shrink enters as two rows per torque, tau + d <= hi and tau - d >= lo.
     """
 
-    def __init__(self, dynamics, tau_limits_nm, rows=(1, 2)):
+    def __init__(self, dynamics, tau_limits_nm, rows=(1, 2), shift_nm=None):
         super().__init__()
-        self.dynamics = dynamics
+        self.models = tuple(dynamics) if isinstance(dynamics, (list, tuple)) else (dynamics,)
+        self.dynamics = self.models[0]
         self.rows = tuple(rows)
+        self.shift_nm = shift_nm
         lim = np.asarray(tau_limits_nm, dtype=float)
         k = len(self.rows)
         self.identical = True
         self.set_discretization_type(ta_constraint.DiscretizationType.Interpolation)
         self.dof = 3
-        self._F = np.vstack([np.eye(k), -np.eye(k)])
-        self._g = np.concatenate([lim[:, 1], -lim[:, 0]])
+        m = len(self.models)
+        eye = np.eye(k)
+        blocks_f, blocks_g = [], []
+        for _ in range(m):   # per model: tau <= hi, -tau <= -lo; with a shift: (tau + d) <= hi, -(tau - d) <= -lo
+            if shift_nm is None:
+                blocks_f.append(np.vstack([eye, -eye]))
+            else:
+                blocks_f.append(np.block([[eye, np.zeros((k, k))], [np.zeros((k, k)), -eye]]))
+            blocks_g.append(np.concatenate([lim[:, 1], -lim[:, 0]]))
+        self._F = _block_diag(blocks_f)
+        self._g = np.concatenate(blocks_g)
 
     def compute_constraint_params(self, path, gridpoints):
         n = gridpoints.shape[0]
@@ -32,12 +48,35 @@ class BatchedTorqueConstraint(ta_constraint.LinearConstraint):
         ps = path(gridpoints, 1)
         pss = path(gridpoints, 2)
         z = np.zeros_like(p)
-        tau = self.dynamics.inverse_dynamics(np.concatenate([p, p, p]), np.concatenate([z, z, ps]),
-                                             np.concatenate([z, ps, pss]))[:, self.rows]
-        c = tau[:n]
-        a = tau[n:2 * n] - c
-        b = tau[2 * n:] - c
-        return canlinear_colloc_to_interpolate(a, b, c, self._F, self._g, None, None, gridpoints, identical=True)
+        d = None if self.shift_nm is None else np.asarray(self.shift_nm(p), dtype=float)
+        qs, qds, qdds = np.concatenate([p, p, p]), np.concatenate([z, z, ps]), np.concatenate([z, ps, pss])
+        a_all, b_all, c_all = [], [], []
+        for model in self.models:
+            tau = model.inverse_dynamics(qs, qds, qdds)[:, self.rows]
+            c = tau[:n]
+            a = tau[n:2 * n] - c
+            b = tau[2 * n:] - c
+            if self.shift_nm is None:
+                a_all.append(a)
+                b_all.append(b)
+                c_all.append(c)
+            else:
+                a_all += [a, a]
+                b_all += [b, b]
+                c_all += [c + d, c - d]
+        return canlinear_colloc_to_interpolate(np.hstack(a_all), np.hstack(b_all), np.hstack(c_all), self._F, self._g,
+                                               None, None, gridpoints, identical=True)
+
+
+def _block_diag(blocks) -> np.ndarray:
+    rows = sum(b.shape[0] for b in blocks)
+    cols = sum(b.shape[1] for b in blocks)
+    out = np.zeros((rows, cols))
+    r = c = 0
+    for b in blocks:
+        out[r:r + b.shape[0], c:c + b.shape[1]] = b
+        r, c = r + b.shape[0], c + b.shape[1]
+    return out
 
 
 class SpeedConstraint(ta_constraint.LinearConstraint):

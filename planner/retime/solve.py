@@ -27,12 +27,14 @@ logging.getLogger("toppra").setLevel(logging.ERROR)   # its warnings/debug outpu
 
 def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, accel_limits_rad_s2=None,
            gridpoints: int = 200, tau_backoff_nm: float = 0.2, speed_backoff: float = 0.995,
-           backend: str = "fast", grid_spacing: str = "cosine") -> RetimeResult:
+           backend: str = "fast", grid_spacing: str = "cosine", tau_shift_nm=None) -> RetimeResult:
     """Retime a joint path rest to rest, time-optimally under speed, torque (and acceleration) limits.
 
     Args:
         waypoints: (M, 3) joint positions (q1, q2, q3) [rad], M >= 2.
-        dynamics: ``TorsoDynamics`` (or any object with batch ``inverse_dynamics`` and ``gravity``).
+        dynamics: ``TorsoDynamics`` (or any object with batch ``inverse_dynamics`` and ``gravity``), or
+            a sequence of them: the limits must then hold for every model (for a payload interval,
+            the models at its two ends; torques are affine in the payload).
         tau_limits_nm: ((tau2_lo, tau2_hi), (tau3_lo, tau3_hi)) motor torque limits [N m].
         speed_limits_rad_s: (3,) symmetric joint speed limits (q1, q2, q3) [rad/s].
         s: (M,) strictly increasing path parameter of the waypoints; default: cumulative joint-space
@@ -50,6 +52,9 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
         backend: "fast" (default: the TOPP-RA backward/forward passes as a tight loop over toppra's
             seidel solver wrapper, the same arithmetic as toppra's own loop) or "toppra"
             (``toppra.algorithm.TOPPRA.compute_parameterization``, the reference).
+        tau_shift_nm: optional callable (N, 3) joint positions -> (N, 2) non-negative amounts [N m]
+            by which the tau2, tau3 limits are shrunk at those positions (robustness: controller
+            headroom + |J_i(q)| times the bound on an external TCP force, ``planner.robust``).
     Returns:
         RetimeResult (``Status.OK`` with a Trajectory, or ``Status.RETIME_INFEASIBLE`` with a reason
         naming the joint, the path position and the torque).
@@ -92,8 +97,13 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
     grid[0], grid[-1] = lo, hi
 
     # static pre-check: where gravity alone breaks a limit, no time law can help
-    tau_static = np.asarray(dynamics.gravity(path(grid)))[:, 1:]
-    pre = static_precheck(grid, tau_static, shrunk, backoff)
+    models = tuple(dynamics) if isinstance(dynamics, (list, tuple)) else (dynamics,)
+    q_grid = path(grid)
+    statics = [np.asarray(m.gravity(q_grid))[:, 1:] for m in models]
+    shift = 0.0 if tau_shift_nm is None else np.asarray(tau_shift_nm(q_grid), dtype=float)
+    tau_static = np.minimum.reduce(statics) - shift
+    tau_static_hi = np.maximum.reduce(statics) + shift
+    pre = static_precheck(grid, tau_static, shrunk, backoff, tau_static_hi)
     if pre is not None:
         reason, s_fail = pre
         logger.info("retime infeasible: %s", reason)
@@ -101,7 +111,7 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
                             return_code="static_precheck", failing_s=s_fail)
 
     try:
-        cons = [SpeedConstraint(vmax), BatchedTorqueConstraint(dynamics, shrunk)]
+        cons = [SpeedConstraint(vmax), BatchedTorqueConstraint(models, shrunk, shift_nm=tau_shift_nm)]
         if amax is not None:
             cons.append(ta_constraint.JointAccelerationConstraint(
                 amax, discretization_scheme=ta_constraint.DiscretizationType.Interpolation))
@@ -139,7 +149,7 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
         else:
             i = 0
             where = f"rest is not controllable at s = {fmt_s(grid[0])}"
-        peak = np.abs(tau_static).max(axis=0)
+        peak = np.maximum(np.abs(tau_static), np.abs(tau_static_hi)).max(axis=0)
         reason = (f"TOPP-RA {code_name}: {where}; peak static |tau2| = {peak[0]:.1f}, |tau3| = {peak[1]:.1f} N m "
                   f"vs limits {shrunk[0].round(1).tolist()}, {shrunk[1].round(1).tolist()} N m")
         logger.info("retime infeasible: %s", reason)
