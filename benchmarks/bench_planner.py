@@ -32,6 +32,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from feasibility.files import write_text_atomic
+
 from . import provenance
 from .bench_tasks import HEAVY_RANGE_M, feasible_ranges_m, make_tasks
 from .measurements.lift_profile import profile_lifts
@@ -130,8 +132,8 @@ def main(argv: list[str] | None = None) -> int:
     md = table(result)
     print(md)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / JSON_NAME).write_text(json.dumps(result, indent=2, default=str) + "\n")
-    (args.out / MD_NAME).write_text(md + "\n")
+    write_text_atomic(args.out / JSON_NAME, json.dumps(result, indent=2, default=str) + "\n")
+    write_text_atomic(args.out / MD_NAME, md + "\n")
     print(f"wrote {args.out / JSON_NAME} and {args.out / MD_NAME}")
     return 0
 

@@ -21,6 +21,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from feasibility.files import write_text_atomic
+
 from .sweep import SweepSpec
 from .sweep_local import run_local
 from .sweep_store import SweepStore
@@ -85,8 +87,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     res = run(args.draws, args.jobs)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "throughput.json").write_text(json.dumps(res, indent=2))
+    write_text_atomic(args.out / "throughput.json", json.dumps(res, indent=2))
     md = table(res)
-    (args.out / "throughput.md").write_text(md + "\n")
+    write_text_atomic(args.out / "throughput.md", md + "\n")
     print(md)
     return 0

@@ -35,6 +35,8 @@ import socket
 from collections import defaultdict
 from pathlib import Path
 
+from feasibility.files import write_text_atomic
+
 from .sweep import ExperimentKey, SweepSpec, experiment_key
 from .sweep_records import RUN_STATUSES
 
@@ -188,11 +190,7 @@ def write_logs(spec: SweepSpec, records: list[dict], out_dir) -> list[Path]:
     order = sorted(groups, key=lambda k: (k.margins, k.tau_limit_nm, k.payload_kg))
     paths = []
     for key in order:
-        path = out_dir / f"{key.name}.log"
-        tmp = path.with_suffix(".log.tmp")
-        tmp.write_text(format_log(spec, key, groups[key]), encoding="utf-8")
-        os.replace(tmp, path)
-        paths.append(path)
+        paths.append(write_text_atomic(out_dir / f"{key.name}.log", format_log(spec, key, groups[key])))
     log.info("wrote %d OMPL logs to %s", len(paths), out_dir)
     return paths
 

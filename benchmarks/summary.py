@@ -13,6 +13,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from feasibility.files import write_text_atomic
+
 from .targets import Baseline, lookup, target
 
 BENCHMARKS = ("feasibility", "planner", "throughput")
@@ -127,8 +129,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("out/bench"))
     args = ap.parse_args(argv)
     res = collect(args.out)
-    (args.out / "summary.json").write_text(json.dumps(res, indent=2))
+    write_text_atomic(args.out / "summary.json", json.dumps(res, indent=2))
     md = markdown(res)
-    (args.out / "summary.md").write_text(md + "\n")
+    write_text_atomic(args.out / "summary.md", md + "\n")
     print(md)
     return 0

@@ -26,10 +26,14 @@ import time
 from pathlib import Path
 
 from feasibility.errors import InvalidInputError, TorsoError
+from feasibility.files import write_text_atomic
 
 from .sweep_limits import MAX_JOBS, MAX_NAME_LEN, MAX_RUN_TIMEOUT_S, MAX_TIME_LIMIT_S
 
 log = logging.getLogger(__name__)
+
+SPEC_NAME = "spec.json"
+SUMMARY_NAME = "summary.json"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -126,8 +130,9 @@ def _load(args):
 
 
 def run(args) -> int:
+    from .sweep_lock import hold, holder
     from .sweep_run import check_jobs
-    from .sweep_store import OutDirLock, SweepStore, lock_holder
+    from .sweep_store import SweepStore
 
     check_jobs(args.jobs, "--jobs")        # before anything else: --jobs 0 is refused for every executor
     spec = _load(args)
@@ -137,16 +142,15 @@ def run(args) -> int:
         store = SweepStore(out_dir, read_only=True)
         n_done = _report_foreign(store, runs)
         print(f"sweep {spec.name}: {len(runs)} runs, {n_done} already in {store.path}, {len(runs) - n_done} to run")
-        holder = lock_holder(out_dir)
-        if holder is not None:
-            print(f"note: another sweep is writing to {out_dir} (pid {holder or 'unknown'}) at the moment",
-                  file=sys.stderr)
+        h = holder(out_dir)
+        if h is not None:
+            print(f"note: {h.describe(out_dir)} at the moment", file=sys.stderr)
         return 0
     if spec.run_timeout_s < 2 * spec.time_limit_s:
         print(f"warning: run_timeout_s ({spec.run_timeout_s:g} s) is shorter than two planner time limits "
               f"(2 x time_limit_s = {2 * spec.time_limit_s:g} s; a lift plans two phases): runs that need the "
               "planner's full time will be recorded run_timeout", file=sys.stderr)
-    with OutDirLock(out_dir):              # a second sweep into the same directory is refused at once
+    with hold(out_dir, spec.name):         # a second sweep (or torso lift) into the same directory is refused at once
         return _run_locked(args, spec, runs, out_dir)
 
 
@@ -168,7 +172,7 @@ def _run_locked(args, spec, runs, out_dir: Path) -> int:
 
     store = SweepStore(out_dir)
     _report_foreign(store, runs)
-    (out_dir / "spec.json").write_text(json.dumps(spec.to_dict(), indent=1))
+    write_text_atomic(out_dir / SPEC_NAME, json.dumps(spec.to_dict(), indent=1))
     t0 = time.monotonic()
     interrupted = False
     summary = None
@@ -199,7 +203,7 @@ def _run_locked(args, spec, runs, out_dir: Path) -> int:
                      else f"local x{args.jobs or os.cpu_count()}"),
         "success_by_payload": _success_by_payload(records), "files": files,
     }
-    (out_dir / "summary.json").write_text(json.dumps(result, indent=1))
+    write_text_atomic(out_dir / SUMMARY_NAME, json.dumps(result, indent=1))
     if args.json:
         print(json.dumps(result))
     else:

@@ -18,6 +18,8 @@ import numpy as np
 
 from feasibility.errors import InvalidInputError
 
+DPI = 120
+"""Resolution of the figures [dots per inch]."""
 Z95 = 1.959963984540054
 """Standard normal quantile for a two-sided 95 % interval."""
 
@@ -82,6 +84,16 @@ def _plt():
     return plt
 
 
+def _save(plt, fig, path) -> Path:
+    """Lay out, write atomically (``feasibility.plots.save_figure``, 120 dpi) and close ``fig``; returns the path."""
+    from feasibility.plots import save_figure
+    fig.tight_layout()
+    try:
+        return save_figure(fig, path, dpi=DPI)
+    finally:
+        plt.close(fig)
+
+
 def plot_success_vs_payload(records, path) -> Path:
     plt = _plt()
     table = success_table(records)
@@ -100,10 +112,7 @@ def plot_success_vs_payload(records, path) -> Path:
            title="Lift-from-floor success vs payload (95 % Wilson intervals)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(plt, fig, path)
 
 
 def plot_plan_times(records, path) -> Path:
@@ -130,10 +139,7 @@ def plot_plan_times(records, path) -> Path:
             ax.text(0.5, 0.5, "no timed runs", transform=ax.transAxes, ha="center", va="center", color="0.4")
         ax.set(ylabel="time [ms]", title=title)
         ax.grid(alpha=0.3, axis="y")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(plt, fig, path)
 
 
 def plot_duration_vs_payload(records, path) -> Path:
@@ -155,10 +161,7 @@ def plot_duration_vs_payload(records, path) -> Path:
     ax.grid(alpha=0.3)
     if groups:
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(plt, fig, path)
 
 
 def liftable_map(records, cell_m: float = 0.02):
@@ -194,10 +197,7 @@ def plot_workspace_map(records, path, cell_m: float = 0.02) -> Path:
     ax.set_xlim(min(xe[0], 0.0) - pad, max(xe[-1], 0.0) + pad)
     ax.set_ylim(min(ze[0], 0.0) - 2 * pad, max(ze[-1], 0.0) + 2 * pad)
     ax.legend(fontsize=8, loc="upper left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(plt, fig, path)
 
 
 def plot_all(records, out_dir) -> dict[str, Path]:

@@ -9,20 +9,19 @@ is not an object with a string ``run_id``, a boolean ``success`` and a string ``
 or hand-edited file) is skipped with a warning naming the file and the line; it stays in the file,
 and its run, if it belongs to the sweep, is run again.
 
-One sweep at a time writes to a directory: ``OutDirLock`` takes an exclusive, non-blocking
-``fcntl.flock`` on ``out_dir/.sweep.lock`` (holding the writer's pid) and raises
-``SweepLockedError`` when another process holds it. ``SweepStore(out_dir, read_only=True)`` reads
-without creating, repairing or locking anything (``--dry-run``). Runs that crashed, raised or timed out are recorded with that
+One sweep at a time writes to a directory (``benchmarks.sweep_lock``: the project's directory
+lock): while another process holds it, a store repairs nothing and refuses to append
+(``SweepLockedError``). ``SweepStore(out_dir, read_only=True)`` reads without creating, repairing
+or locking anything (``--dry-run``). Runs that crashed, raised or timed out are recorded with that
 status (``sweep_records.RUN_STATUSES``), never dropped, and are not retried on resume (delete
 their lines to retry them). The records themselves (fields, statuses) are ``benchmarks.sweep_records``.
 
 ``write_csv`` writes the tidy table (one row per run, every parameter and metric, ``FIELDS``
-order), ordered as the sweep lists its runs.
+order), ordered as the sweep lists its runs, atomically (``feasibility.files.atomic_output``).
 """
 from __future__ import annotations
 
 import csv
-import fcntl
 import json
 import logging
 import math
@@ -30,108 +29,17 @@ import os
 from pathlib import Path
 
 from feasibility.errors import InvalidInputError
+from feasibility.files import atomic_output
 
+from .sweep_lock import SweepLockedError, other_writer
 from .sweep_records import FIELDS, params_of
 
 log = logging.getLogger(__name__)
 
 JSONL_NAME = "runs.jsonl"
 CSV_NAME = "runs.csv"
-LOCK_NAME = ".sweep.lock"
 MAX_LISTED_BAD_LINES = 5
 """Skipped lines listed one warning each when a store is opened; the rest are counted in one more warning."""
-
-
-class SweepLockedError(InvalidInputError):
-    """Another process is writing a sweep to this output directory (it holds ``OutDirLock``).
-
-    Attributes:
-        out_dir: the directory.
-        pid: the process id of the holder (0 if it has not written it yet).
-    """
-
-    def __init__(self, out_dir, pid: int):
-        self.out_dir = Path(out_dir)
-        self.pid = int(pid)
-        who = f"pid {self.pid}" if self.pid else "pid unknown"
-        super().__init__("--out", f"another sweep is writing to {self.out_dir} ({who}); wait for it to finish "
-                                  "or choose another --out")
-
-
-def _read_pid(fd: int) -> int:
-    try:
-        text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
-        return int(text) if text.isdigit() else 0
-    except OSError:
-        return 0
-
-
-def lock_holder(out_dir) -> int | None:
-    """The pid holding ``out_dir``'s lock (0: unknown), or None if nobody does. Creates nothing.
-
-    The calling process itself counts as a holder if it holds the lock (its own pid is returned).
-    """
-    try:
-        fd = os.open(Path(out_dir) / LOCK_NAME, os.O_RDONLY)
-    except (FileNotFoundError, NotADirectoryError):
-        return None
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-        except BlockingIOError:
-            return _read_pid(fd)
-        fcntl.flock(fd, fcntl.LOCK_UN)
-        return None
-    finally:
-        os.close(fd)
-
-
-class OutDirLock:
-    """Exclusive lock on a sweep's output directory: ``fcntl.flock(LOCK_EX | LOCK_NB)`` on ``.sweep.lock``.
-
-    ``acquire`` creates the directory and the lock file, writes this process's pid into it, and
-    raises ``SweepLockedError`` at once (no waiting) if another process holds the lock. The lock
-    goes with the process: a killed sweep leaves no stale lock (the file stays; it is not the lock).
-    """
-
-    def __init__(self, out_dir):
-        self.out_dir = Path(out_dir)
-        self.path = self.out_dir / LOCK_NAME
-        self._fd: int | None = None
-
-    def acquire(self) -> "OutDirLock":
-        if self._fd is not None:
-            return self
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            pid = _read_pid(fd)
-            os.close(fd)
-            raise SweepLockedError(self.out_dir, pid) from None
-        except BaseException:
-            os.close(fd)
-            raise
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
-        self._fd = fd
-        return self
-
-    def release(self) -> None:
-        if self._fd is not None:
-            os.close(self._fd)             # closing the descriptor releases the flock
-            self._fd = None
-
-    @property
-    def held(self) -> bool:
-        return self._fd is not None
-
-    def __enter__(self):
-        return self.acquire()
-
-    def __exit__(self, *exc):
-        self.release()
 
 
 def _clean(value):
@@ -188,7 +96,7 @@ class SweepStore:
             or a look at a sweep that is running).
 
     A store that is not read-only also leaves the file alone (no repair) and refuses to append
-    while another process holds the directory's ``OutDirLock``.
+    while another process holds the directory's lock (``sweep_lock``).
     """
 
     def __init__(self, out_dir, *, fsync: bool = True, read_only: bool = False):
@@ -204,17 +112,13 @@ class SweepStore:
         self._repair_and_load()
 
     # ------------------------------------------------------------ reading
-    def _other_writer(self) -> int | None:
-        holder = lock_holder(self.out_dir)
-        return None if holder is None or holder == os.getpid() else holder
-
     def _repair_and_load(self) -> None:
         if not self.path.is_file():
             return
         data = self.path.read_bytes()
         good_end = data.rfind(b"\n") + 1          # everything after the last newline is a torn write
         tail = data[good_end:]
-        may_write = not self.read_only and self._other_writer() is None
+        may_write = not self.read_only and other_writer(self.out_dir) is None
         if tail:
             rec, _ = _parse_line(tail)
             ours = tail.startswith(_RECORD_START) or _RECORD_START.startswith(tail)
@@ -280,7 +184,7 @@ class SweepStore:
             raise InvalidInputError("record", f"unknown field(s) {', '.join(sorted(unknown))}")
         line = json.dumps({k: _clean(record.get(k, math.nan)) for k in FIELDS}, allow_nan=False) + "\n"
         if self._fh is None:
-            other = self._other_writer()
+            other = other_writer(self.out_dir)
             if other is not None:
                 raise SweepLockedError(self.out_dir, other)
             self._fh = open(self.path, "a", encoding="utf-8")
@@ -302,18 +206,14 @@ class SweepStore:
         self.close()
 
     def write_csv(self, runs=None, path=None) -> Path:
-        """The tidy table (``FIELDS`` columns; NaN as empty cells), in the order of ``runs``."""
+        """The tidy table (``FIELDS`` columns; NaN as empty cells), in the order of ``runs``; written atomically."""
         path = Path(path) if path is not None else self.out_dir / CSV_NAME
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        with open(tmp, "w", newline="", encoding="utf-8") as fh:
+        with atomic_output(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
             w = csv.DictWriter(fh, fieldnames=FIELDS)
             w.writeheader()
             for rec in self.records(runs):
                 w.writerow({k: ("" if isinstance(v, float) and not math.isfinite(v) else v)
                             for k, v in ((k, rec.get(k, math.nan)) for k in FIELDS)})
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
         return path
 
 

@@ -196,26 +196,75 @@ def test_dask_jobs_out_of_range_is_refused_at_once(tmp_path, jobs):
 
 
 # ---------------------------------------------------------------- 5: one writer per directory; --dry-run touches nothing
+def _hold(out: Path, code: str) -> subprocess.Popen:
+    """A process that runs ``code`` (which takes a lock on ``out``), prints 'locked' and waits for stdin."""
+    proc = subprocess.Popen([sys.executable, "-c", f"import sys\nfrom pathlib import Path\nout = Path({str(out)!r})\n"
+                             f"{code}\n    print('locked', flush=True)\n    sys.stdin.read()"],
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=ROOT)
+    assert proc.stdout.readline().strip() == "locked"
+    return proc
+
+
 def test_second_sweep_into_the_same_directory_is_refused(tmp_path, tiny, capsys):
-    from benchmarks.sweep_store import LOCK_NAME, OutDirLock, SweepLockedError
+    from benchmarks.sweep_lock import LOCK_NAME, LockHolder, SweepLockedError, hold, holder
     out = tmp_path / "out"
-    holder = subprocess.Popen([sys.executable, "-c", "import sys\nfrom benchmarks.sweep_store import OutDirLock\n"
-                               f"lock = OutDirLock({str(out)!r}).acquire()\nprint('locked', flush=True)\nsys.stdin.read()"],
-                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=ROOT)
+    other = _hold(out, "from benchmarks.sweep_lock import hold\nwith hold(out, 'tiny'):")
     try:
-        assert holder.stdout.readline().strip() == "locked"
         line = _error(capsys, tiny, "--out", out, "--no-progress", "--jobs", "1")
-        assert f"another sweep is writing to {out} (pid {holder.pid})" in line, line
+        assert f"another sweep is writing to {out} (pid {other.pid}); wait for it to finish" in line, line
         assert sorted(p.name for p in out.iterdir()) == [LOCK_NAME]      # nothing was run or written
         code, stdout, err = _bench(capsys, tiny, "--out", out, "--dry-run")  # a dry run still reports, and says so
-        assert code == 0 and f"(pid {holder.pid})" in err
-        with pytest.raises(SweepLockedError):
+        assert code == 0 and f"(pid {other.pid})" in err
+        assert holder(out) == LockHolder(other.pid, "sweep tiny")
+        with pytest.raises(SweepLockedError) as info:
             SweepStore(out).append({"run_id": "x"})                     # a library writer is refused too
+        assert info.value.pid == other.pid and info.value.owner == "sweep tiny"
     finally:
-        os.kill(holder.pid, signal.SIGKILL)                              # a killed holder leaves no stale lock
-        holder.wait()
-    with OutDirLock(out) as lock:
-        assert lock.held and (out / LOCK_NAME).read_text().strip() == str(os.getpid())
+        os.kill(other.pid, signal.SIGKILL)                               # a killed holder leaves no stale lock
+        other.wait()
+    assert holder(out) is None
+    with hold(out, "again") as d:
+        assert d == out and holder(out) == LockHolder(os.getpid(), "sweep again") and holder(out).is_this_process
+        assert (out / LOCK_NAME).read_text().strip() == f"pid {os.getpid()}: sweep again"
+        SweepStore(out).append(dict(_empty_record(), run_id="y"))        # the holder itself may write
+
+
+def _empty_record() -> dict:
+    from benchmarks.sweep_records import empty_record
+    run = SweepSpec(name="t", payloads_kg=[0.0], planners=["RRTConnect"], draws=1).runs()[0]
+    return empty_record(run)
+
+
+def test_a_sweep_and_torso_lift_share_one_lock(tmp_path, tiny, capsys):
+    """The sweep's lock is the project's (feasibility.files.locked_directory): a lift into the same
+    directory blocks a sweep, and a sweep blocks a lift."""
+    from feasibility.files import OutputBusyError, locked_directory
+    from benchmarks.sweep_lock import hold
+    out = tmp_path / "shared"
+    out.mkdir()
+    lift = _hold(out, "from feasibility.files import locked_directory\nwith locked_directory(out, 'torso lift'):")
+    try:
+        line = _error(capsys, tiny, "--out", out, "--no-progress", "--jobs", "1")
+        assert f"another process is writing to {out} (pid {lift.pid}: torso lift)" in line, line
+    finally:
+        os.kill(lift.pid, signal.SIGKILL)
+        lift.wait()
+    sweep = _hold(out, "from benchmarks.sweep_lock import hold\nwith hold(out, 'tiny'):")
+    try:
+        with pytest.raises(OutputBusyError, match=f"pid {sweep.pid}: sweep tiny"):
+            with locked_directory(out, "torso lift"):
+                pass
+    finally:
+        os.kill(sweep.pid, signal.SIGKILL)
+        sweep.wait()
+
+
+def test_out_that_is_a_file_is_one_error_line(tmp_path, tiny, capsys):
+    f = tmp_path / "a_file"
+    f.write_text("x")
+    line = _error(capsys, tiny, "--out", f, "--no-progress", "--jobs", "1")
+    assert "--out: " in line and "exists and is not a directory" in line, line
+    assert f.read_text() == "x"
 
 
 def test_dry_run_creates_and_changes_nothing(tmp_path, tiny, capsys, monkeypatch):
