@@ -50,7 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
-from feasibility._validate import finite_scalar, interval
+from feasibility.validate import finite_scalar, interval
 from feasibility.errors import InvalidInputError
 from planner.lift import LiftTask
 from planner.registry import check_planner_name

@@ -3,7 +3,7 @@
 Segments from a random valid point (uniform in [-reach, reach]^2, ``default_rng([seed, 2])``) to a
 point within ``SEGMENT_REACH_M`` of it (the RRTConnect range is about 0.34 m here), lift load case
 (Justin, 10 kg, default margins): ``SegmentChecker.valid_xz_segment`` (pure Python),
-``si.checkMotion`` through OMPL with ``ExactMotionValidator``, and batch ``SegmentChecker.valid_batch``.
+``si.checkMotion`` through OMPL with ``ExactMotionValidator`` (``planner.ompl_adapter.space_information``), and batch ``SegmentChecker.valid_batch``.
 """
 from __future__ import annotations
 
@@ -26,10 +26,7 @@ def measure_segments(n_segments: int, seed: int) -> dict:
 
     Raises RuntimeError if fewer than ``n_segments`` valid start points are found.
     """
-    from ompl import base as ob
-
-    from planner.motion_validator import ExactMotionValidator
-    from planner.ompl_adapter import WorkspaceValidityChecker, make_space
+    from planner.ompl_adapter import space_information
 
     torso = Torso.justin()
     ws = Workspace(torso, Load.lift(PAYLOAD_KG), torso.tau_limits_nm, Margins())
@@ -43,12 +40,7 @@ def measure_segments(n_segments: int, seed: int) -> dict:
     ang = rng.uniform(-math.pi, math.pi, n_segments)
     ln = SEGMENT_REACH_M * np.sqrt(rng.random(n_segments))
     ends = starts + ln[:, None] * np.column_stack([np.sin(ang), np.cos(ang)])
-    space = make_space(ws)
-    si = ob.SpaceInformation(space)
-    si.setStateValidityChecker(WorkspaceValidityChecker(si, ws))
-    mv = ExactMotionValidator(si, sc)
-    si.setMotionValidator(mv)
-    si.setup()
+    si, _, mv = space_information(ws, segments=sc)   # the planner's own OMPL set-up, exact motion validator
     s1, s2 = [], []
     for a, b in zip(starts.tolist(), ends.tolist()):
         x, y = si.allocState(), si.allocState()

@@ -2,7 +2,8 @@
 
 ``n_states`` states uniform in the reach box (``numpy.random.default_rng([seed, 1])``), lift load
 case (Justin, 10 kg, default margins): ``si.isValid(state)`` through OMPL's ``SpaceInformation``
-with the project's ``WorkspaceValidityChecker``; ``Workspace.valid_xz`` in a plain loop; batch
+with the project's ``WorkspaceValidityChecker`` (the planner's set-up,
+``planner.ompl_adapter.space_information``); ``Workspace.valid_xz`` in a plain loop; batch
 ``Workspace.valid`` on the (N, 2) array. The answers must agree (mismatch counts are reported).
 """
 from __future__ import annotations
@@ -18,20 +19,14 @@ PAYLOAD_KG = 10.0
 
 def measure_validity(n_states: int, seed: int) -> dict:
     """Checks/s and us/check of each path, CPU/wall, the valid fraction and the mismatches vs the batch."""
-    from ompl import base as ob
-
-    from planner.ompl_adapter import WorkspaceValidityChecker, make_space, reach_bounds
+    from planner.ompl_adapter import reach_bounds, space_information
 
     torso = Torso.justin()
     ws = Workspace(torso, Load.lift(PAYLOAD_KG), torso.tau_limits_nm, Margins())
     lo, hi = reach_bounds(ws)
     rng = np.random.default_rng([seed, 1])
     pts = rng.uniform(lo, hi, size=(n_states, 2))
-    space = make_space(ws)
-    si = ob.SpaceInformation(space)
-    checker = WorkspaceValidityChecker(si, ws)
-    si.setStateValidityChecker(checker)
-    si.setup()
+    si, checker, _ = space_information(ws)          # the planner's own OMPL set-up
     states = []
     for x, z in pts.tolist():
         st = si.allocState()
