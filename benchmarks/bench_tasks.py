@@ -36,14 +36,17 @@ def reference_task() -> LiftTask:
 def task_workspaces(task: LiftTask) -> tuple[Torso, Workspace, Workspace]:
     """``(torso, approach workspace, lift workspace)`` of a task: its two load cases, as ``solve_lift`` builds them.
 
-    The approach carries the upper body only, the lift the upper body and ``task.payload_kg``; both
-    at the torso's torque limits with the task's margins.
+    The approach carries the upper body only; the lift the upper body and the top of the task's
+    payload interval (``task.robustness().payload_hi_kg``: the grasp must hold for every payload of
+    the interval; ``task.payload_kg`` itself with ``robust=False``); both at the torso's torque
+    limits with the task's margins. (planner.lift has no public function for these load cases, so
+    this follows ``solve_lift``; ``tests/test_bench_planner.py`` checks that the two agree.)
     """
     torso = task.torso_model()
     margins = task.margins_obj()
     tau = torso.tau_limits_nm
     return (torso, Workspace(torso, Load.carried(torso), tau, margins),
-            Workspace(torso, Load.carried(torso, task.payload_kg), tau, margins))
+            Workspace(torso, Load.carried(torso, task.robustness().payload_hi_kg), tau, margins))
 
 
 def feasible_range_m(payload_kg: float, margins: str = "default", *, inside_m: float = 0.5,
