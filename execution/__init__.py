@@ -1,12 +1,25 @@
-"""Execute planned lifts in a physics engine: the MuJoCo model of the torso and its mismatch knobs.
+"""Execute planned lifts in a physics engine: MuJoCo model, tracking controller, mismatch, metrics.
+
+"Verified" in ``planner`` means: the trajectory fits the limits of a perfectly known point-mass
+model. This package asks whether a torque-controlled robot can *follow* it:
 
 * ``mjcf``: the MJCF generated from the same ``feasibility.Torso`` (tendon coupling as a fixed
   tendon + equality constraint, saturating ``motor`` actuators, implicitfast, 0.5 ms);
 * ``plant``: the compiled MuJoCo model and state (the only ``mujoco`` user);
-* ``mismatch``: payload, friction, noise, delay.
+* ``reference``: the trajectory file resampled on the controller's clock (feedforward, inertia);
+* ``controller``: feedforward + inertia-scaled joint PD; ``mismatch``: payload, friction, noise, delay;
+* ``simulate``: ``execute(table, torso, ...) -> ExecutionResult``; ``metrics``, ``verdict``: how well, ok or not;
+
+Data flow: TrajectoryTable + Torso -> reference -> (plant <- mjcf) x controller x mismatch -> simulate
+-> metrics -> verdict.
 """
+from .controller import Gains, TrackingController
+from .metrics import ExecutionMetrics
 from .mismatch import Friction, Mismatch, SensorNoise
 from .mjcf import build_mjcf
 from .plant import TorsoPlant
+from .simulate import ExecutionResult, execute
+from .verdict import ExecStatus, Tolerances
 
-__all__ = ["build_mjcf", "TorsoPlant", "Friction", "SensorNoise", "Mismatch"]
+__all__ = ["build_mjcf", "TorsoPlant", "execute", "ExecutionResult", "ExecutionMetrics", "ExecStatus", "Tolerances",
+           "Gains", "TrackingController", "Friction", "SensorNoise", "Mismatch"]
