@@ -32,8 +32,6 @@ from .sweep_limits import MAX_JOBS, MAX_NAME_LEN, MAX_RUN_TIMEOUT_S, MAX_TIME_LI
 
 log = logging.getLogger(__name__)
 
-SPEC_NAME = "spec.json"
-SUMMARY_NAME = "summary.json"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -86,33 +84,6 @@ FLAGS = {"name": "--name", "payloads_kg": "--payloads", "planners": "--planners"
 """The command-line flag of each spec key (error messages name the flag when the value came from it)."""
 _ARGUMENT_KEY = {"planner": "planners"}
 """Error arguments that are not spec keys -> the key they come from."""
-
-
-def _success_by_payload(records) -> dict:
-    out: dict = {}
-    for r in records:
-        k = f"{float(r['payload_kg']):g}"
-        ok, n = out.get(k, (0, 0))
-        out[k] = (ok + bool(r["success"]), n + 1)
-    return out
-
-
-def write_outputs(spec, runs, store, out_dir: Path, *, logs: bool = True, db: bool = True, plots: bool = True) -> dict:
-    """Table, OMPL logs (+ database) and figures from what is in the store; returns {name: path}."""
-    files = {"jsonl": str(store.path), "csv": str(store.write_csv(runs))}
-    records = store.records(runs)
-    if logs and records:
-        from .ompl_log import to_database, write_logs
-        for old in (out_dir / "ompl").glob("*.log"):   # logs of an earlier spec must not be converted with these
-            old.unlink()
-        paths = write_logs(spec, records, out_dir / "ompl")
-        files["ompl_logs"] = str(out_dir / "ompl")
-        if db:
-            files["db"] = str(to_database(paths, out_dir / "sweep.db"))
-    if plots and records:
-        from .sweep_plots import plot_all
-        files.update({k: str(v) for k, v in plot_all(records, out_dir / "figures").items()})
-    return files
 
 
 def _load(args):
@@ -168,6 +139,7 @@ def _report_foreign(store, runs) -> int:
 def _run_locked(args, spec, runs, out_dir: Path) -> int:
     from .sweep_dask import run_dask            # imports Dask only when it runs
     from .sweep_local import run_local
+    from .sweep_outputs import SPEC_NAME, SUMMARY_NAME, WORKER_LOG, success_by_payload, write_outputs
     from .sweep_store import SweepStore
 
     store = SweepStore(out_dir)
@@ -182,7 +154,7 @@ def _run_locked(args, spec, runs, out_dir: Path) -> int:
                                timeout_s=spec.run_timeout_s, progress=not args.no_progress)
         else:
             summary = run_local(runs, store, jobs=args.jobs, timeout_s=spec.run_timeout_s,
-                                progress=not args.no_progress, worker_log=out_dir / "workers.log")
+                                progress=not args.no_progress, worker_log=out_dir / WORKER_LOG)
     except KeyboardInterrupt:
         interrupted = True
         print(f"\ninterrupted: {len(store)} runs are on disk in {store.path}; run the same command to resume",
@@ -201,7 +173,7 @@ def _run_locked(args, spec, runs, out_dir: Path) -> int:
         "session_wall_s": round(t_run, 3), "outputs_s": round(time.monotonic() - tw, 3),
         "executor": (f"dask {args.dask_scheduler or args.dask}" if (args.dask_scheduler or args.dask)
                      else f"local x{args.jobs or os.cpu_count()}"),
-        "success_by_payload": _success_by_payload(records), "files": files,
+        "success_by_payload": success_by_payload(records), "files": files,
     }
     write_text_atomic(out_dir / SUMMARY_NAME, json.dumps(result, indent=1))
     if args.json:

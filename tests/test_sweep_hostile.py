@@ -239,7 +239,6 @@ def test_a_sweep_and_torso_lift_share_one_lock(tmp_path, tiny, capsys):
     """The sweep's lock is the project's (feasibility.files.locked_directory): a lift into the same
     directory blocks a sweep, and a sweep blocks a lift."""
     from feasibility.files import OutputBusyError, locked_directory
-    from benchmarks.sweep_lock import hold
     out = tmp_path / "shared"
     out.mkdir()
     lift = _hold(out, "from feasibility.files import locked_directory\nwith locked_directory(out, 'torso lift'):")
