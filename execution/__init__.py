@@ -9,9 +9,11 @@ model. This package asks whether a torque-controlled robot can *follow* it:
 * ``reference``: the trajectory file resampled on the controller's clock (feedforward, inertia);
 * ``controller``: feedforward + inertia-scaled joint PD; ``mismatch``: payload, friction, noise, delay;
 * ``simulate``: ``execute(table, torso, ...) -> ExecutionResult``; ``metrics``, ``verdict``: how well, ok or not;
+* ``files``, ``figures``, ``animation``: the executed CSV + metrics JSON, the figure, the GIF;
+* ``cli_execute``: ``torso execute TRAJ.csv --out DIR``.
 
 Data flow: TrajectoryTable + Torso -> reference -> (plant <- mjcf) x controller x mismatch -> simulate
--> metrics -> verdict.
+-> metrics -> verdict -> files / figures.
 """
 from .controller import Gains, TrackingController
 from .metrics import ExecutionMetrics

@@ -20,6 +20,7 @@ SUBCOMMANDS = (
     "planner.cli_check",
     "control.cli_control",
     "benchmarks.cli_bench",
+    "execution.cli_execute",
 )
 
 
