@@ -132,25 +132,8 @@ def choose_grasp(reach: ReachModel, object_distance_m: float, approach: Workspac
     if x0 > x1 or z0 > z1 or np.hypot(*centre) > radius + rmax:
         return GraspChoice(False, centre, -float("inf"),
                            f"the object at {object_distance_m:g} m is out of the arm reach for any TCP pose", 0)
-    h = grid_m / 2.0
-    xs = np.arange(x0 + h, x1 + h, grid_m)
-    zs = np.arange(z0 + h, z1 + h, grid_m)
-    gx, gz = np.meshgrid(xs, zs)
-    cells = np.column_stack([gx.ravel(), gz.ravel()])
-    best_v, best_p, n_feasible = -np.inf, None, 0
-    while cells.shape[0]:
-        v = _score(approach, lift, centre, radius, cells)
-        k = int(np.argmax(v))
-        if v[k] > best_v:
-            best_v, best_p = float(v[k]), cells[k].copy()
-        n_feasible += int((v >= 0.0).sum())
-        bar = best_v + OPTIMALITY_GAP_M if best_v >= 0.0 else 0.0
-        alive = v + math.sqrt(2.0) * h > bar
-        if h <= CERTIFY_TOL_M or not alive.any():
-            break
-        h /= 2.0
-        c = cells[alive]
-        cells = np.concatenate([c + (sx * h, sz * h) for sx in (-1, 1) for sz in (-1, 1)])
+    best_v, best_p, n_feasible = _branch_and_bound(lambda p: _score(approach, lift, centre, radius, p),
+                                                   (x0, x1, z0, z1), grid_m, stop_at_feasible=False)
     if best_v >= 0.0:
         return GraspChoice(True, best_p, best_v, "", n_feasible)
     pts = _grid_in_disc(centre, radius, rmax, x0, x1, z0, z1, grid_m)
@@ -158,6 +141,61 @@ def choose_grasp(reach: ReachModel, object_distance_m: float, approach: Workspac
         return GraspChoice(False, centre, -float("inf"),
                            f"the object at {object_distance_m:g} m is out of the arm reach for any TCP pose", 0)
     return _closest_infeasible(pts, approach, lift, object_distance_m, grid_m)
+
+
+def grasp_exists(reach: ReachModel, object_distance_m: float, approach: Workspace, lift: Workspace,
+                 *, grid_m: float = 0.01) -> bool:
+    """Whether some grasp pose is valid for both load cases (the certified search of ``choose_grasp``,
+    stopped at the first valid pose): False is a proof up to ``CERTIFY_TOL_M``."""
+    return grasp_search(reach, object_distance_m, approach, lift, grid_m=grid_m)[0] >= 0.0
+
+
+def grasp_search(reach: ReachModel, object_distance_m: float, approach: Workspace, lift: Workspace,
+                 *, grid_m: float = 0.01, stop_at_feasible: bool = True) -> tuple[float, np.ndarray | None]:
+    """(best score [m], its pose (2,)) of the certified search; score < 0: no valid pose; -inf and
+    None: the reach disc misses the TCP's reachable disc altogether."""
+    centre, radius = reach.disc(object_distance_m)
+    rmax = approach.torso.l2_m + approach.torso.l3_m
+    x0, x1 = max(centre[0] - radius, -rmax), min(centre[0] + radius, rmax)
+    z0, z1 = max(centre[1] - radius, -rmax), min(centre[1] + radius, rmax)
+    if x0 > x1 or z0 > z1 or np.hypot(*centre) > radius + rmax:
+        return -np.inf, None
+    best_v, best_p, _ = _branch_and_bound(lambda p: _score(approach, lift, centre, radius, p), (x0, x1, z0, z1),
+                                          grid_m, stop_at_feasible=stop_at_feasible)
+    return best_v, best_p
+
+
+def _branch_and_bound(score, box, cell_m: float, *, stop_at_feasible: bool):
+    """Maximise a 1-Lipschitz ``score`` ((N, 2) -> (N,)) over ``box`` = (x0, x1, z0, z1) [m].
+
+    Returns (best value, best point (2,), number of feasible cell centres seen). Cells whose bound
+    v + sqrt(2) h cannot beat the best found (or 0 while nothing feasible is known) are pruned;
+    the rest are split into four until h <= CERTIFY_TOL_M. With ``stop_at_feasible``, returns at
+    the first point scoring >= 0.
+    """
+    x0, x1, z0, z1 = box
+    h = cell_m / 2.0
+    xs = np.arange(x0 + h, x1 + h, cell_m)
+    zs = np.arange(z0 + h, z1 + h, cell_m)
+    gx, gz = np.meshgrid(xs, zs)
+    cells = np.column_stack([gx.ravel(), gz.ravel()])
+    best_v, best_p, n_feasible = -np.inf, None, 0
+    while cells.shape[0]:
+        v = score(cells)
+        k = int(np.argmax(v))
+        if v[k] > best_v:
+            best_v, best_p = float(v[k]), cells[k].copy()
+        n_feasible += int((v >= 0.0).sum())
+        if stop_at_feasible and best_v >= 0.0:
+            break
+        bar = best_v + OPTIMALITY_GAP_M if best_v >= 0.0 else 0.0
+        alive = v + math.sqrt(2.0) * h > bar
+        if h <= CERTIFY_TOL_M or not alive.any():
+            break
+        h /= 2.0
+        c = cells[alive]
+        cells = np.concatenate([c + (sx * h, sz * h) for sx in (-1, 1) for sz in (-1, 1)])
+    return best_v, best_p, n_feasible
 
 
 def _grid_in_disc(centre, radius, rmax, x0, x1, z0, z1, step) -> np.ndarray:
