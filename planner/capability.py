@@ -144,7 +144,9 @@ def _grid_lower_bound(torso: Torso, reach: ReachModel, setting: CapabilitySettin
     best = np.full(distances.size, -np.inf)
     best_pose = np.full((distances.size, 2), np.nan)
     for z in zs:
-        w = math.sqrt(max(radius * radius - (z - zc) ** 2, 0.0))
+        if (z - zc) ** 2 > radius * radius:          # the row misses every disc
+            continue
+        w = math.sqrt(radius * radius - (z - zc) ** 2)
         n = int(math.floor(w / step_m + 1e-9))
         row = np.full(xs.size, -np.inf)
         cols = np.flatnonzero(inside_x & (xs * xs + z * z <= rmax * rmax))
@@ -215,6 +217,10 @@ def capability_curve(setting: CapabilitySetting, distances_m, *, torso: Torso | 
     def holds(top_kg: float, dist: float) -> bool:
         return grasp_exists(reach, dist, ws_a, Workspace(torso, Load.carried(torso, top_kg), lim, margins), grid_m=0.05)
 
+    def pose_for(top_kg: float, dist: float) -> np.ndarray:
+        ws_l = Workspace(torso, Load.carried(torso, top_kg), lim, margins)
+        return grasp_search(reach, dist, ws_a, ws_l, grid_m=0.05, stop_at_feasible=True)[1]
+
     upper = np.full(d.size, np.nan)
     binding = []
     n_bisect = 0
@@ -225,6 +231,7 @@ def capability_curve(setting: CapabilitySetting, distances_m, *, torso: Torso | 
             why = _why_none(torso, reach, dist, ws_a, lim, margins) if certify else "no grid pose"
             if why is None:                      # a pose thinner than the grid: find it by bisection
                 c = _raise_by_bisection(holds, 0.0, dist)
+                pose[i] = pose_for(c, dist)
                 n_bisect += 1
             else:
                 cap[i] = np.nan
@@ -234,6 +241,7 @@ def capability_curve(setting: CapabilitySetting, distances_m, *, torso: Torso | 
         if certify and c < MAX_PAYLOAD_KG:
             if holds(c + CERTIFY_STEP_KG, dist):
                 lo_top = _raise_by_bisection(holds, c + CERTIFY_STEP_KG, dist)
+                pose[i] = pose_for(lo_top, dist)
                 n_bisect += 1
             upper[i] = lo_top + CERTIFY_STEP_KG
         cap[i] = lo_top
@@ -295,7 +303,7 @@ def confirm_by_planning(curve: CapabilityCurve, distances_m, *, torso: Torso | N
             task = LiftTask(object_distance_m=float(curve.distances_m[i]), payload_kg=float(p), margins=s.margins,
                             tau_limit_nm=s.tau_limit_nm, robust=s.robust,
                             payload_tolerance_kg=s.payload_tolerance * float(p) if s.robust else None)
-            return solve_lift(task, export_rate_hz=100.0)
+            return solve_lift(task, export_rate_hz=1000.0)
         first = ok(m)
         motion = float(m) if first.ok else None
         if not first.ok:

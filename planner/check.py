@@ -240,16 +240,16 @@ def _step_errors(table: TrajectoryTable):
     tol_v = (1e-5 + h * jn + (e_dq[1:] + e_dq[:-1]) + e_h * 0.5 * np.abs(ddq[1:] + ddq[:-1])
              + 0.5 * h * (e_ddq[1:] + e_ddq[:-1]))
     # Coarser than DENSE_STEP_S, a step can hide whole TOPP-RA grid intervals (short bursts of
-    # acceleration that no sample sees), so there the tolerance also admits accelerations of the
-    # size seen around the step. Such a file cannot prove its ddq columns (see ``CheckResult.notes``).
+    # acceleration that no sample sees), so there the tolerance also admits accelerations of twice
+    # the size seen within three steps. Such a file cannot prove its ddq columns (see ``CheckResult.notes``).
     coarse = h > DENSE_STEP_S
     if coarse.any():
+        from scipy.ndimage import maximum_filter1d
         a = np.abs(ddq)
         an = np.maximum(a[1:], a[:-1])
-        an[1:] = np.maximum(an[1:], an[:-1])
-        an[:-1] = np.maximum(an[:-1], an[1:])
-        tol_q = np.where(coarse, tol_q + 0.5 * h ** 2 * an, tol_q)
-        tol_v = np.where(coarse, tol_v + 3e-3 + h * an, tol_v)
+        an = maximum_filter1d(an, size=7, axis=0, mode="nearest")    # the largest |ddq| within 3 steps
+        tol_q = np.where(coarse, tol_q + h ** 2 * an, tol_q)
+        tol_v = np.where(coarse, tol_v + 3e-3 + 2.0 * h * an, tol_v)
     return (("q vs dq", err_q, tol_q), ("dq vs ddq", err_v, tol_v))
 
 

@@ -18,6 +18,7 @@ SUBCOMMANDS = (
     "feasibility.cli_workspace",
     "planner.cli_lift",
     "planner.cli_check",
+    "planner.cli_capability",
     "control.cli_control",
     "benchmarks.cli_bench",
     "execution.cli_execute",
