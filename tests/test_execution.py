@@ -109,3 +109,21 @@ def test_a_table_with_nan_torques_is_refused(lift):
     bad = TrajectoryTable(t.t_s, t.phase, t.payload_kg, t.tcp, t.q, t.dq, t.ddq, np.full_like(t.tau, np.nan))
     with pytest.raises(InvalidInputError, match="tau"):
         execute(bad, Torso.justin())
+
+
+def test_a_turning_lift_gets_the_models_tau1_and_tracks_q1():
+    """Azimuth 40 deg: q1 turns during the approach; its feedforward comes from Pinocchio (tau1 is not in the file)."""
+    res = solve_lift(LiftTask(payload_kg=5.0, object_distance_m=0.5, object_azimuth_deg=40.0))
+    assert res.ok and np.abs(res.table.dq[:, 0]).max() > 0.5
+    ex = execute(res.table, Torso.justin())
+    assert ex.ok, ex.reason
+    assert np.abs(ex.tau_ff[:, 0]).max() > 10.0 and ex.metrics.max_joint_error_rad[0] < 1e-3
+    assert abs(ex.q[-1, 0] - np.radians(40.0)) < 1e-3 and ex.metrics.max_tcp_error_m < 1e-3
+
+
+def test_friction_costs_tracking_accuracy(lift_robust):
+    t = lift_robust.table
+    plain = execute(t, Torso.justin())
+    rough = execute(t, Torso.justin(), friction=Friction((0.0, 5.0, 5.0), (0.0, 2.0, 2.0)))
+    assert rough.metrics.max_tcp_error_m > 10 * plain.metrics.max_tcp_error_m
+    assert rough.metrics.coupling_max_rad < 1e-9

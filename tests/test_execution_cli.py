@@ -108,3 +108,15 @@ def test_cli_bad_files_exit_2_with_one_line(lift, tmp_path, capsys, kind, needle
     assert main(["execute", str(p), "--out", str(tmp_path / "ex")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("torso execute: error: ") and needle in err[0]
+
+
+def test_cli_friction_flags_reach_the_model(lift, tmp_path, capsys):
+    src = lift.table.take(slice(0, 300)).write_csv(tmp_path / "t.csv")
+    out = tmp_path / "ex"
+    main(["execute", str(src), "--out", str(out), "--friction-viscous", "1", "2", "3", "--friction-coulomb", "0.5",
+          "--delay-ms", "2", "--noise-rad", "1e-5", "--seed", "4"])
+    assert "delay 2 ms (4 steps); seed 4" in capsys.readouterr().out
+    m = mujoco.MjModel.from_xml_string((out / "model.xml").read_text())
+    assert np.allclose(m.dof_damping, [1, 2, 3, 0]) and np.allclose(m.dof_frictionloss, [0.5, 0.5, 0.5, 0])
+    doc = json.loads((out / "execution.json").read_text())
+    assert doc["mismatch"]["friction_viscous_nms_rad"] == [1.0, 2.0, 3.0] and doc["mismatch"]["seed"] == 4
