@@ -70,8 +70,10 @@ class CapabilitySetting:
     @classmethod
     def of_task(cls, task) -> "CapabilitySetting":
         """The setting of a ``LiftTask`` (its margins, torque limit and robustness)."""
-        return cls("task", task.margins, task.tau_limit_nm, task.robust, DEFAULT_PAYLOAD_TOLERANCE,
-                   task.payload_tolerance_kg)
+        m = task.margins if isinstance(task.margins, str) else "custom"
+        lim = "" if task.tau_limit_nm is None else f", +-{task.tau_limit_nm:g} N m"
+        return cls(f"this task ({m} margins{lim}, {'robust' if task.robust else 'nominal'})", task.margins,
+                   task.tau_limit_nm, task.robust, DEFAULT_PAYLOAD_TOLERANCE, task.payload_tolerance_kg)
 
     def margins_obj(self) -> Margins:
         return Margins.named(self.margins) if isinstance(self.margins, str) else self.margins

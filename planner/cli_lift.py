@@ -57,6 +57,25 @@ def register(sub) -> None:
     d.set_defaults(func=run, demo=True)
 
 
+DEMO_FILES = ("paper_fig3.png", "paper_fig4.png", "capability.png", "capability_top.png", "capability.csv")
+"""What ``torso demo`` writes besides the lift's files."""
+
+
+def _demo_capability(task, out) -> dict:
+    """The capability map of the demo (5 mm, the task's settings and the paper's region; certified,
+    no planned confirmations): where else on the floor this payload could be lifted."""
+    import numpy as np
+
+    from .capability import DEFAULT_SETTINGS, CapabilitySetting, capability_map, write_csv
+    from .capability_plots import plot_curves, plot_top_view
+    d = np.round(np.arange(0.0, 1.1 + 1e-9, 0.005), 6)
+    curves = capability_map([CapabilitySetting.of_task(task), DEFAULT_SETTINGS[1]], d, step_m=0.005)
+    torso = task.torso_model()
+    return {"capability_csv": str(write_csv(curves, out / "capability.csv")),
+            "capability_png": str(plot_curves(curves, out / "capability.png")),
+            "capability_top_png": str(plot_top_view(curves[0], torso.q1_range_rad, out / "capability_top.png"))}
+
+
 def _print_summary(res, files, out=sys.stdout) -> None:
     s = res.summary()
     w = lambda *a: print(*a, file=out)  # noqa: E731
@@ -129,7 +148,7 @@ def run(args) -> int:
         res = solve_lift(task, export_rate_hz=args.rate_hz)
         with locked_directory(out, f"torso {args.command}"):
             files = export_result(res, out, figures_too=not args.no_figures,
-                                  also_written=("paper_fig3.png", "paper_fig4.png") if demo_figures else ())
+                                  also_written=DEMO_FILES if demo_figures else ())
             if demo_figures:
                 from feasibility import Margins
                 from feasibility.plots import plot_kinematic_workspace, plot_load_cases, save_figure
@@ -137,6 +156,7 @@ def run(args) -> int:
                 files["paper_fig4_png"] = str(plot_load_cases(torso, tau_limits_nm=torso.tau_limits_nm,
                                                               margins=Margins.none(), path=out / "paper_fig4.png"))
                 files["paper_fig3_png"] = str(save_figure(plot_kinematic_workspace(torso), out / "paper_fig3.png"))
+                files.update(_demo_capability(task, out))
     except TorsoError as exc:
         print(f"torso {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -113,8 +113,12 @@ def _score(approach: Workspace, lift: Workspace, centre: np.ndarray, radius: flo
     return np.minimum(np.minimum(approach.clearance(pts), lift.clearance(pts)), slack)
 
 
+REPORT_GRID_M = 0.005
+"""Grid spacing of the failure report's search for the pose closest to valid [m]."""
+
+
 def choose_grasp(reach: ReachModel, object_distance_m: float, approach: Workspace, lift: Workspace,
-                 *, grid_m: float = 0.005) -> GraspChoice:
+                 *, grid_m: float = 0.05) -> GraspChoice:
     """The grasp pose that maximises min(clearance_approach, clearance_lift, reach-disc slack),
     found by a certified branch and bound; "no grasp pose" is then a proof, not a sampling miss.
 
@@ -136,22 +140,22 @@ def choose_grasp(reach: ReachModel, object_distance_m: float, approach: Workspac
                                                    (x0, x1, z0, z1), grid_m, stop_at_feasible=False)
     if best_v >= 0.0:
         return GraspChoice(True, best_p, best_v, "", n_feasible)
-    pts = _grid_in_disc(centre, radius, rmax, x0, x1, z0, z1, grid_m)
+    pts = _grid_in_disc(centre, radius, rmax, x0, x1, z0, z1, REPORT_GRID_M)
     if pts.shape[0] == 0:
         return GraspChoice(False, centre, -float("inf"),
                            f"the object at {object_distance_m:g} m is out of the arm reach for any TCP pose", 0)
-    return _closest_infeasible(pts, approach, lift, object_distance_m, grid_m)
+    return _closest_infeasible(pts, approach, lift, object_distance_m, REPORT_GRID_M)
 
 
 def grasp_exists(reach: ReachModel, object_distance_m: float, approach: Workspace, lift: Workspace,
-                 *, grid_m: float = 0.01) -> bool:
+                 *, grid_m: float = 0.05) -> bool:
     """Whether some grasp pose is valid for both load cases (the certified search of ``choose_grasp``,
     stopped at the first valid pose): False is a proof up to ``CERTIFY_TOL_M``."""
     return grasp_search(reach, object_distance_m, approach, lift, grid_m=grid_m)[0] >= 0.0
 
 
 def grasp_search(reach: ReachModel, object_distance_m: float, approach: Workspace, lift: Workspace,
-                 *, grid_m: float = 0.01, stop_at_feasible: bool = True) -> tuple[float, np.ndarray | None]:
+                 *, grid_m: float = 0.05, stop_at_feasible: bool = True) -> tuple[float, np.ndarray | None]:
     """(best score [m], its pose (2,)) of the certified search; score < 0: no valid pose; -inf and
     None: the reach disc misses the TCP's reachable disc altogether."""
     centre, radius = reach.disc(object_distance_m)
