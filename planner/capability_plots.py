@@ -61,7 +61,7 @@ def plot_top_view(curve, q1_range_rad, path) -> Path:
     """The floor seen from above: the largest payload at every place the torso can turn to (the
     q1 sector) and reach; the robot's base drawn schematically at the origin."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.4, 6.0), subplot_kw={"projection": "polar"})
+    fig, ax = plt.subplots(figsize=(7.4, 6.2), subplot_kw={"projection": "polar"})
     lo, hi = q1_range_rad
     th = np.linspace(lo, hi, 181)
     r = curve.distances_m
@@ -71,16 +71,19 @@ def plot_top_view(curve, q1_range_rad, path) -> Path:
     pcm = ax.pcolormesh(T, R, P, shading="auto", cmap="viridis")
     ax.set_theta_zero_location("N")          # forward (x of the robot) up
     ax.set_theta_direction(1)
-    ax.fill(np.linspace(0, 2 * math.pi, 100), np.full(100, BASE_RADIUS_M), color="0.75", alpha=0.9, zorder=3)
-    ax.text(0, 0, "base", ha="center", va="center", fontsize=8, zorder=4)
+    ring = np.linspace(0, 2 * math.pi, 200)
+    ax.plot(ring, np.full(ring.size, BASE_RADIUS_M), color="k", lw=1.2, ls="-.", zorder=3)
+    ax.text(math.radians(180), BASE_RADIUS_M * 0.5, f"mobile base\n(schematic,\nr = {BASE_RADIUS_M:g} m)",
+            ha="center", va="center", fontsize=7, zorder=4)
     for m, style in ((10.0, "-"), (20.0, "--")):
         rng = curve.range_for(m)
         if rng:
             for rr in rng:
-                ax.plot(th, np.full(th.size, rr), color="w", lw=0.8, ls=style)
+                ax.plot(th, np.full(th.size, rr), color="red", lw=1.0, ls=style)
     ax.set_rmax(float(r.max()))
     ax.set_title(f"Largest payload [kg] by object position ({curve.setting.name});\n"
-                 f"white: 10 kg (solid), 20 kg (dashed) range; q1 sector {math.degrees(lo):.0f}..{math.degrees(hi):.0f} deg",
+                 f"red: 10 kg (solid) and 20 kg (dashed) ranges; q1 sector {math.degrees(lo):.0f}..{math.degrees(hi):.0f} deg"
+                 f"; 0 deg = forward",
                  fontsize=9)
     fig.colorbar(pcm, ax=ax, shrink=0.7, label="kg")
     return _save(plt, fig, path)
