@@ -43,7 +43,7 @@ class Target:
     Attributes:
         name: identifier (unique), e.g. ``"end_to_end_median"``.
         benchmark: the benchmark whose JSON holds the figure (``feasibility``, ``planner``,
-            ``throughput``, ``sweep``: the ``summary.json`` of a sweep).
+            ``throughput``, ``execution``, ``sweep``: the ``summary.json`` of a sweep).
         key: dotted key of the figure in that JSON.
         limit: the bound, in ``unit``.
         unit: unit of figure and limit ("ms", "ns/point", "x", "%", "plans/s", "s").
@@ -143,6 +143,14 @@ def _feasibility_targets() -> tuple[Target, ...]:
         out.append(Target(f"speedup_vs_truth_{case}", "feasibility", f"cases.{case}.speedup_vs_truth", 7.0, "x",
                           ">=", f"speed-up of Workspace.valid over the {TRUTH}, same points ({case}; the figure is "
                           "the ratio of their times)"))
+        first = f"cases.{case}.small_batch_targets"     # first call on a fresh Workspace (bench_feasibility)
+        out.append(Target(f"fixed_cost_us_{case}", "feasibility", f"{first}.fixed_cost_us", 5.0, "us", "<=",
+                          f"Workspace.valid of one (2,) point, first call on a fresh Workspace ({case})"))
+        out.append(Target(f"first_call_ns_from_1000_{case}", "feasibility", f"{first}.worst_ns_per_point_from_1000",
+                          30.0, "ns/point", "<=", f"Workspace.valid per point, first call, worst batch size >= 1000 "
+                          f"points ({case})"))
+        out.append(Target(f"first_call_ns_1e6_{case}", "feasibility", f"{first}.ns_per_point_1e6", 10.0, "ns/point",
+                          "<=", f"Workspace.valid per point, first call, 1e6 points ({case})"))
     return tuple(out)
 
 
@@ -168,6 +176,8 @@ TARGETS: tuple[Target, ...] = _feasibility_targets() + (
     Target("sweep_plans_per_s", "throughput", "executor_{jobs}_workers.plans_per_s", 40.0, "plans/s", ">=",
            "sweep throughput on all cores (every run counted, worker start-up included)",
            baseline=Baseline("executor_1_worker.plans_per_s", "1 worker")),
+    Target("execution_wall_4s", "execution", "wall_time.median_s", 2.0, "s", "<=",
+           "wall time of executing a 4 s lift at 1 kHz control in MuJoCo (median)"),
     Target("default_sweep_wall", "sweep", "session_wall_s", 300.0, "s", "<",
            "wall time of the full default sweep (torso bench default, from scratch); not checked by a benchmark: "
            "read it from that sweep's summary.json"),
