@@ -76,7 +76,8 @@ def _demo_capability(task, out) -> dict:
             "capability_top_png": str(plot_top_view(curves[0], torso.q1_range_rad, out / "capability_top.png"))}
 
 
-def _print_summary(res, files, out=sys.stdout) -> None:
+def _print_summary(res, files, out=None) -> None:
+    out = sys.stdout if out is None else out       # not a default argument: sys.stdout may be replaced
     s = res.summary()
     w = lambda *a: print(*a, file=out)  # noqa: E731
     w(f"status: {s['status']}" + (f" ({s['reason']})" if s["reason"] else ""))
