@@ -13,9 +13,11 @@ BENCHMARKS: dict[str, str] = {
     "planner": "benchmarks.bench_planner",
     "sweep": "benchmarks.sweep_cli",
     "throughput": "benchmarks.bench_throughput",
+    "execution": "benchmarks.bench_execution",
+    "capability": "benchmarks.bench_capability",
     "summary": "benchmarks.summary",
 }
-ALL = ("feasibility", "planner", "throughput", "summary")
+ALL = ("feasibility", "planner", "throughput", "execution", "capability", "summary")
 """What ``python -m benchmarks all [--out DIR]`` runs, in order."""
 
 

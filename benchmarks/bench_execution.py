@@ -33,6 +33,7 @@ from feasibility.files import write_text_atomic
 from planner.lift import LiftTask, solve_lift
 
 from . import provenance
+from .targets import target
 
 PAYLOAD_KG = 10.0
 DISTANCE_M = 0.5
@@ -41,7 +42,7 @@ DELAY_S = 0.002
 NOISE = SensorNoise(q_rad=2e-5, dq_rad_s=2e-3)
 CONDITIONS = {"ideal": {}, "delay 2 ms": {"delay_s": DELAY_S}, "noise": {"noise": NOISE},
               "delay + noise": {"delay_s": DELAY_S, "noise": NOISE}}
-WALL_TARGET_S = 2.0
+WALL_TARGET_S = target("execution_wall_4s").limit
 WALL_DURATION_S = 4.0
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from feasibility import Load, Torso, Workspace
+from feasibility import Torso, Workspace
 from planner.grasp import ReachModel, choose_grasp
 from planner.lift import LiftTask
 
@@ -39,14 +39,13 @@ def task_workspaces(task: LiftTask) -> tuple[Torso, Workspace, Workspace]:
     The approach carries the upper body only; the lift the upper body and the top of the task's
     payload interval (``task.robustness().payload_hi_kg``: the grasp must hold for every payload of
     the interval; ``task.payload_kg`` itself with ``robust=False``); both at the torso's torque
-    limits with the task's margins. (planner.lift has no public function for these load cases, so
-    this follows ``solve_lift``; ``tests/test_bench_planner.py`` checks that the two agree.)
+    limits with the task's margins (``LiftTask.load_cases``, the rule ``solve_lift`` uses).
     """
     torso = task.torso_model()
     margins = task.margins_obj()
     tau = torso.tau_limits_nm
-    return (torso, Workspace(torso, Load.carried(torso), tau, margins),
-            Workspace(torso, Load.carried(torso, task.robustness().payload_hi_kg), tau, margins))
+    load_a, load_l = task.load_cases()
+    return torso, Workspace(torso, load_a, tau, margins), Workspace(torso, load_l, tau, margins)
 
 
 def feasible_range_m(payload_kg: float, margins: str = "default", *, inside_m: float = 0.5,
@@ -96,11 +95,12 @@ def make_tasks(n_tasks: int, base_seed: int = 0, ranges: dict | None = None) -> 
     for k in range(n_tasks):
         rng = np.random.default_rng([base_seed, k])
         if k % 10 == 2:
-            payload, margins, (lo, hi) = 20.0, "none", HEAVY_RANGE_M
+            payload, margins, (lo, hi) = 20.0, "none", HEAVY_RANGE_M     # the paper's region, nominal model
         else:
             payload, margins = LIGHT_PAYLOADS_KG[k % 2], "default"
             lo, hi = ranges[payload]
             lo, hi = lo + RANGE_INSET_M, hi - RANGE_INSET_M
         d = float(rng.uniform(lo, hi))
-        tasks.append(LiftTask(object_distance_m=round(d, 6), payload_kg=payload, margins=margins, seed=k))
+        tasks.append(LiftTask(object_distance_m=round(d, 6), payload_kg=payload, margins=margins, seed=k,
+                              robust=margins != "none"))
     return tasks

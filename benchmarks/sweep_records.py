@@ -80,11 +80,11 @@ def failure_record(run, status: str, reason: str, *, wall_s: float = math.nan, w
 def record_of(run, result, wall_s: float) -> dict:
     """The record of a finished ``solve_lift`` (``result``, a ``LiftResult``) that took ``wall_s`` [s].
 
-    Clearances [m] are in the workspace of each phase's own load case (``Load.carried`` with the
-    phase's payload), sampled every ``CLEARANCE_SPACING_M`` along the planned TCP path; the
+    Clearances [m] are in the workspace each phase was planned in (``LiftTask.phase_load``: the
+    upper body for the approach, the top of the payload interval for the lift), sampled every ``CLEARANCE_SPACING_M`` along the planned TCP path; the
     record's ``min_clearance_m`` is the smaller of the path's and the grasp pose's.
     """
-    from feasibility import Load, Workspace
+    from feasibility import Workspace
     from feasibility.paths import min_clearance_along
     from planner.status import Status
 
@@ -116,8 +116,7 @@ def record_of(run, result, wall_s: float) -> dict:
     for p in result.phases:
         if p.tcp_path is None:
             continue
-        load = Load.carried(torso, p.payload_kg)
-        ws = Workspace(torso, load, torso.tau_limits_nm, margins)
+        ws = Workspace(torso, task.phase_load(p.name), torso.tau_limits_nm, margins)
         clr.append(min_clearance_along(ws, p.tcp_path, CLEARANCE_SPACING_M))
     if clr:
         rec["path_min_clearance_m"] = min(clr)

@@ -43,7 +43,7 @@ class Target:
     Attributes:
         name: identifier (unique), e.g. ``"end_to_end_median"``.
         benchmark: the benchmark whose JSON holds the figure (``feasibility``, ``planner``,
-            ``throughput``, ``execution``, ``sweep``: the ``summary.json`` of a sweep).
+            ``throughput``, ``execution``, ``capability``, ``sweep``: the ``summary.json`` of a sweep).
         key: dotted key of the figure in that JSON.
         limit: the bound, in ``unit``.
         unit: unit of figure and limit ("ms", "ns/point", "x", "%", "plans/s", "s").
@@ -178,6 +178,9 @@ TARGETS: tuple[Target, ...] = _feasibility_targets() + (
            baseline=Baseline("executor_1_worker.plans_per_s", "1 worker")),
     Target("execution_wall_4s", "execution", "wall_time.median_s", 2.0, "s", "<=",
            "wall time of executing a 4 s lift at 1 kHz control in MuJoCo (median)"),
+    Target("capability_map_wall", "capability", "map_wall_s.jobs_2", 10.0, "s", "<=",
+           "wall time of the certified capability map, 1 mm over 0-1.1 m, three settings, 2 worker processes",
+           baseline=Baseline("bisection_estimate_s", "bisection on the payload with the certified grasp test")),
     Target("default_sweep_wall", "sweep", "session_wall_s", 300.0, "s", "<",
            "wall time of the full default sweep (torso bench default, from scratch); not checked by a benchmark: "
            "read it from that sweep's summary.json"),

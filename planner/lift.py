@@ -156,6 +156,19 @@ class LiftTask:
                                      else self.payload_tolerance_kg)
         return Robustness.of(m, tol, self.margins_obj())
 
+    def load_cases(self) -> tuple[Load, Load]:
+        """(approach, lift) load cases of the workspaces the task is planned in: the upper body alone,
+        and the upper body with the top of the payload interval (the grasp and the lift must hold
+        for every payload of the interval; the workspace shrinks as the payload grows)."""
+        torso = self.torso_model()
+        return Load.carried(torso), Load.carried(torso, self.robustness().payload_hi_kg)
+
+    def phase_load(self, phase: str) -> Load:
+        """The load case of a phase's workspace: ``approach`` -> the upper body; ``grasp``/``lift`` ->
+        the interval's top."""
+        a, lift = self.load_cases()
+        return a if phase == "approach" else lift
+
     def margins_obj(self) -> Margins:
         return Margins.named(self.margins) if isinstance(self.margins, str) else self.margins
 
@@ -300,9 +313,7 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     margins = task.margins_obj()
     tau_limits = torso.tau_limits_nm
     rob_a, rob_l = task.robustness(0.0), task.robustness()
-    # the grasp must hold for every payload of the interval: the lift workspace shrinks as the
-    # payload grows, so the interval's upper end decides
-    load_a, load_l = Load.carried(torso), Load.carried(torso, rob_l.payload_hi_kg)
+    load_a, load_l = task.load_cases()
     ws_a = models.workspace(torso, load_a, tau_limits, margins)
     ws_l = models.workspace(torso, load_l, tau_limits, margins)
     lo, hi = torso.q1_range_rad
