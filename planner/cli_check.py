@@ -10,7 +10,6 @@ import math
 import sys
 from pathlib import Path
 
-from feasibility.errors import TorsoError
 
 
 def register(sub) -> None:
@@ -55,15 +54,11 @@ def run(args) -> int:
     for flag, v in (("--tau-limit-nm", args.tau_limit_nm), ("--accel-limit-rad-s2", args.accel_limit_rad_s2)):
         if v is not None and not (0.0 < v < math.inf):
             return _error(f"{flag} must be a positive finite number, got {v:g}")
-    try:
-        res = check_file(args.trajectory, args.torso, payload_kg=args.payload_kg,
-                                use_sidecar=not args.no_sidecar, tau_limit_nm=args.tau_limit_nm,
-                                accel_limit_rad_s2=args.accel_limit_rad_s2, min_rate_hz=args.min_rate_hz,
-                                robust=False if args.robust == "none" else None,
-                                payload_tolerance_kg=args.payload_tolerance_kg, force_margin_n=args.force_margin_n,
-                                headroom_nm=args.headroom_nm)
-    except TorsoError as exc:
-        return _error(str(exc))
+    res = check_file(args.trajectory, args.torso, payload_kg=args.payload_kg, use_sidecar=not args.no_sidecar,
+                     tau_limit_nm=args.tau_limit_nm, accel_limit_rad_s2=args.accel_limit_rad_s2,
+                     min_rate_hz=args.min_rate_hz, robust=False if args.robust == "none" else None,
+                     payload_tolerance_kg=args.payload_tolerance_kg, force_margin_n=args.force_margin_n,
+                     headroom_nm=args.headroom_nm)      # a TorsoError is exit 2 with one line (planner.cli.main)
     r, basis = res.report, res.basis
     print(f"{args.trajectory}: {res.n_samples} samples, peak |tau|/limit = {r.tau_ratios[0]:.3f} (tau2), "
           f"{r.tau_ratios[1]:.3f} (tau3), peak speed ratio {r.max_speed_ratio:.3f}")

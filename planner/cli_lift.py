@@ -4,7 +4,6 @@ from __future__ import annotations
 import json
 import sys
 
-from feasibility.errors import TorsoError
 from feasibility.files import locked_directory, output_directory
 
 
@@ -143,24 +142,20 @@ def run(args) -> int:
         print(f"torso {args.command}: error: --rate-hz must be in [100, 1e4] Hz, got {args.rate_hz:g}", file=sys.stderr)
         return 2
     demo_figures = getattr(args, "demo", False) and not args.no_figures
-    try:
-        task = _task_from_args(args, LiftTask)
-        out = output_directory(args.out)
-        res = solve_lift(task, export_rate_hz=args.rate_hz)
-        with locked_directory(out, f"torso {args.command}"):
-            files = export_result(res, out, figures_too=not args.no_figures,
-                                  also_written=DEMO_FILES if demo_figures else ())
-            if demo_figures:
-                from feasibility import Margins
-                from feasibility.plots import plot_kinematic_workspace, plot_load_cases, save_figure
-                torso = task.torso_model()
-                files["paper_fig4_png"] = str(plot_load_cases(torso, tau_limits_nm=torso.tau_limits_nm,
-                                                              margins=Margins.none(), path=out / "paper_fig4.png"))
-                files["paper_fig3_png"] = str(save_figure(plot_kinematic_workspace(torso), out / "paper_fig3.png"))
-                files.update(_demo_capability(task, out))
-    except TorsoError as exc:
-        print(f"torso {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+    task = _task_from_args(args, LiftTask)
+    out = output_directory(args.out)
+    res = solve_lift(task, export_rate_hz=args.rate_hz)
+    with locked_directory(out, f"torso {args.command}"):
+        files = export_result(res, out, figures_too=not args.no_figures,
+                              also_written=DEMO_FILES if demo_figures else ())
+        if demo_figures:
+            from feasibility import Margins
+            from feasibility.plots import plot_kinematic_workspace, plot_load_cases, save_figure
+            torso = task.torso_model()
+            files["paper_fig4_png"] = str(plot_load_cases(torso, tau_limits_nm=torso.tau_limits_nm,
+                                                          margins=Margins.none(), path=out / "paper_fig4.png"))
+            files["paper_fig3_png"] = str(save_figure(plot_kinematic_workspace(torso), out / "paper_fig3.png"))
+            files.update(_demo_capability(task, out))
     if args.json:
         print(json.dumps(dict(res.summary(), files=files)))
     else:
