@@ -24,7 +24,16 @@ def _mujoco():
         import mujoco
     except ImportError as exc:  # pragma: no cover - a broken install
         raise BackendError("mujoco", f"cannot import mujoco ({exc}); pip install 'mujoco>=3.1'") from exc
+    if hasattr(mujoco, "set_mju_user_warning"):
+        # MuJoCo's default writes warnings (e.g. an unstable, diverging run) into MUJOCO_LOG.TXT in the
+        # current directory; send them to our log instead (the run's status reports divergence)
+        mujoco.set_mju_user_warning(_log_warning)
     return mujoco
+
+
+def _log_warning(msg) -> None:
+    import logging
+    logging.getLogger("execution.mujoco").warning("%s", msg)
 
 
 class TorsoPlant:
