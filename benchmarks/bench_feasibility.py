@@ -24,8 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from feasibility import Load, Margins, Torso, Workspace
-from feasibility import workspace as _ws_module
+from feasibility import Load, Margins, Torso, Workspace, parallel
 from feasibility.joint_truth import joint_space_valid
 
 TAU_LIMITS_NM = ((-230.0, 230.0), (-230.0, 230.0))
@@ -76,13 +75,13 @@ def run(n_points: int = 1_000_000, repeats: int = 5, seed: int = 0) -> dict:
             "truth_not_valid": int(np.count_nonzero(truth & ~ok)),
             "valid_xz_us_per_call": xz_s / len(xs) * 1e6,
             "valid_xz_mismatches": int(np.count_nonzero(np.asarray(xz_ok) != ok[: len(xs)])),
-            "cell_table_built": ws._lut is not None,
+            "cell_table_built": ws.cell_table_built,
         }
     return {
         "benchmark": "feasibility",
         "n_points": n_points, "repeats": repeats, "seed": seed,
         "load": load.describe(), "tau_limits_nm": TAU_LIMITS_NM, "box_m": BOX_M,
-        "threads": _ws_module._THREADS, "chunk": _ws_module._CHUNK,
+        "threads": parallel.threads(), "chunk": parallel.chunk_points(),
         "cpu_count": os.cpu_count(), "loadavg_start": list(os.getloadavg()),
         "python": platform.python_version(), "numpy": np.__version__,
         "cases": cases,

@@ -35,7 +35,7 @@ from feasibility.paths import min_clearance_along
 from feasibility.validate import finite_scalar
 from feasibility.errors import InvalidInputError
 
-from .motion_validator import SegmentChecker
+from feasibility.segments import SegmentChecker
 from .ompl_adapter import set_state, space_information, state_dim, state_to_array
 from .registry import DEFAULT_PLANNER, check_planner_name, make_planner
 from .status import Status

@@ -90,14 +90,17 @@ def test_paper_load_cases_equal_truth_on_a_fine_grid(justin):
 
 
 def test_big_batches_on_one_workspace_equal_truth(justin, disc_points, random_case, random_margins):
-    """Repeated big batches on one Workspace (the path that builds its cell lookup table) == truth."""
+    """Repeated big batches on one Workspace == truth: the numpy path builds its cell lookup table
+    past a threshold and then answers through it."""
     rng = np.random.default_rng(108)
-    for k in range(3):
-        load, limits = random_case(rng)
-        ws = Workspace(justin, load, limits, Margins.none() if k == 0 else random_margins(rng))
-        for _ in range(8):                                          # 8 x 1e5 points: past the table's threshold
-            compare_with_truth(ws, disc_points(rng, N_POINTS, 0.62))
-        assert getattr(ws, "_lut", "n/a") is not None               # the table path was exercised (if it exists)
+    if True:
+        for k in range(3):
+            load, limits = random_case(rng)
+            ws = Workspace(justin, load, limits, Margins.none() if k == 0 else random_margins(rng))
+            for _ in range(6):                                      # 6 x 1e5 points: past the table's threshold
+                compare_with_truth(ws, disc_points(rng, N_POINTS, 0.62))
+            assert ws.cell_table_built
+            compare_with_truth(ws, disc_points(rng, N_POINTS, 0.62))   # through the table on the numpy path
 
 
 # ----------------------------------------------------------- valid_xz

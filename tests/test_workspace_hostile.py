@@ -14,8 +14,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import feasibility.workspace as wsmod
-from feasibility import Load, Margins, Torso, Workspace
+from feasibility import Load, Margins, Torso, Workspace, parallel
 
 LIP_EPS_M = 1e-12
 
@@ -109,7 +108,7 @@ def test_no_load_tau2_band_without_zero_is_the_only_infinite_case():
 def test_big_batches_are_chunked_and_agree_with_small_ones(name):
     ws = CASES[name]
     rng = np.random.default_rng(11)
-    n = 3 * wsmod._CHUNK + 123                                 # threaded, ragged last chunk
+    n = 3 * parallel.chunk_points() + 123                                 # threaded, ragged last chunk
     pts = _hostile_points(rng, n)
     c, b, t = ws.clearance(pts), ws.binding(pts), ws.constraint_table(pts)
     assert c.shape == (n,) and b.shape == (n,) and t.shape == (n, len(ws.names)) and t.flags.c_contiguous
@@ -136,5 +135,5 @@ def test_clearance_and_binding_memory_is_bounded_by_a_chunk():
             peak = tracemalloc.get_traced_memory()[1]
         finally:
             tracemalloc.stop()
-        chunk_bytes = 40 * wsmod._CHUNK * 8 * max(wsmod._THREADS, 1)   # ~40 (chunk,) float temporaries per thread
+        chunk_bytes = 40 * parallel.chunk_points() * 8 * max(parallel.threads(), 1)   # ~40 (chunk,) float temporaries per thread
         assert peak < result_bytes + 2 * n + chunk_bytes, (fn.__name__, peak / 2**20)

@@ -1,16 +1,18 @@
 """The fast paths of ``Workspace.valid`` give exactly the answers of the plain test.
 
-Paths under test (``feasibility/workspace.py``): the exact chunked test ``_valid_chunk`` (one
-chunk, several chunks, the thread pool), the cell lookup table for big batches (``_valid_lut``),
-the clearance-margin refinement ``_too_close``, and the per-state ``valid_xz``.
+Paths under test: the numpy reference ``Workspace.valid_reference`` (one chunk, several chunks,
+the thread pool), the per-point test for single points and small batches, the cell lookup table
+of the numpy path (``feasibility.cell_table``), the clearance-margin test
+(``KinematicRegion.too_close``) and the per-state ``valid_xz``.
 
 Oracles, independent of ``workspace.py``'s arithmetic:
 * ``joint_space_valid`` (trigonometric IK + Table I + eq. 5) for the torque and joint margins;
 * the clearance margin via ``geometry.Arc.distance`` of the Table II arcs;
 * a point counts as "near a boundary" (excused) when the joint-space test with every bound
   loosened by a tiny amount differs from the test with every bound tightened by it.
-Module constants (_CHUNK, _THREADS, _LUT_*) are monkeypatched to small values so that chunk
-boundaries, threads and the lookup table are exercised on small inputs.
+``feasibility.parallel.configure`` sets small chunks and two threads, and the cell table's
+policy constants are lowered, so that chunk boundaries, threads and the lookup table are
+exercised on small inputs.
 """
 from __future__ import annotations
 
@@ -19,8 +21,8 @@ import math
 import numpy as np
 import pytest
 
-import feasibility.workspace as wsmod
-from feasibility import Load, Margins, Torso, Workspace
+import feasibility.cell_table as cells
+from feasibility import Load, Margins, Torso, Workspace, parallel
 from feasibility.joint_truth import joint_space_valid
 
 TAU = ((-230.0, 230.0), (-230.0, 230.0))
@@ -119,18 +121,22 @@ def check_against_reference(ws: Workspace, pts: np.ndarray, got: np.ndarray) -> 
 
 
 @pytest.fixture
-def small_chunks(monkeypatch):
+def backend():
+    yield "numpy"
+
+
+@pytest.fixture
+def small_chunks(monkeypatch, backend):
     """Chunks of 257 points, two threads, cell table off unless a test turns it on."""
-    monkeypatch.setattr(wsmod, "_CHUNK", 257)
-    monkeypatch.setattr(wsmod, "_THREADS", 2)
-    monkeypatch.setattr(wsmod, "_pool", None)
-    monkeypatch.setattr(wsmod, "_LUT_AFTER_POINTS", 1 << 62)
-    return 257
+    monkeypatch.setattr(cells, "BUILD_AFTER_POINTS", 1 << 62)
+    with parallel.configure(chunk=257, n_threads=2):
+        yield 257
 
 
 def lut_on(monkeypatch) -> None:
-    monkeypatch.setattr(wsmod, "_LUT_AFTER_POINTS", 0)
-    monkeypatch.setattr(wsmod, "_LUT_MIN_BATCH", 1)
+    """The numpy path builds the cell table on its first batch."""
+    monkeypatch.setattr(cells, "BUILD_AFTER_POINTS", 0)
+    monkeypatch.setattr(cells, "MIN_BATCH", 1)
 
 
 MARGIN_CASES = [
@@ -153,7 +159,8 @@ def test_chunked_paths_match_reference(small_chunks, margins, n_of):
     pts = pool[rng.integers(0, len(pool), n)]
     got = ws.valid(pts)
     assert got.shape == (n,) and got.dtype == bool
-    one_pass = ws._valid_chunk(pts[:, 0].copy(), pts[:, 1].copy())
+    with parallel.configure(chunk=1 << 20):
+        one_pass = ws.valid_reference(pts)
     np.testing.assert_array_equal(got, one_pass)
     check_against_reference(ws, pts, got)
     assert ws.valid(pts[0]) == bool(got[0])
@@ -164,39 +171,37 @@ def test_cell_table_matches_exact_path(small_chunks, monkeypatch, margins):
     rng = np.random.default_rng(11)
     ws = Workspace(Torso.justin(), Load.lift(10.0), TAU, margins)
     pts = mixed_points(ws, rng, 30_000)
-    exact = ws.valid(pts)                                  # table off (small_chunks)
-    assert ws._lut is None
-    lut_on(monkeypatch)
-    fast = ws.valid(pts)
-    assert ws._lut is not None
+    exact = ws.valid_reference(pts)
+    table = ws.cell_table()
+    fast = table.valid(pts, ws.valid_reference)
     np.testing.assert_array_equal(fast, exact)
     check_against_reference(ws, pts, fast)
+    if True:                                               # the numpy path of valid uses the table
+        lut_on(monkeypatch)
+        np.testing.assert_array_equal(Workspace(Torso.justin(), Load.lift(10.0), TAU, margins).valid(pts), exact)
     # cell edges and centres, where the index rounding and the purity bound are tightest
-    table, scale, offset = ws._lut
-    edges = (np.arange(257) - offset) / scale
+    edges = (np.arange(257) - table.offset) / table.scale
     g = np.stack(np.meshgrid(edges, edges), axis=-1).reshape(-1, 2)
-    centres = g + 0.5 / scale
+    centres = g + 0.5 / table.scale
     for grid in (g, centres, g + rng.uniform(-1e-12, 1e-12, g.shape)):
-        np.testing.assert_array_equal(ws.valid(grid), ws._valid_chunk(grid[:, 0].copy(), grid[:, 1].copy()))
+        np.testing.assert_array_equal(table.valid(grid, ws.valid_reference), ws.valid_reference(grid))
 
 
 def test_cell_table_is_mostly_pure_and_built_lazily(monkeypatch):
     ws = Workspace(Torso.justin(), Load.lift(10.0), TAU, Margins())
-    pts = np.random.default_rng(0).uniform(-0.65, 0.65, (wsmod._LUT_MIN_BATCH, 2))
-    ws.valid(pts)
-    assert ws._lut is None                                 # one small batch: no table yet
-    ws._ensure_lut()
-    table = ws._lut[0]
-    assert table.shape == (wsmod._LUT_CELLS ** 2,)
-    impure = np.mean(table == wsmod._LUT_IMPURE)
-    assert 0.0 < impure < 0.1, impure
+    pts = np.random.default_rng(0).uniform(-0.65, 0.65, (cells.MIN_BATCH, 2))
+    if True:
+        ws.valid(pts)
+        assert not ws.cell_table_built                     # one small batch: no table yet
+    table = ws.cell_table()
+    assert table.states.shape == (cells.CELLS ** 2,)
+    assert 0.0 < table.fraction_impure() < 0.1, table.fraction_impure()
     # the outer ring (where clipped far points land) is purely invalid
-    grid = table.reshape(wsmod._LUT_CELLS, wsmod._LUT_CELLS)
+    grid = table.states.reshape(cells.CELLS, cells.CELLS)
     for ring in (grid[0], grid[-1], grid[:, 0], grid[:, -1]):
-        assert np.all(ring == wsmod._LUT_INVALID)
+        assert np.all(ring == cells.INVALID)
     far = np.array([[1e6, 0.0], [-1e6, 3.0], [0.0, -50.0], [0.7, 0.7]])
-    lut_on(monkeypatch)
-    np.testing.assert_array_equal(ws.valid(far), [False] * 4)
+    np.testing.assert_array_equal(table.valid(far, ws.valid_reference), [False] * 4)
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -211,19 +216,25 @@ def test_random_cases_all_paths(small_chunks, monkeypatch, random_case, random_m
     pts = mixed_points(ws, rng, 20_000)
     exact = ws.valid(pts)
     check_against_reference(ws, pts, exact)
+    np.testing.assert_array_equal(ws.valid_reference(pts), exact)
     lut_on(monkeypatch)
     np.testing.assert_array_equal(ws.valid(pts), exact)
+    np.testing.assert_array_equal(ws.cell_table().valid(pts, ws.valid_reference), exact)
     sub = pts[:: max(1, len(pts) // 3000)]
     np.testing.assert_array_equal([ws.valid_xz(float(x), float(z)) for x, z in sub], ws.valid(sub))
+    for k in (1, 2, 5, 16, 17):                            # single points and small batches: the per-point path
+        np.testing.assert_array_equal(ws.valid(sub[:k]), exact[:: max(1, len(pts) // 3000)][:k])
 
 
 @pytest.mark.parametrize("margins", MARGIN_CASES)
-def test_valid_xz_equals_valid(margins):
+def test_valid_xz_equals_valid(backend, margins):
     rng = np.random.default_rng(3)
     ws = Workspace(Torso.justin(), Load.lift(10.0), TAU, margins)
     pts = mixed_points(ws, rng, 3000)
     xz = np.array([ws.valid_xz(float(x), float(z)) for x, z in pts])
     np.testing.assert_array_equal(xz, ws.valid(pts))
+    py = np.array([ws.point_test.valid_xz(float(x), float(z)) for x, z in pts])   # the pure-Python path
+    np.testing.assert_array_equal(py, xz)
     assert all(type(ws.valid_xz(float(x), float(z))) is bool for x, z in pts[:50])
 
 
@@ -260,18 +271,21 @@ def test_too_close_equals_arc_distance_everywhere(d):
     pts = mixed_points(ws, rng, 20_000)
     dist = arc_distance(ws, pts)
     keep = np.abs(dist - d) >= EPS_D_M
-    x, z = pts[:, 0].copy(), pts[:, 1].copy()
-    close = ws._too_close(x, z, x * x + z * z)
+    close = ws.kinematic.too_close(pts)
     np.testing.assert_array_equal(close[keep], (dist < d)[keep])
     assert close.any() and not close.all()
 
 
 def test_workspace_with_cell_table_pickles():
-    """Sweeps ship Workspaces to worker processes: the lazy table must not break pickling."""
+    """Sweeps ship Workspaces to worker processes: a built table must not break pickling."""
     import pickle
     ws = Workspace(Torso.justin(), Load.lift(10.0), TAU, Margins())
     pts = np.random.default_rng(1).uniform(-0.65, 0.65, (5000, 2))
     before = ws.valid(pts)
-    ws._ensure_lut()
+    ws.valid_xz(0.1, 0.5)                                  # binds the per-point function
+    table = ws.cell_table()
     clone = pickle.loads(pickle.dumps(ws))
-    np.testing.assert_array_equal(clone._valid_lut(pts), before)
+    np.testing.assert_array_equal(clone.cell_table().states, table.states)
+    np.testing.assert_array_equal(clone.cell_table().valid(pts, clone.valid_reference), before)
+    np.testing.assert_array_equal(clone.valid(pts), before)
+    assert clone.valid_xz(0.1, 0.5) == ws.valid_xz(0.1, 0.5)
