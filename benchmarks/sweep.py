@@ -26,6 +26,8 @@ File format (all keys optional; defaults below; a UTF-8 TOML file of at most 1 M
     time_limit_s = 1.0                   # planner time limit per phase [s], in (0, 3600]
     gridpoints = 200                     # TOPP-RA gridpoints per phase
     allow_direct = true                  # take a valid straight TCP segment without OMPL (false: always plan)
+    robust = true                        # robust retiming (payload interval, TCP force bound, headroom); false: nominal
+    payload_tolerance = 0.1              # robust: the payload is known to +- this fraction, in [0, 1]
     run_timeout_s = 30.0                 # [s], in (0, 86400]: a run still going after this is killed and
                                          # recorded "run_timeout"
 
@@ -199,7 +201,7 @@ _KEY_KINDS = {"name": "str", "payloads_kg": "numbers", "planners": "names", "mar
               "tau_limits_nm": "numbers", "positions": "str", "draws": "int", "distance_range_m": "pair",
               "azimuth_range_deg": "pair", "distances_m": "numbers", "azimuths_deg": "numbers", "paired": "bool",
               "repetitions": "int", "seed": "int", "time_limit_s": "number", "gridpoints": "int",
-              "allow_direct": "bool", "run_timeout_s": "number"}
+              "allow_direct": "bool", "run_timeout_s": "number", "robust": "bool", "payload_tolerance": "number"}
 """The type of every spec key (checked before its value)."""
 
 
@@ -261,6 +263,8 @@ class SweepSpec:
     gridpoints: int = 200
     allow_direct: bool = True
     run_timeout_s: float = 30.0
+    robust: bool = True
+    payload_tolerance: float = 0.1
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
@@ -298,6 +302,12 @@ class SweepSpec:
         if not isinstance(self.allow_direct, bool):
             raise InvalidInputError("allow_direct", f"expected true or false, got {self.allow_direct!r}")
         set_("run_timeout_s", check_duration(self.run_timeout_s, "run_timeout_s", MAX_RUN_TIMEOUT_S))
+        if not isinstance(self.robust, bool):
+            raise InvalidInputError("robust", f"expected true or false, got {self.robust!r}")
+        tol = float(self.payload_tolerance)
+        if not (0.0 <= tol <= 1.0):
+            raise InvalidInputError("payload_tolerance", f"must be a fraction in [0, 1], got {self.payload_tolerance!r}")
+        set_("payload_tolerance", tol)
 
     # ------------------------------------------------------------ construction
     @classmethod
@@ -377,7 +387,10 @@ class SweepSpec:
                                 task = LiftTask(object_distance_m=dist, payload_kg=payload, object_azimuth_deg=az,
                                                 tau_limit_nm=tau, margins=margins, planner=planner,
                                                 seed=self.planner_seed(draw, rep), time_limit_s=self.time_limit_s,
-                                                gridpoints=self.gridpoints, allow_direct=self.allow_direct).to_dict()
+                                                gridpoints=self.gridpoints, allow_direct=self.allow_direct,
+                                                robust=self.robust,
+                                                payload_tolerance_kg=self.payload_tolerance * payload
+                                                if self.robust else None).to_dict()
                                 rid = run_id_of(task)
                                 if rid in seen:        # identical task (e.g. repeated grid point): run once
                                     continue

@@ -56,6 +56,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--gridpoints", type=int, default=None, help="TOPP-RA gridpoints per phase")
     g.add_argument("--no-direct", dest="allow_direct", action="store_const", const=False, default=None,
                    help="always plan with OMPL (no straight-segment shortcut), to compare planners")
+    g.add_argument("--robust", dest="robust", choices=("default", "none"), default=None,
+                   help="default: robust retiming; none: time-optimal for the nominal model")
+    g.add_argument("--payload-tolerance", dest="payload_tolerance", type=float, default=None,
+                   help="robust: relative payload tolerance, in [0, 1] (0.1)")
     g.add_argument("--run-timeout-s", type=float, default=None,
                    help=f"per-run timeout [s], in (0, {MAX_RUN_TIMEOUT_S:g}] (then recorded run_timeout)")
     e = p.add_argument_group("execution")
@@ -75,12 +79,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 OVERRIDE_KEYS = ("name", "payloads_kg", "planners", "margins", "tau_limits_nm", "positions", "draws", "distances_m",
-                 "azimuths_deg", "repetitions", "seed", "time_limit_s", "gridpoints", "allow_direct", "run_timeout_s")
+                 "azimuths_deg", "repetitions", "seed", "time_limit_s", "gridpoints", "allow_direct", "run_timeout_s",
+                 "robust", "payload_tolerance")
 FLAGS = {"name": "--name", "payloads_kg": "--payloads", "planners": "--planners", "margins": "--margins",
          "tau_limits_nm": "--tau-limits", "positions": "--positions", "draws": "--draws", "distances_m": "--distances",
          "azimuths_deg": "--azimuths", "repetitions": "--repetitions", "seed": "--seed",
          "time_limit_s": "--time-limit-s", "gridpoints": "--gridpoints", "allow_direct": "--no-direct",
-         "run_timeout_s": "--run-timeout-s"}
+         "run_timeout_s": "--run-timeout-s", "robust": "--robust", "payload_tolerance": "--payload-tolerance"}
 """The command-line flag of each spec key (error messages name the flag when the value came from it)."""
 _ARGUMENT_KEY = {"planner": "planners"}
 """Error arguments that are not spec keys -> the key they come from."""
@@ -91,6 +96,8 @@ def _load(args):
     from .sweep import load_spec
 
     overrides = {k: getattr(args, k) for k in OVERRIDE_KEYS}
+    if overrides.get("robust") is not None:
+        overrides["robust"] = overrides["robust"] == "default"
     try:
         return load_spec(args.spec, **overrides)
     except InvalidInputError as exc:
