@@ -12,7 +12,7 @@ from .geometry import Arc, Line
 from .load import Load
 from .margins import Margins
 from .torso import GRAVITY_M_S2, Torso
-from . import parallel
+from . import compiled, parallel
 from .workspace import Verdict, Workspace
 
 __all__ = ["Torso", "Load", "Margins", "Workspace", "Verdict", "Arc", "Line", "GRAVITY_M_S2",

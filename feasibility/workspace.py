@@ -4,7 +4,8 @@ A ``Workspace`` composes the constraints of ``feasibility.constraints`` -- the T
 (with the clearance margin), the singularity margin q3 >= q3_min, the tau2 belt and the tau3
 semicircles, each with the margins' shifts -- and answers for batches of TCP points:
 
-* ``valid``: the exact test. Its paths decide identically (tested): numpy in chunks
+* ``valid``: the exact test. Its paths decide identically (tested): the compiled kernel
+  (``feasibility.compiled``, when numba is installed), else numpy in chunks
   (``valid_reference``, the reference implementation) with the cell table
   (``feasibility.cell_table``) for big batches; a single point or a few take the per-point test
   (``point_test``), which is also ``valid_xz``, OMPL's per-state callback.
@@ -25,7 +26,7 @@ import threading
 import numpy as np
 
 from . import cell_table as cell_policy
-from . import parallel
+from . import compiled, parallel
 from .cell_table import CellTable
 from .constraints import Elbow, KinematicRegion, Q3Min, Tau2Limit, Tau3Limit
 from .constraints.base import argmin_rows, min_rows
@@ -41,8 +42,10 @@ from .validate import as_points, interval
 __all__ = ["Workspace", "Verdict"]
 
 SMALL_BATCH = 16
-"""Batches of at most this many points take the per-point test (numpy's fixed cost of about 30 us
-per call is more than 16 pure-Python tests)."""
+"""Without the compiled kernel, batches of at most this many points take the per-point test (numpy's
+fixed cost of about 30 us per call is more than 16 pure-Python tests)."""
+COMPILED_CHUNK = 1 << 17
+"""Rows per thread task of the compiled kernel (its own cost is about 3 ns per point)."""
 _TABLE_LOCK = threading.Lock()   # module level, so that a Workspace stays picklable
 
 
@@ -113,7 +116,9 @@ class Workspace:
 
         self.point_test = PointTest.of(self)
         self._p, self._rows = self.point_test.params_array, self.point_test.rows_array
-        self._fast_xz = None          # the per-point test, bound on first use (not pickled)
+        self._fast_xz = None          # the per-point test, bound on first use or now if compiled (not pickled)
+        if compiled.loaded():
+            self._fast_xz = compiled.point_function(self._p, self._rows)
         self._cells: CellTable | None = None
         self._cells_seen = 0
 
@@ -167,6 +172,16 @@ class Workspace:
                 return self._cells.valid(arr, self._reference)
         return self._reference(arr)
 
+    def _valid_compiled(self, arr: np.ndarray) -> np.ndarray:
+        arr = np.ascontiguousarray(arr, dtype=float)
+        n = arr.shape[0]
+        p, rows = self._p, self._rows
+        if n <= 2 * COMPILED_CHUNK:
+            return compiled.valid_points(arr, p, rows)
+        out = np.empty(n, dtype=bool)
+        parallel.for_chunks(n, lambda i, j: compiled.valid_points(arr[i:j], p, rows, out[i:j]), COMPILED_CHUNK)
+        return out
+
     # --------------------------------------------------------- public API
     def valid(self, points) -> np.ndarray | bool:
         """Validity of TCP points: (2,) -> bool, (N, 2) -> (N,) bool."""
@@ -177,13 +192,15 @@ class Workspace:
         arr, single = as_points(points)
         if single:
             return self.valid_xz(float(arr[0, 0]), float(arr[0, 1]))
+        if compiled.available():
+            return self._valid_compiled(arr)
         if arr.shape[0] <= SMALL_BATCH:
             f = self.point_test.valid_xz
             return np.array([f(x, z) for x, z in arr.tolist()], dtype=bool)
         return self._valid_numpy(arr)
 
     def valid_reference(self, points) -> np.ndarray | bool:
-        """``valid`` by the pure-numpy reference implementation (chunked, no cell table)."""
+        """``valid`` by the pure-numpy reference implementation (chunked, no cell table, never compiled)."""
         arr, single = as_points(points)
         ok = self._reference(arr)
         return bool(ok[0]) if single else ok
@@ -198,11 +215,11 @@ class Workspace:
     def valid_xz(self, x: float, z: float) -> bool:
         """Per-state test on plain floats [m] (the OMPL callback): the same decision as ``valid``.
 
-        Pure Python (about 1 us a call).
+        Compiled when numba is installed (about 0.3 us a call), else pure Python (about 1 us).
         """
         f = self._fast_xz
         if f is None:
-            f = self.point_test.valid_xz
+            f = compiled.point_function(self._p, self._rows) if compiled.available() else self.point_test.valid_xz
             self._fast_xz = f
         return f(x, z)
 

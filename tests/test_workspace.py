@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from feasibility import InvalidInputError, Load, Margins, Torso, Verdict, Workspace
+from feasibility import InvalidInputError, Load, Margins, Torso, Verdict, Workspace, compiled
 from feasibility.joint_truth import joint_space_valid
 
 D = math.radians
@@ -89,17 +89,19 @@ def test_paper_load_cases_equal_truth_on_a_fine_grid(justin):
         compare_with_truth(ws, pts)
 
 
-def test_big_batches_on_one_workspace_equal_truth(justin, disc_points, random_case, random_margins):
-    """Repeated big batches on one Workspace == truth: the numpy path builds its cell lookup table
-    past a threshold and then answers through it."""
+@pytest.mark.parametrize("backend", ["numpy", "auto"])
+def test_big_batches_on_one_workspace_equal_truth(backend, justin, disc_points, random_case, random_margins):
+    """Repeated big batches on one Workspace == truth: on the numpy path (which builds its cell
+    lookup table past a threshold and then answers through it) and on the default path (compiled
+    when numba is installed)."""
     rng = np.random.default_rng(108)
-    if True:
+    with compiled.backend(backend):
         for k in range(3):
             load, limits = random_case(rng)
             ws = Workspace(justin, load, limits, Margins.none() if k == 0 else random_margins(rng))
             for _ in range(6):                                      # 6 x 1e5 points: past the table's threshold
                 compare_with_truth(ws, disc_points(rng, N_POINTS, 0.62))
-            assert ws.cell_table_built
+            assert ws.cell_table_built == (not compiled.available())
             compare_with_truth(ws, disc_points(rng, N_POINTS, 0.62))   # through the table on the numpy path
 
 

@@ -1,9 +1,11 @@
 """The fast paths of ``Workspace.valid`` give exactly the answers of the plain test.
 
 Paths under test: the numpy reference ``Workspace.valid_reference`` (one chunk, several chunks,
-the thread pool), the per-point test for single points and small batches, the cell lookup table
-of the numpy path (``feasibility.cell_table``), the clearance-margin test
-(``KinematicRegion.too_close``) and the per-state ``valid_xz``.
+the thread pool), the compiled kernel (``feasibility.compiled``, when numba is installed), the
+per-point test for single points and small batches, the cell lookup table of the numpy path
+(``feasibility.cell_table``), the clearance-margin test (``KinematicRegion.too_close``) and the
+per-state ``valid_xz``. Each test runs with both backends ("numpy" and "auto": compiled if
+numba is installed).
 
 Oracles, independent of ``workspace.py``'s arithmetic:
 * ``joint_space_valid`` (trigonometric IK + Table I + eq. 5) for the torque and joint margins;
@@ -22,7 +24,7 @@ import numpy as np
 import pytest
 
 import feasibility.cell_table as cells
-from feasibility import Load, Margins, Torso, Workspace, parallel
+from feasibility import Load, Margins, Torso, Workspace, compiled, parallel
 from feasibility.joint_truth import joint_space_valid
 
 TAU = ((-230.0, 230.0), (-230.0, 230.0))
@@ -120,9 +122,11 @@ def check_against_reference(ws: Workspace, pts: np.ndarray, got: np.ndarray) -> 
     assert bad.size == 0, f"{bad.size} mismatches for {ws!r}; first {pts[bad[0]].tolist()} got {got[bad[0]]}"
 
 
-@pytest.fixture
-def backend():
-    yield "numpy"
+@pytest.fixture(params=["numpy", "auto"])
+def backend(request):
+    """Each test once on the numpy path and once on the default (compiled when numba is installed)."""
+    with compiled.backend(request.param):
+        yield request.param
 
 
 @pytest.fixture
@@ -176,7 +180,7 @@ def test_cell_table_matches_exact_path(small_chunks, monkeypatch, margins):
     fast = table.valid(pts, ws.valid_reference)
     np.testing.assert_array_equal(fast, exact)
     check_against_reference(ws, pts, fast)
-    if True:                                               # the numpy path of valid uses the table
+    with compiled.backend("numpy"):                        # the numpy path of valid uses the table
         lut_on(monkeypatch)
         np.testing.assert_array_equal(Workspace(Torso.justin(), Load.lift(10.0), TAU, margins).valid(pts), exact)
     # cell edges and centres, where the index rounding and the purity bound are tightest
@@ -190,7 +194,7 @@ def test_cell_table_matches_exact_path(small_chunks, monkeypatch, margins):
 def test_cell_table_is_mostly_pure_and_built_lazily(monkeypatch):
     ws = Workspace(Torso.justin(), Load.lift(10.0), TAU, Margins())
     pts = np.random.default_rng(0).uniform(-0.65, 0.65, (cells.MIN_BATCH, 2))
-    if True:
+    with compiled.backend("numpy"):
         ws.valid(pts)
         assert not ws.cell_table_built                     # one small batch: no table yet
     table = ws.cell_table()
@@ -277,7 +281,7 @@ def test_too_close_equals_arc_distance_everywhere(d):
 
 
 def test_workspace_with_cell_table_pickles():
-    """Sweeps ship Workspaces to worker processes: a built table must not break pickling."""
+    """Sweeps ship Workspaces to worker processes: a built table and the compiled path must not break pickling."""
     import pickle
     ws = Workspace(Torso.justin(), Load.lift(10.0), TAU, Margins())
     pts = np.random.default_rng(1).uniform(-0.65, 0.65, (5000, 2))
