@@ -2,10 +2,12 @@
 
 ``static_valid(x, z, p)`` runs every test but the clearance margin (elbow, q3 band, q2 and q2 + q3
 sectors, tau2, tau3: ``feasibility.constraints``) with the parameters packed in ``p`` (layout
-``PARAMS``); ``point_valid`` adds the clearance margin (``too_close_xz``). Both are plain
-arithmetic on floats: called with a tuple ``p`` they are ``Workspace.valid_xz``'s pure-Python
-path, and ``feasibility.compiled`` compiles these very functions (``p`` an array) into the batch
-kernel. They decide exactly like the numpy reference (same operations; tested).
+``PARAMS``), branch-free; ``point_valid`` is the same conjunction stopping at the first failed
+test, then the clearance margin (``too_close_xz``). Both are plain arithmetic on floats: called
+with a tuple ``p``, ``point_valid`` is ``Workspace.valid_xz``'s pure-Python path, and
+``feasibility.compiled`` compiles these very functions (``p`` an array): ``static_valid`` into the
+vectorized batch kernel, ``point_valid`` into the per-point one. They decide exactly like the
+numpy reference (same operations; tested).
 """
 from __future__ import annotations
 
@@ -23,7 +25,7 @@ PARAMS = ("a0", "l2sq", "r2_lo", "r2_hi", "e0x", "e0z", "e1x", "e1z", "d0x", "d0
 
 
 def static_valid(x: float, z: float, p) -> bool:
-    """Every test but the clearance margin at TCP (x, z) [m]."""
+    """Every test but the clearance margin at TCP (x, z) [m], branch-free (the compiled batch kernel vectorizes it)."""
     r2, ex, ez, dx, dz = elbow_xz(x, z, p[0], p[1])
     return (r2_within(r2, p[2], p[3])
             & sector_holds(ex, ez, p[4], p[5], p[6], p[7])
@@ -33,8 +35,18 @@ def static_valid(x: float, z: float, p) -> bool:
 
 
 def point_valid(x: float, z: float, p, rows) -> bool:
-    """The whole test at TCP (x, z) [m]; ``rows``: the clearance rows (``ArcClearance.rows``)."""
-    return bool(static_valid(x, z, p)) and not (p[19] > 0.0 and too_close_xz(x, z, rows, p[19]))
+    """The whole test at TCP (x, z) [m], stopping at the first failed constraint (one point at a time);
+    ``rows``: the clearance rows (``ArcClearance.rows``). The same conjunction as ``static_valid``
+    followed by the clearance margin (tested equal)."""
+    if not r2_within(x * x + z * z, p[2], p[3]):         # |p|^2 exactly as elbow_xz computes it
+        return False
+    r2, ex, ez, dx, dz = elbow_xz(x, z, p[0], p[1])
+    if not (sector_holds(ex, ez, p[4], p[5], p[6], p[7]) and sector_holds(dx, dz, p[8], p[9], p[10], p[11])):
+        return False
+    if not (tau2_holds(x, z, math.sqrt(r2), p[12], p[13], p[14], p[15], p[16])
+            and tau3_holds(r2, dx, dz, p[12], p[13], p[17], p[18])):
+        return False
+    return not (p[19] > 0.0 and too_close_xz(x, z, rows, p[19]))
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-from ompl import base as ob
 
 from feasibility import Load, Margins, Torso, Workspace
 from feasibility.errors import InvalidInputError
@@ -101,8 +100,7 @@ def test_space_bounds_cover_the_reach(justin):
 
 
 def test_checker_rejects_non_workspace(justin):
-    space = make_space(CASES["20kg-default"](justin))
-    si = ob.SpaceInformation(space)
+    si, _, _ = space_information(CASES["20kg-default"](justin))
     with pytest.raises(InvalidInputError, match="expected a Workspace"):
         WorkspaceValidityChecker(si, "not a workspace")
     ws = CASES["20kg-default"](justin)

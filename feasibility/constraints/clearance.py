@@ -48,7 +48,12 @@ def arc_too_close(x, z, cx, cz, lo2, hi2, n0x, n0z, n1x, n1z, union, e0x, e0z, e
 def too_close_xz(x: float, z: float, rows, d2: float) -> bool:
     """Within d = sqrt(d2) of some arc; ``rows``: a sequence of ``ROW_FIELDS`` rows (plain floats, or compiled)."""
     for r in rows:
-        if arc_too_close(x, z, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10], r[11], r[12], d2):
+        vx = x - r[0]
+        vz = z - r[1]
+        q = vx * vx + vz * vz                        # the band test of arc_too_close, first: most arcs stop here
+        if (q < r[3] and q > r[2]
+                and arc_too_close(x, z, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10], r[11],
+                                  r[12], d2)):
             return True
     return False
 
