@@ -32,15 +32,16 @@ BACKEND_ENV = "TORSO_FEASIBILITY_BACKEND"
 """``auto`` (default: compiled when numba is installed), ``numpy`` (never compile) or ``compiled``."""
 
 _HERE = Path(__file__).resolve().parent
-_SOURCES = ("compiled.py", "point_test.py", "constraints/elbow.py", "constraints/q3_range.py",
+KERNEL_SOURCES = ("compiled.py", "point_test.py", "constraints/elbow.py", "constraints/q3_range.py",
             "constraints/joint_sector.py", "constraints/tau2.py", "constraints/tau3.py", "constraints/clearance.py")
+"""Every source file the kernels are compiled from (their cache key is a hash of these files)."""
 _lock = threading.Lock()
 _kernels: dict = {}
 
 
 def _fingerprint() -> str:
     h = hashlib.sha256()
-    for rel in _SOURCES:
+    for rel in KERNEL_SOURCES:
         h.update((_HERE / rel).read_bytes())
     return h.hexdigest()
 

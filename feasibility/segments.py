@@ -31,7 +31,7 @@ extra roots only add test points). The segment is valid iff both ends and one po
 open interval (its midpoint) are valid: a crossing point between two valid intervals is valid
 because the valid set is closed (all tests are non-strict inequalities of continuous functions).
 The exact point checker ``Workspace.valid`` (batch) or ``Workspace.valid_xz`` (single segment,
-pure Python: OMPL's callback, where numpy's per-call overhead dominates) decides the test points.
+plain floats: OMPL's callback, where numpy's per-call overhead dominates) decides the test points.
 To survive near-tangencies where a rounded discriminant turns negative, such a quadratic yields
 the pair of roots bounding the rounding uncertainty about its vertex (the closest approach to a
 circle's centre), so the tangency point itself is tested. q1 interpolates linearly and its range

@@ -114,3 +114,43 @@ def test_explain_asks_the_binding_constraint_for_its_message():
     assert v.constraint == ws0.q3_min.names[0] and "singularity margin" in v.message and not v.valid
     tight = Workspace(Torso.justin(), Load.lift(10.0), ((-230, 230), (-20, 20)), Margins.none())
     assert tight.explain((0.3, 0.3)).constraint.startswith("tau3")
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_constraint_methods_take_plain_point_arrays(name):
+    ws = CASES[name]()
+    pts = np.random.default_rng(4).uniform(-0.7, 0.7, (2000, 2))
+    p = ws.elbow.at(pts[:, 0].copy(), pts[:, 1].copy())
+    for c in ws.constraints:
+        np.testing.assert_array_equal(c.holds(pts), c.holds(p))
+        np.testing.assert_array_equal(c.columns(pts), c.columns(p))
+    for sector in (ws.kinematic.q2, ws.kinematic.q23):
+        np.testing.assert_array_equal(sector.holds(pts), sector.holds(p))
+    np.testing.assert_array_equal(ws.kinematic.q3.holds(pts), ws.kinematic.q3.holds(p))
+
+
+def test_the_segment_checker_lives_in_feasibility_and_keeps_its_old_name():
+    import planner.motion_validator as mv
+    from feasibility.segments import SegmentChecker
+    assert mv.SegmentChecker is SegmentChecker
+
+
+def test_the_compiled_kernels_cache_key_covers_every_source_they_are_made_of():
+    """An edit of any function the kernels compile must change their cache key (compiled.KERNEL_SOURCES)."""
+    import inspect
+    from pathlib import Path
+
+    import feasibility.compiled as compiled_mod
+    import feasibility.point_test as pt
+    root = Path(compiled_mod.__file__).parent
+    listed = {(root / s).resolve() for s in compiled_mod.KERNEL_SOURCES}
+    used = {Path(inspect.getsourcefile(f)).resolve() for f in (pt.static_valid, pt.point_valid)}
+    for name in pt.static_valid.__code__.co_names + pt.point_valid.__code__.co_names:
+        f = pt.__dict__.get(name)
+        if inspect.isfunction(f):
+            used.add(Path(inspect.getsourcefile(f)).resolve())
+            for inner in f.__code__.co_names:              # one level down (too_close_xz -> arc_too_close)
+                g = f.__globals__.get(inner)
+                if inspect.isfunction(g):
+                    used.add(Path(inspect.getsourcefile(g)).resolve())
+    assert used <= listed, used - listed

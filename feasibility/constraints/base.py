@@ -12,7 +12,8 @@ also accepts an (N, 2) array of TCP (x, z) [m] (``points_of``).
   can change sign (a superset), for the exact segment checker and the cell table.
 * ``cell_tests(p) -> [(holds, gap), ...]``: for cell centres p, each sign test's value and a lower
   bound of the distance to its zero set [m] (default: the distance to ``zero_circles``).
-* ``message(name, ctx) -> str``: the binding constraint in natural units (``Workspace.explain``).
+* ``message(...) -> str``: the binding constraint in natural units for ``Workspace.explain``
+  (its arguments depend on the kind: the torque, the joint angles, ...).
 """
 from __future__ import annotations
 

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .arc_distance import half_planes
+from .base import points_of
+from .elbow import Elbow
 
 
 def sector_holds(vx, vz, n0x: float, n0z: float, n1x: float, n1z: float):
@@ -58,12 +60,18 @@ class JointSector:
         """(n0, n1), each (nx, nz) (``arc_distance.half_planes``)."""
         return half_planes(self.lo_rad, self.hi_rad)
 
+    @property
+    def elbow(self) -> Elbow:
+        """The elbow construction of the torso (l2, l3) this bound belongs to."""
+        return Elbow(self.arm_m, self.radius_m) if self.link == "elbow" else Elbow(self.radius_m, self.arm_m)
+
     def vector(self, p) -> tuple[np.ndarray, np.ndarray]:
-        """The tested r^2-scaled vector of TcpPoints p: (ex, ez) or (dx, dz)."""
+        """The tested r^2-scaled vector of TcpPoints (or (N, 2) points [m]) p: (ex, ez) or (dx, dz)."""
+        p = points_of(self.elbow, p)
         return (p.ex, p.ez) if self.link == "elbow" else (p.dx, p.dz)
 
     def holds(self, p) -> np.ndarray:
-        """(N,) bool for TcpPoints p."""
+        """(N,) bool for TcpPoints or (N, 2) points [m]."""
         (n0x, n0z), (n1x, n1z) = self.planes
         return sector_holds(*self.vector(p), n0x, n0z, n1x, n1z)
 

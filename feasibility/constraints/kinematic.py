@@ -115,6 +115,7 @@ class KinematicRegion:
         The q3 band is not among them: the cell table decides the r^2 annulus of the whole test itself.
         """
         from .base import circles_gap
+        p = points_of(self.elbow, p)
         tests = []
         for sector in (self.q2, self.q23):
             for k, holds in enumerate(sector.plane_tests(p)):

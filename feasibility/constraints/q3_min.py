@@ -47,7 +47,7 @@ class Q3Min:
 
     def columns(self, p) -> np.ndarray:
         """(1, N): R(q3_min) - |p| [m]."""
-        r = p.r if hasattr(p, "r") else np.sqrt(r2_of(p))
+        r = p.r if hasattr(p, "r2") else np.sqrt(r2_of(p))
         return (self.radius_m - r)[None, :]
 
     def zero_circles(self) -> tuple[tuple[float, float, float], ...]:

@@ -21,6 +21,7 @@ import numpy as np
 from ..boundaries import tau2_lines
 from ..geometry import Line
 from ..load import Load
+from ..validate import as_points
 
 
 def tau2_holds(x, z, r, fx: float, fz: float, rho: float, lo: float, hi: float):
@@ -64,20 +65,32 @@ class Tau2Limit:
         """The belt's lines (without the load-disc shift), ``boundaries.tau2_lines``."""
         return tau2_lines(self.load, (self.lo_nm, self.hi_nm))
 
+    @staticmethod
+    def _xzr(p):
+        """(x, z, |p|) of TcpPoints or of (N, 2) points [m]."""
+        if hasattr(p, "r2"):
+            return p.x, p.z, p.r
+        arr, _ = as_points(p)
+        x, z = arr[:, 0], arr[:, 1]
+        return x, z, np.sqrt(x * x + z * z)
+
     def holds(self, p) -> np.ndarray:
-        """(N,) bool for TcpPoints p."""
-        return tau2_holds(p.x, p.z, p.r, self.fx, self.fz, self.rho_n, self.lo_nm, self.hi_nm)
+        """(N,) bool for TcpPoints or (N, 2) points [m]."""
+        x, z, r = self._xzr(p)
+        return tau2_holds(x, z, r, self.fx, self.fz, self.rho_n, self.lo_nm, self.hi_nm)
 
     def slacks(self, p) -> tuple[np.ndarray, np.ndarray]:
         """(tau2 - rho |p| - lo, hi - tau2 - rho |p|) [N m], each (N,)."""
-        t2 = self.fz * p.x - self.fx * p.z
-        sh = self.rho_n * p.r
+        x, z, r = self._xzr(p)
+        t2 = self.fz * x - self.fx * z
+        sh = self.rho_n * r
         return t2 - sh - self.lo_nm, self.hi_nm - t2 - sh
 
     def columns(self, p) -> np.ndarray:
         """(2, N): each slack / (|F| + rho) [m]; +-inf when |F| + rho = 0 (tau2 = 0 holds everywhere or nowhere)."""
-        out = np.empty((2, p.x.shape[0]))
-        for k, slack in enumerate(self.slacks(p)):
+        lo, hi = self.slacks(p)
+        out = np.empty((2, lo.shape[0]))
+        for k, slack in enumerate((lo, hi)):
             if self.lipschitz_n > 0.0:
                 np.divide(slack, self.lipschitz_n, out=out[k])
             else:

@@ -23,7 +23,8 @@ from ..geometry import Arc
 from ..load import Load
 from ..torso import Torso
 from .arc_distance import ArcDistance
-from .base import circle_gap
+from .base import circle_gap, points_of
+from .elbow import Elbow
 
 
 def tau3_holds(r2, dx, dz, fx: float, fz: float, lo: float, hi: float):
@@ -69,14 +70,20 @@ class Tau3Limit:
         object.__setattr__(self, "_distances", tuple(
             tuple(ArcDistance(a) for a in self.arcs if a.name.startswith(label)) for label in self.names))
 
+    @property
+    def elbow(self) -> Elbow:
+        return Elbow(self.l2_m, self.l3_m)
+
     def holds(self, p) -> np.ndarray:
-        """(N,) bool for TcpPoints p."""
+        """(N,) bool for TcpPoints or (N, 2) points [m]."""
+        p = points_of(self.elbow, p)
         return tau3_holds(p.r2, p.dx, p.dz, self.fx, self.fz, self.lo_nm, self.hi_nm)
 
     def columns(self, p) -> np.ndarray:
         """(2, N) [m]: where the limit holds, or outside the reach annulus, the exact distance to its
         semicircles (+inf if it can never bind, eq. 10); where it is violated, minus the distance to
         the nearer of its semicircles and the annulus' circles (the boundary of the violated set)."""
+        p = points_of(self.elbow, p)
         n = p.x.shape[0]
         out = np.empty((2, n))
         r = p.r
@@ -105,6 +112,7 @@ class Tau3Limit:
     def cell_tests(self, p) -> list[tuple[np.ndarray, np.ndarray]]:
         """Each limit's test with the distance to its circles; a limit within 1e-9 of F l3 (a rounded
         near-tangency) keeps its clamped circles, so the bound never claims a purity rounding may break."""
+        p = points_of(self.elbow, p)
         fx, fz, l3 = self.fx, self.fz, self.l3_m
         fnorm = math.hypot(fx, fz)
         t3 = fz * p.dx - fx * p.dz
