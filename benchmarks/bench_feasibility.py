@@ -11,8 +11,8 @@ paper's static region) and ``Margins()`` (the documented defaults). For each, in
 * the 10^6-point figures of the summary (``valid_ns_per_point``, ``truth_ns_per_point``,
   ``speedup_vs_truth``), disagreements with the truth (the truth ignores the clearance margin, so
   only "analytic valid but truth invalid" counts as an error) and with the numpy reference;
-* the numpy path (``compiled.backend("numpy")``: the implementation before the compiled kernel,
-  chunked numpy with the cell table past 2^19 points) at 10^3 and 10^6 points, for comparison;
+* the numpy path (``compiled.backend("numpy")``: what runs without numba -- chunked numpy with
+  the cell table past 2^19 points, the per-point test up to 16 points) at 10^3 and 10^6 points;
 * ``valid_xz`` per call (plain floats, the OMPL path).
 
 The process-level start-up of the compiled kernel (importing numba, loading or compiling the
@@ -131,7 +131,7 @@ def run(n_points: int = 1_000_000, repeats: int = 5, seed: int = 0, sizes=SIZES)
         truth = joint_space_valid(torso, load, TAU_LIMITS_NM, margins, points)   # warm-up
         truth_s = _median_s(lambda: joint_space_valid(torso, load, TAU_LIMITS_NM, margins, points), repeats)
         reference = ws.valid_reference(points)
-        with compiled.backend("numpy"):                         # the numpy path (before the compiled kernel)
+        with compiled.backend("numpy"):                         # the numpy path (without numba)
             np_ws = make_ws()
             np_small = points[:1000]
             np_small_s = _first_call_s(make_ws, np_small, _repeats_for(1000, repeats))

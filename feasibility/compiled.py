@@ -9,7 +9,7 @@ points). The batch kernel runs every test but the clearance margin branch-free o
 
 numba is optional: without it (or with ``TORSO_FEASIBILITY_BACKEND=numpy``) ``available()`` is
 False and the Workspace uses its numpy path. The first use in a process imports numba and
-compiles the kernels (about 2-5 s), or loads them from numba's cache (about 0.3 s); the cache is
+compiles the kernels (about 1-3 s), or loads them from numba's cache (about 0.4 s); the cache is
 keyed by a fingerprint of every source file the kernels are made of, so an edit of a constraint
 recompiles them.
 """
