@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import InvalidInputError
+
 log = logging.getLogger(__name__)
 
 BACKEND_ENV = "TORSO_FEASIBILITY_BACKEND"
@@ -175,7 +177,7 @@ def loaded() -> bool:
 def backend(mode: str):
     """Within the block, use ``mode``: "numpy" (never compiled), "auto" or "compiled" (tests, benchmarks)."""
     if mode not in ("auto", "numpy", "compiled"):
-        raise ValueError(f"backend must be auto, numpy or compiled, got {mode!r}")
+        raise InvalidInputError("mode", f"expected auto, numpy or compiled, got {mode!r}")
     old = _kernels.get("forced")
     _kernels["forced"] = mode
     try:

@@ -15,6 +15,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from .validate import integer
+
 DEFAULT_CHUNK = 16384
 """Points per numpy pass."""
 
@@ -44,9 +46,9 @@ def configure(*, chunk: int | None = None, n_threads: int | None = None):
     """Within the block, use ``chunk`` rows per chunk and ``n_threads`` threads (None: unchanged)."""
     old = dict(_state)
     if chunk is not None:
-        _state["chunk"] = int(chunk)
+        _state["chunk"] = integer(chunk, "chunk", lo=1)
     if n_threads is not None:
-        _state["threads"] = int(n_threads)
+        _state["threads"] = integer(n_threads, "n_threads", lo=1)
     try:
         yield
     finally:

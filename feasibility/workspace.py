@@ -44,8 +44,9 @@ __all__ = ["Workspace", "Verdict"]
 SMALL_BATCH = 16
 """Without the compiled kernel, batches of at most this many points take the per-point test (numpy's
 fixed cost of about 30 us per call is more than 16 pure-Python tests)."""
-COMPILED_CHUNK = 1 << 17
-"""Rows per thread task of the compiled kernel (its own cost is about 3 ns per point)."""
+COMPILED_CHUNK_FACTOR = 8
+"""The compiled kernel's thread tasks are this many numpy chunks long (it costs about 3-5 ns per
+point, so a task of 8 x 16384 rows is about 0.5 ms)."""
 _TABLE_LOCK = threading.Lock()   # module level, so that a Workspace stays picklable
 
 
@@ -176,10 +177,11 @@ class Workspace:
         arr = np.ascontiguousarray(arr, dtype=float)
         n = arr.shape[0]
         p, rows = self._p, self._rows
-        if n <= 2 * COMPILED_CHUNK:
+        chunk = COMPILED_CHUNK_FACTOR * parallel.chunk_points()
+        if n <= 2 * chunk:
             return compiled.valid_points(arr, p, rows)
         out = np.empty(n, dtype=bool)
-        parallel.for_chunks(n, lambda i, j: compiled.valid_points(arr[i:j], p, rows, out[i:j]), COMPILED_CHUNK)
+        parallel.for_chunks(n, lambda i, j: compiled.valid_points(arr[i:j], p, rows, out[i:j]), chunk)
         return out
 
     # --------------------------------------------------------- public API

@@ -123,7 +123,11 @@ def test_elbow_numpy_and_scalar_forms_round_identically():
 def test_backend_switch_and_environment_names():
     with compiled.backend("numpy"):
         assert not compiled.available() and not compiled.loaded()
-    with pytest.raises(ValueError):
+    from feasibility import InvalidInputError
+    with pytest.raises(InvalidInputError):
         with compiled.backend("fast"):
+            pass
+    with pytest.raises(InvalidInputError):
+        with parallel.configure(chunk=0):
             pass
     assert compiled.BACKEND_ENV == "TORSO_FEASIBILITY_BACKEND"
