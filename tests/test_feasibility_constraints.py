@@ -154,3 +154,27 @@ def test_the_compiled_kernels_cache_key_covers_every_source_they_are_made_of():
                 if inspect.isfunction(g):
                     used.add(Path(inspect.getsourcefile(g)).resolve())
     assert used <= listed, used - listed
+
+
+def test_arc_set_broadcast_and_arc_by_arc_agree_and_equal_arc_distance():
+    import math
+
+    from feasibility import Arc
+    from feasibility.constraints import ArcSet
+    import feasibility.constraints.arc_distance as ad
+    ws = CASES["oblique-wide-margins"]()
+    arcs = ws.kinematic_arcs + ws.tau3_arcs + (
+        Arc("wide", (0.1, -0.05), 0.2, -0.3, -0.3 + 1.5 * math.pi, True),       # span > pi: union of half-planes
+        Arc("exactly-pi", (0.0, 0.1), 0.25, 0.2, 0.2 + math.pi, False),
+        Arc("full", (-0.1, 0.0), 0.15, 0.0, 2.0 * math.pi, True))
+    s = ArcSet(arcs)
+    rng = np.random.default_rng(6)
+    pts = np.concatenate([rng.uniform(-0.7, 0.7, (3000, 2)), np.concatenate([a.sample(50) for a in arcs])])
+    x, z = pts[:, 0].copy(), pts[:, 1].copy()
+    small = np.concatenate([s.distances(x[i:i + ad.SMALL_N], z[i:i + ad.SMALL_N]) for i in range(0, len(x), ad.SMALL_N)],
+                           axis=1)
+    big = s.distances(x, z)
+    assert len(x) > ad.SMALL_N
+    np.testing.assert_array_equal(small, big)
+    ref = np.array([a.distance(pts) for a in arcs])
+    np.testing.assert_allclose(big, ref, rtol=0.0, atol=1e-12)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from feasibility import Load, Margins, Torso, Workspace, compiled, parallel
-from feasibility.constraints import elbow, elbow_xz
+from feasibility.constraints import elbow_arrays, elbow_xz
 
 from test_workspace_speed_paths import boundary_points
 
@@ -115,7 +115,7 @@ def test_elbow_numpy_and_scalar_forms_round_identically():
     for l2, l3 in ((0.3, 0.3), (0.35, 0.25), (0.2, 0.45)):
         pts = np.concatenate([rng.uniform(-1.0, 1.0, (3000, 2)), rng.normal(0.0, 1e-6, (100, 2))])
         a0, l2sq = 0.5 * (l2 * l2 - l3 * l3), l2 * l2
-        arr = elbow(pts[:, 0].copy(), pts[:, 1].copy(), a0, l2sq)
+        arr = elbow_arrays(pts[:, 0].copy(), pts[:, 1].copy(), a0, l2sq)
         for i, (x, z) in enumerate(pts.tolist()):
             assert elbow_xz(x, z, a0, l2sq) == tuple(float(v[i]) for v in arr)
 

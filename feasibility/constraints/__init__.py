@@ -23,9 +23,9 @@ arithmetic and comparisons, valid on Python floats, numpy arrays and in compiled
 the numpy reference, the scalar path and the compiled kernel run the very same operations.
 ``base`` says which methods a constraint offers.
 """
-from .arc_distance import ArcDistance, half_planes
+from .arc_distance import ArcSet, clipped_arc_distance, half_planes
 from .clearance import ArcClearance, too_close_xz
-from .elbow import Elbow, TcpPoints, elbow, elbow_xz
+from .elbow import Elbow, TcpPoints, elbow_arrays, elbow_xz
 from .joint_sector import JointSector, sector_holds
 from .kinematic import KinematicRegion
 from .q3_min import Q3Min
@@ -33,6 +33,6 @@ from .q3_range import Q3Range, r2_within
 from .tau2 import Tau2Limit, tau2_holds
 from .tau3 import Tau3Limit, tau3_holds
 
-__all__ = ["ArcClearance", "ArcDistance", "Elbow", "JointSector", "KinematicRegion", "Q3Min", "Q3Range",
-           "Tau2Limit", "Tau3Limit", "TcpPoints", "elbow", "elbow_xz", "half_planes", "r2_within",
+__all__ = ["ArcClearance", "ArcSet", "clipped_arc_distance", "Elbow", "JointSector", "KinematicRegion", "Q3Min", "Q3Range",
+           "Tau2Limit", "Tau3Limit", "TcpPoints", "elbow_arrays", "elbow_xz", "half_planes", "r2_within",
            "sector_holds", "tau2_holds", "tau3_holds", "too_close_xz"]

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..geometry import Arc
-from .arc_distance import ArcDistance, half_planes
+from .arc_distance import ArcSet, half_planes
 
 ROW_FIELDS = ("cx", "cz", "lo2", "hi2", "n0x", "n0z", "n1x", "n1z", "union", "e0x", "e0z", "e1x", "e1z")
 """One row per arc of ``ArcClearance.rows``: centre, band (lo2 = -1: none), span half-planes
@@ -71,7 +71,7 @@ class ArcClearance:
     arcs: tuple[Arc, ...]
     margin_m: float
     rows: np.ndarray = field(init=False, repr=False, compare=False)
-    distances: tuple[ArcDistance, ...] = field(init=False, repr=False, compare=False)
+    distances: ArcSet = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         d = self.margin_m
@@ -93,7 +93,7 @@ class ArcClearance:
             rows.append((cx, cz, (R - d) ** 2 if R > d else -1.0, (R + d) ** 2, n0x, n0z, n1x, n1z, union,
                          float(e0x), float(e0z), float(e1x), float(e1z)))
         object.__setattr__(self, "rows", np.array(rows, dtype=float).reshape(-1, len(ROW_FIELDS)))
-        object.__setattr__(self, "distances", tuple(ArcDistance(a) for a in self.arcs))
+        object.__setattr__(self, "distances", ArcSet(self.arcs))
 
     @property
     def rows_py(self) -> tuple[tuple[float, ...], ...]:
@@ -119,10 +119,7 @@ class ArcClearance:
 
     def distance(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
         """Exact distance to the nearest arc, (n,) [m] (+inf without arcs)."""
-        best = np.full(x.shape, np.inf)
-        for dist in self.distances:
-            np.minimum(best, dist(x, z), out=best)
-        return best
+        return self.distances.nearest(x, z)
 
     def zero_circles(self) -> tuple[tuple[float, float, float], ...]:
         """Circles (cx, cz, R) [m]: R +- d about each centre (R - d only if positive), d about each end."""

@@ -10,7 +10,7 @@ joint-space bound becomes a sign test without a division or a trigonometric func
 continuous on the reach annulus |l2 - l3| <= |p| <= l2 + l3 (H = 0 on its two circles, which is
 why the segment checker counts those circles among the curves where a test may change sign).
 
-``elbow`` (numpy arrays) and ``elbow_xz`` (plain floats; also compiled by ``feasibility.compiled``)
+``elbow_arrays`` (numpy arrays) and ``elbow_xz`` (plain floats; also compiled by ``feasibility.compiled``)
 perform the same operations in the same order, so they round identically (tested).
 """
 from __future__ import annotations
@@ -22,7 +22,7 @@ from functools import cached_property
 import numpy as np
 
 
-def elbow(x: np.ndarray, z: np.ndarray, a0: float, l2sq: float):
+def elbow_arrays(x: np.ndarray, z: np.ndarray, a0: float, l2sq: float):
     """(r2, ex, ez, dx, dz), each like ``x``: |p|^2 [m^2], r^2 e and d = r^2 p - e [m^3].
 
     ``x``, ``z``: (n,) TCP coordinates [m]; ``a0`` = (l2^2 - l3^2) / 2 [m^2]; ``l2sq`` = l2^2 [m^2].
@@ -47,7 +47,7 @@ def elbow(x: np.ndarray, z: np.ndarray, a0: float, l2sq: float):
 
 
 def elbow_xz(x: float, z: float, a0: float, l2sq: float):
-    """``elbow`` of one point on plain floats: (r2, ex, ez, dx, dz)."""
+    """``elbow_arrays`` of one point on plain floats: (r2, ex, ez, dx, dz)."""
     r2 = x * x + z * z
     a = 0.5 * r2 + a0
     h = l2sq * r2 - a * a
@@ -81,7 +81,7 @@ class Elbow:
 
     def at(self, x: np.ndarray, z: np.ndarray) -> "TcpPoints":
         """The points (x, z), each (n,) [m], with their elbow quantities (computed once, shared by every test)."""
-        return TcpPoints(x, z, *elbow(x, z, self.a0, self.l2sq))
+        return TcpPoints(x, z, *elbow_arrays(x, z, self.a0, self.l2sq))
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..boundaries import kinematic_arcs
 from ..geometry import Arc
-from .arc_distance import ArcDistance
+from .arc_distance import ArcSet
 from .base import argmin_rows, points_of
 from .clearance import ArcClearance
 from .elbow import Elbow
@@ -52,13 +52,12 @@ class KinematicRegion:
     arcs: tuple[Arc, ...]
     margin_m: float = 0.0
     clearance: ArcClearance | None = field(init=False, repr=False, compare=False)
-    distances: tuple[ArcDistance, ...] = field(init=False, repr=False, compare=False)
+    distances: ArcSet = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         clearance = ArcClearance(self.arcs, self.margin_m) if self.margin_m > 0.0 else None
         object.__setattr__(self, "clearance", clearance)
-        object.__setattr__(self, "distances", clearance.distances if clearance is not None
-                           else tuple(ArcDistance(a) for a in self.arcs))
+        object.__setattr__(self, "distances", clearance.distances if clearance is not None else ArcSet(self.arcs))
 
     @classmethod
     def of(cls, torso, margin_m: float = 0.0) -> "KinematicRegion":
@@ -84,19 +83,14 @@ class KinematicRegion:
     def distance(self, p) -> np.ndarray:
         """Exact distance to the nearest arc, (N,) [m]."""
         p = points_of(self.elbow, p)
-        best = np.full(p.x.shape, np.inf)
-        for dist in self.distances:
-            np.minimum(best, dist(p.x, p.z), out=best)
-        return best
+        return self.distances.nearest(p.x, p.z)
 
     def columns(self, p) -> np.ndarray:
         """(K, N) signed distances [m] (module docstring), rows as ``names``."""
         p = points_of(self.elbow, p)
-        out = np.empty((len(self.arcs), p.x.shape[0]))
+        out = self.distances.distances(p.x, p.z)
         if not self.arcs:
             return out
-        for k, dist in enumerate(self.distances):
-            out[k] = dist(p.x, p.z)
         rows = np.flatnonzero(~self.holds(p))
         if rows.size:                     # outside: the nearest arc's entry is minus the distance
             near = argmin_rows(out[:, rows])

@@ -22,7 +22,7 @@ from ..boundaries import tau3_centres_angles, tau3_semicircles
 from ..geometry import Arc
 from ..load import Load
 from ..torso import Torso
-from .arc_distance import ArcDistance
+from .arc_distance import ArcSet
 from .base import circle_gap, points_of
 from .elbow import Elbow
 
@@ -67,8 +67,7 @@ class Tau3Limit:
         object.__setattr__(self, "arcs", tau3_semicircles(self.torso, self.load, (self.lo_nm, self.hi_nm)))
         object.__setattr__(self, "l2_m", self.torso.l2_m)
         object.__setattr__(self, "l3_m", self.torso.l3_m)
-        object.__setattr__(self, "_distances", tuple(
-            tuple(ArcDistance(a) for a in self.arcs if a.name.startswith(label)) for label in self.names))
+        object.__setattr__(self, "_distances", ArcSet(self.arcs))
 
     @property
     def elbow(self) -> Elbow:
@@ -91,10 +90,12 @@ class Tau3Limit:
         reach = (r >= lo_r) & (r <= hi_r)
         edge = np.maximum(np.minimum(r - lo_r, hi_r - r), 0.0)       # to the annulus' circles
         t3 = self.fz * p.dx - self.fx * p.dz
-        for k, (dists, holds) in enumerate(zip(self._distances, (t3 >= self.lo_nm * p.r2, t3 <= self.hi_nm * p.r2))):
+        arc_d = self._distances.distances(p.x, p.z)          # (arcs, n)
+        for k, (label, holds) in enumerate(zip(self.names, (t3 >= self.lo_nm * p.r2, t3 <= self.hi_nm * p.r2))):
             dist = np.full(n, np.inf)
-            for d in dists:
-                np.minimum(dist, d(p.x, p.z), out=dist)
+            for i, a in enumerate(self.arcs):
+                if a.name.startswith(label):
+                    np.minimum(dist, arc_d[i], out=dist)
             holds |= ~reach
             np.copyto(out[k], np.where(holds, dist, -np.minimum(dist, edge)))
         return out
