@@ -71,6 +71,8 @@ class Workspace:
         kinematic_arcs, tau2_lines, tau3_arcs: the boundary primitives (plots, controller).
         rho_n: load-disc radius [N]. radius_band_m: (lo, hi) of |p| in the test [m].
         q3_min_radius_m: R(q3_min) [m] with a singularity margin, else None.
+        elbow: the elbow construction shared by every test. point_test: the packed per-point test
+            (``point_test.PointTest``; ``point_test.valid_xz`` is the pure-Python path).
     """
 
     def __init__(self, torso: Torso, load: Load, tau_limits_nm=None, margins: Margins | None = None):
