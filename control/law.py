@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from feasibility._validate import as_points, finite_scalar
+from feasibility.validate import as_points, finite_scalar
 from feasibility.errors import InvalidInputError
 
 from .potential import JointLimitPotential

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from feasibility._validate import finite_scalar
+from feasibility.validate import finite_scalar
 
 
 CAP_FACTOR = 4.0

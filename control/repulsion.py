@@ -54,7 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from feasibility import Load, Margins, Torso, Workspace
-from feasibility._validate import as_points
+from feasibility.validate import as_points
 from feasibility import Arc, Line
 from feasibility.boundaries import tau2_lines, tau3_semicircles
 from feasibility.errors import InvalidInputError

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from feasibility._validate import as_points, finite_scalar
+from feasibility.validate import as_points, finite_scalar
 from feasibility.errors import InvalidInputError
 
 from .law import RepulsionController

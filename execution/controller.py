@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from feasibility._validate import finite_scalar
+from feasibility.validate import finite_scalar
 from feasibility.errors import InvalidInputError
 
 from .reference import Reference

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from feasibility._validate import finite_scalar
+from feasibility.validate import finite_scalar
 from feasibility.errors import InvalidInputError
 
 MAX_VISCOUS_NMS_RAD = 1e4

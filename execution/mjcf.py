@@ -43,7 +43,7 @@ from __future__ import annotations
 import math
 
 from feasibility import GRAVITY_M_S2, Torso
-from feasibility._validate import finite_scalar
+from feasibility.validate import finite_scalar
 from feasibility.dynamics import DEFAULT_UPPER_BODY_IZZ_KGM2
 from feasibility.errors import InvalidInputError
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from feasibility._validate import as_points, finite_scalar
+from feasibility.validate import as_points, finite_scalar
 from feasibility.dynamics import S_MATRIX
 from feasibility.errors import BackendError, InvalidInputError
 

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from feasibility import Torso
-from feasibility._validate import finite_scalar
+from feasibility.validate import finite_scalar
 from feasibility.dynamics import DEFAULT_UPPER_BODY_IZZ_KGM2, TorsoDynamics
 from feasibility.errors import InvalidInputError
 from planner.table import TrajectoryTable

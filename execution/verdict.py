@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
-from feasibility._validate import finite_scalar
+from feasibility.validate import finite_scalar
 from feasibility.errors import InvalidInputError
 
 from .metrics import ExecutionMetrics

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from feasibility import Workspace
-from feasibility._validate import finite_scalar
+from feasibility.validate import finite_scalar
 
 from .errors import InvalidInputError
 
@@ -67,7 +67,7 @@ class ReachModel:
         """A reach model from a table of its fields (task files); unknown keys are refused by name."""
         from dataclasses import fields
 
-        from feasibility._validate import number
+        from feasibility.validate import number
         if not isinstance(d, dict):
             raise InvalidInputError("reach", f"expected a table of ReachModel fields, got {d!r}")
         known = [f.name for f in fields(cls)]

@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 import numpy as np
 
 from feasibility import Load, Margins, Torso
-from feasibility._validate import boolean, integer, number, text
+from feasibility.validate import boolean, integer, number, text
 
 from . import models
 from .check_basis import MAX_PAYLOAD_KG

@@ -23,7 +23,7 @@ from collections.abc import Callable
 
 from ompl import geometric as og
 
-from feasibility._validate import finite_scalar
+from feasibility.validate import finite_scalar
 from feasibility.errors import UnknownNameError
 
 DEFAULT_PLANNER = "RRTConnect"

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from feasibility import Margins, Torso
-from feasibility._validate import number
+from feasibility.validate import number
 
 from .errors import InvalidInputError
 

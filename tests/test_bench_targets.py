@@ -89,10 +89,7 @@ def test_summary_rows_take_limits_and_baselines_from_targets(tmp_path):
     assert "Not run: feasibility, throughput" in md and md.count("PASS") == 2      # end to end, retime
 
 
-STILL_STATING_A_TARGET = {
-    "bench_execution.py": "WALL_TARGET_S = 2.0 (targets.py: execution_wall_4s)",
-    "bench_feasibility.py": "SMALL_BATCH_TARGETS (targets.py: fixed_cost_us_*, first_call_ns_from_1000_*, first_call_ns_1e6_*)",
-}
+STILL_STATING_A_TARGET: dict = {}
 """Modules that still hold their own copy of a target, to be switched to benchmarks.targets."""
 
 
@@ -108,7 +105,7 @@ def test_no_other_module_states_a_target():
             continue
         if re.search(r"TARGET\w*\s*=\s*[-0-9.({\[]|\btarget\s*=\s*[-0-9.]", f.read_text()):
             found.add(f.name)
-    assert found <= set(STILL_STATING_A_TARGET), found - set(STILL_STATING_A_TARGET)
+    assert not found, found
     assert target("execution_wall_4s").limit == 2.0
     assert [target(f"{n}_static").limit for n in ("fixed_cost_us", "first_call_ns_from_1000", "first_call_ns_1e6")] \
         == [5.0, 30.0, 10.0]
