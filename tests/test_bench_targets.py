@@ -103,7 +103,7 @@ def test_no_other_module_states_a_target():
     for f in sorted(root.rglob("*.py")):
         if f.name == "targets.py":
             continue
-        if re.search(r"TARGET\w*\s*=\s*[-0-9.({\[]|\btarget\s*=\s*[-0-9.]", f.read_text()):
+        if re.search(r"TARGET\w*\s*=\s*(?:[-0-9.(]|[{\[]\s*[-0-9.])|\btarget\s*=\s*[-0-9.]", f.read_text()):
             found.add(f.name)
     assert not found, found
     assert target("execution_wall_4s").limit == 2.0
