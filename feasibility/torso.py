@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .validate import as_points, finite_scalar, interval
+from .validate import as_points, finite_scalar, interval, torque_limits
 from .errors import InvalidInputError, UnknownNameError
 
 GRAVITY_M_S2 = 9.81
@@ -67,13 +67,7 @@ class Torso:
             raise InvalidInputError("q2_range_rad", "a span above 180 deg is not supported")
         if self.q23_range_rad[1] - self.q23_range_rad[0] > math.pi:
             raise InvalidInputError("q23_range_rad", "a span above 180 deg is not supported")
-        try:
-            lims = tuple(interval(t, f"tau_limits_nm[{i}]") for i, t in enumerate(self.tau_limits_nm))
-        except TypeError as exc:
-            raise InvalidInputError("tau_limits_nm", f"expected ((lo, hi), (lo, hi)), got {self.tau_limits_nm!r}") from exc
-        if len(lims) != 2:
-            raise InvalidInputError("tau_limits_nm", f"expected two (lo, hi) pairs, got {len(lims)}")
-        object.__setattr__(self, "tau_limits_nm", lims)
+        object.__setattr__(self, "tau_limits_nm", torque_limits(self.tau_limits_nm))
         speeds = tuple(finite_scalar(v, "speed_limits_rad_s", positive=True) for v in self.speed_limits_rad_s)
         if len(speeds) != 3:
             raise InvalidInputError("speed_limits_rad_s", f"expected 3 values (q1, q2, q3), got {len(speeds)}")

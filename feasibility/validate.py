@@ -106,6 +106,23 @@ def _show(value) -> str:
     return f"{r[:60]}..." if len(r) > 60 else r
 
 
+def torque_limits(value, argument: str = "tau_limits_nm") -> tuple[tuple[float, float], tuple[float, float]]:
+    """((tau2_lo, tau2_hi), (tau3_lo, tau3_hi)) [N m] as finite floats with lo <= hi, or InvalidInputError.
+
+    The one validation of a pair of motor torque limits (Torso, Workspace, the retimer, verify).
+    """
+    if isinstance(value, (str, bytes, dict)):
+        raise InvalidInputError(argument, f"expected ((tau2_lo, tau2_hi), (tau3_lo, tau3_hi)) [N m], got {value!r}")
+    try:
+        pairs = tuple(value)
+    except TypeError:
+        raise InvalidInputError(argument, f"expected ((tau2_lo, tau2_hi), (tau3_lo, tau3_hi)) [N m], "
+                                          f"got {value!r}") from None
+    if len(pairs) != 2:
+        raise InvalidInputError(argument, f"expected two (lo, hi) pairs (tau2, tau3) [N m], got {value!r}")
+    return tuple(interval(p, f"{argument}[{i}]") for i, p in enumerate(pairs))
+
+
 def interval(value, argument: str) -> tuple[float, float]:
     """Return a finite (lo, hi) pair with lo <= hi, or raise InvalidInputError."""
     try:

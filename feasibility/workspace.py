@@ -37,7 +37,7 @@ from .load import Load
 from .margins import Margins
 from .point_test import PointTest
 from .torso import Torso
-from .validate import as_points, interval
+from .validate import as_points, torque_limits
 
 __all__ = ["Workspace", "Verdict"]
 
@@ -82,12 +82,7 @@ class Workspace:
             raise InvalidInputError("load", f"expected a Load, got {type(load).__name__}")
         if tau_limits_nm is None:
             tau_limits_nm = torso.tau_limits_nm
-        try:
-            lims = tuple(interval(t, f"tau_limits_nm[{i}]") for i, t in enumerate(tau_limits_nm))
-        except TypeError as exc:
-            raise InvalidInputError("tau_limits_nm", f"expected ((lo, hi), (lo, hi)), got {tau_limits_nm!r}") from exc
-        if len(lims) != 2:
-            raise InvalidInputError("tau_limits_nm", f"expected two (lo, hi) pairs, got {tau_limits_nm!r}")
+        lims = torque_limits(tau_limits_nm)
         margins = Margins() if margins is None else margins
         if not isinstance(margins, Margins):
             raise InvalidInputError("margins", f"expected Margins, got {type(margins).__name__}")

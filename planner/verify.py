@@ -22,6 +22,7 @@ import numpy as np
 
 from feasibility.errors import InvalidInputError
 from feasibility.torso import Torso
+from feasibility.validate import torque_limits
 
 COUPLING_TOL_RAD = 1e-9
 """Tolerance of the q4 = -(q2 + q3) coupling check [rad]."""
@@ -108,14 +109,7 @@ def _stack3(value, name: str, k: int) -> np.ndarray:
 
 
 def _limits2(tau_limits_nm) -> np.ndarray:
-    try:
-        lim = np.asarray(tau_limits_nm, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError("tau_limits_nm", f"expected ((lo, hi), (lo, hi)) [N m], got {tau_limits_nm!r}") from exc
-    if lim.shape != (2, 2) or not np.isfinite(lim).all() or (lim[:, 0] > lim[:, 1]).any():
-        raise InvalidInputError("tau_limits_nm", f"expected finite ((tau2_lo, tau2_hi), (tau3_lo, tau3_hi)) with "
-                                                 f"lo <= hi [N m], got {tau_limits_nm!r}")
-    return lim
+    return np.asarray(torque_limits(tau_limits_nm), dtype=float)
 
 
 def _side_ratio(tau: np.ndarray, lo: float, hi: float) -> float:

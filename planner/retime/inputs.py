@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from feasibility.errors import InvalidInputError
+from feasibility.validate import torque_limits
 
 
 def as_waypoints(waypoints) -> np.ndarray:
@@ -39,12 +40,8 @@ def path_parameter(w: np.ndarray, s) -> np.ndarray:
 
 
 def tau_limits(tau_limits_nm, backoff: float) -> np.ndarray:
-    try:
-        lim = np.asarray(tau_limits_nm, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError("tau_limits_nm", f"expected ((lo, hi), (lo, hi)) [N m], got {tau_limits_nm!r}") from exc
-    if lim.shape != (2, 2) or not np.isfinite(lim).all():
-        raise InvalidInputError("tau_limits_nm", f"expected finite ((tau2_lo, tau2_hi), (tau3_lo, tau3_hi)) [N m], got {tau_limits_nm!r}")
+    """(2, 2) limits (``feasibility.validate.torque_limits``) shrunk by ``backoff`` on both sides [N m]."""
+    lim = np.asarray(torque_limits(tau_limits_nm), dtype=float)
     shrunk = lim + np.array([backoff, -backoff])
     for j in range(2):
         if not shrunk[j, 0] < shrunk[j, 1]:
