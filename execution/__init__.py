@@ -10,7 +10,7 @@ model. This package asks whether a torque-controlled robot can *follow* it:
 * ``controller``: feedforward + inertia-scaled joint PD; ``mismatch``: payload, friction, noise, delay;
 * ``simulate``: ``execute(table, torso, ...) -> ExecutionResult``; ``metrics``, ``verdict``: how well, ok or not;
 * ``files``, ``figures``, ``animation``: the executed CSV + metrics JSON, the figure, the GIF;
-* ``cli_execute``: ``torso execute TRAJ.csv --out DIR``.
+* the command ``torso execute TRAJ.csv --out DIR`` is in ``torso_cli.execute``.
 
 Data flow: TrajectoryTable + Torso -> reference -> (plant <- mjcf) x controller x mismatch -> simulate
 -> metrics -> verdict -> files / figures.

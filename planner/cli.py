@@ -1,70 +1,11 @@
-"""The ``torso`` command line: one entry point, one sub-command module each.
-
-Each sub-command module defines ``register(subparsers)``, which adds its parser and sets
-``func`` (a callable taking the parsed args and returning the exit code).
-"""
+"""Compatibility: the command line moved to ``torso_cli`` (``torso_cli.main.main``)."""
 from __future__ import annotations
 
-import argparse
-import importlib
-import logging
-import os
 import sys
-import warnings
 
-from feasibility.errors import TorsoError
+from torso_cli.main import build_parser, main
 
-SUBCOMMANDS = (
-    "feasibility.cli_workspace",
-    "planner.cli_lift",
-    "planner.cli_check",
-    "planner.cli_capability",
-    "control.cli_control",
-    "benchmarks.cli_bench",
-    "execution.cli_execute",
-)
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="torso", description="Feasibility-aware motion planning for the tendon-coupled torso of DLR's "
-        "Rollin' Justin: workspace analysis, lift planning with OMPL + TOPP-RA, trajectory checks.")
-    parser.add_argument("-v", "--verbose", action="count", default=0, help="log more (-v info, -vv debug)")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in SUBCOMMANDS:
-        importlib.import_module(name).register(sub)
-    return parser
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    level = logging.WARNING - 10 * min(args.verbose, 2)
-    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
-    logging.getLogger("toppra").setLevel(logging.ERROR)
-    if args.verbose == 0:               # numeric warnings are handled as violations or errors, not shown raw
-        warnings.simplefilter("ignore", RuntimeWarning)
-    try:
-        return int(args.func(args) or 0)
-    except BrokenPipeError:            # e.g. `torso lift ... | head`: stop quietly
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 1
-    except TorsoError as exc:
-        print(f"torso {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:             # cannot write an output file or directory: bad input, not a crash
-        print(f"torso {args.command}: error: {exc.strerror or exc}: {exc.filename or ''}", file=sys.stderr)
-        return 2
-    except MemoryError:
-        print(f"torso {args.command}: error: out of memory (reduce the rate, duration or size of the request)",
-              file=sys.stderr)
-        return 2
-    except Exception as exc:           # a bug of ours: one line for the user, the traceback with -vv
-        logging.getLogger("torso").debug("internal error", exc_info=True)
-        print(f"torso {args.command}: internal error: {type(exc).__name__}: {str(exc)[:300]} "
-              f"(please report it; -vv shows the traceback)", file=sys.stderr)
-        return 2
-
+__all__ = ["build_parser", "main"]
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -266,7 +266,7 @@ def test_higher_damping_dissipates_more_in_experiment_2():
 
 def test_cli_registers_control_subcommand():
     import argparse
-    from control import cli_control
+    from torso_cli import control as cli_control
     parser = argparse.ArgumentParser()
     cli_control.register(parser.add_subparsers(dest="command"))
     args = parser.parse_args(["control", "exp2", "--out", "/tmp/x"])

@@ -5,7 +5,8 @@ import math
 
 import pytest
 
-from control import cli_control, experiments
+from control import experiments
+from torso_cli import control as cli_control
 from control.simulator import MAX_STEPS, simulate
 from feasibility import InvalidInputError
 from planner.cli import main

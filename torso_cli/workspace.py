@@ -11,10 +11,10 @@ from __future__ import annotations
 import argparse
 import math
 
-from .errors import InvalidInputError
-from .load import MAX_FORCE_N, UPPER_BODY_FORCE_N, Load
-from .margins import Margins
-from .torso import GRAVITY_M_S2, Torso
+from feasibility.errors import InvalidInputError
+from feasibility.load import MAX_FORCE_N, UPPER_BODY_FORCE_N, Load
+from feasibility.margins import Margins
+from feasibility.torso import GRAVITY_M_S2, Torso
 
 
 def register(subparsers) -> None:
@@ -87,8 +87,8 @@ def _limits(args, torso: Torso):
 
 
 def run(args) -> int:
-    from . import plots
-    from .workspace import Workspace
+    from feasibility import plots
+    from feasibility.workspace import Workspace
     torso = Torso.preset(args.preset)
     margins = Margins.named(args.margins)
     limits = _limits(args, torso)

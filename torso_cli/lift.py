@@ -65,8 +65,8 @@ def _demo_capability(task, out) -> dict:
     no planned confirmations): where else on the floor this payload could be lifted."""
     import numpy as np
 
-    from .capability import DEFAULT_SETTINGS, CapabilitySetting, capability_map, write_csv
-    from .capability_plots import plot_curves, plot_top_view
+    from planner.capability import DEFAULT_SETTINGS, CapabilitySetting, capability_map, write_csv
+    from planner.capability_plots import plot_curves, plot_top_view
     d = np.round(np.arange(0.0, 1.1 + 1e-9, 0.005), 6)
     curves = capability_map([CapabilitySetting.of_task(task), DEFAULT_SETTINGS[1]], d, step_m=0.005)
     torso = task.torso_model()
@@ -100,7 +100,7 @@ def _print_summary(res, files, out=None) -> None:
 def _load_task_file(path) -> dict:
     from pathlib import Path
 
-    from .errors import TaskFileError
+    from planner.errors import TaskFileError
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8-sig")
@@ -135,8 +135,8 @@ def _task_from_args(args, task_cls):
 
 
 def run(args) -> int:
-    from .export import export_result
-    from .lift import LiftTask, solve_lift
+    from planner.export import export_result
+    from planner.lift import LiftTask, solve_lift
 
     if not 100.0 <= args.rate_hz <= 1e4:     # also rejects NaN; 1e4 Hz keeps the table below ~1 GB
         print(f"torso {args.command}: error: --rate-hz must be in [100, 1e4] Hz, got {args.rate_hz:g}", file=sys.stderr)

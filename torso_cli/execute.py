@@ -78,9 +78,9 @@ def _build(args):
     """The library objects from the flags; InvalidInputError names the flag."""
     from feasibility import Torso
 
-    from .controller import Gains
-    from .mismatch import Friction, Mismatch, SensorNoise
-    from .verdict import Tolerances
+    from execution.controller import Gains
+    from execution.mismatch import Friction, Mismatch, SensorNoise
+    from execution.verdict import Tolerances
     try:
         torso = Torso.preset(args.torso)
         kw = dict(payload_actual_kg=args.payload_actual_kg,
@@ -147,9 +147,9 @@ def run(args) -> int:
     from feasibility.files import locked_directory, output_directory
     from planner.table import TrajectoryTable
 
-    from .files import write_executed_csv, write_metrics_json, write_mjcf
-    from .figures import execution_figure
-    from .simulate import execute
+    from execution.files import write_executed_csv, write_metrics_json, write_mjcf
+    from execution.figures import execution_figure
+    from execution.simulate import execute
 
     torso, kw = _build(args)
     table = TrajectoryTable.read_csv(args.trajectory)
@@ -165,7 +165,7 @@ def run(args) -> int:
         files["execution_png"] = execution_figure(res, out / "execution.png")
         gif = Path(out) / "execution.gif"
         if args.gif:
-            from .animation import animate_execution
+            from execution.animation import animate_execution
             files["execution_gif"] = animate_execution(res, gif)
         else:
             gif.unlink(missing_ok=True)    # a stale GIF of an earlier run would not match these files

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import time
 
 
@@ -29,7 +28,7 @@ def register(sub) -> None:
 def _settings(text: str):
     from feasibility.errors import InvalidInputError
 
-    from .capability import DEFAULT_SETTINGS, CapabilitySetting
+    from planner.capability import DEFAULT_SETTINGS, CapabilitySetting
     named = {"default": DEFAULT_SETTINGS[0], "none": DEFAULT_SETTINGS[1], "140": DEFAULT_SETTINGS[2]}
     out = []
     for item in (t.strip() for t in text.split(",") if t.strip()):
@@ -60,7 +59,7 @@ def run(args) -> int:
     from feasibility.errors import InvalidInputError
     from feasibility.files import locked_directory, output_directory, write_text_atomic
 
-    from . import capability as cap
+    from planner import capability as cap
     if not (0.0 <= args.d_min_m < args.d_max_m <= 5.0):
         raise InvalidInputError("--d-min-m/--d-max-m", f"need 0 <= d-min < d-max <= 5 m, got {args.d_min_m:g}, "
                                                        f"{args.d_max_m:g}")
@@ -100,7 +99,7 @@ def run(args) -> int:
     with locked_directory(out, "torso capability"):
         files = {"csv": str(cap.write_csv(curves, out / "capability.csv"))}
         if not args.no_figures:
-            from .capability_plots import plot_curves, plot_top_view
+            from planner.capability_plots import plot_curves, plot_top_view
             files["curves_png"] = str(plot_curves(curves, out / "capability.png"))
             files["top_view_png"] = str(plot_top_view(curves[0], Torso.justin().q1_range_rad, out / "capability_top.png"))
         files["json"] = str(write_text_atomic(out / "capability.json", json.dumps(dict(summary, files=files), indent=1)))

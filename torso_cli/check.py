@@ -45,7 +45,7 @@ def _error(msg: str) -> int:
 
 
 def run(args) -> int:
-    from .check import check_file, write_junit
+    from planner.check import check_file, write_junit
 
     if args.junit and not Path(args.junit).resolve().parent.is_dir():
         return _error(f"--junit: directory of {args.junit} does not exist")

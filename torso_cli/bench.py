@@ -4,7 +4,7 @@ from __future__ import annotations
 
 def register(sub) -> None:
     """Add the ``bench`` sub-command to the ``torso`` CLI's subparsers."""
-    from .sweep_cli import add_arguments
+    from benchmarks.sweep_cli import add_arguments
 
     p = sub.add_parser("bench", help="run a benchmark sweep: plan success vs payload, OMPL logs, SQLite, figures",
                        description="Run a lift-from-floor sweep (TOML spec or 'default' / 'small'); "
@@ -14,5 +14,5 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from .sweep_cli import run
+    from benchmarks.sweep_cli import run
     return run(args)

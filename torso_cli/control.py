@@ -49,7 +49,7 @@ def _run(args) -> int:
         print(f"torso {args.command}: error: --duration must be in (0, {MAX_DURATION_S:g}] s, got {duration:g}",
               file=sys.stderr)
         return 2
-    from . import experiments
+    from control import experiments
     write = experiments.write_exp1 if args.experiment == "exp1" else experiments.write_exp2
     metrics = write(args.out, duration_s=duration, progress=_progress_printer(args.experiment))
     _print_runs(metrics)
