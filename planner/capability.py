@@ -347,7 +347,7 @@ def capability_map(settings, distances_m, *, step_m: float = 0.001, certify: boo
     return out
 
 
-def write_csv(curves, path) -> "Path":
+def write_csv(curves, path):
     """One row per distance: distance_m, then per setting: payload, certified upper bound, binding."""
     import csv
     from pathlib import Path
@@ -378,3 +378,20 @@ def _fmt(v, nd: int = 3) -> str:
 def _tag(s: CapabilitySetting) -> str:
     import re
     return re.sub(r"[^a-z0-9]+", "_", s.name.lower()).strip("_")
+
+
+def capability_hint(task) -> str:
+    """For an unliftable task: "the largest liftable payload at 0.50 m is 21.3 kg with these settings"
+    (a certified capability at the task's distance; about 0.2 s, so reports call it, not the solver)."""
+    try:
+        c = capability_curve(CapabilitySetting.of_task(task), [task.object_distance_m], torso=task.torso_model(),
+                             reach=task.reach)
+    except Exception:       # a hint must never hide the real reason
+        log.debug("capability hint failed", exc_info=True)
+        return ""
+    m = c.payload_kg[0]
+    if not np.isfinite(m):
+        return (f"at {task.object_distance_m:.2f} m no grasp pose holds even the bare upper body with these "
+                f"settings ({c.binding[0]}); `torso capability` shows where lifting is possible")
+    return (f"the largest liftable payload at {task.object_distance_m:.2f} m is {m:.1f} kg with these settings "
+            f"(`torso capability` maps every distance)")

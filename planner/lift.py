@@ -337,7 +337,6 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
             reason += (f"; the lift case must hold for every payload of the interval {rob_l.payload_lo_kg:g}-"
                        f"{rob_l.payload_hi_kg:g} kg around the nominal {task.payload_kg:g} kg "
                        f"(--payload-tolerance-kg, --robust none)")
-        reason += _capability_hint(task, torso)
         return _fail(Status.GOAL_UNREACHABLE, reason, task, grasp, [], timings, t0)
 
     dyn_a = models.dynamics(torso, 0.0)
@@ -381,22 +380,6 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     timings["check_s"] = time.perf_counter() - tc
     timings["total_s"] = time.perf_counter() - t0
     return LiftResult(Status.OK, "", task, grasp, tuple(phases), table, timings, peak)
-
-
-def _capability_hint(task: LiftTask, torso: Torso) -> str:
-    """"; the largest liftable payload at 0.50 m is 21.3 kg with these settings" (``torso capability``)."""
-    from .capability import CapabilitySetting, capability_curve
-    try:
-        c = capability_curve(CapabilitySetting.of_task(task), [task.object_distance_m], torso=torso, reach=task.reach)
-    except Exception:       # a hint must never hide the real reason
-        log.debug("capability hint failed", exc_info=True)
-        return ""
-    m = c.payload_kg[0]
-    if not np.isfinite(m):
-        return (f"; at {task.object_distance_m:.2f} m no grasp pose holds even the bare upper body with these "
-                f"settings ({c.binding[0]}); see `torso capability` for where lifting is possible")
-    return (f"; the largest liftable payload at {task.object_distance_m:.2f} m is {m:.1f} kg with these settings "
-            f"(`torso capability` maps every distance)")
 
 
 def _azimuth_in_range(az_rad: float, lo: float, hi: float) -> float | None:

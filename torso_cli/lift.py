@@ -156,8 +156,14 @@ def run(args) -> int:
                                                           margins=Margins.none(), path=out / "paper_fig4.png"))
             files["paper_fig3_png"] = str(save_figure(plot_kinematic_workspace(torso), out / "paper_fig3.png"))
             files.update(_demo_capability(task, out))
+    hint = ""
+    if res.grasp is not None and not res.grasp.feasible:
+        from planner.capability import capability_hint
+        hint = capability_hint(task)
     if args.json:
-        print(json.dumps(dict(res.summary(), files=files)))
+        print(json.dumps(dict(res.summary(), files=files, hint=hint)))
     else:
         _print_summary(res, files)
+        if hint:
+            print(f"hint: {hint}")
     return 0 if res.ok else 1

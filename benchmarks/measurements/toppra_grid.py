@@ -4,7 +4,7 @@ Retime time: the lift phase of the reference task (10 kg at 0.5 m), every gridpo
 ``gridpoints`` once as a warm-up, then ``repeats`` rounds over all counts (round robin, so load
 from other processes hits every grid size alike); median and min wall, median CPU, median solver
 passes, and the duration at each count. Convergence: every phase of the successful tasks retimed
-again at ``FINE_FACTOR`` times the tasks' gridpoints; the difference of the durations in % of the
+again, with the same constraints (its task's robustness), at ``FINE_FACTOR`` times the tasks' gridpoints; the difference of the durations in % of the
 fine one (positive: the coarse grid is slower), overall and by task payload.
 """
 from __future__ import annotations
@@ -78,7 +78,10 @@ def measure_toppra(results: list, ref, gridpoints=GRIDPOINTS, repeats: int = 10)
             if p.trajectory is None:
                 continue
             jp_ = p.joint_path
-            rt = retime(jp_.q, dyn_for(t, p.payload_kg), t.tau_limits_nm, t.speed_limits_rad_s, s=jp_.s, gridpoints=fine_n)
+            rob = res.task.robustness(p.payload_kg)        # the phase's own constraints (robust or nominal)
+            models = tuple(dyn_for(t, m) for m in rob.payload_ends_kg)
+            rt = retime(jp_.q, models, t.tau_limits_nm, t.speed_limits_rad_s, s=jp_.s, gridpoints=fine_n,
+                        tau_shift_nm=rob.shift_fn(t))
             if not rt.ok:
                 rows.append({"seed": res.task.seed, "phase": p.name, "status": str(rt.status)})
                 continue
