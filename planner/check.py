@@ -67,7 +67,7 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
                 tau_limits_nm=None, task_payload_kg: float | None = None,
                 min_rate_hz: float = MIN_RATE_HZ, accel_limit_rad_s2: float | None = None,
                 sidecar: Sidecar | None = None, payload_tolerance_kg: float = 0.0, force_margin_n: float = 0.0,
-                headroom_nm: float = 0.0) -> CheckResult:
+                headroom_nm: float = 0.0, torque_rate_limit_nm_s: float | None = None) -> CheckResult:
     """Check a table.
 
     Args:
@@ -86,6 +86,9 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
         payload_tolerance_kg, force_margin_n, headroom_nm: robustness (``planner.robust``): the
             torques must stay inside the limits shrunk by ``headroom_nm + |J_i| force_margin_n`` for
             every payload within +- ``payload_tolerance_kg`` of each row's (non-zero) payload.
+        torque_rate_limit_nm_s: optional bound on |d tau2/dt|, |d tau3/dt| [N m/s] of the recomputed
+            torques between neighbouring samples; a step where the payload changes (the grasp's load
+            switch) is not a motor's torque rate and is exempt.
     """
     t0 = time.perf_counter()
     if tau_limits_nm is not None:
@@ -130,6 +133,8 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
             extra.append(Violation(float(t[k]), f"{name} column", float(diff[k]),
                                    f"t = {t[k]:.3f} s: file's {name}_nm = {col[k]:.2f} N m but the dynamics give "
                                    f"{tau_re[k, i]:.2f} N m (difference {diff[k]:.2f} N m)", family="torque_columns"))
+    if torque_rate_limit_nm_s is not None:
+        extra += _torque_rate(table, tau_re, payload, float(torque_rate_limit_nm_s))
     extra += _consistency(table)
     extra += _file_level(table, torso, task_payload_kg, min_rate_hz)
     if task_payload_kg is not None:
@@ -283,6 +288,24 @@ def _file_level(table: TrajectoryTable, torso: Torso, task_payload_kg, min_rate_
     return out
 
 
+TORQUE_RATE_TOL = 1e-3
+"""Relative tolerance of the torque-rate check (finite differences of rounded columns)."""
+
+
+def _torque_rate(table: TrajectoryTable, tau: np.ndarray, payload: np.ndarray, limit: float) -> list[Violation]:
+    """|d tau / dt| between neighbouring samples of constant payload must stay below ``limit`` [N m/s]."""
+    t = table.t_s
+    rate = np.abs(np.diff(tau, axis=0)) / np.diff(t)[:, None]
+    same = (payload[1:] == payload[:-1])[:, None]
+    bad = np.argwhere(same & ~(rate <= limit * (1.0 + TORQUE_RATE_TOL) + 1e-6))
+    out = []
+    for k, j in bad[:5]:
+        out.append(Violation(float(t[k + 1]), f"tau{j + 2} rate", float(rate[k, j] - limit),
+                             f"t = {t[k + 1]:.3f} s: tau{j + 2} changes at {rate[k, j]:.0f} N m/s, above the "
+                             f"torque-rate limit {limit:g} N m/s", family="torque_rate"))
+    return out
+
+
 def _phase_sequence(table: TrajectoryTable) -> list[Violation]:
     """The phases must be approach, grasp, lift: each once, contiguous, in this order."""
     t = table.t_s
@@ -326,7 +349,8 @@ def _sidecar_match(table: TrajectoryTable, side: Sidecar) -> list[Violation]:
 def check_file(path, torso: str | Torso | None = None, *, use_sidecar: bool = True, payload_kg: float | None = None,
                tau_limit_nm: float | None = None, accel_limit_rad_s2: float | None = None,
                min_rate_hz: float = MIN_RATE_HZ, robust: bool | None = None, payload_tolerance_kg: float | None = None,
-               force_margin_n: float | None = None, headroom_nm: float | None = None) -> CheckResult:
+               force_margin_n: float | None = None, headroom_nm: float | None = None,
+               torque_rate_limit_nm_s: float | None = None) -> CheckResult:
     """Read (TrajectoryFileError on malformed input) and check a trajectory CSV.
 
     The robot, limits and payloads come from the arguments (None: not given), then from the
@@ -337,9 +361,11 @@ def check_file(path, torso: str | Torso | None = None, *, use_sidecar: bool = Tr
     side = read_sidecar(path) if use_sidecar else None
     basis = resolve_basis(side, torso=torso, tau_limit_nm=tau_limit_nm, payload_kg=payload_kg,
                           accel_limit_rad_s2=accel_limit_rad_s2, robust=robust, payload_tolerance_kg=payload_tolerance_kg,
-                          force_margin_n=force_margin_n, headroom_nm=headroom_nm)
+                          force_margin_n=force_margin_n, headroom_nm=headroom_nm,
+                          torque_rate_limit_nm_s=torque_rate_limit_nm_s)
     res = check_table(table, basis.torso, payload_kg=basis.payload_override_kg, task_payload_kg=basis.task_payload_kg,
                       min_rate_hz=min_rate_hz, accel_limit_rad_s2=basis.accel_limit_rad_s2, sidecar=side,
+                      torque_rate_limit_nm_s=basis.torque_rate_limit_nm_s,
                       **(basis.robust_kwargs or {}))
     return replace(res, basis=basis, notes=basis.notes + res.notes)
 

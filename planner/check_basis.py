@@ -51,6 +51,8 @@ class CheckBasis:
     notes: tuple[str, ...] = ()
     robust_kwargs: dict | None = None
     robust_source: str = "none (the nominal model only)"
+    torque_rate_limit_nm_s: float | None = None
+    torque_rate_source: str = "none"
 
     def describe(self) -> list[str]:
         """Lines for humans: what was checked against and where from."""
@@ -71,6 +73,8 @@ class CheckBasis:
                          f"at the TCP, headroom {rk['headroom_nm']:g} N m ({self.robust_source})")
         else:
             lines.append(f"robustness: {self.robust_source}")
+        lines.append("torque-rate limit: " + ("none" if self.torque_rate_limit_nm_s is None else
+                                              f"{self.torque_rate_limit_nm_s:g} N m/s ({self.torque_rate_source})"))
         return lines
 
 
@@ -86,7 +90,8 @@ def _payload(value, what: str) -> float:
 def resolve_basis(sidecar: Sidecar | None, *, torso: str | Torso | None = None, tau_limit_nm: float | None = None,
                   payload_kg: float | None = None, accel_limit_rad_s2: float | None = None,
                   robust: bool | None = None, payload_tolerance_kg: float | None = None,
-                  force_margin_n: float | None = None, headroom_nm: float | None = None) -> CheckBasis:
+                  force_margin_n: float | None = None, headroom_nm: float | None = None,
+                  torque_rate_limit_nm_s: float | None = None) -> CheckBasis:
     """Combine the flags (None: not given) with the sidecar (None: none) into a ``CheckBasis``.
 
     Robustness: ``robust=False`` (``--robust none``) checks the nominal model only; any of
@@ -148,10 +153,16 @@ def resolve_basis(sidecar: Sidecar | None, *, torso: str | Torso | None = None, 
     else:
         pay_src = "the file's payload_kg column"
     rob_kw, rob_src = _robust(sidecar, robust, payload_tolerance_kg, force_margin_n, headroom_nm)
+    if torque_rate_limit_nm_s is not None:
+        rate, rate_src = float(torque_rate_limit_nm_s), "--torque-rate-limit-nm-s"
+    elif sidecar is not None and sidecar.torque_rate_limit_nm_s is not None:
+        rate, rate_src = sidecar.torque_rate_limit_nm_s, "sidecar task.torque_rate_limit_nm_s"
+    else:
+        rate, rate_src = None, "none"
     return CheckBasis(torso=robot, torso_source=torso_src, tau_source=tau_src, accel_limit_rad_s2=acc,
                       accel_source=acc_src, payload_override_kg=override, task_payload_kg=task_payload,
                       payload_source=pay_src, sidecar=sidecar, notes=tuple(notes), robust_kwargs=rob_kw,
-                      robust_source=rob_src)
+                      robust_source=rob_src, torque_rate_limit_nm_s=rate, torque_rate_source=rate_src)
 
 
 def _robust(sidecar, robust, tol, force, headroom):

@@ -26,6 +26,7 @@ from .joint_path import JointPath, recheck, tcp_to_joint_path
 from .registry import check_planner_name
 from .robust import DEFAULT_PAYLOAD_TOLERANCE, Robustness
 from .retime import retime
+from .retime.smooth import SmoothedTrajectory
 from .status import Status
 from .table import TrajectoryTable
 from .tcp_plan import plan_tcp_path
@@ -58,6 +59,9 @@ class LiftTask:
         payload_tolerance_kg: the payload is known to +- this [kg] (None: 10 % of ``payload_kg``);
             with ``robust`` the retimed lift keeps the torques inside the limits for every payload
             in the interval (``planner.robust``), and the grasp pose is valid for its upper end.
+        torque_rate_limit_nm_s: optional bound on |d tau2/dt|, |d tau3/dt| within each motion phase
+            [N m/s]: the TOPP-RA time law is averaged over a window (``planner.retime.smooth``) so
+            that torques are continuous and start and end at rest with zero acceleration.
         robust: True (default): robust retiming (payload interval, the margins' ``force_margin_n``
             as a bound on an external TCP force and their ``tau_margin_nm`` as controller
             headroom); False: time-optimal for the nominal model only.
@@ -81,6 +85,7 @@ class LiftTask:
     payload_kg: float = 10.0
     payload_tolerance_kg: float | None = None
     robust: bool = True
+    torque_rate_limit_nm_s: float | None = None
     object_azimuth_deg: float = 0.0
     tau_limit_nm: float | None = None
     margins: str | Margins = "default"
@@ -106,6 +111,9 @@ class LiftTask:
             set_("payload_tolerance_kg", number(self.payload_tolerance_kg, "payload_tolerance_kg", lo=0.0,
                                                 hi=MAX_PAYLOAD_KG, unit="kg"))
         set_("robust", boolean(self.robust, "robust"))
+        if self.torque_rate_limit_nm_s is not None:
+            set_("torque_rate_limit_nm_s", number(self.torque_rate_limit_nm_s, "torque_rate_limit_nm_s", lo=0.0,
+                                                  lo_open=True, hi=1e7, unit="N m/s"))
         set_("object_azimuth_deg", number(self.object_azimuth_deg, "object_azimuth_deg", lo=-3600.0, hi=3600.0,
                                           unit="deg"))
         if self.tau_limit_nm is not None:
@@ -291,18 +299,64 @@ def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task,
         return PhaseResult(status=Status.PATH_INVALID, tcp_path=plan.path, joint_path=jp,
                            reason=f"{name}: the joint spline leaves the workspace at s = {s_bad:.3f}", **base)
     amax = None if task.accel_limit_rad_s2 is None else (float(task.accel_limit_rad_s2),) * 3
-    rt = retime(jp.q, dyn, tau_limits, torso.speed_limits_rad_s, s=jp.s, gridpoints=task.gridpoints,
-                accel_limits_rad_s2=amax, tau_shift_nm=robust.shift_fn(torso))
-    base["retime_timings"] = dict(rt.timings)
-    if rt.status is not Status.OK:
-        return PhaseResult(status=rt.status, reason=f"{name}: {rt.reason}", tcp_path=plan.path, joint_path=jp, **base)
-    t, q, qd, qdd = rt.trajectory.sample_uniform(1000.0)
-    rep = verify(t, q, qd, qdd, torso, dyn, tau_limits, accel_limits_rad_s2=amax,
-                 tau_shift_nm=robust.shift_nm(torso, q[:, 1:3]))
+    rate = task.torque_rate_limit_nm_s
+    backoff, speed_backoff, window = 0.2, 0.995, None
+    for attempt in range(RATE_ATTEMPTS if rate is not None else 1):
+        rt = retime(jp.q, dyn, tau_limits, torso.speed_limits_rad_s, s=jp.s, gridpoints=task.gridpoints,
+                    accel_limits_rad_s2=amax, tau_shift_nm=robust.shift_fn(torso), tau_backoff_nm=backoff,
+                    speed_backoff=speed_backoff)
+        base["retime_timings"] = dict(rt.timings)
+        if rt.status is not Status.OK:
+            return PhaseResult(status=rt.status, reason=f"{name}: {rt.reason}", tcp_path=plan.path, joint_path=jp,
+                               **base)
+        traj = rt.trajectory
+        if rate is not None:
+            window = _rate_window(traj, dyn, rate, window)
+            traj = SmoothedTrajectory(rt.trajectory, window)
+        t, q, qd, qdd = traj.sample_uniform(1000.0)
+        rep = verify(t, q, qd, qdd, torso, dyn, tau_limits, accel_limits_rad_s2=amax,
+                     tau_shift_nm=robust.shift_nm(torso, q[:, 1:3]))
+        peak_rate = 0.0 if rate is None else _peak_torque_rate(t, q, qd, qdd, dyn)
+        if rate is None or (rep.ok and peak_rate <= rate):
+            break
+        if peak_rate > rate:                      # widen the averaging window
+            window *= 1.05 * peak_rate / rate
+        if not rep.ok:                            # the averaged law left a limit: retime with tighter ones
+            over = max((v.amount for v in rep.violations if v.constraint.startswith("tau")), default=0.0)
+            backoff += over + 1.0
+            if any(v.constraint.startswith("qd") for v in rep.violations):
+                speed_backoff *= 0.97
     status = Status.OK if rep.ok else Status.VERIFY_FAILED
     reason = "" if rep.ok else f"{name}: dense verification failed: {rep.violations[0].message}"
+    if rep.ok and rate is not None and peak_rate > rate:
+        status, reason = Status.RETIME_INFEASIBLE, (f"{name}: torque rate {peak_rate:.0f} N m/s above the limit "
+                                                    f"{rate:g} N m/s after {RATE_ATTEMPTS} attempts")
     return PhaseResult(status=status, reason=reason, tcp_path=plan.path, joint_path=jp,
-                       duration_s=rt.trajectory.duration_s, verify=rep, trajectory=rt.trajectory, **base)
+                       duration_s=traj.duration_s, verify=rep, trajectory=traj, **base)
+
+
+RATE_ATTEMPTS = 8
+"""Retime / average attempts to meet a torque-rate limit (each widens the window or tightens the limits)."""
+
+
+def _torques(q, qd, qdd, dyn) -> list:
+    models_ = dyn if isinstance(dyn, (list, tuple)) else (dyn,)
+    return [m.inverse_dynamics(q, qd, qdd)[:, 1:] for m in models_]
+
+
+def _peak_torque_rate(t, q, qd, qdd, dyn) -> float:
+    """Largest |d tau / dt| of tau2, tau3 over the samples and the models [N m/s]."""
+    dt = np.diff(t)[:, None]
+    return float(max(np.max(np.abs(np.diff(tau, axis=0)) / dt) for tau in _torques(q, qd, qdd, dyn)))
+
+
+def _rate_window(traj, dyn, rate: float, window: float | None) -> float:
+    """The averaging window [s]: the largest torque step of the time-optimal law over the rate limit."""
+    if window is not None:
+        return window
+    t, q, qd, qdd = traj.sample_uniform(1000.0)
+    step = _peak_torque_rate(t, q, qd, qdd, dyn) * float(np.diff(t).max())
+    return max(step / rate, 1e-3)
 
 
 def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
@@ -370,7 +424,7 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     from .check import check_table
     tc = time.perf_counter()
     final = check_table(table, torso, task_payload_kg=float(task.payload_kg), min_rate_hz=min(export_rate_hz, 100.0),
-                        **rob_l.check_kwargs(task.payload_kg))
+                        torque_rate_limit_nm_s=task.torque_rate_limit_nm_s, **rob_l.check_kwargs(task.payload_kg))
     if not final.ok:
         v = final.violations[0]
         return _fail(Status.VERIFY_FAILED, f"exported trajectory failed its check: {v.message}", task, grasp, phases,

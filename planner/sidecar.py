@@ -47,6 +47,7 @@ class Sidecar:
     duration_s: float | None
     phases: tuple[str, ...] = LIFT_PHASES
     robust: object = None
+    torque_rate_limit_nm_s: float | None = None
 
     def phase_payload_kg(self, phase: str) -> float | None:
         """The payload the task carries in ``phase`` [kg] (None for a phase the task does not have)."""
@@ -116,7 +117,9 @@ def read_sidecar(csv_path) -> Sidecar | None:
             raise TrajectoryFileError(path, f"csv.rows must be an integer >= 0, got {json.dumps(r)[:60]}")
         rows = r
     return Sidecar(path=path, status=summary["status"], torso=torso, payload_kg=payload, tau_limits_nm=pairs,
-                   accel_limit_rad_s2=accel, rows=rows, duration_s=dur, robust=_robustness(d, task, payload, path))
+                   accel_limit_rad_s2=accel, rows=rows, duration_s=dur, robust=_robustness(d, task, payload, path),
+                   torque_rate_limit_nm_s=_number(task, "torque_rate_limit_nm_s", "task.", path, optional=True,
+                                                  positive=True))
 
 
 def _robustness(d: dict, task: dict, payload: float, path: Path):

@@ -28,7 +28,7 @@ COUPLING_TOL_RAD = 1e-9
 """Tolerance of the q4 = -(q2 + q3) coupling check [rad]."""
 
 FAMILIES = ("joint_limits", "coupling", "speed_limits", "torque_recomputed", "torque_columns",
-            "kinematic_consistency", "payload", "task_match", "acceleration_limits")
+            "kinematic_consistency", "payload", "task_match", "acceleration_limits", "torque_rate")
 """The check families of ``verify`` and ``torso check`` (one JUnit test case each)."""
 _FAMILY = {"q1": "joint_limits", "q2": "joint_limits", "q3": "joint_limits", "q2+q3": "joint_limits",
            "qd1": "speed_limits", "qd2": "speed_limits", "qd3": "speed_limits", "qdd1": "acceleration_limits",

@@ -30,6 +30,8 @@ def register(sub) -> None:
                    help="every payload within +- this of each row's non-zero payload must be inside the limits [kg]")
     r.add_argument("--force-margin-n", type=float, default=None, help="bound on an external force at the TCP [N]")
     r.add_argument("--headroom-nm", type=float, default=None, help="torque kept free on every motor limit [N m]")
+    p.add_argument("--torque-rate-limit-nm-s", type=float, default=None,
+                   help="bound on |d tau/dt| of the recomputed tau2, tau3 [N m/s] (default: the sidecar task's, else none)")
     p.add_argument("--junit", default=None, metavar="XML", help="also write a JUnit XML report")
     p.add_argument("--max-violations", type=int, default=10, help="how many violations to print (>= 0)")
     p.add_argument("--min-rate-hz", type=float, default=100.0,
@@ -51,14 +53,16 @@ def run(args) -> int:
         return _error(f"--junit: directory of {args.junit} does not exist")
     if not (0.0 < args.min_rate_hz <= 1e6) or not (0 <= args.max_violations <= 10 ** 6):
         return _error("--min-rate-hz must be in (0, 1e6] Hz and --max-violations in [0, 1e6]")
-    for flag, v in (("--tau-limit-nm", args.tau_limit_nm), ("--accel-limit-rad-s2", args.accel_limit_rad_s2)):
+    for flag, v in (("--tau-limit-nm", args.tau_limit_nm), ("--accel-limit-rad-s2", args.accel_limit_rad_s2),
+                    ("--torque-rate-limit-nm-s", args.torque_rate_limit_nm_s)):
         if v is not None and not (0.0 < v < math.inf):
             return _error(f"{flag} must be a positive finite number, got {v:g}")
     res = check_file(args.trajectory, args.torso, payload_kg=args.payload_kg, use_sidecar=not args.no_sidecar,
                      tau_limit_nm=args.tau_limit_nm, accel_limit_rad_s2=args.accel_limit_rad_s2,
                      min_rate_hz=args.min_rate_hz, robust=False if args.robust == "none" else None,
                      payload_tolerance_kg=args.payload_tolerance_kg, force_margin_n=args.force_margin_n,
-                     headroom_nm=args.headroom_nm)      # a TorsoError is exit 2 with one line (planner.cli.main)
+                     headroom_nm=args.headroom_nm,
+                     torque_rate_limit_nm_s=args.torque_rate_limit_nm_s)   # a TorsoError: exit 2 (torso_cli.main)
     r, basis = res.report, res.basis
     print(f"{args.trajectory}: {res.n_samples} samples, peak |tau|/limit = {r.tau_ratios[0]:.3f} (tau2), "
           f"{r.tau_ratios[1]:.3f} (tau3), peak speed ratio {r.max_speed_ratio:.3f}")

@@ -12,6 +12,7 @@ TASK_OPTIONS = {   # option dest -> LiftTask field (defaults: LiftTask's, so a -
     "tau_limit_nm": "tau_limit_nm", "margins": "margins", "planner": "planner", "seed": "seed",
     "time_limit_s": "time_limit_s", "gridpoints": "gridpoints", "allow_direct": "allow_direct",
     "accel_limit_rad_s2": "accel_limit_rad_s2", "payload_tolerance_kg": "payload_tolerance_kg", "robust": "robust",
+    "torque_rate_limit_nm_s": "torque_rate_limit_nm_s",
 }
 
 
@@ -24,6 +25,9 @@ def _add_task_args(p, payload_default: float) -> None:
     p.add_argument("--payload-tolerance-kg", type=float, default=None,
                    help="the payload is known to +- this [kg] (default 10 %% of --payload-kg); the lift is retimed "
                         "for every payload in the interval")
+    p.add_argument("--torque-rate-limit-nm-s", type=float, default=None,
+                   help="bound on |d tau/dt| of tau2, tau3 within each motion [N m/s] (default: none; e.g. 2000): "
+                        "continuous torques, rest to rest with zero acceleration")
     p.add_argument("--robust", dest="robust", choices=("default", "none"), default=None, type=str,
                    help="default: robust retiming (payload interval, the margins' force_margin_n as an external "
                         "force bound and tau_margin_nm as controller headroom); none: time-optimal for the "
