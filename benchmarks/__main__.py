@@ -15,6 +15,7 @@ BENCHMARKS: dict[str, str] = {
     "throughput": "benchmarks.bench_throughput",
     "execution": "benchmarks.bench_execution",
     "capability": "benchmarks.bench_capability",
+    "robust": "benchmarks.bench_robust",
     "summary": "benchmarks.summary",
 }
 ALL = ("feasibility", "planner", "throughput", "execution", "capability", "summary")

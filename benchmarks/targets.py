@@ -181,6 +181,10 @@ TARGETS: tuple[Target, ...] = _feasibility_targets() + (
     Target("capability_map_wall", "capability", "map_wall_s.jobs_2", 10.0, "s", "<=",
            "wall time of the certified capability map, 1 mm over 0-1.1 m, three settings, 2 worker processes",
            baseline=Baseline("bisection_estimate_s", "bisection on the payload with the certified grasp test")),
+    Target("robust_rate_cost", "robust", "cost_pct_median.robust_rate", 15.0, "%", "<=",
+           "duration of robust + torque-rate limited lifts against the nominal time-optimal ones (median)"),
+    Target("robust_rate_retime", "robust", "retime_ms.robust_rate.median", 10.0, "ms", "<=",
+           "retime time per phase with the torque-rate limit (median)"),
     Target("default_sweep_wall", "sweep", "session_wall_s", 300.0, "s", "<",
            "wall time of the full default sweep (torso bench default, from scratch); not checked by a benchmark: "
            "read it from that sweep's summary.json"),

@@ -49,8 +49,8 @@ def plot_curves(curves, path, marks_kg=(10.0, 20.0)) -> Path:
         ax.axhline(m, color="0.6", lw=0.7, ls=":")
     ax.set_xlabel("object distance from the hip axis d [m]")
     ax.set_ylabel("largest liftable payload [kg]")
-    ax.set_title("Largest payload liftable from the floor\n(band: certified bound; o: lift planned, retimed and "
-                 "verified; x: grasp holds, motion fails; v: largest payload whose motion succeeds)", fontsize=9)
+    ax.set_title("Largest payload liftable from the floor\n(band: certified bound; o: lift verified; "
+                 "x: grasp holds, motion fails; v: largest payload that moves)", fontsize=9)
     ax.set_ylim(bottom=0.0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)

@@ -301,6 +301,7 @@ def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task,
     amax = None if task.accel_limit_rad_s2 is None else (float(task.accel_limit_rad_s2),) * 3
     rate = task.torque_rate_limit_nm_s
     backoff, speed_backoff, window = 0.2, 0.995, None
+    t_loop = time.perf_counter()
     for attempt in range(RATE_ATTEMPTS if rate is not None else 1):
         rt = retime(jp.q, dyn, tau_limits, torso.speed_limits_rad_s, s=jp.s, gridpoints=task.gridpoints,
                     accel_limits_rad_s2=amax, tau_shift_nm=robust.shift_fn(torso), tau_backoff_nm=backoff,
@@ -312,20 +313,33 @@ def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task,
         traj = rt.trajectory
         if rate is not None:
             window = _rate_window(traj, dyn, rate, window)
-            traj = SmoothedTrajectory(rt.trajectory, window)
-        t, q, qd, qdd = traj.sample_uniform(1000.0)
-        rep = verify(t, q, qd, qdd, torso, dyn, tau_limits, accel_limits_rad_s2=amax,
-                     tau_shift_nm=robust.shift_nm(torso, q[:, 1:3]))
-        peak_rate = 0.0 if rate is None else _peak_torque_rate(t, q, qd, qdd, dyn)
+        for _ in range(RATE_ATTEMPTS if rate is not None else 1):
+            if rate is not None:
+                traj = SmoothedTrajectory(rt.trajectory, window)
+            t, q, qd, qdd = traj.sample_uniform(1000.0)
+            if rate is not None:
+                peak_rate = _peak_torque_rate(t, q, qd, qdd, dyn)
+                if peak_rate > rate:
+                    window *= 1.05 * peak_rate / rate     # widen the averaging window (no new retiming needed)
+                    continue
+            else:
+                peak_rate = 0.0
+            rep = verify(t, q, qd, qdd, torso, dyn, tau_limits, accel_limits_rad_s2=amax,
+                         tau_shift_nm=robust.shift_nm(torso, q[:, 1:3]))
+            break
+        else:   # never met the rate bound: verify the last attempt for the report
+            rep = verify(t, q, qd, qdd, torso, dyn, tau_limits, accel_limits_rad_s2=amax,
+                         tau_shift_nm=robust.shift_nm(torso, q[:, 1:3]))
         if rate is None or (rep.ok and peak_rate <= rate):
             break
-        if peak_rate > rate:                      # widen the averaging window
-            window *= 1.05 * peak_rate / rate
         if not rep.ok:                            # the averaged law left a limit: retime with tighter ones
             over = max((v.amount for v in rep.violations if v.constraint.startswith("tau")), default=0.0)
             backoff += over + 1.0
             if any(v.constraint.startswith("qd") for v in rep.violations):
                 speed_backoff *= 0.97
+    if rate is not None:    # retime, averaging and their verification, all attempts
+        base["retime_timings"]["rate_limited_total_s"] = time.perf_counter() - t_loop
+        base["retime_timings"]["attempts"] = attempt + 1
     status = Status.OK if rep.ok else Status.VERIFY_FAILED
     reason = "" if rep.ok else f"{name}: dense verification failed: {rep.violations[0].message}"
     if rep.ok and rate is not None and peak_rate > rate:
