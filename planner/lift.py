@@ -24,7 +24,7 @@ from .errors import InvalidInputError
 from .grasp import GraspChoice, ReachModel, choose_grasp
 from .joint_path import JointPath, recheck, tcp_to_joint_path
 from .registry import check_planner_name
-from .robust import DEFAULT_PAYLOAD_TOLERANCE, Robustness
+from .robust import DEFAULT_PAYLOAD_TOLERANCE, DEFAULT_TORQUE_RATE_NM_S, Robustness
 from .retime import retime
 from .retime.smooth import SmoothedTrajectory
 from .status import Status
@@ -59,9 +59,11 @@ class LiftTask:
         payload_tolerance_kg: the payload is known to +- this [kg] (None: 10 % of ``payload_kg``);
             with ``robust`` the retimed lift keeps the torques inside the limits for every payload
             in the interval (``planner.robust``), and the grasp pose is valid for its upper end.
-        torque_rate_limit_nm_s: optional bound on |d tau2/dt|, |d tau3/dt| within each motion phase
-            [N m/s]: the TOPP-RA time law is averaged over a window (``planner.retime.smooth``) so
-            that torques are continuous and start and end at rest with zero acceleration.
+        torque_rate_limit_nm_s: bound on |d tau2/dt|, |d tau3/dt| within each motion phase [N m/s]:
+            the TOPP-RA time law is averaged over a window (``planner.retime.smooth``) so that the
+            torques are continuous and each phase starts and ends at rest with zero acceleration.
+            "default": ``DEFAULT_TORQUE_RATE_NM_S`` when ``robust`` and the margins keep torque headroom
+            (``tau_margin_nm > 0``), none otherwise; None: no bound.
         robust: True (default): robust retiming (payload interval, the margins' ``force_margin_n``
             as a bound on an external TCP force and their ``tau_margin_nm`` as controller
             headroom); False: time-optimal for the nominal model only.
@@ -85,7 +87,7 @@ class LiftTask:
     payload_kg: float = 10.0
     payload_tolerance_kg: float | None = None
     robust: bool = True
-    torque_rate_limit_nm_s: float | None = None
+    torque_rate_limit_nm_s: float | str | None = "default"
     object_azimuth_deg: float = 0.0
     tau_limit_nm: float | None = None
     margins: str | Margins = "default"
@@ -111,7 +113,7 @@ class LiftTask:
             set_("payload_tolerance_kg", number(self.payload_tolerance_kg, "payload_tolerance_kg", lo=0.0,
                                                 hi=MAX_PAYLOAD_KG, unit="kg"))
         set_("robust", boolean(self.robust, "robust"))
-        if self.torque_rate_limit_nm_s is not None:
+        if self.torque_rate_limit_nm_s is not None and self.torque_rate_limit_nm_s != "default":
             set_("torque_rate_limit_nm_s", number(self.torque_rate_limit_nm_s, "torque_rate_limit_nm_s", lo=0.0,
                                                   lo_open=True, hi=1e7, unit="N m/s"))
         set_("object_azimuth_deg", number(self.object_azimuth_deg, "object_azimuth_deg", lo=-3600.0, hi=3600.0,
@@ -163,6 +165,15 @@ class LiftTask:
         tol = 0.0 if m == 0.0 else (DEFAULT_PAYLOAD_TOLERANCE * m if self.payload_tolerance_kg is None
                                      else self.payload_tolerance_kg)
         return Robustness.of(m, tol, self.margins_obj())
+
+    @property
+    def torque_rate_nm_s(self) -> float | None:
+        """The torque-rate bound applied [N m/s] (None: none), resolving "default"."""
+        if self.torque_rate_limit_nm_s == "default":
+            # an averaged (rate-limited) law needs torque headroom to leave a pose whose static torque
+            # sits at the limit: with no torque margin (the paper's exact region) the default is none
+            return DEFAULT_TORQUE_RATE_NM_S if self.robust and self.margins_obj().tau_margin_nm > 0 else None
+        return self.torque_rate_limit_nm_s
 
     def load_cases(self) -> tuple[Load, Load]:
         """(approach, lift) load cases of the workspaces the task is planned in: the upper body alone,
@@ -299,7 +310,7 @@ def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task,
         return PhaseResult(status=Status.PATH_INVALID, tcp_path=plan.path, joint_path=jp,
                            reason=f"{name}: the joint spline leaves the workspace at s = {s_bad:.3f}", **base)
     amax = None if task.accel_limit_rad_s2 is None else (float(task.accel_limit_rad_s2),) * 3
-    rate = task.torque_rate_limit_nm_s
+    rate = task.torque_rate_nm_s
     backoff, speed_backoff, window = 0.2, 0.995, None
     t_loop = time.perf_counter()
     for attempt in range(RATE_ATTEMPTS if rate is not None else 1):
@@ -334,7 +345,7 @@ def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task,
             break
         if not rep.ok:                            # the averaged law left a limit: retime with tighter ones
             over = max((v.amount for v in rep.violations if v.constraint.startswith("tau")), default=0.0)
-            backoff += over + 1.0
+            backoff += over + 0.02
             if any(v.constraint.startswith("qd") for v in rep.violations):
                 speed_backoff *= 0.97
     if rate is not None:    # retime, averaging and their verification, all attempts
@@ -438,7 +449,7 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     from .check import check_table
     tc = time.perf_counter()
     final = check_table(table, torso, task_payload_kg=float(task.payload_kg), min_rate_hz=min(export_rate_hz, 100.0),
-                        torque_rate_limit_nm_s=task.torque_rate_limit_nm_s, **rob_l.check_kwargs(task.payload_kg))
+                        torque_rate_limit_nm_s=task.torque_rate_nm_s, **rob_l.check_kwargs(task.payload_kg))
     if not final.ok:
         v = final.violations[0]
         return _fail(Status.VERIFY_FAILED, f"exported trajectory failed its check: {v.message}", task, grasp, phases,

@@ -30,6 +30,10 @@ from .errors import InvalidInputError
 
 DEFAULT_PAYLOAD_TOLERANCE = 0.10
 """Default payload tolerance: +-10 % of the nominal payload (real payloads are known to about this)."""
+DEFAULT_TORQUE_RATE_NM_S = 2000.0
+"""Default torque-rate bound of robust lifts [N m/s] (docs/model.md §4: real drives cannot step torque;
+the full +-230 N m range in 0.23 s; with it a 2 ms control delay and sensor noise do not saturate the
+motors of the MuJoCo model at the payload interval's ends)."""
 
 
 @dataclass(frozen=True)

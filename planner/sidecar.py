@@ -118,8 +118,19 @@ def read_sidecar(csv_path) -> Sidecar | None:
         rows = r
     return Sidecar(path=path, status=summary["status"], torso=torso, payload_kg=payload, tau_limits_nm=pairs,
                    accel_limit_rad_s2=accel, rows=rows, duration_s=dur, robust=_robustness(d, task, payload, path),
-                   torque_rate_limit_nm_s=_number(task, "torque_rate_limit_nm_s", "task.", path, optional=True,
-                                                  positive=True))
+                   torque_rate_limit_nm_s=_torque_rate(task, path))
+
+
+def _torque_rate(task: dict, path: Path) -> float | None:
+    """The task's torque-rate bound [N m/s]: a number, null (none) or "default" (robust tasks only)."""
+    v = task.get("torque_rate_limit_nm_s")
+    if v == "default":                       # as LiftTask.torque_rate_nm_s resolves it
+        from .lift import LiftTask
+        try:
+            return LiftTask.from_dict(task).torque_rate_nm_s
+        except Exception:
+            raise TrajectoryFileError(path, "task: not a valid LiftTask, so its torque-rate default is unknown") from None
+    return _number(task, "torque_rate_limit_nm_s", "task.", path, optional=True, positive=True)
 
 
 def _robustness(d: dict, task: dict, payload: float, path: Path):

@@ -245,7 +245,7 @@ def test_shrunk_accelerations_are_caught_even_with_rounded_times(lifts, tmp_path
         rows = _set_column(rows, c, lambda r, j=rows[0].index(c): repr(0.97 * float(r[j])))
     f = _pair(tmp_path, rows, None)
     rc, out = _check(capsys, f, "--no-sidecar")
-    assert rc == 1 and "inconsistent" in out
+    assert rc == 1 and "kinematic_consistency=" in out
 
 
 def test_an_easier_problem_does_not_fail(tmp_path, capsys):

@@ -14,7 +14,8 @@ TORSO = Torso.justin()
 
 @pytest.fixture(scope="module")
 def lift():
-    res = solve_lift(LiftTask(payload_kg=10.0, object_distance_m=0.5, payload_tolerance_kg=1.5))
+    res = solve_lift(LiftTask(payload_kg=10.0, object_distance_m=0.5, payload_tolerance_kg=1.5,
+                              torque_rate_limit_nm_s=None))      # the TOPP-RA law itself, not averaged
     assert res.ok, res.reason
     return res
 

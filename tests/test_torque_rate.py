@@ -17,7 +17,7 @@ RATE = 2000.0
 
 @pytest.fixture(scope="module")
 def lifts():
-    return (solve_lift(LiftTask(payload_kg=10.0, object_distance_m=0.5)),
+    return (solve_lift(LiftTask(payload_kg=10.0, object_distance_m=0.5, torque_rate_limit_nm_s=None)),
             solve_lift(LiftTask(payload_kg=10.0, object_distance_m=0.5, torque_rate_limit_nm_s=RATE)))
 
 

@@ -1,6 +1,7 @@
 """``torso lift`` (one lift-from-floor task) and ``torso demo`` (the main job: a 10 kg lift with figures)."""
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 
@@ -16,6 +17,16 @@ TASK_OPTIONS = {   # option dest -> LiftTask field (defaults: LiftTask's, so a -
 }
 
 
+def _rate_arg(text: str):
+    """``--torque-rate-limit-nm-s``: a number, or ``none`` (no bound; stored as a sentinel for the task)."""
+    if text.strip().lower() == "none":
+        return "none"
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number [N m/s] or 'none', got {text!r}") from None
+
+
 def _add_task_args(p, payload_default: float) -> None:
     p.add_argument("--task", default=None, metavar="FILE",
                    help="start from a task file: JSON or TOML with the LiftTask fields (a trajectory.json sidecar "
@@ -25,9 +36,9 @@ def _add_task_args(p, payload_default: float) -> None:
     p.add_argument("--payload-tolerance-kg", type=float, default=None,
                    help="the payload is known to +- this [kg] (default 10 %% of --payload-kg); the lift is retimed "
                         "for every payload in the interval")
-    p.add_argument("--torque-rate-limit-nm-s", type=float, default=None,
-                   help="bound on |d tau/dt| of tau2, tau3 within each motion [N m/s] (default: none; e.g. 2000): "
-                        "continuous torques, rest to rest with zero acceleration")
+    p.add_argument("--torque-rate-limit-nm-s", type=_rate_arg, default=None, metavar="N_M_PER_S|none",
+                   help="bound on |d tau/dt| of tau2, tau3 within each motion [N m/s]: continuous torques, rest "
+                        "to rest with zero acceleration (default: 2000 with robust retiming; none: no bound)")
     p.add_argument("--robust", dest="robust", choices=("default", "none"), default=None, type=str,
                    help="default: robust retiming (payload interval, the margins' force_margin_n as an external "
                         "force bound and tau_margin_nm as controller headroom); none: time-optimal for the "
@@ -131,6 +142,8 @@ def _task_from_args(args, task_cls):
     over = {field: getattr(args, dest) for dest, field in TASK_OPTIONS.items() if getattr(args, dest) is not None}
     if "robust" in over:
         over["robust"] = over["robust"] == "default"
+    if over.get("torque_rate_limit_nm_s") == "none":
+        over["torque_rate_limit_nm_s"] = None
     if args.task:
         from dataclasses import replace
         return replace(task_cls.from_dict(_load_task_file(args.task)), **over)
