@@ -64,7 +64,8 @@ def _violations(res, torso: Torso, rate: float | None, dyn_cache: dict) -> dict:
 def run(n: int = 200, rate: float = 2000.0) -> dict:
     torso = Torso.justin()
     rng = np.random.default_rng(0)
-    variants = {"nominal": {"robust": False}, "robust": {}, "robust_rate": {"torque_rate_limit_nm_s": rate}}
+    variants = {"nominal": {"robust": False}, "robust": {"torque_rate_limit_nm_s": None},
+                "robust_rate": {"torque_rate_limit_nm_s": rate}}
     rows, dyn_cache = [], {}
     for k in range(n):
         p = float(PAYLOADS_KG[k % len(PAYLOADS_KG)])
