@@ -153,6 +153,11 @@ def resolve_basis(sidecar: Sidecar | None, *, torso: str | Torso | None = None, 
     else:
         pay_src = "the file's payload_kg column"
     rob_kw, rob_src = _robust(sidecar, robust, payload_tolerance_kg, force_margin_n, headroom_nm)
+    if rob_kw:
+        smallest = min(abs(v) for pair in robot.tau_limits_nm for v in pair)
+        if rob_kw["headroom_nm"] >= smallest:
+            raise InvalidInputError("--headroom-nm", f"{rob_kw['headroom_nm']:g} N m leaves no torque band inside "
+                                                     f"the limits {_fmt(robot.tau_limits_nm)}")
     if torque_rate_limit_nm_s is not None:
         rate, rate_src = float(torque_rate_limit_nm_s), "--torque-rate-limit-nm-s"
     elif sidecar is not None and sidecar.torque_rate_limit_nm_s is not None:

@@ -75,3 +75,12 @@ def test_robustness_rejects_bad_values():
         Robustness(1.0, 2.0, headroom_nm=float("nan"))
     with pytest.raises(InvalidInputError, match="payload_tolerance_kg"):
         LiftTask(payload_tolerance_kg=-1.0)
+
+
+def test_check_refuses_a_headroom_larger_than_the_limits(tmp_path, capsys):
+    from planner.cli import main
+    out = tmp_path / "l"
+    assert main(["lift", "--no-figures", "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["check", str(out / "trajectory.csv"), "--headroom-nm", "500"]) == 2
+    assert "--headroom-nm: 500 N m leaves no torque band" in capsys.readouterr().err
