@@ -351,6 +351,8 @@ def _motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task,
     if rate is not None:    # retime, averaging and their verification, all attempts
         base["retime_timings"]["rate_limited_total_s"] = time.perf_counter() - t_loop
         base["retime_timings"]["attempts"] = attempt + 1
+        base["retime_timings"]["tau_backoff_nm"] = backoff        # the TOPP-RA settings of the last attempt
+        base["retime_timings"]["speed_backoff"] = speed_backoff
     status = Status.OK if rep.ok else Status.VERIFY_FAILED
     reason = "" if rep.ok else f"{name}: dense verification failed: {rep.violations[0].message}"
     if rep.ok and rate is not None and peak_rate > rate:

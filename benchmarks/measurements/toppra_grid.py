@@ -80,15 +80,18 @@ def measure_toppra(results: list, ref, gridpoints=GRIDPOINTS, repeats: int = 10)
             jp_ = p.joint_path
             rob = res.task.robustness(p.payload_kg)        # the phase's own constraints (robust or nominal)
             models = tuple(dyn_for(t, m) for m in rob.payload_ends_kg)
+            rtt = p.retime_timings                          # a rate-limited phase: its TOPP-RA stage and settings
             rt = retime(jp_.q, models, t.tau_limits_nm, t.speed_limits_rad_s, s=jp_.s, gridpoints=fine_n,
-                        tau_shift_nm=rob.shift_fn(t))
+                        tau_shift_nm=rob.shift_fn(t), tau_backoff_nm=rtt.get("tau_backoff_nm", 0.2),
+                        speed_backoff=rtt.get("speed_backoff", 0.995))
             if not rt.ok:
                 rows.append({"seed": res.task.seed, "phase": p.name, "status": str(rt.status)})
                 continue
-            d = 100.0 * (p.duration_s - rt.duration_s) / rt.duration_s
+            coarse = getattr(p.trajectory, "base", p.trajectory).duration_s
+            d = 100.0 * (coarse - rt.duration_s) / rt.duration_s
             diffs.append(d)
             rows.append({"seed": res.task.seed, "phase": p.name, "payload_kg": p.payload_kg,
-                         "task_payload_kg": res.task.payload_kg, "duration_s": p.duration_s,
+                         "task_payload_kg": res.task.payload_kg, "duration_s": coarse,
                          "duration_fine_s": rt.duration_s, "diff_pct": d})
     return {"reference": {"task": ref.task.to_dict(), "phase": "lift", "waypoints": int(jp.q.shape[0])},
             "repeats": repeats, "by_gridpoints": by_n, "gridpoints": ref.task.gridpoints, "fine_gridpoints": fine_n,
