@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from .validate import finite_scalar, number
+from .validate import finite_scalar, numbers_table
 from .errors import InvalidInputError, UnknownNameError
 from .load import Load
 
@@ -65,13 +65,7 @@ class Margins:
     @classmethod
     def from_dict(cls, d) -> "Margins":
         """Margins from a table of its fields (task files); unknown keys are refused by name."""
-        if not isinstance(d, dict):
-            raise InvalidInputError("margins", f"expected a table of Margins fields, got {d!r}")
-        known = [f.name for f in fields(cls)]
-        extra = sorted(set(d) - set(known))
-        if extra:
-            raise InvalidInputError("margins", f"unknown field(s) {', '.join(map(str, extra))}; known: {', '.join(known)}")
-        return cls(**{k: number(v, f"margins.{k}", lo=0.0) for k, v in d.items()})
+        return cls(**numbers_table(cls, d, "margins", lo=0.0))
 
     @property
     def q3_min_rad(self) -> float:

@@ -123,6 +123,19 @@ def torque_limits(value, argument: str = "tau_limits_nm") -> tuple[tuple[float, 
     return tuple(interval(p, f"{argument}[{i}]") for i, p in enumerate(pairs))
 
 
+def numbers_table(cls, d, argument: str, **number_kw) -> dict:
+    """A table of a dataclass's number fields from typed data: a dict with known keys only, each value
+    a ``number`` (``number_kw``: its bounds and unit). Returns {field: float}."""
+    from dataclasses import fields
+    if not isinstance(d, dict):
+        raise InvalidInputError(argument, f"expected a table of {cls.__name__} fields, got {_show(d)}")
+    known = [f.name for f in fields(cls)]
+    extra = sorted(set(d) - set(known), key=str)
+    if extra:
+        raise InvalidInputError(argument, f"unknown field(s) {', '.join(map(str, extra))}; known: {', '.join(known)}")
+    return {k: number(v, f"{argument}.{k}", **number_kw) for k, v in d.items()}
+
+
 def interval(value, argument: str) -> tuple[float, float]:
     """Return a finite (lo, hi) pair with lo <= hi, or raise InvalidInputError."""
     try:

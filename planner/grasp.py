@@ -65,16 +65,8 @@ class ReachModel:
     @classmethod
     def from_dict(cls, d) -> "ReachModel":
         """A reach model from a table of its fields (task files); unknown keys are refused by name."""
-        from dataclasses import fields
-
-        from feasibility.validate import number
-        if not isinstance(d, dict):
-            raise InvalidInputError("reach", f"expected a table of ReachModel fields, got {d!r}")
-        known = [f.name for f in fields(cls)]
-        extra = sorted(set(d) - set(known))
-        if extra:
-            raise InvalidInputError("reach", f"unknown field(s) {', '.join(map(str, extra))}; known: {', '.join(known)}")
-        return cls(**{k: number(v, f"reach.{k}", lo=-10.0, hi=10.0, unit="m") for k, v in d.items()})
+        from feasibility.validate import numbers_table
+        return cls(**numbers_table(cls, d, "reach", lo=-10.0, hi=10.0, unit="m"))
 
 
 @dataclass(frozen=True)

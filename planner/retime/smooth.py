@@ -26,11 +26,11 @@ import numpy as np
 
 from feasibility.errors import InvalidInputError
 
-from .trajectory import Trajectory
+from .trajectory import TimeLawSampling, Trajectory
 
 
 @dataclass(frozen=True, eq=False)
-class SmoothedTrajectory:
+class SmoothedTrajectory(TimeLawSampling):
     """``base``'s time law averaged over ``window_s`` [s] (same path, same interface as ``Trajectory``)."""
 
     base: Trajectory = field(repr=False)
@@ -84,30 +84,3 @@ class SmoothedTrajectory:
         s0, v0, u0, p0 = self._base_state(tau - w)
         s = np.clip((p1 - p0) / w, self.base.grid_s[0], self.base.grid_s[-1])
         return s, np.maximum((s1 - s0) / w, 0.0), (v1 - v0) / w
-
-    def sample(self, t_s):
-        """Positions, velocities, accelerations at times ``t_s`` (clamped to [0, duration]), as ``Trajectory.sample``."""
-        t = np.asarray(t_s, dtype=float)
-        scalar = t.ndim == 0
-        t = np.atleast_1d(t)
-        if t.ndim != 1 or not np.isfinite(t).all():
-            raise InvalidInputError("t_s", f"expected finite times of shape (K,), got shape {t.shape}")
-        t = np.clip(t, 0.0, self.duration_s)
-        s, v, u = self._params(t)
-        dq = self.path(s, 1)
-        q = self.path(s)
-        qd = dq * v[:, None]
-        qdd = self.path(s, 2) * (v * v)[:, None] + dq * u[:, None]
-        if scalar:
-            return q[0], qd[0], qdd[0]
-        return q, qd, qdd
-
-    def sample_uniform(self, rate_hz: float):
-        """(t, q, qd, qdd) at a uniform spacing <= 1/rate_hz including both endpoints."""
-        rate = float(rate_hz)
-        if not (math.isfinite(rate) and rate > 0.0):
-            raise InvalidInputError("rate_hz", f"must be a finite number > 0, got {rate_hz!r}")
-        n = max(2, int(math.ceil(self.duration_s * rate - 1e-9)) + 1)
-        t = np.linspace(0.0, self.duration_s, n)
-        q, qd, qdd = self.sample(t)
-        return t, q, qd, qdd

@@ -9,8 +9,48 @@ import numpy as np
 from feasibility.errors import InvalidInputError
 
 
+class TimeLawSampling:
+    """Sampling of a path q(s) under a time law s(t): subclasses give ``path``, ``duration_s`` and
+    ``_params(t) -> (s, sd, sdd)`` for (K,) times clamped to [0, duration]."""
+
+    def sample(self, t_s):
+        """Positions, velocities, accelerations at times ``t_s``, clamped to [0, duration].
+
+        ``t_s``: scalar or (K,) [s] -> (q, qd, qdd), each (3,) or (K, 3) [rad, rad/s, rad/s^2].
+        """
+        t = np.asarray(t_s, dtype=float)
+        scalar = t.ndim == 0
+        t = np.atleast_1d(t)
+        if t.ndim != 1:
+            raise InvalidInputError("t_s", f"expected a scalar or shape (K,), got shape {t.shape}")
+        if not np.isfinite(t).all():
+            raise InvalidInputError("t_s", "contains NaN or inf")
+        t = np.clip(t, 0.0, self.duration_s)
+        s, v, u = self._params(t)
+        dq = self.path(s, 1)
+        q = self.path(s)
+        qd = dq * v[:, None]
+        qdd = self.path(s, 2) * (v * v)[:, None] + dq * u[:, None]
+        if scalar:
+            return q[0], qd[0], qdd[0]
+        return q, qd, qdd
+
+    def sample_uniform(self, rate_hz: float):
+        """Samples at a uniform spacing <= 1/rate_hz including both endpoints.
+
+        Returns (t, q, qd, qdd): t (K,) [s], the others (K, 3).
+        """
+        rate = float(rate_hz)
+        if not (math.isfinite(rate) and rate > 0.0):
+            raise InvalidInputError("rate_hz", f"must be a finite number > 0, got {rate_hz!r}")
+        n = max(2, int(math.ceil(self.duration_s * rate - 1e-9)) + 1)
+        t = np.linspace(0.0, self.duration_s, n)
+        q, qd, qdd = self.sample(t)
+        return t, q, qd, qdd
+
+
 @dataclass(frozen=True, eq=False)
-class Trajectory:
+class Trajectory(TimeLawSampling):
     """A retimed joint trajectory: path q(s) and a piecewise constant-sdd time law s(t).
 
     Attributes:
@@ -57,38 +97,3 @@ class Trajectory:
         # rounding can push s a hair past the end of the path interval: keep it on the path
         s = np.clip(s, self.grid_s[0], self.grid_s[-1])
         return s, np.maximum(v, 0.0), u
-
-    def sample(self, t_s):
-        """Positions, velocities, accelerations at times ``t_s``, clamped to [0, duration].
-
-        ``t_s``: scalar or (K,) [s] -> (q, qd, qdd), each (3,) or (K, 3) [rad, rad/s, rad/s^2].
-        """
-        t = np.asarray(t_s, dtype=float)
-        scalar = t.ndim == 0
-        t = np.atleast_1d(t)
-        if t.ndim != 1:
-            raise InvalidInputError("t_s", f"expected a scalar or shape (K,), got shape {t.shape}")
-        if not np.isfinite(t).all():
-            raise InvalidInputError("t_s", "contains NaN or inf")
-        t = np.clip(t, 0.0, self.duration_s)
-        s, v, u = self._params(t)
-        dq = self.path(s, 1)
-        q = self.path(s)
-        qd = dq * v[:, None]
-        qdd = self.path(s, 2) * (v * v)[:, None] + dq * u[:, None]
-        if scalar:
-            return q[0], qd[0], qdd[0]
-        return q, qd, qdd
-
-    def sample_uniform(self, rate_hz: float):
-        """Samples at a uniform spacing <= 1/rate_hz including both endpoints.
-
-        Returns (t, q, qd, qdd): t (K,) [s], the others (K, 3).
-        """
-        rate = float(rate_hz)
-        if not (math.isfinite(rate) and rate > 0.0):
-            raise InvalidInputError("rate_hz", f"must be a finite number > 0, got {rate_hz!r}")
-        n = max(2, int(math.ceil(self.duration_s * rate - 1e-9)) + 1)
-        t = np.linspace(0.0, self.duration_s, n)
-        q, qd, qdd = self.sample(t)
-        return t, q, qd, qdd
