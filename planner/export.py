@@ -17,7 +17,8 @@ from . import figures
 
 
 OUTPUT_FILES = ("trajectory.csv", "trajectory.json", "workspace.png", "torques.png", "joints.png",
-                "paper_fig3.png", "paper_fig4.png", "capability.png", "capability_top.png", "capability.csv")
+                "paper_fig3.png", "paper_fig4.png", "capability.png", "capability_top.png", "capability.csv",
+                "execution.gif")
 """Every file ``torso lift`` / ``torso demo`` may write into its output directory."""
 
 

@@ -71,7 +71,8 @@ def register(sub) -> None:
     d.set_defaults(func=run, demo=True)
 
 
-DEMO_FILES = ("paper_fig3.png", "paper_fig4.png", "capability.png", "capability_top.png", "capability.csv")
+DEMO_FILES = ("paper_fig3.png", "paper_fig4.png", "capability.png", "capability_top.png", "capability.csv",
+              "execution.gif")
 """What ``torso demo`` writes besides the lift's files."""
 
 
@@ -88,6 +89,15 @@ def _demo_capability(task, out) -> dict:
     return {"capability_csv": str(write_csv(curves, out / "capability.csv")),
             "capability_png": str(plot_curves(curves, out / "capability.png")),
             "capability_top_png": str(plot_top_view(curves[0], torso.q1_range_rad, out / "capability_top.png"))}
+
+
+def _demo_execution(res, out) -> dict:
+    """The demo's lift executed in MuJoCo with the nominal payload, as an animation (stick figure on
+    the workspace of the carried load, torque bars)."""
+    from execution.animation import animate_execution
+    from execution.simulate import execute
+    run = execute(res.table, res.task.torso_model())
+    return {"execution_gif": str(animate_execution(run, out / "execution.gif"))}
 
 
 def _print_summary(res, files, out=None) -> None:
@@ -173,6 +183,8 @@ def run(args) -> int:
                                                           margins=Margins.none(), path=out / "paper_fig4.png"))
             files["paper_fig3_png"] = str(save_figure(plot_kinematic_workspace(torso), out / "paper_fig3.png"))
             files.update(_demo_capability(task, out))
+            if res.ok:
+                files.update(_demo_execution(res, out))
     hint = ""
     if res.grasp is not None and not res.grasp.feasible:
         from planner.capability import capability_hint
