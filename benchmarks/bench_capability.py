@@ -10,18 +10,17 @@ distances and extrapolated to the whole map.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
 from feasibility import Load, Torso, Workspace
-from feasibility.files import write_text_atomic
 from planner.capability import DEFAULT_SETTINGS, capability_map
 from planner.grasp import ReachModel, grasp_exists
 
 from . import provenance
+from .report_files import publish
 from .targets import verdicts
 
 DISTANCES_M = np.round(np.arange(0.0, 1.1 + 1e-9, 0.001), 6)
@@ -85,11 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sample", type=int, default=40, help="distances timed for the bisection baseline (40)")
     args = ap.parse_args(argv)
     r = run(args.sample)
-    md = markdown(r)
-    print(md)
-    args.out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(args.out / "capability.json", json.dumps(r, indent=2, default=str) + "\n")
-    write_text_atomic(args.out / "capability.md", md + "\n")
+    publish(args.out, "capability", r, markdown(r))
     return 0
 
 

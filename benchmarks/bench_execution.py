@@ -21,7 +21,6 @@ Prints a table and writes ``execution.json`` and ``execution.md`` to DIR (defaul
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 import time
@@ -29,10 +28,10 @@ from pathlib import Path
 
 from execution import SensorNoise, execute
 from feasibility import Torso
-from feasibility.files import write_text_atomic
 from planner.lift import LiftTask, solve_lift
 
 from . import provenance
+from .report_files import publish
 from .targets import target
 
 PAYLOAD_KG = 10.0
@@ -136,11 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=5, help="repeats of the wall-time measurement (default 5)")
     args = ap.parse_args(argv)
     result = run(args.repeats)
-    md = markdown(result)
-    print(md)
-    args.out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(args.out / "execution.json", json.dumps(result, indent=2, default=str) + "\n")
-    write_text_atomic(args.out / "execution.md", md + "\n")
+    publish(args.out, "execution", result, markdown(result))
     return 0 if result["wall_time"]["verdict"] == "PASS" else 1
 
 

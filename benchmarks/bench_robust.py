@@ -16,7 +16,6 @@ Prints and writes:
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
@@ -24,11 +23,11 @@ import numpy as np
 
 from feasibility import Torso
 from feasibility.dynamics import TorsoDynamics
-from feasibility.files import write_text_atomic
 from planner.lift import LiftTask, solve_lift
 
 from . import provenance
 from .stats import summary
+from .report_files import publish
 from .targets import verdicts
 
 PAYLOADS_KG = (0.0, 5.0, 10.0, 14.0)
@@ -133,11 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     r = run(args.n, args.rate)
     r["wall_s"] = round(time.perf_counter() - t0, 2)
-    md = markdown(r)
-    print(md)
-    args.out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(args.out / "robust.json", json.dumps(r, indent=1, default=str) + "\n")
-    write_text_atomic(args.out / "robust.md", md + "\n")
+    publish(args.out, "robust", r, markdown(r))
     return 0
 
 

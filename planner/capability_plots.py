@@ -6,25 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from feasibility.files import atomic_output
+from .figures import _plt, _save
 
 BASE_RADIUS_M = 0.35
 """Radius of the mobile base drawn in the top view [m] (schematic: an assumption, not a measured footprint)."""
-
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def _save(plt, fig, path) -> Path:
-    fig.tight_layout()
-    with atomic_output(path) as tmp:
-        fig.savefig(tmp, dpi=120, format=Path(path).suffix.lstrip(".").lower())
-    plt.close(fig)
-    return Path(path)
 
 
 def plot_curves(curves, path, marks_kg=(10.0, 20.0)) -> Path:
