@@ -18,6 +18,7 @@ BENCHMARKS: dict[str, str] = {
     "robust": "benchmarks.bench_robust",
     "collision": "benchmarks.bench_collision",
     "scene_lift": "benchmarks.bench_scene_lift",
+    "scene_plan": "benchmarks.bench_scene_plan",
     "corner_split": "benchmarks.bench_corner_split",
     "objective": "benchmarks.bench_objective",
     "summary": "benchmarks.summary",

@@ -43,7 +43,8 @@ class Target:
     Attributes:
         name: identifier (unique), e.g. ``"end_to_end_median"``.
         benchmark: the benchmark whose JSON holds the figure (``feasibility``, ``planner``,
-            ``throughput``, ``execution``, ``capability``, ``sweep``: the ``summary.json`` of a sweep).
+            ``throughput``, ``execution``, ``capability``, ``scene_plan``, ``sweep``: the ``summary.json`` of a
+            sweep).
         key: dotted key of the figure in that JSON.
         limit: the bound, in ``unit``.
         unit: unit of figure and limit ("ms", "ns/point", "x", "%", "plans/s", "s").
@@ -196,6 +197,13 @@ TARGETS: tuple[Target, ...] = _feasibility_targets() + (
            "planning of every phase, retiming, dense verification incl. the collision re-check), median",
            baseline=Baseline("wall_ms.baseline.median", "the same lift in the empty world"),
            cpu_key="cpu_ms.scene.median"),
+    *(Target(f"scene_plan_{fam.replace('-', '_')}_{stat}", "scene_plan",
+             f"families.{fam}.max_over_planners.wall_ms.{stat}", limit, "ms", "<=",
+             f"plan time per motion phase, {stat} (scene family {fam}, lifts at the scenes sweep's parameters, "
+             "payloads 0/5/10 kg, allow_direct=False: certified OMPL plan, simplification, smoothing and spline "
+             "certificate), the worst of RRTConnect, KPIECE1 and BKPIECE1",
+             cpu_key=f"families.{fam}.max_over_planners.cpu_ms.{stat}")
+      for fam in ("in-bin", "under-table") for stat, limit in (("median", 10.0), ("p95", 50.0))),
     Target("default_sweep_wall", "sweep", "session_wall_s", 300.0, "s", "<",
            "wall time of the full default sweep (torso bench default, from scratch); not checked by a benchmark: "
            "read it from that sweep's summary.json"),

@@ -10,7 +10,8 @@ import pytest
 from benchmarks import summary, targets
 from benchmarks.targets import COMPARISONS, TARGETS, Baseline, Target, lookup, target, targets_of, verdicts
 
-BENCHMARKS = {"feasibility", "planner", "throughput", "execution", "capability", "robust", "sweep", "collision", "scene_lift"}
+BENCHMARKS = {"feasibility", "planner", "throughput", "execution", "capability", "robust", "sweep", "collision", "scene_lift",
+              "scene_plan"}
 
 
 def test_every_target_is_complete():
