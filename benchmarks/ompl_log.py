@@ -6,7 +6,10 @@ sweep is one run line, the run metrics are run properties, and the sweep paramet
 properties. In a sweep with scenes the payload, the scene label (family or listed scene), its
 family, the place target and the number of scene cases are experiment properties, and every run
 also carries the payload, the scene's family, seed, each family parameter, content hash and file
-as run properties (``SCENE_RUN_PROPERTIES``), so the database splits by any of them. Convert them into Planner
+as run properties (``SCENE_RUN_PROPERTIES``), so the database splits by any of them. In a sweep with
+``objectives`` a log's planner is the planner and objective ("BITstar/duration",
+``sweep_records.planner_label``; a feasibility planner keeps its name), the experiment properties
+list the objectives and every run carries its ``objective`` (``OBJECTIVE_RUN_PROPERTIES``). Convert them into Planner
 Arena's SQLite database with the script that ships with the ompl wheel::
 
     python -m ompl.ompl_benchmark_statistics out/sweep/ompl/*.log -d out/sweep/sweep.db
@@ -42,7 +45,7 @@ from pathlib import Path
 from feasibility.files import write_text_atomic
 
 from .sweep import ExperimentKey, SweepSpec, experiment_key
-from .sweep_records import RUN_STATUSES
+from .sweep_records import RUN_STATUSES, planner_label
 
 log = logging.getLogger(__name__)
 
@@ -113,9 +116,15 @@ hash, file inside the output directory) and the motion phases with an invalid st
 that the database splits runs by any of them (``runs.scene_bin_size_m``, ...)."""
 
 
+OBJECTIVE_RUN_PROPERTIES = (("objective STRING", "objective", "text"),)
+"""Run property added in a sweep with ``objectives``: the run's OMPL objective ("-" for none)."""
+
+
 def run_properties(spec: SweepSpec) -> tuple[tuple[str, str, str], ...]:
-    """The run properties of a sweep's logs (``RUN_PROPERTIES``, plus ``SCENE_RUN_PROPERTIES`` with scenes)."""
-    return RUN_PROPERTIES + (SCENE_RUN_PROPERTIES if spec.has_scenes else ())
+    """The run properties of a sweep's logs (``RUN_PROPERTIES``, plus ``SCENE_RUN_PROPERTIES`` with scenes
+    and ``OBJECTIVE_RUN_PROPERTIES`` with objectives)."""
+    return (RUN_PROPERTIES + (SCENE_RUN_PROPERTIES if spec.has_scenes else ())
+            + (OBJECTIVE_RUN_PROPERTIES if spec.objectives else ()))
 
 
 def _text(value) -> str:
@@ -175,7 +184,8 @@ def scene_experiment_properties(spec: SweepSpec, key: ExperimentKey) -> list[tup
     family = cases[0].family if cases and all(c.family == cases[0].family for c in cases) else ""
     return [("scene", "STRING", key.scene or "-"), ("place", "STRING", key.place or "-"),
             ("scene_family", "STRING", family or "-"), ("scene_cases", "INTEGER", str(len(cases))),
-            ("allow_direct", "BOOLEAN", "1" if spec.allow_direct else "0")]
+            ("allow_direct", "BOOLEAN", "1" if spec.allow_direct else "0")] + \
+        ([("objectives", "STRING", ",".join(spec.objectives))] if spec.objectives else [])
 
 
 def _shown_params(spec: SweepSpec) -> dict:
@@ -201,8 +211,9 @@ def format_log(spec: SweepSpec, key: ExperimentKey, records: list[dict], *, date
         ompl_version = "0.0.0"
     by_planner: dict[str, list[dict]] = defaultdict(list)
     for r in records:
-        by_planner[r["planner"]].append(r)
-    planners = [p for p in spec.planners if p in by_planner] + sorted(set(by_planner) - set(spec.planners))
+        by_planner[planner_label(r)].append(r)        # "BITstar/duration": one log planner per objective
+    order = [p if o is None else f"{p}/{o}" for p, o in spec.planner_objectives()]
+    planners = [p for p in order if p in by_planner] + sorted(set(by_planner) - set(order))
     counts = {len(by_planner[p]) for p in planners}
     props = experiment_properties(spec, key)
     date = date or _dt.datetime.now().strftime("%Y-%m-%d %H:%M:%S")

@@ -37,6 +37,7 @@ File format (all keys optional; defaults below; a UTF-8 TOML file of at most 1 M
     execute_noise_dq_rad_s = 2e-3        # execute: std of the dq measurement noise [rad/s]
     scenes = []                          # shipped scene names or scene files (``benchmarks.sweep_scenes``)
     place = "all"                        # scenes: "all" place targets of each scene, "none", or a list of names
+    objectives = []                      # scenes: OMPL objectives ("length", "duration") of the optimizing planners
     [[sweep.families]]                   # scene families x seeds x parameter grid (or [[families]] at the top level)
     name = "in-bin"
     seeds = 4
@@ -49,6 +50,18 @@ repetition. The OMPL seed of (scene case k, repetition r) is ``planner_seed(k, r
 planners and payloads. The run id of a scene run is ``run_id_of({"task": <task without the scene>,
 "scene": {"sha": <SHA-1 of the scene file>, "place": <target>}})`` (plus the execution draw, if any),
 and a spec without scenes hashes and numbers its runs exactly as before these keys existed.
+
+Objectives (``objectives``, a sweep with scenes only; default none): every optimizing planner of
+``planners`` (``planner.registry.OPTIMIZING``: RRTstar, InformedRRTstar, SORRTstar, BITstar, AORRTC) runs
+once per listed objective (``LiftTask.objective``, ``planner.objectives``: "length", "duration"); a
+feasibility planner ignores an objective (it returns its first solution), so it runs once, without one,
+as the reference (its record's ``objective`` is ""). Records, reports, figures and OMPL logs group by
+planner and objective ("BITstar/duration", ``sweep_records.planner_label``). Refused with a message
+naming the key: an unknown objective name, objectives without scenes, objectives with no optimizing
+planner among ``planners``, and ``"duration"`` with a planner that ignores a Python objective
+(``registry.PYTHON_OBJECTIVE_UNSUPPORTED``: AORRTC). The run id of a run with an objective hashes it
+(``LiftTask.to_dict`` writes ``objective`` only when set), so the runs without one, and the ids and
+spec hash of a spec without ``objectives``, are those of before the key existed.
 
 Every key is type-checked (a list where a list is expected, a number where a number is, ...);
 a wrong type, an out-of-range value or an unknown key raises ``InvalidInputError`` naming the key.
@@ -218,6 +231,9 @@ def _check_type(key: str, value) -> None:
         ok = _is_number(value) or isinstance(value, str) or (is_list and all(_is_number(v) for v in value))
         what = "'start:stop:step', a number or a list of numbers" if key == "payloads_kg" else \
             "a number or a list of numbers"
+    elif kind == "objectives":
+        ok = isinstance(value, str) or (is_list and all(isinstance(v, str) for v in value))
+        what = 'a list of objective names ("length", "duration")'
     elif kind in ("scenes", "families", "place"):
         return                      # checked by benchmarks.sweep_scenes, whose errors name the entry and key
     else:  # "pair"
@@ -234,7 +250,7 @@ _KEY_KINDS = {"name": "str", "payloads_kg": "numbers", "planners": "names", "mar
               "allow_direct": "bool", "run_timeout_s": "number", "robust": "bool", "payload_tolerance": "number",
               "execute": "bool", "execute_payload_error": "pair", "execute_delay_ms": "number",
               "execute_noise_q_rad": "number", "execute_noise_dq_rad_s": "number", "scenes": "scenes",
-              "families": "families", "place": "place"}
+              "families": "families", "place": "place", "objectives": "objectives"}
 """The type of every spec key (checked before its value)."""
 
 
@@ -357,6 +373,7 @@ class SweepSpec:
     scenes: tuple[str, ...] = ()
     families: tuple = ()
     place: str | tuple[str, ...] = "all"
+    objectives: tuple[str, ...] = ()
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
@@ -423,6 +440,7 @@ class SweepSpec:
         set_("place", parse_place(self.place, "place"))
         # the scene cases are built (and so fully validated) once, here; ``runs`` uses them
         set_("_scene_cases", tuple(scene_cases(self.scenes, self.families, self.place)))
+        set_("objectives", _objectives(self.objectives, self.planners, bool(self._scene_cases)))
 
     # ------------------------------------------------------------ construction
     @classmethod
@@ -482,6 +500,8 @@ class SweepSpec:
                 d.pop(k)
         for k in _SCENE_KEYS:
             d.pop(k)
+        if not self.objectives:               # a spec without objectives hashes as before the key existed
+            d.pop("objectives")
         if self.has_scenes:
             for k in _POSITION_KEYS:          # not used by scene runs
                 d.pop(k)
@@ -556,10 +576,21 @@ class SweepSpec:
                                 out.append(Run(rid, len(out), draw, rep, task, ex))
         return out
 
+    def planner_objectives(self) -> tuple[tuple[str, str | None], ...]:
+        """(planner, objective or None) of the runs, in order: every optimizing planner once per objective
+        (the listed order), every feasibility planner (and every planner without ``objectives``) once with None."""
+        from planner.registry import OPTIMIZING
+        out = []
+        for p in self.planners:
+            objs = self.objectives if (self.objectives and p in OPTIMIZING) else (None,)
+            out.extend((p, o) for o in objs)
+        return tuple(out)
+
     def _scene_runs(self) -> list[Run]:
         """The runs of a sweep with scenes (see the module docstring: ids from the scene's content hash)."""
         cases = self._scene_cases
-        n = (len(self.payloads_kg) * len(self.margins) * len(self.tau_limits_nm) * len(self.planners)
+        pairs = self.planner_objectives()
+        n = (len(self.payloads_kg) * len(self.margins) * len(self.tau_limits_nm) * len(pairs)
              * self.repetitions * len(cases))
         if n > MAX_RUNS:
             raise InvalidInputError("sweep", f"{n} runs; at most {MAX_RUNS} (fewer payloads, scenes or planners)")
@@ -568,7 +599,7 @@ class SweepSpec:
         for ip, payload in enumerate(self.payloads_kg):
             for margins in self.margins:
                 for tau in self.tau_limits_nm:
-                    for planner in self.planners:
+                    for planner, objective in pairs:
                         for k, case in enumerate(cases):
                             x, y, _ = case.table["object"]["centre_m"]
                             for rep in range(self.repetitions):
@@ -579,7 +610,9 @@ class SweepSpec:
                                                 gridpoints=self.gridpoints, allow_direct=self.allow_direct,
                                                 robust=self.robust,
                                                 payload_tolerance_kg=self.payload_tolerance * payload
-                                                if self.robust else None).to_dict()
+                                                if self.robust else None, objective=objective,
+                                                # the task checks an objective against its scene
+                                                scene=case.table if objective else None).to_dict()
                                 base.pop("scene", None), base.pop("place", None)
                                 ident = {"task": base, "scene": {"sha": case.sha, "place": case.place}}
                                 ex = None
@@ -593,6 +626,33 @@ class SweepSpec:
                                 task = dict(base, scene=case.table, place=case.place or None)
                                 out.append(Run(rid, len(out), k, rep, task, ex, case.meta()))
         return out
+
+
+def _objectives(value, planners, has_scenes: bool) -> tuple[str, ...]:
+    """The ``objectives`` key, checked against the planners (module docstring, "Objectives")."""
+    from planner.objectives import OBJECTIVES
+    from planner.registry import OPTIMIZING, PYTHON_OBJECTIVE_UNSUPPORTED
+    if value in ((), [], ""):
+        return ()
+    names = _names(value, "objectives")
+    bad = [o for o in names if o not in OBJECTIVES]
+    if bad:
+        raise InvalidInputError("objectives", f"unknown objective {bad[0]!r}; choose from {', '.join(OBJECTIVES)}")
+    if not has_scenes:
+        raise InvalidInputError("objectives", "an optimization objective is used when planning in a scene; give "
+                                "scenes or [[families]] (the empty world's phases are straight segments or "
+                                "feasibility plans)")
+    opt = [p for p in planners if p in OPTIMIZING]
+    if not opt:
+        raise InvalidInputError("objectives", f"planners {', '.join(planners)} are feasibility planners, which "
+                                f"ignore an objective (first solution); add an optimizing planner: "
+                                f"{', '.join(sorted(OPTIMIZING))}")
+    if "duration" in names:
+        for p in opt:
+            if p in PYTHON_OBJECTIVE_UNSUPPORTED:
+                raise InvalidInputError("objectives", f"\"duration\" with planner {p}: "
+                                        f"{PYTHON_OBJECTIVE_UNSUPPORTED[p]}; drop {p} or the objective")
+    return names
 
 
 def _drop_empty_scene(task: dict) -> dict:

@@ -56,7 +56,8 @@ def wilson_interval(successes, trials, z: float = Z95) -> tuple[np.ndarray, np.n
 
 
 def _setting(r: dict) -> tuple:
-    return (r["planner"], r["margins"], float(r["tau_limit_nm"]))
+    from .sweep_records import planner_label        # planner, plus "/objective" for a run with one
+    return (planner_label(r), r["margins"], float(r["tau_limit_nm"]))
 
 
 def _labels(settings) -> dict:

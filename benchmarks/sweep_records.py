@@ -24,8 +24,10 @@ STATUS_RUN_TIMEOUT = "run_timeout"  # the run exceeded the sweep's per-run timeo
 RUN_STATUSES = (STATUS_CRASHED, STATUS_ERROR, STATUS_RUN_TIMEOUT)
 
 PARAM_FIELDS = ("run_id", "index", "draw", "repetition", "payload_kg", "object_distance_m", "object_azimuth_deg",
-                "planner", "margins", "tau_limit_nm", "seed", "time_limit_s", "gridpoints")
-"""Sweep parameters of a run (the task fields that a sweep varies, and the run's labels)."""
+                "planner", "objective", "margins", "tau_limit_nm", "seed", "time_limit_s", "gridpoints")
+"""Sweep parameters of a run (the task fields that a sweep varies, and the run's labels). ``objective``
+is the OMPL optimization objective of the run's phases (spec key ``objectives``; "" for none, and
+missing in records written before the field existed, which ``planner_label`` reads as none)."""
 
 METRIC_FIELDS = ("success", "status", "reason", "failed_phase",
                  "grasp_x_m", "grasp_z_m", "grasp_clearance_m", "path_min_clearance_m", "min_clearance_m",
@@ -81,9 +83,17 @@ def params_of(run) -> dict:
     return {"run_id": run.run_id, "index": run.index, "draw": run.draw, "repetition": run.repetition,
             "payload_kg": t["payload_kg"], "object_distance_m": t["object_distance_m"],
             "object_azimuth_deg": t["object_azimuth_deg"], "planner": t["planner"],
+            "objective": t.get("objective") or "",
             "margins": t["margins"] if isinstance(t["margins"], str) else "custom",
             "tau_limit_nm": t["tau_limit_nm"], "seed": t["seed"], "time_limit_s": t["time_limit_s"],
             "gridpoints": t["gridpoints"]}
+
+
+def planner_label(record: dict) -> str:
+    """What the reports, figures and OMPL logs group a record by: its planner, plus ``/objective`` when
+    the run had one ("BITstar/duration"; a feasibility planner or a run without an objective: "RRTConnect")."""
+    obj = record.get("objective")
+    return record["planner"] + (f"/{obj}" if isinstance(obj, str) and obj else "")
 
 
 def run_params_of(run) -> dict:

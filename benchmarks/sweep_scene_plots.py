@@ -19,6 +19,7 @@ import numpy as np
 from feasibility.errors import InvalidInputError
 
 from .sweep_plots import _plt, _save, wilson_interval
+from .sweep_records import planner_label
 from .sweep_scene_report import ALL, phase_times, scene_key
 
 
@@ -32,7 +33,7 @@ def success_by_scene(records) -> dict:
     for r in records:
         if not has_scene(r):
             continue
-        c = acc[scene_key(r)][r["planner"]][float(r["payload_kg"])]
+        c = acc[scene_key(r)][planner_label(r)][float(r["payload_kg"])]
         c[0] += bool(r["success"])
         c[1] += 1
     out: dict = {}
@@ -129,8 +130,8 @@ def plot_scene_durations(records, path) -> Path:
     for r in records:
         d = r.get("duration_s")
         if has_scene(r) and r["success"] and isinstance(d, (int, float)) and math.isfinite(d):
-            groups[(scene_key(r), r["planner"])].append(float(d))
-            groups[(ALL, r["planner"])].append(float(d))
+            groups[(scene_key(r), planner_label(r))].append(float(d))
+            groups[(ALL, planner_label(r))].append(float(d))
     plt = _plt()
     fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(groups) + 2), 4.2))
     if groups:

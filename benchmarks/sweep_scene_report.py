@@ -22,6 +22,10 @@ the ``scene`` label is the family, or the listed scene's name) and returns plain
   (``planner.scene_task``'s phase time; wall clock, noisy on a loaded machine; a worker's first
   run may include the collision kernels' start-up).
 
+A "planner" here is the record's ``sweep_records.planner_label``: the planner, plus ``/objective`` for
+a run with an optimization objective (spec key ``objectives``: "BITstar/duration" and "BITstar/length"
+are two planners of the report, paired on the same tasks like any other two).
+
 ``format_report`` turns it into the lines the CLI prints.
 """
 from __future__ import annotations
@@ -34,6 +38,7 @@ from itertools import combinations
 import numpy as np
 
 from .sweep_plots import Z95, wilson_interval
+from .sweep_records import planner_label
 
 ALL = "all"
 """The key of the totals over every scene."""
@@ -57,7 +62,7 @@ def _success(records) -> dict:
     acc: dict = defaultdict(lambda: defaultdict(lambda: [0, 0]))
     for r in records:
         for s in (scene_key(r), ALL):
-            c = acc[s][r["planner"]]
+            c = acc[s][planner_label(r)]
             c[0] += bool(r["success"])
             c[1] += 1
     out = {}
@@ -75,7 +80,7 @@ def _durations(records) -> dict:
         d = r.get("duration_s")
         if r["success"] and isinstance(d, (int, float)) and math.isfinite(d):
             for s in (scene_key(r), ALL):
-                acc[s][r["planner"]].append(float(d))
+                acc[s][planner_label(r)].append(float(d))
     out = {}
     for s in _ordered(acc):
         out[s] = {}
@@ -120,8 +125,8 @@ def _paired(records) -> list[dict]:
     95 % interval (mean +- 1.96 standard errors of the differences); ``differs``: the interval excludes 0."""
     by_task: dict = defaultdict(dict)
     for r in records:
-        by_task[(scene_key(r), _task_key(r))][r["planner"]] = r
-    planners = sorted({r["planner"] for r in records})
+        by_task[(scene_key(r), _task_key(r))][planner_label(r)] = r
+    planners = sorted({planner_label(r) for r in records})
     out = []
     for s in _ordered({scene_key(r) for r in records} | {ALL}):
         for p, q in combinations(planners, 2):
@@ -172,7 +177,7 @@ def phase_times(records) -> dict:
         except (ValueError, AttributeError):
             continue
         for s in (scene_key(r), ALL):
-            acc[s][r["planner"]].extend(float(t) for t in times)
+            acc[s][planner_label(r)].extend(float(t) for t in times)
     return acc
 
 

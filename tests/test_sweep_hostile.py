@@ -144,7 +144,7 @@ def test_wrong_typed_spec_values_name_the_key(tmp_path, capsys, entry, key):
 
 def test_spec_file_edge_cases(tmp_path, capsys):
     assert "not a regular file" in _error(capsys, tmp_path, "--dry-run")           # a directory
-    assert "no such file: nosuch; shipped specs: default, execute, scenes, scenes-small, small" in _error(capsys, "nosuch", "--dry-run")
+    assert "no such file: nosuch; shipped specs: default, execute, scenes, scenes-objectives, scenes-small, small" in _error(capsys, "nosuch", "--dry-run")
     f = tmp_path / "two.toml"
     f.write_text("draws = 5\n[sweep]\nname = \"x\"\n")                              # a key outside [sweep]
     assert "unknown top-level key(s) draws" in _error(capsys, f, "--dry-run")
