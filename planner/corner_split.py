@@ -33,7 +33,7 @@ import numpy as np
 
 from feasibility.errors import InvalidInputError
 
-from .phase import PhaseResult, retime_phase
+from .phase import PhaseResult, begin_retime_phase
 from .retime.trajectory import PiecewiseTrajectory
 from .scene_joint_path import SPACING_M, certify_phase_spline, corner_turns_rad, scene_joint_path
 from .status import Status
@@ -127,6 +127,58 @@ def join_pieces(name: str, results, *, tcp_path=None, base: dict | None = None) 
                        duration_s=traj.duration_s, verify=rep, trajectory=traj, retime_timings=timings, **base)
 
 
+class _Later:
+    """A candidate started only when it may win: a known lower bound [s] of its duration, and how to
+    start it (a ``PendingPhase``); the interface of ``PendingPhase`` that ``_least`` uses."""
+
+    def __init__(self, lower_bound_s: float, start):
+        self._lb, self._start, self._pending = float(lower_bound_s), start, None
+
+    @property
+    def done(self) -> bool:
+        return self._pending is not None and self._pending.done
+
+    @property
+    def lower_bound_s(self) -> float:
+        return self._lb if self._pending is None else max(self._lb, self._pending.lower_bound_s)
+
+    @property
+    def window_s(self) -> float:
+        return math.inf if self._pending is None else self._pending.window_s
+
+    @property
+    def result(self):
+        return None if self._pending is None else self._pending.result
+
+    def finish(self) -> PhaseResult:
+        if self._pending is None:
+            self._pending = self._start()
+        return self._pending.finish()
+
+
+def _least(cands):
+    """The (order, candidate) of least final duration (ties: least order) among ``cands``, a list of
+    (order, ``PendingPhase`` or ``_Later``); None when none passes.
+
+    Candidates are finished (verified densely) in the order of their lower bounds until the least
+    bound is a finished candidate's duration: every other one lasts at least as long, so only the
+    candidates that could win are verified.
+    """
+    while True:
+        live = [(c.lower_bound_s, o, c) for o, c in cands if math.isfinite(c.lower_bound_s)]
+        if not live:
+            return None
+        _, o, c = min(live, key=lambda x: x[:2])
+        if c.done:
+            return o, c
+        c.finish()
+
+
+def _same_path(a, b) -> bool:
+    """Two joint paths the retimer cannot tell apart (the same waypoints at the same s)."""
+    return a.q.shape == b.q.shape and np.array_equal(a.q, b.q) and np.array_equal(a.s, b.s)
+
+
 def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, tau_limits, task, payload_kg,
                        robust, *, ws=None, base: dict | None = None, min_turn_deg: float = MIN_TURN_DEG,
                        max_candidates: int = MAX_CANDIDATES, gate_window_s: float = GATE_WINDOW_S,
@@ -146,17 +198,22 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
         sparse_spacings_m: waypoint spacings [m] of the sparse variants of the whole phase (() for none).
 
     The planned phase is kept when its window is at most ``SPARSE_GATE_WINDOW_S`` or nothing is
-    shorter (then the result is exactly ``retime_phase``'s). ``retime_timings`` of a replacement
-    records ``sparse_spacing_m`` or ``split_at`` (vertex indices), ``pieces_evaluated``,
-    ``split_search_s`` (wall time of the search), ``unsplit_duration_s`` (None when the planned
-    phase failed or was pruned: its window exceeded the best duration, ``unsplit_reason`` says so).
+    shorter (then the result is exactly ``retime_phase``'s). The planned phase and its sparse
+    variants are retimed up to their first try that passes the closed-form checks (a lower bound of
+    their duration, ``planner.phase.PendingPhase``); only those that can still win are verified
+    densely, least bound first, so the choice is the one of verifying them all. A sparse variant
+    whose joint path is that of the planned phase or of an earlier variant is not retimed again.
+    ``retime_timings`` of a replacement records ``sparse_spacing_m`` or ``split_at`` (vertex
+    indices), ``pieces_evaluated``, ``split_search_s`` (wall time of the search),
+    ``unsplit_duration_s`` (None when the planned phase failed, was pruned or never needed its
+    verification: ``unsplit_reason`` says which) and ``unsplit_min_duration_s`` (its lower bound [s]).
     """
     t0 = time.perf_counter()
     kw = dict(ws=ws)
 
     def unsplit(cap_s=None):
-        return retime_phase(name, whole_jp, dyn, torso, tau_limits, task, payload_kg, robust, tcp_path=path, base=base,
-                            max_window_s=cap_s, **kw)
+        return begin_retime_phase(name, whole_jp, dyn, torso, tau_limits, task, payload_kg, robust, tcp_path=path,
+                                  base=base, max_window_s=cap_s, **kw)
 
     def dur(r):
         return r.duration_s if r is not None and r.status is Status.OK else math.inf
@@ -165,41 +222,74 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
         return r.retime_timings.get("window_s", 0.0) if r is not None and r.status is Status.OK else math.inf
 
     if clearance is None:
-        return unsplit()
+        return unsplit().finish()
     first = unsplit(gate_window_s)           # the same result as uncapped whenever the cap is not reached
-    if first.status is Status.OK and window(first) <= SPARSE_GATE_WINDOW_S:
-        return first                         # a smooth phase: nothing to gain
-    cap = [dur(first)]                       # the incumbent duration [s]: a candidate lasts longer than its
-    cost: dict = {}                          # window, so one whose window exceeds it cannot win
+    if first.window_s <= SPARSE_GATE_WINDOW_S:      # verification only widens the window
+        r = first.finish()
+        if r.status is Status.OK and window(r) <= SPARSE_GATE_WINDOW_S:
+            return r                         # a smooth phase: nothing to gain
+    cands: list = []                         # (order, candidate): the planned phase 0, sparse variants 1, 2, ...
 
-    def retimed(sub, spacing_m, cap_s):
-        """The retimed piece of path ``sub`` with waypoints every ``spacing_m``, its spline certified at
-        the full margin; None when it cannot be built or certified."""
+    def best_known():
+        """The least verified duration so far [s] (a candidate whose window exceeds it cannot win)."""
+        return min((dur(c.result) for _, c in cands if c.done), default=math.inf)
+
+    def cap_of(d):
+        return None if math.isinf(d) else d
+
+    # the planned phase without the gate's cap: started only if it may still win
+    whole = _Later(first.capped_min_duration_s, lambda: unsplit(cap_of(best_known()))) if first.capped else first
+    cands.append((0, whole))
+    cost: dict = {}
+
+    def spline(sub, spacing_m, seen=()):
+        """The joint path of path ``sub`` with waypoints every ``spacing_m``, its spline certified at the
+        full margin; None when it cannot be built or certified, or equals one of ``seen``."""
         try:
             jp = scene_joint_path(torso, sub, spacing_m=spacing_m)
         except InvalidInputError:
             return None
-        if jp.q.shape[0] < MIN_PIECE_WAYPOINTS or not certify_phase_spline(clearance, jp, margin_m).valid:
+        if jp.q.shape[0] < MIN_PIECE_WAYPOINTS or any(_same_path(jp, o) for o in seen):
             return None
-        return retime_phase(name, jp, dyn, torso, tau_limits, task, payload_kg, robust,
-                            max_window_s=None if math.isinf(cap_s) else cap_s, **kw)
+        return jp if certify_phase_spline(clearance, jp, margin_m).valid else None
+
+    def begin(jp, cap_s):
+        return begin_retime_phase(name, jp, dyn, torso, tau_limits, task, payload_kg, robust,
+                                  max_window_s=cap_of(cap_s), **kw)
 
     # the whole phase through sparser waypoints (a smoother spline along the same edges)
+    seen, spacing_of = [whole_jp], {}
+    for i, sp_m in enumerate(sparse_spacings_m):
+        jp = spline(path, sp_m, seen)
+        if jp is not None:
+            seen.append(jp)
+            cands.append((1 + i, begin(jp, best_known())))
+            spacing_of[1 + i] = sp_m
+    won = _least(cands)
+    # "slow" (search the corners): the planned phase failed and no sparse variant has a short window
+    if not first.done and not (won is not None and won[1].window_s <= gate_window_s):
+        first.finish()
+        won = _least(cands)
+    first_ok = first.done and first.result.status is Status.OK
     sparse = None
-    for sp_m in sparse_spacings_m:
-        r = retimed(path, sp_m, cap[0])
-        if dur(r) < cap[0]:
-            cap[0], sparse = dur(r), (sp_m, r)
-    cands = split_candidates(torso, path, min_turn_deg=min_turn_deg, max_candidates=max_candidates)
-    slow = first.status is not Status.OK and (sparse is None or window(sparse[1]) > gate_window_s)
+    if not first_ok:
+        for _, c in cands[1:]:               # the best sparse variant's window decides
+            c.finish()
+        won = _least(cands)
+        ok = [(dur(c.result), o, c) for o, c in cands[1:] if c.result.status is Status.OK]
+        sparse = min(ok, key=lambda x: x[:2])[2] if ok else None
+    cands_split = split_candidates(torso, path, min_turn_deg=min_turn_deg, max_candidates=max_candidates)
+    slow = not first_ok and (sparse is None or sparse.window_s > gate_window_s)
+    cap = [math.inf if won is None else won[1].lower_bound_s]
     split = None
-    if cands and slow:
-        nodes = [0] + cands + [path.shape[0] - 1]
+    if cands_split and slow:
+        nodes = [0] + cands_split + [path.shape[0] - 1]
         m = len(nodes)
 
         def piece(i, j):
             if (i, j) not in cost:
-                cost[(i, j)] = retimed(path[nodes[i]:nodes[j] + 1], SPACING_M, cap[0])
+                jp = spline(path[nodes[i]:nodes[j] + 1], SPACING_M)
+                cost[(i, j)] = None if jp is None else begin(jp, cap[0]).finish()
             return cost[(i, j)]
 
         cap[0] = min(cap[0], sum(dur(piece(i, i + 1)) for i in range(m - 1)))    # split at every candidate
@@ -217,29 +307,34 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
                 chain.append((prev[j], j))
                 j = prev[j]
             split = ([nodes[i] for i, _ in chain[::-1][1:]], [cost[c] for c in chain[::-1]])
-    # the unsplit phase through the planner's waypoints: computed in full whenever it can win
-    whole = first if first.status is Status.OK else unsplit(None if math.isinf(cap[0]) else cap[0])
-    options = [(dur(whole), 0, "whole")]
-    if sparse is not None:
-        options.append((dur(sparse[1]), 1, "sparse"))
+    options = [] if won is None else [(won[1].lower_bound_s, won[0], won[1])]
     if split is not None:
-        options.append((sum(r.duration_s for r in split[1]), 2, "split"))
-    kind = min(options)[2]
-    info = dict(split_search_s=time.perf_counter() - t0, unsplit_reason=whole.reason,
-                unsplit_duration_s=whole.duration_s if whole.status is Status.OK else None,
+        options.append((sum(r.duration_s for r in split[1]), 1 + len(sparse_spacings_m), None))
+    if not options:                          # nothing passed: the planned phase's failure
+        return whole.finish()
+    _, order, chosen = min(options, key=lambda x: x[:2])
+    wr = whole.result if whole.result is not None else first.result
+    info = dict(split_search_s=time.perf_counter() - t0,
+                unsplit_reason=wr.reason if wr is not None else
+                f"not verified: at least {whole.lower_bound_s:.3f} s (closed-form checks), longer than the chosen",
+                unsplit_duration_s=wr.duration_s if wr is not None and wr.status is Status.OK else None,
+                unsplit_min_duration_s=whole.lower_bound_s,
                 pieces_evaluated=sum(1 for v in cost.values() if v is not None))
-    if kind == "whole":                      # also when nothing passed: the planned phase's failure
-        return whole
-    if kind == "sparse":
-        out = replace(sparse[1], tcp_path=path, **({} if base is None else
-                                                  {k: v for k, v in base.items() if k not in ("name", "payload_kg")}))
-        rt = dict(out.retime_timings, sparse_spacing_m=sparse[0], **info)
+    if order == 0:                           # the planned phase: exactly retime_phase's result
+        return chosen.result
+    if chosen is not None:
+        out = replace(chosen.result, tcp_path=path, **({} if base is None else
+                                                      {k: v for k, v in base.items() if k not in ("name", "payload_kg")}))
+        rt = dict(out.retime_timings, sparse_spacing_m=spacing_of[order], **info)
+        kind = "sparse"
     else:
         out = join_pieces(name, split[1], tcp_path=path, base=base)
         rt = dict(out.retime_timings, split_at=split[0], **info)
+        kind = "split"
     # the phase's retime time is the whole search less the chosen result's final verification
     rt["total_s"] = max(0.0, info["split_search_s"] - out.verify.elapsed_s)
     rt.pop("rate_limited_total_s", None)
     log.info("%s: %s %s: %.3f s (unsplit: %s)", name, kind, rt.get("split_at", rt.get("sparse_spacing_m")),
-             out.duration_s, f"{whole.duration_s:.3f} s" if whole.status is Status.OK else whole.reason)
+             out.duration_s, f"{info['unsplit_duration_s']:.3f} s" if info["unsplit_duration_s"] is not None
+             else info["unsplit_reason"])
     return replace(out, retime_timings=rt)

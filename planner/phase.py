@@ -16,6 +16,7 @@ phase planned in a scene (``planner.scene_lift``).
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -105,13 +106,108 @@ def retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payload_kg, 
             window exceeds this [s] (the phase would last longer than that): a caller comparing
             alternatives (``planner.corner_split``) prunes those that cannot win. None: no cap.
     """
+    return begin_retime_phase(name, jp, dyn, torso, tau_limits, task, payload_kg, robust, ws=ws, tcp_path=tcp_path,
+                              base=base, max_window_s=max_window_s).finish()
+
+
+class PendingPhase:
+    """A phase retimed up to its first dense verification (``begin_retime_phase``); ``finish()`` completes it.
+
+    A caller comparing alternative retimings of a phase (``planner.corner_split``) verifies only the
+    ones that can still win: until then a rate-limited phase holds its first try that passed the
+    closed-form checks, whose duration is a lower bound of the final one (verification can only
+    widen the window or tighten the TOPP-RA limits; TOPP-RA is time-optimal under its limits, so
+    tighter limits do not shorten it). ``finish()`` verifies it densely (Pinocchio at the 1 kHz
+    samples, then the bounds between them) and goes on exactly as ``retime_phase`` would, whose
+    result it returns. Not a result (it holds a suspended computation), hence not frozen.
+
+    Attributes:
+        lower_bound_s: a lower bound [s] of the finished phase's duration (its duration once done;
+            inf when it failed).
+        window_s: the smoothing window [s] of the held try (0.0 without a rate limit, inf when it failed).
+        capped: the phase gave up at ``max_window_s`` (not a property of the path).
+    """
+
+    def __init__(self, steps=None, verify_fn=None, conclude=None, *, result: PhaseResult | None = None):
+        self._steps, self._verify, self._conclude, self._result = steps, verify_fn, conclude, result
+        self._wall = self._cpu = 0.0
+        self._request = None
+        self.capped = False
+        if result is None:
+            self._advance(None)
+
+    def _advance(self, sent):
+        """Run the loop until it asks for a verification (or ends); its active time is counted."""
+        w, c = time.perf_counter(), time.process_time()
+        try:
+            self._request = next(self._steps) if sent is None else self._steps.send(sent)
+        except StopIteration as stop:
+            self._request = None
+            self._wall += time.perf_counter() - w
+            self._cpu += time.process_time() - c
+            self._result = self._conclude(stop.value, self._wall, self._cpu)
+            self.capped = isinstance(stop.value, RetimeResult) and "min_duration_s" in stop.value.timings
+            return
+        self._wall += time.perf_counter() - w
+        self._cpu += time.process_time() - c
+
+    @property
+    def done(self) -> bool:
+        return self._result is not None
+
+    @property
+    def lower_bound_s(self) -> float:
+        if self._result is not None:
+            r = self._result
+            return r.duration_s if r.status is Status.OK else math.inf
+        return float(self._request[0].duration_s)
+
+    @property
+    def window_s(self) -> float:
+        if self._result is not None:
+            r = self._result
+            return r.retime_timings.get("window_s", 0.0) if r.status is Status.OK else math.inf
+        return float(self._request[0].window_s)
+
+    @property
+    def capped_min_duration_s(self) -> float:
+        """A lower bound [s] of the duration the phase would have without ``max_window_s``, when it gave
+        up there (its TOPP-RA law plus the window it stopped at); inf otherwise."""
+        return float(self._result.retime_timings["min_duration_s"]) if self.capped else math.inf
+
+    @property
+    def result(self) -> PhaseResult | None:
+        """The finished phase (None until ``finish()``, or until it failed before its verification)."""
+        return self._result
+
+    def finish(self) -> PhaseResult:
+        """The phase verified densely and completed (computed once)."""
+        while self._result is None:
+            w, c = time.perf_counter(), time.process_time()
+            rep = self._verify(*self._request)
+            dt = time.perf_counter() - w
+            self._wall += dt
+            self._cpu += time.process_time() - c
+            self._advance((rep, dt))
+        return self._result
+
+
+def begin_retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payload_kg, robust: Robustness, *,
+                       ws=None, tcp_path=None, base: dict | None = None,
+                       max_window_s: float | None = None) -> PendingPhase:
+    """``retime_phase`` up to the first dense verification of a rate-limited phase (``PendingPhase``).
+
+    Without a torque-rate limit, or when the phase fails before (re-check, TOPP-RA, the window cap),
+    the returned ``PendingPhase`` is already done. Arguments as ``retime_phase``.
+    """
     base = dict(name=name, payload_kg=payload_kg) if base is None else dict(base)
     tcp_path = jp.tcp if tcp_path is None else tcp_path
     if ws is not None:
         ok, s_bad = recheck(ws, jp)
         if not ok:
-            return PhaseResult(status=Status.PATH_INVALID, tcp_path=tcp_path, joint_path=jp,
-                               reason=f"{name}: the joint spline leaves the workspace at s = {s_bad:.3f}", **base)
+            return PendingPhase(result=PhaseResult(
+                status=Status.PATH_INVALID, tcp_path=tcp_path, joint_path=jp,
+                reason=f"{name}: the joint spline leaves the workspace at s = {s_bad:.3f}", **base))
     amax = None if task.accel_limit_rad_s2 is None else (float(task.accel_limit_rad_s2),) * 3
     rate = task.torque_rate_nm_s
 
@@ -130,39 +226,43 @@ def retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payload_kg, 
             traj, torso, dyn, tau_limits, rate_hz=1000.0, torque_rate_limit_nm_s=rate,
             force_margin_n=robust.force_margin_n, headroom_nm=robust.headroom_nm))
 
-    t_loop, c_loop = time.perf_counter(), time.process_time()
+    def _result(traj, rep, peak_rate):
+        status = Status.OK if rep.ok else Status.VERIFY_FAILED
+        reason = "" if rep.ok else f"{name}: dense verification failed: {rep.violations[0].message}"
+        if rep.ok and rate is not None and peak_rate > rate * (1.0 + RATE_TOL):
+            status, reason = Status.RETIME_INFEASIBLE, (f"{name}: torque rate {peak_rate:.0f} N m/s above the limit "
+                                                        f"{rate:g} N m/s after {RATE_ATTEMPTS} attempts")
+        return PhaseResult(status=status, reason=reason, tcp_path=tcp_path, joint_path=jp,
+                           duration_s=traj.duration_s, verify=rep, trajectory=traj, **base)
+
     if rate is None:
         backoff = 0.2
         for _ in range(NOMINAL_ATTEMPTS):
             rt = _retime(backoff, 0.995)
             base["retime_timings"] = dict(rt.timings)
             if rt.status is not Status.OK:
-                return PhaseResult(status=rt.status, reason=f"{name}: {rt.reason}", tcp_path=tcp_path,
-                                   joint_path=jp, **base)
+                return PendingPhase(result=PhaseResult(status=rt.status, reason=f"{name}: {rt.reason}",
+                                                       tcp_path=tcp_path, joint_path=jp, **base))
             traj = rt.trajectory
             rep = _verify(traj, *traj.sample_uniform(1000.0))
             between = [v.amount for v in rep.violations if v.constraint.endswith("_between")]
             if rep.ok or len(between) != len(rep.violations):
                 break
             backoff += max(between) + 0.02     # only the bound between samples: tighter TOPP-RA limits
-        peak_rate = 0.0
-    else:
-        out = _rate_limited(_retime, _verify, dyn, torso, tau_limits, amax, robust, rate, max_window_s)
+        return PendingPhase(result=_result(traj, rep, 0.0))
+
+    def conclude(out, wall_s, cpu_s):
         if isinstance(out, RetimeResult):
             base["retime_timings"] = dict(out.timings)
             return PhaseResult(status=out.status, reason=f"{name}: {out.reason}", tcp_path=tcp_path,
                                joint_path=jp, **base)
         traj, rep, peak_rate, info = out
         # retime, averaging and their checks, all attempts; the TOPP-RA settings of the last attempt
-        base["retime_timings"] = dict(info, rate_limited_total_s=time.perf_counter() - t_loop,
-                                      rate_limited_cpu_s=time.process_time() - c_loop)
-    status = Status.OK if rep.ok else Status.VERIFY_FAILED
-    reason = "" if rep.ok else f"{name}: dense verification failed: {rep.violations[0].message}"
-    if rep.ok and rate is not None and peak_rate > rate * (1.0 + RATE_TOL):
-        status, reason = Status.RETIME_INFEASIBLE, (f"{name}: torque rate {peak_rate:.0f} N m/s above the limit "
-                                                    f"{rate:g} N m/s after {RATE_ATTEMPTS} attempts")
-    return PhaseResult(status=status, reason=reason, tcp_path=tcp_path, joint_path=jp,
-                       duration_s=traj.duration_s, verify=rep, trajectory=traj, **base)
+        base["retime_timings"] = dict(info, rate_limited_total_s=wall_s, rate_limited_cpu_s=cpu_s)
+        return _result(traj, rep, peak_rate)
+
+    steps = _rate_limited_steps(_retime, dyn, torso, tau_limits, amax, robust, rate, max_window_s)
+    return PendingPhase(steps, _verify, conclude)
 
 
 RATE_ATTEMPTS = 8
@@ -185,19 +285,20 @@ def _masses(dyn) -> tuple[float, ...]:
     return tuple(float(m.total_mass_kg) for m in models_)
 
 
-def _rate_limited(retime_fn, verify_fn, dyn, torso, tau_limits, amax, robust: Robustness, rate: float,
-                  max_window_s: float | None = None):
-    """The torque-rate limited time law of one phase.
+def _rate_limited_steps(retime_fn, dyn, torso, tau_limits, amax, robust: Robustness, rate: float,
+                        max_window_s: float | None = None):
+    """The torque-rate limited time law of one phase, as a generator (driven by ``PendingPhase``).
 
     TOPP-RA's time-optimal law, averaged over a window (``SmoothedTrajectory``) that brings the
     torque rate under ``rate``; if the averaged law leaves a torque or speed limit, TOPP-RA runs
     again with tighter limits. Each try is judged with the closed-form torques
     (``planner.retime.quick_check``: numpy, every payload of the interval at once); only the
-    accepted one is verified (``verify_fn``: Pinocchio at the samples, then the bounds between
-    them), which decides: a rate bound above the limit widens the window, a torque bound outside
-    tightens the TOPP-RA limits.
+    accepted one is verified (Pinocchio at the samples, then the bounds between them: the generator
+    yields (trajectory, t, q, qd, qdd) and is sent back (report, verification wall time [s])), which
+    decides: a rate bound above the limit widens the window, a torque bound outside tightens the
+    TOPP-RA limits.
 
-    Returns a failed ``RetimeResult`` (also when the window exceeds ``max_window_s`` [s]), or
+    Returns (as the generator's value) a failed ``RetimeResult`` (also when the window exceeds ``max_window_s`` [s]), or
     (trajectory, verify report, peak torque rate [N m/s], info).
     """
     lumped = LumpedTorques.of(torso)
@@ -225,7 +326,8 @@ def _rate_limited(retime_fn, verify_fn, dyn, torso, tau_limits, amax, robust: Ro
             if max_window_s is not None and window > max_window_s:
                 return RetimeResult(Status.RETIME_INFEASIBLE, f"the torque-rate smoothing window {window:.3f} s exceeds "
                                     f"the cap {max_window_s:.3f} s", None, rt.gridpoints,
-                                    dict(rt.timings, retime_s=timings["retime_s"], window_s=window))
+                                    dict(rt.timings, retime_s=timings["retime_s"], window_s=window,
+                                         min_duration_s=rt.trajectory.duration_s + window))
             tries += 1
             traj = SmoothedTrajectory(rt.trajectory, window)
             t, q, qd, qdd = traj.sample_uniform(1000.0)
@@ -237,9 +339,8 @@ def _rate_limited(retime_fn, verify_fn, dyn, torso, tau_limits, amax, robust: Ro
             if not qc.limits_ok(lim):
                 over, speed_bad = max(qc.tau_over_nm, 0.0), qc.speed_over_rad_s > lim.speed_tol_rad_s
                 break
-            tv = time.perf_counter()
-            rep = verify_fn(traj, t, q, qd, qdd)
-            timings["verify_s"] += time.perf_counter() - tv
+            rep, dt = yield traj, t, q, qd, qdd
+            timings["verify_s"] += dt
             if rep.ok:
                 break
             rate_bad = [v for v in rep.violations if v.constraint.startswith("rate")]
@@ -259,7 +360,7 @@ def _rate_limited(retime_fn, verify_fn, dyn, torso, tau_limits, amax, robust: Ro
         if speed_bad:
             speed_backoff *= 0.97
     if rep is None:                            # no try passed: verify the last one for the report
-        rep = verify_fn(traj, t, q, qd, qdd)
+        rep, _ = yield traj, t, q, qd, qdd
     if rep.between is not None:
         peak = max(peak, max(rep.between.peak_rate_bound_nm_s))
     info = dict(rt.timings, retime_s=timings["retime_s"], verify_s=timings["verify_s"], attempts=retimes,

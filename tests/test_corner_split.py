@@ -145,7 +145,9 @@ def test_the_in_bin_lift_takes_the_sparse_spline():
     ph, sp = _phase(r, "lift")
     rt = ph.retime_timings
     assert rt["sparse_spacing_m"] in SPARSE_SPACINGS_M and rt["window_s"] < 0.3
-    assert ph.duration_s < 0.8 * rt["unsplit_duration_s"]
+    # the planned spline needs no dense verification: its closed-form lower bound already loses
+    assert rt["unsplit_duration_s"] is None and "not verified" in rt["unsplit_reason"]
+    assert ph.duration_s < 0.8 * rt["unsplit_min_duration_s"]
     t, q, _, _ = ph.trajectory.sample_uniform(2000.0)
     assert sp.clearance.clearance(q, backend="numpy").min() >= DEFAULT_MARGIN_M - 1e-9
     assert r.check().ok and r.collision.ok
