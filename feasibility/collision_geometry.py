@@ -7,6 +7,11 @@ The robot is represented by four convex solids, all sized here and placed by the
 - one box for chest, shoulders and head, fixed in the *chest frame*;
 - the payload box held in the hands (during lift and place only), fixed in the chest frame.
 
+The held payload is checked against the scene's obstacles and against the robot's own l2 and l3
+capsules and chest block (with the extra ``SELF_MARGIN_M``); it touches the hands, which are not
+modelled. The links and the chest are not checked against each other (the joint limits keep them
+apart).
+
 Chest frame: origin at the TCP (the q4 axis), ``forward`` along the sagittal direction the torso
 faces (q1), ``lateral`` to the robot's left, ``up`` vertical. The chest never rotates in the
 sagittal plane (q2 + q3 + q4 = 0), so the chest frame only translates with the TCP and turns with
@@ -31,6 +36,15 @@ SHOULDER_FORWARD_M = 0.088
 """Shoulder bases in front of the TCP (public ``rokin`` model) [m]."""
 SHOULDER_LATERAL_M = 0.256
 """Shoulder bases beside the TCP, each side (public ``rokin`` model) [m]."""
+SELF_MARGIN_M = 0.01
+"""Self-clearance margin [m] (an assumption, docs/scenes.md §2): the held payload box keeps this much
+*more* from the robot's own solids (the l2 and l3 capsules, the chest block) than the clearance the
+caller asks of every pair (20 mm in the planner's edges and in ``torso check``: 30 mm then). A
+payload-self pair counts its distance less this margin. The arms, which hold the payload and are not
+modelled, are compliant: where the hands really hold the box may differ from the hold offset by
+about a centimetre under load, an error the scene's obstacles share with the torso's tracking but
+the robot's own body does not. Not a robot-file key (the robot files list every ``[collision]``
+key); ``scene.robot_model.RobotCollisionModel(self_margin_m=...)`` changes it."""
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,9 @@
 ``SceneClearance(model, obstacles)`` answers, for joint states (q1, q2, q3) or TCP states
 (q1, x, z), the minimum clearance [m] between the robot's solids (l2, l3 capsules, chest block, and
 the payload box when ``held``) and the obstacles (scene solids and the floor), and which pair binds.
+With the payload held, the payload-self pairs (payload box to the l2 and l3 capsules and to the chest
+block, ``self_table``) count too, each as its distance less ``model.self_margin_m`` (they keep that
+much more than the clearance asked of every pair; docs/scenes.md §2).
 
 Backends: ``"kernel"`` (compiled per state, the default and the one the planner calls),
 ``"numpy"`` (batch reference, ``scene.distance``), ``"coal"`` (``scene.coal_backend``). A clearance
@@ -20,7 +23,7 @@ from feasibility.errors import InvalidInputError, UnknownNameError
 from feasibility.validate import as_points
 
 from . import kernel
-from .distance import distance_table
+from .distance import distance_table, self_table
 from .obstacles import Obstacles
 from .robot_model import RobotCollisionModel, RobotParts
 from .scene import Scene
@@ -32,13 +35,32 @@ BACKENDS = ("kernel", "numpy", "coal")
 
 @dataclass(frozen=True)
 class Contact:
-    """The binding pair at one state: ``clearance_m`` between robot ``part`` and ``obstacle``."""
+    """The binding pair at one state: ``clearance_m`` between robot ``part`` and ``obstacle``.
+
+    For a payload-self pair (``self_margin_m`` not None) ``obstacle`` is the robot's own solid
+    (``RobotParts.SELF_PAIRS``) and ``clearance_m`` is the counted clearance: the distance
+    (``distance_m``) less the self margin [m]."""
 
     clearance_m: float
     part: str
     obstacle: str
+    self_margin_m: float | None = None
+
+    @property
+    def self_pair(self) -> bool:
+        return self.self_margin_m is not None
+
+    @property
+    def distance_m(self) -> float:
+        """The distance of the pair [m] (for a self pair: the counted clearance plus the self margin)."""
+        return self.clearance_m + (self.self_margin_m or 0.0)
 
     def describe(self) -> str:
+        if self.self_pair:
+            d = self.distance_m
+            what = "touches" if d <= 0.0 else f"is {d * 1e3:.1f} mm from"
+            return (f"{self.part} {what} the robot's {self.obstacle} (a self pair: counted "
+                    f"{self.clearance_m * 1e3:.1f} mm, its distance less the {self.self_margin_m * 1e3:g} mm self margin)")
         if self.clearance_m <= 0.0:
             return f"{self.part} collides with {self.obstacle!r}"
         return f"{self.part} is {self.clearance_m * 1e3:.1f} mm from {self.obstacle!r}"
@@ -104,12 +126,21 @@ class SceneClearance:
             else:
                 out = kernel.clearance_joint_batch(arr, self.params, self._boxes, self._cyls)
         elif backend == "numpy":
-            out = self.table(arr, tcp=tcp).min(axis=(1, 2))
+            parts = self.parts(arr, tcp=tcp)
+            out = np.minimum(distance_table(parts, self.obstacles).min(axis=(1, 2)),
+                             self_table(parts).min(axis=1) - self.self_margin_m)
         elif backend == "coal":
-            out = self._coal_backend().clearance(self.parts(arr, tcp=tcp))
+            parts = self.parts(arr, tcp=tcp)
+            co = self._coal_backend()
+            out = np.minimum(co.clearance(parts), co.self_table(parts).min(axis=1) - self.self_margin_m)
         else:
             raise UnknownNameError("backend", backend, BACKENDS)
         return out[0] if single else out
+
+    @property
+    def self_margin_m(self) -> float:
+        """The extra clearance of the payload-self pairs [m] (``model.self_margin_m``)."""
+        return self.model.self_margin_m
 
     def table(self, q, *, tcp: bool = False, backend: str = "numpy") -> np.ndarray:
         """(N, 4, n_obstacles) clearance of every part to every obstacle [m] (numpy or coal)."""
@@ -118,6 +149,16 @@ class SceneClearance:
             return distance_table(parts, self.obstacles)
         if backend == "coal":
             return self._coal_backend().distance_table(parts)
+        raise UnknownNameError("backend", backend, ("numpy", "coal"))
+
+    def self_table(self, q, *, tcp: bool = False, backend: str = "numpy") -> np.ndarray:
+        """(N, 3) distances [m] of the held payload to the robot's l2 capsule, l3 capsule and chest
+        block (``RobotParts.SELF_PAIRS``; not less the self margin); +inf when nothing is held."""
+        parts = self.parts(q, tcp=tcp)
+        if backend == "numpy":
+            return self_table(parts)
+        if backend == "coal":
+            return self._coal_backend().self_table(parts)
         raise UnknownNameError("backend", backend, ("numpy", "coal"))
 
     def contact(self, q, *, tcp: bool = False) -> Contact:
@@ -130,6 +171,9 @@ class SceneClearance:
         c, p, o = fn(s[0], s[1], s[2], self.params, self._boxes, self._cyls)
         if p < 0:
             self.model.parts_tcp(arr)            # out of reach: raises naming the point
+        if o >= self.obstacles.count:            # a payload-self pair
+            return Contact(float(c), RobotParts.PART_NAMES[p], RobotParts.SELF_PAIRS[o - self.obstacles.count],
+                           self.self_margin_m)
         return Contact(float(c), RobotParts.PART_NAMES[p], self.obstacles.names[o])
 
     def _coal_backend(self):

@@ -1,7 +1,8 @@
 """The same robot-obstacle distances computed with coal (the collision library of Pinocchio).
 
-The independent check of ``scene.distance`` / ``scene.kernel`` and the alternative backend the
-benchmark (``benchmarks/bench_collision.py``) measures. One ``coal.ComputeDistance`` functor per
+The independent check of ``scene.distance`` / ``scene.kernel`` (the robot-obstacle pairs and the
+payload-self pairs, ``self_table``) and the alternative backend the benchmark
+(``benchmarks/bench_collision.py``) measures. One ``coal.ComputeDistance`` functor per
 (robot part, obstacle) pair is built once; a state costs one transform per robot part and one GJK
 call per pair. coal's capsule and cylinder are along their local z axis and centred; the floor
 is a ``coal.Halfspace`` z <= 0. coal returns a signed distance (negative: penetration, an estimate
@@ -72,6 +73,7 @@ class CoalDistances:
                        coal.Box(*(2.0 * np.asarray(chest_half_m, float))),
                        coal.Box(*(2.0 * np.asarray(payload_half_m, float)))]
         self._fun = [[coal.ComputeDistance(r, g) for g in geoms] for r in self._robot]
+        self._self_fun = None            # payload-self functors, built on first use
         self._req = coal.DistanceRequest()
         self._res = coal.DistanceResult()
 
@@ -103,6 +105,24 @@ class CoalDistances:
                 for j, otf in enumerate(self._obst_tf):
                     res.clear()
                     out[i, p, j] = self._fun[p][j](tf, otf, req, res)
+        return out
+
+    def self_table(self, parts: RobotParts) -> np.ndarray:
+        """(N, 3) signed distances [m] of the held payload to the l2 capsule, the l3 capsule and the
+        chest block (``scene.distance.self_table``'s layout); +inf when nothing is held."""
+        out = np.full((parts.n, 3), np.inf)
+        if parts.payload_centre is None:
+            return out
+        coal = self._coal
+        if self._self_fun is None:
+            pay = self._robot[3]
+            self._self_fun = [coal.ComputeDistance(r, pay) for r in self._robot[:3]]
+        req, res = self._req, self._res
+        for i in range(parts.n):
+            tfs = self._part_tfs(parts, i)
+            for k in range(3):
+                res.clear()
+                out[i, k] = self._self_fun[k](tfs[k], tfs[3], req, res)
         return out
 
     def clearance(self, parts: RobotParts) -> np.ndarray:

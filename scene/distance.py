@@ -172,3 +172,31 @@ def distance_table(parts: RobotParts, obstacles: Obstacles) -> np.ndarray:
     for i, (c, h) in enumerate(boxes):
         out[:, 2 + i, -1] = np.maximum(c[:, 2] - h[2], 0.0)
     return out
+
+
+def self_table(parts: RobotParts) -> np.ndarray:
+    """Exact distances of the held payload box to the robot's own solids: (N, 3) [m], columns
+    ``RobotParts.SELF_PAIRS`` (l2 capsule, l3 capsule, chest block); +inf when nothing is held.
+
+    Payload and chest are boxes turned by the same q1 and the links lie in the sagittal plane, so in
+    the chest frame (forward, lateral, up) everything is axis-aligned: the capsules are segments
+    (lateral 0) to the payload box (``segment_aabb_distance``) less their radii, the chest is a box to
+    a box, |max(|c_chest - c_payload| - (h_chest + h_payload), 0)|. The distances do not depend on q1.
+    Capsule entries go negative when an axis comes closer to the box than the radius; the chest entry
+    is 0 when touching or overlapping.
+    """
+    n = parts.n
+    if parts.payload_centre is None:
+        return np.full((n, 3), np.inf)
+    c, s = np.cos(parts.yaw_rad), np.sin(parts.yaw_rad)
+
+    def local(p):                 # base frame -> chest frame, relative to the payload centre
+        d = p - parts.payload_centre
+        return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
+
+    h = parts.payload_half_m
+    hip, elbow, tcp = local(parts.hip), local(parts.elbow), local(parts.tcp)
+    gap = np.abs(local(parts.chest_centre)) - (h + parts.chest_half_m)
+    return np.column_stack([segment_aabb_distance(hip, elbow, h) - parts.link_radii_m[0],
+                            segment_aabb_distance(elbow, tcp, h) - parts.link_radii_m[1],
+                            np.linalg.norm(np.maximum(gap, 0.0), axis=1)])

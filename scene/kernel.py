@@ -1,8 +1,10 @@
 """Compiled (numba) per-state clearance: the formulas of ``scene.distance`` for one state at a time.
 
 This is the backend of the OMPL validity callback and of the certified edge check: one call does
-the kinematics, places the four robot solids and takes the minimum clearance over all obstacles,
-with no numpy temporaries. ``scene.distance`` (numpy, batch) is the reference it is tested against,
+the kinematics, places the four robot solids and takes the minimum clearance over all obstacles
+and, with the payload held, over the payload-self pairs (payload box to the l2 and l3 capsules and
+to the chest block, each counted as its distance less the self margin, docs/scenes.md §2), with no
+numpy temporaries. ``scene.distance`` (numpy, batch) is the reference it is tested against,
 coal the independent check.
 
 Parameter vector ``params`` (26,), built by ``RobotCollisionModel.kernel_params``:
@@ -10,9 +12,11 @@ Parameter vector ``params`` (26,), built by ``RobotCollisionModel.kernel_params`
  (forward, lateral, up); 10 payload forward, 11 payload up, 12-14 payload half sizes [m];
  15 held (1.0) or not (0.0); 16 blended hold (1.0, ``scene.payload``) or fixed (0.0); 17-18 the
  blend's second offset (forward, up); 19-21 its first state (q1, x, z); 22-24 its progress
- direction w; 25 unused.
+ direction w; 25 the self margin [m] (``RobotCollisionModel.self_margin_m``).
 Obstacles: ``boxes`` (M, 8) and ``cylinders`` (K, 5) as packed by ``scene.obstacles``; the floor is
-obstacle index M + K. Returns (clearance [m], part index 0-3, obstacle index).
+obstacle index M + K. Returns (clearance [m], part index 0-3, obstacle index); a payload-self pair
+is part 3 (payload) with "obstacle" index M + K + 1 + k, k = 0 (link l2), 1 (link l3), 2 (chest)
+(``RobotParts.SELF_PAIRS``).
 
 numba compiles on first use (a few seconds) and caches the machine code in ``__pycache__``.
 """
@@ -233,19 +237,58 @@ def clearance_tcp(q1, x, z, params, boxes, cyls):
 
 @_jit
 def part_clearances_tcp(q1, x, z, params, boxes, cyls):
-    """Per-part minimum clearance (l2, l3, chest, payload) at a TCP state [m]; payload +inf when not
-    held; all -inf when (x, z) is out of reach. (The certified edge check weighs them by the parts'
-    speed bounds.)"""
+    """Per-part minimum clearance (l2, l3, chest, payload, payload-links, payload-chest) at a TCP
+    state [m]: the four parts to the obstacles, then the payload-self pairs (to the nearer link
+    capsule, to the chest block; less the self margin); payload entries +inf when not held; all
+    -inf when (x, z) is out of reach. (The certified edge check weighs them by speed bounds.)"""
     hh = params[0]
     ok, q2, ex, ez = _tcp_ik(x, z, params[1], params[2])
     if not ok:
-        return -math.inf, -math.inf, -math.inf, -math.inf
+        return -math.inf, -math.inf, -math.inf, -math.inf, -math.inf, -math.inf
+    return _parts(q1, ex, hh + ez, x, hh + z, params, boxes, cyls)
+
+
+@_jit
+def _parts(q1, ex, ez, tx, tz, params, boxes, cyls):
     c1, s1 = math.cos(q1), math.sin(q1)
-    d0 = _part(0, q1, c1, s1, ex, hh + ez, x, hh + z, params, boxes, cyls)[0]
-    d1 = _part(1, q1, c1, s1, ex, hh + ez, x, hh + z, params, boxes, cyls)[0]
-    d2 = _part(2, q1, c1, s1, ex, hh + ez, x, hh + z, params, boxes, cyls)[0]
-    d3 = _part(3, q1, c1, s1, ex, hh + ez, x, hh + z, params, boxes, cyls)[0] if params[15] > 0.5 else math.inf
-    return d0, d1, d2, d3
+    d0 = _part(0, q1, c1, s1, ex, ez, tx, tz, params, boxes, cyls)[0]
+    d1 = _part(1, q1, c1, s1, ex, ez, tx, tz, params, boxes, cyls)[0]
+    d2 = _part(2, q1, c1, s1, ex, ez, tx, tz, params, boxes, cyls)[0]
+    d3, sl, sc = math.inf, math.inf, math.inf
+    if params[15] > 0.5:
+        d3 = _part(3, q1, c1, s1, ex, ez, tx, tz, params, boxes, cyls)[0]
+        a, b, c = _self_pairs(q1, ex, ez, tx, tz, params)
+        sl = min(a, b) - params[25]
+        sc = c - params[25]
+    return d0, d1, d2, d3, sl, sc
+
+
+@_jit
+def _payload_offset(q1, tx, tz, params):
+    """(forward, up) of the held payload from the TCP [m]: fixed, or blended by the progress lambda(state)."""
+    off_f, off_u = params[10], params[11]
+    if params[16] > 0.5:
+        lam = ((q1 - params[19]) * params[22] + (tx - params[20]) * params[23]
+               + (tz - params[0] - params[21]) * params[24])
+        lam = min(max(lam, 0.0), 1.0)
+        off_f += lam * (params[17] - off_f)
+        off_u += lam * (params[18] - off_u)
+    return off_f, off_u
+
+
+@_jit
+def _self_pairs(q1, ex, ez, tx, tz, params):
+    """Distances [m] of the held payload box to the l2 capsule, the l3 capsule and the chest block
+    (``scene.distance.self_table``): in the sagittal plane (forward from the q1 axis, height), where
+    payload and chest are axis-aligned boxes (both turn with q1) and the links are segments."""
+    off_f, off_u = _payload_offset(q1, tx, tz, params)
+    px, pz = tx + off_f, tz + off_u
+    hx, hy, hz = params[12], params[13], params[14]
+    d2 = _seg_aabb(-px, 0.0, params[0] - pz, ex - px, 0.0, ez - pz, hx, hy, hz) - params[3]
+    d3 = _seg_aabb(ex - px, 0.0, ez - pz, tx - px, 0.0, tz - pz, hx, hy, hz) - params[4]
+    gx = max(abs(params[5] - off_f) - (params[7] + hx), 0.0)
+    gz = max(abs(params[6] - off_u) - (params[9] + hz), 0.0)
+    return d2, d3, math.hypot(gx, gz)
 
 
 @_jit
@@ -274,16 +317,12 @@ def _part(p, q1, c1, s1, ex, ez, tx, tz, params, boxes, cyls):
                 best, obst = d, nb + k
         d = min(az, bz) - r
     else:
-        o = 5 if p == 2 else 10
         h0 = 7 if p == 2 else 12
         hx, hy, hz = params[h0], params[h0 + 1], params[h0 + 2]
-        off_f, off_u = params[o], params[o + 1]
-        if p == 3 and params[16] > 0.5:          # blended hold: offset by the progress lambda(state)
-            lam = ((q1 - params[19]) * params[22] + (tx - params[20]) * params[23]
-                   + (tz - params[0] - params[21]) * params[24])
-            lam = min(max(lam, 0.0), 1.0)
-            off_f += lam * (params[17] - off_f)
-            off_u += lam * (params[18] - off_u)
+        if p == 2:
+            off_f, off_u = params[5], params[6]
+        else:                                    # a blended hold: offset by the progress lambda(state)
+            off_f, off_u = _payload_offset(q1, tx, tz, params)
         fx = tx + off_f
         cx, cy, cz = fx * c1, fx * s1, tz + off_u
         for j in range(nb):
@@ -308,6 +347,16 @@ def _clearance(q1, c1, s1, ex, ez, tx, tz, params, boxes, cyls):
         d, o = _part(p, q1, c1, s1, ex, ez, tx, tz, params, boxes, cyls)
         if d < best:
             best, part, obst = d, p, o
+    if nparts == 4:
+        a, b, c = _self_pairs(q1, ex, ez, tx, tz, params)
+        base = boxes.shape[0] + cyls.shape[0] + 1
+        m = params[25]
+        if a - m < best:
+            best, part, obst = a - m, 3, base
+        if b - m < best:
+            best, part, obst = b - m, 3, base + 1
+        if c - m < best:
+            best, part, obst = c - m, 3, base + 2
     return best, part, obst
 
 
@@ -337,15 +386,20 @@ def certify_edge(a0, a1, a2, b0, b1, b2, v0, v1, v2, v3, required, min_step, max
     """Conservative advancement of the TCP edge a -> b (``scene.edge_check``) with part speed bounds
     v0..v3 [m per unit t]. Returns (code, evaluations, t, clearance): code 1 certified valid,
     0 a state below ``required`` at t (with its clearance), -1 step below ``min_step``, -2 too many
-    evaluations."""
+    evaluations.
+
+    The payload-self pairs get their own bounds (``self_speed_bounds``): the self distances do not
+    change with q1 (payload, chest and links all turn with it), so only the motion in the sagittal
+    plane counts."""
     lo, hi, n = 0.0, 1.0, 0
     d0, d1, d2 = b0 - a0, b1 - a1, b2 - a2
+    vsl, vsc = self_speed_bounds(a0, a1, a2, b0, b1, b2, params)
     while True:
         for side in range(2):
             t = lo if side == 0 else hi
-            c0, c1, c2, c3 = part_clearances_tcp(a0 + t * d0, a1 + t * d1, a2 + t * d2, params, boxes, cyls)
+            c0, c1, c2, c3, c4, c5 = part_clearances_tcp(a0 + t * d0, a1 + t * d1, a2 + t * d2, params, boxes, cyls)
             n += 1
-            cmin = min(min(c0, c1), min(c2, c3))
+            cmin = min(min(min(c0, c1), min(c2, c3)), min(c4, c5))
             if cmin < required:
                 return 0, n, t, cmin
             step = math.inf
@@ -357,6 +411,10 @@ def certify_edge(a0, a1, a2, b0, b1, b2, v0, v1, v2, v3, required, min_step, max
                 step = min(step, (c2 - required) / v2)
             if v3 > 0.0 and c3 < math.inf:
                 step = min(step, (c3 - required) / v3)
+            if vsl > 0.0 and c4 < math.inf:
+                step = min(step, (c4 - required) / vsl)
+            if vsc > 0.0 and c5 < math.inf:
+                step = min(step, (c5 - required) / vsc)
             if step == math.inf:
                 return 1, n, t, cmin
             if side == 0:
@@ -372,19 +430,46 @@ def certify_edge(a0, a1, a2, b0, b1, b2, v0, v1, v2, v3, required, min_step, max
 
 
 @_jit
+def self_speed_bounds(a0, a1, a2, b0, b1, b2, params):
+    """Bounds on how fast the payload-self distances change along the TCP edge a -> b [m per unit t]:
+    (payload to the links, payload to the chest); (0, 0) when nothing is held.
+
+    Payload, chest and links all turn with q1, so their mutual distances depend on the sagittal
+    configuration only: the q1 rotation does not count. In the sagittal plane a link point moves at
+    most |dp| / sin(q3)_min (the elbow; the TCP moves |dp|, ``scene.edge_check``), the payload at most
+    |dp| plus the blended hold's offset speed |offset_b - offset_a| |(b - a) . w| (``scene.payload``);
+    the chest translates with the TCP, so relative to it the payload moves by the offset speed
+    alone. A distance between two moving solids changes at most by the sum of their speeds."""
+    if params[15] <= 0.5:
+        return 0.0, 0.0
+    off = 0.0
+    if params[16] > 0.5:
+        delta = math.hypot(params[17] - params[10], params[18] - params[11])
+        off = delta * abs((b0 - a0) * params[22] + (b1 - a1) * params[23] + (b2 - a2) * params[24])
+    l2, l3 = params[1], params[2]
+    dx, dz = b1 - a1, b2 - a2
+    dp = math.hypot(dx, dz)
+    if dp == 0.0:
+        return off, off
+    dd = dx * dx + dz * dz
+    t = min(max(-(a1 * dx + a2 * dz) / dd, 0.0), 1.0)
+    s3 = math.inf
+    for r in (math.hypot(a1 + t * dx, a2 + t * dz), max(math.hypot(a1, a2), math.hypot(b1, b2))):
+        s3 = min(s3, math.sin(math.acos(min(max((r * r - l2 * l2 - l3 * l3) / (2.0 * l2 * l3), -1.0), 1.0))))
+    v_links = math.inf if s3 <= 0.0 else dp / s3
+    return v_links + dp + off, off
+
+
+@_jit
 def part_clearances_joint(q1, q2, q3, params, boxes, cyls):
-    """Per-part minimum clearance (l2, l3, chest, payload) at a joint state [m] (payload +inf when not held)."""
+    """Per-part minimum clearance at a joint state [m], as ``part_clearances_tcp`` (l2, l3, chest,
+    payload, payload-links, payload-chest; the payload entries +inf when not held)."""
     hh, l2, l3 = params[0], params[1], params[2]
-    c1, s1 = math.cos(q1), math.sin(q1)
     ex = l2 * math.sin(q2)
     ez = hh + l2 * math.cos(q2)
     tx = ex + l3 * math.sin(q2 + q3)
     tz = ez + l3 * math.cos(q2 + q3)
-    d0 = _part(0, q1, c1, s1, ex, ez, tx, tz, params, boxes, cyls)[0]
-    d1 = _part(1, q1, c1, s1, ex, ez, tx, tz, params, boxes, cyls)[0]
-    d2 = _part(2, q1, c1, s1, ex, ez, tx, tz, params, boxes, cyls)[0]
-    d3 = _part(3, q1, c1, s1, ex, ez, tx, tz, params, boxes, cyls)[0] if params[15] > 0.5 else math.inf
-    return d0, d1, d2, d3
+    return _parts(q1, ex, ez, tx, tz, params, boxes, cyls)
 
 
 @_jit
@@ -393,7 +478,8 @@ def certify_spline(x, c, v, required, min_step, max_evaluations, params, boxes, 
 
     ``x`` (M,) breakpoints, ``c`` (4, M - 1, 3) coefficients (scipy's PPoly layout: highest power
     first, local variable s - x[i]), ``v`` (M - 1, 4) speed bounds of the parts per unit s on each
-    piece. Returns (code, evaluations, s, clearance) with the codes of ``certify_edge``.
+    piece. Returns (code, evaluations, s, clearance) with the codes of ``certify_edge``. The
+    payload-self pairs step with the sum of the two solids' bounds.
     """
     n = 0
     for i in range(x.shape[0] - 1):
@@ -406,9 +492,9 @@ def certify_spline(x, c, v, required, min_step, max_evaluations, params, boxes, 
                 q1 = ((c[0, i, 0] * h + c[1, i, 0]) * h + c[2, i, 0]) * h + c[3, i, 0]
                 q2 = ((c[0, i, 1] * h + c[1, i, 1]) * h + c[2, i, 1]) * h + c[3, i, 1]
                 q3 = ((c[0, i, 2] * h + c[1, i, 2]) * h + c[2, i, 2]) * h + c[3, i, 2]
-                c0, c1, c2, c3 = part_clearances_joint(q1, q2, q3, params, boxes, cyls)
+                c0, c1, c2, c3, c4, c5 = part_clearances_joint(q1, q2, q3, params, boxes, cyls)
                 n += 1
-                cmin = min(min(c0, c1), min(c2, c3))
+                cmin = min(min(min(c0, c1), min(c2, c3)), min(c4, c5))
                 if cmin < required:
                     return 0, n, x[i] + h, cmin
                 step = math.inf
@@ -420,6 +506,14 @@ def certify_spline(x, c, v, required, min_step, max_evaluations, params, boxes, 
                     step = min(step, (c2 - required) / v[i, 2])
                 if v[i, 3] > 0.0 and c3 < math.inf:
                     step = min(step, (c3 - required) / v[i, 3])
+                # payload-self pairs: both solids move; their speed bounds add (the q1 rotation,
+                # common to both, is counted, which is conservative)
+                vs = max(v[i, 0], v[i, 1]) + v[i, 3]
+                if vs > 0.0 and c4 < math.inf:
+                    step = min(step, (c4 - required) / vs)
+                vs = v[i, 2] + v[i, 3]
+                if vs > 0.0 and c5 < math.inf:
+                    step = min(step, (c5 - required) / vs)
                 if side == 0:
                     lo = h + step
                 else:

@@ -13,11 +13,12 @@ planner's state).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from feasibility.collision_geometry import CollisionGeometry
+from feasibility.collision_geometry import SELF_MARGIN_M, CollisionGeometry
 from feasibility.errors import InvalidInputError
 from feasibility.torso import Torso
 from feasibility.validate import as_points, finite_scalar
@@ -50,6 +51,8 @@ class RobotParts:
         return self.hip.shape[0]
 
     PART_NAMES = ("link l2", "link l3", "chest", "payload")
+    SELF_PAIRS = ("link l2", "link l3", "chest")
+    """The robot solids the held payload is checked against (``scene.distance.self_table``'s columns)."""
 
 
 @dataclass(frozen=True)
@@ -60,11 +63,18 @@ class RobotCollisionModel:
         torso: the kinematic model (l2, l3).
         geometry: the collision solids' sizes.
         hip_height_m: height of the q2 axis above the floor [m] (``ReachModel.hip_height_m``).
+        self_margin_m: extra clearance the held payload keeps from the robot's own solids [m]
+            (``feasibility.collision_geometry.SELF_MARGIN_M``): a payload-self pair counts its
+            distance less this.
+        reach: the arms' reach model (``feasibility.reach.ReachModel``) the hold offsets must lie in,
+            or None (the robot's, else the default one); ``default`` records the one it was given.
     """
 
     torso: Torso
     geometry: CollisionGeometry = CollisionGeometry()
     hip_height_m: float = 0.79
+    self_margin_m: float = SELF_MARGIN_M
+    reach: object = None
 
     def __post_init__(self):
         if not isinstance(self.torso, Torso):
@@ -72,6 +82,10 @@ class RobotCollisionModel:
         if not isinstance(self.geometry, CollisionGeometry):
             raise InvalidInputError("geometry", f"expected a CollisionGeometry, got {type(self.geometry).__name__}")
         object.__setattr__(self, "hip_height_m", finite_scalar(self.hip_height_m, "hip_height_m", positive=True))
+        object.__setattr__(self, "self_margin_m", finite_scalar(self.self_margin_m, "self_margin_m", nonnegative=True))
+        if self.reach is None:
+            from feasibility.reach import ReachModel
+            object.__setattr__(self, "reach", getattr(self.torso, "reach", None) or ReachModel())
 
     @classmethod
     def default(cls, torso: Torso | None = None, reach=None) -> "RobotCollisionModel":
@@ -82,7 +96,7 @@ class RobotCollisionModel:
         if reach is None:
             reach = getattr(torso, "reach", None) or ReachModel()
         geometry = getattr(torso, "collision", None) or CollisionGeometry()
-        return cls(torso, geometry, reach.hip_height_m)
+        return cls(torso, geometry, reach.hip_height_m, reach=reach)
 
     def hold(self, payload_offset_m=None):
         """The payload hold: a ``scene.payload.PayloadHold`` as given, a fixed one at (forward, up) [m],
@@ -139,6 +153,26 @@ class RobotCollisionModel:
                           chest_half_m=np.array(g.chest_half_extents_m), payload_centre=payload,
                           payload_half_m=np.array(g.payload_half_extents_m))
 
+    @property
+    def carry_offset_m(self) -> tuple[float, float]:
+        """(forward, up) of the payload carried between the lift and the place [m] (the geometry's
+        ``payload_forward_m``, ``payload_up_m``)."""
+        return (self.geometry.payload_forward_m, self.geometry.payload_up_m)
+
+    def reach_problem(self, offset_m) -> str | None:
+        """None when the hands can hold the payload centre at ``offset_m`` (forward, up) [m] from the
+        TCP: within the arms' reach disc, |offset - shoulder midpoint| <= sqrt(reach^2 - lateral^2)
+        (``feasibility.reach``: the grasp point seen from the shoulders); else how far outside."""
+        r = self.reach
+        f, u = (float(v) for v in offset_m)
+        radius = math.sqrt(r.arm_reach_m ** 2 - r.hand_lateral_m ** 2)
+        d = math.hypot(f - r.shoulder_forward_m, u - r.shoulder_up_m)
+        if d <= radius + 1e-9:
+            return None
+        return (f"the payload centre at ({f:.3f}, {u:.3f}) m from the TCP is {d:.3f} m from the shoulder midpoint "
+                f"({r.shoulder_forward_m:g}, {r.shoulder_up_m:g}) m, {(d - radius) * 1e3:.1f} mm beyond the arms' "
+                f"reach {radius:.3f} m")
+
     def kernel_params(self, *, held: bool = False, payload_offset_m=None) -> np.ndarray:
         """The (26,) parameter vector of the compiled kernel (``scene.kernel``), in its documented order."""
         g = self.geometry
@@ -146,4 +180,4 @@ class RobotCollisionModel:
         fwd, u = hold.offset_a
         return np.array([self.hip_height_m, self.torso.l2_m, self.torso.l3_m, g.link2_radius_m, g.link3_radius_m,
                          g.chest_forward_m, g.chest_up_m, *g.chest_half_extents_m,
-                         fwd, u, *g.payload_half_extents_m, 1.0 if held else 0.0, *hold.kernel_params(), 0.0])
+                         fwd, u, *g.payload_half_extents_m, 1.0 if held else 0.0, *hold.kernel_params(), self.self_margin_m])

@@ -191,10 +191,17 @@ def test_blended_hold_moves_the_payload_and_the_kernel_follows():
 
 def test_contact_of_the_kernel_is_the_argmin_of_the_numpy_table():
     c = SceneClearance(MODEL, Obstacles.from_scene(_mixed_scene()), held=True)
+    names = c.obstacles.names + ("link l2", "link l3", "chest")        # the payload-self pairs last
+    selfs = 0
     for q in _random_states(100, 21):
-        t = c.table(q)[0]
+        t = np.full((4, c.obstacles.count + 3), np.inf)
+        t[:, :c.obstacles.count] = c.table(q)[0]
+        t[3, c.obstacles.count:] = c.self_table(q)[0] - c.self_margin_m
         p, o = np.unravel_index(int(np.argmin(t)), t.shape)
         hit = c.contact(q)
         assert hit.clearance_m == pytest.approx(t[p, o], abs=1e-12)
         if np.sort(t.ravel())[1] - t[p, o] > 1e-9:            # unique minimum
-            assert (hit.part, hit.obstacle) == (("link l2", "link l3", "chest", "payload")[p], c.obstacles.names[o])
+            assert (hit.part, hit.obstacle) == (("link l2", "link l3", "chest", "payload")[p], names[o])
+            assert hit.self_pair == (o >= c.obstacles.count)
+            selfs += hit.self_pair
+    assert selfs > 0
