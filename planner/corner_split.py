@@ -211,9 +211,9 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
     t0 = time.perf_counter()
     kw = dict(ws=ws)
 
-    def unsplit(cap_s=None):
+    def unsplit(cap_s=None, pause_s=None):
         return begin_retime_phase(name, whole_jp, dyn, torso, tau_limits, task, payload_kg, robust, tcp_path=path,
-                                  base=base, max_window_s=cap_s, **kw)
+                                  base=base, max_window_s=cap_s, pause_window_s=pause_s, **kw)
 
     def dur(r):
         return r.duration_s if r is not None and r.status is Status.OK else math.inf
@@ -223,8 +223,9 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
 
     if clearance is None:
         return unsplit().finish()
-    first = unsplit(gate_window_s)           # the same result as uncapped whenever the cap is not reached
-    if first.window_s <= SPARSE_GATE_WINDOW_S:      # verification only widens the window
+    # the same result as uncapped whenever the cap is not reached; paused once the window shows it slow
+    first = unsplit(gate_window_s, SPARSE_GATE_WINDOW_S)
+    if first.window_s <= SPARSE_GATE_WINDOW_S:      # the window only widens
         r = first.finish()
         if r.status is Status.OK and window(r) <= SPARSE_GATE_WINDOW_S:
             return r                         # a smooth phase: nothing to gain
@@ -265,6 +266,8 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
             seen.append(jp)
             cands.append((1 + i, begin(jp, best_known())))
             spacing_of[1 + i] = sp_m
+            if first.done:                   # the planned phase is decided: each variant in turn, capped
+                cands[-1][1].finish()
     won = _least(cands)
     # "slow" (search the corners): the planned phase failed and no sparse variant has a short window
     if not first.done and not (won is not None and won[1].window_s <= gate_window_s):
@@ -287,26 +290,45 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
         m = len(nodes)
 
         def piece(i, j):
+            """The piece between candidates i and j, retimed up to its dense verification (None: no spline)."""
             if (i, j) not in cost:
                 jp = spline(path[nodes[i]:nodes[j] + 1], SPACING_M)
-                cost[(i, j)] = None if jp is None else begin(jp, cap[0]).finish()
+                cost[(i, j)] = None if jp is None else begin(jp, cap[0])
             return cost[(i, j)]
 
-        cap[0] = min(cap[0], sum(dur(piece(i, i + 1)) for i in range(m - 1)))    # split at every candidate
+        def bound(i, j):
+            p = piece(i, j)
+            return math.inf if p is None else p.lower_bound_s
+
+        for i in range(m - 1):               # split at every candidate: verified, a bound for the caps
+            if piece(i, i + 1) is not None:
+                piece(i, i + 1).finish()
+        cap[0] = min(cap[0], sum(bound(i, i + 1) for i in range(m - 1)))
         cost[(0, m - 1)] = None              # the whole phase: its variants
-        best = [0.0] + [math.inf] * (m - 1)
-        prev = [-1] * m
-        for j in range(1, m):
-            for i in range(j):
-                d = best[i] + dur(piece(i, j))
-                if d < best[j]:
-                    best[j], prev[j] = d, i
-        if math.isfinite(best[-1]):
+        while True:
+            # least total over the pieces' lower bounds; the chain's unverified pieces are verified
+            # and the search repeats until the least chain is verified throughout (then no other
+            # chain, each at least its bound, is shorter)
+            best = [0.0] + [math.inf] * (m - 1)
+            prev = [-1] * m
+            for j in range(1, m):
+                for i in range(j):
+                    d = best[i] + bound(i, j)
+                    if d < best[j]:
+                        best[j], prev[j] = d, i
+            if not math.isfinite(best[-1]):
+                break
             chain, j = [], m - 1
             while j > 0:
                 chain.append((prev[j], j))
                 j = prev[j]
-            split = ([nodes[i] for i, _ in chain[::-1][1:]], [cost[c] for c in chain[::-1]])
+            chain = chain[::-1]
+            todo = [c for c in chain if not cost[c].done]
+            if not todo:
+                split = ([nodes[i] for i, _ in chain[1:]], [cost[c].result for c in chain])
+                break
+            for c in todo:
+                cost[c].finish()
     options = [] if won is None else [(won[1].lower_bound_s, won[0], won[1])]
     if split is not None:
         options.append((sum(r.duration_s for r in split[1]), 1 + len(sparse_spacings_m), None))
@@ -319,7 +341,9 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
                 f"not verified: at least {whole.lower_bound_s:.3f} s (closed-form checks), longer than the chosen",
                 unsplit_duration_s=wr.duration_s if wr is not None and wr.status is Status.OK else None,
                 unsplit_min_duration_s=whole.lower_bound_s,
-                pieces_evaluated=sum(1 for v in cost.values() if v is not None))
+                pieces_evaluated=sum(1 for v in cost.values() if v is not None),
+                pieces_verified=sum(1 for v in cost.values() if v is not None and v.result is not None
+                                    and v.result.verify is not None))
     if order == 0:                           # the planned phase: exactly retime_phase's result
         return chosen.result
     if chosen is not None:

@@ -115,16 +115,17 @@ class PendingPhase:
 
     A caller comparing alternative retimings of a phase (``planner.corner_split``) verifies only the
     ones that can still win: until then a rate-limited phase holds its first try that passed the
-    closed-form checks, whose duration is a lower bound of the final one (verification can only
-    widen the window or tighten the TOPP-RA limits; TOPP-RA is time-optimal under its limits, so
-    tighter limits do not shorten it). ``finish()`` verifies it densely (Pinocchio at the 1 kHz
+    closed-form checks (or, paused, its TOPP-RA law and window so far), whose duration is a lower
+    bound of the final one (the window only widens, the TOPP-RA limits only tighten; TOPP-RA is
+    time-optimal under its limits, so tighter limits do not shorten it). ``finish()`` verifies it densely (Pinocchio at the 1 kHz
     samples, then the bounds between them) and goes on exactly as ``retime_phase`` would, whose
     result it returns. Not a result (it holds a suspended computation), hence not frozen.
 
     Attributes:
         lower_bound_s: a lower bound [s] of the finished phase's duration (its duration once done;
             inf when it failed).
-        window_s: the smoothing window [s] of the held try (0.0 without a rate limit, inf when it failed).
+        window_s: the smoothing window [s] of the held try (0.0 without a rate limit, inf when it failed);
+            a lower bound of the final window.
         capped: the phase gave up at ``max_window_s`` (not a property of the path).
     """
 
@@ -140,7 +141,7 @@ class PendingPhase:
         """Run the loop until it asks for a verification (or ends); its active time is counted."""
         w, c = time.perf_counter(), time.process_time()
         try:
-            self._request = next(self._steps) if sent is None else self._steps.send(sent)
+            self._request = self._steps.send(sent)
         except StopIteration as stop:
             self._request = None
             self._wall += time.perf_counter() - w
@@ -160,14 +161,18 @@ class PendingPhase:
         if self._result is not None:
             r = self._result
             return r.duration_s if r.status is Status.OK else math.inf
-        return float(self._request[0].duration_s)
+        if self._request[0] == "paused":
+            return float(self._request[1])
+        return float(self._request[1].duration_s)
 
     @property
     def window_s(self) -> float:
         if self._result is not None:
             r = self._result
             return r.retime_timings.get("window_s", 0.0) if r.status is Status.OK else math.inf
-        return float(self._request[0].window_s)
+        if self._request[0] == "paused":
+            return float(self._request[2])
+        return float(self._request[1].window_s)
 
     @property
     def capped_min_duration_s(self) -> float:
@@ -183,8 +188,11 @@ class PendingPhase:
     def finish(self) -> PhaseResult:
         """The phase verified densely and completed (computed once)."""
         while self._result is None:
+            if self._request[0] == "paused":
+                self._advance(None)
+                continue
             w, c = time.perf_counter(), time.process_time()
-            rep = self._verify(*self._request)
+            rep = self._verify(*self._request[1:])
             dt = time.perf_counter() - w
             self._wall += dt
             self._cpu += time.process_time() - c
@@ -193,12 +201,15 @@ class PendingPhase:
 
 
 def begin_retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payload_kg, robust: Robustness, *,
-                       ws=None, tcp_path=None, base: dict | None = None,
-                       max_window_s: float | None = None) -> PendingPhase:
+                       ws=None, tcp_path=None, base: dict | None = None, max_window_s: float | None = None,
+                       pause_window_s: float | None = None) -> PendingPhase:
     """``retime_phase`` up to the first dense verification of a rate-limited phase (``PendingPhase``).
 
     Without a torque-rate limit, or when the phase fails before (re-check, TOPP-RA, the window cap),
-    the returned ``PendingPhase`` is already done. Arguments as ``retime_phase``.
+    the returned ``PendingPhase`` is already done. Arguments as ``retime_phase``; with
+    ``pause_window_s`` [s] it stops earlier, the first time the averaging window exceeds it (a
+    caller that only needs a short phase learns that it is not one without the tries that follow;
+    ``finish()`` goes on from there, to the result ``retime_phase`` gives).
     """
     base = dict(name=name, payload_kg=payload_kg) if base is None else dict(base)
     tcp_path = jp.tcp if tcp_path is None else tcp_path
@@ -261,7 +272,7 @@ def begin_retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payloa
         base["retime_timings"] = dict(info, rate_limited_total_s=wall_s, rate_limited_cpu_s=cpu_s)
         return _result(traj, rep, peak_rate)
 
-    steps = _rate_limited_steps(_retime, dyn, torso, tau_limits, amax, robust, rate, max_window_s)
+    steps = _rate_limited_steps(_retime, dyn, torso, tau_limits, amax, robust, rate, max_window_s, pause_window_s)
     return PendingPhase(steps, _verify, conclude)
 
 
@@ -286,7 +297,7 @@ def _masses(dyn) -> tuple[float, ...]:
 
 
 def _rate_limited_steps(retime_fn, dyn, torso, tau_limits, amax, robust: Robustness, rate: float,
-                        max_window_s: float | None = None):
+                        max_window_s: float | None = None, pause_window_s: float | None = None):
     """The torque-rate limited time law of one phase, as a generator (driven by ``PendingPhase``).
 
     TOPP-RA's time-optimal law, averaged over a window (``SmoothedTrajectory``) that brings the
@@ -294,9 +305,10 @@ def _rate_limited_steps(retime_fn, dyn, torso, tau_limits, amax, robust: Robustn
     again with tighter limits. Each try is judged with the closed-form torques
     (``planner.retime.quick_check``: numpy, every payload of the interval at once); only the
     accepted one is verified (Pinocchio at the samples, then the bounds between them: the generator
-    yields (trajectory, t, q, qd, qdd) and is sent back (report, verification wall time [s])), which
-    decides: a rate bound above the limit widens the window, a torque bound outside tightens the
-    TOPP-RA limits.
+    yields ("verify", trajectory, t, q, qd, qdd) and is sent back (report, verification wall time
+    [s])), which decides: a rate bound above the limit widens the window, a torque bound outside
+    tightens the TOPP-RA limits. The first time the window exceeds ``pause_window_s`` [s] it yields
+    ("paused", lower bound of the duration [s], window [s]) and goes on when resumed (sent None).
 
     Returns (as the generator's value) a failed ``RetimeResult`` (also when the window exceeds ``max_window_s`` [s]), or
     (trajectory, verify report, peak torque rate [N m/s], info).
@@ -328,6 +340,9 @@ def _rate_limited_steps(retime_fn, dyn, torso, tau_limits, amax, robust: Robustn
                                     f"the cap {max_window_s:.3f} s", None, rt.gridpoints,
                                     dict(rt.timings, retime_s=timings["retime_s"], window_s=window,
                                          min_duration_s=rt.trajectory.duration_s + window))
+            if pause_window_s is not None and window > pause_window_s:
+                pause_window_s = None            # once: the caller may come back for the rest
+                yield "paused", rt.trajectory.duration_s + window, window
             tries += 1
             traj = SmoothedTrajectory(rt.trajectory, window)
             t, q, qd, qdd = traj.sample_uniform(1000.0)
@@ -339,7 +354,7 @@ def _rate_limited_steps(retime_fn, dyn, torso, tau_limits, amax, robust: Robustn
             if not qc.limits_ok(lim):
                 over, speed_bad = max(qc.tau_over_nm, 0.0), qc.speed_over_rad_s > lim.speed_tol_rad_s
                 break
-            rep, dt = yield traj, t, q, qd, qdd
+            rep, dt = yield "verify", traj, t, q, qd, qdd
             timings["verify_s"] += dt
             if rep.ok:
                 break
@@ -360,7 +375,7 @@ def _rate_limited_steps(retime_fn, dyn, torso, tau_limits, amax, robust: Robustn
         if speed_bad:
             speed_backoff *= 0.97
     if rep is None:                            # no try passed: verify the last one for the report
-        rep, _ = yield traj, t, q, qd, qdd
+        rep, _ = yield "verify", traj, t, q, qd, qdd
     if rep.between is not None:
         peak = max(peak, max(rep.between.peak_rate_bound_nm_s))
     info = dict(rt.timings, retime_s=timings["retime_s"], verify_s=timings["verify_s"], attempts=retimes,
