@@ -338,7 +338,8 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
     wr = whole.result if whole.result is not None else first.result
     info = dict(split_search_s=time.perf_counter() - t0,
                 unsplit_reason=wr.reason if wr is not None else
-                f"not verified: at least {whole.lower_bound_s:.3f} s (closed-form checks), longer than the chosen",
+                f"not verified: at least {whole.lower_bound_s:.3f} s (its TOPP-RA law and window so far), "
+                "longer than the chosen",
                 unsplit_duration_s=wr.duration_s if wr is not None and wr.status is Status.OK else None,
                 unsplit_min_duration_s=whole.lower_bound_s,
                 pieces_evaluated=sum(1 for v in cost.values() if v is not None),

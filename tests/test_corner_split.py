@@ -16,7 +16,7 @@ from planner.phase import retime_phase
 from planner.retime import retime
 from planner.retime.smooth import SmoothedTrajectory
 from planner.retime.trajectory import PiecewiseTrajectory
-from planner.scene_joint_path import corner_turns_rad
+from planner.scene_joint_path import certify_phase_spline, corner_turns_rad, scene_joint_path
 from planner.scene_plan import DEFAULT_MARGIN_M
 from planner.status import Status
 from planner.verify import verify
@@ -58,8 +58,10 @@ def test_under_table_lift_is_not_slowed_by_its_corners(under_table):
     assert ph.duration_s <= 1.5 * unlimited.duration_s, (ph.duration_s, unlimited.duration_s)
     rt = ph.retime_timings
     assert max(rt.get("piece_windows_s", [rt["window_s"]])) < 0.5          # before: one window of 7.9 s
-    # the unsplit phase could not win: pruned once its window passed the best total
-    assert rt["unsplit_duration_s"] is None and "window" in rt["unsplit_reason"]
+    # the unsplit phase could not win: left unverified, its lower bound (TOPP-RA law + window so far)
+    # already longer than the chosen
+    assert rt["unsplit_duration_s"] is None and "not verified" in rt["unsplit_reason"]
+    assert rt["unsplit_min_duration_s"] > ph.duration_s
 
 
 @pytest.fixture(scope="module")
@@ -145,9 +147,27 @@ def test_the_in_bin_lift_takes_the_sparse_spline():
     ph, sp = _phase(r, "lift")
     rt = ph.retime_timings
     assert rt["sparse_spacing_m"] in SPARSE_SPACINGS_M and rt["window_s"] < 0.3
-    # the planned spline needs no dense verification: its closed-form lower bound already loses
+    # the planned spline needs no dense verification: its lower bound already loses
     assert rt["unsplit_duration_s"] is None and "not verified" in rt["unsplit_reason"]
-    assert ph.duration_s < 0.8 * rt["unsplit_min_duration_s"]
+    assert ph.duration_s < rt["unsplit_min_duration_s"]
+    # the oracle: every option retimed and verified in full (what the search did before it was lazy)
+    torso, rob, ends = _ends(r.task)
+    ws = _lift_ws(r.task)
+    whole = retime_phase("lift", sp.joint_path, ends, torso, torso.tau_limits_nm, r.task, r.task.payload_kg, rob, ws=ws)
+    assert whole.status is Status.OK and rt["unsplit_min_duration_s"] <= whole.duration_s
+    assert ph.duration_s < 0.8 * whole.duration_s                    # measured 1.80 s against 2.50 s
+    options = [whole.duration_s]
+    for sp_m in SPARSE_SPACINGS_M:
+        jp = scene_joint_path(torso, sp.path, spacing_m=sp_m)
+        assert certify_phase_spline(sp.clearance, jp, DEFAULT_MARGIN_M).valid
+        alt = retime_phase("lift", jp, ends, torso, torso.tau_limits_nm, r.task, r.task.payload_kg, rob, ws=ws)
+        options.append(alt.duration_s if alt.status is Status.OK else math.inf)
+        if sp_m == rt["sparse_spacing_m"]:
+            assert alt.duration_s == ph.duration_s and alt.verify.ok and alt.verify.between is not None
+            tt = np.linspace(0.0, ph.duration_s, 501)
+            assert all(np.array_equal(a, b) for a, b in zip(alt.trajectory.sample(tt), ph.trajectory.sample(tt)))
+    assert ph.duration_s == min(options)
+    assert ph.verify.ok and ph.verify.between is not None and ph.verify.between.ok
     t, q, _, _ = ph.trajectory.sample_uniform(2000.0)
     assert sp.clearance.clearance(q, backend="numpy").min() >= DEFAULT_MARGIN_M - 1e-9
     assert r.check().ok and r.collision.ok
