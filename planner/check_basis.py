@@ -18,8 +18,10 @@ or a scene file, which must still resolve). The sidecar records the full scene t
 planned in (``scene``); it must equal the named scene, else the file was planned among other
 obstacles (exit 2, naming the solid; ``--scene`` chooses the scene explicitly). A task that carried
 its own scene table is checked against it, with a note. The phases follow from the task (with or
-without a place target), the payload holds from the sidecar (checked for continuity and, at the
-grasp and the release, against the object and the target).
+without a place target), the payload holds from the sidecar, but not trusted: the carry offset must
+be the robot's (its collision geometry's), every offset within the arms' reach, the holds continuous,
+the blends over their phases' recorded states, the payload at the object at the grasp and at the
+target at the release, and clear of the robot's own body (``planner.scene_verify``, docs/scenes.md §7).
 """
 from __future__ import annotations
 

@@ -15,9 +15,19 @@ planner chose (``holds``: recorded in the sidecar, checked for continuity here):
 
 In the grasp/release dwell and the vertical phases the payload is checked against every obstacle
 but its support (the floor included unless it is the support); links and chest against all.
+Wherever the payload is held it is also checked against the robot's own l2 and l3 capsules and
+chest block (payload-self pairs, with the extra ``RobotCollisionModel.self_margin_m``).
 Joint states (q1, q2, q3) [rad]; clearances [m]. The compiled kernel (``scene.kernel``) is used
 for whole-robot clearances, the exact numpy prism distances (``scene.distance``) for the payload
 with its support exempt.
+
+The holds are not trusted as recorded; what follows from the task is derived and compared
+(``phase_contexts``, ``hold_problems``): the lift ends and the carry starts at the robot's carry
+offset (``CollisionGeometry.payload_forward_m``, ``payload_up_m``), every offset lies in the arms'
+reach disc, the holds continue each other, the vertical phases hold the payload still, and a
+blended hold runs over its phase: the lift's by height from the lift's first state to its last, the
+carry's along the straight line from the carry's first state to its last. Where the payload sits
+at the grasp and the release is checked on the samples (``anchors``).
 """
 from __future__ import annotations
 
@@ -27,11 +37,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from feasibility.errors import InvalidInputError
+from scene import kernel
 from scene.clearance import SceneClearance
-from scene.distance import prism_box_distance, prism_cylinder_distance
+from scene.distance import prism_box_distance, prism_cylinder_distance, self_table
 from scene.obstacles import Obstacles
 from scene.payload import PayloadHold
-from scene.robot_model import RobotCollisionModel
+from scene.robot_model import RobotCollisionModel, RobotParts
 from scene.scene import Scene
 
 from .sidecar import PLACE_PHASES
@@ -63,6 +74,11 @@ class PhaseContext:
     exempt: str | None = None
     hold: PayloadHold | None = None
 
+    @property
+    def self_pairs(self) -> bool:
+        """The payload-self pairs are checked apart (numpy): held, but not in the kernel's clearance."""
+        return self.hold is not None and not self.clearance.held
+
 
 @dataclass(frozen=True)
 class CollisionCheck:
@@ -79,7 +95,10 @@ class CollisionCheck:
         min_evaluated_m: the smallest clearance at the samples evaluated exactly [m] (an upper bound
             of the smallest clearance; ``min_clearance_m`` is the certified lower bound).
         anchor: (time [s], distance [m], message) of the first dwell sample whose held payload is not
-            where it must be (the object at the grasp, the target at the release), or None.
+            where it must be (the object at the grasp, the target at the release), or of the first
+            payload hold that does not run over its phase (``hold_problems``), or None.
+        self_margin_m: the self margin when the binding pair is a payload-self pair (``obstacle`` is
+            then the robot's own solid and ``min_clearance_m`` its distance less the margin), else None.
     """
 
     ok: bool
@@ -93,6 +112,7 @@ class CollisionCheck:
     n_samples: int
     anchor: tuple | None = None
     min_evaluated_m: float = math.inf
+    self_margin_m: float | None = None
 
     @property
     def clearance_ok(self) -> bool:
@@ -102,6 +122,12 @@ class CollisionCheck:
     def message(self) -> str:
         if self.clearance_ok and self.anchor is not None:
             return self.anchor[2]
+        if self.self_margin_m is not None:
+            m = self.self_margin_m
+            return (f"t = {self.time_s:.3f} s ({self.phase}): {self.part} vs {self.obstacle}: "
+                    f"{(self.min_clearance_m + m) * 1e3:.1f} mm < {(self.required_m + m) * 1e3:.1f} mm (the required "
+                    f"clearance {self.required_m * 1e3:.1f} mm + the {m * 1e3:g} mm self margin of the payload to the "
+                    f"robot's own solids)")
         what = "collides with" if self.min_clearance_m <= 0.0 else f"is {self.min_clearance_m * 1e3:.1f} mm from"
         return (f"t = {self.time_s:.3f} s ({self.phase}): {self.part} {what} obstacle {self.obstacle!r}, "
                 f"{(self.required_m - self.min_clearance_m) * 1e3:.1f} mm inside the required clearance "
@@ -145,6 +171,18 @@ def phase_contexts(scene: Scene, model: RobotCollisionModel, phases, holds: dict
                 raise InvalidInputError("holds", f"no payload hold recorded for phase {k!r}")
             h[k] = hold_of(holds[k])
     out = {}
+    for k, hold in h.items():
+        for which, off in (("starts", hold.offset_a), ("ends", _end(hold))):
+            why = model.reach_problem(off)
+            if why:
+                raise InvalidInputError("holds", f"the {k} hold {which} out of the arms' reach: {why}")
+    carry = model.carry_offset_m
+    for k, which, off in (("lift", "ends", _end(h["lift"]) if "lift" in h else None),
+                          ("carry", "starts", h["carry"].offset_a if "carry" in h else None)):
+        if off is not None and not _same(off, carry):
+            raise InvalidInputError("holds", f"the {k} hold {which} at the payload offset {_fmt(off)} m, not at the "
+                                             f"robot's carry offset {_fmt(carry)} m (payload_forward_m, payload_up_m "
+                                             f"of its collision geometry)")
     if "lift-off" in h:
         _fixed(h["lift-off"], "lift-off")
         if "lift" in h and not _same(h["lift"].offset_a, h["lift-off"].offset_a):
@@ -188,6 +226,48 @@ def phase_contexts(scene: Scene, model: RobotCollisionModel, phases, holds: dict
 
 def _same(a, b) -> bool:
     return max(abs(float(x) - float(y)) for x, y in zip(a, b)) <= HOLD_TOL_M
+
+
+def _end(hold: PayloadHold) -> tuple[float, float]:
+    return hold.offset_b if hold.blended else hold.offset_a
+
+
+def _fmt(v) -> str:
+    return "[" + ", ".join(f"{float(x):.4g}" for x in v) + "]"
+
+
+def _tcp_states(model: RobotCollisionModel, q: np.ndarray) -> np.ndarray:
+    """(N, 3) TCP states (q1, x, z) of joint states (N, 3)."""
+    return np.column_stack([q[:, 0], model.torso.fk(q[:, 1:3]).reshape(-1, 2)])
+
+
+def hold_problems(name: str, hold: PayloadHold | None, model: RobotCollisionModel, q: np.ndarray):
+    """None when the blended hold of motion phase ``name`` runs over that phase's samples ``q``
+    (N, 3) joints [rad] as the task defines it; else (amount [m or rad], what differs).
+
+    The lift blends by height (the arms bring the payload in as the torso rises): its states differ
+    in z only and are the heights of the lift's first and last samples. The carry blends along the
+    straight line between its first and last states (q1, x, z). A fixed hold (or another phase)
+    needs nothing here."""
+    if hold is None or not hold.blended or name not in ("lift", "carry") or len(q) == 0:
+        return None
+    s = _tcp_states(model, q[[0, -1]])
+    a, b = np.asarray(hold.state_a), np.asarray(hold.state_b)
+    if name == "lift":
+        if max(abs(a[0] - b[0]), abs(a[1] - b[1])) > HOLD_TOL_M:
+            return (max(abs(a[0] - b[0]), abs(a[1] - b[1])),
+                    f"the lift's payload hold must blend by height alone (states differing in z only), got "
+                    f"states {_fmt(a)} and {_fmt(b)}")
+        want = np.array([s[0, 2], s[1, 2]])
+        got = np.array([a[2], b[2]])
+        what = "heights"
+    else:
+        want, got, what = s.ravel(), np.concatenate([a, b]), "states (q1, x, z)"
+    err = float(np.abs(want - got).max())
+    if err > HOLD_TOL_M:
+        return (err, f"the {name}'s payload hold must blend from the {name}'s first to its last sample, at the {what} "
+                     f"{_fmt(want)}; the recorded hold blends between {_fmt(got)} ({err * 1e3:.1f} mm or mrad off)")
+    return None
 
 
 def _fixed(hold: PayloadHold, phase: str) -> None:
@@ -258,6 +338,27 @@ def step_bounds(clearance: SceneClearance, q: np.ndarray) -> np.ndarray:
     return planar + rho * dq[:, 0] + blend
 
 
+def self_step_bounds(clearance: SceneClearance, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N - 1,) bounds on how much the payload-self distances change from state k to k + 1 [m]:
+    (payload to the links, payload to the chest); zeros when nothing is held.
+
+    The self distances do not depend on q1 (every solid turns with it). A link point moves at most
+    l2 |dq2| + l3 |d(q2 + q3)| in the sagittal plane, the payload at most that (the TCP) plus the blended
+    hold's offset change |offset_b - offset_a| |d lambda|; the chest translates with the TCP, so relative
+    to it the payload moves by the offset change alone."""
+    n = len(q) - 1
+    if not clearance.held:
+        return np.zeros(n), np.zeros(n)
+    m = clearance.model
+    l2, l3 = m.torso.l2_m, m.torso.l3_m
+    planar = l2 * np.abs(np.diff(q[:, 1])) + l3 * np.abs(np.diff(q[:, 1] + q[:, 2]))
+    hold = m.hold(clearance.payload_offset_m)
+    blend = np.zeros(n)
+    if hold.blended:
+        blend = math.dist(hold.offset_a, hold.offset_b) * np.abs(np.diff(hold.progress(_tcp_states(m, q))))
+    return 2.0 * planar + blend, blend
+
+
 def certified_clearance(clearance: SceneClearance, q: np.ndarray, required_m: float,
                         evaluated: list | None = None) -> np.ndarray:
     """(N,) lower bounds of the clearance at joint states ``q`` (N, 3) [m], exact at the evaluated ones.
@@ -266,6 +367,7 @@ def certified_clearance(clearance: SceneClearance, q: np.ndarray, required_m: fl
     states whose summed ``step_bounds`` stay within c - ``required_m`` keep the required clearance
     and get the bound c - (summed motion); the first one beyond is evaluated (compiled kernel).
     A state below ``required_m`` is always evaluated, so a violation carries its exact value.
+    With the payload held, the payload-self pairs advance with their own bounds (``self_step_bounds``).
     ``evaluated``: a list the exact values are appended to."""
     n = len(q)
     if n == 1:
@@ -273,19 +375,30 @@ def certified_clearance(clearance: SceneClearance, q: np.ndarray, required_m: fl
         if evaluated is not None:
             evaluated.extend(out.tolist())
         return out
-    cum = np.concatenate([[0.0], np.cumsum(step_bounds(clearance, q))])
+    bounds = [step_bounds(clearance, q)]
+    if clearance.held:
+        bounds += list(self_step_bounds(clearance, q))
+    cums = [np.concatenate([[0.0], np.cumsum(b)]) for b in bounds]
+    args = clearance.kernel_args
     out = np.empty(n)
     i = 0
     while i < n:
-        c = clearance.joint_state(float(q[i, 0]), float(q[i, 1]), float(q[i, 2]))
+        q1, q2, q3 = float(q[i, 0]), float(q[i, 1]), float(q[i, 2])
+        if clearance.held:                   # (obstacles, payload-links, payload-chest)
+            d = kernel.part_clearances_joint(q1, q2, q3, *args)
+            cs = (min(d[0], d[1], d[2], d[3]), d[4], d[5])
+        else:
+            cs = (clearance.joint_state(q1, q2, q3),)
+        c = min(cs)
         out[i] = c
         if evaluated is not None:
             evaluated.append(c)
         if not c > required_m:
             i += 1
             continue
-        j = int(np.searchsorted(cum, cum[i] + (c - required_m), side="right"))     # i+1 .. j-1 certified
-        out[i + 1:j] = c - (cum[i + 1:j] - cum[i])
+        j = min(int(np.searchsorted(cum, cum[i] + (ck - required_m), side="right")) for ck, cum in zip(cs, cums))
+        if j > i + 1:                        # i+1 .. j-1 certified
+            out[i + 1:j] = np.min([ck - (cum[i + 1:j] - cum[i]) for ck, cum in zip(cs, cums)], axis=0)
         i = max(j, i + 1)
     return out
 
@@ -305,7 +418,7 @@ def verify_collisions(t_s, phase, q, contexts: dict, required_m: float, *, ancho
     t_s = np.asarray(t_s, float)
     q = np.asarray(q, float)[:, :3]
     phase = np.asarray(phase, dtype=object)
-    best = (math.inf, 0.0, "", "", "")
+    best = (math.inf, 0.0, "", "", "", None)
     per = {}
     anchor = None
     min_ev = math.inf
@@ -323,21 +436,32 @@ def verify_collisions(t_s, phase, q, contexts: dict, required_m: float, *, ancho
         c_all = certified_clearance(cl, qu, required_m, ev)
         min_ev = min([min_ev] + ev)
         kinds = np.zeros(len(qu), dtype=int)
-        if ctx.hold is not None and not cl.held:
+        if ctx.self_pairs:
             pc, pj = _payload_clearance(cl.model, cl.obstacles, qu, ctx.hold, ctx.exempt, required_m)
-            min_ev = min(min_ev, float(pc.min()))
+            st = self_table(cl.model.parts(qu, held=True, payload_offset_m=ctx.hold)) - cl.self_margin_m
+            sc, sj = st.min(axis=1), st.argmin(axis=1)
+            min_ev = min(min_ev, float(pc.min()), float(sc.min()))
             kinds = np.where(pc < c_all, 1, 0)
             c_all = np.minimum(c_all, pc)
+            kinds = np.where(sc < c_all, 2, kinds)
+            c_all = np.minimum(c_all, sc)
         k = int(np.argmin(c_all))
         per[name] = float(c_all[k])
         if c_all[k] < best[0]:
             i = rows[int(np.flatnonzero(inv == k)[0])]
-            if kinds[k]:
+            margin = None
+            if kinds[k] == 1:
                 part, obstacle = "payload", cl.obstacles.names[int(pj[k])]
+            elif kinds[k] == 2:
+                part, obstacle, margin = "payload", RobotParts.SELF_PAIRS[int(sj[k])], cl.self_margin_m
             else:
                 con = cl.contact(qu[k])
-                part, obstacle = con.part, con.obstacle
-            best = (float(c_all[k]), float(t_s[i]), name, part, obstacle)
+                part, obstacle, margin = con.part, con.obstacle, con.self_margin_m
+            best = (float(c_all[k]), float(t_s[i]), name, part, obstacle, margin)
+        if anchor is None:
+            prob = hold_problems(name, ctx.hold, cl.model, q[rows])
+            if prob is not None:
+                anchor = (float(t_s[rows[0]]), float(prob[0]), f"t = {t_s[rows[0]]:.3f} s ({name}): {prob[1]}")
         if anchors and name in anchors and ctx.hold is not None and anchor is None:
             centre = cl.model.parts(qu, held=True, payload_offset_m=ctx.hold).payload_centre
             off = np.linalg.norm(centre - np.asarray(anchors[name], float), axis=1)
@@ -347,4 +471,5 @@ def verify_collisions(t_s, phase, q, contexts: dict, required_m: float, *, ancho
                           f"t = {t_s[i]:.3f} s ({name}): the held payload's centre is {off.max() * 1e3:.1f} mm from "
                           f"{'the object' if name == 'grasp' else 'the place target'} at {list(anchors[name])} m")
     ok = best[0] >= required_m and anchor is None
-    return CollisionCheck(ok, best[0], best[1], best[2], best[3], best[4], float(required_m), per, len(t_s), anchor, min_ev)
+    return CollisionCheck(ok, best[0], best[1], best[2], best[3], best[4], float(required_m), per, len(t_s), anchor, min_ev,
+                          best[5])

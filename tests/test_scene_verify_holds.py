@@ -1,0 +1,140 @@
+"""`torso check` derives the payload holds instead of trusting the sidecar (docs/scenes.md §7): the
+carry offset is the robot's, every offset is within the arms' reach, blends run over their phases,
+and the payload keeps clear of the robot's own body. Forgeries go through the CLI."""
+import json
+import math
+import shutil
+
+import numpy as np
+import pytest
+
+from planner.cli import main
+from planner.scene_verify import hold_of
+from planner.table import TrajectoryTable
+from scene import Box, Scene, load_scene, write_scene
+from scene.distance import prism_box_distance
+from scene.obstacles import Obstacles
+from scene.robot_model import RobotCollisionModel
+
+MODEL = RobotCollisionModel.default()
+
+
+@pytest.fixture(scope="module")
+def bin_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bin")
+    assert main(["lift", "--scene", "in-bin", "--out", str(out), "--no-figures"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def place_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("place")
+    assert main(["lift", "--scene", "place-table", "--place", "on-table", "--out", str(out), "--no-figures"]) == 0
+    return out
+
+
+def _forge(src, tmp_path, name, edit):
+    d = tmp_path / name
+    shutil.copytree(src, d)
+    side = json.loads((d / "trajectory.json").read_text())
+    edit(side["holds"])
+    (d / "trajectory.json").write_text(json.dumps(side))
+    return d / "trajectory.csv"
+
+
+def test_our_outputs_pass_and_their_holds_follow_from_the_task(bin_dir, place_dir, capsys):
+    for d in (bin_dir, place_dir):
+        assert main(["check", str(d / "trajectory.csv")]) == 0
+    capsys.readouterr()
+    holds = json.loads((place_dir / "trajectory.json").read_text())["holds"]
+    carry = [MODEL.geometry.payload_forward_m, MODEL.geometry.payload_up_m]
+    assert holds["lift"]["offset_b"] == carry and holds["carry"]["offset_a"] == carry
+
+
+def test_a_carry_hold_moved_forward_past_a_post_it_hits_is_refused(place_dir, tmp_path, capsys):
+    """A post where the carried payload really passes (30 % into the carry); the sidecar's carry offset
+    moved 0.3 m forward keeps the recorded payload more than the required 20 mm from it."""
+    tab = TrajectoryTable.read_csv(place_dir / "trajectory.csv")
+    holds = json.loads((place_dir / "trajectory.json").read_text())["holds"]
+    sel = tab.phase == "carry"
+    q = tab.q[sel, :3]
+    hold = hold_of(holds["carry"])
+    lam = hold.progress(np.column_stack([q[:, 0], MODEL.torso.fk(q[:, 1:3])]))
+    k = int(np.argmin(np.abs(lam - 0.3)))
+    c = MODEL.parts(q[k:k + 1], held=True, payload_offset_m=hold).payload_centre[0]
+    post = Box(name="post", centre_m=tuple(float(v) for v in c), size_m=(0.04, 0.04, 0.06),
+               yaw_deg=math.degrees(q[k, 0]))
+    base = load_scene("place-table")
+    sc = Scene(name="place-table-post", solids=tuple(s for s in base.solids if s.name != "box-on-table") + (post,),
+               object=base.object, places=base.places)
+    path = write_scene(sc, tmp_path / "post.toml")
+
+    moved = [MODEL.geometry.payload_forward_m + 0.3, MODEL.geometry.payload_up_m]
+
+    def forward(h):
+        h["lift"]["offset_b"] = moved
+        h["carry"]["offset_a"] = moved
+    # the forgery is meaningful: the recorded (moved) payload clears the post by far, the real one hits it
+    box = Obstacles.from_solids([post]).boxes[0]
+    for offset_a, hits in ((hold.offset_a, True), (moved, False)):
+        h = hold_of(dict(holds["carry"], offset_a=list(offset_a)))
+        p = MODEL.parts(q, held=True, payload_offset_m=h)
+        d = prism_box_distance(p.payload_centre, p.payload_half_m, p.yaw_rad, box).min()
+        assert (d == 0.0) if hits else (d > 0.02), d
+
+    assert main(["check", str(place_dir / "trajectory.csv"), "--scene", str(path)]) == 1
+    out = capsys.readouterr().out
+    assert "payload collides with obstacle 'post'" in out, out
+    forged = _forge(place_dir, tmp_path, "forward", forward)
+    assert main(["check", str(forged), "--scene", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "not at the robot's carry offset [0.4, -0.25] m" in err and "[0.7, -0.25]" in err, err
+
+
+def test_a_grasp_hold_inside_the_chest_is_a_self_collision(bin_dir, tmp_path, capsys):
+    """The grasp offset (lift-off and the lift's start, consistently) moved under the chest: the payload
+    overlaps the robot's chest block, and it is no longer at the object."""
+    inside = [0.25, -0.05]
+
+    def under_chest(h):
+        h["lift-off"]["offset_a"] = inside
+        h["lift"]["offset_a"] = inside
+    forged = _forge(bin_dir, tmp_path, "chest", under_chest)
+    assert main(["check", str(forged)]) == 1
+    out = capsys.readouterr().out
+    assert "payload vs chest: 0.0 mm < 30.0 mm" in out and "self margin" in out, out
+    assert "from the object" in out
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda h: h["lift"]["state_a"].__setitem__(2, h["lift"]["state_a"][2] + 0.2),
+     "the lift's payload hold must blend from the lift's first to its last sample"),
+    (lambda h: h["lift"]["state_b"].__setitem__(1, 0.3),
+     "the lift's payload hold must blend by height alone"),
+])
+def test_a_lift_blend_off_the_trajectory_is_refused(bin_dir, tmp_path, capsys, edit, words):
+    forged = _forge(bin_dir, tmp_path, "blend", edit)
+    assert main(["check", str(forged)]) == 1
+    out = capsys.readouterr().out
+    assert "payload placement" in out and words in out, out
+
+
+def test_a_carry_blend_that_ends_elsewhere_is_refused(place_dir, tmp_path, capsys):
+    def elsewhere(h):
+        h["carry"]["state_b"][0] -= 0.5            # the blend ends half a radian before the carry does
+    forged = _forge(place_dir, tmp_path, "carry-blend", elsewhere)
+    assert main(["check", str(forged)]) == 1
+    out = capsys.readouterr().out
+    assert "the carry's payload hold must blend from the carry's first to its last sample" in out, out
+
+
+def test_an_offset_out_of_the_arms_reach_is_refused(place_dir, tmp_path, capsys):
+    far = [1.0, -0.2]
+
+    def reach(h):
+        h["carry"]["offset_b"] = far
+        h["set-down"]["offset_a"] = far
+    forged = _forge(place_dir, tmp_path, "reach", reach)
+    assert main(["check", str(forged)]) == 2
+    err = capsys.readouterr().err
+    assert "out of the arms' reach" in err and "beyond the arms' reach 0.844 m" in err, err
