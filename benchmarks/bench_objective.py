@@ -1,21 +1,31 @@
 """What the duration objective buys: retimed phase durations per planner and objective in the scene families.
 
-``python -m benchmarks.bench_objective [--seeds 10] [--time-limit-s 0.5] [--out out/bench]``
+``python -m benchmarks.bench_objective [--retime lift|topp] [--seeds 10] [--time-limit-s 0.5] [--vertex-cost-s C]
+[--families in-bin,...] [--out out/bench]``
 
-For every family (in-bin, under-table, place-shelf by default; seeded scenes, object noise +-0.03 m,
-10 kg nominal payload planned at the payload interval's upper end as the scene lift does), every
-configuration plans the task's phases (``planner.scene_task.plan_scene_task``):
+``--retime lift`` (default): every task is the lift task itself, ``planner.lift.solve_lift`` of
+``LiftTask(scene=..., place=..., planner=..., objective=...)`` at 10 kg (payload tolerance +-10 %,
+robust, torque-rate limited, split at corners: ``planner.corner_split``; docs/scenes.md §7), and a
+phase's retimed duration is the lift's own; the families in-bin, under-table, place-shelf and
+place-table (object noise +-0.02 m). ``--retime topp`` is the earlier measurement described next.
+
+``--retime topp``: for every family (in-bin, under-table, place-shelf; seeded scenes, object noise
++-0.03 m, 10 kg nominal payload planned at the payload interval's upper end as the scene lift does),
+every configuration plans the task's phases (``planner.scene_task.plan_scene_task``):
 
 * feasibility planners RRTConnect, KPIECE1, BKPIECE1 (first solution; BiTRRT is not in the ompl 2.0.1
   wheel), no objective;
 * optimizing planners (RRTstar, InformedRRTstar, BITstar by default) with the ``duration`` objective
   and with ``length`` (``planner.objectives``), each using the whole ``--time-limit-s`` per phase.
 
-Every planned phase's joint path (``planner.scene_joint_path``) is retimed with ``planner.retime.retime``
+and every planned phase's joint path (``planner.scene_joint_path``) is retimed with ``planner.retime.retime``
 (TOPP-RA, time-optimal, rest to rest) under the lift's limits: the robot's torque and speed limits,
 the robust torque shift (controller headroom + |J_i| f_ext, ``planner.robust``) and, for the held
-phases, the payload interval's two end models (9 and 11 kg). The lift's torque-rate averaging is not
-applied (it lengthens every phase; the time-optimal law is what the objective estimates).
+phases, the payload interval's two end models (9 and 11 kg). The lift's torque-rate averaging and
+corner splitting are not applied (the time-optimal law is what the objective estimates).
+
+``--vertex-cost-s`` sets ``planner.objectives.DEFAULT_VERTEX_COST_S`` for the run (the duration
+objective's constant per edge; default: the module's), to measure the estimate with another value.
 
 Reported per family and configuration: task success (Wilson 95 % interval), plan time per OMPL
 phase (median / p95), and the retimed duration of the phases OMPL planned (the straight edge was
@@ -45,6 +55,13 @@ from .report_files import publish
 from .sweep_plots import wilson_interval
 
 FAMILIES = (("in-bin", None), ("under-table", None), ("place-shelf", "on-shelf"))
+"""The families of ``--retime topp`` (the place target, or None for a lift)."""
+LIFT_FAMILIES = FAMILIES + (("place-table", "on-table"),)
+"""The families of ``--retime lift``."""
+RETIME_MODES = ("lift", "topp")
+LIFT_NOISE_M = 0.02
+"""Object noise of ``--retime lift`` [m] (the scene sweeps'; +-0.03 m leaves the shelf family's object
+too close to the base at some seeds)."""
 FEASIBILITY = ("RRTConnect", "KPIECE1", "BKPIECE1")
 OPTIMIZING = ("RRTstar", "InformedRRTstar", "BITstar")
 OBJECTIVES = ("duration", "length")
@@ -125,7 +142,7 @@ class _Retimer:
         return r.duration_s if r.ok else math.nan
 
 
-def run_tasks(seeds: int, noise_m: float, time_limit_s: float, cfgs) -> dict:
+def run_tasks(seeds: int, noise_m: float, time_limit_s: float, cfgs, families=FAMILIES) -> dict:
     """Plan and retime every (family, seed, configuration); per-task records."""
     from feasibility import Load, Margins, Workspace
     from planner.objectives import DurationModel, path_cost
@@ -141,7 +158,7 @@ def run_tasks(seeds: int, noise_m: float, time_limit_s: float, cfgs) -> dict:
     with _objective_bound("duration"):
         plan_scene_task(generate("in-bin", 0), plan_hi, planner="RRTstar", time_limit_s=0.05)  # warm-up (kernels)
     out = {}
-    for fam, place in FAMILIES:
+    for fam, place in families:
         scenes = [generate(fam, k, object_noise_m=noise_m) for k in range(seeds)]
         recs = {}
         for planner, objective in cfgs:
@@ -171,6 +188,72 @@ def run_tasks(seeds: int, noise_m: float, time_limit_s: float, cfgs) -> dict:
     return out
 
 
+def _lift_phases(result, models_) -> list[dict]:
+    """The motion phases of a ``solve_lift`` result in the bench's phase records (``run_tasks``' keys):
+    ``direct`` (the straight edge was taken, no OMPL), plan time, the lift's retimed duration of the
+    phase (NaN when the task failed before it), the estimate and the length of the planned path, and
+    its vertex count and number of vertices turning by more than 2 deg."""
+    from feasibility import Torso
+    from planner.objectives import path_cost
+    from planner.scene_joint_path import corner_turns_rad
+    torso = Torso.justin()
+    by_name = {p.name: p for p in result.phases}
+    out = []
+    plan = result.scene_plan
+    for p in (plan.phases if plan is not None else ()):
+        if p.plan is None or p.path is None:
+            continue
+        ph = by_name.get(p.name)
+        ok = ph is not None and ph.status.value == "ok"
+        turns = np.degrees(corner_turns_rad(torso, p.path))
+        out.append({"name": p.name, "direct": bool(p.plan.direct), "time_s": p.time_s,
+                    "retimed_s": float(ph.duration_s) if ok else math.nan,
+                    "estimate_s": path_cost(models_[p.held], p.path),
+                    "length": float(np.linalg.norm(np.diff(p.path, axis=0), axis=1).sum()),
+                    "vertices": int(len(p.path)), "turns_over_2deg": int((turns > 2.0).sum())})
+    return out
+
+
+def run_lift_tasks(seeds: int, noise_m: float, time_limit_s: float, cfgs, families=LIFT_FAMILIES) -> dict:
+    """Every (family, seed, configuration) as the lift task (``solve_lift``); per-task records with the
+    keys of ``run_tasks`` (``retimed_s``: the phases planned in (q1, x, z), direct or OMPL, as in
+    ``run_tasks``; ``task_duration_s``: the whole task, with the vertical lift-off / set-down edges and
+    the grasp / release dwells)."""
+    from feasibility import Load, Margins, Torso, Workspace
+    from planner.lift import LiftTask, solve_lift
+    from planner.objectives import DurationModel
+    from scene.families import generate
+    torso = Torso.justin()
+    hi = PAYLOAD_KG + TOLERANCE_KG
+    models_ = {held: DurationModel.from_workspace(Workspace(torso, Load.carried(torso, hi if held else 0.0),
+                                                            torso.tau_limits_nm, Margins()))
+               for held in (False, True)}
+    solve_lift(LiftTask(scene=generate("in-bin", 0).as_dict(), planner="RRTstar", objective="duration",
+                        time_limit_s=0.05, payload_kg=PAYLOAD_KG))                       # warm-up (kernels)
+    out = {}
+    for fam, place in families:
+        scenes = [generate(fam, k, object_noise_m=noise_m).as_dict() for k in range(seeds)]
+        recs = {}
+        for planner, objective in cfgs:
+            rows = []
+            for k, sc in enumerate(scenes):
+                task = LiftTask(scene=sc, place=place, planner=planner, objective=objective, seed=k,
+                                payload_kg=PAYLOAD_KG, time_limit_s=time_limit_s if objective else FEASIBILITY_LIMIT_S)
+                t0 = time.perf_counter()
+                r = solve_lift(task)
+                task_s = time.perf_counter() - t0
+                phases = _lift_phases(r, models_)
+                ok = r.status.value == "ok"
+                omp = [ph for ph in phases if not ph["direct"]]
+                rows.append({"seed": k, "ok": ok, "status": r.status.value, "task_s": task_s, "phases": phases,
+                             "planned_retimed_s": sum(ph["retimed_s"] for ph in omp) if ok else math.nan,
+                             "retimed_s": sum(ph["retimed_s"] for ph in phases) if ok else math.nan,
+                             "task_duration_s": float(r.duration_s) if ok else math.nan})
+            recs[label(planner, objective)] = rows
+        out[fam] = {"place": place, "configs": recs}
+    return out
+
+
 def summarise(tasks: dict, cfgs, seed: int = 0) -> dict:
     rng = np.random.default_rng(seed)
     fams = {}
@@ -193,11 +276,18 @@ def summarise(tasks: dict, cfgs, seed: int = 0) -> dict:
                           "failures": _count([r["status"] if r["status"] != "ok" else "retime" for r in recs
                                               if not r["ok"]]),
                           "planned_retimed_s": _boot_mean([r["planned_retimed_s"] for r in recs], rng),
-                          "retimed_s": _boot_mean([r["retimed_s"] for r in recs], rng)}
+                          "retimed_s": _boot_mean([r["retimed_s"] for r in recs], rng),
+                          "vertices": _mean_or_nan([ph.get("vertices", math.nan) for ph in omp]),
+                          "turns_over_2deg": _mean_or_nan([ph.get("turns_over_2deg", math.nan) for ph in omp])}
         fams[fam] = {"configs": rows, "headline": _headline(f["configs"], cfgs, rows, rng),
                      "within_task_spearman": _within_task(f["configs"])}
     return {"families": fams, "estimate_spearman": _spearman(est, ret), "length_spearman": _spearman(lng, ret),
             "ranked_phases": len(ret)}
+
+
+def _mean_or_nan(v) -> float:
+    v = [x for x in v if isinstance(x, (int, float)) and math.isfinite(x)]
+    return float(np.mean(v)) if v else math.nan
 
 
 def _within_task(recs: dict) -> dict:
@@ -326,17 +416,23 @@ def _fmt_ci(t, scale=1.0, digits=3) -> str:
 
 def markdown(r: dict) -> str:
     s = r["summary"]
+    how = ("the lift task's retiming (solve_lift: robust, torque-rate limited, split at corners)"
+           if r.get("retime", "topp") == "lift" else "time-optimal TOPP-RA of each planned phase (no torque-rate "
+           "limit, no corner split)")
     lines = [f"# Objectives and optimal planners ({r['seeds']} seeds per family, object noise +-{r['noise_m']:g} m, "
-             f"{PAYLOAD_KG:g} kg +- {TOLERANCE_KG:g} kg, optimizing planners {r['time_limit_s']:g} s per phase)", ""]
+             f"{PAYLOAD_KG:g} kg +- {TOLERANCE_KG:g} kg, optimizing planners {r['time_limit_s']:g} s per phase, "
+             f"vertex cost {r.get('vertex_cost_s', 0.0):g} s)", "", f"Retimed with {how}.", ""]
     for fam, f in s["families"].items():
         lines += [f"## {fam}", "", "| configuration | success [95 % CI] | OMPL phases | plan time median / p95 [ms] | "
-                  "retimed OMPL phases per task [s] (95 % CI) | retimed task motion [s] (95 % CI) | failures |",
-                  "| --- | ---: | ---: | ---: | ---: | ---: | --- |"]
+                  "retimed OMPL phases per task [s] (95 % CI) | retimed task motion [s] (95 % CI) | "
+                  "vertices / turns > 2 deg per OMPL phase | failures |",
+                  "| --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |"]
         for name, row in f["configs"].items():
             lo, hi = row["success_ci95"]
             lines.append(f"| {name} | {row['success']}/{row['tasks']} [{lo:.2f}, {hi:.2f}] | {row['ompl_phases']} | "
                          f"{row['phase_ms']['median']:.1f} / {row['phase_ms']['p95']:.1f} | "
                          f"{_fmt_ci(row['planned_retimed_s'])} | {_fmt_ci(row['retimed_s'])} | "
+                         f"{row['vertices']:.0f} / {row['turns_over_2deg']:.0f} | "
                          f"{', '.join(f'{k} {v}' for k, v in row['failures'].items()) or '-'} |")
         h = f["headline"]
         lines.append("")
@@ -367,12 +463,22 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.bench_objective", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--seeds", type=int, default=10, help="scenes per family (10)")
-    ap.add_argument("--noise-m", type=float, default=0.03, help="object position noise [m] (0.03)")
+    ap.add_argument("--noise-m", type=float, default=None,
+                    help=f"object position noise [m] (--retime lift: {LIFT_NOISE_M:g}, topp: 0.03)")
     ap.add_argument("--time-limit-s", type=float, default=0.5,
                     help="time per phase of the optimizing planners [s] (0.5; the others: 1 s, first solution)")
     ap.add_argument("--optimizing", default=",".join(OPTIMIZING), help="optimizing planners (comma separated)")
     ap.add_argument("--feasibility", default=",".join(FEASIBILITY), help="feasibility planners (comma separated)")
+    ap.add_argument("--retime", choices=RETIME_MODES, default="lift",
+                    help="lift: the lift task's own retiming (solve_lift; default); topp: time-optimal TOPP-RA per phase")
+    ap.add_argument("--families", default=None,
+                    help="comma-separated families (default: in-bin, under-table, place-shelf, and place-table with "
+                         "--retime lift)")
+    ap.add_argument("--vertex-cost-s", type=float, default=None,
+                    help="the duration objective's constant per edge [s] (default: planner.objectives')")
     a = ap.parse_args(argv)
+    if a.noise_m is None:
+        a.noise_m = LIFT_NOISE_M if a.retime == "lift" else 0.03
     if not (1 <= a.seeds <= 1000) or not (0.0 <= a.noise_m <= 0.2) or not (0.0 < a.time_limit_s <= 60.0):
         ap.error("--seeds in [1, 1000], --noise-m in [0, 0.2] m, --time-limit-s in (0, 60] s")
     from planner.registry import OPTIMIZING as OPT, check_planner_name
@@ -386,14 +492,31 @@ def main(argv=None) -> int:
         ap.error(str(exc))
     if any(x not in OPT for x in opt) or any(x in OPT for x in feas):
         ap.error(f"--optimizing takes {sorted(OPT)}; --feasibility the others")
+    import planner.objectives as objectives_mod
+    if a.vertex_cost_s is not None:
+        if not (math.isfinite(a.vertex_cost_s) and a.vertex_cost_s >= 0.0):
+            ap.error("--vertex-cost-s must be a number >= 0 [s]")
+        objectives_mod.DEFAULT_VERTEX_COST_S = float(a.vertex_cost_s)
+    pool = dict(LIFT_FAMILIES if a.retime == "lift" else FAMILIES)
+    fams = tuple(pool.items())
+    if a.families:
+        names = [x for x in a.families.split(",") if x]
+        unknown = [x for x in names if x not in pool]
+        if unknown:
+            ap.error(f"--families: unknown {', '.join(unknown)}; choose from {', '.join(pool)}")
+        fams = tuple((x, pool[x]) for x in names)
     t0 = time.perf_counter()
     cfgs = configs(feas, opt)
-    tasks = run_tasks(a.seeds, a.noise_m, a.time_limit_s, cfgs)
-    r = {"seeds": a.seeds, "noise_m": a.noise_m, "time_limit_s": a.time_limit_s,
+    if a.retime == "lift":
+        tasks = run_lift_tasks(a.seeds, a.noise_m, a.time_limit_s, cfgs, fams)
+    else:
+        tasks = run_tasks(a.seeds, a.noise_m, a.time_limit_s, cfgs, fams)
+    r = {"seeds": a.seeds, "noise_m": a.noise_m, "time_limit_s": a.time_limit_s, "retime": a.retime,
+         "vertex_cost_s": objectives_mod.DEFAULT_VERTEX_COST_S,
          "configs": [label(p, o) for p, o in cfgs], "summary": summarise(tasks, cfgs), "profile": profile_callback(),
          "tasks": tasks}
     r["wall_s"] = time.perf_counter() - t0
-    publish(a.out, "objective", r, markdown(r))
+    publish(a.out, "objective" if a.retime == "lift" else "objective-topp", r, markdown(r))
     return 0
 
 

@@ -2,12 +2,12 @@
 
 ``duration`` (``DurationObjective``): the cost of a straight edge a -> b in (q1 [rad], x, z [m]) is
 
-    C(a, b) = integral_0^1 du / udot_max(u)      [s]
+    C(a, b) = integral_0^1 du / udot_max(u)  +  vertex_cost_s      [s]
 
 the time to traverse it at the largest path speed udot_max (edge parameter u in [0, 1] per second)
-that three local limits allow at the point u of the edge, with the same limits as the retimer
-(``planner.retime``) and the load case of the phase (``Workspace.load``: upper body + payload as one
-mass m at the TCP; docs/model.md):
+that three local limits allow at the point u of the edge (plus a constant per edge: "Vertex cost"
+below), with the same limits as the retimer (``planner.retime``) and the load case of the phase
+(``Workspace.load``: upper body + payload as one mass m at the TCP; docs/model.md):
 
 1. joint speeds: |dq_i/du| udot <= v_i (i = 1, 2, 3), with dq1/du = dq1 and dq23/du = J(q)^-1 dp
    through the unique IK (J the TCP Jacobian of (q2, q3); |J^-1| grows as 1 / sin q3 toward the
@@ -32,10 +32,23 @@ rest and braked to rest with the torque headroom. That second part depends on th
 the path to its ends; term 2 uses the straight TCP distance instead (never longer, so the bound is
 the tighter one), which keeps the cost a function of the edge alone, additive over edges as OMPL
 needs. On a straight phase with a constant acceleration bound it gives exactly the bang-bang time
-2 sqrt(D / a). Not modelled: the corners of the path (the retimer's spline must slow down through
-them; the smoothing after planning rounds them) and the tangential q1 acceleration (tau1 is not
-limited by the retimer either). It is an estimate, not a bound: ``benchmarks.bench_objective``
+2 sqrt(D / a) (plus one vertex cost). Not modelled: the corners of the path (the retimer's spline
+must slow down through them; the smoothing after planning rounds them), the lift's torque-rate limit
+(its averaging window grows with the sharpest changes of the time-optimal law, a property of the
+whole phase) and the tangential q1 acceleration (tau1 is not limited by the retimer either). It is an estimate, not a bound: ``benchmarks.bench_objective``
 measures how well it ranks the retimed durations.
+
+Vertex cost: every edge of positive length costs ``vertex_cost_s`` (``DEFAULT_VERTEX_COST_S``,
+0.05 s) on top of its integral. Term 1 is a max-norm in joint space, under which many paths tie (any
+zig-zag whose dominant joint moves monotonically costs the same as the straight one), and OMPL's
+planners, its vertex reduction and the objective's shortcuts keep a vertex unless removing it is
+strictly cheaper; without the constant the duration paths kept 65-150 vertices with 30-60 turns of
+more than 2 deg (path length's: 5-20 and 1-2), which the lift's torque-rate limited retiming pays for
+(its averaging window grows with every kink: in-bin lifts 3-7 s instead of 2 s, docs/scenes.md §8).
+The constant makes every vertex cost something, so among paths of equal estimated time the one with
+fewer vertices wins; it stands for the slow-down that a vertex costs the retimer (a corner's real
+cost depends on its turn, which an edge-additive cost cannot see). 0.02-0.4 s gave the same paths on
+9 measured tasks from 0.05 s up (``benchmarks.bench_objective --vertex-cost-s``).
 
 Quadrature: composite Simpson in t over u = (1 - cos(pi t)) / 2 with 2 ceil(D / (2 h)) (>= 4)
 intervals (D = max(|dp|, (l2 + l3) |dq1|), the metric of ``planner.scene_joint_path``, h =
@@ -90,6 +103,8 @@ ELL_FLOOR_M = 1e-300
 HEURISTIC_SCALE = 0.999
 """The heuristic is scaled by this so that it stays below the *computed* cost too (the quadrature
 error is below 1e-3 relative; measured about 1e-4 against scipy's quad in the tests)."""
+DEFAULT_VERTEX_COST_S = 0.05
+"""Constant cost of every edge of a path [s] (``DurationModel.vertex_cost_s``; see the module docstring)."""
 T_EPS = 1e-7
 """The quadrature's end nodes sit this far inside (0, 1) in t (the integrand's limit there is finite)."""
 
@@ -97,8 +112,9 @@ T_EPS = 1e-7
 #  0 l2, 1 l3 [m]; 2 mass [kg]; 3 F_x, 4 F_z load force [N]; 5 tau2_lo, 6 tau2_hi, 7 tau3_lo, 8 tau3_hi
 #  (shrunk by back-off and margin) [N m]; 9 force margin [N]; 10-12 speed limits [rad/s]; 13 L [m];
 #  14 quadrature step [m]; 15 headroom floor [N m]; 16 sin q3 floor; 17 1.0 when the phase's ends are
-#  known (the braking length is the distance to the nearer one) else 0.0; 18-19 start (x, z), 20-21 goal (x, z) [m]
-_NPARAMS = 22
+#  known (the braking length is the distance to the nearer one) else 0.0; 18-19 start (x, z), 20-21 goal (x, z) [m];
+#  22 vertex cost [s] added to every edge of positive length
+_NPARAMS = 23
 
 
 @dataclass(frozen=True)
@@ -115,6 +131,8 @@ class DurationModel:
         stop_length_m: braking length L of term 2 when the phase's ends are not given [m].
         start_xz, goal_xz: (x, z) TCP of the phase's start and goal [m] (both or neither): the braking
             length is then the distance to the nearer of them (module docstring).
+        vertex_cost_s: a constant added to the cost of every edge of positive length [s] (>= 0; module
+            docstring, "Vertex cost").
     """
 
     l2_m: float
@@ -128,8 +146,10 @@ class DurationModel:
     stop_length_m: float = DEFAULT_STOP_LENGTH_M
     start_xz: tuple[float, float] | None = None
     goal_xz: tuple[float, float] | None = None
+    vertex_cost_s: float = DEFAULT_VERTEX_COST_S
 
     def __post_init__(self):
+        object.__setattr__(self, "vertex_cost_s", finite_scalar(self.vertex_cost_s, "vertex_cost_s", nonnegative=True))
         if (self.start_xz is None) != (self.goal_xz is None):
             raise InvalidInputError("goal_xz", "give both start_xz and goal_xz, or neither")
         for nm in ("start_xz", "goal_xz"):
@@ -147,9 +167,11 @@ class DurationModel:
 
     @classmethod
     def from_workspace(cls, ws: Workspace, *, stop_length_m: float = DEFAULT_STOP_LENGTH_M,
-                       tau_backoff_nm: float = 0.2, speed_backoff: float = 0.995) -> "DurationModel":
+                       tau_backoff_nm: float = 0.2, speed_backoff: float = 0.995,
+                       vertex_cost_s: float | None = None) -> "DurationModel":
         """The model of ``ws``'s torso, load case and margins, with the retimer's back-offs
-        (``planner.retime.retime`` defaults: 0.2 N m, speeds times 0.995)."""
+        (``planner.retime.retime`` defaults: 0.2 N m, speeds times 0.995); ``vertex_cost_s`` None:
+        ``DEFAULT_VERTEX_COST_S``."""
         if not isinstance(ws, Workspace):
             raise InvalidInputError("ws", f"expected a Workspace, got {type(ws).__name__}")
         t = ws.torso
@@ -160,7 +182,8 @@ class DurationModel:
         return cls(t.l2_m, t.l3_m, float(ws.load.mass_kg), (float(f[0]), float(f[1])),
                    (a0 + shrink, b0 + shrink), (a1 - shrink, b1 - shrink), float(ws.margins.force_margin_n),
                    tuple(float(v) * sb for v in t.speed_limits_rad_s),
-                   finite_scalar(stop_length_m, "stop_length_m", positive=True))
+                   finite_scalar(stop_length_m, "stop_length_m", positive=True),
+                   vertex_cost_s=DEFAULT_VERTEX_COST_S if vertex_cost_s is None else vertex_cost_s)
 
     @cached_property
     def params(self) -> np.ndarray:
@@ -174,6 +197,7 @@ class DurationModel:
         p[13], p[14], p[15], p[16] = self.stop_length_m, QUADRATURE_STEP_M, HEADROOM_FLOOR_NM, SIN_Q3_FLOOR
         p[17] = 0.0 if self.start_xz is None else 1.0
         p[18:22] = (*self.start_xz, *self.goal_xz) if self.start_xz is not None else 0.0
+        p[22] = self.vertex_cost_s
         p.setflags(write=False)
         return p
 
@@ -229,7 +253,9 @@ class DurationModel:
         w = np.ones(samples)
         w[1:-1:2], w[2:-1:2] = 4.0, 2.0
         w /= 3.0 * (samples - 1)
+        L = self.l2_m + self.l3_m
         return np.array([w @ (self.pace(a_[None] + u[:, None] * (b_ - a_)[None], b_ - a_) * du)
+                         + (self.vertex_cost_s if max(math.hypot(*(b_ - a_)[1:]), L * abs(b_[0] - a_[0])) > 0 else 0.0)
                          for a_, b_ in zip(a, b)])
 
     # ----------------------------------------------------------------- compiled (per edge)
@@ -332,7 +358,7 @@ def edge_cost(a0, a1, a2, b0, b1, b2, p):
             pace = max(pace, dp / math.sqrt(2.0 * a_max * ell))
         w = 1.0 if (k == 0 or k == n) else (4.0 if k % 2 == 1 else 2.0)
         acc += w * pace * du
-    return acc * h / 3.0
+    return acc * h / 3.0 + p[22]
 
 
 @_jit

@@ -69,7 +69,7 @@ def test_motion_cost_equals_a_brute_force_integral(a, b, payload):
     ws = _ws(payload)
     u = np.linspace(0.0, 1.0, 101)[:, None]
     assert ws.valid(np.asarray(a)[1:] + u * (np.asarray(b) - np.asarray(a))[1:]).all()   # a feasible segment
-    m = DurationModel.from_workspace(ws)
+    m = DurationModel.from_workspace(ws, vertex_cost_s=0.0)          # the integral alone
     assert m.motion_cost(a, b) == pytest.approx(_oracle_cost(ws, a, b), rel=1e-3)
     # with the phase's ends: the braking length is the distance to the nearer end (singular at both ends)
     ends = ((a[1], a[2]), (b[1], b[2]))
@@ -78,13 +78,13 @@ def test_motion_cost_equals_a_brute_force_integral(a, b, payload):
     assert m.motion_cost_batch(a, b, samples=4001)[0] == pytest.approx(m.motion_cost(a, b), rel=1e-3)
     # ends away from the edge
     far = ((0.5, -0.2), (0.0, 0.6))
-    assert DurationModel.from_workspace(ws).between((0, *far[0]), (0, *far[1])).motion_cost(a, b) == \
+    assert m.between((0, *far[0]), (0, *far[1])).motion_cost(a, b) == \
         pytest.approx(_oracle_cost(ws, a, b, far), rel=1e-3)
 
 
 def test_pure_rotation_has_the_closed_form_cost():
     ws = _ws(11.0)
-    m = DurationModel.from_workspace(ws)
+    m = DurationModel.from_workspace(ws, vertex_cost_s=0.0)
     a, b = (-0.4, 0.28, 0.20), (0.5, 0.28, 0.20)          # q1 turns, the TCP stands still
     pace = _oracle_pace(ws, np.array(a), np.array(b) - np.array(a))
     assert pace >= 0.9 / m.speed_limits_rad_s[0]
@@ -122,6 +122,33 @@ def test_heuristic_is_admissible_and_a_metric():
         assert m.heuristic(a, c) <= path_cost(m, np.stack([a, b, c]), ends=False) + 1e-12   # any path a -> c
 
 
+def test_the_vertex_cost_is_added_once_per_edge_and_breaks_ties_toward_fewer_vertices():
+    """Every edge of positive length costs ``vertex_cost_s`` more than its integral (kernel and numpy
+    reference); a zero-length edge costs nothing; splitting a straight edge at a collinear vertex keeps
+    the integral (it is additive along the edge) and so costs exactly one vertex cost more."""
+    from planner.objectives import DEFAULT_VERTEX_COST_S
+    assert DEFAULT_VERTEX_COST_S > 0.0
+    ws = _ws(11.0)
+    m0, m = DurationModel.from_workspace(ws, vertex_cost_s=0.0), DurationModel.from_workspace(ws)
+    assert m.vertex_cost_s == DEFAULT_VERTEX_COST_S
+    m3 = DurationModel.from_workspace(ws, vertex_cost_s=0.3)
+    for a, b in SEGMENTS:
+        assert m.motion_cost(a, b) == pytest.approx(m0.motion_cost(a, b) + DEFAULT_VERTEX_COST_S, rel=1e-12)
+        assert m3.motion_cost(a, b) == pytest.approx(m0.motion_cost(a, b) + 0.3, rel=1e-12)
+        assert m3.motion_cost_batch(a, b, samples=2001)[0] == pytest.approx(m3.motion_cost(a, b), rel=1e-3)
+        assert m.heuristic(a, b) == m0.heuristic(a, b) <= m0.motion_cost(a, b)
+        assert m.motion_cost(a, a) == 0.0 and m.motion_cost_batch(a, a)[0] == 0.0
+    a, b = np.array(SEGMENTS[2][0]), np.array(SEGMENTS[2][1])
+    split = np.stack([a, 0.5 * (a + b), b])
+    far = ((0.5, -0.2), (0.0, 0.6))                       # ends away from the edge: a smooth integrand
+    mf0, mf = (x.between((0, *far[0]), (0, *far[1])) for x in (m0, m))
+    assert path_cost(mf0, split, ends=False) == pytest.approx(path_cost(mf0, split[[0, 2]], ends=False), rel=1e-4)
+    assert path_cost(mf, split, ends=False) - path_cost(mf, split[[0, 2]], ends=False) == \
+        pytest.approx(DEFAULT_VERTEX_COST_S, rel=1e-2)
+    with pytest.raises(InvalidInputError, match="vertex_cost_s"):
+        DurationModel.from_workspace(ws, vertex_cost_s=-0.1)
+
+
 def test_path_cost_is_the_sum_of_edges_with_the_path_ends():
     m = DurationModel.from_workspace(_ws(5.0))
     path = np.array([[0.0, 0.35, -0.3], [0.1, 0.3, 0.0], [0.2, 0.1, 0.35]])
@@ -132,7 +159,7 @@ def test_path_cost_is_the_sum_of_edges_with_the_path_ends():
     for e in (1e-5, 1e-9, 1e-13):
         tiny = np.array([path[0], path[0] + [0.0, e, e], path[-1]])
         assert math.isfinite(path_cost(m, tiny))
-        assert path_cost(m, tiny) == pytest.approx(path_cost(m, tiny[[0, 2]]), rel=0.05)
+        assert path_cost(m, tiny) == pytest.approx(path_cost(m, tiny[[0, 2]]) + m.vertex_cost_s, rel=0.05)
     with pytest.raises(InvalidInputError, match="path"):
         path_cost(m, np.zeros((3, 2)))
     with pytest.raises(InvalidInputError, match="start_xz"):
