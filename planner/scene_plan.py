@@ -61,6 +61,12 @@ DEFAULT_VERTEX_EXTRA_M = 0.005
 DEFAULT_Q1_SLACK_RAD = math.radians(20.0)
 """The planning space's q1 interval: the start's and goal's q1 widened by this on each side (within the
 q1 range) [rad]; None plans over the whole q1 range."""
+DEFAULT_GRAZING_M = 1e-3
+"""Grazing tolerance of the certified edges [m] (``SceneCheck``): an edge passing within it of the
+margin is rejected, so accepted edges keep ``margin_m`` (certified) and rejected ones cost a few
+clearance evaluations instead of 25 to 40."""
+KNOWN_STATES = 100_000
+"""End states remembered as valid by ``SceneCheck.valid_edge`` (the set is emptied when full)."""
 SAMPLE_SPACING = 0.005
 """Spacing (state-space units) of the *reported* sampled clearance along a path (not used to decide)."""
 
@@ -73,10 +79,13 @@ class SceneCheck:
         clearance: robot model, obstacles, held or not (and the payload offset).
         margin_m: clearance kept along every edge [m] (>= 0).
         vertex_extra_m: extra clearance asked of states [m] (> 0).
+        grazing_m: an edge whose certified clearance comes within this of ``margin_m`` is rejected
+            as not certified (``scene.edge_check``: it ends the slow convergence of the advancement on
+            edges that enter an obstacle; it never accepts an edge) [m] (>= 0).
     """
 
     def __init__(self, ws: Workspace, clearance: SceneClearance, *, margin_m: float = DEFAULT_MARGIN_M,
-                 vertex_extra_m: float = DEFAULT_VERTEX_EXTRA_M):
+                 vertex_extra_m: float = DEFAULT_VERTEX_EXTRA_M, grazing_m: float = DEFAULT_GRAZING_M):
         if not isinstance(ws, Workspace):
             raise InvalidInputError("ws", f"expected a Workspace, got {type(ws).__name__}")
         if not isinstance(clearance, SceneClearance):
@@ -87,10 +96,11 @@ class SceneCheck:
         self.vertex_extra_m = finite_scalar(vertex_extra_m, "vertex_extra_m", positive=True)
         self.state_margin_m = self.margin_m + self.vertex_extra_m
         self.segments = segment_checker(ws)
-        self.edges = CertifiedEdgeChecker(clearance, self.margin_m)
+        self.edges = CertifiedEdgeChecker(clearance, self.margin_m, grazing_m=grazing_m)
         self._valid_xz = ws.valid_xz
         self._q1_within = ws.torso.q1_within
         self._args = clearance.kernel_args
+        self._known: set = set()
 
     # ------------------------------------------------------------------- fast paths (plain floats)
     def valid_state(self, q1: float, x: float, z: float) -> bool:
@@ -100,23 +110,37 @@ class SceneCheck:
 
     def valid_edge(self, a, b) -> bool:
         """Ends valid, the TCP segment exact in the workspace, the collision clearance certified
-        (the same verdict for a -> b and b -> a)."""
-        if not (self.valid_state(a[0], a[1], a[2]) and self.valid_state(b[0], b[1], b[2])):
-            return False
+        (the same verdict for a -> b and b -> a).
+
+        End states found valid are remembered (exact float tuples, at most ``KNOWN_STATES`` of them):
+        a tree planner checks many edges out of the same vertex, and RRTConnect's start tree leaves
+        the test of the new state to the motion validator (measured under the table: 80 % of its
+        motion checks end there).
+        """
+        a = (float(a[0]), float(a[1]), float(a[2]))
+        b = (float(b[0]), float(b[1]), float(b[2]))
+        known = self._known
+        for s in (a, b):
+            if s not in known:
+                if not self.valid_state(s[0], s[1], s[2]):
+                    return False
+                if len(known) >= KNOWN_STATES:
+                    known.clear()
+                known.add(s)
         return self.valid_motion(a, b)
 
     def valid_motion(self, a, b) -> bool:
-        """The edge test without the end states: q1 range, exact workspace segment, certified collision
-        clearance; asked in a canonical direction so that both directions agree."""
+        """The edge test without the end states: q1 range, certified collision clearance, exact
+        workspace segment; asked in a canonical direction so that both directions agree."""
         a = (float(a[0]), float(a[1]), float(a[2]))
         b = (float(b[0]), float(b[1]), float(b[2]))
         if b < a:
             a, b = b, a
         if not (self._q1_within(a[0]) and self._q1_within(b[0])):
             return False
-        if not self.segments.valid_xz_segment(a[1], a[2], b[1], b[2]):
-            return False
-        return self.edges.check(a, b).valid
+        # collision first: it rejects far more edges than the workspace segment (under the table 45 %
+        # of the motion checks past the end states against < 1 %), so a rejection skips the segment test
+        return self.edges.valid(a, b) and self.segments.valid_xz_segment(a[1], a[2], b[1], b[2])
 
     def valid_path(self, pts: np.ndarray) -> bool:
         pts = np.asarray(pts, float)
@@ -341,7 +365,7 @@ def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLAN
     obj = make_objective(objective, si, check.ws, start_a, goal_a)
     if obj is not None:
         pdef.setOptimizationObjective(obj)
-    pl = make_planner(planner, si, range_m)
+    pl = make_scene_planner(planner, si, range_m)
     pl.setProblemDefinition(pdef)
     quiet = _quiet_ompl(obj is not None and objective == "duration")
     with quiet:
@@ -431,6 +455,33 @@ def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLAN
         (log.info if "costs more" in n else log.warning)("plan_in_scene: %s", n)
     reason = f"{planner} found a path ({post}, {best.shape[0]} states)" + ("; " + "; ".join(notes) if notes else "")
     return result(Status.OK, reason, path=best, post=post, sampled_clearance_m=check.sampled_clearance(best), **counts)
+
+
+SCENE_RANGE_M = {"RRTConnect": 0.15}
+"""Extension length (``setRange``, state-space units: rad for q1, m for x and z) of the planners planning
+in a scene when ``range_m`` is None; the others keep OMPL's default (20 % of the space's extent, about
+0.37 for a phase at one azimuth). The Python motion validator cannot report the valid part of a rejected
+edge (ompl 2.0.1 leaves ``lastValid`` empty), so every rejected extension is lost whole: with the default
+range RRTConnect needed up to 3300 motion checks under the table (p95 over 96 phases: 31 ms CPU), with
+0.15 at most about 200 (5 ms); shorter (0.05, 0.1) or longer (0.2, 0.3) was no better over the in-bin,
+under-table and place families. KPIECE1 and BKPIECE1 were slower or failed more with a shorter range."""
+SCENE_PROJECTION_CELL_M = {"BKPIECE1": 0.05}
+"""Planners given an orthogonal projection of the state onto the TCP plane (x, z) with square cells of this
+size [m] instead of OMPL's default (a random linear projection of (q1, x, z) onto 2-D): the obstacles'
+structure is in the TCP plane. BKPIECE1 under the table: p95 18 ms CPU instead of 32 (in-bin 10 vs 10,
+place-table 15 vs 16 ms); KPIECE1 got worse on the place families with it, so it keeps the default."""
+
+
+def make_scene_planner(name: str, si, range_m: float | None = None):
+    """``registry.make_planner`` with the scene defaults (``SCENE_RANGE_M`` when ``range_m`` is None,
+    ``SCENE_PROJECTION_CELL_M``) for a ``SpaceInformation`` over (q1, x, z)."""
+    if range_m is None:
+        range_m = SCENE_RANGE_M.get(name)
+    pl = make_planner(name, si, range_m)
+    cell = SCENE_PROJECTION_CELL_M.get(name)
+    if cell is not None:
+        pl.setProjectionEvaluator(ob.RealVectorOrthogonalProjectionEvaluator(si.getStateSpace(), [cell, cell], [1, 2]))
+    return pl
 
 
 class _quiet_ompl:  # noqa: N801 (a context manager)

@@ -182,3 +182,40 @@ def test_malformed_states_are_refused_by_name():
     with pytest.raises(InvalidInputError, match="a: contains NaN"):
         chk.check([float("nan"), 0.3, 0.3], [0.0, 0.3, 0.3])
     assert chk.check((0.0, 0.3, 0.3), (0.0, 0.3, 0.35)).valid == chk.check([0.0, 0.3, 0.35], [0.0, 0.3, 0.3]).valid
+
+
+@pytest.mark.parametrize("held", [False, True])
+def test_the_grazing_tolerance_only_rejects_and_ends_the_slow_approach(held):
+    # a post in front of the robot: many edges between valid states swing through it
+    post = Box("post", (0.45, 0.0, 1.0), (0.08, 0.08, 2.0))
+    clr = SceneClearance(MODEL, Scene("post", (post,)), held=held)
+    req, graze = 0.02, 1e-3
+    exact, fast = CertifiedEdgeChecker(clr, req), CertifiedEdgeChecker(clr, req, grazing_m=graze)
+    s = _reachable_states(6000, 11)
+    s = s[clr.clearance(s, tcp=True) > req + 0.005]                # valid ends (as a planner's states)
+    n_ok = n_stalled = saved = 0
+    for i in range(len(s)):
+        for j in (i + 1, i + 2, i + 3):
+            a, b = s[i], s[j % len(s)]
+            b = a + min(1.0, 0.6 / np.linalg.norm(b - a)) * (b - a)
+            if np.hypot(*(0.5 * (a[1:] + b[1:]))) < 0.05 or clr.clearance(b[None], tcp=True)[0] <= req + 0.005:
+                continue
+            ve, vf = exact.check(a, b), fast.check(a, b)
+            assert fast.valid(a, b) == vf.valid and fast.valid(b, a) == vf.valid
+            if vf.valid:                               # accepted with the tolerance: accepted without it,
+                n_ok += 1                              # by the same certificate
+                assert ve.valid and ve.evaluations == vf.evaluations
+            elif ve.valid:                             # given up although valid: it comes within the tolerance
+                assert _dense_min(clr, a, b, 20001) < req + graze + 1e-4
+            elif not ve.certified:                     # an edge into an obstacle: both give up, the fast one early
+                n_stalled += 1
+                saved += ve.evaluations - vf.evaluations
+                assert not vf.certified and vf.evaluations <= ve.evaluations
+                assert "grazing tolerance" in vf.reason and "1 mm" in vf.reason
+                assert _dense_min(clr, a, b) < req + graze
+        if n_stalled >= 20 and n_ok >= 20:
+            break
+    assert n_ok >= 20 and n_stalled >= 20
+    assert saved > 5 * n_stalled                   # the converging front stops early (25-40 -> a few)
+    with pytest.raises(InvalidInputError, match="grazing_m"):
+        CertifiedEdgeChecker(clr, req, grazing_m=-1e-3)

@@ -7,7 +7,7 @@ import pytest
 
 from feasibility import Load, Margins, Torso, Workspace
 from feasibility.errors import InvalidInputError
-from planner.scene_plan import SceneCheck, plan_in_scene
+from planner.scene_plan import SCENE_RANGE_M, SceneCheck, make_scene_planner, plan_in_scene
 from planner.status import Status
 from scene import Box, Cylinder, Scene, load_scene
 from scene.clearance import SceneClearance
@@ -91,3 +91,37 @@ def test_bad_arguments():
         plan_in_scene("x", STAND, STAND)
     with pytest.raises(InvalidInputError, match="vertex_extra_m: must be > 0"):
         SceneCheck(APPROACH, chk.clearance, vertex_extra_m=0.0)
+
+
+def test_remembered_end_states_do_not_change_a_verdict():
+    chk = _wall_check()
+    rng = np.random.default_rng(3)
+    pts = np.column_stack([rng.uniform(-0.5, 0.5, 60), rng.uniform(0.0, 0.8, 60), rng.uniform(-0.2, 0.8, 60)])
+    pts = np.vstack([pts, STAND])
+    verdicts = set()
+    for i in range(len(pts)):
+        for j in (0, len(pts) - 1, (i * 7) % len(pts)):       # many edges out of the same vertices
+            fresh = _wall_check()                               # nothing remembered
+            v = chk.valid_edge(pts[i], pts[j])
+            assert v == fresh.valid_edge(pts[i], pts[j]) == chk.valid_edge(pts[j], pts[i])
+            assert v == (fresh.valid_state(*pts[i]) and fresh.valid_state(*pts[j]) and fresh.valid_motion(pts[i], pts[j]))
+            verdicts.add(v)
+    assert verdicts == {True, False}
+    assert all(chk.valid_state(*s) for s in chk._known)        # only valid states are remembered
+
+
+def test_scene_planners_get_the_scene_range_unless_one_is_given():
+    from ompl import base as ob
+    space = ob.RealVectorStateSpace(3)
+    space.setBounds(-1.0, 1.0)
+    si = ob.SpaceInformation(space)
+    si.setStateValidityChecker(lambda s: True)
+    si.setup()
+    assert make_scene_planner("RRTConnect", si).getRange() == SCENE_RANGE_M["RRTConnect"]
+    assert make_scene_planner("RRTConnect", si, 0.3).getRange() == 0.3
+    default = make_scene_planner("KPIECE1", si)
+    default.setup()
+    assert default.getRange() == pytest.approx(0.2 * si.getMaximumExtent())   # OMPL's default kept
+    b = make_scene_planner("BKPIECE1", si)
+    b.setup()
+    assert b.getRange() == pytest.approx(0.2 * si.getMaximumExtent())
