@@ -67,6 +67,8 @@ margin is rejected, so accepted edges keep ``margin_m`` (certified) and rejected
 clearance evaluations instead of 25 to 40."""
 KNOWN_STATES = 100_000
 """End states remembered as valid by ``SceneCheck.valid_edge`` (the set is emptied when full)."""
+KNOWN_EDGES = 100_000
+"""Edge verdicts remembered by ``SceneCheck.valid_motion`` (emptied when full)."""
 SAMPLE_SPACING = 0.005
 """Spacing (state-space units) of the *reported* sampled clearance along a path (not used to decide)."""
 
@@ -101,6 +103,7 @@ class SceneCheck:
         self._q1_within = ws.torso.q1_within
         self._args = clearance.kernel_args
         self._known: set = set()
+        self._edge_verdicts: dict = {}
 
     # ------------------------------------------------------------------- fast paths (plain floats)
     def valid_state(self, q1: float, x: float, z: float) -> bool:
@@ -131,16 +134,26 @@ class SceneCheck:
 
     def valid_motion(self, a, b) -> bool:
         """The edge test without the end states: q1 range, certified collision clearance, exact
-        workspace segment; asked in a canonical direction so that both directions agree."""
+        workspace segment; asked in a canonical direction so that both directions agree.
+
+        Verdicts are remembered per edge (exact float tuples, at most ``KNOWN_EDGES``): the re-check of
+        a post-processed path asks again for edges the planner or the simplifier already had decided
+        by this same test (measured: a fifth of a phase's time went to such repeats)."""
         a = (float(a[0]), float(a[1]), float(a[2]))
         b = (float(b[0]), float(b[1]), float(b[2]))
         if b < a:
             a, b = b, a
-        if not (self._q1_within(a[0]) and self._q1_within(b[0])):
-            return False
-        # collision first: it rejects far more edges than the workspace segment (under the table 45 %
-        # of the motion checks past the end states against < 1 %), so a rejection skips the segment test
-        return self.edges.valid(a, b) and self.segments.valid_xz_segment(a[1], a[2], b[1], b[2])
+        key = a + b
+        verdict = self._edge_verdicts.get(key)
+        if verdict is None:
+            # collision first: it rejects far more edges than the workspace segment (under the table 45 %
+            # of the motion checks past the end states against < 1 %), so a rejection skips the segment test
+            verdict = (self._q1_within(a[0]) and self._q1_within(b[0]) and self.edges.valid_ordered(a, b)
+                       and self.segments.valid_xz_segment(a[1], a[2], b[1], b[2]))
+            if len(self._edge_verdicts) >= KNOWN_EDGES:
+                self._edge_verdicts.clear()
+            self._edge_verdicts[key] = verdict
+        return verdict
 
     def valid_path(self, pts: np.ndarray) -> bool:
         pts = np.asarray(pts, float)

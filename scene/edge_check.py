@@ -222,3 +222,8 @@ class CertifiedEdgeChecker:
         if b < a:
             a, b = b, a
         return self._certify(a, b)[0] == 1
+
+    def valid_ordered(self, a: tuple, b: tuple) -> bool:
+        """``valid(a, b)`` for tuples of 3 finite Python floats with a <= b (the caller's promise, not
+        checked: the planner's hot path, ``planner.scene_plan.SceneCheck``)."""
+        return self._certify(a, b)[0] == 1

@@ -202,6 +202,7 @@ def test_the_grazing_tolerance_only_rejects_and_ends_the_slow_approach(held):
                 continue
             ve, vf = exact.check(a, b), fast.check(a, b)
             assert fast.valid(a, b) == vf.valid and fast.valid(b, a) == vf.valid
+            assert fast.valid_ordered(*sorted((tuple(map(float, a)), tuple(map(float, b))))) == vf.valid
             if vf.valid:                               # accepted with the tolerance: accepted without it,
                 n_ok += 1                              # by the same certificate
                 assert ve.valid and ve.evaluations == vf.evaluations
