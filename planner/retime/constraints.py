@@ -80,6 +80,17 @@ class BatchedTorqueConstraint(ta_constraint.LinearConstraint):
                                                None, None, gridpoints, identical=True)
 
 
+    def static_torques(self, q) -> list:
+        """Per model, the (N, len(rows)) static torques (gravity alone) at (N, 3) joint positions [N m]:
+        the constraint's c term, in closed form for lumped-mass models as ``compute_constraint_params``
+        (any other model: its ``gravity``)."""
+        lumped = self._lumped()
+        if lumped is None:
+            return [np.asarray(m.gravity(q))[:, self.rows] for m in self.models]
+        z = np.zeros_like(q)
+        per_kg = lumped.per_kg(q, z, z)
+        return [per_kg * float(m.total_mass_kg) for m in self.models]
+
     def _lumped(self):
         """The closed-form torques when every model is a lumped-mass ``TorsoDynamics`` of one torso and
         the rows are (tau2, tau3); None otherwise (then each model's ``inverse_dynamics``)."""

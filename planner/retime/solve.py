@@ -96,10 +96,17 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
         raise InvalidInputError("grid_spacing", f"expected 'uniform' or 'cosine', got {grid_spacing!r}")
     grid[0], grid[-1] = lo, hi
 
-    # static pre-check: where gravity alone breaks a limit, no time law can help
+    # static pre-check: where gravity alone breaks a limit, no time law can help (the torque
+    # constraint's own static term: closed form for the lumped-mass torso)
     models = tuple(dynamics) if isinstance(dynamics, (list, tuple)) else (dynamics,)
     q_grid = path(grid)
-    statics = [np.asarray(m.gravity(q_grid))[:, 1:] for m in models]
+    try:
+        torque = BatchedTorqueConstraint(models, shrunk, shift_nm=tau_shift_nm)
+        statics = torque.static_torques(q_grid)
+    except InvalidInputError:
+        raise
+    except Exception as exc:
+        raise BackendError("toppra", f"{type(exc).__name__}: {exc}") from exc
     shift = 0.0 if tau_shift_nm is None else np.asarray(tau_shift_nm(q_grid), dtype=float)
     tau_static = np.minimum.reduce(statics) - shift
     tau_static_hi = np.maximum.reduce(statics) + shift
@@ -111,7 +118,7 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
                             return_code="static_precheck", failing_s=s_fail)
 
     try:
-        cons = [SpeedConstraint(vmax), BatchedTorqueConstraint(models, shrunk, shift_nm=tau_shift_nm)]
+        cons = [SpeedConstraint(vmax), torque]
         if amax is not None:
             cons.append(ta_constraint.JointAccelerationConstraint(
                 amax, discretization_scheme=ta_constraint.DiscretizationType.Interpolation))
