@@ -195,6 +195,10 @@ class SceneCheck:
                 return np.array([q1, x, z])
         return None
 
+    def collision_clearance(self, s) -> float:
+        """Collision clearance of one state (q1, x, z) [m] (-inf out of the links' reach)."""
+        return float(kernel.clearance_tcp(float(s[0]), float(s[1]), float(s[2]), *self._args)[0])
+
     def sampled_clearance(self, pts: np.ndarray) -> float:
         """Smallest collision clearance sampled along a path [m] (for reports only; edges are certified)."""
         pts = np.asarray(pts, float)
@@ -254,6 +258,8 @@ class ScenePlanResult:
         cost: the objective's cost of the returned path (s for "duration", state-space length for
             "length"; NaN without an objective or a path).
         n_motion_costs: calls of the duration objective's ``motionCost`` (0 for the others).
+        rooted_at_goal: OMPL planned from the goal to the start (``ROOT_AT_NARROW_END``); the path is
+            returned from the start to the goal all the same.
     """
 
     status: Status
@@ -273,6 +279,7 @@ class ScenePlanResult:
     objective: str | None = None
     cost: float = math.nan
     n_motion_costs: int = 0
+    rooted_at_goal: bool = False
 
     @property
     def ok(self) -> bool:
@@ -371,8 +378,11 @@ def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLAN
     si.setMotionValidator(mv)
     si.setup()
     s_state, g_state = si.allocState(), si.allocState()
-    set_state(s_state, start_a)
-    set_state(g_state, goal_a)
+    # a single-tree planner is rooted at the end nearer to the obstacles (module constant ROOT_AT_NARROW_END)
+    rooted_at_goal = planner in ROOT_AT_NARROW_END and objective is None and check.collision_clearance(goal_a) < \
+        check.collision_clearance(start_a)
+    set_state(s_state, goal_a if rooted_at_goal else start_a)
+    set_state(g_state, start_a if rooted_at_goal else goal_a)
     pdef = ob.ProblemDefinition(si)
     pdef.setStartAndGoalStates(s_state, g_state, GOAL_THRESHOLD)
     obj = make_objective(objective, si, check.ws, start_a, goal_a)
@@ -394,7 +404,7 @@ def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLAN
         status = pl.solve(ptc)
     timings["solve_s"] = time.perf_counter() - ts
     counts = dict(n_validity_checks=vc.n_checks, n_motion_checks=mv.n_checks, straight_valid=straight_ok,
-                  n_motion_costs=getattr(obj, "n_motion_costs", 0))
+                  n_motion_costs=getattr(obj, "n_motion_costs", 0), rooted_at_goal=rooted_at_goal)
     if not (status == ob.PlannerStatus.EXACT_SOLUTION and pdef.hasExactSolution()):
         if planner == "AORRTC" and status == ob.PlannerStatus.INVALID_GOAL and straight_ok:
             return result(Status.OK, "direct: AORRTC reported a zero-length path; the straight edge is valid",
@@ -414,7 +424,14 @@ def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLAN
         timings["recheck_s"] += time.perf_counter() - tr_
         return ok_
 
-    path = og.PathGeometric(pdef.getSolutionPath())
+    def solution():
+        """A copy of OMPL's solution, from the start to the goal."""
+        p = og.PathGeometric(pdef.getSolutionPath())
+        if rooted_at_goal:
+            p.reverse()
+        return p
+
+    path = solution()
     raw = to_numpy(path)
     best, post, notes = raw, "raw", []
     ps = None
@@ -436,10 +453,10 @@ def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLAN
         cand = to_numpy(path)
         if not recheck(cand):
             notes.append("the simplified path failed its re-check; kept the raw path")
-            path = og.PathGeometric(pdef.getSolutionPath())
+            path = solution()
         elif not better(cand, best):
             notes.append(f"the simplified path costs more ({objective}); kept the raw path")
-            path = og.PathGeometric(pdef.getSolutionPath())
+            path = solution()
         else:
             best, post = cand, "simplified"
         if objective is not None:
@@ -466,10 +483,19 @@ def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLAN
         return result(Status.PATH_INVALID, f"the raw {planner} path failed the edge re-check", **counts)
     for n in notes:
         (log.info if "costs more" in n else log.warning)("plan_in_scene: %s", n)
-    reason = f"{planner} found a path ({post}, {best.shape[0]} states)" + ("; " + "; ".join(notes) if notes else "")
+    reason = (f"{planner} found a path ({post}, {best.shape[0]} states{', planned from the goal' if rooted_at_goal else ''})"
+              + ("; " + "; ".join(notes) if notes else ""))
     return result(Status.OK, reason, path=best, post=post, sampled_clearance_m=check.sampled_clearance(best), **counts)
 
 
+ROOT_AT_NARROW_END = frozenset({"KPIECE1"})
+"""Single-tree planners whose tree is rooted at the end of the phase with the smaller collision clearance
+(without an objective; the returned path still runs from the start to the goal). KPIECE1 reaches its goal
+only by a straight edge from a vertex its cell selection picks, so a goal in a narrow place (the pose over
+a table or in a shelf, a carry phase's goal) is found late or never: rooted there, its tree leaves the
+narrow place first and the open end is an easy edge. Measured over the place families' phases (2 seeds,
+CPU): place-table p95 412 -> 5 ms and 10 timeouts (1 s) -> 0, place-shelf 72 -> 5 ms, 3 -> 0 timeouts;
+in-bin and under-table unchanged. The bidirectional RRTConnect and BKPIECE1 gained nothing."""
 SCENE_RANGE_M = {"RRTConnect": 0.15}
 """Extension length (``setRange``, state-space units: rad for q1, m for x and z) of the planners planning
 in a scene when ``range_m`` is None; the others keep OMPL's default (20 % of the space's extent, about

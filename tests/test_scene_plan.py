@@ -125,3 +125,22 @@ def test_scene_planners_get_the_scene_range_unless_one_is_given():
     b = make_scene_planner("BKPIECE1", si)
     b.setup()
     assert b.getRange() == pytest.approx(0.2 * si.getMaximumExtent())
+
+
+def test_kpiece_is_rooted_at_the_narrow_end_and_returns_start_to_goal():
+    # swinging past a post: the bent-forward pose is nearer to the obstacles (the floor) than the other
+    post = Cylinder("post", (0.55, 0.0, 0.5), 0.05, 1.0)
+    chk = SceneCheck(APPROACH, SceneClearance(MODEL, Scene("post", (post,))), margin_m=0.02)
+    open_, narrow = np.array([-0.8, 0.3, 0.4]), np.array([0.8, 0.45, 0.05])
+    assert chk.collision_clearance(narrow) < chk.collision_clearance(open_)
+    assert not chk.valid_edge(open_, narrow)
+    for a, b, rooted in ((open_, narrow, True), (narrow, open_, False)):
+        r = plan_in_scene(chk, a, b, planner="KPIECE1", seed=1, time_limit_s=5.0, allow_direct=False)
+        assert r.ok, r.reason
+        assert r.rooted_at_goal is rooted and ("planned from the goal" in r.reason) is rooted
+        assert np.array_equal(r.path[0], a) and np.array_equal(r.path[-1], b) and r.check(chk)
+        assert _dense(chk, r.path) >= 0.02 - 1e-9
+    # the bidirectional planners and a planner with an objective keep OMPL's own start
+    assert not plan_in_scene(chk, open_, narrow, planner="RRTConnect", seed=1, allow_direct=False).rooted_at_goal
+    assert not plan_in_scene(chk, open_, narrow, planner="KPIECE1", seed=1, allow_direct=False,
+                             objective="length").rooted_at_goal
