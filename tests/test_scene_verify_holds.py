@@ -1,19 +1,20 @@
 """`torso check` derives the payload holds instead of trusting the sidecar (docs/scenes.md §7): the
 carry offset is the robot's, every offset is within the arms' reach, blends run over their phases,
 and the payload keeps clear of the robot's own body. Forgeries go through the CLI."""
+import itertools
 import json
 import math
 import shutil
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from planner.cli import main
-from planner.scene_verify import hold_of
+from planner.scene_plan import DEFAULT_MARGIN_M
+from planner.scene_verify import hold_of, phase_contexts, verify_collisions
 from planner.table import TrajectoryTable
 from scene import Box, Scene, load_scene, write_scene
-from scene.distance import prism_box_distance
-from scene.obstacles import Obstacles
 from scene.robot_model import RobotCollisionModel
 
 MODEL = RobotCollisionModel.default()
@@ -51,37 +52,49 @@ def test_our_outputs_pass_and_their_holds_follow_from_the_task(bin_dir, place_di
     assert holds["lift"]["offset_b"] == carry and holds["carry"]["offset_a"] == carry
 
 
-def test_a_carry_hold_moved_forward_past_a_post_it_hits_is_refused(place_dir, tmp_path, capsys):
-    """A post where the carried payload really passes (30 % into the carry); the sidecar's carry offset
-    moved 0.3 m forward keeps the recorded payload more than the required 20 mm from it."""
-    tab = TrajectoryTable.read_csv(place_dir / "trajectory.csv")
-    holds = json.loads((place_dir / "trajectory.json").read_text())["holds"]
+def _post_scene(tab, holds, moved):
+    """place-table without the box on the table, with a small post inside the carried payload box at
+    some sample of the carry: the first (scanning 10 % to 70 % of the carry's blend, the box's centre
+    and rear, bottom to top) where the real trajectory hits it with the payload alone and the payload
+    at the moved offset keeps 20 mm from everything (so the forgery would pass a trusting re-check)."""
     sel = tab.phase == "carry"
     q = tab.q[sel, :3]
     hold = hold_of(holds["carry"])
     lam = hold.progress(np.column_stack([q[:, 0], MODEL.torso.fk(q[:, 1:3])]))
-    k = int(np.argmin(np.abs(lam - 0.3)))
-    c = MODEL.parts(q[k:k + 1], held=True, payload_offset_m=hold).payload_centre[0]
-    post = Box(name="post", centre_m=tuple(float(v) for v in c), size_m=(0.04, 0.04, 0.06),
-               yaw_deg=math.degrees(q[k, 0]))
     base = load_scene("place-table")
-    sc = Scene(name="place-table-post", solids=tuple(s for s in base.solids if s.name != "box-on-table") + (post,),
-               object=base.object, places=base.places)
-    path = write_scene(sc, tmp_path / "post.toml")
+    phases = tuple(dict.fromkeys(tab.phase.tolist()))
+    forged = {k: dict(v) for k, v in holds.items()}
+    forged["lift"]["offset_b"] = forged["carry"]["offset_a"] = moved
+    # the same robot with the moved carry offset: the re-check as it would be if the sidecar were trusted
+    trusting = replace(MODEL, geometry=replace(MODEL.geometry, payload_forward_m=moved[0], payload_up_m=moved[1]))
+    for target, back, up in itertools.product(np.linspace(0.1, 0.7, 13), (0.12, 0.0), (-0.15, 0.0, 0.15)):
+        k = int(np.argmin(np.abs(lam - target)))
+        c = MODEL.parts(q[k:k + 1], held=True, payload_offset_m=hold).payload_centre[0]
+        c = c - back * np.array([math.cos(q[k, 0]), math.sin(q[k, 0]), 0.0]) + [0.0, 0.0, up]     # inside the box
+        post = Box(name="post", centre_m=tuple(float(v) for v in c), size_m=(0.04, 0.04, 0.06),
+                   yaw_deg=math.degrees(q[k, 0]))
+        sc = Scene(name="place-table-post", solids=tuple(s for s in base.solids if s.name != "box-on-table") + (post,),
+                   object=base.object, places=base.places)
+        real = verify_collisions(tab.t_s, tab.phase, tab.q, phase_contexts(sc, MODEL, phases, holds, "on-table"),
+                                 DEFAULT_MARGIN_M)
+        seen = verify_collisions(tab.t_s, tab.phase, tab.q, phase_contexts(sc, trusting, phases, forged, "on-table"),
+                                 DEFAULT_MARGIN_M)
+        if (real.part, real.obstacle, real.min_clearance_m) == ("payload", "post", 0.0) and seen.ok:
+            return sc
+    raise AssertionError("no post position where the real payload hits and the moved one clears")
 
+
+def test_a_carry_hold_moved_forward_past_a_post_it_hits_is_refused(place_dir, tmp_path, capsys):
+    """A post where the carried payload really passes; the sidecar's carry offset moved 0.3 m forward
+    keeps the recorded payload more than the required 20 mm from it."""
+    tab = TrajectoryTable.read_csv(place_dir / "trajectory.csv")
+    holds = json.loads((place_dir / "trajectory.json").read_text())["holds"]
     moved = [MODEL.geometry.payload_forward_m + 0.3, MODEL.geometry.payload_up_m]
+    path = write_scene(_post_scene(tab, holds, moved), tmp_path / "post.toml")
 
     def forward(h):
         h["lift"]["offset_b"] = moved
         h["carry"]["offset_a"] = moved
-    # the forgery is meaningful: the recorded (moved) payload clears the post by far, the real one hits it
-    box = Obstacles.from_solids([post]).boxes[0]
-    for offset_a, hits in ((hold.offset_a, True), (moved, False)):
-        h = hold_of(dict(holds["carry"], offset_a=list(offset_a)))
-        p = MODEL.parts(q, held=True, payload_offset_m=h)
-        d = prism_box_distance(p.payload_centre, p.payload_half_m, p.yaw_rad, box).min()
-        assert (d == 0.0) if hits else (d > 0.02), d
-
     assert main(["check", str(place_dir / "trajectory.csv"), "--scene", str(path)]) == 1
     out = capsys.readouterr().out
     assert "payload collides with obstacle 'post'" in out, out
