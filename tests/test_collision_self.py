@@ -155,12 +155,34 @@ def test_certified_edges_keep_the_self_clearance():
     assert accepted > 20 and rejected > 5 and self_bound > 20
 
 
-def test_the_planner_keeps_the_payload_off_the_hip_link():
-    """A place-shelf carry that passed the payload through the l2 capsule at the hip (-18 mm, before
-    the pairs were modelled) is now planned around it, the trajectory keeps 20 mm + the self margin."""
+def test_the_payload_over_the_hip_is_refused_by_the_planner():
+    """A carry state planned before the pairs were modelled (place-shelf 0.80, seed 2, at b6a2562): the
+    TCP 0.24 m behind the hip axis, the payload 0.45 m in front of it, right over the hip joint: the
+    l2 capsule's axis is 62 mm from the box, 18 mm inside its 80 mm radius."""
+    from feasibility import Load, Torso, Workspace
+    from planner.scene_plan import SceneCheck
+    torso = Torso.justin()
+    q = np.radians([86.86, -81.19, 91.75])
+    hold = (0.4531, -0.1799)
+    c = SceneClearance(MODEL, load_scene("place-shelf"), held=True, payload_offset_m=hold)
+    assert c.self_table(q)[0, 0] == pytest.approx(-0.018, abs=1e-3)
+    hit = c.contact(q)
+    assert (hit.part, hit.obstacle, hit.self_pair) == ("payload", "link l2", True) and "touches" in hit.describe()
+    tcp = _tcp(q[None, :])[0]
+    ws = Workspace(torso, Load.carried(torso, 10.0), torso.tau_limits_nm)
+    check = SceneCheck(ws, c)
+    assert not check.valid_state(*tcp)
+    why = check.state_problem(tcp)
+    assert why is not None and "link l2" in why, why
+
+
+def test_planned_lifts_keep_the_self_clearance():
+    """The same family lift, planned and retimed now: every held sample keeps 20 mm + the self margin
+    from the robot's own solids (exact numpy distances)."""
     from planner.lift import LiftTask, solve_lift
     from planner.scene_lift import collision_model
     from scene import families
+    from scene.distance import self_table
     s = families.generate("place-shelf", 2, object_noise_m=0.02, shelf_height_m=0.8)
     task = LiftTask(scene=s.as_dict(), place=s.places[0].name)
     r = solve_lift(task)
@@ -168,9 +190,8 @@ def test_the_planner_keeps_the_payload_off_the_hip_link():
     model = collision_model(task)
     tab = r.table
     worst = math.inf
-    for phase, hold in (("lift", "lift"), ("carry", "carry"), ("set-down", "set-down")):
-        q = tab.q[tab.phase == phase, :3]
-        parts = model.parts(q, held=True, payload_offset_m=r.holds[hold])
-        from scene.distance import self_table
+    for phase, hold in (("grasp", "lift-off"), ("lift-off", "lift-off"), ("lift", "lift"), ("carry", "carry"),
+                        ("set-down", "set-down"), ("release", "set-down")):
+        parts = model.parts(tab.q[tab.phase == phase, :3], held=True, payload_offset_m=r.holds[hold])
         worst = min(worst, float(self_table(parts).min()))
     assert worst >= 0.02 + SELF_MARGIN_M
