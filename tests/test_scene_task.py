@@ -152,3 +152,24 @@ def test_blend_corners_rounds_only_the_corners():
     assert (out[:, 1] <= 0.30 + 1e-12).all() and (out[:, 2] <= 0.40 + 1e-12).all()
     straight = np.array([[0.0, 0.30, 0.10], [0.0, 0.30, 0.40]])
     assert np.array_equal(blend_corners(torso, straight), straight)
+
+
+def test_vertical_edge_checks_the_payload_against_the_robot_itself():
+    # the open floor: nothing but the floor (the support) near the payload
+    scene = load_scene("open-floor")
+    r = plan_scene_task(scene, 10.0, time_limit_s=0.5)
+    assert r.ok
+    obst = Obstacles.from_scene(scene)
+    args = (MODEL, WS[True], obst, "floor", 0.0, r.grasp_tcp, 0.035)
+    ok, why = vertical_support_edge(*args, r.payload_offset_m, 0.02)
+    assert ok, why
+    # the certificate is a lower bound: dense sampling of the real offset's self distances stays above it
+    held = SceneClearance(MODEL, obst, held=True, payload_offset_m=r.payload_offset_m)
+    t = np.linspace(0.0, 1.0, 2001)
+    x, z = r.grasp_tcp
+    dense = held.self_table(np.column_stack([np.zeros_like(t), np.full_like(t, x), z + 0.035 * t]), tcp=True)
+    assert dense.min() >= 0.02 + held.self_margin_m
+    # a hold that puts the box into the robot (5 cm in front of the TCP, level with it: the chest
+    # block and the l3 capsule) is refused, naming the part
+    ok, why = vertical_support_edge(*args, (0.05, 0.0), 0.02)
+    assert not ok and "within 0.0 mm of the robot's link l3" in why and "self margin" in why
