@@ -131,38 +131,64 @@ def join_pieces(name: str, results, *, tcp_path=None, base: dict | None = None) 
                        duration_s=traj.duration_s, verify=rep, trajectory=traj, retime_timings=timings, **base)
 
 
-class _Later:
-    """A candidate started only when it may win: a known lower bound [s] of its duration, and how to
-    start it (a ``PendingPhase``); the interface of ``PendingPhase`` that ``_least`` uses."""
+class _Known:
+    """An option already verified (a split phase): ``lower_bound_s`` is its duration [s]."""
 
-    def __init__(self, lower_bound_s: float, start):
-        self._lb, self._start, self._pending = float(lower_bound_s), start, None
+    done = True
+    window_s = 0.0
+    result = None
+
+    def __init__(self, duration_s: float):
+        self.lower_bound_s = float(duration_s)
+
+
+class _Unsplit:
+    """The planned phase as an option: ``first`` (a ``PendingPhase`` with the gate's window cap) and,
+    when that gave up at the cap, the phase again without it (``restart()``, a ``PendingPhase``),
+    started only when it may still win; the interface of ``PendingPhase`` that ``_least`` uses."""
+
+    def __init__(self, first, restart):
+        self.first, self._restart, self._again = first, restart, None
+        self.restart_allowed = False         # until then a capped first is out of the running
+
+    @property
+    def _capped(self) -> bool:
+        return self.first.done and self.first.capped
 
     @property
     def done(self) -> bool:
-        return self._pending is not None and self._pending.done
+        return self._again.done if self._again is not None else self.first.done and not self.first.capped
 
     @property
     def lower_bound_s(self) -> float:
-        return self._lb if self._pending is None else max(self._lb, self._pending.lower_bound_s)
+        if self._again is not None:
+            return max(self.first.capped_min_duration_s, self._again.lower_bound_s)
+        if self._capped:
+            return self.first.capped_min_duration_s if self.restart_allowed else math.inf
+        return self.first.lower_bound_s
 
     @property
     def window_s(self) -> float:
-        return math.inf if self._pending is None else self._pending.window_s
+        if self._again is not None:
+            return self._again.window_s
+        return math.inf if self._capped else self.first.window_s
 
     @property
     def result(self):
-        return None if self._pending is None else self._pending.result
+        return self._again.result if self._again is not None else self.first.result
 
     def finish(self) -> PhaseResult:
-        if self._pending is None:
-            self._pending = self._start()
-        return self._pending.finish()
+        r = self.first.finish()
+        if not self.first.capped or not self.restart_allowed:
+            return r
+        if self._again is None:
+            self._again = self._restart()
+        return self._again.finish()
 
 
 def _least(cands):
     """The (order, candidate) of least final duration (ties: least order) among ``cands``, a list of
-    (order, ``PendingPhase`` or ``_Later``); None when none passes.
+    (order, ``PendingPhase`` or ``_Unsplit``); None when none passes.
 
     Candidates are finished (verified densely) in the order of their lower bounds until the least
     bound is a finished candidate's duration: every other one lasts at least as long, so only the
@@ -237,13 +263,13 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
 
     def best_known():
         """The least verified duration so far [s] (a candidate whose window exceeds it cannot win)."""
-        return min((dur(c.result) for _, c in cands if c.done), default=math.inf)
+        return min((c.lower_bound_s for _, c in cands if c.done), default=math.inf)
 
     def cap_of(d):
         return None if math.isinf(d) else d
 
-    # the planned phase without the gate's cap: started only if it may still win
-    whole = _Later(first.capped_min_duration_s, lambda: unsplit(cap_of(best_known()))) if first.capped else first
+    # the planned phase as an option (again without the gate's cap if it gave up there, see below)
+    whole = _Unsplit(first, lambda: unsplit(cap_of(best_known())))
     cands.append((0, whole))
     cost: dict = {}
 
@@ -333,13 +359,16 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
                 break
             for c in todo:
                 cost[c].finish()
-    options = [] if won is None else [(won[1].lower_bound_s, won[0], won[1])]
     if split is not None:
-        options.append((sum(r.duration_s for r in split[1]), 1 + len(sparse_spacings_m), None))
-    if not options:                          # nothing passed: the planned phase's failure
+        cands.append((1 + len(sparse_spacings_m), _Known(sum(r.duration_s for r in split[1]))))
+    # the planned phase again without the gate's cap, if that stopped it: only now (capped by the
+    # best option, the split's too) and only if it may still win
+    whole.restart_allowed = True
+    won = _least(cands)
+    if won is None:                          # nothing passed: the planned phase's failure
         return whole.finish()
-    _, order, chosen = min(options, key=lambda x: x[:2])
-    wr = whole.result if whole.result is not None else first.result
+    order, chosen = won
+    wr = whole.result
     info = dict(split_search_s=time.perf_counter() - t0,
                 unsplit_reason=wr.reason if wr is not None else
                 f"not verified: at least {whole.lower_bound_s:.3f} s (its TOPP-RA law and window so far), "
@@ -351,7 +380,7 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
                                     and v.result.verify is not None))
     if order == 0:                           # the planned phase: exactly retime_phase's result
         return chosen.result
-    if chosen is not None:
+    if not isinstance(chosen, _Known):
         out = replace(chosen.result, tcp_path=path, **({} if base is None else
                                                       {k: v for k, v in base.items() if k not in ("name", "payload_kg")}))
         rt = dict(out.retime_timings, sparse_spacing_m=spacing_of[order], **info)
