@@ -37,15 +37,13 @@ intervals. Also: the objective's per-call cost (compiled kernel, numpy reference
 a trivial Python objective as the baseline, same run) and how well the estimate ranks the retimed
 durations (Spearman correlation over all OMPL phases, against path length's).
 
-The planner ``objective=`` is passed to ``plan_in_scene`` through ``plan_scene_task``; until
-``plan_scene_task`` takes an ``objective`` keyword, this benchmark binds it for the duration of a run
-(``_objective_bound``). Timings on a shared machine are noisy; the durations are not.
+The objective is passed to ``plan_scene_task(objective=...)`` (``--retime topp``) or to
+``LiftTask(objective=...)`` (``--retime lift``). Timings on a shared machine are noisy; the durations
+are not.
 """
 from __future__ import annotations
 
 import argparse
-import contextlib
-import functools
 import math
 import time
 
@@ -97,19 +95,6 @@ def _spearman(a, b) -> float:
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
-@contextlib.contextmanager
-def _objective_bound(objective):
-    """``plan_scene_task`` calls ``plan_in_scene`` with ``objective`` bound (restored afterwards)."""
-    import planner.scene_task as st
-    from planner.scene_plan import plan_in_scene
-    saved = st.plan_in_scene
-    st.plan_in_scene = functools.partial(plan_in_scene, objective=objective)
-    try:
-        yield
-    finally:
-        st.plan_in_scene = saved
-
-
 def configs(feasibility=FEASIBILITY, optimizing=OPTIMIZING, objectives=OBJECTIVES) -> list[tuple[str, str | None]]:
     return [(p, None) for p in feasibility] + [(p, o) for p in optimizing for o in objectives]
 
@@ -155,34 +140,34 @@ def run_tasks(seeds: int, noise_m: float, time_limit_s: float, cfgs, families=FA
                                                             torso.tau_limits_nm, Margins()))
                for held in (False, True)}
     plan_hi = retimer.rob_l.payload_hi_kg
-    with _objective_bound("duration"):
-        plan_scene_task(generate("in-bin", 0), plan_hi, planner="RRTstar", time_limit_s=0.05)  # warm-up (kernels)
+    plan_scene_task(generate("in-bin", 0), plan_hi, planner="RRTstar", time_limit_s=0.05,
+                    objective="duration")                                                   # warm-up (kernels)
     out = {}
     for fam, place in families:
         scenes = [generate(fam, k, object_noise_m=noise_m) for k in range(seeds)]
         recs = {}
         for planner, objective in cfgs:
             rows = []
-            with _objective_bound(objective):
-                for sc in scenes:
-                    t0 = time.perf_counter()
-                    r = plan_scene_task(sc, plan_hi, place=place, planner=planner, seed=sc.family["seed"],
-                                        time_limit_s=time_limit_s if objective else FEASIBILITY_LIMIT_S)
-                    task_s = time.perf_counter() - t0
-                    phases = []
-                    for p in r.phases:
-                        if p.plan is None or p.path is None or p.joint_path is None:
-                            continue
-                        dur = retimer(p) if p.status.value == "ok" else math.nan
-                        phases.append({"name": p.name, "direct": bool(p.plan.direct), "time_s": p.time_s,
-                                       "retimed_s": dur, "estimate_s": path_cost(models_[p.held], p.path),
-                                       "length": float(np.linalg.norm(np.diff(p.path, axis=0), axis=1).sum())})
-                    omp = [ph for ph in phases if not ph["direct"]]
-                    ok = r.ok and all(math.isfinite(ph["retimed_s"]) for ph in phases)
-                    rows.append({"seed": sc.family["seed"], "ok": bool(ok), "status": r.status.value,
-                                 "task_s": task_s, "phases": phases,
-                                 "planned_retimed_s": sum(ph["retimed_s"] for ph in omp) if ok else math.nan,
-                                 "retimed_s": sum(ph["retimed_s"] for ph in phases) if ok else math.nan})
+            for sc in scenes:
+                t0 = time.perf_counter()
+                r = plan_scene_task(sc, plan_hi, place=place, planner=planner, seed=sc.family["seed"],
+                                    objective=objective,
+                                    time_limit_s=time_limit_s if objective else FEASIBILITY_LIMIT_S)
+                task_s = time.perf_counter() - t0
+                phases = []
+                for p in r.phases:
+                    if p.plan is None or p.path is None or p.joint_path is None:
+                        continue
+                    dur = retimer(p) if p.status.value == "ok" else math.nan
+                    phases.append({"name": p.name, "direct": bool(p.plan.direct), "time_s": p.time_s,
+                                   "retimed_s": dur, "estimate_s": path_cost(models_[p.held], p.path),
+                                   "length": float(np.linalg.norm(np.diff(p.path, axis=0), axis=1).sum())})
+                omp = [ph for ph in phases if not ph["direct"]]
+                ok = r.ok and all(math.isfinite(ph["retimed_s"]) for ph in phases)
+                rows.append({"seed": sc.family["seed"], "ok": bool(ok), "status": r.status.value,
+                             "task_s": task_s, "phases": phases,
+                             "planned_retimed_s": sum(ph["retimed_s"] for ph in omp) if ok else math.nan,
+                             "retimed_s": sum(ph["retimed_s"] for ph in phases) if ok else math.nan})
             recs[label(planner, objective)] = rows
         out[fam] = {"place": place, "configs": recs}
     return out
