@@ -23,7 +23,8 @@ BENCHMARKS: dict[str, str] = {
     "objective": "benchmarks.bench_objective",
     "summary": "benchmarks.summary",
 }
-ALL = ("feasibility", "planner", "throughput", "execution", "capability", "collision", "scene_lift", "summary")
+ALL = ("feasibility", "planner", "throughput", "execution", "capability", "collision", "scene_lift", "scene_plan",
+       "summary")
 """What ``python -m benchmarks all [--out DIR]`` runs, in order."""
 
 

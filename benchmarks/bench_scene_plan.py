@@ -2,7 +2,7 @@
 for the feasibility planners in the in-bin and under-table families).
 
 ``python -m benchmarks.bench_scene_plan [--families in-bin,under-table] [--planners RRTConnect,KPIECE1,BKPIECE1]
-[--payloads 0,5,10] [--ompl-seeds 1] [--spec benchmarks/sweeps/scenes.toml] [--out DIR] [--json]``
+[--payloads 0,5,10] [--ompl-seeds 2] [--spec benchmarks/sweeps/scenes.toml] [--out DIR] [--json]``
 
 Writes ``scene_plan.json`` and ``scene_plan.md`` to DIR (default ``out/bench``). The scene cases are
 those of the scenes sweep (``--spec``: its ``[[families]]`` entries of the chosen families, every
@@ -19,6 +19,13 @@ taken by wrapping the three functions ``plan_scene_task`` calls for a planned ph
 ``scene_joint_path``, ``certify_phase_spline``; restored afterwards); the vertical edges (lift-off,
 set-down) are not motion phases and are not counted, as in the sweep.
 
+Not included: Python start-up, imports, the kernels' first compilation and first use (one warm-up
+task per planner and family), and the cyclic garbage collector's full passes over the ~2e5 objects the
+imported libraries (numpy, scipy, numba, OMPL, Pinocchio) leave alive: after the warm-up they are moved
+out of its reach (``gc.freeze()``). Without that, a full pass (measured: up to 67 ms, 4 in a run of 864
+phases) lands inside some phase; a long-lived sweep worker that does not freeze its start-up objects
+pays the same pauses. ``gc_full_collections`` counts the full passes that still ran.
+
 JSON figures: ``families.<family>.<planner>.{wall_ms, cpu_ms}`` (``benchmarks.stats.summary``:
 n, median, p95, min, max per phase), ``...breakdown_ms.<step>`` (setup, solve, simplify, smooth,
 recheck, spline: joint path + spline certificate, other) with median, p95 and share (the step's
@@ -31,6 +38,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import json
 import sys
 import time
@@ -59,7 +67,7 @@ def _args(argv):
     p.add_argument("--families", default=",".join(DEFAULT_FAMILIES), help="families of the spec (in-bin,under-table)")
     p.add_argument("--planners", default=",".join(DEFAULT_PLANNERS), help="planners (RRTConnect,KPIECE1,BKPIECE1)")
     p.add_argument("--payloads", default=",".join(f"{v:g}" for v in DEFAULT_PAYLOADS_KG), help="payloads [kg] (0,5,10)")
-    p.add_argument("--ompl-seeds", type=int, default=1, help="OMPL seeds 0..N-1 per task (1)")
+    p.add_argument("--ompl-seeds", type=int, default=2, help="OMPL seeds 0..N-1 per task (2)")
     p.add_argument("--spec", default=str(DEFAULT_SPEC), help="sweep spec with the [[families]] (scenes.toml)")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     p.add_argument("--out", default="out/bench", help="directory of scene_plan.json and scene_plan.md (out/bench)")
@@ -171,15 +179,19 @@ def _group(rows: list[dict], n_tasks: int, task_fails: int) -> dict:
     return out
 
 
-def run(families=DEFAULT_FAMILIES, planners=DEFAULT_PLANNERS, payloads=DEFAULT_PAYLOADS_KG, ompl_seeds: int = 1,
+def run(families=DEFAULT_FAMILIES, planners=DEFAULT_PLANNERS, payloads=DEFAULT_PAYLOADS_KG, ompl_seeds: int = 2,
         spec=DEFAULT_SPEC) -> dict:
     from ompl import util as ou
     ou.setLogLevel(ou.LOG_ERROR)
     cases, time_limit_s = scene_cases(spec, tuple(families))
     for planner in planners:                      # warm-up: compiled kernels, caches, OMPL's first planner
-        plan_task(cases[0], float(payloads[0]), planner, 0, time_limit_s)
+        for fam in families:
+            plan_task(next(c for c in cases if c.label == fam), float(payloads[0]), planner, 0, time_limit_s)
     rows: list[dict] = []
     tasks: dict = {}
+    gc.collect()
+    gc.freeze()                                   # the ~2e5 objects of the imported libraries: see the docstring
+    gen2 = gc.get_stats()[2]["collections"]
     c0, w0 = time.process_time(), time.perf_counter()
     with PhaseClock() as clock:
         for planner in planners:
@@ -198,16 +210,20 @@ def run(families=DEFAULT_FAMILIES, planners=DEFAULT_PLANNERS, payloads=DEFAULT_P
                         rows += [_phase_record(case, float(payload), planner, seed, p.name, tp, p)
                                  for tp, p in zip(timed_, motion)]
     wall_s, cpu_s = time.perf_counter() - w0, time.process_time() - c0
+    gen2 = gc.get_stats()[2]["collections"] - gen2
+    gc.unfreeze()
     out: dict = {"families": {}, "planners": list(planners), "payloads_kg": [float(p) for p in payloads],
                  "ompl_seeds": int(ompl_seeds), "spec": str(spec), "time_limit_s": time_limit_s,
-                 "n_cases": len(cases), "n_phases": len(rows), "wall_s": wall_s, "cpu_s": cpu_s}
+                 "n_cases": len(cases), "n_phases": len(rows), "wall_s": wall_s, "cpu_s": cpu_s,
+                 "gc_full_collections": gen2}
     for fam in families:
         fam_rows = [r for r in rows if r["family"] == fam]
         d = {p: _group([r for r in fam_rows if r["planner"] == p], *tasks.get((fam, p), (0, 0))) for p in planners}
         d["max_over_planners"] = {clk: {s: max(d[p][clk][s] for p in planners) for s in ("median", "p95")}
                                   for clk in ("wall_ms", "cpu_ms")}
         d["slowest"] = [{k: r[k] for k in ("planner", "params", "scene_seed", "payload_kg", "ompl_seed", "phase",
-                                           "wall_ms", "cpu_ms", "solve_ms", "motion_checks", "edge_evaluations")}
+                                           "wall_ms", "cpu_ms", *(f"{s}_ms" for s in STEPS), "motion_checks",
+                                           "edge_evaluations", "post", "states")}
                         for r in sorted(fam_rows, key=lambda r: -r["wall_ms"])[:N_SLOWEST]]
         out["families"][fam] = d
     if targets_of("scene_plan"):

@@ -35,7 +35,7 @@ def test_phase_clock_times_each_motion_phase_inside_its_own_time():
 
 
 def test_run_reports_every_planner_and_judges_the_worst():
-    r = bench.run(families=("in-bin",), planners=("RRTConnect", "KPIECE1"), payloads=(5.0,))
+    r = bench.run(families=("in-bin",), planners=("RRTConnect", "KPIECE1"), payloads=(5.0,), ompl_seeds=1)
     fam = r["families"]["in-bin"]
     for p in ("RRTConnect", "KPIECE1"):
         g = fam[p]
@@ -49,4 +49,5 @@ def test_run_reports_every_planner_and_judges_the_worst():
     assert v["value"] == worst and v["limit"] == 50.0
     assert math.isnan(r["targets"]["scene_plan_under_table_p95"]["value"])   # family not run: no figure
     assert {t.name for t in targets_of("scene_plan")} == set(r["targets"])
-    assert "| in-bin | KPIECE1 |" in bench.markdown(r)
+    assert "| in-bin | KPIECE1 |" in bench.markdown(r) and r["gc_full_collections"] >= 0
+    assert fam["slowest"][0]["wall_ms"] == fam["RRTConnect" if fam["RRTConnect"]["wall_ms"]["max"] >= fam["KPIECE1"]["wall_ms"]["max"] else "KPIECE1"]["wall_ms"]["max"]
