@@ -9,7 +9,15 @@ valid, the TCP segment exactly inside the workspace (``feasibility.segments.Segm
 every point of it at least ``margin_m`` from the obstacles, proved by conservative advancement
 (``scene.edge_check.CertifiedEdgeChecker``). States are asked for ``vertex_extra_m`` more than
 edges, so the advancement out of a vertex starts with a step of at least ``vertex_extra_m / V``.
-No edge is accepted on samples alone, so a returned path keeps ``margin_m`` everywhere.
+No edge is accepted on samples alone, so a returned path keeps ``margin_m`` everywhere. An edge whose
+certified clearance comes within ``grazing_m`` (1 mm) of ``margin_m`` is rejected as not certified (it
+ends the advancement's slow approach to an obstacle; ``scene.edge_check``). ``SceneCheck`` remembers
+the end states it found valid and its edge verdicts, so the re-checks below cost little for edges the
+planner or the simplifier already had decided.
+
+Planner settings in a scene (``make_scene_planner``, ``ROOT_AT_NARROW_END``): RRTConnect's range, a
+projection of BKPIECE1 onto (x, z), KPIECE1 rooted at the end nearer to the obstacles; the
+measurements behind them are in the docstrings of those constants (``python -m benchmarks scene_plan``).
 
 Pipeline (as ``planner.tcp_plan.plan_tcp_path``, with these validators): start and goal tested
 (the status names the constraint or the obstacle), the straight segment returned without OMPL if it
