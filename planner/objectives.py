@@ -47,8 +47,10 @@ more than 2 deg (path length's: 5-20 and 1-2), which the lift's torque-rate limi
 (its averaging window grows with every kink: in-bin lifts 3-7 s instead of 2 s, docs/scenes.md §8).
 The constant makes every vertex cost something, so among paths of equal estimated time the one with
 fewer vertices wins; it stands for the slow-down that a vertex costs the retimer (a corner's real
-cost depends on its turn, which an edge-additive cost cannot see). 0.02-0.4 s gave the same paths on
-9 measured tasks from 0.05 s up (``benchmarks.bench_objective --vertex-cost-s``).
+cost depends on its turn, which an edge-additive cost cannot see). Measured from 0 to 0.2 s with
+``benchmarks.bench_objective --vertex-cost-s`` (docs/scenes.md §8): 0.005-0.01 s keep most of the
+damage, 0.05-0.2 s are alike. The price: the time-optimal (TOPP-RA) gain of the many-vertex paths
+(-11 to -14 % out of the bin) is gone, the lift's rate-limited retiming no longer loses +43 to +123 %.
 
 Quadrature: composite Simpson in t over u = (1 - cos(pi t)) / 2 with 2 ceil(D / (2 h)) (>= 4)
 intervals (D = max(|dp|, (l2 + l3) |dq1|), the metric of ``planner.scene_joint_path``, h =
