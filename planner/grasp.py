@@ -68,9 +68,15 @@ REPORT_GRID_M = 0.005
 
 
 def choose_grasp(reach: ReachModel, object_distance_m: float, approach: Workspace, lift: Workspace,
-                 *, grid_m: float = 0.05) -> GraspChoice:
+                 *, grid_m: float = 0.05, keep_clear=None) -> GraspChoice:
     """The grasp pose that maximises min(clearance_approach, clearance_lift, reach-disc slack),
     found by a certified branch and bound; "no grasp pose" is then a proof, not a sampling miss.
+
+    ``keep_clear``: optional (slack, describe): ``slack`` maps (N, 2) TCP poses to a 1-Lipschitz
+    slack [m] (>= 0 where the pose is acceptable, e.g. the held payload far enough from the robot's
+    own chest) that joins the minimum; ``describe(None)`` names the requirement, ``describe(slack)``
+    the amount at a pose. When only that term rules out every pose, the reason says so, with its
+    amount at the pose the load cases alone would choose.
 
     The score is 1-Lipschitz (``_score``), so a square cell of half-size h with centre score v holds
     no better point than v + sqrt(2) h. Cells over the reach disc are split into four until every
@@ -86,10 +92,20 @@ def choose_grasp(reach: ReachModel, object_distance_m: float, approach: Workspac
     if x0 > x1 or z0 > z1 or np.hypot(*centre) > radius + rmax:
         return GraspChoice(False, centre, -float("inf"),
                            f"the object at {object_distance_m:g} m is out of the arm reach for any TCP pose", 0)
-    best_v, best_p, n_feasible = _branch_and_bound(lambda p: _score(approach, lift, centre, radius, p),
-                                                   (x0, x1, z0, z1), grid_m, stop_at_feasible=False)
+    def score(p):
+        v = _score(approach, lift, centre, radius, p)
+        return v if keep_clear is None else np.minimum(v, keep_clear[0](p))
+
+    best_v, best_p, n_feasible = _branch_and_bound(score, (x0, x1, z0, z1), grid_m, stop_at_feasible=False)
     if best_v >= 0.0:
         return GraspChoice(True, best_p, best_v, "", n_feasible)
+    if keep_clear is not None:
+        alone = choose_grasp(reach, object_distance_m, approach, lift, grid_m=grid_m)
+        if alone.feasible:                   # the poses exist, the extra term rules them out
+            v = float(keep_clear[0](alone.tcp[None, :])[0])
+            return GraspChoice(False, alone.tcp, v, f"no grasp pose for an object at {object_distance_m:g} m is "
+                               f"valid for both load cases and {keep_clear[1](None)}; at the best pose for the "
+                               f"load cases, TCP = ({alone.tcp[0]:.3f}, {alone.tcp[1]:.3f}) m, {keep_clear[1](v)}", 0)
     pts = _grid_in_disc(centre, radius, rmax, x0, x1, z0, z1, REPORT_GRID_M)
     if pts.shape[0] == 0:
         return GraspChoice(False, centre, -float("inf"),

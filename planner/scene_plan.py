@@ -179,6 +179,10 @@ class SceneCheck:
             return f"{v.constraint}: {v.message}"
         c = self.clearance.contact((q1, x, z), tcp=True)
         if c.clearance_m < self.state_margin_m:
+            if c.self_pair:                  # the payload against the robot's own solid: its own margin
+                return (f"collision: {c.part} is {c.distance_m * 1e3:.1f} mm from the robot's {c.obstacle} "
+                        f"(required {(self.state_margin_m + c.self_margin_m) * 1e3:.1f} mm: "
+                        f"{self.state_margin_m * 1e3:.1f} mm + the {c.self_margin_m * 1e3:g} mm self margin)")
             return (f"collision: {c.part} is {c.clearance_m * 1e3:.1f} mm from obstacle {c.obstacle!r} "
                     f"(required {self.state_margin_m * 1e3:.1f} mm)")
         return None

@@ -172,6 +172,8 @@ def vertical_support_edge(model: RobotCollisionModel, ws: Workspace, obstacles: 
     return True, ""
 
 
+SELF_NEED_EXTRA_M = 0.001
+"""Grasp and place poses keep this much [m] more than the states' payload-self clearance (rounding)."""
 SELF_SAMPLES = 33
 """Samples of the payload-self distances along a vertical edge (their Lipschitz bound covers between)."""
 
@@ -199,6 +201,31 @@ def _vertical_self_clearance(model: RobotCollisionModel, obstacles: Obstacles, q
     return False, (f"the payload passes within {max(low[k], 0.0) * 1e3:.1f} mm of the robot's "
                    f"{RobotParts.SELF_PAIRS[k]} (needs {need * 1e3:.0f} mm: {margin_m * 1e3:.0f} mm + the "
                    f"{held.self_margin_m * 1e3:.0f} mm self margin)")
+
+
+def payload_chest_keep_clear(model: RobotCollisionModel, distance_m: float, centre_height_m: float, need_m: float):
+    """``choose_grasp``'s ``keep_clear`` for a payload held where it stands: (slack, describe).
+
+    The payload box's centre is the object's (``distance_m`` from the q1 axis, ``centre_height_m``
+    above the floor); the chest block translates with the TCP (x, z). Both turn with q1 and the chest
+    is wider than the box, so their distance is the one of two rectangles in the sagittal plane,
+    exact, and 1-Lipschitz in the TCP; the slack is that distance less ``need_m``."""
+    g = model.geometry
+    hf = g.payload_half_depth_m + g.chest_half_depth_m
+    hu = g.payload_half_height_m + g.chest_half_height_m
+    up = centre_height_m - model.hip_height_m
+
+    def slack(p):
+        p = np.asarray(p, float).reshape(-1, 2)
+        gf = np.abs(distance_m - p[:, 0] - g.chest_forward_m) - hf
+        gu = np.abs(up - p[:, 1] - g.chest_up_m) - hu
+        return np.hypot(np.maximum(gf, 0.0), np.maximum(gu, 0.0)) - need_m
+
+    def describe(v):
+        if v is None:
+            return f"keeps the payload {need_m * 1e3:.0f} mm from the robot's chest"
+        return f"the payload is {max(v + need_m, 0.0) * 1e3:.1f} mm from the robot's chest (needs {need_m * 1e3:.0f} mm)"
+    return slack, describe
 
 
 def plan_scene_task(scene: Scene, payload_kg: float = 10.0, *, place: str | None = None, torso: Torso | None = None,
@@ -268,7 +295,10 @@ def plan_scene_task(scene: Scene, payload_kg: float = 10.0, *, place: str | None
     support = support_of(scene, obj.as_box())
     if not support:
         return done(Status.GOAL_UNREACHABLE, "the object stands on nothing (neither the floor nor a solid's top)")
-    grasp = choose_grasp(replace(reach, grasp_height_m=obj.centre_m[2]), obj.distance_m, approach_ws, lift_ws)
+    # the held payload must keep the states' clearance plus the self margin from the chest
+    self_need = margin_m + vertex_extra_m + model.self_margin_m + SELF_NEED_EXTRA_M
+    grasp = choose_grasp(replace(reach, grasp_height_m=obj.centre_m[2]), obj.distance_m, approach_ws, lift_ws,
+                         keep_clear=payload_chest_keep_clear(model, obj.distance_m, obj.centre_m[2], self_need))
     if not grasp.feasible:
         return done(Status.GOAL_UNREACHABLE, f"no grasp pose: {grasp.reason}", support=support)
     g_xz = np.asarray(grasp.tcp, float)
@@ -357,7 +387,8 @@ def plan_scene_task(scene: Scene, payload_kg: float = 10.0, *, place: str | None
     t_support = support_of(scene, placed_box)
     if not t_support:
         return done(Status.GOAL_UNREACHABLE, f"place target {target.name!r}: the object would stand on nothing", **info)
-    pg = choose_grasp(replace(reach, grasp_height_m=target.centre_m[2]), d_t, approach_ws, lift_ws)
+    pg = choose_grasp(replace(reach, grasp_height_m=target.centre_m[2]), d_t, approach_ws, lift_ws,
+                      keep_clear=payload_chest_keep_clear(model, d_t, target.centre_m[2], self_need))
     if not pg.feasible:
         return done(Status.GOAL_UNREACHABLE, f"place target {target.name!r} out of reach: {pg.reason}", **info)
     p_xz = np.asarray(pg.tcp, float)

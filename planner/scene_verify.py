@@ -51,6 +51,12 @@ ANCHOR_TOL_M = 1e-3
 """How far the held payload's centre may be from the object (grasp) or the target (release) [m]."""
 HOLD_TOL_M = 1e-6
 """Allowed mismatch of hold offsets that must agree (continuity, object centre) [m]."""
+BLEND_TOL = 1e-3
+"""Allowed mismatch [m or rad] between a blended hold's recorded states and its phase's first and last
+samples. The phases start and end at rest between two samples of the table, so its first and last
+samples lie up to a_max dt^2 / 2 from the planned states (measured: 1.4e-6 m at 1 kHz; up to about
+2.5e-4 m at the 100 Hz the check accepts); 1 mm, as for the anchors, moves the payload by less than
+that along its blend, far inside the clearance."""
 
 
 def _support_of(scene: Scene, box) -> str:
@@ -264,7 +270,7 @@ def hold_problems(name: str, hold: PayloadHold | None, model: RobotCollisionMode
     else:
         want, got, what = s.ravel(), np.concatenate([a, b]), "states (q1, x, z)"
     err = float(np.abs(want - got).max())
-    if err > HOLD_TOL_M:
+    if err > BLEND_TOL:
         return (err, f"the {name}'s payload hold must blend from the {name}'s first to its last sample, at the {what} "
                      f"{_fmt(want)}; the recorded hold blends between {_fmt(got)} ({err * 1e3:.1f} mm or mrad off)")
     return None

@@ -131,6 +131,7 @@ class CertifiedEdgeChecker:
             w = self._hold.w
             self._blend = (math.dist(self._hold.offset_a, self._hold.offset_b), float(w[0]), float(w[1]), float(w[2]))
         self._kernel_args = clearance.kernel_args
+        self._held = held
         self.n_edges = 0
         self.n_evaluations = 0
 
@@ -186,6 +187,8 @@ class CertifiedEdgeChecker:
             return 2, 0, 0.0, math.nan
         step = self.min_step
         if self.grazing_m > 0.0 and vmax > 0.0:
+            if self._held:                  # the payload-self pairs' rates too (the kernel bounds them itself)
+                vmax = max(vmax, *kernel.self_speed_bounds(a[0], a[1], a[2], b[0], b[1], b[2], self._kernel_args[0]))
             step = max(step, self.grazing_m / vmax)
         out = kernel.certify_edge(a[0], a[1], a[2], b[0], b[1], b[2], v[0], v[1], v[2], v[3], self.required_m, step,
                                   self.max_evaluations, *self._kernel_args)

@@ -173,3 +173,39 @@ def test_vertical_edge_checks_the_payload_against_the_robot_itself():
     # block and the l3 capsule) is refused, naming the part
     ok, why = vertical_support_edge(*args, (0.05, 0.0), 0.02)
     assert not ok and "within 0.0 mm of the robot's link l3" in why and "self margin" in why
+
+
+def test_grasp_keep_clear_is_the_exact_payload_chest_distance():
+    from planner.scene_task import payload_chest_keep_clear
+    rng = np.random.default_rng(3)
+    d, h = 0.55, 0.2
+    slack, describe = payload_chest_keep_clear(MODEL, d, h, 0.035)
+    tcp = np.column_stack([rng.uniform(0.0, 0.7, 1000), rng.uniform(-0.7, 0.3, 1000)])
+    tcp = tcp[np.hypot(*tcp.T) < 0.95 * (TORSO.l2_m + TORSO.l3_m)][:300]      # within the links' reach
+    # the payload where it stands, held from each TCP pose: the exact numpy distance to the chest block
+    off = np.column_stack([d - tcp[:, 0], h - MODEL.hip_height_m - tcp[:, 1]])
+    exact = np.array([SceneClearance(MODEL, Obstacles.from_scene(load_scene("open-floor")), held=True,
+                                     payload_offset_m=tuple(o)).self_table(np.array([0.0, *t]), tcp=True)[0, 2]
+                      for o, t in zip(off, tcp)])
+    assert np.allclose(slack(tcp) + 0.035, exact, atol=1e-9)
+    assert (exact == 0.0).any() and (exact > 0.1).any()       # both sides of the requirement are probed
+    assert "chest" in describe(-0.01)
+
+
+def test_the_place_pose_keeps_the_payload_off_the_chest():
+    # the empty-handed approach workspace puts the 0 kg place pose closest to the target: without the
+    # chest term its payload was 34.4 mm from the chest (35 mm needed) and the carry's goal was invalid
+    for name, place in (("place-table", "on-table"), ("place-shelf", "on-shelf")):
+        r = plan_scene_task(load_scene(name), 0.0, place=place, time_limit_s=0.5)
+        assert r.ok, r.reason
+
+
+def test_grasp_ruled_out_by_the_chest_alone_says_so():
+    from planner.grasp import ReachModel, choose_grasp
+    from planner.scene_task import payload_chest_keep_clear
+    reach = ReachModel()
+    ok = choose_grasp(reach, 0.55, WS[False], WS[True])
+    assert ok.feasible
+    # a requirement no pose can meet (2 m from the chest): the pose exists for the load cases, not for it
+    g = choose_grasp(reach, 0.55, WS[False], WS[True], keep_clear=payload_chest_keep_clear(MODEL, 0.55, 0.2, 2.0))
+    assert not g.feasible and "2000 mm from the robot's chest" in g.reason and "at the best pose" in g.reason
