@@ -151,3 +151,17 @@ def test_an_offset_out_of_the_arms_reach_is_refused(place_dir, tmp_path, capsys)
     assert main(["check", str(forged)]) == 2
     err = capsys.readouterr().err
     assert "out of the arms' reach" in err and "beyond the arms' reach 0.844 m" in err, err
+
+
+@pytest.mark.parametrize("payload_kg", [0.0, 10.0])
+def test_family_place_lifts_with_noise_pass_their_own_check(tmp_path, payload_kg):
+    """A place-table scene with object noise (seed 0): the carry starts at rest between two table
+    samples, so its first sample lies about 1e-6 m from the blend's recorded state; the check must
+    accept our own output (it refused it with a 1e-6 tolerance) and exit 0 through the CLI."""
+    from scene.families import generate
+    scene_file = tmp_path / "place-table-s0.toml"
+    write_scene(generate("place-table", 0, object_noise_m=0.02), scene_file)
+    out = tmp_path / "out"
+    assert main(["lift", "--scene", str(scene_file), "--place", "on-table", "--payload-kg", str(payload_kg),
+                 "--out", str(out), "--no-figures"]) == 0
+    assert main(["check", str(out / "trajectory.csv")]) == 0
