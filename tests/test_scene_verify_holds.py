@@ -155,13 +155,26 @@ def test_an_offset_out_of_the_arms_reach_is_refused(place_dir, tmp_path, capsys)
 
 @pytest.mark.parametrize("payload_kg", [0.0, 10.0])
 def test_family_place_lifts_with_noise_pass_their_own_check(tmp_path, payload_kg):
-    """A place-table scene with object noise (seed 0): the carry starts at rest between two table
-    samples, so its first sample lies about 1e-6 m from the blend's recorded state; the check must
-    accept our own output (it refused it with a 1e-6 tolerance) and exit 0 through the CLI."""
+    """A place-table scene with object noise (seed 0), always planned with OMPL: our own output passes
+    the check through the CLI (exit 0)."""
     from scene.families import generate
     scene_file = tmp_path / "place-table-s0.toml"
     write_scene(generate("place-table", 0, object_noise_m=0.02), scene_file)
     out = tmp_path / "out"
     assert main(["lift", "--scene", str(scene_file), "--place", "on-table", "--payload-kg", str(payload_kg),
-                 "--out", str(out), "--no-figures"]) == 0
+                 "--no-direct", "--out", str(out), "--no-figures"]) == 0
     assert main(["check", str(out / "trajectory.csv")]) == 0
+
+
+def test_blend_states_may_differ_from_the_phase_ends_by_the_sampling_offset_only():
+    """A phase starts at rest between two table samples, so its first sample lies up to a dt^2 / 2 from
+    the blend's recorded state (1.4e-6 m seen at 1 kHz): that passes, a blend moved by 5 mm does not."""
+    from planner.scene_verify import BLEND_TOL, hold_problems
+    from scene.payload import PayloadHold
+    q = np.array([[0.3, -0.4, 1.2], [0.1, -0.2, 0.9], [-0.2, 0.1, 0.5]])
+    s = np.column_stack([q[:, 0], MODEL.torso.fk(q[:, 1:3]).reshape(-1, 2)])
+    g = MODEL.geometry
+    carry, place = (g.payload_forward_m, g.payload_up_m), (0.35, -0.2)
+    for shift, ok in ((1e-5, True), (0.5 * BLEND_TOL, True), (5e-3, False)):
+        hold = PayloadHold(carry, place, tuple(s[0] + [0.0, shift, 0.0]), tuple(s[-1]))
+        assert (hold_problems("carry", hold, MODEL, q) is None) is ok
