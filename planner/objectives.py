@@ -50,7 +50,7 @@ fewer vertices wins; it stands for the slow-down that a vertex costs the retimer
 cost depends on its turn, which an edge-additive cost cannot see). Measured from 0 to 0.2 s with
 ``benchmarks.bench_objective --vertex-cost-s`` (docs/scenes.md §8): 0.005-0.01 s keep most of the
 damage, 0.05-0.2 s are alike. The price: the time-optimal (TOPP-RA) gain of the many-vertex paths
-(-11 to -14 % out of the bin) is gone, the lift's rate-limited retiming no longer loses +43 to +123 %.
+(-11 to -14 % out of the bin) is gone; the lift's rate-limited retiming no longer loses +31 to +235 %.
 
 Quadrature: composite Simpson in t over u = (1 - cos(pi t)) / 2 with 2 ceil(D / (2 h)) (>= 4)
 intervals (D = max(|dp|, (l2 + l3) |dq1|), the metric of ``planner.scene_joint_path``, h =
