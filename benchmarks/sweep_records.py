@@ -149,7 +149,10 @@ def record_of(run, result, wall_s: float) -> dict:
     for k in LIFT_TIMING_KEYS:
         rec[k] = float(result.timings.get(k, math.nan))
     if not ok:
-        if not result.phases:
+        plan = getattr(result, "scene_plan", None)
+        if not result.phases and plan is not None and not plan.ok and plan.phases:
+            rec["failed_phase"] = plan.phases[-1].name     # a scene plan ends at its first failed phase
+        elif not result.phases:
             rec["failed_phase"] = "grasp_search" if result.grasp is not None else "start"
         else:
             rec["failed_phase"] = result.phases[-1].name

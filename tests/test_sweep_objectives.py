@@ -156,3 +156,19 @@ def test_tiny_sweep_with_objectives_records_csv_logs_and_report(tmp_path):
     assert sorted(g[:2] for g in got) == [("BITstar/duration", "duration"), ("BITstar/length", "length"),
                                           ("RRTConnect", "-")]
     assert con.execute("SELECT objectives FROM experiments").fetchall() == [("length,duration",)]
+
+
+def test_a_failed_scene_plan_records_the_phase_that_failed():
+    """A carry the planner does not find in time is recorded as failing in "carry" (not "start")."""
+    from benchmarks.sweep_records import record_of
+    from benchmarks.sweep_worker import solve_run
+    spec = SweepSpec(name="fail", payloads_kg=[10.0], planners=["RRTstar"], objectives=["duration"],
+                     time_limit_s=0.001, families=[{"name": "place-shelf", "seeds": 1}])
+    run = spec.runs()[0]
+    res = solve_run(run)
+    assert not res.ok and res.scene_plan is not None and not res.scene_plan.ok
+    failed = res.scene_plan.phases[-1]
+    assert failed.status is res.status and str(res.reason).startswith(failed.name)
+    rec = record_of(run, res, 0.0)
+    assert rec["failed_phase"] == failed.name and rec["failed_phase"] != "start"
+    assert rec["objective"] == "duration" and planner_label(rec) == "RRTstar/duration"
