@@ -85,6 +85,10 @@ def child_main() -> int:
     from ompl import util as ou
     ou.setLogLevel(ou.LOG_ERROR)
     import planner.lift  # noqa: F401 -- import before the first run so the first run's time is not the import
+    import gc
+    gc.collect()
+    gc.freeze()    # the imported modules out of the cyclic GC: its full passes over them (30-70 ms,
+    #                measured by benchmarks.bench_scene_plan) would land inside runs
     proto.write(READY_LINE + "\n")    # the parent starts a run's clock only after this
     proto.flush()
     for line in sys.stdin:
