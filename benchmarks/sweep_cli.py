@@ -2,7 +2,9 @@
 
 SPEC is a TOML file or a shipped name (``default``: 17 payloads x 100 draws x 2 planners,
 ``small``: 3 x 4 x 2, ``scenes``: the shipped scene families x payloads x planners,
-``scenes-small``: a quick one); options override its keys. With scenes (``--scenes``, ``--family``,
+``scenes-small``: a quick one, ``scenes-objectives``: optimizing planners with the length and the
+duration objective against RRTConnect, ``execute``: planned lifts executed in MuJoCo); options
+override its keys. With scenes (``--scenes``, ``--family``,
 spec keys ``scenes`` / ``[[families]]``) every scene case is written to ``scenes/*.toml`` in the
 output directory before the runs, and the summary reports success per scene and planner with 95 %
 Wilson intervals and the share of motion phases whose straight edge was invalid. Output in ``--out`` (default
@@ -43,7 +45,8 @@ log = logging.getLogger(__name__)
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The sweep options (shared by ``python -m benchmarks sweep`` and ``torso bench``)."""
-    p.add_argument("spec", help="sweep TOML file, or a shipped name: default, small, execute, scenes, scenes-small")
+    p.add_argument("spec", help="sweep TOML file, or a shipped name: default, small, execute, scenes, scenes-small, "
+                                     "scenes-objectives")
     p.add_argument("--out", default=None, help="output directory (default out/sweep/<name>); one sweep at a time "
                                                "writes to it")
     g = p.add_argument_group("overrides of the spec's keys")
