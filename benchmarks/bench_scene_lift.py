@@ -32,7 +32,7 @@ import tempfile
 from benchmarks.clock import timed
 from benchmarks.report_files import publish
 from benchmarks.stats import summary_ms
-from benchmarks.targets import targets_of, verdicts
+from benchmarks.targets import targets_of, verdict_lines, verdicts
 
 
 def _args(argv):
@@ -88,11 +88,7 @@ def markdown(r: dict) -> str:
         lines.append(f"| {label} | {w['median']:.1f} | {w['p95']:.1f} | {c['median']:.1f} |")
     lines += ["", "Scene steps (median ms): " + ", ".join(f"{k[:-2]} {v:.1f}" for k, v in r["scene_steps_median_ms"].items()),
               "", f"Scene / baseline (wall medians): {r['ratio_to_baseline']:.2f}x", ""]
-    for name, v in (r.get("targets") or {}).items():
-        lines.append(f"- target {name}: {v['value']:.1f} {v['unit']} (CPU {v['cpu_value']:.1f}), limit {v['limit']:g}: "
-                     f"{'PASS' if v['pass'] else 'MISS'} ({v['description']})")
-    if not r.get("targets"):
-        lines.append("- no target registered for 'scene_lift' in benchmarks.targets")
+    lines += verdict_lines("scene_lift", r)
     return "\n".join(lines) + "\n"
 
 

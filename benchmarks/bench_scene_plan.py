@@ -49,7 +49,7 @@ import numpy as np
 
 from benchmarks.report_files import publish
 from benchmarks.stats import summary
-from benchmarks.targets import targets_of, verdicts
+from benchmarks.targets import targets_of, verdict_lines, verdicts
 
 DEFAULT_FAMILIES = ("in-bin", "under-table")
 DEFAULT_PLANNERS = ("RRTConnect", "KPIECE1", "BKPIECE1")
@@ -256,11 +256,7 @@ def markdown(r: dict) -> str:
             f"{s['planner']} {s['phase']} {s['params']} seed {s['scene_seed']} {s['payload_kg']:g} kg: "
             f"{s['wall_ms']:.1f} ms ({s['motion_checks']} motion checks)" for s in d["slowest"][:3]))
     lines.append("")
-    for name, v in (r.get("targets") or {}).items():
-        lines.append(f"- target {name}: {v['value']:.1f} {v['unit']} (CPU {v['cpu_value']:.1f}), limit {v['limit']:g}: "
-                     f"{'PASS' if v['pass'] else 'MISS'} ({v['description']})")
-    if not r.get("targets"):
-        lines.append("- no target registered for 'scene_plan' in benchmarks.targets")
+    lines += verdict_lines("scene_plan", r)
     return "\n".join(lines) + "\n"
 
 

@@ -231,3 +231,13 @@ def targets_of(benchmark: str) -> tuple[Target, ...]:
 def verdicts(benchmark: str, result: dict) -> dict:
     """``{name: Target.verdict(result)}`` for every target of ``benchmark``."""
     return {t.name: t.verdict(result) for t in targets_of(benchmark)}
+
+
+def verdict_lines(benchmark: str, result: dict) -> list[str]:
+    """Markdown bullet lines of ``result["targets"]`` (``verdicts``' output): value, CPU value, limit,
+    PASS / MISS and the description; one line saying so when ``benchmark`` has no target."""
+    found = result.get("targets") or {}
+    if not found:
+        return [f"- no target registered for {benchmark!r} in benchmarks.targets"]
+    return [f"- target {name}: {v['value']:.1f} {v['unit']} (CPU {v['cpu_value']:.1f}), limit {v['limit']:g}: "
+            f"{'PASS' if v['pass'] else 'MISS'} ({v['description']})" for name, v in found.items()]
