@@ -66,7 +66,11 @@ the smoothing window of a straight phase (in-bin lift, seed 0: 0.12 s instead of
 MAX_CANDIDATES = 6
 """At most this many candidate corners (the sharpest) per phase: (C + 1)(C + 2) / 2 pieces to retime."""
 MIN_PIECE_WAYPOINTS = 4
-"""A piece needs this many joint waypoints (a cubic spline, not a line or a parabola)."""
+"""A piece has at least this many joint waypoints (a cubic spline, not a line or a parabola): a piece
+shorter than ``(MIN_PIECE_WAYPOINTS - 1) * SPACING_M`` gets them closer together. Such short pieces
+sit between a sharp corner and a phase's end (in-bin lift, RRTstar with the duration objective: a
+70 deg corner 1.8 cm after the lift-off pose; dropped, it left no split and the phase took 114 s
+through one 112 s window; kept, 2.6 s)."""
 
 
 def split_candidates(torso, path, *, min_turn_deg: float = MIN_TURN_DEG, max_candidates: int = MAX_CANDIDATES):
@@ -77,6 +81,17 @@ def split_candidates(torso, path, *, min_turn_deg: float = MIN_TURN_DEG, max_can
     if idx.size > max_candidates:
         idx = idx[np.argsort(turns[idx])[::-1][:max_candidates]]
     return sorted(int(i) + 1 for i in idx)
+
+
+def piece_spacing_m(torso, path) -> float:
+    """Waypoint spacing [m] of a piece's joint path (the (K, 3) (q1, x, z) path between two split
+    nodes): ``SPACING_M``, closer on a piece so short that it would have fewer than
+    ``MIN_PIECE_WAYPOINTS`` waypoints (in the metric of ``scene_joint_path``)."""
+    d = np.diff(np.asarray(path, dtype=float), axis=0)
+    length_m = float(np.maximum(np.hypot(d[:, 1], d[:, 2]), (torso.l2_m + torso.l3_m) * np.abs(d[:, 0])).sum())
+    # ceil(m_k / spacing) intervals per edge: at least ceil(length / spacing) = MIN_PIECE_WAYPOINTS - 1
+    short_m = length_m / (MIN_PIECE_WAYPOINTS - 1)
+    return SPACING_M if short_m >= SPACING_M or short_m <= 0.0 else short_m
 
 
 def join_pieces(name: str, results, *, tcp_path=None, base: dict | None = None) -> PhaseResult:
@@ -322,7 +337,8 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
         def piece(i, j):
             """The piece between candidates i and j, retimed up to its dense verification (None: no spline)."""
             if (i, j) not in cost:
-                jp = spline(path[nodes[i]:nodes[j] + 1], SPACING_M)
+                sub = path[nodes[i]:nodes[j] + 1]
+                jp = spline(sub, piece_spacing_m(torso, sub))
                 cost[(i, j)] = None if jp is None else begin(jp, cap[0])
             return cost[(i, j)]
 

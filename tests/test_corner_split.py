@@ -1,6 +1,7 @@
 """Slow scene phases retimed again (``planner.corner_split``): a sparser spline along the same edges, or
 a split at the sharp corners, each piece rest to rest with its own torque-rate window
 (``planner.retime.trajectory.PiecewiseTrajectory``)."""
+import itertools
 import math
 
 import numpy as np
@@ -9,17 +10,19 @@ import pytest
 from feasibility import Torso
 from feasibility.errors import InvalidInputError
 from planner import models
-from planner.corner_split import (MIN_TURN_DEG, SPARSE_GATE_WINDOW_S, SPARSE_SPACINGS_M, retime_split_phase,
-                                  split_candidates)
-from planner.lift import LiftTask, solve_lift
+from planner.corner_split import (MIN_PIECE_WAYPOINTS, MIN_TURN_DEG, SPARSE_GATE_WINDOW_S, SPARSE_SPACINGS_M,
+                                  piece_spacing_m, retime_split_phase, split_candidates)
+from planner.lift import LiftTask, solve_lift, task_models
 from planner.phase import retime_phase
 from planner.retime import retime
 from planner.retime.smooth import SmoothedTrajectory
 from planner.retime.trajectory import PiecewiseTrajectory
-from planner.scene_joint_path import certify_phase_spline, corner_turns_rad, scene_joint_path
+from planner.scene_joint_path import SPACING_M, certify_phase_spline, corner_turns_rad, scene_joint_path
 from planner.scene_plan import DEFAULT_MARGIN_M
+from planner.scene_task import plan_scene_task
 from planner.status import Status
 from planner.verify import verify
+from scene.families import generate
 
 
 @pytest.fixture(scope="module")
@@ -219,3 +222,117 @@ def test_window_cap_gives_up_with_a_reason(under_table):
     whole = retime_split_phase("lift", sp.path, sp.joint_path, None, DEFAULT_MARGIN_M, ends, torso, torso.tau_limits_nm,
                                r.task, r.task.payload_kg, rob)
     assert whole.status is Status.OK and whole.duration_s > 5.0 and isinstance(whole.trajectory, SmoothedTrajectory)
+
+
+# An in-bin lift (family member in-bin seed 2, object noise 2 cm, 5 kg) as RRTstar planned it with the
+# duration objective (the scenes-objectives sweep, OMPL seed 1709609553): a 70.6 deg corner 1.8 cm
+# after the lift-off pose, a 33.7 deg one 0.5 cm before the standing pose. OMPL's time limit makes
+# the plan differ from run to run, hence the path itself.
+OUTLIER_LIFT_PATH = np.array([
+    [-0.01491200628096301, 0.4012023363172375, 0.08192382812500058],
+    [0.015587234909476626, 0.39473166403998455, 0.08224478856475645],
+    [0.018134984755695575, 0.38860408646907313, 0.09115558814299973],
+    [0.03808964272687826, 0.33319427362832377, 0.17266266873500263],
+    [0.03936600376915471, 0.3296422121796653, 0.17788855807962903],
+    [0.045993005094889045, 0.31050392385869513, 0.20612066102934393],
+    [0.04566503210018905, 0.28060674512880895, 0.25324496597678353],
+    [0.04362534983375973, 0.2194468373428425, 0.349981352899932],
+    [0.043584083960599804, 0.21873661391588747, 0.3510618519045832],
+    [0.04346868897945849, 0.21819774242243747, 0.35168416882522163],
+    [0.03743216627285016, 0.1927071840364098, 0.38033121043369256],
+    [0.014593445221436633, 0.09954449358174979, 0.48396771162287633],
+    [0.005893933686162748, 0.06411682007470729, 0.523358553429386],
+    [0.005341729207437627, 0.061871091310128704, 0.5258544774459435],
+    [0.0011722363518681875, 0.045293477387906574, 0.5441514564620976],
+    [-0.008766480931416786, 0.006942083065509759, 0.5860798282813255],
+    [-0.00938931670814172, 0.00456139999333604, 0.5886745020544895],
+    [-0.01491200628096301, 0.0, 0.5908846518073247],
+])
+
+
+@pytest.fixture(scope="module")
+def outlier_lift():
+    """The lift phase's clearance (its payload hold blending by height) from a plan of the same task:
+    it depends on the grasp and the lift's end poses, not on how OMPL joins them."""
+    task = LiftTask(scene=generate("in-bin", 2, object_noise_m=0.02), payload_kg=5.0, tau_limit_nm=230.0,
+                    gridpoints=200, planner="RRTConnect", seed=0, time_limit_s=0.5)
+    torso, margins, tau_limits, (_, rob_l), (_, ws_l) = task_models(task)
+    plan = plan_scene_task(task.scene_obj(), rob_l.payload_hi_kg, torso=torso, margins=margins,
+                           reach=task.reach_model, planner=task.planner, seed=task.seed,
+                           time_limit_s=task.time_limit_s, allow_direct=task.allow_direct)
+    assert plan.ok, plan.reason
+    sp = next(p for p in plan.phases if p.name == "lift")
+    assert np.array_equal(sp.path[[0, -1]], OUTLIER_LIFT_PATH[[0, -1]])       # the same lift
+    ends = tuple(models.dynamics(torso, m) for m in rob_l.payload_ends_kg)
+    jp = scene_joint_path(torso, OUTLIER_LIFT_PATH)
+    assert certify_phase_spline(sp.clearance, jp, 0.5 * DEFAULT_MARGIN_M).valid     # as the planner certified it
+    args = (ends, torso, tau_limits, task, task.payload_kg, rob_l)
+    ph = retime_split_phase("lift", OUTLIER_LIFT_PATH, jp, sp.clearance, DEFAULT_MARGIN_M, *args, ws=ws_l)
+    return ph, sp.clearance, jp, args, ws_l
+
+
+def test_short_pieces_get_closer_waypoints():
+    """A piece shorter than 3 spacings (one edge or several) still gets a cubic spline's 4 waypoints;
+    longer pieces keep the planner's spacing."""
+    torso = Torso.justin()
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        k = int(rng.integers(2, 6))
+        sub = np.cumsum(rng.normal(scale=rng.uniform(1e-3, 2e-2), size=(k, 3)) * [0.3, 1.0, 1.0], axis=0) \
+            + [0.0, 0.4, 0.3]
+        sp_m = piece_spacing_m(torso, sub)
+        jp = scene_joint_path(torso, sub, spacing_m=sp_m)
+        assert jp.q.shape[0] >= MIN_PIECE_WAYPOINTS, (sub, sp_m)
+        assert sp_m == SPACING_M or jp.length_m < (MIN_PIECE_WAYPOINTS - 1) * SPACING_M
+    first = OUTLIER_LIFT_PATH[:2]                                    # 1.8 cm: 3 waypoints at 1 cm
+    assert scene_joint_path(torso, first).q.shape[0] < MIN_PIECE_WAYPOINTS
+    assert scene_joint_path(torso, first, spacing_m=piece_spacing_m(torso, first)).q.shape[0] == MIN_PIECE_WAYPOINTS
+    assert piece_spacing_m(torso, OUTLIER_LIFT_PATH) == SPACING_M
+
+
+def test_a_sharp_corner_next_to_the_phase_end_is_split(outlier_lift):
+    """Before, the piece from the lift-off pose to the 70 deg corner (1.8 cm, 3 waypoints at 1 cm) was
+    dropped; every piece from the start across that corner fails or crawls, so no split was left and
+    the 5 cm spline won with one 112 s window: 114.2 s. Split at the corner: 2.6 s (measured 2.575 s),
+    verified, at rest at the junctions and clear of the bin by the full margin.
+
+    The oracle: every option retimed and verified on its own (the planned phase, the sparse
+    variants, every piece between candidates) and every partition enumerated. An option giving up at
+    a 10 s window lasts longer than 10 s (its law plus the window), longer than the result."""
+    ph, clearance, jp, args, ws = outlier_lift
+    ends, torso, tau_limits, task, payload_kg, rob = args
+    assert ph.status is Status.OK, ph.reason
+    rt = ph.retime_timings
+    assert ph.duration_s < 5.0, (ph.duration_s, rt)                   # before: 114.2 s
+    assert rt["split_at"][0] == 1 and isinstance(ph.trajectory, PiecewiseTrajectory)
+    assert ph.verify.ok and ph.verify.between is not None and ph.verify.between.ok
+    t, q, qd, _ = ph.trajectory.sample_uniform(2000.0)
+    assert clearance.clearance(q, backend="numpy").min() >= DEFAULT_MARGIN_M - 1e-9
+    junctions = np.array(ph.trajectory.start_times_s[1:])
+    assert np.abs(ph.trajectory.sample(junctions)[1]).max() < 1e-9
+    assert np.allclose(ph.joint_path.q[[0, -1]], jp.q[[0, -1]])
+
+    def cost(j):
+        r = retime_phase("lift", j, *args, ws=ws, max_window_s=10.0)
+        return r.duration_s if r.status is Status.OK else math.inf
+
+    options = [cost(jp)]
+    for sp_m in SPARSE_SPACINGS_M:
+        j = scene_joint_path(torso, OUTLIER_LIFT_PATH, spacing_m=sp_m)
+        options.append(cost(j) if certify_phase_spline(clearance, j, DEFAULT_MARGIN_M).valid else math.inf)
+    nodes = [0] + split_candidates(torso, OUTLIER_LIFT_PATH) + [OUTLIER_LIFT_PATH.shape[0] - 1]
+    assert nodes[1] == 1
+    pieces = {}
+    for a in range(len(nodes)):
+        for b in range(a + 1, len(nodes)):
+            if (a, b) != (0, len(nodes) - 1):
+                sub = OUTLIER_LIFT_PATH[nodes[a]:nodes[b] + 1]
+                j = scene_joint_path(torso, sub, spacing_m=piece_spacing_m(torso, sub))
+                pieces[a, b] = cost(j) if certify_phase_spline(clearance, j, DEFAULT_MARGIN_M).valid else math.inf
+    inner = range(1, len(nodes) - 1)
+    for n in range(1, len(nodes) - 1):
+        for cut in itertools.combinations(inner, n):
+            chain = (0,) + cut + (len(nodes) - 1,)
+            options.append(sum(pieces[a, b] for a, b in zip(chain[:-1], chain[1:])))
+    assert min(options[:1 + len(SPARSE_SPACINGS_M)]) > 100.0             # no unsplit option comes close
+    assert ph.duration_s == pytest.approx(min(options), rel=1e-12)
