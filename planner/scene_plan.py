@@ -29,8 +29,12 @@ the retimed duration of the load case: joint speed limits through the IK Jacobia
 torque headroom), ``"length"`` (OMPL's path length in (q1, x, z)) or None (the planner's default;
 OMPL's optimizing planners then minimise path length). The feasibility planners (RRTConnect,
 KPIECE1, ...) ignore it and return their first solution; the optimizing ones (``registry.OPTIMIZING``)
-use the whole time limit. With an objective the path simplifier gets it too, and a simplified path
-is kept only when it is valid *and* not costlier than the raw one; the B-spline smoothing is kept
+use the whole time limit. With an objective the path simplifier gets it too, a simplified path
+is kept only when it is valid *and* not costlier than the raw one, then random shortcuts under the
+objective (``shortcut_under_objective``) and a vertex reduction under it (``reduce_vertices_under_objective``:
+a vertex goes when the edge replacing it is certified and not costlier, the straightest first; the
+optimizing planners' paths kept 8-14 vertices with small kinks that the lift's torque-rate limited
+retiming pays for, docs/scenes.md §8); the B-spline smoothing is kept
 whenever it is valid (it rounds the corners, which the edge-additive estimate cannot see but the
 retimer does: a sharp corner of the joint spline forces a near stop).
 """
@@ -478,6 +482,11 @@ def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLAN
             timings["simplify_s"] += time.perf_counter() - tm
             if cand is not best:
                 best, post = cand, "simplified"
+            tm = time.perf_counter()
+            cand = reduce_vertices_under_objective(check, best, _edge_cost_function(objective, check, start_a, goal_a))
+            timings["simplify_s"] += time.perf_counter() - tm
+            if cand is not best:
+                best, post = cand, "simplified"
     if smooth:
         # B-spline smoothing (3 steps; after a failed re-check, 1 step: it moves the vertices less)
         for steps in SMOOTH_STEPS:
@@ -615,6 +624,31 @@ def shortcut_under_objective(check: SceneCheck, path: np.ndarray, edge_cost, rng
     out = np.asarray(pts)
     keep = np.concatenate([[True], np.any(np.diff(out, axis=0) != 0.0, axis=1)])
     return out[keep]
+
+
+def reduce_vertices_under_objective(check: SceneCheck, path: np.ndarray, edge_cost) -> np.ndarray:
+    """Drop interior vertices of a (K, 3) path while the edge that replaces one is valid
+    (``check.valid_edge``: certified) and not costlier than the two it replaces (``edge_cost(a, b)``),
+    the straightest vertices first (least turn), until none can go. Returns ``path`` itself when
+    nothing was dropped."""
+    pts = [np.asarray(p, float) for p in path]
+    changed = True
+    dropped = False
+    while changed and len(pts) > 2:
+        changed = False
+        turns = []
+        for i in range(1, len(pts) - 1):
+            u, w = pts[i] - pts[i - 1], pts[i + 1] - pts[i]
+            nu, nw = float(np.linalg.norm(u)), float(np.linalg.norm(w))
+            c = 1.0 if nu == 0.0 or nw == 0.0 else float(np.clip(u @ w / (nu * nw), -1.0, 1.0))
+            turns.append((math.acos(c), i))
+        for _, i in sorted(turns):
+            a, v, b = pts[i - 1], pts[i], pts[i + 1]
+            if edge_cost(a, b) <= (edge_cost(a, v) + edge_cost(v, b)) * (1.0 + 1e-9) and check.valid_edge(a, b):
+                del pts[i]
+                changed = dropped = True
+                break
+    return np.asarray(pts) if dropped else path
 
 
 def _edge_cost_function(objective: str, check: SceneCheck, start, goal):

@@ -251,3 +251,33 @@ def test_shortcuts_under_the_objective_keep_every_edge_certified_and_lower_the_c
     assert total(out) < total(zig)
     straight = zig[[0, -1]]
     assert shortcut_under_objective(chk, straight, cost, np.random.default_rng(0), 10) is straight
+
+
+def test_vertex_reduction_under_the_objective_drops_only_certified_and_not_costlier_vertices():
+    from planner.scene_plan import _edge_cost_function, reduce_vertices_under_objective
+    # free space: the kinks of a zig-zag all go (each merged edge certified and, with the vertex cost, cheaper)
+    free = SceneCheck(APPROACH, SceneClearance(MODEL, Scene("floor")))
+    zig = np.array([[0.0, 0.05, 0.50], [0.02, 0.12, 0.47], [0.0, 0.18, 0.45], [0.03, 0.24, 0.40], [0.0, 0.30, 0.36]])
+    assert free.valid_path(zig)
+    cost = _edge_cost_function("duration", free, zig[0], zig[-1])
+    total = lambda p: sum(cost(a, b) for a, b in zip(p[:-1], p[1:]))  # noqa: E731
+    out = reduce_vertices_under_objective(free, zig, cost)
+    assert out.shape == (2, 3) and np.array_equal(out, zig[[0, -1]]) and total(out) < total(zig)
+    assert reduce_vertices_under_objective(free, out, cost) is out           # nothing left to drop
+    # a cost that makes every long edge dear: no vertex goes, although every merged edge is valid
+    dear = lambda a, b: 10.0 if np.linalg.norm(b - a) > 0.1 else float(np.linalg.norm(b - a))  # noqa: E731
+    assert reduce_vertices_under_objective(free, zig, dear) is zig
+    # around the post: the vertices that keep the path off the post stay, every edge is certified
+    chk = _post_check()
+    raw = plan_in_scene(chk, START, GOAL, planner="RRTConnect", seed=1, simplify=False, smooth=False)
+    assert raw.ok and not raw.straight_valid and raw.path.shape[0] > 3
+    cost = _edge_cost_function("duration", chk, START, GOAL)
+    out = reduce_vertices_under_objective(chk, raw.path, cost)
+    assert 2 < out.shape[0] < raw.path.shape[0]
+    assert chk.valid_path(out) and _dense(chk, out) >= chk.margin_m - 1e-9       # independent dense samples
+    assert np.array_equal(out[0], START) and np.array_equal(out[-1], GOAL)
+    assert total(out) <= total(raw.path) * (1 + 1e-9)
+    # every kept interior vertex is needed: dropping it gives an invalid edge or a costlier one
+    for i in range(1, out.shape[0] - 1):
+        a, v, b = out[i - 1], out[i], out[i + 1]
+        assert not chk.valid_edge(a, b) or cost(a, b) > cost(a, v) + cost(v, b)
