@@ -161,7 +161,8 @@ def run_tasks(seeds: int, noise_m: float, time_limit_s: float, cfgs, families=FA
                     dur = retimer(p) if p.status.value == "ok" else math.nan
                     phases.append({"name": p.name, "direct": bool(p.plan.direct), "time_s": p.time_s,
                                    "retimed_s": dur, "estimate_s": path_cost(models_[p.held], p.path),
-                                   "length": float(np.linalg.norm(np.diff(p.path, axis=0), axis=1).sum())})
+                                   "length": float(np.linalg.norm(np.diff(p.path, axis=0), axis=1).sum()),
+                                   "post": p.plan.post})
                 omp = [ph for ph in phases if not ph["direct"]]
                 ok = r.ok and all(math.isfinite(ph["retimed_s"]) for ph in phases)
                 rows.append({"seed": sc.family["seed"], "ok": bool(ok), "status": r.status.value,
@@ -177,7 +178,8 @@ def _lift_phases(result, models_) -> list[dict]:
     """The motion phases of a ``solve_lift`` result in the bench's phase records (``run_tasks``' keys):
     ``direct`` (the straight edge was taken, no OMPL), plan time, the lift's retimed duration of the
     phase (NaN when the task failed before it), the estimate and the length of the planned path, and
-    its vertex count and number of vertices turning by more than 2 deg."""
+    its vertex count, number of vertices turning by more than 2 deg and post-processing (``post``:
+    "raw", "simplified" or "smoothed", ``ScenePlanResult.post``)."""
     from feasibility import Torso
     from planner.objectives import path_cost
     from planner.scene_joint_path import corner_turns_rad
@@ -195,7 +197,8 @@ def _lift_phases(result, models_) -> list[dict]:
                     "retimed_s": float(ph.duration_s) if ok else math.nan,
                     "estimate_s": path_cost(models_[p.held], p.path),
                     "length": float(np.linalg.norm(np.diff(p.path, axis=0), axis=1).sum()),
-                    "vertices": int(len(p.path)), "turns_over_2deg": int((turns > 2.0).sum())})
+                    "vertices": int(len(p.path)), "turns_over_2deg": int((turns > 2.0).sum()),
+                    "post": p.plan.post})
     return out
 
 
@@ -263,7 +266,8 @@ def summarise(tasks: dict, cfgs, seed: int = 0) -> dict:
                           "planned_retimed_s": _boot_mean([r["planned_retimed_s"] for r in recs], rng),
                           "retimed_s": _boot_mean([r["retimed_s"] for r in recs], rng),
                           "vertices": _mean_or_nan([ph.get("vertices", math.nan) for ph in omp]),
-                          "turns_over_2deg": _mean_or_nan([ph.get("turns_over_2deg", math.nan) for ph in omp])}
+                          "turns_over_2deg": _mean_or_nan([ph.get("turns_over_2deg", math.nan) for ph in omp]),
+                          "smoothed": sum(ph.get("post") == "smoothed" for ph in omp)}
         fams[fam] = {"configs": rows, "headline": _headline(f["configs"], cfgs, rows, rng),
                      "within_task_spearman": _within_task(f["configs"])}
     return {"families": fams, "estimate_spearman": _spearman(est, ret), "length_spearman": _spearman(lng, ret),
@@ -410,14 +414,14 @@ def markdown(r: dict) -> str:
     for fam, f in s["families"].items():
         lines += [f"## {fam}", "", "| configuration | success [95 % CI] | OMPL phases | plan time median / p95 [ms] | "
                   "retimed OMPL phases per task [s] (95 % CI) | retimed task motion [s] (95 % CI) | "
-                  "vertices / turns > 2 deg per OMPL phase | failures |",
-                  "| --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |"]
+                  "vertices / turns > 2 deg per OMPL phase | smoothed OMPL phases | failures |",
+                  "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |"]
         for name, row in f["configs"].items():
             lo, hi = row["success_ci95"]
             lines.append(f"| {name} | {row['success']}/{row['tasks']} [{lo:.2f}, {hi:.2f}] | {row['ompl_phases']} | "
                          f"{row['phase_ms']['median']:.1f} / {row['phase_ms']['p95']:.1f} | "
                          f"{_fmt_ci(row['planned_retimed_s'])} | {_fmt_ci(row['retimed_s'])} | "
-                         f"{row['vertices']:.0f} / {row['turns_over_2deg']:.0f} | "
+                         f"{row['vertices']:.0f} / {row['turns_over_2deg']:.0f} | {row['smoothed']} | "
                          f"{', '.join(f'{k} {v}' for k, v in row['failures'].items()) or '-'} |")
         h = f["headline"]
         lines.append("")

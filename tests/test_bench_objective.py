@@ -31,6 +31,7 @@ def test_lift_mode_reports_the_lift_tasks_own_durations():
             assert ph["retimed_s"] == pytest.approx(by_name[ph["name"]].duration_s, rel=1e-9)
             assert ph["direct"] == bool(plan[ph["name"]].plan.direct)
             assert ph["vertices"] == len(plan[ph["name"]].path) and ph["turns_over_2deg"] >= 0
+            assert ph["post"] == plan[ph["name"]].plan.post
         omp = [ph["retimed_s"] for ph in r["phases"] if not ph["direct"]]
         assert omp and r["planned_retimed_s"] == pytest.approx(sum(omp))
         assert r["task_duration_s"] == pytest.approx(res.duration_s, rel=1e-9)
@@ -43,6 +44,7 @@ def test_lift_mode_reports_the_lift_tasks_own_durations():
     row = s["families"]["in-bin"]["configs"]["RRTConnect"]
     assert row["success"] == 2 and row["planned_retimed_s"][0] == pytest.approx(
         np.mean([r["planned_retimed_s"] for r in rows]))
+    assert row["smoothed"] == sum(ph["post"] == "smoothed" for r in rows for ph in r["phases"] if not ph["direct"])
 
 
 def test_paired_change_is_relative_over_the_tasks_both_solved():
