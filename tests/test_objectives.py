@@ -281,3 +281,16 @@ def test_vertex_reduction_under_the_objective_drops_only_certified_and_not_costl
     for i in range(1, out.shape[0] - 1):
         a, v, b = out[i - 1], out[i], out[i + 1]
         assert not chk.valid_edge(a, b) or cost(a, b) > cost(a, v) + cost(v, b)
+
+
+@pytest.mark.parametrize("objective", ["duration", "length"])
+def test_plan_with_an_objective_leaves_no_vertex_the_objective_could_drop(objective):
+    from planner.scene_plan import _edge_cost_function
+    chk = _post_check()
+    r = plan_in_scene(chk, START, GOAL, planner="RRTstar", seed=3, time_limit_s=0.3, objective=objective, smooth=False)
+    assert r.ok and r.post == "simplified" and r.check(chk) and chk.valid_path(r.path), r.reason
+    assert _dense(chk, r.path) >= chk.margin_m - 1e-9
+    cost = _edge_cost_function(objective, chk, START, GOAL)
+    for i in range(1, r.path.shape[0] - 1):
+        a, v, b = r.path[i - 1], r.path[i], r.path[i + 1]
+        assert not chk.valid_edge(a, b) or cost(a, b) > (cost(a, v) + cost(v, b)) * (1 + 1e-9)
