@@ -97,6 +97,8 @@ def child_main() -> int:
         run = Run.from_dict(json.loads(line))
         proto.write(json.dumps(execute_run(run)) + "\n")
         proto.flush()
+    gc.unfreeze()                     # let the exit collect them: frozen nanobind objects are reported leaked
+    gc.collect()
     return 0
 
 
