@@ -10,7 +10,7 @@ phase's retimed duration is the lift's own; the families in-bin, under-table, pl
 place-table (object noise +-0.02 m). ``--retime topp`` is the earlier measurement described next.
 
 ``--retime topp``: for every family (in-bin, under-table, place-shelf; seeded scenes, object noise
-+-0.03 m, 10 kg nominal payload planned at the payload interval's upper end as the scene lift does),
++-0.02 m, 10 kg nominal payload planned at the payload interval's upper end as the scene lift does),
 every configuration plans the task's phases (``planner.scene_task.plan_scene_task``):
 
 * feasibility planners RRTConnect, KPIECE1, BKPIECE1 (first solution; BiTRRT is not in the ompl 2.0.1
@@ -25,7 +25,9 @@ phases, the payload interval's two end models (9 and 11 kg). The lift's torque-r
 corner splitting are not applied (the time-optimal law is what the objective estimates).
 
 ``--vertex-cost-s`` sets ``planner.objectives.DEFAULT_VERTEX_COST_S`` for the run (the duration
-objective's constant per edge; default: the module's), to measure the estimate with another value.
+objective's constant per edge; default: the one the lift task uses for that retiming, 0.05 s with
+``--retime lift``, ``TIME_OPTIMAL_VERTEX_COST_S`` = 0 with ``--retime topp``), to measure the
+estimate with another value.
 
 Reported per family and configuration: task success (Wilson 95 % interval), plan time per OMPL
 phase (median / p95), and the retimed duration of the phases OMPL planned (the straight edge was
@@ -58,8 +60,8 @@ LIFT_FAMILIES = FAMILIES + (("place-table", "on-table"),)
 """The families of ``--retime lift``."""
 RETIME_MODES = ("lift", "topp")
 LIFT_NOISE_M = 0.02
-"""Object noise of ``--retime lift`` [m] (the scene sweeps'; +-0.03 m leaves the shelf family's object
-too close to the base at some seeds)."""
+"""Object noise of both modes [m] (the scene sweeps'; the shelf family refuses +-0.03 m at its default
+distance: the object could come within 20 mm of the base, ``scene.families``)."""
 FEASIBILITY = ("RRTConnect", "KPIECE1", "BKPIECE1")
 OPTIMIZING = ("RRTstar", "InformedRRTstar", "BITstar")
 OBJECTIVES = ("duration", "length")
@@ -453,7 +455,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--seeds", type=int, default=10, help="scenes per family (10)")
     ap.add_argument("--noise-m", type=float, default=None,
-                    help=f"object position noise [m] (--retime lift: {LIFT_NOISE_M:g}, topp: 0.03)")
+                    help=f"object position noise [m] ({LIFT_NOISE_M:g})")
     ap.add_argument("--time-limit-s", type=float, default=0.5,
                     help="time per phase of the optimizing planners [s] (0.5; the others: 1 s, first solution)")
     ap.add_argument("--optimizing", default=",".join(OPTIMIZING), help="optimizing planners (comma separated)")
@@ -467,7 +469,7 @@ def main(argv=None) -> int:
                     help="the duration objective's constant per edge [s] (default: planner.objectives')")
     a = ap.parse_args(argv)
     if a.noise_m is None:
-        a.noise_m = LIFT_NOISE_M if a.retime == "lift" else 0.03
+        a.noise_m = LIFT_NOISE_M
     if not (1 <= a.seeds <= 1000) or not (0.0 <= a.noise_m <= 0.2) or not (0.0 < a.time_limit_s <= 60.0):
         ap.error("--seeds in [1, 1000], --noise-m in [0, 0.2] m, --time-limit-s in (0, 60] s")
     from planner.registry import OPTIMIZING as OPT, check_planner_name
@@ -486,6 +488,8 @@ def main(argv=None) -> int:
         if not (math.isfinite(a.vertex_cost_s) and a.vertex_cost_s >= 0.0):
             ap.error("--vertex-cost-s must be a number >= 0 [s]")
         objectives_mod.DEFAULT_VERTEX_COST_S = float(a.vertex_cost_s)
+    elif a.retime == "topp":              # what the lift task uses without a torque-rate limit
+        objectives_mod.DEFAULT_VERTEX_COST_S = objectives_mod.TIME_OPTIMAL_VERTEX_COST_S
     pool = dict(LIFT_FAMILIES if a.retime == "lift" else FAMILIES)
     fams = tuple(pool.items())
     if a.families:

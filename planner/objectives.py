@@ -50,7 +50,9 @@ fewer vertices wins; it stands for the slow-down that a vertex costs the retimer
 cost depends on its turn, which an edge-additive cost cannot see). Measured from 0 to 0.2 s with
 ``benchmarks.bench_objective --vertex-cost-s`` (docs/scenes.md §8): 0.005-0.01 s keep most of the
 damage, 0.05-0.2 s are alike. The price: the time-optimal (TOPP-RA) gain of the many-vertex paths
-(-11 to -14 % out of the bin) is gone; the lift's rate-limited retiming no longer loses +31 to +235 %.
+(-11 to -16 % out of the bin) is gone; the lift's rate-limited retiming no longer loses +31 to +235 %.
+So the constant follows the retiming the phase gets: 0.05 s with the torque-rate limit (the lift
+task's default), ``TIME_OPTIMAL_VERTEX_COST_S`` (0) without it.
 
 Quadrature: composite Simpson in t over u = (1 - cos(pi t)) / 2 with 2 ceil(D / (2 h)) (>= 4)
 intervals (D = max(|dp|, (l2 + l3) |dq1|), the metric of ``planner.scene_joint_path``, h =
@@ -107,6 +109,12 @@ HEURISTIC_SCALE = 0.999
 error is below 1e-3 relative; measured about 1e-4 against scipy's quad in the tests)."""
 DEFAULT_VERTEX_COST_S = 0.05
 """Constant cost of every edge of a path [s] (``DurationModel.vertex_cost_s``; see the module docstring)."""
+TIME_OPTIMAL_VERTEX_COST_S = 0.0
+"""The vertex cost [s] when the phase is retimed time-optimally (no torque-rate limit): there a kink
+costs little and the paths through more torque headroom are really faster (measured with
+``benchmarks.bench_objective --retime topp``, BITstar, 6 seeds, paired against path length: in-bin
+-15.8 % [-19.2, -12.6], place-shelf -6.3 % [-7.0, -5.4], under-table -1.4 % [-3.5, +0.6]; with 0.05 s
+-0.9, +0.4 and -0.7 %). ``planner.scene_lift`` picks it for tasks without a torque-rate limit."""
 T_EPS = 1e-7
 """The quadrature's end nodes sit this far inside (0, 1) in t (the integrand's limit there is finite)."""
 
@@ -425,7 +433,7 @@ def make_objective(name: str | None, si, ws: Workspace, start=None, goal=None, *
     """The OMPL objective ``name`` ("duration", "length") for ``ws``'s load case and the phase from
     ``start`` to ``goal`` ((3,) each, or None), or None for None.
 
-    ``model_kw`` go to ``DurationModel.from_workspace`` (``stop_length_m``, back-offs)."""
+    ``model_kw`` go to ``DurationModel.from_workspace`` (``stop_length_m``, back-offs, ``vertex_cost_s``)."""
     check_objective_name(name)
     if name is None:
         return None

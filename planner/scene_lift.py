@@ -48,6 +48,15 @@ def collision_model(task: LiftTask):
     return RobotCollisionModel.default(task.torso_model(), task.reach_model)
 
 
+def vertex_cost_for(task: LiftTask) -> float | None:
+    """The duration objective's constant per edge for the task's retiming: the default (0.05 s) when the
+    phases are torque-rate limited, ``TIME_OPTIMAL_VERTEX_COST_S`` (0) when they are retimed
+    time-optimally (``planner.objectives``: the kinks the constant avoids cost the time-optimal law
+    little, and the estimate's gain is kept)."""
+    from .objectives import TIME_OPTIMAL_VERTEX_COST_S
+    return None if task.torque_rate_nm_s is not None else TIME_OPTIMAL_VERTEX_COST_S
+
+
 def anchors(task: LiftTask) -> dict:
     """{dwell phase: (3,) point [m]} where the held payload's centre must be: the object at the grasp,
     the place target at the release."""
@@ -68,7 +77,8 @@ def solve_scene_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftR
     plan = plan_scene_task(scene, rob_l.payload_hi_kg, place=task.place, torso=torso, margins=margins,
                            reach=task.reach_model, planner=task.planner, seed=task.seed,
                            time_limit_s=task.time_limit_s, allow_direct=task.allow_direct,
-                           stand_q_deg=task.stand_pose_deg, objective=task.objective)
+                           stand_q_deg=task.stand_pose_deg, objective=task.objective,
+                           vertex_cost_s=vertex_cost_for(task))
     timings["scene_plan_s"] = time.perf_counter() - tp
 
     def fail(status, reason, phases):

@@ -320,12 +320,13 @@ def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLAN
                   time_limit_s: float = 1.0, simplify: bool = True, smooth: bool = True,
                   allow_direct: bool = True, range_m: float | None = None,
                   max_iterations: int | None = None, q1_slack_rad: float | None = DEFAULT_Q1_SLACK_RAD,
-                  objective: str | None = None) -> ScenePlanResult:
+                  objective: str | None = None, vertex_cost_s: float | None = None) -> ScenePlanResult:
     """Plan from ``start`` to ``goal`` ((3,) (q1 [rad], x, z [m])) valid for ``check``.
 
     Arguments as ``planner.tcp_plan.plan_tcp_path``; ``q1_slack_rad``: the planner samples q1 within
     the start's and goal's q1 widened by this on each side (None: the whole q1 range);
-    ``objective``: ``"duration"``, ``"length"`` or None (module docstring). Returns a
+    ``objective``: ``"duration"``, ``"length"`` or None (module docstring); ``vertex_cost_s``: the
+    duration objective's constant per edge [s] (None: ``planner.objectives.DEFAULT_VERTEX_COST_S``). Returns a
     ``ScenePlanResult``; expected failures are statuses, never exceptions (InvalidInputError for
     malformed arguments).
     """
@@ -347,7 +348,9 @@ def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLAN
     timings = {k: 0.0 for k in ("setup_s", "solve_s", "simplify_s", "smooth_s", "recheck_s")}
     ev0 = check.edges.n_evaluations
     common = dict(planner=planner, seed=seed, margin_m=check.margin_m, objective=objective)
-    cost_of = _cost_function(objective, check)
+    if vertex_cost_s is not None:
+        vertex_cost_s = finite_scalar(vertex_cost_s, "vertex_cost_s", nonnegative=True)
+    cost_of = _cost_function(objective, check, vertex_cost_s)
 
     def result(status, reason, **kw):
         timings["total_s"] = time.perf_counter() - t0
@@ -401,7 +404,7 @@ def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLAN
     set_state(g_state, start_a if rooted_at_goal else goal_a)
     pdef = ob.ProblemDefinition(si)
     pdef.setStartAndGoalStates(s_state, g_state, GOAL_THRESHOLD)
-    obj = make_objective(objective, si, check.ws, start_a, goal_a)
+    obj = make_objective(objective, si, check.ws, start_a, goal_a, vertex_cost_s=vertex_cost_s)
     if obj is not None:
         pdef.setOptimizationObjective(obj)
     pl = make_scene_planner(planner, si, range_m)
@@ -477,13 +480,13 @@ def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLAN
             best, post = cand, "simplified"
         if objective is not None:
             tm = time.perf_counter()
-            cand = shortcut_under_objective(check, best, _edge_cost_function(objective, check, start_a, goal_a),
+            cand = shortcut_under_objective(check, best, _edge_cost_function(objective, check, start_a, goal_a, vertex_cost_s),
                                             np.random.default_rng(seed), SHORTCUT_ATTEMPTS)
             timings["simplify_s"] += time.perf_counter() - tm
             if cand is not best:
                 best, post = cand, "simplified"
             tm = time.perf_counter()
-            cand = reduce_vertices_under_objective(check, best, _edge_cost_function(objective, check, start_a, goal_a))
+            cand = reduce_vertices_under_objective(check, best, _edge_cost_function(objective, check, start_a, goal_a, vertex_cost_s))
             timings["simplify_s"] += time.perf_counter() - tm
             if cand is not best:
                 best, post = cand, "simplified"
@@ -503,7 +506,7 @@ def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLAN
     if post == "raw" and not recheck(raw):
         return result(Status.PATH_INVALID, f"the raw {planner} path failed the edge re-check", **counts)
     for n in notes:
-        (log.info if "costs more" in n else log.warning)("plan_in_scene: %s", n)
+        log.info("plan_in_scene: %s", n)   # expected outcomes of post-processing, also in the reason
     reason = (f"{planner} found a path ({post}, {best.shape[0]} states{', planned from the goal' if rooted_at_goal else ''})"
               + ("; " + "; ".join(notes) if notes else ""))
     return result(Status.OK, reason, path=best, post=post, sampled_clearance_m=check.sampled_clearance(best), **counts)
@@ -651,18 +654,18 @@ def reduce_vertices_under_objective(check: SceneCheck, path: np.ndarray, edge_co
     return np.asarray(pts) if dropped else path
 
 
-def _edge_cost_function(objective: str, check: SceneCheck, start, goal):
+def _edge_cost_function(objective: str, check: SceneCheck, start, goal, vertex_cost_s=None):
     """(a, b) -> the objective's cost of the edge (the duration model of the phase start -> goal)."""
     if objective == "duration":
-        p = DurationModel.from_workspace(check.ws).between(start, goal).params
+        p = DurationModel.from_workspace(check.ws, vertex_cost_s=vertex_cost_s).between(start, goal).params
         return lambda a, b: edge_cost(float(a[0]), float(a[1]), float(a[2]), float(b[0]), float(b[1]), float(b[2]), p)
     return lambda a, b: float(np.linalg.norm(np.asarray(b) - np.asarray(a)))
 
 
-def _cost_function(objective: str | None, check: SceneCheck):
+def _cost_function(objective: str | None, check: SceneCheck, vertex_cost_s=None):
     """(K, 3) path -> the objective's cost of it (NaN without an objective)."""
     if objective == "duration":
-        model = DurationModel.from_workspace(check.ws)
+        model = DurationModel.from_workspace(check.ws, vertex_cost_s=vertex_cost_s)
         return lambda p: path_cost(model, p)
     if objective == "length":
         return lambda p: float(np.linalg.norm(np.diff(np.asarray(p, float), axis=0), axis=1).sum())

@@ -234,7 +234,7 @@ def plan_scene_task(scene: Scene, payload_kg: float = 10.0, *, place: str | None
                     vertex_extra_m: float = DEFAULT_VERTEX_EXTRA_M, lift_off_m: float | None = None,
                     allow_direct: bool = True, stand_q_deg=None, max_iterations: int | None = None,
                     certify_splines: bool = True, blend_corners_m: float = 0.0,
-                    objective: str | None = None) -> SceneTaskResult:
+                    objective: str | None = None, vertex_cost_s: float | None = None) -> SceneTaskResult:
     """Plan the phases of picking the scene's object (and placing it on target ``place``).
 
     Args:
@@ -243,8 +243,8 @@ def plan_scene_task(scene: Scene, payload_kg: float = 10.0, *, place: str | None
         place: a place target name of the scene, or None (lift back to the standing pose).
         torso, margins, reach: the robot (default Justin), workspace margins (default) and reach model
             (default: the robot's); the grasp height is the object's centre height.
-        planner, seed, time_limit_s, max_iterations, allow_direct, objective: per phase, as
-            ``plan_in_scene``.
+        planner, seed, time_limit_s, max_iterations, allow_direct, objective, vertex_cost_s: per phase,
+            as ``plan_in_scene``.
         margin_m, vertex_extra_m: collision clearance of edges and extra for states [m].
         lift_off_m: height of the certified vertical edges at grasp and set-down [m]
             (default ``margin_m + vertex_extra_m + 0.01``).
@@ -286,7 +286,7 @@ def plan_scene_task(scene: Scene, payload_kg: float = 10.0, *, place: str | None
     q1_obj = obj.azimuth_rad
     phases: list[ScenePhase] = []
     kw = dict(planner=planner, seed=seed, time_limit_s=time_limit_s, allow_direct=allow_direct,
-              max_iterations=max_iterations, objective=objective)
+              max_iterations=max_iterations, objective=objective, vertex_cost_s=vertex_cost_s)
     ckw = dict(margin_m=margin_m, vertex_extra_m=vertex_extra_m)
 
     def done(status, reason, **extra):

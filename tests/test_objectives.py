@@ -294,3 +294,26 @@ def test_plan_with_an_objective_leaves_no_vertex_the_objective_could_drop(object
     for i in range(1, r.path.shape[0] - 1):
         a, v, b = r.path[i - 1], r.path[i], r.path[i + 1]
         assert not chk.valid_edge(a, b) or cost(a, b) > (cost(a, v) + cost(v, b)) * (1 + 1e-9)
+
+
+def test_the_lift_task_prices_vertices_for_its_retiming():
+    """The duration objective's constant per edge follows the task's retiming: 0.05 s with the torque-rate
+    limit (default), 0 without it; the planned phase's recorded cost is the path's estimate with it."""
+    from dataclasses import replace as dc_replace
+
+    from planner.lift import LiftTask, solve_lift, task_models
+    from planner.objectives import DEFAULT_VERTEX_COST_S, TIME_OPTIMAL_VERTEX_COST_S, DurationModel, path_cost
+    from planner.scene_lift import vertex_cost_for
+    limited = LiftTask(scene="in-bin", planner="BITstar", objective="duration", time_limit_s=0.2)
+    optimal = dc_replace(limited, torque_rate_limit_nm_s=None)
+    assert vertex_cost_for(limited) is None and vertex_cost_for(optimal) == TIME_OPTIMAL_VERTEX_COST_S == 0.0
+    assert DEFAULT_VERTEX_COST_S > 0.0
+    for task, vc in ((limited, DEFAULT_VERTEX_COST_S), (optimal, 0.0)):
+        r = solve_lift(task)
+        assert r.scene_plan.ok, r.scene_plan.reason      # (the retiming is not what is tested here)
+        ph = next(p for p in r.scene_plan.phases if p.name == "lift")
+        assert ph.plan is not None and not ph.plan.direct
+        ws_l = task_models(task)[4][1]          # the lift workspace the phase was planned in
+        cost = path_cost(DurationModel.from_workspace(ws_l, vertex_cost_s=vc), ph.path)
+        other = path_cost(DurationModel.from_workspace(ws_l, vertex_cost_s=DEFAULT_VERTEX_COST_S - vc), ph.path)
+        assert ph.plan.cost == pytest.approx(cost, rel=1e-9) and abs(cost - other) > 1e-3
