@@ -133,6 +133,7 @@ def run_tasks(seeds: int, noise_m: float, time_limit_s: float, cfgs, families=FA
     """Plan and retime every (family, seed, configuration); per-task records."""
     from feasibility import Load, Margins, Workspace
     from planner.objectives import DurationModel, path_cost
+    from planner.scene_joint_path import corner_turns_rad
     from planner.scene_task import plan_scene_task
     from scene.families import generate
     retimer = _Retimer()
@@ -161,9 +162,11 @@ def run_tasks(seeds: int, noise_m: float, time_limit_s: float, cfgs, families=FA
                     if p.plan is None or p.path is None or p.joint_path is None:
                         continue
                     dur = retimer(p) if p.status.value == "ok" else math.nan
+                    turns = np.degrees(corner_turns_rad(torso, p.path))
                     phases.append({"name": p.name, "direct": bool(p.plan.direct), "time_s": p.time_s,
                                    "retimed_s": dur, "estimate_s": path_cost(models_[p.held], p.path),
                                    "length": float(np.linalg.norm(np.diff(p.path, axis=0), axis=1).sum()),
+                                   "vertices": int(len(p.path)), "turns_over_2deg": int((turns > 2.0).sum()),
                                    "post": p.plan.post})
                 omp = [ph for ph in phases if not ph["direct"]]
                 ok = r.ok and all(math.isfinite(ph["retimed_s"]) for ph in phases)
