@@ -80,6 +80,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                          "(PARAM=start:stop:step for a range, place=all|none|A,B); repeatable; replaces the spec's")
     sc.add_argument("--place", default=None, help="place targets of the scenes: all (default: each target of a "
                                                  "scene), none (lift only), or comma-separated target names")
+    sc.add_argument("--objectives", default=None,
+                    help="comma-separated OMPL objectives (length, duration): every optimizing planner of --planners "
+                         "runs once per objective, the feasibility planners once without one (scene sweeps only)")
     m = p.add_argument_group("execution of the planned lifts in MuJoCo (spec key execute = true)")
     m.add_argument("--execute", dest="execute", action="store_const", const=True, default=None,
                    help="also execute every planned lift in MuJoCo with a drawn actual payload, the delay and the "
@@ -113,7 +116,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 OVERRIDE_KEYS = ("name", "payloads_kg", "planners", "margins", "tau_limits_nm", "positions", "draws", "distances_m",
                  "azimuths_deg", "repetitions", "seed", "time_limit_s", "gridpoints", "allow_direct", "run_timeout_s",
                  "robust", "payload_tolerance", "execute", "execute_payload_error", "execute_delay_ms",
-                 "execute_noise_q_rad", "execute_noise_dq_rad_s", "scenes", "families", "place")
+                 "execute_noise_q_rad", "execute_noise_dq_rad_s", "scenes", "families", "place", "objectives")
 FLAGS = {"name": "--name", "payloads_kg": "--payloads", "planners": "--planners", "margins": "--margins",
          "tau_limits_nm": "--tau-limits", "positions": "--positions", "draws": "--draws", "distances_m": "--distances",
          "azimuths_deg": "--azimuths", "repetitions": "--repetitions", "seed": "--seed",
@@ -122,7 +125,7 @@ FLAGS = {"name": "--name", "payloads_kg": "--payloads", "planners": "--planners"
          "execute": "--execute", "execute_payload_error": "--execute-payload-error",
          "execute_delay_ms": "--execute-delay-ms", "execute_noise_q_rad": "--execute-noise-rad",
          "execute_noise_dq_rad_s": "--execute-noise-rad-s", "scenes": "--scenes", "families": "--family",
-         "place": "--place"}
+         "place": "--place", "objectives": "--objectives"}
 """The command-line flag of each spec key (error messages name the flag when the value came from it)."""
 _ARGUMENT_KEY = {"planner": "planners"}
 """Error arguments that are not spec keys -> the key they come from."""

@@ -172,3 +172,17 @@ def test_a_failed_scene_plan_records_the_phase_that_failed():
     rec = record_of(run, res, 0.0)
     assert rec["failed_phase"] == failed.name and rec["failed_phase"] != "start"
     assert rec["objective"] == "duration" and planner_label(rec) == "RRTstar/duration"
+
+
+def test_objectives_flag_overrides_the_spec_and_errors_name_the_flag(capsys):
+    from benchmarks.sweep_cli import main as sweep_main
+    args = ["scenes-small", "--planners", "RRTConnect,BITstar", "--dry-run", "--out", "/nonexistent/never-made"]
+    assert sweep_main(args) == 0
+    without = capsys.readouterr().out
+    assert sweep_main(args + ["--objectives", "length,duration"]) == 0
+    with_both = capsys.readouterr().out
+    n = lambda text: int(text.split(" runs")[0].split()[-1])        # noqa: E731 -- "sweep NAME: N runs, ..."
+    assert n(with_both) == n(without) + n(without) // 2              # BITstar's half of the runs doubles
+    assert sweep_main(args + ["--objectives", "speed"]) == 2
+    err = capsys.readouterr().err
+    assert "--objectives: unknown objective 'speed'; choose from duration, length" in err
