@@ -222,10 +222,10 @@ def begin_retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payloa
     amax = None if task.accel_limit_rad_s2 is None else (float(task.accel_limit_rad_s2),) * 3
     rate = task.torque_rate_nm_s
 
-    def _retime(backoff, speed_backoff):
+    def _retime(backoff, speed_backoff, refine_grid=False):
         return retime(jp.q, dyn, tau_limits, torso.speed_limits_rad_s, s=jp.s, gridpoints=task.gridpoints,
                       accel_limits_rad_s2=amax, tau_shift_nm=robust.shift_fn(torso), tau_backoff_nm=backoff,
-                      speed_backoff=speed_backoff)
+                      speed_backoff=speed_backoff, refine_grid=refine_grid)
 
     def _verify(traj, t, q, qd, qdd):
         """Pinocchio at the 1 kHz samples, then the bounds between them (torque; torque rate if limited)."""
@@ -247,19 +247,27 @@ def begin_retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payloa
                            duration_s=traj.duration_s, verify=rep, trajectory=traj, **base)
 
     if rate is None:
-        backoff = 0.2
-        for _ in range(NOMINAL_ATTEMPTS):
-            rt = _retime(backoff, 0.995)
-            base["retime_timings"] = dict(rt.timings)
-            if rt.status is not Status.OK:
-                return PendingPhase(result=PhaseResult(status=rt.status, reason=f"{name}: {rt.reason}",
-                                                       tcp_path=tcp_path, joint_path=jp, **base))
-            traj = rt.trajectory
-            rep = _verify(traj, *traj.sample_uniform(1000.0))
-            between = [v.amount for v in rep.violations if v.constraint.endswith("_between")]
-            if rep.ok or len(between) != len(rep.violations):
+        # first on the plain grid; if that law fails its verification, once more on a grid refined
+        # until the law keeps the limits between the gridpoints too (``retime``'s ``refine_grid``:
+        # scene paths, whose torque varies too fast along s for N intervals)
+        for refine in (False, True):
+            backoff = 0.2
+            for _ in range(NOMINAL_ATTEMPTS):
+                rt = _retime(backoff, 0.995, refine)
+                base["retime_timings"] = dict(rt.timings, refine_grid=True) if refine else dict(rt.timings)
+                if rt.status is not Status.OK:
+                    return PendingPhase(result=PhaseResult(status=rt.status, reason=f"{name}: {rt.reason}",
+                                                           tcp_path=tcp_path, joint_path=jp, **base))
+                traj = rt.trajectory
+                rep = _verify(traj, *traj.sample_uniform(1000.0))
+                between = [v.amount for v in rep.violations if v.constraint.endswith("_between")]
+                if rep.ok or len(between) != len(rep.violations):
+                    break
+                if refine:      # the largest excess of the bound (not only of the violations listed first)
+                    between.append(max(rep.between.tau_over_nm))
+                backoff += max(between) + 0.02     # only the bound between samples: tighter TOPP-RA limits
+            if rep.ok:
                 break
-            backoff += max(between) + 0.02     # only the bound between samples: tighter TOPP-RA limits
         return PendingPhase(result=_result(traj, rep, 0.0))
 
     def conclude(out, wall_s, cpu_s):

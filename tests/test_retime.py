@@ -238,3 +238,41 @@ def test_cosine_grid_is_closer_to_time_optimal_than_uniform(lifted, justin):
     assert cos / ref - 1.0 < 0.8 * (uni / ref - 1.0)
     with pytest.raises(InvalidInputError, match="grid_spacing"):
         retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s, grid_spacing="chebyshev")
+
+
+def test_max_slope_over_intervals_is_the_dense_maximum(lifted):
+    """``SpeedConstraint(over_intervals=True)``'s |q'| bound: the exact maximum over each interval of a
+    cubic spline (ends and the zeros of q''), checked against dense sampling of each interval."""
+    from planner.retime.constraints import max_abs_slope_over_intervals
+    wp = np.array([[0.0, 0.0, 0.0], [0.3, 0.5, -0.2], [0.1, 0.2, 0.4], [0.5, -0.3, 0.1], [0.2, 0.1, 0.6]])
+    path = ta.SplineInterpolator(np.array([0.0, 0.2, 0.45, 0.8, 1.0]), wp)
+    grid = np.linspace(0.0, 1.0, 8)            # intervals that straddle knots and turning points of q'
+    got = max_abs_slope_over_intervals(path, grid)
+    for i in range(grid.size - 1):
+        dense = np.abs(path(np.linspace(grid[i], grid[i + 1], 20001), 1)).max(axis=0)
+        assert np.all(got[i] >= dense - 1e-12) and np.allclose(got[i], dense, rtol=0, atol=1e-6)
+    # and somewhere the maximum is strictly inside an interval (the ends alone would miss it)
+    ends = np.maximum(np.abs(path(grid[:-1], 1)), np.abs(path(grid[1:], 1)))
+    assert (got - ends).max() > 1e-3
+
+
+def test_refined_grid_keeps_limits_between_gridpoints_and_contains_the_knots(justin):
+    """``refine_grid``: the knots of the path spline are gridpoints, the speed holds at every sample
+    (not only at gridpoints) and the torque at 20 kHz stays inside the limits shrunk by half the backoff."""
+    dyn = TorsoDynamics(justin, 5.0)
+    rng = np.random.default_rng(3)
+    wp = lift_path(GRASP, STAND, 25) + np.column_stack([np.zeros(25), 0.01 * rng.standard_normal((25, 2))])
+    wp[0], wp[-1] = GRASP, STAND
+    res = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s, refine_grid=True)
+    assert res.ok, res.reason
+    traj = res.trajectory
+    assert np.isin(np.asarray(traj.path.cspl.x), traj.grid_s).all()
+    assert res.gridpoints > 200 and "refine_passes" in res.timings
+    t, q, qd, qdd = traj.sample_uniform(20000.0)
+    tau = dyn.inverse_dynamics(q, qd, qdd)
+    (lo2, hi2), (lo3, hi3) = justin.tau_limits_nm
+    assert tau[:, 1].min() >= lo2 + 0.1 - 1e-6 and tau[:, 1].max() <= hi2 - 0.1 + 1e-6
+    assert tau[:, 2].min() >= lo3 + 0.1 - 1e-6 and tau[:, 2].max() <= hi3 - 0.1 + 1e-6
+    assert (np.abs(qd) <= np.asarray(justin.speed_limits_rad_s) * 0.995 + 1e-9).all()
+    plain = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s)
+    assert plain.ok and res.duration_s <= 1.03 * plain.duration_s

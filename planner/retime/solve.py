@@ -27,7 +27,8 @@ logging.getLogger("toppra").setLevel(logging.ERROR)   # its warnings/debug outpu
 
 def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, accel_limits_rad_s2=None,
            gridpoints: int = 200, tau_backoff_nm: float = 0.2, speed_backoff: float = 0.995,
-           backend: str = "fast", grid_spacing: str = "cosine", tau_shift_nm=None) -> RetimeResult:
+           backend: str = "fast", grid_spacing: str = "cosine", tau_shift_nm=None,
+           refine_grid: bool = False) -> RetimeResult:
     """Retime a joint path rest to rest, time-optimally under speed, torque (and acceleration) limits.
 
     Args:
@@ -55,6 +56,20 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
         tau_shift_nm: optional callable (N, 3) joint positions -> (N, 2) non-negative amounts [N m]
             by which the tau2, tau3 limits are shrunk at those positions (robustness: controller
             headroom + |J_i(q)| times the bound on an external TCP force, ``planner.robust``).
+        refine_grid: False (default): the grid of ``grid_spacing`` alone, the limits enforced at its
+            points (the Interpolation scheme: the torque at both ends of each interval). True: a grid
+            on which the law keeps the limits between the gridpoints too, for paths whose torque
+            varies fast along s (scene paths: waypoints every 1 cm, |q''| up to ~200, q1 moving):
+            (1) the interior knots of the path spline are added to the grid (a grid point closer than
+            ``KNOT_SNAP`` of the local spacing to a knot gives way to it): d^3q/ds^3 jumps at a knot,
+            so the torque has a kink there, and inside an interval it rises above the chord of its
+            end values by O(ds) times the jump (instead of O(ds^2)); (2) the speed limits hold over
+            whole intervals (``SpeedConstraint(over_intervals=True)``, exact); (3) after each
+            TOPP-RA run the torque is evaluated inside every interval (``REFINE_FRACTIONS``; exact
+            torque of the law there, ``BatchedTorqueConstraint.excess_between_nm``) and the intervals
+            where it comes closer than half ``tau_backoff_nm`` to the limits are split (the rise
+            shrinks as ds^2), up to ``REFINE_PASSES`` more runs. ``timings["refine_passes"]`` counts
+            them; N (``gridpoints`` of the result) grows accordingly.
     Returns:
         RetimeResult (``Status.OK`` with a Trajectory, or ``Status.RETIME_INFEASIBLE`` with a reason
         naming the joint, the path position and the torque).
@@ -95,6 +110,9 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
     else:
         raise InvalidInputError("grid_spacing", f"expected 'uniform' or 'cosine', got {grid_spacing!r}")
     grid[0], grid[-1] = lo, hi
+    if refine_grid:
+        grid = _with_knots(grid, np.asarray(path.cspl.x, dtype=float)[1:-1])
+        n = grid.size - 1
 
     # static pre-check: where gravity alone breaks a limit, no time law can help (the torque
     # constraint's own static term: closed form for the lumped-mass torso)
@@ -117,34 +135,55 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
         return RetimeResult(Status.RETIME_INFEASIBLE, reason, None, n, _timings(time.perf_counter() - t0, 0.0),
                             return_code="static_precheck", failing_s=s_fail)
 
-    try:
-        cons = [SpeedConstraint(vmax), torque]
-        if amax is not None:
-            cons.append(ta_constraint.JointAccelerationConstraint(
-                amax, discretization_scheme=ta_constraint.DiscretizationType.Interpolation))
-        if backend == "fast":
-            sw = seidelWrapper(cons, path, grid, solve_lp1d=True)
-            t_setup = time.perf_counter() - t0
-            t1 = time.perf_counter()
-            K = controllable_sets(sw, n, 0.0)
-            if np.isnan(K).any():
-                xs, code_name = None, "FailUncontrollable"
+    t_setup = t_solve = 0.0
+    passes = REFINE_PASSES if refine_grid else 0
+    for it in range(passes + 1):
+        n = grid.size - 1
+        t_pass = time.perf_counter()
+        try:
+            cons = [SpeedConstraint(vmax, over_intervals=refine_grid), torque]
+            if amax is not None:
+                cons.append(ta_constraint.JointAccelerationConstraint(
+                    amax, discretization_scheme=ta_constraint.DiscretizationType.Interpolation))
+            if backend == "fast":
+                sw = seidelWrapper(cons, path, grid, solve_lp1d=True)
+                t_setup += time.perf_counter() - (t0 if it == 0 else t_pass)
+                t1 = time.perf_counter()
+                K = controllable_sets(sw, n, 0.0)
+                if np.isnan(K).any():
+                    xs, code_name = None, "FailUncontrollable"
+                else:
+                    xs, code_name = forward_pass(sw, n, K, 0.0)
+                sd = None if xs is None else np.sqrt(xs)
             else:
-                xs, code_name = forward_pass(sw, n, K, 0.0)
-            sd = None if xs is None else np.sqrt(xs)
-        else:
-            inst = ta_algo.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel",
-                                  parametrizer="ParametrizeConstAccel")
-            t_setup = time.perf_counter() - t0
+                inst = ta_algo.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel",
+                                      parametrizer="ParametrizeConstAccel")
+                t_setup += time.perf_counter() - (t0 if it == 0 else t_pass)
+                t1 = time.perf_counter()
+                _, sd, _, K = inst.compute_parameterization(0.0, 0.0, return_data=True)
+                code = inst.problem_data.return_code
+                code_name = getattr(code, "name", str(code))
+            t_solve += time.perf_counter() - t1
+            if it == passes or sd is None or not np.isfinite(sd).all() or code_name != "Ok":
+                break
+            # the torque inside each grid interval (the Interpolation scheme bounds it at the ends only):
+            # split the intervals where it comes closer than half the backoff to the limits
             t1 = time.perf_counter()
-            _, sd, _, K = inst.compute_parameterization(0.0, 0.0, return_data=True)
-            code = inst.problem_data.return_code
-            code_name = getattr(code, "name", str(code))
-        t_solve = time.perf_counter() - t1
-    except InvalidInputError:
-        raise
-    except Exception as exc:
-        raise BackendError("toppra", f"{type(exc).__name__}: {exc}") from exc
+            over = torque.excess_between_nm(path, grid, np.maximum(sd, 0.0), REFINE_FRACTIONS)
+            target = max(0.5 * backoff, REFINE_MIN_TARGET_NM)
+            bad = np.flatnonzero(over > backoff - target)
+            t_setup += time.perf_counter() - t1
+            if bad.size == 0:
+                break
+            hump = over[bad] + backoff                    # the rise above the interval's end values, at most
+            parts = np.clip(np.ceil(np.sqrt(hump / target)), 2, REFINE_MAX_SPLIT).astype(int)
+            ds = np.diff(grid)
+            extra = [grid[k] + ds[k] * np.arange(1, m) / m for k, m in zip(bad, parts)]
+            grid = np.union1d(grid, np.concatenate(extra))
+        except InvalidInputError:
+            raise
+        except Exception as exc:
+            raise BackendError("toppra", f"{type(exc).__name__}: {exc}") from exc
 
     if sd is None or not np.isfinite(sd).all() or code_name != "Ok":
         if K is not None and np.isnan(K).any():
@@ -164,7 +203,40 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
                             return_code=code_name, failing_s=float(grid[i]))
 
     traj = Trajectory.from_grid(path, grid, np.maximum(sd, 0.0))
-    res = RetimeResult(Status.OK, "", traj, n, _timings(t_setup, t_solve), return_code=code_name)
+    timings = _timings(t_setup, t_solve)
+    if refine_grid:
+        timings["refine_passes"] = it
+    res = RetimeResult(Status.OK, "", traj, n, timings, return_code=code_name)
     logger.debug("retimed %d waypoints, N = %d: %.4f s in %.2f ms", w.shape[0], n, traj.duration_s,
                  1e3 * res.timings["total_s"])
     return res
+
+
+REFINE_PASSES = 4
+"""``refine_grid``: at most this many refinements of the grid (each a TOPP-RA run more)."""
+REFINE_FRACTIONS = np.arange(1, 8) / 8.0
+"""``refine_grid``: where inside each grid interval the torque is evaluated (fractions of the interval)."""
+REFINE_MAX_SPLIT = 16
+"""``refine_grid``: an interval is split into at most this many in one refinement."""
+REFINE_MIN_TARGET_NM = 0.01
+"""``refine_grid``: the smallest distance to the (backed-off) limits the refinement aims at [N m]."""
+KNOT_SNAP = 0.25
+"""``refine_grid``: a grid point closer to a path knot than this fraction of the grid spacing there
+is dropped (the knot replaces it), so that the grid gains no tiny intervals."""
+
+
+def _with_knots(grid: np.ndarray, knots: np.ndarray) -> np.ndarray:
+    """(N+1,) increasing grid with the interior ``knots`` added; interior grid points closer to a knot
+    than ``KNOT_SNAP`` times their smaller neighbouring spacing are dropped (the ends are kept)."""
+    kn = knots[(knots > grid[0]) & (knots < grid[-1])]
+    if kn.size == 0:
+        return grid
+    spacing = np.diff(grid)
+    local = np.minimum(np.concatenate([[np.inf], spacing]), np.concatenate([spacing, [np.inf]]))
+    j = np.searchsorted(kn, grid)                       # kn[j - 1] < grid <= kn[j]
+    left = kn[np.clip(j - 1, 0, kn.size - 1)]
+    right = kn[np.clip(j, 0, kn.size - 1)]
+    dist = np.minimum(np.abs(grid - left), np.abs(grid - right))
+    keep = dist >= KNOT_SNAP * local
+    keep[0] = keep[-1] = True
+    return np.union1d(grid[keep], kn)
