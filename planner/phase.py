@@ -252,7 +252,7 @@ def begin_retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payloa
         # scene paths, whose torque varies too fast along s for N intervals)
         for refine in (False, True):
             backoff = 0.2
-            for _ in range(NOMINAL_ATTEMPTS):
+            for _ in range(REFINED_ATTEMPTS if refine else NOMINAL_ATTEMPTS):
                 rt = _retime(backoff, 0.995, refine)
                 base["retime_timings"] = dict(rt.timings, refine_grid=True) if refine else dict(rt.timings)
                 if rt.status is not Status.OK:
@@ -284,6 +284,9 @@ def begin_retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payloa
     return PendingPhase(steps, _verify, conclude)
 
 
+REFINED_ATTEMPTS = 5
+"""TOPP-RA runs on the refined grid (``retime(refine_grid=True)``) of a phase without a rate limit
+whose plain law failed its verification."""
 RATE_ATTEMPTS = 8
 """Retime / average attempts to meet a torque-rate limit (each widens the window or tightens the limits)."""
 NOMINAL_ATTEMPTS = 3
