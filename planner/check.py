@@ -422,7 +422,7 @@ def _collision_args(basis: CheckBasis, side: Sidecar | None):
     reach = basis.torso.reach
     if side is not None and side.reach is not None:
         reach = side.reach
-    model = RobotCollisionModel.default(basis.torso, reach)
+    model = RobotCollisionModel.default(basis.torso, reach).holding_object(sc.object)
     try:
         contexts = phase_contexts(sc, model, basis.phases, basis.holds or {}, basis.place)
     except TorsoError as exc:

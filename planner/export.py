@@ -76,11 +76,13 @@ def export_result(result, out_dir, *, figures_too: bool = True, also_written=())
     }
     sc = task_scene(result)
     if sc is not None:
+        from .scene_lift import collision_model
         from .scene_verify import hold_to_dict
         from .sidecar import phases_of
         sidecar["scene"] = sc.as_dict()
         sidecar["phases"] = list(phases_of(task.scene, task.place))
         sidecar["holds"] = {k: hold_to_dict(h) for k, h in (result.holds or {}).items()}
+        sidecar["held_box"] = collision_model(task).held_box_dict()
         sidecar["collision"] = None if result.collision is None else {
             "ok": result.collision.ok, "min_clearance_m": result.collision.min_clearance_m,
             "min_evaluated_m": result.collision.min_evaluated_m,

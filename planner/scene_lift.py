@@ -43,9 +43,12 @@ HELD_MOTIONS = ("lift-off", "lift", "carry", "set-down")
 
 
 def collision_model(task: LiftTask):
-    """The robot's collision model for the task (its description's geometry, the task's reach)."""
+    """The robot's collision model for the task (its description's geometry, the task's reach), holding
+    the scene's object (its box, turned with the chest from the grasp on)."""
     from scene.robot_model import RobotCollisionModel
-    return RobotCollisionModel.default(task.torso_model(), task.reach_model)
+    scene = task.scene_obj()
+    model = RobotCollisionModel.default(task.torso_model(), task.reach_model)
+    return model.holding_object(None if scene is None else scene.object)
 
 
 def vertex_cost_for(task: LiftTask) -> float | None:

@@ -14,7 +14,7 @@ planner's state).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -97,6 +97,48 @@ class RobotCollisionModel:
             reach = getattr(torso, "reach", None) or ReachModel()
         geometry = getattr(torso, "collision", None) or CollisionGeometry()
         return cls(torso, geometry, reach.hip_height_m, reach=reach)
+
+    def holding(self, size_m, yaw_rad: float = 0.0, q1_rad: float = 0.0) -> "RobotCollisionModel":
+        """This model with the held payload box replaced by the object the hands hold.
+
+        Args:
+            size_m: (3,) full sizes [m] of the object's box along its own axes (x, y, z).
+            yaw_rad: the box's yaw about the vertical in the base frame [rad] (0: world axes).
+            q1_rad: the torso's q1 at the grasp [rad]; from then on the box turns with the chest.
+
+        The held box is the object's box seen in the chest frame at the grasp, i.e. turned by
+        ``yaw_rad - q1_rad`` about the vertical. The robot's solids are axis-aligned in the chest
+        frame, so the held box is that turned box's bounding box in the chest frame: half sizes
+        (|c| a + |s| b, |s| a + |c| b, h) for half sizes (a, b, h) of the object. This is exact when
+        the relative yaw is a multiple of 90 deg (the sizes swap at 90 deg) and covers the object
+        otherwise: every clearance computed with it is a lower bound of the object's true clearance.
+        """
+        arr, single = as_points(size_m, "size_m", width=3)
+        if not single:
+            raise InvalidInputError("size_m", f"expected one size (x, y, z) [m], got shape {arr.shape}")
+        a, b, h = (0.5 * float(v) for v in arr[0])
+        if min(a, b, h) <= 0.0:
+            raise InvalidInputError("size_m", f"every size must be > 0 m, got {arr[0].tolist()}")
+        rel = finite_scalar(yaw_rad, "yaw_rad") - finite_scalar(q1_rad, "q1_rad")
+        c, s = abs(math.cos(rel)), abs(math.sin(rel))
+        c, s = (0.0 if c < 1e-12 else c), (0.0 if s < 1e-12 else s)   # exact at multiples of 90 deg
+        geometry = replace(self.geometry, payload_half_depth_m=c * a + s * b, payload_half_width_m=s * a + c * b,
+                           payload_half_height_m=h)
+        return replace(self, geometry=geometry)
+
+    def holding_object(self, obj) -> "RobotCollisionModel":
+        """This model holding a scene's object (``scene.PickObject``: a world-axis box, grasped with
+        the torso facing it, q1 = its azimuth); None keeps the robot file's payload box."""
+        if obj is None:
+            return self
+        return self.holding(obj.size_m, 0.0, obj.azimuth_rad)
+
+    def held_box_dict(self) -> dict:
+        """The held payload box as recorded in a sidecar: full sizes (forward, lateral, up) [m] in
+        the chest frame and the default hold offset (forward, up) [m]."""
+        g = self.geometry
+        return {"size_chest_m": [2.0 * v for v in g.payload_half_extents_m],
+                "offset_m": [g.payload_forward_m, g.payload_up_m]}
 
     def hold(self, payload_offset_m=None):
         """The payload hold: a ``scene.payload.PayloadHold`` as given, a fixed one at (forward, up) [m],
