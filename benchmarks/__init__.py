@@ -5,7 +5,7 @@ prints a table, writes JSON and Markdown to ``--out``, default ``out/bench/``).
 
 Layout (one concept per module):
 
-* CLI: ``__main__`` (``python -m benchmarks NAME``), ``torso_cli.bench`` (``torso bench``), ``sweep_cli``.
+* CLI: ``__main__`` (``python -m benchmarks NAME``), ``torso_planner.cli.bench`` (``torso bench``), ``sweep_cli``.
 * Benchmarks: ``bench_feasibility``, ``bench_planner`` (composes ``measurements/``: ``lifts``,
   ``ompl_plans``, ``validity``, ``segments``, ``toppra_grid``, ``lift_profile``), ``bench_throughput``,
   ``summary`` (the headline table).

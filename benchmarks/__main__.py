@@ -11,7 +11,7 @@ import sys
 BENCHMARKS: dict[str, str] = {
     "feasibility": "benchmarks.bench_feasibility",
     "planner": "benchmarks.bench_planner",
-    "sweep": "benchmarks.sweep_cli",
+    "sweep": "torso_planner.sweep.cli",
     "throughput": "benchmarks.bench_throughput",
     "execution": "benchmarks.bench_execution",
     "capability": "benchmarks.bench_capability",

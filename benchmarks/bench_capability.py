@@ -15,13 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
-from feasibility import Load, Torso, Workspace
-from planner.capability import DEFAULT_SETTINGS, capability_map
-from planner.grasp import ReachModel, grasp_exists
+from torso_planner.model.load import Load
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.tasks.capability import DEFAULT_SETTINGS, capability_map
+from torso_planner.tasks.grasp import ReachModel, grasp_exists
 
-from . import provenance
-from .report_files import publish
-from .targets import verdicts
+from benchmarks import provenance
+from benchmarks.report_files import publish
+from benchmarks.targets import verdicts
 
 DISTANCES_M = np.round(np.arange(0.0, 1.1 + 1e-9, 0.001), 6)
 

@@ -17,7 +17,7 @@ Prints which backend is fastest and by how much, and the verdict of the targets 
 callback with 5 obstacles, ``single.kernel_callback_us``, to stay within 10 us). The machine may be shared: compare the ratios (taken in one run), not the
 absolute figures.
 
-With ``--plan``, also planning in the scene families (``planner.scene_task.plan_scene_task``,
+With ``--plan``, also planning in the scene families (``torso_planner.tasks.scene_task.plan_scene_task``,
 10 kg, default margins, 20 mm clearance): for each family (object position noise ``--noise-m``,
 seeds 0 .. ``--seeds`` - 1) and each feasibility planner, the task success rate with its 95 %
 Wilson interval, the fraction of planned phases whose straight edge is invalid, the time per
@@ -37,14 +37,14 @@ import time
 
 import numpy as np
 
-from scene import load_scene
-from scene.clearance import SceneClearance
-from scene.obstacles import Obstacles
-from scene.robot_model import RobotCollisionModel
+from torso_planner.world import load_scene
+from torso_planner.world.clearance import SceneClearance
+from torso_planner.world.obstacles import Obstacles
+from torso_planner.world.robot_model import RobotCollisionModel
 
-from .report_files import publish
-from .targets import targets_of, verdicts
-from .sweep_plots import wilson_interval
+from benchmarks.report_files import publish
+from benchmarks.targets import targets_of, verdicts
+from torso_planner.sweep.plots import wilson_interval
 
 SCENE = "in-bin"
 
@@ -82,7 +82,7 @@ def _ompl_callback(clr: SceneClearance, states: np.ndarray, n: int) -> dict:
     space.setBounds(b)
     si = ob.SpaceInformation(space)
     params, boxes, cyls = clr.params, clr.obstacles.boxes, clr.obstacles.cylinders
-    from scene.kernel import clearance_tcp
+    from torso_planner.world.kernel import clearance_tcp
 
     def valid(s):
         return bool(clearance_tcp(s[0], s[1], s[2], params, boxes, cyls)[0] > 0.02)
@@ -177,9 +177,9 @@ def _wilson(k: int, n: int) -> tuple[float, float]:
 
 def run_plan(seeds: int = 10, noise_m: float = 0.03, time_limit_s: float = 1.0) -> dict:
     """Planning in the scene families (see the module docstring)."""
-    from planner.scene_task import plan_scene_task
-    from scene.families import generate
-    from .stats import summary_ms
+    from torso_planner.tasks.scene_task import plan_scene_task
+    from torso_planner.world.families import generate
+    from benchmarks.stats import summary_ms
     plan_scene_task(generate("in-bin", 0), 10.0, time_limit_s=time_limit_s)        # warm-up (kernels, caches)
     out = {}
     for fam, place in PLAN_FAMILIES:

@@ -1,4 +1,4 @@
-"""Retimed durations of scene lifts with and without ``planner.corner_split`` (sparse spline or split at corners).
+"""Retimed durations of scene lifts with and without ``torso_planner.tasks.corner_split`` (sparse spline or split at corners).
 
 ``python -m benchmarks.bench_corner_split [--seeds 5] [--payload 10]``
 
@@ -17,8 +17,8 @@ import logging
 import statistics
 import time
 
-import planner.scene_lift as scene_lift
-from planner.lift import LiftTask, solve_lift
+import torso_planner.tasks.scene_lift as scene_lift
+from torso_planner.tasks.lift import LiftTask, solve_lift
 
 CASES = (("in-bin", None), ("under-table", None), ("place-table", "on-table"), ("place-shelf", "on-shelf"),
          ("mobile-base", None))
@@ -26,7 +26,7 @@ CASES = (("in-bin", None), ("under-table", None), ("place-table", "on-table"), (
 
 def _run(task, split: bool):
     """``solve_lift(task)``; with ``split`` False every scene phase is retimed as planned (one window,
-    the planner's waypoints: the behaviour before ``planner.corner_split``)."""
+    the planner's waypoints: the behaviour before ``torso_planner.tasks.corner_split``)."""
     saved = scene_lift.retime_split_phase
     if not split:
         scene_lift.retime_split_phase = lambda name, path, jp, clearance, *a, **k: saved(name, path, jp, None, *a, **k)

@@ -1,7 +1,7 @@
 """Execution benchmark: do planned lifts survive a physics engine, a payload error, delay and noise?
 
 What it measures (``python -m benchmarks.bench_execution [--out DIR] [--repeats N] [--draws N]``),
-all in one run and one table, every execution in MuJoCo (``execution.execute``: PD 5 Hz critically
+all in one run and one table, every execution in MuJoCo (``torso_planner.execute.execute``: PD 5 Hz critically
 damped, 1 kHz control, implicitfast 0.5 ms) with the sensor noise ``NOISE`` and the delay
 ``DELAY_S`` (2 ms), each row seeded:
 
@@ -17,7 +17,7 @@ damped, 1 kHz control, implicitfast 0.5 ms) with the sensor noise ``NOISE`` and 
   CONFIRMED), which is what the robust retiming is for;
 * **wall time** of executing a 4.0 s lift at 1 kHz control (the robust 10 kg lift at 0.5 m plus a
   hold to 4.0 s of simulated time: 4000 ticks, 8000 physics steps): the library call
-  ``execution.execute`` (median and min of ``repeats``, split into reference, MJCF build, loop,
+  ``torso_planner.execute.execute`` (median and min of ``repeats``, split into reference, MJCF build, loop,
   metrics; its baseline in the same run: the simulated time, i.e. the real-time factor), and the
   whole command ``torso execute TRAJ.csv --out DIR`` in a fresh process (Python start-up, imports,
   reading the CSV, simulating, writing the CSV, JSON, MJCF and the figure; median of ``repeats``,
@@ -45,13 +45,13 @@ from pathlib import Path
 
 import numpy as np
 
-from execution import Repulsion, SensorNoise, Tolerances, execute
-from feasibility import Torso
-from planner.lift import LiftTask, solve_lift
+from torso_planner.execute import Repulsion, SensorNoise, Tolerances, execute
+from torso_planner.model.torso import Torso
+from torso_planner.tasks.lift import LiftTask, solve_lift
 
-from . import provenance
-from .report_files import publish
-from .targets import target
+from benchmarks import provenance
+from benchmarks.report_files import publish
+from benchmarks.targets import target
 
 LIFTS = ((5.0, 0.7), (10.0, 0.35), (10.0, 0.5), (15.0, 0.45))
 """(payload [kg], object distance [m]) of the lifts executed."""
@@ -169,7 +169,7 @@ def cli_wall_time(res, repeats: int) -> dict:
     walls, cpus = [], []
     with tempfile.TemporaryDirectory(prefix="bench_execute_") as tmp:
         csv = res.table.write_csv(Path(tmp) / "trajectory.csv")
-        cmd = [sys.executable, "-m", "torso_cli", "execute", str(csv), "--out", str(Path(tmp) / "out"),
+        cmd = [sys.executable, "-m", "torso_planner.cli", "execute", str(csv), "--out", str(Path(tmp) / "out"),
                "--hold-s", f"{hold:.6f}"]
         for _ in range(repeats):
             r0 = resource.getrusage(resource.RUSAGE_CHILDREN)

@@ -6,7 +6,7 @@ paper's static region) and ``Margins()`` (the documented defaults). For each, in
 
 * ``sizes``: for batches of 1 (a single (2,) point), 10, ..., 10^6 points, the time of the
   *first* call on a fresh Workspace (no warm-up: a new Workspace for every repetition), the median
-  of warm calls on one Workspace, and the joint-space truth (``feasibility.joint_truth``) on the
+  of warm calls on one Workspace, and the joint-space truth (``torso_planner.workspace.joint_truth``) on the
   same points -- per call [us] and per point [ns];
 * the 10^6-point figures of the summary (``valid_ns_per_point``, ``truth_ns_per_point``,
   ``speedup_vs_truth``), disagreements with the truth (the truth ignores the clearance margin, so
@@ -34,10 +34,14 @@ from pathlib import Path
 
 import numpy as np
 
-from feasibility import Load, Margins, Torso, Workspace, compiled, parallel
-from feasibility.joint_truth import joint_space_valid
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace import compiled, parallel
+from torso_planner.workspace.joint_truth import joint_space_valid
 
-from .targets import target
+from benchmarks.targets import target
 
 TAU_LIMITS_NM = ((-230.0, 230.0), (-230.0, 230.0))
 BOX_M = 0.65

@@ -3,28 +3,28 @@
 ``python -m benchmarks.bench_objective [--retime lift|topp] [--seeds 10] [--time-limit-s 0.5] [--vertex-cost-s C]
 [--families in-bin,...] [--out out/bench]``
 
-``--retime lift`` (default): every task is the lift task itself, ``planner.lift.solve_lift`` of
+``--retime lift`` (default): every task is the lift task itself, ``torso_planner.tasks.lift.solve_lift`` of
 ``LiftTask(scene=..., place=..., planner=..., objective=...)`` at 10 kg (payload tolerance +-10 %,
-robust, torque-rate limited, split at corners: ``planner.corner_split``; docs/scenes.md §7), and a
+robust, torque-rate limited, split at corners: ``torso_planner.tasks.corner_split``; docs/scenes.md §7), and a
 phase's retimed duration is the lift's own; the families in-bin, under-table, place-shelf and
 place-table (object noise +-0.02 m). ``--retime topp`` is the earlier measurement described next.
 
 ``--retime topp``: for every family (in-bin, under-table, place-shelf; seeded scenes, object noise
 +-0.02 m, 10 kg nominal payload planned at the payload interval's upper end as the scene lift does),
-every configuration plans the task's phases (``planner.scene_task.plan_scene_task``):
+every configuration plans the task's phases (``torso_planner.tasks.scene_task.plan_scene_task``):
 
 * feasibility planners RRTConnect, KPIECE1, BKPIECE1 (first solution; BiTRRT is not in the ompl 2.0.1
   wheel), no objective;
 * optimizing planners (RRTstar, InformedRRTstar, BITstar by default) with the ``duration`` objective
-  and with ``length`` (``planner.objectives``), each using the whole ``--time-limit-s`` per phase.
+  and with ``length`` (``torso_planner.plan.objectives``), each using the whole ``--time-limit-s`` per phase.
 
-and every planned phase's joint path (``planner.scene_joint_path``) is retimed with ``planner.retime.retime``
+and every planned phase's joint path (``torso_planner.plan.scene_joint_path``) is retimed with ``torso_planner.retime.retime``
 (TOPP-RA, time-optimal, rest to rest) under the lift's limits: the robot's torque and speed limits,
-the robust torque shift (controller headroom + |J_i| f_ext, ``planner.robust``) and, for the held
+the robust torque shift (controller headroom + |J_i| f_ext, ``torso_planner.retime.robust``) and, for the held
 phases, the payload interval's two end models (9 and 11 kg). The lift's torque-rate averaging and
 corner splitting are not applied (the time-optimal law is what the objective estimates).
 
-``--vertex-cost-s`` sets ``planner.objectives.DEFAULT_VERTEX_COST_S`` for the run (the duration
+``--vertex-cost-s`` sets ``torso_planner.plan.objectives.DEFAULT_VERTEX_COST_S`` for the run (the duration
 objective's constant per edge; default: the one the lift task uses for that retiming, 0.05 s with
 ``--retime lift``, ``TIME_OPTIMAL_VERTEX_COST_S`` = 0 with ``--retime topp``), to measure the
 estimate with another value.
@@ -51,8 +51,8 @@ import time
 
 import numpy as np
 
-from .report_files import publish
-from .sweep_plots import wilson_interval
+from benchmarks.report_files import publish
+from torso_planner.sweep.plots import wilson_interval
 
 FAMILIES = (("in-bin", None), ("under-table", None), ("place-shelf", "on-shelf"))
 """The families of ``--retime topp`` (the place target, or None for a lift)."""
@@ -61,7 +61,7 @@ LIFT_FAMILIES = FAMILIES + (("place-table", "on-table"),)
 RETIME_MODES = ("lift", "topp")
 LIFT_NOISE_M = 0.02
 """Object noise of both modes [m] (the scene sweeps'; the shelf family refuses +-0.03 m at its default
-distance: the object could come within 20 mm of the base, ``scene.families``)."""
+distance: the object could come within 20 mm of the base, ``torso_planner.world.families``)."""
 FEASIBILITY = ("RRTConnect", "KPIECE1", "BKPIECE1")
 OPTIMIZING = ("RRTstar", "InformedRRTstar", "BITstar")
 OBJECTIVES = ("duration", "length")
@@ -109,9 +109,10 @@ class _Retimer:
     """Retimes a scene phase's joint path under the lift's limits (see the module docstring)."""
 
     def __init__(self):
-        from feasibility import Margins, Torso
-        from planner import models
-        from planner.robust import Robustness
+        from torso_planner.model.margins import Margins
+        from torso_planner.model.torso import Torso
+        from torso_planner.workspace import cache as models
+        from torso_planner.retime.robust import Robustness
         self.torso = Torso.justin()
         m = Margins()
         self.rob_a = Robustness.of(0.0, 0.0, m)
@@ -120,7 +121,7 @@ class _Retimer:
         self.dyn_l = tuple(models.dynamics(self.torso, v) for v in self.rob_l.payload_ends_kg)
 
     def __call__(self, phase) -> float:
-        from planner.retime import retime
+        from torso_planner.retime import retime
         held = phase.held
         rob = self.rob_l if held else self.rob_a
         jp = phase.joint_path
@@ -131,11 +132,13 @@ class _Retimer:
 
 def run_tasks(seeds: int, noise_m: float, time_limit_s: float, cfgs, families=FAMILIES) -> dict:
     """Plan and retime every (family, seed, configuration); per-task records."""
-    from feasibility import Load, Margins, Workspace
-    from planner.objectives import DurationModel, path_cost
-    from planner.scene_joint_path import corner_turns_rad
-    from planner.scene_task import plan_scene_task
-    from scene.families import generate
+    from torso_planner.model.load import Load
+    from torso_planner.model.margins import Margins
+    from torso_planner.workspace.workspace import Workspace
+    from torso_planner.plan.objectives import DurationModel, path_cost
+    from torso_planner.plan.scene_joint_path import corner_turns_rad
+    from torso_planner.tasks.scene_task import plan_scene_task
+    from torso_planner.world.families import generate
     retimer = _Retimer()
     torso = retimer.torso
     models_ = {held: DurationModel.from_workspace(Workspace(torso, Load.carried(torso, retimer.rob_l.payload_hi_kg
@@ -185,9 +188,9 @@ def _lift_phases(result, models_) -> list[dict]:
     phase (NaN when the task failed before it), the estimate and the length of the planned path, and
     its vertex count, number of vertices turning by more than 2 deg and post-processing (``post``:
     "raw", "simplified" or "smoothed", ``ScenePlanResult.post``)."""
-    from feasibility import Torso
-    from planner.objectives import path_cost
-    from planner.scene_joint_path import corner_turns_rad
+    from torso_planner.model.torso import Torso
+    from torso_planner.plan.objectives import path_cost
+    from torso_planner.plan.scene_joint_path import corner_turns_rad
     torso = Torso.justin()
     by_name = {p.name: p for p in result.phases}
     out = []
@@ -212,10 +215,13 @@ def run_lift_tasks(seeds: int, noise_m: float, time_limit_s: float, cfgs, famili
     keys of ``run_tasks`` (``retimed_s``: the phases planned in (q1, x, z), direct or OMPL, as in
     ``run_tasks``; ``task_duration_s``: the whole task, with the vertical lift-off / set-down edges and
     the grasp / release dwells)."""
-    from feasibility import Load, Margins, Torso, Workspace
-    from planner.lift import LiftTask, solve_lift
-    from planner.objectives import DurationModel
-    from scene.families import generate
+    from torso_planner.model.load import Load
+    from torso_planner.model.margins import Margins
+    from torso_planner.model.torso import Torso
+    from torso_planner.workspace.workspace import Workspace
+    from torso_planner.tasks.lift import LiftTask, solve_lift
+    from torso_planner.plan.objectives import DurationModel
+    from torso_planner.world.families import generate
     torso = Torso.justin()
     hi = PAYLOAD_KG + TOLERANCE_KG
     models_ = {held: DurationModel.from_workspace(Workspace(torso, Load.carried(torso, hi if held else 0.0),
@@ -263,7 +269,7 @@ def summarise(tasks: dict, cfgs, seed: int = 0) -> dict:
                     est.append(ph["estimate_s"])
                     ret.append(ph["retimed_s"])
                     lng.append(ph["length"])
-            from .stats import summary_ms
+            from benchmarks.stats import summary_ms
             rows[name] = {"success": k, "tasks": len(recs), "success_ci95": _wilson(k, len(recs)),
                           "phase_ms": summary_ms([ph["time_s"] for ph in omp]), "ompl_phases": len(omp),
                           "failures": _count([r["status"] if r["status"] != "ok" else "retime" for r in recs
@@ -352,8 +358,11 @@ def profile_callback(n: int = 20000) -> dict:
     """Per-call cost of the duration estimate: kernel, numpy reference, OMPL-callback path (us)."""
     from ompl import base as ob
 
-    from feasibility import Load, Margins, Torso, Workspace
-    from planner.objectives import DurationModel, DurationObjective, edge_cost
+    from torso_planner.model.load import Load
+    from torso_planner.model.margins import Margins
+    from torso_planner.model.torso import Torso
+    from torso_planner.workspace.workspace import Workspace
+    from torso_planner.plan.objectives import DurationModel, DurationObjective, edge_cost
     torso = Torso.justin()
     ws = Workspace(torso, Load.carried(torso, 11.0), torso.tau_limits_nm, Margins())
     model = DurationModel.from_workspace(ws)
@@ -469,14 +478,14 @@ def main(argv=None) -> int:
                     help="comma-separated families (default: in-bin, under-table, place-shelf, and place-table with "
                          "--retime lift)")
     ap.add_argument("--vertex-cost-s", type=float, default=None,
-                    help="the duration objective's constant per edge [s] (default: planner.objectives')")
+                    help="the duration objective's constant per edge [s] (default: torso_planner.plan.objectives')")
     a = ap.parse_args(argv)
     if a.noise_m is None:
         a.noise_m = LIFT_NOISE_M
     if not (1 <= a.seeds <= 1000) or not (0.0 <= a.noise_m <= 0.2) or not (0.0 < a.time_limit_s <= 60.0):
         ap.error("--seeds in [1, 1000], --noise-m in [0, 0.2] m, --time-limit-s in (0, 60] s")
-    from planner.registry import OPTIMIZING as OPT, check_planner_name
-    from feasibility.errors import InvalidInputError
+    from torso_planner.plan.registry import OPTIMIZING as OPT, check_planner_name
+    from torso_planner.errors import InvalidInputError
     opt = tuple(x for x in a.optimizing.split(",") if x)
     feas = tuple(x for x in a.feasibility.split(",") if x)
     try:
@@ -486,7 +495,7 @@ def main(argv=None) -> int:
         ap.error(str(exc))
     if any(x not in OPT for x in opt) or any(x in OPT for x in feas):
         ap.error(f"--optimizing takes {sorted(OPT)}; --feasibility the others")
-    import planner.objectives as objectives_mod
+    import torso_planner.plan.objectives as objectives_mod
     if a.vertex_cost_s is not None:
         if not (math.isfinite(a.vertex_cost_s) and a.vertex_cost_s >= 0.0):
             ap.error("--vertex-cost-s must be a number >= 0 [s]")

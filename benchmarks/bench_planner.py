@@ -32,18 +32,18 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from feasibility.files import write_text_atomic
+from torso_planner.files import write_text_atomic
 
-from . import provenance
-from .bench_tasks import HEAVY_RANGE_M, feasible_ranges_m, make_tasks
-from .measurements.lift_profile import profile_lifts
-from .measurements.lifts import measure_lifts
-from .measurements.ompl_plans import measure_ompl, plan_figures
-from .measurements.segments import measure_segments
-from .measurements.toppra_grid import GRIDPOINTS, measure_toppra
-from .measurements.validity import measure_validity
-from .planner_report import table
-from .targets import verdicts
+from benchmarks import provenance
+from benchmarks.bench_tasks import HEAVY_RANGE_M, feasible_ranges_m, make_tasks
+from benchmarks.measurements.lift_profile import profile_lifts
+from benchmarks.measurements.lifts import measure_lifts
+from benchmarks.measurements.ompl_plans import measure_ompl, plan_figures
+from benchmarks.measurements.segments import measure_segments
+from benchmarks.measurements.toppra_grid import GRIDPOINTS, measure_toppra
+from benchmarks.measurements.validity import measure_validity
+from benchmarks.planner_report import table
+from benchmarks.targets import verdicts
 
 JSON_NAME = "planner.json"
 MD_NAME = "planner.md"

@@ -10,7 +10,7 @@ Prints and writes:
 * violations found by brute force on the returned phases at 1 kHz: 9 payloads across the interval
   x 72 directions of the TCP force bound (torque limits shrunk by the headroom), and the torque
   rate of both ends of the interval (must be 0);
-* violations between the samples: ``planner.verify.verify_between_samples`` on every returned
+* violations between the samples: ``torso_planner.verify.verify.verify_between_samples`` on every returned
   phase (torque for the interval's ends and the disturbance bound; torque rate) (must be 0).
 
 The nominal variant's retime time is the baseline of the rate-limited one (same lifts, same run);
@@ -28,15 +28,15 @@ from pathlib import Path
 
 import numpy as np
 
-from feasibility import Torso
-from feasibility.dynamics import TorsoDynamics
-from planner.lift import LiftTask, solve_lift
-from planner.verify import verify_between_samples
+from torso_planner.model.torso import Torso
+from torso_planner.model.dynamics import TorsoDynamics
+from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.verify.verify import verify_between_samples
 
-from . import provenance
-from .stats import summary
-from .report_files import publish
-from .targets import targets_of, verdicts
+from benchmarks import provenance
+from benchmarks.stats import summary
+from benchmarks.report_files import publish
+from benchmarks.targets import targets_of, verdicts
 
 PAYLOADS_KG = (0.0, 5.0, 10.0, 14.0)
 DISTANCE_RANGE_M = (0.33, 0.6)

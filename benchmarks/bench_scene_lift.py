@@ -46,8 +46,8 @@ def _args(argv):
 
 
 def run(scene: str = "in-bin", place: str | None = None, repeats: int = 21) -> dict:
-    from planner.export import export_result
-    from planner.lift import LiftTask, solve_lift
+    from torso_planner.tasks.export import export_result
+    from torso_planner.tasks.lift import LiftTask, solve_lift
     base_task, task = LiftTask(), LiftTask(scene=scene, place=place)
     for t in (base_task, task):                     # warm-up: caches, compiled kernels
         r = solve_lift(t)

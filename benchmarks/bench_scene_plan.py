@@ -2,12 +2,12 @@
 for the feasibility planners in the in-bin and under-table families).
 
 ``python -m benchmarks.bench_scene_plan [--families in-bin,under-table] [--planners RRTConnect,KPIECE1,BKPIECE1]
-[--payloads 0,5,10] [--ompl-seeds 2] [--spec benchmarks/sweeps/scenes.toml] [--out DIR] [--json]``
+[--payloads 0,5,10] [--ompl-seeds 2] [--spec torso_planner/sweep/sweeps/scenes.toml] [--out DIR] [--json]``
 
 Writes ``scene_plan.json`` and ``scene_plan.md`` to DIR (default ``out/bench``). The scene cases are
 those of the scenes sweep (``--spec``: its ``[[families]]`` entries of the chosen families, every
 parameter value x seed, lifts), planned in ONE process as the sweep plans them
-(``planner.scene_task.plan_scene_task`` with the arguments ``planner.scene_lift.solve_scene_lift``
+(``torso_planner.tasks.scene_task.plan_scene_task`` with the arguments ``torso_planner.tasks.scene_lift.solve_scene_lift``
 gives it: the lift load case's upper payload, ``allow_direct = False``, the spec's time limit), for
 every payload, planner and OMPL seed (``--ompl-seeds N``: seeds 0..N-1).
 
@@ -48,13 +48,14 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.report_files import publish
+from torso_planner.sweep.engine import SPEC_DIR
 from benchmarks.stats import summary
 from benchmarks.targets import targets_of, verdict_lines, verdicts
 
 DEFAULT_FAMILIES = ("in-bin", "under-table")
 DEFAULT_PLANNERS = ("RRTConnect", "KPIECE1", "BKPIECE1")
 DEFAULT_PAYLOADS_KG = (0.0, 5.0, 10.0)
-DEFAULT_SPEC = Path(__file__).parent / "sweeps" / "scenes.toml"
+DEFAULT_SPEC = Path(SPEC_DIR) / "scenes.toml"
 STEPS = ("setup", "solve", "simplify", "smooth", "recheck", "spline", "other")
 """The breakdown of a phase's time: ``plan_in_scene``'s own timings, the joint path and spline
 certificate (``spline``) and the rest of the phase (``other``: the sampled clearance, the
@@ -76,7 +77,7 @@ def _args(argv):
 
 def scene_cases(spec_path, families) -> tuple[list, float]:
     """(the spec's scene cases of ``families`` as lifts, its time limit [s])."""
-    from benchmarks.sweep_scenes import parse_families, scene_cases as cases_of
+    from torso_planner.sweep.scenes import parse_families, scene_cases as cases_of
     spec = tomllib.loads(Path(spec_path).read_text())
     sweep = spec.get("sweep", {})
     fams = [f for f in parse_families(spec.get("families", sweep.get("families", []))) if f.name in families]
@@ -89,7 +90,7 @@ def scene_cases(spec_path, families) -> tuple[list, float]:
 class PhaseClock(contextlib.AbstractContextManager):
     """Wall and CPU time of each planned motion phase of ``plan_scene_task`` (see the module docstring).
 
-    Inside the context, ``planner.scene_task``'s ``plan_in_scene``, ``scene_joint_path``,
+    Inside the context, ``torso_planner.tasks.scene_task``'s ``plan_in_scene``, ``scene_joint_path``,
     ``certify_phase_spline`` and ``vertical_support_edge`` are wrapped: a call of ``plan_in_scene``
     opens a motion phase, one of ``vertical_support_edge`` a vertical edge (not counted); the joint
     path and spline calls are charged to the phase open. ``phases`` lists one dict per motion phase
@@ -120,14 +121,14 @@ class PhaseClock(contextlib.AbstractContextManager):
         return timed_call
 
     def __enter__(self):
-        import planner.scene_task as st
+        import torso_planner.tasks.scene_task as st
         for n in self.NAMES:
             self._saved[n] = getattr(st, n)
             setattr(st, n, self._wrap(n, self._saved[n]))
         return self
 
     def __exit__(self, *exc):
-        import planner.scene_task as st
+        import torso_planner.tasks.scene_task as st
         for n, fn in self._saved.items():
             setattr(st, n, fn)
         self._saved.clear()
@@ -140,8 +141,8 @@ class PhaseClock(contextlib.AbstractContextManager):
 
 def plan_task(case, payload_kg: float, planner: str, seed: int, time_limit_s: float):
     """``plan_scene_task`` of one scene case as ``solve_scene_lift`` calls it (lift payload interval's top)."""
-    from planner.lift import LiftTask, task_models
-    from planner.scene_task import plan_scene_task
+    from torso_planner.tasks.lift import LiftTask, task_models
+    from torso_planner.tasks.scene_task import plan_scene_task
     task = LiftTask(scene=case.table, payload_kg=payload_kg, planner=planner, seed=seed, time_limit_s=time_limit_s,
                     allow_direct=False)
     torso, margins, _, (_, rob_l), _ = task_models(task)
@@ -203,7 +204,7 @@ def run(families=DEFAULT_FAMILIES, planners=DEFAULT_PLANNERS, payloads=DEFAULT_P
                         timed_ = clock.take()
                         if len(timed_) != len(motion):
                             raise SystemExit(f"bench_scene_plan: timed {len(timed_)} phases, the task has "
-                                             f"{len(motion)} (planner.scene_task changed its calls?)")
+                                             f"{len(motion)} (torso_planner.tasks.scene_task changed its calls?)")
                         key = (case.label, planner)
                         n, fails = tasks.get(key, (0, 0))
                         tasks[key] = (n + 1, fails + (not res.ok))

@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from feasibility import Torso, Workspace
-from planner.grasp import ReachModel, choose_grasp
-from planner.lift import LiftTask
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.tasks.grasp import ReachModel, choose_grasp
+from torso_planner.tasks.lift import LiftTask
 
 RANGE_INSET_M = 0.01
 """Distance kept from each end of a payload's feasible range [m]."""

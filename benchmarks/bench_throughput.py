@@ -21,13 +21,13 @@ import tempfile
 import time
 from pathlib import Path
 
-from feasibility.files import write_text_atomic
+from torso_planner.files import write_text_atomic
 
-from .sweep import SweepSpec
-from .sweep_local import run_local
-from .sweep_store import SweepStore
-from .sweep_worker import solve_run
-from .targets import target
+from torso_planner.sweep.engine import SweepSpec
+from torso_planner.sweep.local import run_local
+from torso_planner.sweep.store import SweepStore
+from torso_planner.sweep.worker import solve_run
+from benchmarks.targets import target
 
 TARGET = target("sweep_plans_per_s")
 """The throughput target (``benchmarks.targets``): plans/s on all cores."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from feasibility.files import write_text_atomic
+from torso_planner.files import write_text_atomic
 
 
 def publish(out_dir, name: str, result: dict, markdown: str) -> tuple[Path, Path]:

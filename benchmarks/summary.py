@@ -13,9 +13,9 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from feasibility.files import write_text_atomic
+from torso_planner.files import write_text_atomic
 
-from .targets import Baseline, lookup, target
+from benchmarks.targets import Baseline, lookup, target
 
 BENCHMARKS = ("feasibility", "planner", "throughput")
 """The benchmarks summarized, in table order; each wrote ``<name>.json``."""

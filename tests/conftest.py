@@ -11,7 +11,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from feasibility import Load, Margins, Torso
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
 
 
 @pytest.fixture

@@ -4,8 +4,8 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from feasibility.robot_file import dumps_robot, torso_from_dict
-from feasibility.shipped import shipped_path
+from torso_planner.model.robot_file import dumps_robot, torso_from_dict
+from torso_planner.model.shipped import shipped_path
 
 MADE_UP_TOML = """\
 # A made-up coupled torso for the tests: nothing about it is Justin's.

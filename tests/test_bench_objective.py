@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from benchmarks.bench_objective import FEASIBILITY_LIMIT_S, PAYLOAD_KG, _paired, run_lift_tasks, summarise
-from planner.lift import LiftTask, solve_lift
-from scene.families import generate
+from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.world.families import generate
 
 
 def test_lift_mode_reports_the_lift_tasks_own_durations():

@@ -15,7 +15,7 @@ from benchmarks import bench_planner as bp
 from benchmarks import bench_tasks
 from benchmarks.planner_report import table
 from benchmarks.targets import targets_of
-from planner.lift import LiftTask, solve_lift
+from torso_planner.tasks.lift import LiftTask, solve_lift
 
 RANGES = {0.0: (0.15, 0.97), 10.0: (0.28, 0.67)}
 

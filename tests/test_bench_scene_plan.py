@@ -24,7 +24,7 @@ def test_phase_clock_times_each_motion_phase_inside_its_own_time():
     with bench.PhaseClock() as clock:
         res = bench.plan_task(cases[0], 5.0, "RRTConnect", 0, limit)
         timed = clock.take()
-    import planner.scene_task as st
+    import torso_planner.tasks.scene_task as st
     assert st.plan_in_scene.__name__ == "plan_in_scene"            # restored on exit
     motion = [p for p in res.phases if p.plan is not None]
     assert res.ok and len(motion) == len(timed) == 2 and len(res.phases) == 3   # approach, lift-off, lift

@@ -1,4 +1,4 @@
-"""benchmarks.sweep_run.execute is the one store loop of every executor: it stores each record the
+"""torso_planner.sweep.run.execute is the one store loop of every executor: it stores each record the
 moment it arrives, skips what is on disk, never starts an executor for nothing, and closes the
 executor (its workers) when it stops early."""
 from __future__ import annotations
@@ -8,12 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks.sweep import SweepSpec
-from benchmarks.sweep_progress import Progress
-from benchmarks.sweep_records import STATUS_ERROR, empty_record, failure_record
-from benchmarks.sweep_run import execute
-from benchmarks.sweep_store import SweepStore
-from feasibility.errors import InvalidInputError
+from torso_planner.sweep.engine import SweepSpec
+from torso_planner.sweep.progress import Progress
+from torso_planner.sweep.records import STATUS_ERROR, empty_record, failure_record
+from torso_planner.sweep.run import execute
+from torso_planner.sweep.store import SweepStore
+from torso_planner.errors import InvalidInputError
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +79,7 @@ def test_the_executor_is_closed_when_storing_fails_or_is_interrupted(tmp_path, r
 
 
 def test_only_the_store_loop_appends_records():
-    root = Path(__file__).resolve().parents[1] / "benchmarks"
+    root = Path(__file__).resolve().parents[1] / "torso_planner" / "sweep"
     writers = sorted(f.name for f in root.rglob("*.py") if ".append(rec" in f.read_text() and "store" in f.read_text()
                      and re.search(r"\bstore\.append\(", f.read_text()))
-    assert writers == ["sweep_run.py"]
+    assert writers == ["run.py"]

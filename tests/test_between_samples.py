@@ -1,15 +1,15 @@
-"""planner.verify.verify_between_samples: torque and torque-rate bounds that hold between the 1 kHz
+"""torso_planner.verify.verify.verify_between_samples: torque and torque-rate bounds that hold between the 1 kHz
 samples, sound against dense Pinocchio sampling, tight, and failing where the samples miss a violation."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from feasibility import Torso
-from feasibility.dynamics import TorsoDynamics
-from planner.lift import LiftTask, solve_lift
-from planner.retime import Trajectory
-from planner.verify import verify, verify_between_samples
+from torso_planner.model.torso import Torso
+from torso_planner.model.dynamics import TorsoDynamics
+from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.retime import Trajectory
+from torso_planner.verify.verify import verify, verify_between_samples
 
 TORSO = Torso.justin()
 RATE = 2000.0
@@ -114,7 +114,7 @@ def test_a_violation_between_the_samples_is_found(lift):
 
 
 def test_a_failed_bound_fails_the_joined_report(lift):
-    from planner.verify import with_between
+    from torso_planner.verify.verify import with_between
     ph = next(p for p in lift.phases if p.name == "lift")
     models = _models(lift, ph)
     t, q, qd, qdd = ph.trajectory.sample_uniform(1000.0)

@@ -12,9 +12,13 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from feasibility import Arc, Line, Load, Margins, Torso, Workspace
-from feasibility.boundaries import kinematic_arcs, tau2_lines, tau3_semicircles
-from feasibility.geometry import in_sector
+from torso_planner.workspace.geometry import Arc, Line
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace.boundaries import kinematic_arcs, tau2_lines, tau3_semicircles
+from torso_planner.workspace.geometry import in_sector
 
 D = math.radians
 SQ2 = math.sqrt(2.0)
@@ -367,7 +371,7 @@ def test_line_signed_distance_and_clip():
 
 
 def test_arc_rejects_bad_parameters():
-    from feasibility import InvalidInputError
+    from torso_planner.errors import InvalidInputError
     with pytest.raises(InvalidInputError, match="radius_m: must be > 0"):
         Arc("x", (0, 0), 0.0, 0.0, 1.0, True)
     with pytest.raises(InvalidInputError, match="span must be in"):

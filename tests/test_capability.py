@@ -4,11 +4,14 @@ import json
 import numpy as np
 import pytest
 
-from feasibility import Load, Margins, Torso, Workspace
-from feasibility.joint_truth import joint_space_valid
-from planner.capability import DEFAULT_SETTINGS, CapabilitySetting, capability_curve
-from planner.cli import main
-from planner.grasp import ReachModel
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace.joint_truth import joint_space_valid
+from torso_planner.tasks.capability import DEFAULT_SETTINGS, CapabilitySetting, capability_curve
+from torso_planner.cli.main import main
+from torso_planner.tasks.grasp import ReachModel
 
 TORSO = Torso.justin()
 

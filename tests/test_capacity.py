@@ -2,8 +2,11 @@
 import numpy as np
 import pytest
 
-from feasibility import Load, Margins, Torso, Workspace
-from feasibility.capacity import payload_capacity_kg
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace.capacity import payload_capacity_kg
 
 
 @pytest.mark.parametrize("margins", [Margins.none(), Margins(), Margins(0.5, 20.0, 5.0, 0.0, 0.0)])

@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from planner.cli import main
-from planner.table import COLUMNS, TrajectoryTable
+from torso_planner.cli.main import main
+from torso_planner.verify.table import COLUMNS, TrajectoryTable
 
 
 @pytest.fixture(scope="module")
@@ -116,9 +116,9 @@ def test_lift_task_file_reproduces_the_sidecar_run_and_options_override(lift_dir
 # ---------------------------------------------------------------- forged files that look self-consistent
 from dataclasses import replace  # noqa: E402
 
-from feasibility import Torso  # noqa: E402
-from feasibility.dynamics import TorsoDynamics  # noqa: E402
-from planner.check import check_file, check_table  # noqa: E402
+from torso_planner.model.torso import Torso  # noqa: E402
+from torso_planner.model.dynamics import TorsoDynamics  # noqa: E402
+from torso_planner.verify.check import check_file, check_table  # noqa: E402
 
 
 def _retau(tab, payload_of_row):

@@ -10,8 +10,8 @@ import shutil
 import numpy as np
 import pytest
 
-from planner.cli import main
-from planner.table import TrajectoryTable
+from torso_planner.cli.main import main
+from torso_planner.verify.table import TrajectoryTable
 
 
 def _lift(out, *args):
@@ -189,13 +189,13 @@ def test_a_failed_lift_removes_the_previous_success_outputs(tmp_path, capsys):
 
 
 def test_a_second_writer_into_the_same_out_is_refused(tmp_path, capsys):
-    from feasibility.files import locked_directory
+    from torso_planner.files import locked_directory
     out = tmp_path / "busy"
     out.mkdir()
     with locked_directory(out, "a test"):
         import subprocess
         import sys
-        p = subprocess.run([sys.executable, "-m", "planner.cli", "lift", "--payload-kg", "5", "--no-figures",
+        p = subprocess.run([sys.executable, "-m", "torso_planner.cli.main", "lift", "--payload-kg", "5", "--no-figures",
                             "--out", str(out)], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "another process is writing" in p.stderr and "Traceback" not in p.stderr
     assert not (out / "trajectory.csv").exists()
@@ -273,10 +273,10 @@ def test_lift_bounds_are_bad_input_with_the_bound(tmp_path, capsys, flag, value)
 def test_an_inline_robot_table_named_justin_cannot_loosen_justins_limits(tmp_path, capsys):
     """A task may carry its robot as a table; one that carries a shipped robot's name is held to that
     robot, so a table 'justin' with +-300 N m does not make a 300 N m trajectory valid for Justin."""
-    from feasibility import Torso
-    from feasibility.robot_file import torso_to_dict
-    from planner.export import export_result
-    from planner.lift import LiftTask, solve_lift
+    from torso_planner.model.torso import Torso
+    from torso_planner.model.robot_file import torso_to_dict
+    from torso_planner.tasks.export import export_result
+    from torso_planner.tasks.lift import LiftTask, solve_lift
     strong = torso_to_dict(Torso.justin(300.0))
     for name, want in (("justin", 1), ("strong-justin", 0)):
         strong["name"] = name

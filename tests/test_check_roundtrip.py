@@ -7,9 +7,9 @@ import itertools
 
 import pytest
 
-from planner.check import check_file
-from planner.export import export_result
-from planner.lift import LiftTask, solve_lift
+from torso_planner.verify.check import check_file
+from torso_planner.tasks.export import export_result
+from torso_planner.tasks.lift import LiftTask, solve_lift
 
 GRID = [
     # (payloads, distances, azimuths, margins, rates)
@@ -47,7 +47,7 @@ def test_every_verified_lift_passes_torso_check_after_a_round_trip_through_files
 @pytest.mark.parametrize("rate", [100.0, 1000.0])
 def test_the_file_check_equals_the_in_memory_check(tmp_path, rate):
     """Writing and reading back changes nothing the check can see (same verdict, same peaks)."""
-    from planner.check import check_table
+    from torso_planner.verify.check import check_table
     res = solve_lift(LiftTask(payload_kg=20.0, object_distance_m=0.4, margins="none"), export_rate_hz=rate)
     assert res.ok
     export_result(res, tmp_path, figures_too=False)

@@ -15,8 +15,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from planner.cli import main
-from planner.lift import LiftTask
+from torso_planner.cli.main import main
+from torso_planner.tasks.lift import LiftTask
 
 FIELDS = sorted(LiftTask.__dataclass_fields__)
 

@@ -4,13 +4,12 @@ import math
 import numpy as np
 import pytest
 
-from feasibility.errors import InvalidInputError, UnknownNameError
-from scene import Box, Cylinder, Scene, load_scene, shipped_names
-from scene.clearance import SceneClearance
-from scene.distance import (_point_cylinder, _to_box_frame, rect_rect_distance, segment_box_distance,
-                            segment_cylinder_distance)
-from scene.obstacles import Obstacles
-from scene.robot_model import RobotCollisionModel
+from torso_planner.errors import InvalidInputError, UnknownNameError
+from torso_planner.world import Box, Cylinder, Scene, load_scene, shipped_names
+from torso_planner.world.clearance import SceneClearance
+from torso_planner.world.distance import _point_cylinder, _to_box_frame, rect_rect_distance, segment_box_distance, segment_cylinder_distance
+from torso_planner.world.obstacles import Obstacles
+from torso_planner.world.robot_model import RobotCollisionModel
 
 T = np.linspace(0.0, 1.0, 20001)
 MODEL = RobotCollisionModel.default()
@@ -170,7 +169,7 @@ def test_bad_input():
 
 
 def test_blended_hold_moves_the_payload_and_the_kernel_follows():
-    from scene.payload import PayloadHold
+    from torso_planner.world.payload import PayloadHold
     a, b = (0.0, 0.38, 0.09), (0.0, 0.21, 0.556)
     hold = PayloadHold((0.17, -0.64), (0.40, -0.25), a, b)
     c = SceneClearance(MODEL, load_scene("in-bin"), held=True, payload_offset_m=hold)

@@ -4,13 +4,13 @@ import math
 import numpy as np
 import pytest
 
-from feasibility.collision_geometry import CollisionGeometry
-from feasibility.errors import InvalidInputError
-from feasibility.torso import Torso
-from scene import Box, Scene, load_scene
-from scene.clearance import SceneClearance
-from scene.edge_check import CertifiedEdgeChecker
-from scene.robot_model import RobotCollisionModel
+from torso_planner.model.collision_geometry import CollisionGeometry
+from torso_planner.errors import InvalidInputError
+from torso_planner.model.torso import Torso
+from torso_planner.world import Box, Scene, load_scene
+from torso_planner.world.clearance import SceneClearance
+from torso_planner.world.edge_check import CertifiedEdgeChecker
+from torso_planner.world.robot_model import RobotCollisionModel
 
 MODEL = RobotCollisionModel.default()
 
@@ -136,7 +136,7 @@ def test_an_edge_through_the_singularity_is_not_certified():
 
 
 def test_speed_bound_of_a_blended_payload_dominates_finite_differences():
-    from scene.payload import PayloadHold
+    from torso_planner.world.payload import PayloadHold
     hold = PayloadHold((0.17, -0.64), (0.40, -0.25), (0.0, 0.38, 0.09), (0.3, 0.21, 0.556))
     clr = SceneClearance(MODEL, Scene("floor"), held=True, payload_offset_m=hold)
     chk = CertifiedEdgeChecker(clr, 0.0)
@@ -157,7 +157,7 @@ def test_speed_bound_of_a_blended_payload_dominates_finite_differences():
 
 
 def test_blended_hold_edges_are_sound_against_dense_sampling():
-    from scene.payload import PayloadHold
+    from torso_planner.world.payload import PayloadHold
     hold = PayloadHold((0.17, -0.64), (0.40, -0.25), (0.0, 0.38, 0.09), (0.0, 0.21, 0.556))
     clr = SceneClearance(MODEL, load_scene("in-bin"), held=True, payload_offset_m=hold)
     chk = CertifiedEdgeChecker(clr, 0.02)

@@ -1,8 +1,8 @@
 """CollisionGeometry: defaults, round trip, refusal of bad tables."""
 import pytest
 
-from feasibility.collision_geometry import CollisionGeometry
-from feasibility.errors import InvalidInputError
+from torso_planner.model.collision_geometry import CollisionGeometry
+from torso_planner.errors import InvalidInputError
 
 
 def test_defaults_cover_the_rokin_shoulders_and_round_trip():

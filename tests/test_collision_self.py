@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from feasibility.collision_geometry import SELF_MARGIN_M
-from scene import Scene, kernel, load_scene
-from scene.clearance import SceneClearance
-from scene.edge_check import CertifiedEdgeChecker
-from scene.payload import PayloadHold
-from scene.robot_model import RobotCollisionModel
+from torso_planner.model.collision_geometry import SELF_MARGIN_M
+from torso_planner.world import Scene, kernel, load_scene
+from torso_planner.world.clearance import SceneClearance
+from torso_planner.world.edge_check import CertifiedEdgeChecker
+from torso_planner.world.payload import PayloadHold
+from torso_planner.world.robot_model import RobotCollisionModel
 
 MODEL = RobotCollisionModel.default()
 HOLD = PayloadHold((0.17, -0.64), (0.40, -0.25), (0.0, 0.0, 0.09), (0.0, 0.0, 0.59))
@@ -159,8 +159,10 @@ def test_the_payload_over_the_hip_is_refused_by_the_planner():
     """A carry state planned before the pairs were modelled (place-shelf 0.80, seed 2, at b6a2562): the
     TCP 0.24 m behind the hip axis, the payload 0.45 m in front of it, right over the hip joint: the
     l2 capsule's axis is 62 mm from the box, 18 mm inside its 80 mm radius."""
-    from feasibility import Load, Torso, Workspace
-    from planner.scene_plan import SceneCheck
+    from torso_planner.model.load import Load
+    from torso_planner.model.torso import Torso
+    from torso_planner.workspace.workspace import Workspace
+    from torso_planner.plan.scene_plan import SceneCheck
     torso = Torso.justin()
     q = np.radians([86.86, -81.19, 91.75])
     hold = (0.4531, -0.1799)
@@ -179,10 +181,10 @@ def test_the_payload_over_the_hip_is_refused_by_the_planner():
 def test_planned_lifts_keep_the_self_clearance():
     """The same family lift, planned and retimed now: every held sample keeps 20 mm + the self margin
     from the robot's own solids (exact numpy distances)."""
-    from planner.lift import LiftTask, solve_lift
-    from planner.scene_lift import collision_model
-    from scene import families
-    from scene.distance import self_table
+    from torso_planner.tasks.lift import LiftTask, solve_lift
+    from torso_planner.tasks.scene_lift import collision_model
+    from torso_planner.world import families
+    from torso_planner.world.distance import self_table
     s = families.generate("place-shelf", 2, object_noise_m=0.02, shelf_height_m=0.8)
     task = LiftTask(scene=s.as_dict(), place=s.places[0].name)
     r = solve_lift(task)

@@ -5,17 +5,17 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
 
-from feasibility.collision_geometry import CollisionGeometry
-from feasibility.errors import InvalidInputError
-from feasibility.torso import Torso
-from planner.joint_path import tcp_to_joint_path
-from planner.scene_task import plan_scene_task
-from scene import Box, Scene, load_scene
-from scene.clearance import SceneClearance
-from scene.obstacles import Obstacles
-from scene.payload import PayloadHold
-from scene.robot_model import RobotCollisionModel
-from scene.spline_check import certify_joint_spline, speed_bounds
+from torso_planner.model.collision_geometry import CollisionGeometry
+from torso_planner.errors import InvalidInputError
+from torso_planner.model.torso import Torso
+from torso_planner.plan.joint_path import tcp_to_joint_path
+from torso_planner.tasks.scene_task import plan_scene_task
+from torso_planner.world import Box, Scene, load_scene
+from torso_planner.world.clearance import SceneClearance
+from torso_planner.world.obstacles import Obstacles
+from torso_planner.world.payload import PayloadHold
+from torso_planner.world.robot_model import RobotCollisionModel
+from torso_planner.world.spline_check import certify_joint_spline, speed_bounds
 
 MODEL = RobotCollisionModel.default()
 

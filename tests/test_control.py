@@ -6,14 +6,17 @@ import math
 import numpy as np
 import pytest
 
-from feasibility import Load, Margins, Torso, Workspace
-from feasibility.boundaries import tau3_semicircles
-from feasibility.dynamics import TorsoDynamics
-from feasibility.errors import InvalidInputError
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace.boundaries import tau3_semicircles
+from torso_planner.model.dynamics import TorsoDynamics
+from torso_planner.errors import InvalidInputError
 
-from control import CubicPotential, RepulsionController, RepulsionField, simulate
-from control.law import damping_matrix
-from control.repulsion import _FastArc, _FastLine, load_from_vector
+from torso_planner.control import CubicPotential, RepulsionController, RepulsionField, simulate
+from torso_planner.control.law import damping_matrix
+from torso_planner.control.repulsion import _FastArc, _FastLine, load_from_vector
 
 LIMITS = ((-140.0, 140.0), (-140.0, 140.0))
 
@@ -254,7 +257,7 @@ def test_higher_damping_dissipates_more_in_experiment_2():
     the motion after the first pulse carries less kinetic energy. (The total is not monotone: at
     xi = 0 the torso moves faster, so the baseline dissipates more; measured over 5 s:
     10.3 / 10.0 / 9.8 J.)"""
-    from control.experiments import run_exp2
+    from torso_planner.control.experiments import run_exp2
     runs = {xi: run_exp2(xi, duration_s=3.5)[0] for xi in (0.0, 0.3, 0.6)}
     assert runs[0.0].dissipated_j == 0.0
     assert 0.0 < runs[0.3].dissipated_j < runs[0.6].dissipated_j
@@ -266,7 +269,7 @@ def test_higher_damping_dissipates_more_in_experiment_2():
 
 def test_cli_registers_control_subcommand():
     import argparse
-    from torso_cli import control as cli_control
+    from torso_planner.cli import control as cli_control
     parser = argparse.ArgumentParser()
     cli_control.register(parser.add_subparsers(dest="command"))
     args = parser.parse_args(["control", "exp2", "--out", "/tmp/x"])

@@ -5,11 +5,11 @@ import math
 
 import pytest
 
-from control import experiments
-from torso_cli import control as cli_control
-from control.simulator import MAX_STEPS, simulate
-from feasibility import InvalidInputError
-from planner.cli import main
+from torso_planner.control import experiments
+from torso_planner.cli import control as cli_control
+from torso_planner.control.simulator import MAX_STEPS, simulate
+from torso_planner.errors import InvalidInputError
+from torso_planner.cli.main import main
 
 
 @pytest.mark.parametrize("value, shown", [("1e9", "1e+09"), ("0", "0"), ("-1", "-1"), ("nan", "nan"),
@@ -94,9 +94,9 @@ def test_a_callers_nan_is_an_input_error_not_a_stopped_run():
     import numpy as np
     import pytest
 
-    from control.experiments import _setup
-    from control.simulator import simulate
-    from feasibility.errors import InvalidInputError
+    from torso_planner.control.experiments import _setup
+    from torso_planner.control.simulator import simulate
+    from torso_planner.errors import InvalidInputError
     _, _, dyn, ctl = _setup(0.1, 0.3, None)
     q0 = np.radians([0.0, -10.0, 20.0])
     with pytest.raises(InvalidInputError, match="external_force"):
@@ -106,7 +106,7 @@ def test_a_callers_nan_is_an_input_error_not_a_stopped_run():
 
 
 def test_the_metrics_record_the_controller_that_ran():
-    from control.experiments import run_exp2
+    from torso_planner.control.experiments import run_exp2
     _, m = run_exp2(0.6, duration_s=0.05, dt_s=2e-3)
     s = m["setup"]
     assert s["xi"] == 0.6 and s["d_start_m"] == 0.14 and s["dt_s"] == 2e-3 and s["f_max_n"] == 50.0

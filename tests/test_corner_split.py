@@ -1,28 +1,28 @@
-"""Slow scene phases retimed again (``planner.corner_split``): a sparser spline along the same edges, or
+"""Slow scene phases retimed again (``torso_planner.tasks.corner_split``): a sparser spline along the same edges, or
 a split at the sharp corners, each piece rest to rest with its own torque-rate window
-(``planner.retime.trajectory.PiecewiseTrajectory``)."""
+(``torso_planner.retime.trajectory.PiecewiseTrajectory``)."""
 import itertools
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from feasibility import Torso
-from feasibility.errors import InvalidInputError
-from planner import models
-from planner.corner_split import (MIN_PIECE_WAYPOINTS, MIN_TURN_DEG, SPARSE_GATE_WINDOW_S, SPARSE_SPACINGS_M,
-                                  piece_spacing_m, retime_split_phase, split_candidates)
-from planner.lift import LiftTask, solve_lift, task_models
-from planner.phase import retime_phase
-from planner.retime import retime
-from planner.retime.smooth import SmoothedTrajectory
-from planner.retime.trajectory import PiecewiseTrajectory
-from planner.scene_joint_path import SPACING_M, certify_phase_spline, corner_turns_rad, scene_joint_path
-from planner.scene_plan import DEFAULT_MARGIN_M
-from planner.scene_task import plan_scene_task
-from planner.status import Status
-from planner.verify import verify
-from scene.families import generate
+from torso_planner.model.torso import Torso
+from torso_planner.errors import InvalidInputError
+from torso_planner.workspace import cache as models
+from torso_planner.tasks.corner_split import MIN_PIECE_WAYPOINTS, MIN_TURN_DEG, SPARSE_GATE_WINDOW_S, SPARSE_SPACINGS_M, piece_spacing_m, retime_split_phase, split_candidates
+from torso_planner.tasks.lift import LiftTask, solve_lift, task_models
+from torso_planner.tasks.phase import retime_phase
+from torso_planner.retime import retime
+from torso_planner.retime.smooth import SmoothedTrajectory
+from torso_planner.retime.trajectory import PiecewiseTrajectory
+from torso_planner.plan.scene_joint_path import SPACING_M, certify_phase_spline, corner_turns_rad, scene_joint_path
+from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M
+from torso_planner.tasks.scene_task import plan_scene_task
+from torso_planner.status import Status
+from torso_planner.verify.verify import verify
+from torso_planner.world.families import generate
 
 
 @pytest.fixture(scope="module")
@@ -254,7 +254,12 @@ OUTLIER_LIFT_PATH = np.array([
 def outlier_lift():
     """The lift phase's clearance (its payload hold blending by height) from a plan of the same task:
     it depends on the grasp and the lift's end poses, not on how OMPL joins them."""
-    task = LiftTask(scene=generate("in-bin", 2, object_noise_m=0.02), payload_kg=5.0, tau_limit_nm=230.0,
+    scene = generate("in-bin", 2, object_noise_m=0.02)
+    # the object turned to face the robot: held, its box lies along the chest's axes (the payload box
+    # this path was planned with; the family's world-axis object at -0.85 deg is held as its covering box)
+    obj = scene.object
+    scene = dataclasses.replace(scene, object=dataclasses.replace(obj, yaw_deg=math.degrees(obj.azimuth_rad)))
+    task = LiftTask(scene=scene, payload_kg=5.0, tau_limit_nm=230.0,
                     gridpoints=200, planner="RRTConnect", seed=0, time_limit_s=0.5)
     torso, margins, tau_limits, (_, rob_l), (_, ws_l) = task_models(task)
     plan = plan_scene_task(task.scene_obj(), rob_l.payload_hi_kg, torso=torso, margins=margins,

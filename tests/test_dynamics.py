@@ -13,8 +13,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from feasibility import GRAVITY_M_S2, InvalidInputError, Torso
-from feasibility.dynamics import S_MATRIX, TorsoDynamics
+from torso_planner.model.torso import GRAVITY_M_S2, Torso
+from torso_planner.errors import InvalidInputError
+from torso_planner.model.dynamics import S_MATRIX, TorsoDynamics
 
 TOL = 1e-9
 G = np.array([0.0, -GRAVITY_M_S2])
@@ -200,7 +201,7 @@ def test_bad_inputs_raise_clear_errors():
         d.inverse_dynamics(np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((5, 3)))
     with pytest.raises(InvalidInputError, match="payload_kg: must be >= 0"):
         TorsoDynamics(Torso.justin(), -1.0)
-    with pytest.raises(InvalidInputError, match="torso: expected a feasibility.Torso"):
+    with pytest.raises(InvalidInputError, match="torso: expected a torso_planner.Torso"):
         TorsoDynamics("justin")
     with pytest.raises(InvalidInputError, match="singular at row 1"):
         d.forward_dynamics([[0, 0.2, 0.5], [0, 0.2, 0.0]], np.zeros((2, 3)), np.zeros((2, 3)))

@@ -2,13 +2,13 @@
 import numpy as np
 import pytest
 
-from execution import ExecStatus, Friction, SensorNoise, execute
-from execution.mismatch import Mismatch
-from execution.reference import build_reference
-from feasibility import Torso
-from feasibility.errors import InvalidInputError
-from planner.lift import LiftTask, solve_lift
-from planner.table import TrajectoryTable
+from torso_planner.execute import ExecStatus, Friction, SensorNoise, execute
+from torso_planner.execute.mismatch import Mismatch
+from torso_planner.execute.reference import build_reference
+from torso_planner.model.torso import Torso
+from torso_planner.errors import InvalidInputError
+from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.verify.table import TrajectoryTable
 
 
 @pytest.fixture(scope="module")

@@ -7,13 +7,13 @@ from dataclasses import replace
 
 import pytest
 
-import execution.simulate as simulate
-from execution.mjcf import build_mjcf
-from execution.plant import TorsoPlant
-from feasibility import Torso
-from feasibility.errors import BackendError, InvalidInputError
-from planner.cli import main
-from planner.lift import LiftTask, solve_lift
+import torso_planner.execute.simulate as simulate
+from torso_planner.execute.mjcf import build_mjcf
+from torso_planner.execute.plant import TorsoPlant
+from torso_planner.model.torso import Torso
+from torso_planner.errors import BackendError, InvalidInputError
+from torso_planner.cli.main import main
+from torso_planner.tasks.lift import LiftTask, solve_lift
 
 
 @pytest.fixture(scope="module")

@@ -5,10 +5,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from execution.files import EXTRA_COLUMNS, read_executed_csv
-from planner.cli import main
-from planner.lift import LiftTask, solve_lift
-from planner.table import COLUMNS, TrajectoryTable
+from torso_planner.execute.files import EXTRA_COLUMNS, read_executed_csv
+from torso_planner.cli.main import main
+from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.verify.table import COLUMNS, TrajectoryTable
 
 
 @pytest.fixture(scope="module")
@@ -123,11 +123,11 @@ def test_cli_friction_flags_reach_the_model(lift, tmp_path, capsys):
 
 
 def test_cli_torso_file_is_the_model_mujoco_runs(lift, tmp_path, capsys):
-    """--torso FILE (torso_cli.robot_arg): the MJCF is generated from the file's robot, its mass and inertia."""
+    """--torso FILE (torso_planner.cli.robot_arg): the MJCF is generated from the file's robot, its mass and inertia."""
     from pathlib import Path
 
-    import feasibility
-    text = (Path(feasibility.__file__).parent / "robots" / "justin.toml").read_text()
+    import torso_planner.model
+    text = (Path(torso_planner.model.__file__).parent / "robots" / "justin.toml").read_text()
     assert 'name = "justin"' in text and "upper_body_weight_n = 470.0" in text and "upper_body_izz_kgm2 = 1.5" in text
     robot = tmp_path / "heavy.toml"
     robot.write_text(text.replace('name = "justin"', 'name = "heavy"', 1)

@@ -1,4 +1,4 @@
-"""The MuJoCo model of the torso (execution.mjcf, execution.plant) against Pinocchio (feasibility.dynamics)."""
+"""The MuJoCo model of the torso (torso_planner.execute.mjcf, torso_planner.execute.plant) against Pinocchio (torso_planner.model.dynamics)."""
 import math
 from dataclasses import replace
 
@@ -6,10 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from execution.mismatch import Friction
-from execution.mjcf import build_mjcf
-from execution.plant import TorsoPlant
-from feasibility.dynamics import TorsoDynamics
+from torso_planner.execute.mismatch import Friction
+from torso_planner.execute.mjcf import build_mjcf
+from torso_planner.execute.plant import TorsoPlant
+from torso_planner.model.dynamics import TorsoDynamics
 
 
 def _random_states(rng, n):

@@ -8,16 +8,17 @@ import math
 import numpy as np
 import pytest
 
-from control.repulsion import RepulsionField
-from control.potential import CubicPotential
-from execution import Repulsion, execute
-from execution.files import SAFETY_COLUMNS, read_executed_csv
-from execution.safety import SafetyLayer, bounded
-from feasibility import Load, Torso
-from feasibility.dynamics import TorsoDynamics
-from feasibility.errors import InvalidInputError
-from planner.cli import main
-from planner.lift import LiftTask, solve_lift
+from torso_planner.control.repulsion import RepulsionField
+from torso_planner.control.potential import CubicPotential
+from torso_planner.execute import Repulsion, execute
+from torso_planner.execute.files import SAFETY_COLUMNS, read_executed_csv
+from torso_planner.execute.safety import SafetyLayer, bounded
+from torso_planner.model.load import Load
+from torso_planner.model.torso import Torso
+from torso_planner.model.dynamics import TorsoDynamics
+from torso_planner.errors import InvalidInputError
+from torso_planner.cli.main import main
+from torso_planner.tasks.lift import LiftTask, solve_lift
 
 LIMITS = np.array([[-230.0, 230.0], [-230.0, 230.0], [-230.0, 230.0]])
 

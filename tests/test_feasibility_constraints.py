@@ -1,4 +1,4 @@
-"""Each constraint kind of ``feasibility.constraints``, alone: one test on floats and arrays, its zero set, its columns.
+"""Each constraint kind of ``torso_planner.workspace.constraints``, alone: one test on floats and arrays, its zero set, its columns.
 
 Properties: (1) a constraint's per-point test gives the same answer on plain floats and on numpy
 arrays (it is one function); (2) its test changes sign only within rounding of its
@@ -11,9 +11,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from feasibility import Load, Margins, Torso, Workspace
-from feasibility.constraints import r2_within, sector_holds, tau2_holds, tau3_holds, too_close_xz
-from feasibility.constraints.base import circles_gap
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace.constraints import r2_within, sector_holds, tau2_holds, tau3_holds, too_close_xz
+from torso_planner.workspace.constraints.base import circles_gap
 
 CASES = {
     "lift10-defaults": lambda: Workspace(Torso.justin(), Load.lift(10.0)),
@@ -130,8 +133,8 @@ def test_constraint_methods_take_plain_point_arrays(name):
 
 
 def test_the_segment_checker_lives_in_feasibility_and_keeps_its_old_name():
-    import planner.motion_validator as mv
-    from feasibility.segments import SegmentChecker
+    import torso_planner.plan.motion_validator as mv
+    from torso_planner.workspace.segments import SegmentChecker
     assert mv.SegmentChecker is SegmentChecker
 
 
@@ -140,8 +143,8 @@ def test_the_compiled_kernels_cache_key_covers_every_source_they_are_made_of():
     import inspect
     from pathlib import Path
 
-    import feasibility.compiled as compiled_mod
-    import feasibility.point_test as pt
+    import torso_planner.workspace.compiled as compiled_mod
+    import torso_planner.workspace.point_test as pt
     root = Path(compiled_mod.__file__).parent
     listed = {(root / s).resolve() for s in compiled_mod.KERNEL_SOURCES}
     used = {Path(inspect.getsourcefile(f)).resolve() for f in (pt.static_valid, pt.point_valid)}
@@ -159,9 +162,9 @@ def test_the_compiled_kernels_cache_key_covers_every_source_they_are_made_of():
 def test_arc_set_broadcast_and_arc_by_arc_agree_and_equal_arc_distance():
     import math
 
-    from feasibility import Arc
-    from feasibility.constraints import ArcSet
-    import feasibility.constraints.arc_distance as ad
+    from torso_planner.workspace.geometry import Arc
+    from torso_planner.workspace.constraints import ArcSet
+    import torso_planner.workspace.constraints.arc_distance as ad
     ws = CASES["oblique-wide-margins"]()
     arcs = ws.kinematic_arcs + ws.tau3_arcs + (
         Arc("wide", (0.1, -0.05), 0.2, -0.3, -0.3 + 1.5 * math.pi, True),       # span > pi: union of half-planes

@@ -3,7 +3,7 @@
 ``Workspace.valid_reference`` (pure numpy, ``feasibility/workspace.py`` + ``feasibility/constraints``)
 is the reference implementation. Every other path must give bit-identical answers on random points
 and on points on and within 1e-13 .. 1e-5 m of every boundary curve: the compiled kernel
-(``feasibility.compiled``, skipped without numba), the per-point test for single points and small
+(``torso_planner.workspace.compiled``, skipped without numba), the per-point test for single points and small
 batches, ``valid_xz`` (compiled and pure Python), for contiguous, strided, Fortran-ordered, float32
 and read-only inputs, on one thread and on the pool.
 """
@@ -12,8 +12,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from feasibility import Load, Margins, Torso, Workspace, compiled, parallel
-from feasibility.constraints import elbow_arrays, elbow_xz
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace import compiled, parallel
+from torso_planner.workspace.constraints import elbow_arrays, elbow_xz
 
 from test_workspace_speed_paths import boundary_points
 
@@ -103,7 +107,7 @@ def test_compiled_valid_xz_equals_pure_python_and_returns_bool():
 
 
 def test_single_point_input_errors_are_unchanged():
-    from feasibility import InvalidInputError
+    from torso_planner.errors import InvalidInputError
     ws = Workspace(Torso.justin(), Load.lift(10.0))
     for bad in (np.array([np.nan, 0.3]), np.array([0.1, np.inf]), [0.1, "a"], np.array([True, False]), np.zeros(3)):
         with pytest.raises(InvalidInputError):
@@ -123,7 +127,7 @@ def test_elbow_numpy_and_scalar_forms_round_identically():
 def test_backend_switch_and_environment_names():
     with compiled.backend("numpy"):
         assert not compiled.available() and not compiled.loaded()
-    from feasibility import InvalidInputError
+    from torso_planner.errors import InvalidInputError
     with pytest.raises(InvalidInputError):
         with compiled.backend("fast"):
             pass

@@ -7,9 +7,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from feasibility import Load, Margins, Torso, Workspace
-from feasibility.joint_truth import joint_space_valid
-from planner.grasp import ReachModel, choose_grasp
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace.joint_truth import joint_space_valid
+from torso_planner.tasks.grasp import ReachModel, choose_grasp
 
 TORSO = Torso.justin()
 
@@ -64,7 +67,7 @@ def test_no_grasp_pose_means_none_exists(payload, d, margins):
 
 def test_the_chosen_pose_is_near_the_best_on_a_fine_grid():
     """The score it maximises (min of both clearances and the reach slack) is not beaten on a 1 mm grid."""
-    from planner.grasp import _score
+    from torso_planner.tasks.grasp import _score
     _, _, wa, wl = _setup(10.0, Margins())
     c, r = ReachModel().disc(0.5)
     g = choose_grasp(ReachModel(), 0.5, wa, wl)

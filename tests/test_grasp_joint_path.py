@@ -2,10 +2,14 @@
 import numpy as np
 import pytest
 
-from feasibility import InvalidInputError, Load, Margins, Torso, Workspace
-from feasibility.joint_truth import joint_space_valid
-from planner.grasp import ReachModel, choose_grasp
-from planner.joint_path import recheck, resample_polyline, tcp_to_joint_path
+from torso_planner.errors import InvalidInputError
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace.joint_truth import joint_space_valid
+from torso_planner.tasks.grasp import ReachModel, choose_grasp
+from torso_planner.plan.joint_path import recheck, resample_polyline, tcp_to_joint_path
 
 T = Torso.justin()
 

@@ -2,11 +2,14 @@
 import numpy as np
 import pytest
 
-from feasibility import Load, Margins, Torso, Workspace
-from feasibility.dynamics import TorsoDynamics
-from planner.lift import LiftTask, solve_lift
-from planner.status import Status
-from planner.verify import verify
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.model.dynamics import TorsoDynamics
+from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.status import Status
+from torso_planner.verify.verify import verify
 
 
 def _independent_check(res):
@@ -93,7 +96,7 @@ def test_out_of_range_azimuth_and_bad_task_fields():
     assert solve_lift(LiftTask(object_azimuth_deg=210.0)).status is Status.GOAL_UNREACHABLE
     res = solve_lift(LiftTask(object_azimuth_deg=250.0, payload_kg=5.0))
     assert res.ok and res.table.q[-1, 0] == pytest.approx(np.radians(-110.0))
-    from feasibility import InvalidInputError
+    from torso_planner.errors import InvalidInputError
     with pytest.raises(InvalidInputError, match="payload_kg"):
         LiftTask(payload_kg=float("nan"))
     with pytest.raises(InvalidInputError, match="choose one of"):

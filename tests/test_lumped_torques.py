@@ -1,13 +1,13 @@
-"""The closed-form torques of planner.retime.lumped against Pinocchio, and the quick checks built on them."""
+"""The closed-form torques of torso_planner.retime.lumped against Pinocchio, and the quick checks built on them."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from feasibility import Torso
-from feasibility.dynamics import TorsoDynamics
-from planner.retime.lumped import LumpedTorques
-from planner.retime.quick_check import QuickLimits, quick_check
+from torso_planner.model.torso import Torso
+from torso_planner.model.dynamics import TorsoDynamics
+from torso_planner.retime.lumped import LumpedTorques
+from torso_planner.retime.quick_check import QuickLimits, quick_check
 
 
 @pytest.fixture(scope="module")

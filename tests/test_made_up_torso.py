@@ -6,9 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from feasibility import Load, Margins, Workspace
-from feasibility.joint_truth import joint_space_valid
-from feasibility.robot_file import load_robot
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace.joint_truth import joint_space_valid
+from torso_planner.model.robot_file import load_robot
 
 from robot_fixtures import MADE_UP_TOML, edit_file_copy, write_made_up
 
@@ -38,7 +40,7 @@ def test_the_workspace_equals_the_joint_space_truth(robot_file, payload, margins
 
 @pytest.fixture(scope="module")
 def lift_dir(robot_file, tmp_path_factory):
-    from torso_cli.main import main
+    from torso_planner.cli.main import main
     out = tmp_path_factory.mktemp("lift")
     rc = main(["lift", "--torso", str(robot_file), "--payload-kg", "5", "--object-distance-m", "0.45",
                "--no-figures", "--out", str(out)])
@@ -47,8 +49,8 @@ def lift_dir(robot_file, tmp_path_factory):
 
 
 def test_a_lift_of_the_made_up_torso_verifies_on_its_own_numbers(robot_file, lift_dir):
-    from planner.check import check_file
-    from planner.table import TrajectoryTable
+    from torso_planner.verify.check import check_file
+    from torso_planner.verify.table import TrajectoryTable
     t = load_robot(robot_file)
     tab = TrajectoryTable.read_csv(lift_dir / "trajectory.csv")
     stand = t.fk(np.radians(t.stand_q_deg))
@@ -58,13 +60,13 @@ def test_a_lift_of_the_made_up_torso_verifies_on_its_own_numbers(robot_file, lif
     assert a <= tab.tau[:, 0].min() and tab.tau[:, 0].max() <= b and c <= tab.tau[:, 1].min() <= tab.tau[:, 1].max() <= d
     assert t.within_joint_limits(tab.q[:, 1:3]).all()
     side = json.loads((lift_dir / "trajectory.json").read_text())
-    assert load_robot(robot_file) == __import__("feasibility.robot_file", fromlist=["x"]).torso_from_dict(side["robot"])
+    assert load_robot(robot_file) == __import__("torso_planner.model.robot_file", fromlist=["x"]).torso_from_dict(side["robot"])
     res = check_file(lift_dir / "trajectory.csv")
     assert res.ok and res.basis.torso == t and "sidecar task.torso" in res.basis.torso_source
 
 
 def _check(capsys, *args):
-    from torso_cli.main import main
+    from torso_planner.cli.main import main
     rc = main(["check", *map(str, args)])
     cap = capsys.readouterr()
     assert "Traceback" not in cap.err and "internal error" not in cap.err
@@ -124,7 +126,7 @@ def test_a_robot_file_changed_after_planning_is_caught(robot_file, lift_dir, tmp
 
 
 def test_every_sub_command_takes_the_robot_file(robot_file, tmp_path, capsys):
-    from torso_cli.main import main
+    from torso_planner.cli.main import main
     assert main(["workspace", "--torso", str(robot_file), "--payload-kg", "5", "--out", str(tmp_path / "w.png")]) == 0
     out = capsys.readouterr().out
     assert "F = 449 N" in out and "tau2 [-215, 250] N m, tau3 [-190, 240] N m" in out
@@ -146,7 +148,7 @@ def test_a_lift_planned_with_a_relative_robot_path_is_checked_from_another_direc
                                                                                       monkeypatch, capsys):
     """The sidecar records the robot file as given (relative); from elsewhere the check needs --torso,
     and says so, instead of failing while parsing the task."""
-    from torso_cli.main import main
+    from torso_planner.cli.main import main
     work = tmp_path / "work"
     work.mkdir()
     (work / "bot.toml").write_text(robot_file.read_text())

@@ -7,7 +7,10 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from feasibility import InvalidInputError, Load, Margins, UnknownNameError, Workspace
+from torso_planner.errors import InvalidInputError, UnknownNameError
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.workspace.workspace import Workspace
 
 D = math.radians
 

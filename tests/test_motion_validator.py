@@ -14,10 +14,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from feasibility import Load, Margins, Torso, Workspace
-from feasibility.errors import InvalidInputError
-from planner.motion_validator import ExactMotionValidator, SegmentChecker
-from planner.ompl_adapter import set_state, space_information
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.errors import InvalidInputError
+from torso_planner.plan.motion_validator import ExactMotionValidator, SegmentChecker
+from torso_planner.plan.ompl_adapter import set_state, space_information
 
 N_DENSE = 10_000
 S_DENSE = np.linspace(0.0, 1.0, N_DENSE)

@@ -1,4 +1,4 @@
-"""The duration objective (planner.objectives) and optimizing planners with it in a scene (planner.scene_plan)."""
+"""The duration objective (torso_planner.plan.objectives) and optimizing planners with it in a scene (torso_planner.plan.scene_plan)."""
 import dataclasses
 import math
 
@@ -6,14 +6,17 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from feasibility import Load, Margins, Torso, Workspace
-from feasibility.errors import InvalidInputError, UnknownNameError
-from planner.objectives import DurationModel, edge_cost, path_cost
-from planner.registry import ExcludedPlannerError, OPTIMIZING, check_planner_name
-from planner.scene_plan import SceneCheck, plan_in_scene
-from scene import Cylinder, Scene
-from scene.clearance import SceneClearance
-from scene.robot_model import RobotCollisionModel
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.errors import InvalidInputError, UnknownNameError
+from torso_planner.plan.objectives import DurationModel, edge_cost, path_cost
+from torso_planner.plan.registry import ExcludedPlannerError, OPTIMIZING, check_planner_name
+from torso_planner.plan.scene_plan import SceneCheck, plan_in_scene
+from torso_planner.world import Cylinder, Scene
+from torso_planner.world.clearance import SceneClearance
+from torso_planner.world.robot_model import RobotCollisionModel
 
 TORSO = Torso.justin()
 MARGINS = Margins()
@@ -126,7 +129,7 @@ def test_the_vertex_cost_is_added_once_per_edge_and_breaks_ties_toward_fewer_ver
     """Every edge of positive length costs ``vertex_cost_s`` more than its integral (kernel and numpy
     reference); a zero-length edge costs nothing; splitting a straight edge at a collinear vertex keeps
     the integral (it is additive along the edge) and so costs exactly one vertex cost more."""
-    from planner.objectives import DEFAULT_VERTEX_COST_S
+    from torso_planner.plan.objectives import DEFAULT_VERTEX_COST_S
     assert DEFAULT_VERTEX_COST_S > 0.0
     ws = _ws(11.0)
     m0, m = DurationModel.from_workspace(ws, vertex_cost_s=0.0), DurationModel.from_workspace(ws)
@@ -239,7 +242,7 @@ def test_bad_objective_and_planner_names():
 
 
 def test_shortcuts_under_the_objective_keep_every_edge_certified_and_lower_the_cost():
-    from planner.scene_plan import _edge_cost_function, shortcut_under_objective
+    from torso_planner.plan.scene_plan import _edge_cost_function, shortcut_under_objective
     chk = SceneCheck(APPROACH, SceneClearance(MODEL, Scene("floor")))
     zig = np.array([[0.0, 0.05, 0.50], [0.1, 0.25, 0.45], [0.0, 0.10, 0.40], [0.2, 0.28, 0.32], [0.1, 0.20, 0.25]])
     assert chk.valid_path(zig)
@@ -254,7 +257,7 @@ def test_shortcuts_under_the_objective_keep_every_edge_certified_and_lower_the_c
 
 
 def test_vertex_reduction_under_the_objective_drops_only_certified_and_not_costlier_vertices():
-    from planner.scene_plan import _edge_cost_function, reduce_vertices_under_objective
+    from torso_planner.plan.scene_plan import _edge_cost_function, reduce_vertices_under_objective
     # free space: the kinks of a zig-zag all go (each merged edge certified and, with the vertex cost, cheaper)
     free = SceneCheck(APPROACH, SceneClearance(MODEL, Scene("floor")))
     zig = np.array([[0.0, 0.05, 0.50], [0.02, 0.12, 0.47], [0.0, 0.18, 0.45], [0.03, 0.24, 0.40], [0.0, 0.30, 0.36]])
@@ -285,7 +288,7 @@ def test_vertex_reduction_under_the_objective_drops_only_certified_and_not_costl
 
 @pytest.mark.parametrize("objective", ["duration", "length"])
 def test_plan_with_an_objective_leaves_no_vertex_the_objective_could_drop(objective):
-    from planner.scene_plan import _edge_cost_function
+    from torso_planner.plan.scene_plan import _edge_cost_function
     chk = _post_check()
     r = plan_in_scene(chk, START, GOAL, planner="RRTstar", seed=3, time_limit_s=0.3, objective=objective, smooth=False)
     assert r.ok and r.post == "simplified" and r.check(chk) and chk.valid_path(r.path), r.reason
@@ -301,9 +304,9 @@ def test_the_lift_task_prices_vertices_for_its_retiming():
     limit (default), 0 without it; the planned phase's recorded cost is the path's estimate with it."""
     from dataclasses import replace as dc_replace
 
-    from planner.lift import LiftTask, solve_lift, task_models
-    from planner.objectives import DEFAULT_VERTEX_COST_S, TIME_OPTIMAL_VERTEX_COST_S, DurationModel, path_cost
-    from planner.scene_lift import vertex_cost_for
+    from torso_planner.tasks.lift import LiftTask, solve_lift, task_models
+    from torso_planner.plan.objectives import DEFAULT_VERTEX_COST_S, TIME_OPTIMAL_VERTEX_COST_S, DurationModel, path_cost
+    from torso_planner.tasks.scene_lift import vertex_cost_for
     limited = LiftTask(scene="in-bin", planner="BITstar", objective="duration", time_limit_s=0.2)
     optimal = dc_replace(limited, torque_rate_limit_nm_s=None)
     assert vertex_cost_for(limited) is None and vertex_cost_for(optimal) == TIME_OPTIMAL_VERTEX_COST_S == 0.0

@@ -3,9 +3,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from feasibility import Load, Torso, Workspace
-from feasibility.dynamics import TorsoDynamics
-from feasibility.torso import GRAVITY_M_S2
+from torso_planner.model.load import Load
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.model.dynamics import TorsoDynamics
+from torso_planner.model.torso import GRAVITY_M_S2
 
 
 def test_a_heavier_upper_body_moves_the_workspace_torques_and_pinocchio_alike():
@@ -22,8 +24,8 @@ def test_a_heavier_upper_body_moves_the_workspace_torques_and_pinocchio_alike():
 
 
 def test_the_lift_uses_the_torsos_upper_body():
-    from planner.lift import LiftTask, solve_lift
-    from planner import models
+    from torso_planner.tasks.lift import LiftTask, solve_lift
+    from torso_planner.workspace import cache as models
     seen = []
     orig = models.workspace
 
@@ -48,7 +50,7 @@ import tomllib as _tomllib
 
 import pytest as _pytest
 
-from feasibility.shipped import shipped_path as _shipped_path
+from torso_planner.model.shipped import shipped_path as _shipped_path
 
 from robot_fixtures import edit_file_copy
 
@@ -133,12 +135,12 @@ def _bound_poses(r, eps=1e-6, step=2e-3):
 
 def _probe(path, r, payload=5.0):
     """What each consumer does with the robot at ``path``, compared with the raw numbers ``r``."""
-    from control import experiments
-    from planner import models
-    from planner.check import check_table
-    from planner.lift import LiftTask
-    from planner.table import TrajectoryTable
-    from planner.verify import verify
+    from torso_planner.control import experiments
+    from torso_planner.workspace import cache as models
+    from torso_planner.verify.check import check_table
+    from torso_planner.tasks.lift import LiftTask
+    from torso_planner.verify.table import TrajectoryTable
+    from torso_planner.verify.verify import verify
     task = LiftTask(torso=str(path), payload_kg=payload, margins="none", robust=False)
     torso = task.torso_model()
     out = {}
@@ -215,7 +217,7 @@ def test_each_number_of_the_robot_file_reaches_every_consumer(tmp_path, key, val
 
 def test_the_lift_retimes_and_stands_with_the_robot_files_numbers(tmp_path):
     """The lift's retiming (TOPP-RA's speed limits), its verification and its standing pose come from the file."""
-    from planner.lift import LiftTask, solve_lift
+    from torso_planner.tasks.lift import LiftTask, solve_lift
     src = _shipped_path("justin").read_text(encoding="utf-8")
     text = edit_file_copy(edit_file_copy(src, "speed_limits_deg_s", "[100.0, 25.0, 30.0]"), "q_deg", "[-5.0, 30.0]")
     path = tmp_path / "slow.toml"

@@ -1,14 +1,14 @@
-"""A phase retimed up to its dense verification (``planner.phase.PendingPhase``): its lower bound, its
+"""A phase retimed up to its dense verification (``torso_planner.tasks.phase.PendingPhase``): its lower bound, its
 pause, and ``finish()`` giving exactly ``retime_phase``'s result."""
 import math
 
 import numpy as np
 import pytest
 
-from planner import models
-from planner.lift import LiftTask, solve_lift
-from planner.phase import begin_retime_phase, retime_phase
-from planner.status import Status
+from torso_planner.workspace import cache as models
+from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.tasks.phase import begin_retime_phase, retime_phase
+from torso_planner.status import Status
 
 
 @pytest.fixture(scope="module")

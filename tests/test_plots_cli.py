@@ -1,4 +1,4 @@
-"""feasibility.plots and the ``torso workspace`` sub-command: real files, real figures, exit codes."""
+"""torso_planner.workspace.plots and the ``torso workspace`` sub-command: real files, real figures, exit codes."""
 from __future__ import annotations
 
 import subprocess
@@ -8,9 +8,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from feasibility import InvalidInputError, Load, Margins, Torso, Workspace
-from feasibility import plots
-from planner.cli import main
+from torso_planner.errors import InvalidInputError
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace import plots
+from torso_planner.cli.main import main
 
 GREEN = np.array([0x3a, 0xa6, 0x55]) * 0.45 + 255 * 0.55      # VALID_COLOR at alpha 0.45 on white
 
@@ -28,8 +32,8 @@ def has_color(im: Image.Image, rgb, tol=12) -> bool:
     return bool((np.abs(a - np.asarray(rgb)).max(axis=2) < tol).any())
 
 
-def test_importing_feasibility_does_not_import_matplotlib():
-    code = "import sys, feasibility, feasibility.plots; assert 'matplotlib' not in sys.modules, 'eager import'"
+def test_importing_the_workspace_does_not_import_matplotlib():
+    code = "import sys, torso_planner, torso_planner.workspace.workspace, torso_planner.workspace.plots; assert 'matplotlib' not in sys.modules, 'eager import'"
     subprocess.run([sys.executable, "-c", code], check=True)
 
 

@@ -11,10 +11,11 @@ import toppra as ta
 import toppra.algorithm as ta_algo
 import toppra.constraint as ta_constraint
 
-from feasibility import InvalidInputError, Torso
-from feasibility.dynamics import TorsoDynamics
-from planner import Status
-from planner.retime import RetimeResult, Trajectory, retime
+from torso_planner.errors import InvalidInputError
+from torso_planner.model.torso import Torso
+from torso_planner.model.dynamics import TorsoDynamics
+from torso_planner.status import Status
+from torso_planner.retime import RetimeResult, Trajectory, retime
 
 D = math.radians
 STAND = np.array([0.0, D(-10.0), D(20.0)])
@@ -243,7 +244,7 @@ def test_cosine_grid_is_closer_to_time_optimal_than_uniform(lifted, justin):
 def test_max_slope_over_intervals_is_the_dense_maximum(lifted):
     """``SpeedConstraint(over_intervals=True)``'s |q'| bound: the exact maximum over each interval of a
     cubic spline (ends and the zeros of q''), checked against dense sampling of each interval."""
-    from planner.retime.constraints import max_abs_slope_over_intervals
+    from torso_planner.retime.constraints import max_abs_slope_over_intervals
     wp = np.array([[0.0, 0.0, 0.0], [0.3, 0.5, -0.2], [0.1, 0.2, 0.4], [0.5, -0.3, 0.1], [0.2, 0.1, 0.6]])
     path = ta.SplineInterpolator(np.array([0.0, 0.2, 0.45, 0.8, 1.0]), wp)
     grid = np.linspace(0.0, 1.0, 8)            # intervals that straddle knots and turning points of q'

@@ -6,12 +6,11 @@ import tomllib
 import numpy as np
 import pytest
 
-from feasibility import Torso
-from feasibility.errors import InvalidInputError, TorsoError
-from feasibility.reach import ReachModel
-from feasibility.robot_file import (RobotFileError, dumps_robot, load_robot, torso_from_dict, torso_to_dict,
-                                    write_robot)
-from feasibility.shipped import shipped_names, shipped_path
+from torso_planner.model.torso import Torso
+from torso_planner.errors import InvalidInputError, TorsoError
+from torso_planner.model.reach import ReachModel
+from torso_planner.model.robot_file import RobotFileError, dumps_robot, load_robot, torso_from_dict, torso_to_dict, write_robot
+from torso_planner.model.shipped import shipped_names, shipped_path
 
 from robot_fixtures import MADE_UP_TOML, edit_file_copy, made_up_table, write_made_up
 
@@ -78,7 +77,7 @@ def test_a_user_file_extends_a_shipped_robot_and_a_relative_file(tmp_path):
 
 
 def test_a_path_works_wherever_a_name_works(tmp_path):
-    from planner.lift import LiftTask
+    from torso_planner.tasks.lift import LiftTask
     p = write_made_up(tmp_path)
     t = Torso.load(str(p))
     assert Torso.load(p) == t and load_robot(t) is t
@@ -156,9 +155,9 @@ def test_unreadable_files_are_named(tmp_path, text, match):
 
 
 def _cli(argv, capsys, monkeypatch):
-    import torso_cli.main as m
-    if "torso_cli.robot" not in m.SUBCOMMANDS:
-        monkeypatch.setattr(m, "SUBCOMMANDS", m.SUBCOMMANDS + ("torso_cli.robot",))
+    import torso_planner.cli.main as m
+    if "torso_planner.cli.robot" not in m.SUBCOMMANDS:
+        monkeypatch.setattr(m, "SUBCOMMANDS", m.SUBCOMMANDS + ("torso_planner.cli.robot",))
     rc = m.main(argv)
     cap = capsys.readouterr()
     assert "Traceback" not in cap.err and "internal error" not in cap.err
@@ -195,7 +194,7 @@ def test_bad_robot_files_exit_2_on_every_sub_command(tmp_path, capsys, monkeypat
 
 
 def test_the_collision_table_goes_through_collision_geometry():
-    from feasibility.collision_geometry import CollisionGeometry
+    from torso_planner.model.collision_geometry import CollisionGeometry
     from robot_fixtures import justin_table
     j = Torso.preset("justin")
     assert j.collision == CollisionGeometry() and j.collision.covers_shoulders()
@@ -217,7 +216,7 @@ def test_the_collision_table_goes_through_collision_geometry():
 
 
 def test_the_tasks_stand_and_reach_follow_a_new_robot_unless_given(tmp_path):
-    from planner.lift import LiftTask, with_overrides
+    from torso_planner.tasks.lift import LiftTask, with_overrides
     p = write_made_up(tmp_path)
     t = LiftTask()
     assert t.stand_q_deg == (-10.0, 20.0) and t.reach == ReachModel()

@@ -4,10 +4,10 @@ force directions) on the dense samples of the returned lift."""
 import numpy as np
 import pytest
 
-from feasibility import Torso
-from feasibility.dynamics import TorsoDynamics
-from planner.lift import LiftTask, solve_lift
-from planner.robust import Robustness
+from torso_planner.model.torso import Torso
+from torso_planner.model.dynamics import TorsoDynamics
+from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.retime.robust import Robustness
 
 TORSO = Torso.justin()
 
@@ -56,7 +56,7 @@ def test_the_bound_is_tight_somewhere(lift):
 
 def test_a_nominal_lift_is_not_robust_and_the_robust_check_says_so(lift):
     """The nominal time-optimal lift breaks the robust bound (it rides the true limits at 10 kg)."""
-    from planner.check import check_table
+    from torso_planner.verify.check import check_table
     nominal = solve_lift(LiftTask(payload_kg=10.0, object_distance_m=0.5, robust=False))
     assert nominal.ok
     rob = lift.task.robustness()
@@ -68,7 +68,7 @@ def test_a_nominal_lift_is_not_robust_and_the_robust_check_says_so(lift):
 
 
 def test_robustness_rejects_bad_values():
-    from feasibility.errors import InvalidInputError
+    from torso_planner.errors import InvalidInputError
     with pytest.raises(InvalidInputError, match="payload_lo_kg"):
         Robustness(5.0, 4.0)
     with pytest.raises(InvalidInputError, match="headroom_nm"):
@@ -78,7 +78,7 @@ def test_robustness_rejects_bad_values():
 
 
 def test_check_refuses_a_headroom_larger_than_the_limits(tmp_path, capsys):
-    from planner.cli import main
+    from torso_planner.cli.main import main
     out = tmp_path / "l"
     assert main(["lift", "--no-figures", "--out", str(out)]) == 0
     capsys.readouterr()

@@ -3,10 +3,10 @@ import argparse
 
 import pytest
 
-from feasibility.errors import InvalidInputError, TorsoError, UnknownNameError
-from scene import load_scene
-from scene.families import replay
-from torso_cli import scene as scene_cli
+from torso_planner.errors import InvalidInputError, TorsoError, UnknownNameError
+from torso_planner.world import load_scene
+from torso_planner.world.families import replay
+from torso_planner.cli import scene as scene_cli
 
 
 def _run(argv):
@@ -60,7 +60,7 @@ def test_list_and_family(tmp_path, capsys):
 def test_bad_input_is_a_torso_error(tmp_path, argv, exc, match):
     with pytest.raises(exc, match=match) as e:
         _run(argv + ["--out", str(tmp_path)])
-    assert isinstance(e.value, TorsoError)         # torso_cli.main turns it into exit code 2
+    assert isinstance(e.value, TorsoError)         # torso_planner.cli.main turns it into exit code 2
 
 
 def test_plan_writes_phases_and_a_figure(tmp_path, capsys):

@@ -6,12 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from feasibility.errors import InvalidInputError
-from planner.scene_task import plan_scene_task, support_of
-from scene import PickObject, PlaceTarget, Scene, load_scene
-from scene.families import (BASE, BASE_HALF_WIDTH_M, SIDE_GAP_MIN_M, UNDER_TABLE_MIN_GAP_M, _table, generate,
-                            replay)
-from scene.solids import overlap_depth
+from torso_planner.errors import InvalidInputError
+from torso_planner.tasks.scene_task import plan_scene_task, support_of
+from torso_planner.world import PickObject, PlaceTarget, Scene, load_scene
+from torso_planner.world.families import BASE, BASE_HALF_WIDTH_M, SIDE_GAP_MIN_M, UNDER_TABLE_MIN_GAP_M, _table, generate, replay
+from torso_planner.world.solids import overlap_depth
 
 PLACE = {"place-table": "on-table", "place-shelf": "on-shelf"}
 BLOCKED = {"mobile-base": {"lift"}, "place-table": {"lift", "carry"}, "place-shelf": {"lift", "carry"}}
@@ -125,7 +124,7 @@ def test_bad_family_parameters_name_the_value(name, params, match):
 
 
 def test_every_family_member_of_the_sweep_grid_is_a_valid_scene():
-    """The scenes sweep's grid (benchmarks/sweeps/scenes.toml) builds without error at 10 seeds."""
+    """The scenes sweep's grid (torso_planner/sweep/sweeps/scenes.toml) builds without error at 10 seeds."""
     grid = [("in-bin", {"bin_size_m": b, "bin_wall_height_m": w, "object_noise_m": 0.02})
             for b in (0.40, 0.45) for w in (0.45, 0.55)]
     grid += [("under-table", {"table_height_m": h, "object_noise_m": 0.02}) for h in (0.55, 0.65)]

@@ -4,10 +4,10 @@ import tomllib
 import numpy as np
 import pytest
 
-from feasibility.errors import InvalidInputError, UnknownNameError
-from scene import Box, Cylinder, PickObject, PlaceTarget, Scene, load_scene, shipped_names, write_scene
-from scene.families import FAMILIES, family_params, generate, replay, shipped_scenes, write_family
-from scene.files import scene_toml
+from torso_planner.errors import InvalidInputError, UnknownNameError
+from torso_planner.world import Box, Cylinder, PickObject, PlaceTarget, Scene, load_scene, shipped_names, write_scene
+from torso_planner.world.families import FAMILIES, family_params, generate, replay, shipped_scenes, write_family
+from torso_planner.world.files import scene_toml
 
 
 def test_shipped_scenes_are_the_families_at_defaults():

@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from planner.cli import main
-from planner.lift import LiftTask, solve_lift
-from planner.scene_lift import collision_model
-from planner.scene_plan import DEFAULT_MARGIN_M
-from scene import load_scene
-from scene.robot_model import RobotCollisionModel
+from torso_planner.cli.main import main
+from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.tasks.scene_lift import collision_model
+from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M
+from torso_planner.world import load_scene
+from torso_planner.world.robot_model import RobotCollisionModel
 
 ROTATED = """name = "rotated-crate"
 description = "a crate at 35 deg azimuth, unlike the robot's payload box in every axis, beside a wall"
@@ -58,7 +58,7 @@ def test_held_box_covers_the_turned_object_and_is_exact_at_right_angles(yaw_deg)
 
 
 def test_held_box_refuses_bad_sizes():
-    from feasibility.errors import InvalidInputError
+    from torso_planner.errors import InvalidInputError
     with pytest.raises(InvalidInputError, match="size_m"):
         RobotCollisionModel.default().holding((0.3, 0.0, 0.4))
     with pytest.raises(InvalidInputError, match="size_m"):
@@ -116,8 +116,8 @@ def test_rotated_object_lift_keeps_clearance_with_the_true_object(rotated):
 def test_object_wider_than_the_robot_box_is_not_lifted_through_the_bin_walls(tmp_path):
     from dataclasses import replace
 
-    from scene.files import write_scene
-    from scene.scene import PickObject
+    from torso_planner.world.files import write_scene
+    from torso_planner.world.scene import PickObject
     base = load_scene("in-bin")
     wide = write_scene(replace(base, object=PickObject(base.object.centre_m, (0.3, 0.33, 0.4))), tmp_path / "wide.toml")
     # planned with the true object: the 10 mm gaps to the bin walls cannot keep the 20 mm clearance
@@ -128,3 +128,17 @@ def test_object_wider_than_the_robot_box_is_not_lifted_through_the_bin_walls(tmp
     assert main(["lift", "--scene", "in-bin", "--out", str(out), "--no-figures"]) == 0
     assert main(["check", str(out / "trajectory.csv"), "--scene", str(wide)]) == 1
     assert main(["check", str(out / "trajectory.csv")]) == 0
+
+
+def test_an_object_turned_to_face_the_robot_is_held_along_the_chest_axes():
+    """``[object] yaw_deg`` equal to the azimuth: the held box is the object's own size, no cover."""
+    from torso_planner.world.files import scene_toml
+    from torso_planner.world.scene import Scene
+    import tomllib
+    yaw = math.degrees(math.atan2(0.2868, 0.4096))
+    text = ROTATED.replace('size_m = [0.26, 0.16, 0.34]\n', f'size_m = [0.26, 0.16, 0.34]\nyaw_deg = {yaw!r}\n')
+    scene = Scene.from_dict(tomllib.loads(text))
+    assert scene.object.yaw_deg == yaw
+    assert Scene.from_dict(tomllib.loads(scene_toml(scene))) == scene      # the file round trip keeps it
+    half = RobotCollisionModel.default().holding_object(scene.object).geometry.payload_half_extents_m
+    assert half == pytest.approx((0.13, 0.08, 0.17), abs=1e-12)

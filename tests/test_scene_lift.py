@@ -8,14 +8,14 @@ import shutil
 import numpy as np
 import pytest
 
-from feasibility.errors import InvalidInputError
-from planner.cli import main
-from planner.lift import LiftTask, solve_lift
-from planner.scene_lift import collision_model
-from planner.scene_plan import DEFAULT_MARGIN_M
-from planner.scene_verify import phase_contexts, verify_collisions
-from planner.status import Status
-from scene import load_scene
+from torso_planner.errors import InvalidInputError
+from torso_planner.cli.main import main
+from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.tasks.scene_lift import collision_model
+from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M
+from torso_planner.verify.scene_verify import phase_contexts, verify_collisions
+from torso_planner.status import Status
+from torso_planner.world import load_scene
 
 
 def _payload_runs(table):
@@ -82,7 +82,7 @@ def test_collision_check_sees_a_trajectory_turned_into_the_bin_wall(bin_result):
 def test_certified_clearance_is_a_lower_bound_at_every_sample(bin_result, phase):
     """Conservative advancement over the samples: every returned value is <= the exact clearance
     (numpy reference) of its sample, and the required margin holds."""
-    from planner.scene_verify import certified_clearance
+    from torso_planner.verify.scene_verify import certified_clearance
     r = bin_result
     ctx = phase_contexts(r.task.scene_obj(), collision_model(r.task), (phase,), r.holds, None)[phase]
     q = r.table.q[r.table.phase == phase, :3]
@@ -100,7 +100,7 @@ def test_certified_clearance_is_a_lower_bound_at_every_sample(bin_result, phase)
 def test_swept_payload_bound_is_below_every_sample(bin_result):
     """The vertical phases' payload is first checked as one swept box: a lower bound of every
     sample's exact clearance (and the exact per-sample values when it falls below the margin)."""
-    from planner.scene_verify import _payload_clearance, _payload_table
+    from torso_planner.verify.scene_verify import _payload_clearance, _payload_table
     r = bin_result
     ctx = phase_contexts(r.task.scene_obj(), collision_model(r.task), ("lift-off",), r.holds, None)["lift-off"]
     q = r.table.q[r.table.phase == "lift-off", :3]
@@ -174,7 +174,7 @@ def test_bad_scene_input_is_named(kw, words):
 
 def test_start_in_collision_is_a_status_naming_the_obstacle(tmp_path):
     """A box around the chest at the standing pose: START_INVALID naming it, no trajectory."""
-    from scene import Box, Scene, write_scene
+    from torso_planner.world import Box, Scene, write_scene
     base = load_scene("in-bin")
     task = LiftTask(scene="in-bin")
     model = collision_model(task)
@@ -274,7 +274,7 @@ def test_check_rejects_a_sidecar_scene_without_the_obstacle(bin_dir, tmp_path, c
 
 def test_check_against_another_scene_finds_its_obstacle(bin_dir, tmp_path, capsys):
     """--scene chooses the scene explicitly: a scene with a post in the lift's way is reported by name."""
-    from scene import Cylinder, Scene, write_scene
+    from torso_planner.world import Cylinder, Scene, write_scene
     base = load_scene("in-bin")
     r = json.loads((bin_dir / "trajectory.json").read_text())
     assert r["summary"]["status"] == "ok"
@@ -290,8 +290,8 @@ def test_check_rejects_phases_relabelled_to_drop_the_payload_early(place_dir, tm
     """The carry relabelled as the return with no payload (torques recomputed to match): the
     phase sequence no longer is the task's, and the payload is missing where the task carries it."""
     d = _copy(place_dir, tmp_path, "early-drop")
-    from planner.models import dynamics
-    from planner.table import TrajectoryTable
+    from torso_planner.workspace.cache import dynamics
+    from torso_planner.verify.table import TrajectoryTable
     tab = TrajectoryTable.read_csv(d / "trajectory.csv")
     torso = LiftTask().torso_model()
     dyn0 = dynamics(torso, 0.0)
@@ -316,7 +316,7 @@ def test_check_rejects_phases_relabelled_to_drop_the_payload_early(place_dir, tm
 @pytest.mark.parametrize("objective", ["duration", "length"])
 def test_the_tasks_objective_reaches_every_planned_phase(objective):
     """LiftTask(objective=...) is what OMPL optimizes in every planned phase of a scene lift."""
-    from planner.lift import LiftTask, solve_lift
+    from torso_planner.tasks.lift import LiftTask, solve_lift
     task = LiftTask(scene="in-bin", payload_kg=10.0, planner="BITstar", objective=objective, allow_direct=False,
                     time_limit_s=0.2)
     res = solve_lift(task)
@@ -328,8 +328,8 @@ def test_the_tasks_objective_reaches_every_planned_phase(objective):
 
 
 def test_an_objective_needs_a_scene_and_a_known_name():
-    from feasibility.errors import InvalidInputError
-    from planner.lift import LiftTask
+    from torso_planner.errors import InvalidInputError
+    from torso_planner.tasks.lift import LiftTask
     with pytest.raises(InvalidInputError, match="objective.*planning in a scene"):
         LiftTask(objective="duration")
     with pytest.raises(InvalidInputError, match="objective"):
@@ -338,8 +338,8 @@ def test_an_objective_needs_a_scene_and_a_known_name():
 
 
 def test_a_place_target_in_a_scene_without_targets_says_so():
-    from feasibility.errors import InvalidInputError
-    from planner.lift import LiftTask
+    from torso_planner.errors import InvalidInputError
+    from torso_planner.tasks.lift import LiftTask
     with pytest.raises(InvalidInputError, match="scene 'in-bin' has no place targets"):
         LiftTask(scene="in-bin", place="on-table")
 
@@ -347,8 +347,8 @@ def test_a_place_target_in_a_scene_without_targets_says_so():
 def test_a_lift_in_a_relative_scene_file_is_checked_from_another_directory(tmp_path, monkeypatch, capsys):
     """The sidecar records the scene file as given (relative); from elsewhere the check needs --scene and
     says so, instead of failing while parsing the task."""
-    from scene import load_scene
-    from scene.files import write_scene
+    from torso_planner.world import load_scene
+    from torso_planner.world.files import write_scene
     work = tmp_path / "work"
     work.mkdir()
     write_scene(load_scene("in-bin"), work / "bin.toml")

@@ -11,10 +11,10 @@ the closed form the retimer and the between-samples bound use) and ``torso check
 import numpy as np
 import pytest
 
-from planner import models
-from planner.lift import LiftTask, solve_lift, task_models
-from planner.retime import retime
-from planner.scene_lift import HELD_MOTIONS
+from torso_planner.workspace import cache as models
+from torso_planner.tasks.lift import LiftTask, solve_lift, task_models
+from torso_planner.retime import retime
+from torso_planner.tasks.scene_lift import HELD_MOTIONS
 
 SCENES = [("in-bin", None), ("under-table", None), ("place-table", "on-table")]
 

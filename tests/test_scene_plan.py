@@ -5,14 +5,17 @@ import math
 import numpy as np
 import pytest
 
-from feasibility import Load, Margins, Torso, Workspace
-from feasibility.errors import InvalidInputError
-from planner.scene_plan import SCENE_RANGE_M, SceneCheck, make_scene_planner, plan_in_scene
-from planner.status import Status
-from scene import Box, Cylinder, Scene, load_scene
-from scene.clearance import SceneClearance
-from scene.obstacles import Obstacles
-from scene.robot_model import RobotCollisionModel
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.errors import InvalidInputError
+from torso_planner.plan.scene_plan import SCENE_RANGE_M, SceneCheck, make_scene_planner, plan_in_scene
+from torso_planner.status import Status
+from torso_planner.world import Box, Cylinder, Scene, load_scene
+from torso_planner.world.clearance import SceneClearance
+from torso_planner.world.obstacles import Obstacles
+from torso_planner.world.robot_model import RobotCollisionModel
 
 TORSO = Torso.justin()
 MODEL = RobotCollisionModel.default(TORSO)
@@ -69,7 +72,7 @@ def test_direct_edge_when_free_and_statuses():
 
 
 def test_held_payload_in_the_bin_needs_a_plan():
-    from scene.families import generate
+    from torso_planner.world.families import generate
     scene = generate("in-bin", 0, bin_wall_height_m=0.30)   # with the default 0.45 m walls the hanging box cannot leave
     lift = Workspace(TORSO, Load.carried(TORSO, 10.0), TORSO.tau_limits_nm, Margins())
     # the payload hangs from the grasp: centre 0.17 m in front of and 0.64 m below the TCP

@@ -4,15 +4,18 @@ import math
 import numpy as np
 import pytest
 
-from feasibility import Load, Margins, Torso, Workspace
-from feasibility.errors import UnknownNameError
-from planner.scene_task import plan_scene_task, support_of, vertical_support_edge
-from planner.status import Status
-from scene import Box, PickObject, PlaceTarget, Scene, load_scene
-from scene.clearance import SceneClearance
-from scene.obstacles import Obstacles
-from scene.payload import PayloadHold
-from scene.robot_model import RobotCollisionModel
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.errors import UnknownNameError
+from torso_planner.tasks.scene_task import plan_scene_task, support_of, vertical_support_edge
+from torso_planner.status import Status
+from torso_planner.world import Box, PickObject, PlaceTarget, Scene, load_scene
+from torso_planner.world.clearance import SceneClearance
+from torso_planner.world.obstacles import Obstacles
+from torso_planner.world.payload import PayloadHold
+from torso_planner.world.robot_model import RobotCollisionModel
 
 TORSO = Torso.justin()
 MODEL = RobotCollisionModel.default(TORSO)
@@ -118,8 +121,8 @@ def test_every_phase_spline_is_certified_and_dense_sampling_agrees():
 
 
 def test_scene_joint_path_follows_q1_per_vertex():
-    from feasibility.errors import InvalidInputError
-    from planner.scene_joint_path import scene_joint_path
+    from torso_planner.errors import InvalidInputError
+    from torso_planner.plan.scene_joint_path import scene_joint_path
     path = np.array([[0.0, 0.0, 0.59], [0.0, 0.3, 0.4], [1.0, 0.3, 0.4]])   # move, then turn in place
     jp = scene_joint_path(TORSO, path, spacing_m=0.01)
     assert np.all(np.diff(jp.s) > 0) and jp.s[0] == 0.0 and jp.s[-1] == pytest.approx(1.0)
@@ -139,8 +142,8 @@ def test_blend_corners_rounds_only_the_corners():
     """The arc replaces each interior vertex: ends kept, the arc starts and ends on the edges at the
     blend distance, never reaches the vertex, and a straight path is unchanged."""
     import numpy as np
-    from feasibility import Torso
-    from planner.scene_joint_path import blend_corners
+    from torso_planner.model.torso import Torso
+    from torso_planner.plan.scene_joint_path import blend_corners
     torso = Torso.justin()
     path = np.array([[0.0, 0.30, 0.10], [0.0, 0.30, 0.40], [0.0, 0.10, 0.40]])
     out = blend_corners(torso, path, radius_m=0.05)
@@ -176,7 +179,7 @@ def test_vertical_edge_checks_the_payload_against_the_robot_itself():
 
 
 def test_grasp_keep_clear_is_the_exact_payload_chest_distance():
-    from planner.scene_task import payload_chest_keep_clear
+    from torso_planner.tasks.scene_task import payload_chest_keep_clear
     rng = np.random.default_rng(3)
     d, h = 0.55, 0.2
     slack, describe = payload_chest_keep_clear(MODEL, d, h, 0.035)
@@ -201,8 +204,8 @@ def test_the_place_pose_keeps_the_payload_off_the_chest():
 
 
 def test_grasp_ruled_out_by_the_chest_alone_says_so():
-    from planner.grasp import ReachModel, choose_grasp
-    from planner.scene_task import payload_chest_keep_clear
+    from torso_planner.tasks.grasp import ReachModel, choose_grasp
+    from torso_planner.tasks.scene_task import payload_chest_keep_clear
     reach = ReachModel()
     ok = choose_grasp(reach, 0.55, WS[False], WS[True])
     assert ok.feasible

@@ -1,9 +1,9 @@
 """Scene validation: degenerate and overlapping solids, objects inside obstacles, below the floor."""
 import pytest
 
-from feasibility.errors import InvalidInputError
-from scene import Box, Cylinder, PickObject, PlaceTarget, Scene
-from scene.solids import overlap_depth
+from torso_planner.errors import InvalidInputError
+from torso_planner.world import Box, Cylinder, PickObject, PlaceTarget, Scene
+from torso_planner.world.solids import overlap_depth
 
 
 def box(name, c, s, yaw=0.0):

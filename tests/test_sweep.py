@@ -14,17 +14,17 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks.sweep import SweepSpec, load_spec, parse_payloads, run_id_of
-from benchmarks.sweep_plots import liftable_map, plot_all, wilson_interval
-from benchmarks.sweep_local import run_local
-from benchmarks.sweep_records import FIELDS, METRIC_FIELDS, PARAM_FIELDS
-from benchmarks.sweep_store import SweepStore, read_csv
-from benchmarks.sweep_worker import WorkerChild
-from feasibility.errors import InvalidInputError
-from planner.status import Status
+from torso_planner.sweep.engine import SweepSpec, load_spec, parse_payloads, run_id_of
+from torso_planner.sweep.plots import liftable_map, plot_all, wilson_interval
+from torso_planner.sweep.local import run_local
+from torso_planner.sweep.records import FIELDS, METRIC_FIELDS, PARAM_FIELDS
+from torso_planner.sweep.store import SweepStore, read_csv
+from torso_planner.sweep.worker import WorkerChild
+from torso_planner.errors import InvalidInputError
+from torso_planner.status import Status
 
 DETERMINISTIC = PARAM_FIELDS + METRIC_FIELDS
-CLI = [sys.executable, "-m", "benchmarks.sweep_cli"]
+CLI = [sys.executable, "-m", "torso_planner.sweep.cli"]
 
 
 def _norm(rec: dict) -> dict:
@@ -212,7 +212,7 @@ def test_store_repairs_a_torn_last_line(tmp_path, small_sweep):
 
 def test_dask_local_cluster_matches_local_pool(small_sweep, tmp_path):
     pytest.importorskip("distributed")
-    from benchmarks.sweep_dask import run_dask
+    from torso_planner.sweep.dask import run_dask
 
     _, spec, reference, _ = small_sweep
     runs = spec.runs()

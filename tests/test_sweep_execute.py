@@ -12,14 +12,14 @@ import math
 import numpy as np
 import pytest
 
-from benchmarks.sweep import ExecutionDraw, SweepSpec, load_spec, run_id_of
-from benchmarks.sweep_outputs import executed_by_payload
-from benchmarks.sweep_plots import execution_table, has_execution, plot_all, plot_planned_vs_executed
-from benchmarks.sweep_records import EXEC_FIELDS, FIELDS
-from benchmarks.sweep_store import SweepStore
-from benchmarks.sweep_worker import execute_run
-from feasibility.errors import InvalidInputError
-from planner.cli import main
+from torso_planner.sweep.engine import ExecutionDraw, SweepSpec, load_spec, run_id_of
+from torso_planner.sweep.outputs import executed_by_payload
+from torso_planner.sweep.plots import execution_table, has_execution, plot_all, plot_planned_vs_executed
+from torso_planner.sweep.records import EXEC_FIELDS, FIELDS
+from torso_planner.sweep.store import SweepStore
+from torso_planner.sweep.worker import execute_run
+from torso_planner.errors import InvalidInputError
+from torso_planner.cli.main import main
 
 TINY_EXEC = ('[sweep]\nname = "tinyx"\npayloads_kg = [10.0]\nplanners = ["RRTConnect"]\npositions = "grid"\n'
              'distances_m = [0.5]\nazimuths_deg = [0.0]\nexecute = true\n')

@@ -19,11 +19,11 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks.sweep import SweepSpec, load_spec
-from benchmarks.sweep_local import run_local
-from benchmarks.sweep_store import SweepStore
-from feasibility.errors import InvalidInputError
-from planner.cli import main
+from torso_planner.sweep.engine import SweepSpec, load_spec
+from torso_planner.sweep.local import run_local
+from torso_planner.sweep.store import SweepStore
+from torso_planner.errors import InvalidInputError
+from torso_planner.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = '[sweep]\nname = "tiny"\npayloads_kg = [0.0]\nplanners = ["RRTConnect"]\ndraws = 1\n'
@@ -70,7 +70,7 @@ def _record(run_id: str = "0123456789abcdef") -> str:
 def test_store_skips_non_record_lines_with_file_and_line(tmp_path, caplog):
     (tmp_path / "runs.jsonl").write_text("\n".join(["5", "[1,2]", "{}", _record(), '{"run_id": 7}',
                                                     '{"run_id": "x", "success": 1, "status": "ok"}', "null"]) + "\n")
-    with caplog.at_level(logging.WARNING, logger="benchmarks.sweep_store"):
+    with caplog.at_level(logging.WARNING, logger="torso_planner.sweep.store"):
         st = SweepStore(tmp_path, read_only=True)
     assert st.done_ids() == {"0123456789abcdef"} and st.n_skipped_lines == 6
     msgs = [r.getMessage() for r in caplog.records]
@@ -177,7 +177,7 @@ def test_duration_bounds_are_inclusive_and_documented(tmp_path, tiny, capsys):
         main(["bench", "--help"])
     help_text = " ".join(capsys.readouterr().out.split())
     assert "in (0, 3600]" in help_text and "in (0, 86400]" in help_text
-    import benchmarks.sweep as sweep_mod
+    import torso_planner.sweep.engine as sweep_mod
     assert "(0, 3600]" in sweep_mod.__doc__ and "(0, 86400]" in sweep_mod.__doc__
     runs = SweepSpec(name="t", payloads_kg=[0.0], planners=["RRTConnect"], draws=1).runs()
     with pytest.raises(InvalidInputError, match="timeout_s"):
@@ -188,7 +188,7 @@ def test_duration_bounds_are_inclusive_and_documented(tmp_path, tiny, capsys):
 @pytest.mark.parametrize("jobs", ["0", "-2", "100000"])
 def test_dask_jobs_out_of_range_is_refused_at_once(tmp_path, jobs):
     out = tmp_path / "o"
-    proc = subprocess.run([sys.executable, "-m", "planner.cli", "bench", "small", "--dask", "local", "--jobs", jobs,
+    proc = subprocess.run([sys.executable, "-m", "torso_planner.cli.main", "bench", "small", "--dask", "local", "--jobs", jobs,
                            "--out", str(out), "--no-progress"], capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert proc.returncode == 2, proc.stderr[-2000:]
     assert proc.stderr.strip() == f"torso bench: error: --jobs: expected a positive integer (at most 1024), got {jobs}"
@@ -206,9 +206,9 @@ def _hold(out: Path, code: str) -> subprocess.Popen:
 
 
 def test_second_sweep_into_the_same_directory_is_refused(tmp_path, tiny, capsys):
-    from benchmarks.sweep_lock import LOCK_NAME, LockHolder, SweepLockedError, hold, holder
+    from torso_planner.sweep.lock import LOCK_NAME, LockHolder, SweepLockedError, hold, holder
     out = tmp_path / "out"
-    other = _hold(out, "from benchmarks.sweep_lock import hold\nwith hold(out, 'tiny'):")
+    other = _hold(out, "from torso_planner.sweep.lock import hold\nwith hold(out, 'tiny'):")
     try:
         line = _error(capsys, tiny, "--out", out, "--no-progress", "--jobs", "1")
         assert f"another sweep is writing to {out} (pid {other.pid}); wait for it to finish" in line, line
@@ -230,25 +230,25 @@ def test_second_sweep_into_the_same_directory_is_refused(tmp_path, tiny, capsys)
 
 
 def _empty_record() -> dict:
-    from benchmarks.sweep_records import empty_record
+    from torso_planner.sweep.records import empty_record
     run = SweepSpec(name="t", payloads_kg=[0.0], planners=["RRTConnect"], draws=1).runs()[0]
     return empty_record(run)
 
 
 def test_a_sweep_and_torso_lift_share_one_lock(tmp_path, tiny, capsys):
-    """The sweep's lock is the project's (feasibility.files.locked_directory): a lift into the same
+    """The sweep's lock is the project's (torso_planner.files.locked_directory): a lift into the same
     directory blocks a sweep, and a sweep blocks a lift."""
-    from feasibility.files import OutputBusyError, locked_directory
+    from torso_planner.files import OutputBusyError, locked_directory
     out = tmp_path / "shared"
     out.mkdir()
-    lift = _hold(out, "from feasibility.files import locked_directory\nwith locked_directory(out, 'torso lift'):")
+    lift = _hold(out, "from torso_planner.files import locked_directory\nwith locked_directory(out, 'torso lift'):")
     try:
         line = _error(capsys, tiny, "--out", out, "--no-progress", "--jobs", "1")
         assert f"another process is writing to {out} (pid {lift.pid}: torso lift)" in line, line
     finally:
         os.kill(lift.pid, signal.SIGKILL)
         lift.wait()
-    sweep = _hold(out, "from benchmarks.sweep_lock import hold\nwith hold(out, 'tiny'):")
+    sweep = _hold(out, "from torso_planner.sweep.lock import hold\nwith hold(out, 'tiny'):")
     try:
         with pytest.raises(OutputBusyError, match=f"pid {sweep.pid}: sweep tiny"):
             with locked_directory(out, "torso lift"):
@@ -306,7 +306,7 @@ def test_safe_names_and_file_stems(tmp_path, capsys):
 def test_dask_sweep_prints_no_log_noise_or_warnings(tmp_path, tiny):
     pytest.importorskip("distributed")
     out = tmp_path / "o"
-    proc = subprocess.run([sys.executable, "-m", "planner.cli", "bench", str(tiny), "--dask", "local", "--jobs", "1",
+    proc = subprocess.run([sys.executable, "-m", "torso_planner.cli.main", "bench", str(tiny), "--dask", "local", "--jobs", "1",
                            "--out", str(out), "--no-progress", "--no-plots", "--no-logs"],
                           capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -315,7 +315,7 @@ def test_dask_sweep_prints_no_log_noise_or_warnings(tmp_path, tiny):
 
 
 def test_quiet_distributed_respects_verbose():
-    from benchmarks.sweep_dask import quiet_distributed
+    from torso_planner.sweep.dask import quiet_distributed
     dlog, root = logging.getLogger("distributed"), logging.getLogger()
     old_d, old_root = dlog.level, root.level
     try:
@@ -334,9 +334,9 @@ def test_quiet_distributed_respects_verbose():
 
 # ---------------------------------------------------------------- 8: shipped specs are package data
 def test_shipped_specs_are_package_data(tmp_path, monkeypatch):
-    from benchmarks.sweep import shipped_specs
+    from torso_planner.sweep.engine import shipped_specs
     cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())
-    assert "sweeps/*.toml" in cfg["tool"]["setuptools"]["package-data"]["benchmarks"]
+    assert "sweeps/*.toml" in cfg["tool"]["setuptools"]["package-data"]["torso_planner.sweep"]
     assert {"default", "small"} <= set(shipped_specs())
     monkeypatch.chdir(tmp_path)
     (tmp_path / "small").mkdir()                                # a directory of that name does not shadow it
@@ -345,7 +345,7 @@ def test_shipped_specs_are_package_data(tmp_path, monkeypatch):
 
 # ---------------------------------------------------------------- figures of a sweep where nothing was planned
 def test_plots_of_an_all_failed_sweep(tmp_path):
-    from benchmarks.sweep_plots import plot_all
+    from torso_planner.sweep.plots import plot_all
     nan = float("nan")
     recs = [dict(run_id=f"r{i}", planner="RRTConnect", margins="default", tau_limit_nm=230.0, payload_kg=40.0,
                  success=False, status="no_grasp", plan_s=nan, total_s=nan, duration_s=nan, grasp_x_m=nan,

@@ -12,14 +12,14 @@ import sys
 
 import pytest
 
-from benchmarks.sweep import SweepSpec, load_spec, run_id_of
-from benchmarks.sweep_records import PARAM_FIELDS, planner_label
-from benchmarks.sweep_scene_report import scene_report
-from benchmarks.sweep_store import SweepStore
-from feasibility.errors import InvalidInputError
-from planner.lift import LiftTask
+from torso_planner.sweep.engine import SweepSpec, load_spec, run_id_of
+from torso_planner.sweep.records import PARAM_FIELDS, planner_label
+from torso_planner.sweep.scene_report import scene_report
+from torso_planner.sweep.store import SweepStore
+from torso_planner.errors import InvalidInputError
+from torso_planner.tasks.lift import LiftTask
 
-CLI = [sys.executable, "-m", "benchmarks.sweep_cli"]
+CLI = [sys.executable, "-m", "torso_planner.sweep.cli"]
 FAM = [{"name": "in-bin", "seeds": 2, "params": {"object_noise_m": 0.02}}]
 
 
@@ -160,8 +160,8 @@ def test_tiny_sweep_with_objectives_records_csv_logs_and_report(tmp_path):
 
 def test_a_failed_scene_plan_records_the_phase_that_failed():
     """A carry the planner does not find in time is recorded as failing in "carry" (not "start")."""
-    from benchmarks.sweep_records import record_of
-    from benchmarks.sweep_worker import solve_run
+    from torso_planner.sweep.records import record_of
+    from torso_planner.sweep.worker import solve_run
     spec = SweepSpec(name="fail", payloads_kg=[10.0], planners=["RRTstar"], objectives=["duration"],
                      time_limit_s=0.001, families=[{"name": "place-shelf", "seeds": 1}])
     run = spec.runs()[0]
@@ -175,7 +175,7 @@ def test_a_failed_scene_plan_records_the_phase_that_failed():
 
 
 def test_objectives_flag_overrides_the_spec_and_errors_name_the_flag(capsys):
-    from benchmarks.sweep_cli import main as sweep_main
+    from torso_planner.sweep.cli import main as sweep_main
     args = ["scenes-small", "--planners", "RRTConnect,BITstar", "--dry-run", "--out", "/nonexistent/never-made"]
     assert sweep_main(args) == 0
     without = capsys.readouterr().out

@@ -1,4 +1,4 @@
-"""Scene sweeps (benchmarks.sweep_scenes): spec keys scenes / [[families]] / place, replayable scene files
+"""Scene sweeps (torso_planner.sweep.scenes): spec keys scenes / [[families]] / place, replayable scene files
 in the output directory, run ids from the scene's content hash, resume after kill -9, OMPL logs with the
 scene parameters (converted by OMPL's own script), the scene report and figures, and one clear error
 line (exit 2) for a bad spec. Real OMPL / TOPP-RA / Pinocchio runs in worker children."""
@@ -18,17 +18,17 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks.sweep import SweepSpec, load_spec, run_id_of
-from benchmarks.sweep_cli import main as sweep_main
-from benchmarks.sweep_records import METRIC_FIELDS, PARAM_FIELDS, SCENE_FIELDS, SCENE_METRIC_FIELDS
-from benchmarks.sweep_scene_report import scene_report
-from benchmarks.sweep_scenes import FAMILY_PARAMETERS, parse_family_option, scene_sha
-from benchmarks.sweep_store import SweepStore
-from feasibility.errors import InvalidInputError
-from scene.families import generate, replay
-from scene.files import load_scene, resolve
+from torso_planner.sweep.engine import SweepSpec, load_spec, run_id_of
+from torso_planner.sweep.cli import main as sweep_main
+from torso_planner.sweep.records import METRIC_FIELDS, PARAM_FIELDS, SCENE_FIELDS, SCENE_METRIC_FIELDS
+from torso_planner.sweep.scene_report import scene_report
+from torso_planner.sweep.scenes import FAMILY_PARAMETERS, parse_family_option, scene_sha
+from torso_planner.sweep.store import SweepStore
+from torso_planner.errors import InvalidInputError
+from torso_planner.world.families import generate, replay
+from torso_planner.world.files import load_scene, resolve
 
-CLI = [sys.executable, "-m", "benchmarks.sweep_cli"]
+CLI = [sys.executable, "-m", "torso_planner.sweep.cli"]
 DETERMINISTIC = PARAM_FIELDS + SCENE_FIELDS + METRIC_FIELDS + SCENE_METRIC_FIELDS
 
 TINY = """
@@ -184,7 +184,7 @@ def test_a_scene_without_an_object_is_refused(tmp_path, capsys):
 def test_bad_spec_files_give_one_error_line_via_torso_bench(families, message, tmp_path):
     spec = tmp_path / "bad.toml"
     spec.write_text('[sweep]\nname = "bad"\npayloads_kg = [0.0]\n\n' + families)
-    proc = subprocess.run([sys.executable, "-m", "torso_cli", "bench", str(spec), "--dry-run", "--out",
+    proc = subprocess.run([sys.executable, "-m", "torso_planner.cli", "bench", str(spec), "--dry-run", "--out",
                            str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr
     err = proc.stderr.strip()
@@ -223,7 +223,7 @@ def test_scene_files_replay_the_runs(tiny):
     """Every record names a scene file inside the output directory; the file hashes to the record's
     content hash, regenerates from its [family] record, and solving the run's task with the file as
     its scene gives the recorded outcome again."""
-    from planner.lift import LiftTask, solve_lift
+    from torso_planner.tasks.lift import LiftTask, solve_lift
     _, out, spec, records, _ = tiny
     files = sorted((out / "scenes").glob("*.toml"))
     assert len(files) == 2

@@ -7,11 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from feasibility import Load, Margins, Torso, Workspace
-from feasibility.errors import InvalidInputError, UnknownNameError
-from planner.registry import EXCLUDED, ExcludedPlannerError, make_planner, planner_names
-from planner.status import Status
-from planner.tcp_plan import TIMING_KEYS, TcpPlanResult, plan_tcp_path
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.errors import InvalidInputError, UnknownNameError
+from torso_planner.plan.registry import EXCLUDED, ExcludedPlannerError, make_planner, planner_names
+from torso_planner.status import Status
+from torso_planner.plan.tcp_plan import TIMING_KEYS, TcpPlanResult, plan_tcp_path
 
 # 20 kg lift, default margins: from the low tongue next to the tau2 belt (x <= 0.342 m) to the
 # upper left; the straight segment cuts through the q3 = 135 deg arc (|p| < 0.23 m is invalid).

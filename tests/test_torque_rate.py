@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from feasibility import Torso
-from feasibility.dynamics import TorsoDynamics
-from planner.cli import main
-from planner.lift import LiftTask, solve_lift
-from planner.retime.smooth import SmoothedTrajectory
+from torso_planner.model.torso import Torso
+from torso_planner.model.dynamics import TorsoDynamics
+from torso_planner.cli.main import main
+from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.retime.smooth import SmoothedTrajectory
 
 TORSO = Torso.justin()
 RATE = 2000.0
@@ -80,7 +80,7 @@ def test_bad_rate_is_bad_input(tmp_path, capsys, value):
 
 def test_a_rate_limited_phase_reports_all_its_retiming_time():
     """retime_s of a rate-limited phase counts every try of its loop, not only the last TOPP-RA run."""
-    from planner.lift import LiftTask, solve_lift
+    from torso_planner.tasks.lift import LiftTask, solve_lift
     res = solve_lift(LiftTask())
     for p in (p for p in res.phases if p.name in ("approach", "lift")):
         rt = p.retime_timings

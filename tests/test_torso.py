@@ -7,7 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from feasibility import InvalidInputError, Load, Torso, UnknownNameError
+from torso_planner.errors import InvalidInputError, UnknownNameError
+from torso_planner.model.load import Load
+from torso_planner.model.torso import Torso
 
 D = math.radians
 

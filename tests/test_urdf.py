@@ -6,11 +6,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from feasibility import Torso
-from feasibility.dynamics import S_MATRIX, TorsoDynamics
-from feasibility.robot_file import RobotFileError, load_robot
-from feasibility.torso import GRAVITY_M_S2
-from feasibility.urdf import coupling_dict, dumps_coupling, load_urdf, pinocchio_model, to_urdf, torso_from_urdf
+from torso_planner.model.torso import Torso
+from torso_planner.model.dynamics import S_MATRIX, TorsoDynamics
+from torso_planner.model.robot_file import RobotFileError, load_robot
+from torso_planner.model.torso import GRAVITY_M_S2
+from torso_planner.model.urdf import coupling_dict, dumps_coupling, load_urdf, pinocchio_model, to_urdf, torso_from_urdf
 
 from robot_fixtures import write_made_up
 
@@ -60,7 +60,7 @@ def test_pinocchio_gravity_of_the_exported_urdf_equals_the_closed_form(made_up):
 
 
 def test_the_urdf_files_round_trip_through_the_cli(tmp_path, capsys, made_up):
-    from torso_cli.main import main
+    from torso_planner.cli.main import main
     src = tmp_path / "made_up.toml"
     assert main(["robot", "export", str(src), "--urdf", str(tmp_path / "m.urdf"), "--mjcf", str(tmp_path / "m.xml"),
                  "--toml", str(tmp_path / "full.toml")]) == 0
@@ -74,7 +74,7 @@ def test_the_urdf_files_round_trip_through_the_cli(tmp_path, capsys, made_up):
 
 def test_the_mjcf_export_is_the_same_model(tmp_path, made_up):
     import mujoco
-    from torso_cli.main import main
+    from torso_planner.cli.main import main
     assert main(["robot", "export", str(tmp_path / "made_up.toml"), "--mjcf", str(tmp_path / "m.xml")]) == 0
     m = mujoco.MjModel.from_xml_path(str(tmp_path / "m.xml"))
     chest = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "chest")
@@ -140,7 +140,7 @@ def test_a_bad_coupling_file_is_refused_by_name(made_up, edit, match):
 
 
 def test_bad_urdf_import_exits_2_with_the_joint(tmp_path, capsys, made_up):
-    from torso_cli.main import main
+    from torso_planner.cli.main import main
     (tmp_path / "bad.urdf").write_text(_urdf(made_up, '<origin xyz="0 0 0.26" rpy="0 0 0"/>',
                                              '<origin xyz="0 0.2 0.26" rpy="0 0 0"/>'))
     (tmp_path / "c.toml").write_text(dumps_coupling(made_up))

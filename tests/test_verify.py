@@ -6,10 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from feasibility import InvalidInputError, Torso
-from feasibility.dynamics import TorsoDynamics
-from planner.retime import retime
-from planner.verify import VerifyReport, Violation, verify, verify_trajectory
+from torso_planner.errors import InvalidInputError
+from torso_planner.model.torso import Torso
+from torso_planner.model.dynamics import TorsoDynamics
+from torso_planner.retime import retime
+from torso_planner.verify.verify import VerifyReport, Violation, verify, verify_trajectory
 
 D = math.radians
 STAND = np.array([0.0, D(-10.0), D(20.0)])

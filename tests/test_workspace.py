@@ -1,6 +1,6 @@
 """The analytic Cartesian checker against the joint-space truth, and its per-point API.
 
-Oracle: ``feasibility.joint_truth.joint_space_valid`` (trigonometric IK + Table I + eq. 5 with
+Oracle: ``torso_planner.workspace.joint_truth.joint_space_valid`` (trigonometric IK + Table I + eq. 5 with
 the torque margins), an implementation that shares no arithmetic with ``Workspace.valid``.
 """
 from __future__ import annotations
@@ -10,8 +10,13 @@ import math
 import numpy as np
 import pytest
 
-from feasibility import InvalidInputError, Load, Margins, Torso, Verdict, Workspace, compiled
-from feasibility.joint_truth import joint_space_valid
+from torso_planner.errors import InvalidInputError
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Verdict, Workspace
+from torso_planner.workspace import compiled
+from torso_planner.workspace.joint_truth import joint_space_valid
 
 D = math.radians
 N_CASES = 50

@@ -14,7 +14,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from feasibility import Load, Margins, Torso, Workspace, parallel
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace import parallel
 
 LIP_EPS_M = 1e-12
 

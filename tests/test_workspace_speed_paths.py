@@ -1,9 +1,9 @@
 """The fast paths of ``Workspace.valid`` give exactly the answers of the plain test.
 
 Paths under test: the numpy reference ``Workspace.valid_reference`` (one chunk, several chunks,
-the thread pool), the compiled kernel (``feasibility.compiled``, when numba is installed), the
+the thread pool), the compiled kernel (``torso_planner.workspace.compiled``, when numba is installed), the
 per-point test for single points and small batches, the cell lookup table of the numpy path
-(``feasibility.cell_table``), the clearance-margin test (``KinematicRegion.too_close``) and the
+(``torso_planner.workspace.cell_table``), the clearance-margin test (``KinematicRegion.too_close``) and the
 per-state ``valid_xz``. Each test runs with both backends ("numpy" and "auto": compiled if
 numba is installed).
 
@@ -12,7 +12,7 @@ Oracles, independent of ``workspace.py``'s arithmetic:
 * the clearance margin via ``geometry.Arc.distance`` of the Table II arcs;
 * a point counts as "near a boundary" (excused) when the joint-space test with every bound
   loosened by a tiny amount differs from the test with every bound tightened by it.
-``feasibility.parallel.configure`` sets small chunks and two threads, and the cell table's
+``torso_planner.workspace.parallel.configure`` sets small chunks and two threads, and the cell table's
 policy constants are lowered, so that chunk boundaries, threads and the lookup table are
 exercised on small inputs.
 """
@@ -23,9 +23,13 @@ import math
 import numpy as np
 import pytest
 
-import feasibility.cell_table as cells
-from feasibility import Load, Margins, Torso, Workspace, compiled, parallel
-from feasibility.joint_truth import joint_space_valid
+import torso_planner.workspace.cell_table as cells
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace import compiled, parallel
+from torso_planner.workspace.joint_truth import joint_space_valid
 
 TAU = ((-230.0, 230.0), (-230.0, 230.0))
 EPS_Q_RAD = 1e-7      # joint-space slack of the "near a boundary" test (about 3e-8 m at 0.3 m)

@@ -6,9 +6,9 @@ import io
 import pstats
 from pathlib import Path
 
-from planner.lift import solve_lift
+from torso_planner.tasks.lift import solve_lift
 
-from ..bench_tasks import reference_task
+from benchmarks.bench_tasks import reference_task
 
 TOP = 15
 """Rows of each ranking."""

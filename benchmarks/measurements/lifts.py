@@ -10,13 +10,13 @@ import math
 
 import numpy as np
 
-from planner.lift import LiftTask, solve_lift
-from planner.status import Status
-from planner.tcp_plan import TIMING_KEYS
+from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.status import Status
+from torso_planner.plan.tcp_plan import TIMING_KEYS
 
-from ..bench_tasks import reference_task
-from ..clock import timed
-from ..stats import summary, summary_ms
+from benchmarks.bench_tasks import reference_task
+from benchmarks.clock import timed
+from benchmarks.stats import summary, summary_ms
 
 MOTION_PHASES = ("approach", "lift")
 """The phases that are planned and retimed (the grasp is a dwell)."""

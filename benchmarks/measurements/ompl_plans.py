@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.status import Status
-from planner.tcp_plan import plan_tcp_path
+from torso_planner.status import Status
+from torso_planner.plan.tcp_plan import plan_tcp_path
 
-from ..bench_tasks import task_workspaces
-from ..clock import timed
-from ..stats import summary, summary_ms
-from .lifts import MOTION_PHASES, lift_phase_plan_ms
+from benchmarks.bench_tasks import task_workspaces
+from benchmarks.clock import timed
+from benchmarks.stats import summary, summary_ms
+from benchmarks.measurements.lifts import MOTION_PHASES, lift_phase_plan_ms
 
 PLANNER = "RRTConnect"
 

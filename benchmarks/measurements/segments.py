@@ -3,7 +3,7 @@
 Segments from a random valid point (uniform in [-reach, reach]^2, ``default_rng([seed, 2])``) to a
 point within ``SEGMENT_REACH_M`` of it (the RRTConnect range is about 0.34 m here), lift load case
 (Justin, 10 kg, default margins): ``SegmentChecker.valid_xz_segment`` (pure Python),
-``si.checkMotion`` through OMPL with ``ExactMotionValidator`` (``planner.ompl_adapter.space_information``), and batch ``SegmentChecker.valid_batch``.
+``si.checkMotion`` through OMPL with ``ExactMotionValidator`` (``torso_planner.plan.ompl_adapter.space_information``), and batch ``SegmentChecker.valid_batch``.
 """
 from __future__ import annotations
 
@@ -11,10 +11,13 @@ import math
 
 import numpy as np
 
-from feasibility import Load, Margins, Torso, Workspace
-from planner.tcp_plan import segment_checker
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.plan.tcp_plan import segment_checker
 
-from ..clock import timed
+from benchmarks.clock import timed
 
 SEGMENT_REACH_M = 0.35
 """Longest segment [m]; lengths are ``SEGMENT_REACH_M * sqrt(u)``, u uniform (uniform in the disc)."""
@@ -26,7 +29,7 @@ def measure_segments(n_segments: int, seed: int) -> dict:
 
     Raises RuntimeError if fewer than ``n_segments`` valid start points are found.
     """
-    from planner.ompl_adapter import space_information
+    from torso_planner.plan.ompl_adapter import space_information
 
     torso = Torso.justin()
     ws = Workspace(torso, Load.lift(PAYLOAD_KG), torso.tau_limits_nm, Margins())

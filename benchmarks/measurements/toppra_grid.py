@@ -13,12 +13,12 @@ import math
 
 import numpy as np
 
-from feasibility.dynamics import TorsoDynamics
-from planner.retime import retime
+from torso_planner.model.dynamics import TorsoDynamics
+from torso_planner.retime import retime
 
-from ..bench_tasks import REFERENCE_TASK
-from ..clock import timed
-from ..stats import summary
+from benchmarks.bench_tasks import REFERENCE_TASK
+from benchmarks.clock import timed
+from benchmarks.stats import summary
 
 GRIDPOINTS = (50, 100, 200, 400, 800)
 """Gridpoint counts of the retime-time measurement."""

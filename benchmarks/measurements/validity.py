@@ -3,23 +3,26 @@
 ``n_states`` states uniform in the reach box (``numpy.random.default_rng([seed, 1])``), lift load
 case (Justin, 10 kg, default margins): ``si.isValid(state)`` through OMPL's ``SpaceInformation``
 with the project's ``WorkspaceValidityChecker`` (the planner's set-up,
-``planner.ompl_adapter.space_information``); ``Workspace.valid_xz`` in a plain loop; batch
+``torso_planner.plan.ompl_adapter.space_information``); ``Workspace.valid_xz`` in a plain loop; batch
 ``Workspace.valid`` on the (N, 2) array. The answers must agree (mismatch counts are reported).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from feasibility import Load, Margins, Torso, Workspace
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
 
-from ..clock import timed
+from benchmarks.clock import timed
 
 PAYLOAD_KG = 10.0
 
 
 def measure_validity(n_states: int, seed: int) -> dict:
     """Checks/s and us/check of each path, CPU/wall, the valid fraction and the mismatches vs the batch."""
-    from planner.ompl_adapter import reach_bounds, space_information
+    from torso_planner.plan.ompl_adapter import reach_bounds, space_information
 
     torso = Torso.justin()
     ws = Workspace(torso, Load.lift(PAYLOAD_KG), torso.tau_limits_nm, Margins())

@@ -1,0 +1,98 @@
+"""``torso check TRAJ.csv``: re-verify a trajectory file; exit 0 valid, 1 invalid, 2 unreadable.
+
+A trajectory planned in a scene (``torso lift --scene``) is also checked for collision clearance at
+every sample against the scene recorded in its sidecar (or ``--scene FILE|NAME``).
+
+The robot, limits and payloads come from the flags, else from the ``.json`` sidecar next to the
+file (it records the robot description the trajectory was planned for), else from the default
+robot ``justin`` (a sidecar can only tighten the robot's limits); the output says which were
+applied and where they came from.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+from torso_planner.cli.robot_arg import add_torso_argument
+
+
+def register(sub) -> None:
+    p = sub.add_parser("check", help="re-verify a trajectory CSV (exit 0 valid, 1 invalid, 2 unreadable)",
+                       description=__doc__)
+    p.add_argument("trajectory", help="trajectory CSV written by `torso lift` (or any file with its columns)")
+    p.add_argument("--payload-kg", type=float, default=None,
+                   help="check every row with this payload [kg] instead of the file's column and the sidecar's task")
+    p.add_argument("--tau-limit-nm", type=float, default=None,
+                   help="symmetric tau2/tau3 limit [N m] (default: the robot's, tightened by the sidecar's)")
+    p.add_argument("--accel-limit-rad-s2", type=float, default=None,
+                   help="symmetric joint acceleration limit q1..q3 [rad/s^2] (default: the sidecar task's, else none)")
+    add_torso_argument(p, default=None, default_text="the robot recorded in the sidecar, else justin")
+    p.add_argument("--scene", default=None, metavar="FILE|NAME",
+                   help="for a task planned in a scene: check the clearance at every sample against this scene "
+                        "(default: the sidecar task's scene, which must equal the scene table the sidecar records)")
+    r = p.add_argument_group("robustness (default: the sidecar task's; without one, the nominal model only)")
+    r.add_argument("--robust", choices=("none",), default=None, help="'none': check the nominal model only")
+    r.add_argument("--payload-tolerance-kg", type=float, default=None,
+                   help="every payload within +- this of each row's non-zero payload must be inside the limits [kg]")
+    r.add_argument("--force-margin-n", type=float, default=None, help="bound on an external force at the TCP [N]")
+    r.add_argument("--headroom-nm", type=float, default=None, help="torque kept free on every motor limit [N m]")
+    p.add_argument("--torque-rate-limit-nm-s", type=float, default=None,
+                   help="bound on |d tau/dt| of the recomputed tau2, tau3 [N m/s] (default: the sidecar task's, else none)")
+    p.add_argument("--junit", default=None, metavar="XML", help="also write a JUnit XML report")
+    p.add_argument("--max-violations", type=int, default=10, help="how many violations to print (>= 0)")
+    p.add_argument("--min-rate-hz", type=float, default=100.0,
+                   help="coarsest sampling that can be verified between samples [Hz] (default 100)")
+    p.add_argument("--no-sidecar", action="store_true",
+                   help="ignore the .json sidecar next to the file (its robot, limits, task payload and phases)")
+    p.set_defaults(func=run)
+
+
+def _error(msg: str) -> int:
+    print(f"torso check: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def run(args) -> int:
+    from torso_planner.verify.check import check_file, write_junit
+
+    if args.junit and not Path(args.junit).resolve().parent.is_dir():
+        return _error(f"--junit: directory of {args.junit} does not exist")
+    if not (0.0 < args.min_rate_hz <= 1e6) or not (0 <= args.max_violations <= 10 ** 6):
+        return _error("--min-rate-hz must be in (0, 1e6] Hz and --max-violations in [0, 1e6]")
+    for flag, v in (("--tau-limit-nm", args.tau_limit_nm), ("--accel-limit-rad-s2", args.accel_limit_rad_s2),
+                    ("--torque-rate-limit-nm-s", args.torque_rate_limit_nm_s)):
+        if v is not None and not (0.0 < v < math.inf):
+            return _error(f"{flag} must be a positive finite number, got {v:g}")
+    res = check_file(args.trajectory, args.torso, payload_kg=args.payload_kg, use_sidecar=not args.no_sidecar,
+                     tau_limit_nm=args.tau_limit_nm, accel_limit_rad_s2=args.accel_limit_rad_s2,
+                     min_rate_hz=args.min_rate_hz, robust=False if args.robust == "none" else None,
+                     payload_tolerance_kg=args.payload_tolerance_kg, force_margin_n=args.force_margin_n,
+                     headroom_nm=args.headroom_nm,
+                     torque_rate_limit_nm_s=args.torque_rate_limit_nm_s,
+                     scene=args.scene)   # a TorsoError: exit 2 (torso_planner.cli.main)
+    r, basis = res.report, res.basis
+    print(f"{args.trajectory}: {res.n_samples} samples, peak |tau|/limit = {r.tau_ratios[0]:.3f} (tau2), "
+          f"{r.tau_ratios[1]:.3f} (tau3), peak speed ratio {r.max_speed_ratio:.3f}")
+    print("checked against:")
+    for line in basis.describe():
+        print(f"  {line}")
+    if res.ok:
+        print("VALID: joint limits, coupling, speeds and rest at the ends, recomputed torques, torque columns, "
+              "payload, phases, sampling and q/dq/ddq/TCP consistency all pass"
+              + ("; collision clearance to the scene at every sample" if basis.scene is not None else ""))
+    else:
+        n = len(res.violations)
+        print(f"INVALID: {n} violation(s) (showing {min(n, args.max_violations)}) in the checks "
+              + ", ".join(f"{k}={v}" for k, v in res.checks.items() if v))
+        for v in res.violations[: args.max_violations]:
+            print(f"  t = {v.time_s:8.3f} s  {v.constraint:<24s} by {v.amount:.4g}: {v.message}")
+    for note in res.notes:
+        print(f"note: {note}")
+    if args.junit:
+        try:
+            write_junit(res, args.junit, args.trajectory)
+        except OSError as exc:
+            return _error(f"--junit: cannot write {args.junit}: {exc.strerror or exc}")
+        print(f"wrote {args.junit}")
+    return 0 if res.ok else 1

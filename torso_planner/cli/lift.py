@@ -1,0 +1,232 @@
+"""``torso lift`` (one lift-from-floor task, or a lift / pick and place in a scene with ``--scene``) and
+``torso demo`` (the main job: a 10 kg lift with figures).
+
+Examples::
+
+    torso lift --payload-kg 10 --object-distance-m 0.5 --out out/lift
+    torso lift --scene in-bin --payload-kg 10 --out out/bin
+    torso lift --scene place-table --place on-table --out out/place
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from torso_planner.files import locked_directory, output_directory
+
+from torso_planner.cli.robot_arg import add_torso_argument
+
+
+TASK_OPTIONS = {   # option dest -> LiftTask field (defaults: LiftTask's, so a --task file is only overridden on purpose)
+    "object_distance_m": "object_distance_m", "payload_kg": "payload_kg", "object_azimuth_deg": "object_azimuth_deg",
+    "tau_limit_nm": "tau_limit_nm", "margins": "margins", "planner": "planner", "seed": "seed",
+    "time_limit_s": "time_limit_s", "gridpoints": "gridpoints", "allow_direct": "allow_direct",
+    "accel_limit_rad_s2": "accel_limit_rad_s2", "payload_tolerance_kg": "payload_tolerance_kg", "robust": "robust",
+    "torque_rate_limit_nm_s": "torque_rate_limit_nm_s", "torso": "torso", "scene": "scene", "place": "place",
+    "objective": "objective",
+}
+
+
+def _rate_arg(text: str):
+    """``--torque-rate-limit-nm-s``: a number, or ``none`` (no bound; stored as a sentinel for the task)."""
+    if text.strip().lower() == "none":
+        return "none"
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number [N m/s] or 'none', got {text!r}") from None
+
+
+def _add_task_args(p, payload_default: float) -> None:
+    p.add_argument("--task", default=None, metavar="FILE",
+                   help="start from a task file: JSON or TOML with the LiftTask fields (a trajectory.json sidecar "
+                        "works too: its 'task' is used); the options below override it")
+    p.add_argument("--object-distance-m", type=float, default=None, help="object distance from the hip axis [m] (0.5)")
+    p.add_argument("--payload-kg", type=float, default=None, help=f"payload mass [kg] ({payload_default:g})")
+    p.add_argument("--payload-tolerance-kg", type=float, default=None,
+                   help="the payload is known to +- this [kg] (default 10 %% of --payload-kg); the lift is retimed "
+                        "for every payload in the interval")
+    p.add_argument("--torque-rate-limit-nm-s", type=_rate_arg, default=None, metavar="N_M_PER_S|none",
+                   help="bound on |d tau/dt| of tau2, tau3 within each motion [N m/s]: continuous torques, rest "
+                        "to rest with zero acceleration (default: 2000 with robust retiming; none: no bound)")
+    p.add_argument("--robust", dest="robust", choices=("default", "none"), default=None, type=str,
+                   help="default: robust retiming (payload interval, the margins' force_margin_n as an external "
+                        "force bound and tau_margin_nm as controller headroom); none: time-optimal for the "
+                        "nominal model only")
+    p.add_argument("--object-azimuth-deg", type=float, default=None, help="object direction about the vertical [deg] (0)")
+    p.add_argument("--scene", default=None, metavar="FILE|NAME",
+                   help="plan among the obstacles of a scene (a shipped name: torso scene list, or a scene file); "
+                        "its object replaces --object-distance-m and --object-azimuth-deg (default: the empty world)")
+    p.add_argument("--place", default=None, metavar="TARGET",
+                   help="with --scene: place the object on this place target of the scene (pick and place)")
+    p.add_argument("--objective", default=None, choices=("duration", "length"),
+                   help="with --scene: the OMPL optimization objective of every phase (with an optimizing planner "
+                        "such as RRTstar or BITstar): duration (an estimate of the retimed duration) or length")
+    add_torso_argument(p, default=None, default_text="the task file's, else justin")
+    p.add_argument("--tau-limit-nm", type=float, default=None, help="symmetric tau2/tau3 limit [N m] (the robot's)")
+    p.add_argument("--margins", default=None, help="safety margins: default | none (exactly the paper's region)")
+    p.add_argument("--planner", default=None, help="OMPL planner: RRTConnect (default), RRTstar, BITstar, ...")
+    p.add_argument("--seed", type=int, default=None, help="random seed (0)")
+    p.add_argument("--time-limit-s", type=float, default=None, help="planning time limit per phase [s] (1)")
+    p.add_argument("--gridpoints", type=int, default=None, help="TOPP-RA gridpoints per phase (200)")
+    p.add_argument("--accel-limit-rad-s2", type=float, default=None,
+                   help="joint acceleration limit for the retiming [rad/s^2] (default: none)")
+    p.add_argument("--no-direct", dest="allow_direct", action="store_const", const=False, default=None,
+                   help="always plan with OMPL, even when the straight TCP segment is valid")
+    p.set_defaults(payload_default=payload_default)
+    p.add_argument("--rate-hz", type=float, default=1000.0,
+                   help="CSV sample rate [Hz] (>= 100; default 1000, dense enough for `torso check` to verify ddq)")
+    p.add_argument("--out", default="out/lift", help="output directory")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--no-figures", action="store_true", help="write only the CSV and JSON")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("lift", help="plan, retime and verify a lift-from-floor task", description=__doc__)
+    _add_task_args(p, 10.0)
+    p.set_defaults(func=run)
+    d = sub.add_parser("demo", help="the main job: a 10 kg lift from 0.5 m, figures and trajectory in --out")
+    _add_task_args(d, 10.0)
+    d.set_defaults(func=run, demo=True)
+
+
+DEMO_FILES = ("paper_fig3.png", "paper_fig4.png", "capability.png", "capability_top.png", "capability.csv",
+              "execution.gif")
+"""What ``torso demo`` writes besides the lift's files."""
+
+
+def _demo_capability(task, out) -> dict:
+    """The capability map of the demo (5 mm, the task's settings and the paper's region; certified,
+    no planned confirmations): where else on the floor this payload could be lifted."""
+    import numpy as np
+
+    from torso_planner.tasks.capability import DEFAULT_SETTINGS, CapabilitySetting, capability_map, write_csv
+    from torso_planner.tasks.capability_plots import plot_curves, plot_top_view
+    d = np.round(np.arange(0.0, 1.1 + 1e-9, 0.005), 6)
+    curves = capability_map([CapabilitySetting.of_task(task), DEFAULT_SETTINGS[1]], d, step_m=0.005,
+                            torso=task.robot())
+    torso = task.torso_model()
+    return {"capability_csv": str(write_csv(curves, out / "capability.csv")),
+            "capability_png": str(plot_curves(curves, out / "capability.png")),
+            "capability_top_png": str(plot_top_view(curves[0], torso.q1_range_rad, out / "capability_top.png"))}
+
+
+def _demo_execution(res, out) -> dict:
+    """The demo's lift executed in MuJoCo with the nominal payload, as an animation (stick figure on
+    the workspace of the carried load, torque bars)."""
+    from torso_planner.execute.animation import animate_execution
+    from torso_planner.execute.simulate import execute
+    run = execute(res.table, res.task.torso_model())
+    return {"execution_gif": str(animate_execution(run, out / "execution.gif"))}
+
+
+def _print_summary(res, files, out=None) -> None:
+    out = sys.stdout if out is None else out       # not a default argument: sys.stdout may be replaced
+    s = res.summary()
+    w = lambda *a: print(*a, file=out)  # noqa: E731
+    w(f"status: {s['status']}" + (f" ({s['reason']})" if s["reason"] else ""))
+    w(f"robot: {res.task.robot().name}" + ("" if isinstance(res.task.torso, str) and res.task.torso == res.task.robot().name
+                                          else f" ({res.task.torso if isinstance(res.task.torso, str) else 'task table'})"))
+    where = (f"at {res.task.object_distance_m:g} m, azimuth {res.task.object_azimuth_deg:g} deg" if res.task.scene is None
+             else f"in scene {res.task.scene_obj().name}")
+    w(f"task: {res.task.payload_kg:g} kg {where}, "
+      f"margins {res.task.margins if isinstance(res.task.margins, str) else 'custom'}, planner {res.task.planner}, seed {res.task.seed}")
+    if s["grasp_tcp_m"]:
+        w(f"grasp pose: TCP = ({s['grasp_tcp_m'][0]:.3f}, {s['grasp_tcp_m'][1]:.3f}) m, "
+          f"clearance {res.grasp.clearance_m * 1000:.1f} mm")
+    if res.task.scene is not None:
+        sc = res.task.scene_obj()
+        w(f"scene: {sc.name} (object at {sc.object.distance_m:.3f} m, azimuth "
+          f"{math.degrees(sc.object.azimuth_rad):.0f} deg)" + (f", place on {res.task.place}" if res.task.place else ""))
+        c = s.get("collision")
+        if c:
+            w(f"collision re-check at every sample: clearance >= {c['min_clearance_m'] * 1000:.1f} mm certified "
+              f"(required {c['required_m'] * 1000:.0f} mm; binding {c['part']} to {c['obstacle']!r} in {c['phase']}); "
+              f"smallest evaluated {c['min_evaluated_m'] * 1000:.1f} mm")
+    for ph in s["phases"]:
+        w(f"  {ph['name']:<9s} {ph['status']:<18s} {ph['duration_s']:7.3f} s  payload {ph['payload_kg']:g} kg"
+          + ("  (direct segment)" if ph["direct"] else ""))
+    if res.ok:
+        w(f"total duration: {s['duration_s']:.3f} s; peak |tau|/limit: tau2 {s['peak_tau_ratio'][0]:.3f}, "
+          f"tau3 {s['peak_tau_ratio'][1]:.3f}; verified at 1 kHz")
+    t = s["timings_s"]
+    w("timings: " + ", ".join(f"{k[:-2]} {v * 1000:.1f} ms" for k, v in t.items()))
+    for k, v in files.items():
+        w(f"wrote {v}")
+
+
+def _load_task_file(path) -> dict:
+    from pathlib import Path
+
+    from torso_planner.errors import TaskFileError
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError:
+        raise TaskFileError(p, "is not a text file (not UTF-8): expected a JSON or TOML task file") from None
+    except OSError as exc:
+        raise TaskFileError(p, f"cannot read task file: {exc}") from exc
+    try:
+        if p.suffix.lower() == ".toml":
+            import tomllib
+            d = tomllib.loads(text)
+        else:
+            d = json.loads(text)
+    except ValueError as exc:
+        raise TaskFileError(p, f"not valid {'TOML' if p.suffix.lower() == '.toml' else 'JSON'}: {exc}") from exc
+    if isinstance(d, dict) and isinstance(d.get("task"), dict):
+        d = d["task"]
+    if not isinstance(d, dict):
+        raise TaskFileError(p, "expected a table of LiftTask fields")
+    return d
+
+
+def _task_from_args(args, task_cls):
+    over = {field: getattr(args, dest) for dest, field in TASK_OPTIONS.items() if getattr(args, dest) is not None}
+    if "robust" in over:
+        over["robust"] = over["robust"] == "default"
+    if over.get("torque_rate_limit_nm_s") == "none":
+        over["torque_rate_limit_nm_s"] = None
+    if args.task:             # a task file's own values, the options on top (a new --torso brings its stand and reach)
+        return task_cls.from_dict(dict(_load_task_file(args.task), **over))
+    over.setdefault("payload_kg", args.payload_default)
+    return task_cls(**over)
+
+
+def run(args) -> int:
+    from torso_planner.tasks.export import export_result
+    from torso_planner.tasks.lift import LiftTask, solve_lift
+
+    if not 100.0 <= args.rate_hz <= 1e4:     # also rejects NaN; 1e4 Hz keeps the table below ~1 GB
+        print(f"torso {args.command}: error: --rate-hz must be in [100, 1e4] Hz, got {args.rate_hz:g}", file=sys.stderr)
+        return 2
+    demo_figures = getattr(args, "demo", False) and not args.no_figures
+    task = _task_from_args(args, LiftTask)
+    out = output_directory(args.out)
+    res = solve_lift(task, export_rate_hz=args.rate_hz)
+    with locked_directory(out, f"torso {args.command}"):
+        files = export_result(res, out, figures_too=not args.no_figures,
+                              also_written=DEMO_FILES if demo_figures else ())
+        if demo_figures:
+            from torso_planner.model.margins import Margins
+            from torso_planner.workspace.plots import plot_kinematic_workspace, plot_load_cases, save_figure
+            torso = task.torso_model()
+            files["paper_fig4_png"] = str(plot_load_cases(torso, tau_limits_nm=torso.tau_limits_nm,
+                                                          margins=Margins.none(), path=out / "paper_fig4.png"))
+            files["paper_fig3_png"] = str(save_figure(plot_kinematic_workspace(torso), out / "paper_fig3.png"))
+            files.update(_demo_capability(task, out))
+            if res.ok:
+                files.update(_demo_execution(res, out))
+    hint = ""
+    if res.grasp is not None and not res.grasp.feasible:
+        from torso_planner.tasks.capability import capability_hint
+        hint = capability_hint(task)
+    if args.json:
+        print(json.dumps(dict(res.summary(), files=files, hint=hint)))
+    else:
+        _print_summary(res, files)
+        if hint:
+            print(f"hint: {hint}")
+    return 0 if res.ok else 1

@@ -1,0 +1,123 @@
+"""``torso robot``: show, export and import robot descriptions (docs/robot-file.md).
+
+Examples::
+
+    torso robot show justin                      # the description, as a robot file
+    torso robot show my_robot.toml --json
+    torso robot export justin --urdf justin.urdf --mjcf justin.xml --toml justin-full.toml
+    torso robot import torso.urdf --coupling torso.coupling.toml -o my_robot.toml
+
+``export --urdf`` also writes the coupling file next to the URDF (``<stem>.coupling.toml``, or
+``--coupling``): the URDF mimic tag cannot express q4 = -(q2 + q3).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+from torso_planner.cli.robot_arg import torso_help
+
+
+def register(sub) -> None:
+    p = sub.add_parser("robot", help="show, export (URDF, MJCF, TOML) or import (URDF) a robot description",
+                       description=__doc__.split("Examples::")[0].strip(),
+                       epilog="examples:" + __doc__.split("Examples::")[1].rstrip(),
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    rs = p.add_subparsers(dest="robot_command", metavar="ACTION", required=True)
+    s = rs.add_parser("show", help="print a robot description (a robot file) and what follows from it")
+    s.add_argument("robot", metavar="NAME|FILE", help=torso_help(None))
+    s.add_argument("--json", action="store_true", help="print the description as one JSON object")
+    s.set_defaults(func=_show)
+    e = rs.add_parser("export", help="write the model as URDF (+ coupling file), MJCF and/or a full robot file")
+    e.add_argument("robot", metavar="NAME|FILE", help=torso_help(None))
+    e.add_argument("--urdf", default=None, metavar="PATH", help="write the URDF of the chain (RViz, meshcat)")
+    e.add_argument("--coupling", default=None, metavar="PATH",
+                   help="where the URDF's coupling file goes (default: <urdf stem>.coupling.toml)")
+    e.add_argument("--mjcf", default=None, metavar="PATH", help="write the MuJoCo model (MJCF, torso_planner.execute.mjcf)")
+    e.add_argument("--toml", default=None, metavar="PATH", help="write the full robot file (extends resolved)")
+    e.set_defaults(func=_export)
+    i = rs.add_parser("import", help="build a robot file from a URDF of the torso chain and its coupling file")
+    i.add_argument("urdf", metavar="URDF", help="URDF of the chain q1 (+z), q2, q3, q4 (+y), massless links, "
+                                                "the upper body on q4's link")
+    i.add_argument("--coupling", required=True, metavar="TOML",
+                   help="the coupling file: coupling q4 = -(q2 + q3), optional asymmetric torque limits, reach, stand")
+    i.add_argument("-o", "--out", required=True, metavar="PATH", help="the robot file to write (TOML)")
+    i.set_defaults(func=_import)
+
+
+def _facts(t) -> list[str]:
+    from torso_planner.model.torso import GRAVITY_M_S2
+    d = math.degrees
+    (a, b), (c, e) = t.tau_limits_nm
+    lines = [f"robot {t.name}: l2 = {t.l2_m:g} m, l3 = {t.l3_m:g} m, reach |p| in [{abs(t.l2_m - t.l3_m):g}, "
+             f"{t.l2_m + t.l3_m:g}] m",
+             f"  ranges: q1 [{d(t.q1_range_rad[0]):g}, {d(t.q1_range_rad[1]):g}] deg, q2 [{d(t.q2_range_rad[0]):g}, "
+             f"{d(t.q2_range_rad[1]):g}], q3 [{d(t.q3_range_rad[0]):g}, {d(t.q3_range_rad[1]):g}], q2 + q3 "
+             f"[{d(t.q23_range_rad[0]):g}, {d(t.q23_range_rad[1]):g}] deg; q4 = -(q2 + q3)",
+             f"  motors: tau2 [{a:g}, {b:g}] N m, tau3 [{c:g}, {e:g}] N m; speeds "
+             + ", ".join(f"{d(v):g}" for v in t.speed_limits_rad_s) + " deg/s",
+             f"  upper body: {t.upper_body_mass_kg:.4g} kg ({t.upper_body_mass_kg * GRAVITY_M_S2:.4g} N) at the TCP, "
+             f"inertia {t.upper_body_izz_kgm2:g} kg m^2"]
+    if t.reach is not None:
+        r = t.reach
+        lines.append(f"  reach: hip {r.hip_height_m:g} m above the floor, arm reach {r.arm_reach_m:g} m from the "
+                     f"shoulder ({r.shoulder_forward_m:g} m forward, {r.shoulder_up_m:g} m up of the TCP), grasp "
+                     f"{r.grasp_height_m:g} m above the floor")
+    else:
+        lines.append("  reach: none (a lift task must give its own)")
+    lines.append("  standing pose: " + ("none" if t.stand_q_deg is None else
+                                        f"q2 = {t.stand_q_deg[0]:g} deg, q3 = {t.stand_q_deg[1]:g} deg"))
+    lines.append("  collision geometry: " + ("none" if t.collision is None else "yes"))
+    return lines
+
+
+def _show(args) -> int:
+    from torso_planner.model.robot_file import dumps_robot, torso_to_dict
+
+    from torso_planner.cli.robot_arg import resolve
+    t = resolve(args.robot)
+    if args.json:
+        print(json.dumps(torso_to_dict(t)))
+        return 0
+    for line in _facts(t):
+        print(line)
+    print()
+    print(dumps_robot(t), end="")
+    return 0
+
+
+def _export(args) -> int:
+    from torso_planner.errors import InvalidInputError
+    from torso_planner.files import write_text_atomic
+    from torso_planner.model.robot_file import write_robot
+    from torso_planner.model.urdf import write_urdf
+
+    from torso_planner.cli.robot_arg import resolve
+    if not (args.urdf or args.mjcf or args.toml):
+        raise InvalidInputError("torso robot export", "give at least one of --urdf, --mjcf, --toml")
+    if args.coupling and not args.urdf:
+        raise InvalidInputError("--coupling", "only goes with --urdf")
+    t = resolve(args.robot)
+    if args.urdf:
+        u, c = write_urdf(t, args.urdf, args.coupling)
+        print(f"wrote {u} (URDF of the chain q1..q4) and {c} (its coupling file)")
+    if args.mjcf:
+        from torso_planner.execute.mjcf import build_mjcf
+        path = write_text_atomic(args.mjcf, build_mjcf(t, upper_body_izz_kgm2=t.upper_body_izz_kgm2))
+        print(f"wrote {path} (MJCF: tendon coupling, motors with the torque limits)")
+    if args.toml:
+        path = write_robot(t, args.toml, header=f"exported by `torso robot export {args.robot}`")
+        print(f"wrote {path} (robot file)")
+    return 0
+
+
+def _import(args) -> int:
+    from torso_planner.model.robot_file import write_robot
+    from torso_planner.model.urdf import load_urdf
+    t = load_urdf(args.urdf, args.coupling)
+    path = write_robot(t, args.out, header=f"imported by `torso robot import {args.urdf} --coupling {args.coupling}`")
+    for line in _facts(t):
+        print(line)
+    print(f"wrote {path}")
+    return 0

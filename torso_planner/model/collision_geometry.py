@@ -1,0 +1,131 @@
+"""The torso's collision geometry: sizes of the solids that stand for the robot (docs/scenes.md §2).
+
+The robot is represented by four convex solids, all sized here and placed by the kinematics
+(``torso_planner.world.robot_model``):
+
+- a capsule around link l2 (q2 axis to q3 axis) and one around link l3 (q3 axis to the TCP);
+- one box for chest, shoulders and head, fixed in the *chest frame*;
+- the payload box held in the hands (during lift and place only), fixed in the chest frame.
+
+The held payload is checked against the scene's obstacles and against the robot's own l2 and l3
+capsules and chest block (with the extra ``SELF_MARGIN_M``); it touches the hands, which are not
+modelled. The links and the chest are not checked against each other (the joint limits keep them
+apart).
+
+Chest frame: origin at the TCP (the q4 axis), ``forward`` along the sagittal direction the torso
+faces (q1), ``lateral`` to the robot's left, ``up`` vertical. The chest never rotates in the
+sagittal plane (q2 + q3 + q4 = 0), so the chest frame only translates with the TCP and turns with
+q1. Every length is in metres.
+
+Sources. The public ``rokin`` kinematic model of Justin puts the shoulder bases 0.19 m above,
+0.088 m in front of and +-0.256 m beside the TCP; that fixes where the chest block must reach. The
+link radii, the chest's depth and height, the head and the payload box are not published: they are
+assumptions of this project, chosen to cover the housings with some room, and every one of them can
+be changed in the robot description's ``[collision]`` table.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+from torso_planner.errors import InvalidInputError
+from torso_planner.validate import finite_scalar
+
+SHOULDER_UP_M = 0.19
+"""Shoulder bases above the TCP (public ``rokin`` model) [m]."""
+SHOULDER_FORWARD_M = 0.088
+"""Shoulder bases in front of the TCP (public ``rokin`` model) [m]."""
+SHOULDER_LATERAL_M = 0.256
+"""Shoulder bases beside the TCP, each side (public ``rokin`` model) [m]."""
+SELF_MARGIN_M = 0.01
+"""Self-clearance margin [m] (an assumption, docs/scenes.md §2): the held payload box keeps this much
+*more* from the robot's own solids (the l2 and l3 capsules, the chest block) than the clearance the
+caller asks of every pair (20 mm in the planner's edges and in ``torso check``: 30 mm then). A
+payload-self pair counts its distance less this margin. The arms, which hold the payload and are not
+modelled, are compliant: where the hands really hold the box may differ from the hold offset by
+about a centimetre under load, an error the scene's obstacles share with the torso's tracking but
+the robot's own body does not. Not a robot-file key (the robot files list every ``[collision]``
+key); ``torso_planner.world.robot_model.RobotCollisionModel(self_margin_m=...)`` changes it."""
+
+
+@dataclass(frozen=True)
+class CollisionGeometry:
+    """Sizes [m] of the torso's collision solids (chest-frame offsets are relative to the TCP).
+
+    Attributes (default, source):
+        link2_radius_m = 0.08: capsule radius of link l2 (assumption: a 0.16 m thick link housing).
+        link3_radius_m = 0.08: capsule radius of link l3 (assumption, as l2).
+        chest_forward_m = 0.02, chest_up_m = 0.20: centre of the chest/shoulders/head block
+            (derived: the block spans 0.12 m behind to 0.16 m in front of the TCP and 0.10 m below
+            to 0.50 m above it).
+        chest_half_depth_m = 0.14: half size along ``forward`` (derived: reaches 0.16 m forward,
+            the shoulder bases at 0.088 m (``rokin``) plus about 0.07 m of shoulder housing, an
+            assumption; 0.12 m behind the TCP for the back, an assumption).
+        chest_half_width_m = 0.30: half size along ``lateral`` (derived: shoulder bases at
+            +-0.256 m (``rokin``) plus about 0.045 m of housing, an assumption).
+        chest_half_height_m = 0.30: half size along ``up`` (derived: 0.10 m below the TCP for the q4
+            housing, up to 0.50 m: shoulders at 0.19 m (``rokin``) plus a head of about 0.31 m, an
+            assumption).
+        payload_forward_m = 0.40, payload_up_m = -0.25: centre of the held payload box when the
+            caller does not give the grasp's own offset (assumption: in front of and below the
+            chest, elbows bent; the planner passes the offset the grasp actually produced).
+        payload_half_depth_m = 0.15: half size along ``forward`` (assumption: a 0.30 m deep box).
+        payload_half_width_m = 0.10: half size along ``lateral`` (the reach model's hands, +-0.10 m
+            from the object centre, hold the box at its sides).
+        payload_half_height_m = 0.20: half size along ``up`` (the reach model grasps at 0.20 m above
+            the floor, the centre of a 0.40 m tall box standing on the floor).
+    """
+
+    link2_radius_m: float = 0.08
+    link3_radius_m: float = 0.08
+    chest_forward_m: float = 0.02
+    chest_up_m: float = 0.20
+    chest_half_depth_m: float = 0.14
+    chest_half_width_m: float = 0.30
+    chest_half_height_m: float = 0.30
+    payload_forward_m: float = 0.40
+    payload_up_m: float = -0.25
+    payload_half_depth_m: float = 0.15
+    payload_half_width_m: float = 0.10
+    payload_half_height_m: float = 0.20
+
+    _POSITIVE = ("link2_radius_m", "link3_radius_m", "chest_half_depth_m", "chest_half_width_m",
+                 "chest_half_height_m", "payload_half_depth_m", "payload_half_width_m", "payload_half_height_m")
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = finite_scalar(getattr(self, f.name), f.name, positive=f.name in self._POSITIVE)
+            if abs(v) > 10.0:
+                raise InvalidInputError(f.name, f"must be within +-10 m, got {v:g} m")
+            object.__setattr__(self, f.name, v)
+
+    @property
+    def chest_centre_m(self) -> tuple[float, float, float]:
+        """(forward, lateral, up) of the chest block's centre in the chest frame [m]."""
+        return (self.chest_forward_m, 0.0, self.chest_up_m)
+
+    @property
+    def chest_half_extents_m(self) -> tuple[float, float, float]:
+        """(forward, lateral, up) half sizes of the chest block [m]."""
+        return (self.chest_half_depth_m, self.chest_half_width_m, self.chest_half_height_m)
+
+    @property
+    def payload_half_extents_m(self) -> tuple[float, float, float]:
+        """(forward, lateral, up) half sizes of the payload box [m]."""
+        return (self.payload_half_depth_m, self.payload_half_width_m, self.payload_half_height_m)
+
+    def covers_shoulders(self) -> bool:
+        """True when the chest block contains both shoulder bases of the ``rokin`` model."""
+        return (abs(SHOULDER_FORWARD_M - self.chest_forward_m) <= self.chest_half_depth_m
+                and SHOULDER_LATERAL_M <= self.chest_half_width_m
+                and abs(SHOULDER_UP_M - self.chest_up_m) <= self.chest_half_height_m)
+
+    def as_dict(self) -> dict:
+        """{field: value} (the robot description's ``[collision]`` table)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, d) -> "CollisionGeometry":
+        """Collision geometry from a table of its fields; unknown keys are refused by name, every
+        value must be a number in metres (missing keys keep their defaults)."""
+        from torso_planner.validate import numbers_table
+        return cls(**numbers_table(cls, d, "collision", lo=-10.0, hi=10.0, unit="m"))

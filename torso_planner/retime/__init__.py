@@ -1,0 +1,36 @@
+"""Time-optimal retiming of a joint path with TOPP-RA under joint speed and motor torque limits.
+
+The path (q1, q2, q3)(s) is a not-a-knot cubic spline through the waypoints (TOPP-RA's
+``SplineInterpolator``). Constraints:
+
+* joint speed limits on all three joints (limits times ``speed_backoff``; ``SpeedConstraint``, the
+  bound toppra's ``JointVelocityConstraint`` computes, in numpy);
+* a torque constraint on tau2, tau3 (limits shrunk by ``tau_backoff_nm``; tau1 unconstrained),
+  from the Pinocchio inverse dynamics of ``torso_planner.model.dynamics.TorsoDynamics``. It is a batched
+  ``LinearConstraint``: the coefficients a(s), b(s), c(s) of tau = a sdd + b sd^2 + c come from
+  one vectorized inverse-dynamics call over the whole grid, and are converted to TOPP-RA's
+  *Interpolation* scheme (the default Collocation scheme violates the limits by tens to hundreds
+  of N m between gridpoints, ``docs/implementation-notes.md``);
+* optionally ``JointAccelerationConstraint`` (Interpolation scheme).
+
+The solver is ``seidel`` and the time law is *constant path acceleration per grid interval*
+(``ParametrizeConstAccel``); the default spline re-fit parametrizer changes qdd by several rad/s^2.
+Rest to rest: sd = 0 at both ends. Before TOPP-RA, the static torques gravity(q(s)) on the grid
+are checked against the (shrunk) limits, so an infeasible path says *where* it is infeasible.
+
+The backward (controllable sets) and forward passes run as a tight loop over toppra's seidel solver
+wrapper (``backend="fast"``, the same steps and constants as toppra's Python loop, which costs
+about 3x more); ``backend="toppra"`` runs toppra's own ``compute_parameterization`` instead.
+
+Expected failures are ``Status.RETIME_INFEASIBLE`` with a reason, never an exception.
+``dynamics`` may be any object with batch ``inverse_dynamics(q, qd, qdd)`` and ``gravity(q)``
+over (N, 3) arrays returning (N, 3) torques [N m] (``TorsoDynamics`` is the one the project uses).
+"""
+from __future__ import annotations
+
+from torso_planner.retime.constraints import BatchedTorqueConstraint, SpeedConstraint
+from torso_planner.retime.result import RetimeResult
+from torso_planner.retime.solve import retime
+from torso_planner.retime.trajectory import Trajectory
+
+__all__ = ["retime", "RetimeResult", "Trajectory", "BatchedTorqueConstraint", "SpeedConstraint"]

@@ -1,0 +1,404 @@
+"""Can I lift it from here? The largest payload liftable from the floor, for every object distance.
+
+For each object distance d on a fine grid and each setting (margins, torque limits, robustness):
+
+1. Lower bound, exact and achieved: the largest payload over the grasp poses of a TCP grid
+   (default 1 mm) inside the reach disc of d that are valid for the approach load case, using the
+   closed-form capacity of each pose (``torso_planner.workspace.capacity``). The disc moves along x with d, so
+   each grid row contributes a sliding-window maximum: the whole map is one pass over the grid.
+2. Upper bound, certified: the certified grasp test (``torso_planner.tasks.grasp.grasp_exists``, a branch and
+   bound on 1-Lipschitz clearances, no sampling) at the lower bound + ``CERTIFY_STEP_KG`` proves
+   that no pose holds a heavier payload; where it finds one (a region thinner than the grid), the
+   payload is raised by bisection with the same test.
+3. Confirmation by planning: at distances on a coarser grid, the lift at the found payload is
+   planned, retimed and verified (``solve_lift``); where the motion fails although the grasp
+   holds, the payload at which the motion succeeds is found by bisection ("motion payload").
+
+With robust retiming the grasp must hold for the payload interval's top, m (1 + tolerance), so the
+largest *nominal* payload is the capacity / (1 + tolerance).
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from torso_planner.model.load import Load
+from torso_planner.model.margins import Margins
+from torso_planner.model.torso import Torso
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace.capacity import payload_capacity_kg
+
+from torso_planner.verify.check_basis import MAX_PAYLOAD_KG
+from torso_planner.tasks.grasp import ReachModel, grasp_exists, grasp_search
+from torso_planner.retime.robust import DEFAULT_PAYLOAD_TOLERANCE
+
+log = logging.getLogger(__name__)
+
+CERTIFY_STEP_KG = 0.05
+"""The certified upper bound is the lower bound plus this [kg] (unless a heavier pose is found)."""
+
+
+@dataclass(frozen=True)
+class CapabilitySetting:
+    """One curve of the map.
+
+    Attributes:
+        name: label, e.g. "default margins".
+        margins: "default", "none" or a Margins.
+        tau_limit_nm: symmetric motor limit [N m] (None: the torso's).
+        robust: plan robustly (the grasp holds for payload * (1 + payload_tolerance)).
+        payload_tolerance: relative payload tolerance of robust planning (fraction).
+        payload_tolerance_kg: an absolute tolerance instead [kg] (None: the relative one).
+    """
+
+    name: str
+    margins: str | Margins = "default"
+    tau_limit_nm: float | None = None
+    robust: bool = True
+    payload_tolerance: float = DEFAULT_PAYLOAD_TOLERANCE
+    payload_tolerance_kg: float | None = None
+
+    def nominal_of_top(self, top_kg):
+        """The largest nominal payload whose robust interval's top is ``top_kg`` (array or float) [kg]."""
+        if not self.robust:
+            return top_kg
+        if self.payload_tolerance_kg is not None:
+            return np.maximum(np.asarray(top_kg, dtype=float) - self.payload_tolerance_kg, 0.0)
+        return np.asarray(top_kg, dtype=float) / (1.0 + self.payload_tolerance)
+
+    @classmethod
+    def of_task(cls, task) -> "CapabilitySetting":
+        """The setting of a ``LiftTask`` (its margins, torque limit and robustness)."""
+        m = task.margins if isinstance(task.margins, str) else "custom"
+        lim = "" if task.tau_limit_nm is None else f", +-{task.tau_limit_nm:g} N m"
+        return cls(f"this task ({m} margins{lim}, {'robust' if task.robust else 'nominal'})", task.margins,
+                   task.tau_limit_nm, task.robust, DEFAULT_PAYLOAD_TOLERANCE, task.payload_tolerance_kg)
+
+    def margins_obj(self) -> Margins:
+        return Margins.named(self.margins) if isinstance(self.margins, str) else self.margins
+
+    def torso(self, base: Torso) -> Torso:
+        if self.tau_limit_nm is None:
+            return base
+        lim = float(self.tau_limit_nm)
+        return base.with_tau_limits(((-lim, lim), (-lim, lim)))
+
+
+DEFAULT_SETTINGS = (CapabilitySetting("default margins"), CapabilitySetting("no margins (paper)", "none", robust=False),
+                    CapabilitySetting("+-140 N m, default margins", tau_limit_nm=140.0))
+"""The three curves users compare: the planner's defaults, the paper's exact region, the
+conservative limits of the paper's experiments."""
+
+
+@dataclass(frozen=True)
+class CapabilityCurve:
+    """The largest payload vs object distance for one setting.
+
+    Attributes:
+        setting: the setting.
+        distances_m: (N,) object distances [m].
+        payload_kg: (N,) largest nominal payload [kg] with a valid grasp pose (a pose that holds it
+            was found); NaN where no pose is valid even without a payload.
+        upper_kg: (N,) certified upper bound [kg]: no grasp pose holds more (NaN where none holds 0).
+        binding: (N,) what limits the payload at the best pose (e.g. "tau2_min"), or why no pose
+            exists (e.g. "reach", "arc3 q2+q3=135deg").
+        pose_m: (N, 2) the best grasp pose (x, z) [m] (NaN where none).
+        confirm: {distance [m]: (status of the planned lift at the found payload, motion payload [kg])}.
+        timings: seconds: grid_s, certify_s, confirm_s.
+    """
+
+    setting: CapabilitySetting
+    distances_m: np.ndarray
+    payload_kg: np.ndarray
+    upper_kg: np.ndarray
+    binding: tuple[str, ...]
+    pose_m: np.ndarray
+    confirm: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)
+
+    def range_for(self, payload_kg: float) -> tuple[float, float] | None:
+        """(nearest, farthest) distance [m] at which ``payload_kg`` can be lifted, or None."""
+        ok = np.nan_to_num(self.payload_kg, nan=-1.0) >= payload_kg
+        if not ok.any():
+            return None
+        d = self.distances_m[ok]
+        return float(d.min()), float(d.max())
+
+
+def _grid_lower_bound(torso: Torso, reach: ReachModel, setting: CapabilitySetting, distances: np.ndarray,
+                      step_m: float):
+    """(capacity (N,) [kg] of the best grid pose in each disc, pose (N, 2)) by sliding-window maxima."""
+    from scipy.ndimage import maximum_filter1d
+    margins = setting.margins_obj()
+    lim = torso.tau_limits_nm
+    ws_a = Workspace(torso, Load.carried(torso), lim, margins)
+    rmax = torso.l2_m + torso.l3_m
+    centre0, radius = reach.disc(float(distances[0]))
+    xc = distances - distances[0] + centre0[0]                     # disc centres' x, aligned with the grid
+    zc = centre0[1]
+    k_lo = int(math.floor((-rmax - radius - xc[0]) / step_m)) - 1
+    k_hi = int(math.ceil((rmax + radius - xc[0]) / step_m)) + 1
+    xs = xc[0] + step_m * np.arange(k_lo, k_hi + 1)
+    col_of_centre = np.rint((xc - xs[0]) / step_m).astype(int)
+    zs = np.arange(max(zc - radius, -rmax), min(zc + radius, rmax) + step_m / 2, step_m)
+    inside_x = np.abs(xs) <= rmax
+    best = np.full(distances.size, -np.inf)
+    best_pose = np.full((distances.size, 2), np.nan)
+    for z in zs:
+        if (z - zc) ** 2 > radius * radius:          # the row misses every disc
+            continue
+        w = math.sqrt(radius * radius - (z - zc) ** 2)
+        n = int(math.floor(w / step_m + 1e-9))
+        row = np.full(xs.size, -np.inf)
+        cols = np.flatnonzero(inside_x & (xs * xs + z * z <= rmax * rmax))
+        if cols.size == 0:
+            continue
+        pts = np.column_stack([xs[cols], np.full(cols.size, z)])
+        cap = payload_capacity_kg(torso, margins, lim, pts)
+        cap = np.where(ws_a.valid(pts), cap, -np.inf)
+        row[cols] = cap
+        if not np.isfinite(row).any() and not np.isposinf(row).any():
+            continue
+        win = maximum_filter1d(row, size=2 * n + 1, mode="constant", cval=-np.inf)
+        v = win[col_of_centre]
+        better = v > best
+        if better.any():
+            best = np.where(better, v, best)
+            for i in np.flatnonzero(better):       # the pose: the best column inside this row's window
+                c = col_of_centre[i]
+                a, b = max(c - n, 0), min(c + n + 1, row.size)
+                best_pose[i] = (xs[a + int(np.argmax(row[a:b]))], z)
+    return best, best_pose
+
+
+def _refine_locally(torso: Torso, reach: ReachModel, setting: CapabilitySetting, distances: np.ndarray,
+                    best: np.ndarray, pose: np.ndarray, step_m: float, factor: int = 10):
+    """Raise each distance's lower bound on a grid ``factor`` times finer within +-1.5 cells of its best pose."""
+    margins = setting.margins_obj()
+    lim = torso.tau_limits_nm
+    ws_a = Workspace(torso, Load.carried(torso), lim, margins)
+    off = np.arange(-1.5 * factor, 1.5 * factor + 1) * (step_m / factor)
+    ox, oz = np.meshgrid(off, off)
+    local = np.column_stack([ox.ravel(), oz.ravel()])                  # (L, 2)
+    idx = np.flatnonzero(np.isfinite(pose).all(axis=1) & np.isfinite(best))
+    best, pose = best.copy(), pose.copy()
+    for chunk in np.array_split(idx, max(1, idx.size // 64)):
+        if chunk.size == 0:
+            continue
+        pts = (pose[chunk, None, :] + local[None, :, :]).reshape(-1, 2)
+        centres = np.array([reach.disc(float(distances[i]))[0] for i in chunk])
+        radius = reach.disc(float(distances[chunk[0]]))[1]
+        inside = np.hypot(*(pts.reshape(chunk.size, -1, 2) - centres[:, None, :]).transpose(2, 0, 1)) <= radius
+        cap = payload_capacity_kg(torso, margins, lim, pts)
+        cap = np.where(ws_a.valid(pts) & inside.ravel(), cap, -np.inf).reshape(chunk.size, -1)
+        k = np.argmax(cap, axis=1)
+        v = cap[np.arange(chunk.size), k]
+        better = v > best[chunk]
+        best[chunk[better]] = v[better]
+        pose[chunk[better]] = pts.reshape(chunk.size, -1, 2)[better, k[better]]
+    return best, pose
+
+
+def capability_curve(setting: CapabilitySetting, distances_m, *, torso: Torso | None = None,
+                     reach: ReachModel | None = None, step_m: float = 0.001, certify: bool = True) -> CapabilityCurve:
+    """The largest payload for each distance of ``distances_m`` (evenly spaced, increasing) [m].
+
+    ``torso``: the robot (None: Justin); ``reach``: None takes the robot's reach model."""
+    base = Torso.justin() if torso is None else torso
+    torso = setting.torso(base)
+    reach = (base.reach or ReachModel()) if reach is None else reach     # the robot's reach (Justin's if it has none)
+    d = np.asarray(distances_m, dtype=float)
+    margins = setting.margins_obj()
+    lim = torso.tau_limits_nm
+    t0 = time.perf_counter()
+    cap, pose = _grid_lower_bound(torso, reach, setting, d, step_m)
+    cap, pose = _refine_locally(torso, reach, setting, d, cap, pose, step_m)
+    cap = np.minimum(cap, MAX_PAYLOAD_KG)
+    t_grid = time.perf_counter() - t0
+    ws_a = Workspace(torso, Load.carried(torso), lim, margins)
+
+    def holds(top_kg: float, dist: float) -> bool:
+        return grasp_exists(reach, dist, ws_a, Workspace(torso, Load.carried(torso, top_kg), lim, margins), grid_m=0.05)
+
+    def pose_for(top_kg: float, dist: float) -> np.ndarray:
+        ws_l = Workspace(torso, Load.carried(torso, top_kg), lim, margins)
+        return grasp_search(reach, dist, ws_a, ws_l, grid_m=0.05, stop_at_feasible=True)[1]
+
+    upper = np.full(d.size, np.nan)
+    binding = []
+    n_bisect = 0
+    t1 = time.perf_counter()
+    for i, dist in enumerate(d):
+        c = cap[i]
+        if not np.isfinite(c) or c < 0.0:
+            why = _why_none(torso, reach, dist, ws_a, lim, margins) if certify else "no grid pose"
+            if why is None:                      # a pose thinner than the grid: find it by bisection
+                c = _raise_by_bisection(holds, 0.0, dist)
+                pose[i] = pose_for(c, dist)
+                n_bisect += 1
+            else:
+                cap[i] = np.nan
+                binding.append(why)
+                continue
+        lo_top = c
+        if certify and c < MAX_PAYLOAD_KG:
+            if holds(c + CERTIFY_STEP_KG, dist):
+                lo_top = _raise_by_bisection(holds, c + CERTIFY_STEP_KG, dist)
+                pose[i] = pose_for(lo_top, dist)
+                n_bisect += 1
+            upper[i] = lo_top + CERTIFY_STEP_KG
+        cap[i] = lo_top
+        binding.append(_binding_at(torso, pose[i], lo_top, lim, margins))
+    t_cert = time.perf_counter() - t1
+    payload = np.where(np.isfinite(cap), setting.nominal_of_top(np.nan_to_num(cap, nan=0.0)), np.nan)
+    return CapabilityCurve(setting, d, payload, setting.nominal_of_top(upper), tuple(binding), pose,
+                           timings={"grid_s": t_grid, "certify_s": t_cert, "n_raised": n_bisect})
+
+
+def _raise_by_bisection(holds, start_kg: float, dist: float, tol_kg: float = CERTIFY_STEP_KG) -> float:
+    """The largest top payload (>= start, which holds) that still holds, to ``tol_kg``."""
+    lo, hi = start_kg, max(2.0 * start_kg, start_kg + 1.0)
+    while holds(hi, dist) and hi < MAX_PAYLOAD_KG:
+        lo, hi = hi, min(2.0 * hi, MAX_PAYLOAD_KG)
+    while hi - lo > tol_kg:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if holds(mid, dist) else (lo, mid)
+    return lo
+
+
+def _binding_at(torso, pose, top_kg, lim, margins) -> str:
+    if top_kg >= MAX_PAYLOAD_KG or not np.isfinite(pose).all():
+        return f"none below {MAX_PAYLOAD_KG:g} kg"
+    ws = Workspace(torso, Load.carried(torso, top_kg + CERTIFY_STEP_KG), lim, margins)
+    return str(ws.binding(pose))
+
+
+def _why_none(torso, reach, dist, ws_a, lim, margins) -> str | None:
+    """What fails at the pose closest to valid when no pose holds even the bare upper body (a
+    certified search); None if a valid pose exists after all."""
+    ws_0 = Workspace(torso, Load.carried(torso), lim, margins)
+    v, p = grasp_search(reach, dist, ws_a, ws_0, grid_m=0.05, stop_at_feasible=False)
+    if p is None:
+        return "reach"
+    if v >= 0.0:
+        return None
+    centre, radius = reach.disc(dist)
+    slack = radius - float(np.hypot(*(p - centre)))
+    if slack <= min(float(ws_a.clearance(p)), float(ws_0.clearance(p))):
+        return "reach"
+    return str(ws_0.binding(p) if float(ws_0.clearance(p)) < float(ws_a.clearance(p)) else ws_a.binding(p))
+
+
+def confirm_by_planning(curve: CapabilityCurve, distances_m, *, torso: Torso | None = None, tol_kg: float = 0.1) -> dict:
+    """Plan, retime and verify the lift at the found payload at each of ``distances_m``; where that
+    fails, bisect the payload down with ``solve_lift``. Returns {d: (status at the found payload,
+    largest payload whose lift succeeds [kg] or None)}."""
+    from torso_planner.tasks.lift import LiftTask, solve_lift
+    s = curve.setting
+    out = {}
+    for dist in np.asarray(distances_m, dtype=float):
+        i = int(np.argmin(np.abs(curve.distances_m - dist)))
+        m = curve.payload_kg[i]
+        if not np.isfinite(m):
+            continue
+
+        def ok(p):
+            task = LiftTask(object_distance_m=float(curve.distances_m[i]), payload_kg=float(p), margins=s.margins,
+                            torso="justin" if torso is None else torso,
+                            tau_limit_nm=s.tau_limit_nm, robust=s.robust,
+                            payload_tolerance_kg=s.payload_tolerance * float(p) if s.robust else None)
+            return solve_lift(task, export_rate_hz=1000.0)
+        first = ok(m)
+        motion = float(m) if first.ok else None
+        if not first.ok:
+            lo, hi = 0.0, float(m)
+            if ok(lo).ok:
+                while hi - lo > tol_kg:
+                    mid = 0.5 * (lo + hi)
+                    lo, hi = (mid, hi) if ok(mid).ok else (lo, mid)
+                motion = lo
+        out[float(curve.distances_m[i])] = (str(first.status), motion)
+    return out
+
+
+def _curve_chunk(args):
+    setting, distances, step_m, certify, torso = args
+    return capability_curve(setting, distances, step_m=step_m, certify=certify, torso=torso)
+
+
+def capability_map(settings, distances_m, *, step_m: float = 0.001, certify: bool = True, jobs: int = 1,
+                   torso: Torso | None = None) -> list:
+    """``capability_curve`` for each setting (on ``torso``, None: Justin); with ``jobs`` > 1 the
+    distances are split into contiguous chunks computed in worker processes (fork), then joined."""
+    d = np.asarray(distances_m, dtype=float)
+    if jobs <= 1 or d.size < 2 * jobs:
+        return [capability_curve(s, d, step_m=step_m, certify=certify, torso=torso) for s in settings]
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+    chunks = np.array_split(d, jobs)
+    work = [(s, c, step_m, certify, torso) for s in settings for c in chunks if c.size]
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork")) as pool:
+        parts = list(pool.map(_curve_chunk, work))
+    out = []
+    for k, s in enumerate(settings):
+        ps = parts[k * len(chunks):(k + 1) * len(chunks)]
+        t = {key: sum(p.timings.get(key, 0) for p in ps) for key in ps[0].timings}
+        out.append(CapabilityCurve(s, np.concatenate([p.distances_m for p in ps]),
+                                   np.concatenate([p.payload_kg for p in ps]), np.concatenate([p.upper_kg for p in ps]),
+                                   tuple(b for p in ps for b in p.binding), np.concatenate([p.pose_m for p in ps]),
+                                   timings=t))
+    return out
+
+
+def write_csv(curves, path):
+    """One row per distance: distance_m, then per setting: payload, certified upper bound, binding."""
+    import csv
+    from pathlib import Path
+
+    from torso_planner.files import atomic_output
+    path = Path(path)
+    d = curves[0].distances_m
+    with atomic_output(path) as tmp, open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        head = ["distance_m"]
+        for c in curves:
+            tag = _tag(c.setting)
+            head += [f"{tag}_payload_kg", f"{tag}_upper_kg", f"{tag}_binding", f"{tag}_grasp_x_m", f"{tag}_grasp_z_m"]
+        w.writerow(head)
+        for i in range(d.size):
+            row = [f"{d[i]:.4f}"]
+            for c in curves:
+                row += [_fmt(c.payload_kg[i]), _fmt(c.upper_kg[i]), c.binding[i], _fmt(c.pose_m[i, 0], 4),
+                        _fmt(c.pose_m[i, 1], 4)]
+            w.writerow(row)
+    return path
+
+
+def _fmt(v, nd: int = 3) -> str:
+    return "" if not np.isfinite(v) else f"{v:.{nd}f}"
+
+
+def _tag(s: CapabilitySetting) -> str:
+    import re
+    return re.sub(r"[^a-z0-9]+", "_", s.name.lower()).strip("_")
+
+
+def capability_hint(task) -> str:
+    """For an unliftable task: "the largest liftable payload at 0.50 m is 21.3 kg with these settings"
+    (a certified capability at the task's distance; about 0.2 s, so reports call it, not the solver)."""
+    try:
+        c = capability_curve(CapabilitySetting.of_task(task), [task.object_distance_m], torso=task.torso_model(),
+                             reach=task.reach_model)
+    except Exception:       # a hint must never hide the real reason
+        log.debug("capability hint failed", exc_info=True)
+        return ""
+    m = c.payload_kg[0]
+    if not np.isfinite(m):
+        return (f"at {task.object_distance_m:.2f} m no grasp pose holds even the bare upper body with these "
+                f"settings ({c.binding[0]}); `torso capability` shows where lifting is possible")
+    return (f"the largest liftable payload at {task.object_distance_m:.2f} m is {m:.1f} kg with these settings "
+            f"(`torso capability` maps every distance)")

@@ -1,0 +1,104 @@
+"""Write a lift result: trajectory CSV, JSON sidecar (robot description, limits, margins, planner, timings), figures.
+
+The sidecar's ``robot`` is the full description of the robot the lift was planned with (the table
+of a robot file, the task's torque limit applied), so ``torso check`` re-verifies against it. In a
+scene it also records the full scene table (``scene``), the phases, the payload hold of each held
+motion phase (``holds``) and the collision re-check (``collision``); ``scene_side.png`` is the
+scene's side view with the planned TCP paths.
+
+Every file is written atomically. The sidecar is written last and removed first, so a directory
+never pairs a new CSV with an old sidecar; outputs of an earlier run that this run does not
+produce (e.g. the CSV and figures of a success, after a failure) are removed.
+"""
+from __future__ import annotations
+
+import json
+import platform
+from dataclasses import asdict
+from pathlib import Path
+
+from torso_planner.files import write_text_atomic
+
+from torso_planner.tasks import figures
+
+
+OUTPUT_FILES = ("trajectory.csv", "trajectory.json", "workspace.png", "torques.png", "joints.png", "scene_side.png",
+                "paper_fig3.png", "paper_fig4.png", "capability.png", "capability_top.png", "capability.csv",
+                "execution.gif")
+"""Every file ``torso lift`` / ``torso demo`` may write into its output directory."""
+
+
+def task_scene(result):
+    """The result's scene (``torso_planner.world.Scene``) or None for the empty world."""
+    return result.task.scene_obj()
+
+
+def export_result(result, out_dir, *, figures_too: bool = True, also_written=()) -> dict:
+    """Write ``trajectory.csv``, ``trajectory.json`` and (if ok) the figures; return {kind: path}.
+
+    ``also_written``: names of further files of ``OUTPUT_FILES`` the caller writes next (kept).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = {"trajectory.json", *also_written}
+    if result.table is not None:
+        written.add("trajectory.csv")
+    if figures_too:
+        written.add("workspace.png")
+        if task_scene(result) is not None:
+            written.add("scene_side.png")
+        if result.table is not None:
+            written |= {"torques.png", "joints.png"}
+    (out / "trajectory.json").unlink(missing_ok=True)
+    for name in OUTPUT_FILES:
+        if name not in written:
+            (out / name).unlink(missing_ok=True)
+    task = result.task
+    torso = task.torso_model()
+    from torso_planner.model.robot_file import torso_to_dict
+    files = {}
+    if result.table is not None:
+        files["csv"] = str(result.table.write_csv(out / "trajectory.csv"))
+    sidecar = {
+        "summary": result.summary(),
+        "task": task.to_dict(),
+        "robot": torso_to_dict(torso),
+        "model": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(torso).items()},
+        "margins": task.margins_obj().as_dict(),
+        "tau_limits_nm": [list(t) for t in torso.tau_limits_nm],
+        "planner": {"name": task.planner, "seed": task.seed, "time_limit_s": task.time_limit_s},
+        "retime": {"gridpoints": task.gridpoints, "scheme": "Interpolation", "parametrizer": "ParametrizeConstAccel"},
+        "verification": [{"phase": p.name, "ok": None if p.verify is None else p.verify.ok,
+                          "n_samples": None if p.verify is None else p.verify.n_samples,
+                          "max_tau_ratio": None if p.verify is None else list(p.verify.tau_ratios)}
+                         for p in result.phases],
+        "environment": {"python": platform.python_version(), "machine": platform.machine()},
+    }
+    sc = task_scene(result)
+    if sc is not None:
+        from torso_planner.tasks.scene_lift import collision_model
+        from torso_planner.verify.scene_verify import hold_to_dict
+        from torso_planner.verify.sidecar import phases_of
+        sidecar["scene"] = sc.as_dict()
+        sidecar["phases"] = list(phases_of(task.scene, task.place))
+        sidecar["holds"] = {k: hold_to_dict(h) for k, h in (result.holds or {}).items()}
+        sidecar["held_box"] = collision_model(task).held_box_dict()
+        sidecar["collision"] = None if result.collision is None else {
+            "ok": result.collision.ok, "min_clearance_m": result.collision.min_clearance_m,
+            "min_evaluated_m": result.collision.min_evaluated_m,
+            "required_m": result.collision.required_m, "per_phase_min_m": result.collision.per_phase}
+    if result.table is not None:
+        sidecar["csv"] = {"file": "trajectory.csv", "rows": len(result.table),
+                          "rate_hz": round((len(result.table) - 1) / max(result.table.duration_s, 1e-9), 3)}
+    if figures_too:
+        files["workspace_png"] = str(figures.workspace_figure(result, out / "workspace.png"))
+        if sc is not None:
+            files["scene_side_png"] = str(figures.scene_figure(result, out / "scene_side.png"))
+        if result.table is not None:
+            files["torques_png"] = str(figures.torque_figure(result.table, torso.tau_limits_nm, out / "torques.png"))
+            files["joints_png"] = str(figures.joints_figure(result.table, torso.speed_limits_rad_s, out / "joints.png"))
+    sidecar["files"] = {k: Path(v).name for k, v in files.items()}
+    jpath = out / "trajectory.json"
+    write_text_atomic(jpath, json.dumps(sidecar, indent=2, default=str))
+    files["json"] = str(jpath)
+    return files

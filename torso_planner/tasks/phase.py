@@ -1,0 +1,394 @@
+"""One rest-to-rest motion phase of a lift: plan in TCP space, map to joints, retime, verify.
+
+``motion_phase`` plans the TCP path with OMPL against the phase's workspace, maps it to joints by
+the unique IK, re-checks the joint spline, retimes it with TOPP-RA under the (robust) torque limits
+and verifies it densely: Pinocchio at 1 kHz, then proven torque (and torque-rate) bounds between
+the samples (``torso_planner.verify.verify.verify_between_samples``). With a torque-rate limit (N m/s) the
+time-optimal law is averaged over a window (``torso_planner.retime.smooth``) chosen so that
+|d tau2/dt|, |d tau3/dt| stay below the limit, and the TOPP-RA limits are tightened when the
+averaged law leaves a torque or speed limit; the tries are judged with closed-form torques
+(``torso_planner.retime.quick_check``), only the accepted one by the full verification.
+A phase that fails verification is never returned as ok.
+
+``retime_phase`` is the second half (re-check, retime, verify) for a given joint path, e.g. a
+phase planned in a scene (``torso_planner.tasks.scene_lift``).
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from torso_planner.plan.joint_path import JointPath, recheck, tcp_to_joint_path
+from torso_planner.retime import RetimeResult, retime
+from torso_planner.retime.lumped import LumpedTorques
+from torso_planner.retime.quick_check import QuickLimits, peak_rate, quick_check
+from torso_planner.retime.smooth import SmoothedTrajectory
+from torso_planner.retime.robust import Robustness
+from torso_planner.status import Status
+from torso_planner.plan.tcp_plan import plan_tcp_path
+from torso_planner.verify.verify import VerifyReport, verify, verify_between_samples, with_between
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PhaseResult:
+    """One phase of the lift: its plan, joint path, retiming and verification."""
+
+    name: str
+    payload_kg: float
+    status: Status
+    reason: str
+    tcp_path: np.ndarray | None = None
+    joint_path: JointPath | None = None
+    duration_s: float = 0.0
+    verify: VerifyReport | None = None
+    plan_timings: dict = field(default_factory=dict)
+    retime_timings: dict = field(default_factory=dict)
+    n_validity_checks: int = 0
+    planner_direct: bool = False
+    trajectory: object | None = None
+
+    @property
+    def retime_s(self) -> float:
+        """Wall time spent retiming [s]: for a rate-limited phase every TOPP-RA try, the averaging and
+        the closed-form checks of its loop (its final dense verification is ``verify.elapsed_s``)."""
+        rt = self.retime_timings
+        if "rate_limited_total_s" in rt:
+            return max(0.0, rt["rate_limited_total_s"] - (self.verify.elapsed_s if self.verify is not None else 0.0))
+        return float(rt.get("total_s", 0.0))
+
+
+def motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task, payload_kg,
+                 robust: Robustness) -> PhaseResult:
+    """Plan, map to joints, re-check, retime and verify one rest-to-rest phase.
+
+    Args:
+        name: phase name ("approach", "lift").
+        ws: the workspace of the phase's load case (the OMPL validity checker and the re-check).
+        dyn: the dynamics model, or a tuple of models (the payload interval's ends), whose torques
+            must stay inside the limits.
+        torso: the ``torso_planner.Torso``; tau_limits: ((lo2, hi2), (lo3, hi3)) [N m].
+        start, goal: TCP positions (2,) [m]; q1a, q1b: q1 at the start and the end [rad].
+        task: the ``LiftTask`` (planner, seed, time limit, gridpoints, acceleration and torque-rate limits).
+        payload_kg: the phase's nominal payload [kg] (reported, not used for the torques).
+        robust: the payload interval, disturbance bound and headroom (``torso_planner.retime.robust``).
+    """
+    plan = plan_tcp_path(ws, start, goal, planner=task.planner, seed=task.seed, time_limit_s=task.time_limit_s,
+                         measure_clearance=False, allow_direct=task.allow_direct)
+    base = dict(name=name, payload_kg=payload_kg, plan_timings=dict(plan.timings),
+                n_validity_checks=plan.n_validity_checks, planner_direct=bool(getattr(plan, "direct", False)))
+    if plan.status is not Status.OK:
+        return PhaseResult(status=plan.status, reason=f"{name}: {plan.reason}", **base)
+    jp = tcp_to_joint_path(torso, plan.path, q1_start_rad=q1a, q1_end_rad=q1b)
+    return retime_phase(name, jp, dyn, torso, tau_limits, task, payload_kg, robust, ws=ws, tcp_path=plan.path,
+                        base=base)
+
+
+def retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payload_kg, robust: Robustness, *, ws=None,
+                 tcp_path=None, base: dict | None = None, max_window_s: float | None = None) -> PhaseResult:
+    """Re-check, retime and verify one rest-to-rest phase along a given joint path.
+
+    The second half of ``motion_phase``, for phases whose joint path comes from elsewhere (a scene
+    phase: ``torso_planner.plan.scene_joint_path``, q1 per vertex).
+
+    Args:
+        name: phase name; jp: the joint path (waypoints (M, 3) [rad] at s in [0, 1]).
+        dyn, torso, tau_limits, task, payload_kg, robust: as ``motion_phase``.
+        ws: the workspace the joint spline is re-checked against (None: no re-check).
+        tcp_path: the planned TCP path to report (None: the joint path's TCP points).
+        base: PhaseResult fields already known (plan timings, validity checks, direct).
+        max_window_s: with a torque-rate limit, give up (``RETIME_INFEASIBLE``) once the averaging
+            window exceeds this [s] (the phase would last longer than that): a caller comparing
+            alternatives (``torso_planner.tasks.corner_split``) prunes those that cannot win. None: no cap.
+    """
+    return begin_retime_phase(name, jp, dyn, torso, tau_limits, task, payload_kg, robust, ws=ws, tcp_path=tcp_path,
+                              base=base, max_window_s=max_window_s).finish()
+
+
+class PendingPhase:
+    """A phase retimed up to its first dense verification (``begin_retime_phase``); ``finish()`` completes it.
+
+    A caller comparing alternative retimings of a phase (``torso_planner.tasks.corner_split``) verifies only the
+    ones that can still win: until then a rate-limited phase holds its first try that passed the
+    closed-form checks (or, paused, its TOPP-RA law and window so far), whose duration is a lower
+    bound of the final one (the window only widens, the TOPP-RA limits only tighten; TOPP-RA is
+    time-optimal under its limits, so tighter limits do not shorten it). ``finish()`` verifies it densely (Pinocchio at the 1 kHz
+    samples, then the bounds between them) and goes on exactly as ``retime_phase`` would, whose
+    result it returns. Not a result (it holds a suspended computation), hence not frozen.
+
+    Attributes:
+        lower_bound_s: a lower bound [s] of the finished phase's duration (its duration once done;
+            inf when it failed).
+        window_s: the smoothing window [s] of the held try (0.0 without a rate limit, inf when it failed);
+            a lower bound of the final window.
+        capped: the phase gave up at ``max_window_s`` (not a property of the path).
+    """
+
+    def __init__(self, steps=None, verify_fn=None, conclude=None, *, result: PhaseResult | None = None):
+        self._steps, self._verify, self._conclude, self._result = steps, verify_fn, conclude, result
+        self._wall = self._cpu = 0.0
+        self._request = None
+        self.capped = False
+        if result is None:
+            self._advance(None)
+
+    def _advance(self, sent):
+        """Run the loop until it asks for a verification (or ends); its active time is counted."""
+        w, c = time.perf_counter(), time.process_time()
+        try:
+            self._request = self._steps.send(sent)
+        except StopIteration as stop:
+            self._request = None
+            self._wall += time.perf_counter() - w
+            self._cpu += time.process_time() - c
+            self._result = self._conclude(stop.value, self._wall, self._cpu)
+            self.capped = isinstance(stop.value, RetimeResult) and "min_duration_s" in stop.value.timings
+            return
+        self._wall += time.perf_counter() - w
+        self._cpu += time.process_time() - c
+
+    @property
+    def done(self) -> bool:
+        return self._result is not None
+
+    @property
+    def lower_bound_s(self) -> float:
+        if self._result is not None:
+            r = self._result
+            return r.duration_s if r.status is Status.OK else math.inf
+        if self._request[0] == "paused":
+            return float(self._request[1])
+        return float(self._request[1].duration_s)
+
+    @property
+    def window_s(self) -> float:
+        if self._result is not None:
+            r = self._result
+            return r.retime_timings.get("window_s", 0.0) if r.status is Status.OK else math.inf
+        if self._request[0] == "paused":
+            return float(self._request[2])
+        return float(self._request[1].window_s)
+
+    @property
+    def capped_min_duration_s(self) -> float:
+        """A lower bound [s] of the duration the phase would have without ``max_window_s``, when it gave
+        up there (its TOPP-RA law plus the window it stopped at); inf otherwise."""
+        return float(self._result.retime_timings["min_duration_s"]) if self.capped else math.inf
+
+    @property
+    def result(self) -> PhaseResult | None:
+        """The finished phase (None until ``finish()``, or until it failed before its verification)."""
+        return self._result
+
+    def finish(self) -> PhaseResult:
+        """The phase verified densely and completed (computed once)."""
+        while self._result is None:
+            if self._request[0] == "paused":
+                self._advance(None)
+                continue
+            w, c = time.perf_counter(), time.process_time()
+            rep = self._verify(*self._request[1:])
+            dt = time.perf_counter() - w
+            self._wall += dt
+            self._cpu += time.process_time() - c
+            self._advance((rep, dt))
+        return self._result
+
+
+def begin_retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payload_kg, robust: Robustness, *,
+                       ws=None, tcp_path=None, base: dict | None = None, max_window_s: float | None = None,
+                       pause_window_s: float | None = None) -> PendingPhase:
+    """``retime_phase`` up to the first dense verification of a rate-limited phase (``PendingPhase``).
+
+    Without a torque-rate limit, or when the phase fails before (re-check, TOPP-RA, the window cap),
+    the returned ``PendingPhase`` is already done. Arguments as ``retime_phase``; with
+    ``pause_window_s`` [s] it stops earlier, the first time the averaging window exceeds it (a
+    caller that only needs a short phase learns that it is not one without the tries that follow;
+    ``finish()`` goes on from there, to the result ``retime_phase`` gives).
+    """
+    base = dict(name=name, payload_kg=payload_kg) if base is None else dict(base)
+    tcp_path = jp.tcp if tcp_path is None else tcp_path
+    if ws is not None:
+        ok, s_bad = recheck(ws, jp)
+        if not ok:
+            return PendingPhase(result=PhaseResult(
+                status=Status.PATH_INVALID, tcp_path=tcp_path, joint_path=jp,
+                reason=f"{name}: the joint spline leaves the workspace at s = {s_bad:.3f}", **base))
+    amax = None if task.accel_limit_rad_s2 is None else (float(task.accel_limit_rad_s2),) * 3
+    rate = task.torque_rate_nm_s
+
+    def _retime(backoff, speed_backoff, refine_grid=False):
+        return retime(jp.q, dyn, tau_limits, torso.speed_limits_rad_s, s=jp.s, gridpoints=task.gridpoints,
+                      accel_limits_rad_s2=amax, tau_shift_nm=robust.shift_fn(torso), tau_backoff_nm=backoff,
+                      speed_backoff=speed_backoff, refine_grid=refine_grid)
+
+    def _verify(traj, t, q, qd, qdd):
+        """Pinocchio at the 1 kHz samples, then the bounds between them (torque; torque rate if limited)."""
+        rep = verify(t, q, qd, qdd, torso, dyn, tau_limits, accel_limits_rad_s2=amax,
+                     tau_shift_nm=robust.shift_nm(torso, q[:, 1:3]))
+        if not rep.ok:
+            return rep
+        return with_between(rep, verify_between_samples(
+            traj, torso, dyn, tau_limits, rate_hz=1000.0, torque_rate_limit_nm_s=rate,
+            force_margin_n=robust.force_margin_n, headroom_nm=robust.headroom_nm))
+
+    def _result(traj, rep, peak_rate):
+        status = Status.OK if rep.ok else Status.VERIFY_FAILED
+        reason = "" if rep.ok else f"{name}: dense verification failed: {rep.violations[0].message}"
+        if rep.ok and rate is not None and peak_rate > rate * (1.0 + RATE_TOL):
+            status, reason = Status.RETIME_INFEASIBLE, (f"{name}: torque rate {peak_rate:.0f} N m/s above the limit "
+                                                        f"{rate:g} N m/s after {RATE_ATTEMPTS} attempts")
+        return PhaseResult(status=status, reason=reason, tcp_path=tcp_path, joint_path=jp,
+                           duration_s=traj.duration_s, verify=rep, trajectory=traj, **base)
+
+    if rate is None:
+        # first on the plain grid; if that law fails its verification, once more on a grid refined
+        # until the law keeps the limits between the gridpoints too (``retime``'s ``refine_grid``:
+        # scene paths, whose torque varies too fast along s for N intervals)
+        for refine in (False, True):
+            backoff = 0.2
+            for _ in range(REFINED_ATTEMPTS if refine else NOMINAL_ATTEMPTS):
+                rt = _retime(backoff, 0.995, refine)
+                base["retime_timings"] = dict(rt.timings, refine_grid=True) if refine else dict(rt.timings)
+                if rt.status is not Status.OK:
+                    return PendingPhase(result=PhaseResult(status=rt.status, reason=f"{name}: {rt.reason}",
+                                                           tcp_path=tcp_path, joint_path=jp, **base))
+                traj = rt.trajectory
+                rep = _verify(traj, *traj.sample_uniform(1000.0))
+                between = [v.amount for v in rep.violations if v.constraint.endswith("_between")]
+                if rep.ok or len(between) != len(rep.violations):
+                    break
+                if refine:      # the largest excess of the bound (not only of the violations listed first)
+                    between.append(max(rep.between.tau_over_nm))
+                backoff += max(between) + 0.02     # only the bound between samples: tighter TOPP-RA limits
+            if rep.ok:
+                break
+        return PendingPhase(result=_result(traj, rep, 0.0))
+
+    def conclude(out, wall_s, cpu_s):
+        if isinstance(out, RetimeResult):
+            base["retime_timings"] = dict(out.timings)
+            return PhaseResult(status=out.status, reason=f"{name}: {out.reason}", tcp_path=tcp_path,
+                               joint_path=jp, **base)
+        traj, rep, peak_rate, info = out
+        # retime, averaging and their checks, all attempts; the TOPP-RA settings of the last attempt
+        base["retime_timings"] = dict(info, rate_limited_total_s=wall_s, rate_limited_cpu_s=cpu_s)
+        return _result(traj, rep, peak_rate)
+
+    steps = _rate_limited_steps(_retime, dyn, torso, tau_limits, amax, robust, rate, max_window_s, pause_window_s)
+    return PendingPhase(steps, _verify, conclude)
+
+
+REFINED_ATTEMPTS = 5
+"""TOPP-RA runs on the refined grid (``retime(refine_grid=True)``) of a phase without a rate limit
+whose plain law failed its verification."""
+RATE_ATTEMPTS = 8
+"""Retime / average attempts to meet a torque-rate limit (each widens the window or tightens the limits)."""
+NOMINAL_ATTEMPTS = 3
+"""TOPP-RA runs of a phase without a rate limit when only the between-samples torque bound fails."""
+RATE_TOL = 1e-3
+"""Relative tolerance of the torque-rate limit (that of ``verify_between_samples``)."""
+RATE_FIRST_TAU_BACKOFF_NM = 0.22
+RATE_FIRST_SPEED_BACKOFF = 0.995 * 0.97
+"""First TOPP-RA settings of a rate-limited phase. Averaging the time law overshoots the speed bound
+where it is active (the mean of sd over the window exceeds the bound at the mean position by 2-3 %
+on lift phases): starting 3 % under the speed limits is what the tightening loop converged to on
+every measured lift, so one TOPP-RA run usually suffices (docs/implementation-notes.md)."""
+
+
+def _masses(dyn) -> tuple[float, ...]:
+    """Lumped masses M [kg] of the model(s): the closed-form torques are per kg of M."""
+    models_ = dyn if isinstance(dyn, (list, tuple)) else (dyn,)
+    return tuple(float(m.total_mass_kg) for m in models_)
+
+
+def _rate_limited_steps(retime_fn, dyn, torso, tau_limits, amax, robust: Robustness, rate: float,
+                        max_window_s: float | None = None, pause_window_s: float | None = None):
+    """The torque-rate limited time law of one phase, as a generator (driven by ``PendingPhase``).
+
+    TOPP-RA's time-optimal law, averaged over a window (``SmoothedTrajectory``) that brings the
+    torque rate under ``rate``; if the averaged law leaves a torque or speed limit, TOPP-RA runs
+    again with tighter limits. Each try is judged with the closed-form torques
+    (``torso_planner.retime.quick_check``: numpy, every payload of the interval at once); only the
+    accepted one is verified (Pinocchio at the samples, then the bounds between them: the generator
+    yields ("verify", trajectory, t, q, qd, qdd) and is sent back (report, verification wall time
+    [s])), which decides: a rate bound above the limit widens the window, a torque bound outside
+    tightens the TOPP-RA limits. The first time the window exceeds ``pause_window_s`` [s] it yields
+    ("paused", lower bound of the duration [s], window [s]) and goes on when resumed (sent None).
+
+    Returns (as the generator's value) a failed ``RetimeResult`` (also when the window exceeds ``max_window_s`` [s]), or
+    (trajectory, verify report, peak torque rate [N m/s], info).
+    """
+    lumped = LumpedTorques.of(torso)
+    masses = _masses(dyn)
+    lim = QuickLimits(lumped, masses, np.asarray(tau_limits, dtype=float), robust.shift_fn(torso),
+                      np.asarray(torso.speed_limits_rad_s, dtype=float),
+                      None if amax is None else np.asarray(amax, dtype=float))
+    backoff, speed_backoff, window = RATE_FIRST_TAU_BACKOFF_NM, RATE_FIRST_SPEED_BACKOFF, None
+    retimes = tries = 0
+    rt = traj = rep = None
+    peak = 0.0
+    timings = {"retime_s": 0.0, "verify_s": 0.0}
+    while retimes < RATE_ATTEMPTS:
+        rt = retime_fn(backoff, speed_backoff)
+        retimes += 1
+        timings["retime_s"] += rt.timings["total_s"]
+        if rt.status is not Status.OK:
+            return rt
+        if window is None:
+            t, q, qd, qdd = rt.trajectory.sample_uniform(1000.0)
+            step = peak_rate(t, q, qd, qdd, lumped, masses) * float(np.diff(t).max())
+            window = max(step / rate, 1e-3)
+        over, speed_bad, rep = 0.0, False, None
+        for _ in range(RATE_ATTEMPTS):
+            if max_window_s is not None and window > max_window_s:
+                return RetimeResult(Status.RETIME_INFEASIBLE, f"the torque-rate smoothing window {window:.3f} s exceeds "
+                                    f"the cap {max_window_s:.3f} s", None, rt.gridpoints,
+                                    dict(rt.timings, retime_s=timings["retime_s"], window_s=window,
+                                         min_duration_s=rt.trajectory.duration_s + window))
+            if pause_window_s is not None and window > pause_window_s:
+                pause_window_s = None            # once: the caller may come back for the rest
+                yield "paused", rt.trajectory.duration_s + window, window
+            tries += 1
+            traj = SmoothedTrajectory(rt.trajectory, window)
+            t, q, qd, qdd = traj.sample_uniform(1000.0)
+            qc = quick_check(t, q, qd, qdd, lim)
+            peak = qc.peak_rate_nm_s
+            if peak > rate:
+                window *= 1.05 * peak / rate     # widen the averaging window (no new retiming needed)
+                continue
+            if not qc.limits_ok(lim):
+                over, speed_bad = max(qc.tau_over_nm, 0.0), qc.speed_over_rad_s > lim.speed_tol_rad_s
+                break
+            rep, dt = yield "verify", traj, t, q, qd, qdd
+            timings["verify_s"] += dt
+            if rep.ok:
+                break
+            rate_bad = [v for v in rep.violations if v.constraint.startswith("rate")]
+            if rate_bad and len(rate_bad) == len(rep.violations):   # only the bound between samples: wider
+                bound = max(rep.between.peak_rate_bound_nm_s)
+                peak = max(peak, bound)
+                window *= 1.01 * bound / rate
+                rep = None
+                continue
+            over = max((v.amount for v in rep.violations if v.constraint.startswith("tau")), default=0.0)
+            speed_bad = any(v.constraint.startswith("qd") for v in rep.violations)
+            break
+        if (rep is not None and rep.ok) or peak > rate:     # done, or the window cannot meet the rate
+            break
+        # the averaged law left a limit: retime with tighter ones
+        backoff += over + 0.02
+        if speed_bad:
+            speed_backoff *= 0.97
+    if rep is None:                            # no try passed: verify the last one for the report
+        rep, _ = yield "verify", traj, t, q, qd, qdd
+    if rep.between is not None:
+        peak = max(peak, max(rep.between.peak_rate_bound_nm_s))
+    info = dict(rt.timings, retime_s=timings["retime_s"], verify_s=timings["verify_s"], attempts=retimes,
+                tries=tries, window_s=window, tau_backoff_nm=backoff, speed_backoff=speed_backoff)
+    return traj, rep, peak, info

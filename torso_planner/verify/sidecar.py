@@ -1,0 +1,261 @@
+"""The JSON sidecar written next to a trajectory CSV by ``torso lift``, read back with validation.
+
+The sidecar (``trajectory.json``) records the task a trajectory was planned for. ``torso check``
+uses it to know what to hold the file to: the robot (its name or file, and the full robot
+description it was planned with, ``robot``: the table of a robot file), the torque and
+acceleration limits of the task, the payload of each phase, the phase sequence, the number of rows and the status of the
+run that wrote it. Every field it uses is validated here; a sidecar that is not a JSON object or
+holds a wrong-typed field is unreadable (``TrajectoryFileError``), never silently skipped.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from torso_planner.errors import TrajectoryFileError
+
+LIFT_PHASES = ("approach", "grasp", "lift")
+"""The phases of a lift, in order; ``approach`` carries no payload, ``grasp`` and ``lift`` the task's."""
+PICK_PHASES = ("approach", "grasp", "lift-off", "lift")
+"""The phases of a lift in a scene without a place target."""
+PLACE_PHASES = PICK_PHASES + ("carry", "set-down", "release", "return")
+"""The phases of a pick and place in a scene; ``approach`` and ``return`` carry no payload."""
+UNLOADED_PHASES = ("approach", "return")
+
+
+def phases_of(scene, place) -> tuple[str, ...]:
+    """The phase sequence of a task with this scene (None: the empty world) and place target."""
+    if scene is None:
+        return LIFT_PHASES
+    return PICK_PHASES if place is None else PLACE_PHASES
+
+
+@dataclass(frozen=True)
+class Sidecar:
+    """What a sidecar says about its trajectory.
+
+    In a scene (``task.scene``) the sidecar also records the full scene table it was planned in
+    (``scene``, like ``robot``), the place target and the payload hold of each held motion phase
+    (``holds``); the phases then follow from the task (``phases_of``), not from a free list.
+
+    Attributes:
+        path: the sidecar file.
+        status: the status of the run that wrote it ("ok" for a verified trajectory).
+        torso: the task's robot: a shipped name or a robot file path (str), or a ``Torso`` when the
+            task carried its own description.
+        robot: the full robot description recorded by the run (``Torso``), or None (older sidecars).
+        payload_kg: the task's payload [kg].
+        tau_limits_nm: ((tau2_lo, tau2_hi), (tau3_lo, tau3_hi)) the task was planned with [N m].
+        accel_limit_rad_s2: the task's joint acceleration limit [rad/s^2] or None.
+        rows: the number of CSV rows it wrote, or None if it records none.
+        duration_s: the trajectory's duration [s] as recorded (rounded to 0.1 ms), or None.
+        phases: the phase names in order.
+        robust: the task's robustness: a ``torso_planner.retime.robust.Robustness`` for its payload-carrying
+            phases, or None for a nominal (not robust) task.
+        scene_ref: the task's scene as the task names it: a shipped name or file path (str), a
+            ``torso_planner.world.Scene`` (the task carried a table), or None (the empty world).
+        scene: the scene table recorded by the run (``torso_planner.world.Scene``) or None.
+        place: the task's place target or None.
+        holds: {phase: payload hold record} of the held motion phases, or None.
+        reach: the task's own reach model (``ReachModel``) or None (the robot's).
+    """
+
+    path: Path
+    status: str
+    torso: object
+    payload_kg: float
+    tau_limits_nm: tuple[tuple[float, float], tuple[float, float]]
+    accel_limit_rad_s2: float | None
+    rows: int | None
+    duration_s: float | None
+    phases: tuple[str, ...] = LIFT_PHASES
+    robust: object = None
+    torque_rate_limit_nm_s: float | None = None
+    robot: object = None
+    scene_ref: object = None
+    scene: object = None
+    place: str | None = None
+    holds: dict | None = None
+    reach: object = None
+
+    def phase_payload_kg(self, phase: str) -> float | None:
+        """The payload the task carries in ``phase`` [kg] (None for a phase the task does not have)."""
+        if phase not in self.phases:
+            return None
+        return 0.0 if phase in UNLOADED_PHASES else self.payload_kg
+
+
+def sidecar_path(csv_path) -> Path:
+    return Path(csv_path).with_suffix(".json")
+
+
+def _number(d: dict, key: str, where: str, path: Path, *, optional: bool = False, lo: float | None = None,
+            positive: bool = False):
+    v = d.get(key)
+    if v is None and optional:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise TrajectoryFileError(path, f"{where}{key} must be a finite number, got {json.dumps(v)[:60]}")
+    if lo is not None and v < lo:
+        raise TrajectoryFileError(path, f"{where}{key} must be >= {lo:g}, got {v:g}")
+    if positive and v <= 0:
+        raise TrajectoryFileError(path, f"{where}{key} must be > 0, got {v:g}")
+    return float(v)
+
+
+def read_sidecar(csv_path) -> Sidecar | None:
+    """The validated sidecar next to ``csv_path`` (same name, ``.json``), or None if there is none."""
+    path = sidecar_path(csv_path)
+    if not path.is_file():
+        return None
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise TrajectoryFileError(path, f"sidecar is not readable JSON: {exc}") from None
+    if not isinstance(d, dict):
+        raise TrajectoryFileError(path, f"sidecar must be a JSON object, got a {type(d).__name__}")
+    task = d.get("task")
+    if not isinstance(task, dict):
+        raise TrajectoryFileError(path, f"sidecar 'task' must be an object, got {json.dumps(task)[:60]}")
+    payload = _number(task, "payload_kg", "task.", path, lo=0.0)
+    accel = _number(task, "accel_limit_rad_s2", "task.", path, optional=True, positive=True)
+    torso = task.get("torso", "justin")
+    if isinstance(torso, dict):
+        torso = _robot_table(torso, path, "task.torso")
+    elif not isinstance(torso, str) or not torso.strip():
+        raise TrajectoryFileError(path, f"task.torso must be a robot name, a robot file or a robot table, "
+                                        f"got {json.dumps(torso)[:60]}")
+    robot = None if d.get("robot") is None else _robot_table(d["robot"], path, "robot")
+    lims = d.get("tau_limits_nm")
+    try:
+        pairs = tuple((float(a), float(b)) for a, b in lims)
+        ok = (len(pairs) == 2 and all(not isinstance(v, bool) for pr in lims for v in pr)
+              and all(math.isfinite(v) for pr in pairs for v in pr) and all(a < 0.0 < b for a, b in pairs))
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise TrajectoryFileError(path, "tau_limits_nm must be [[tau2_lo, tau2_hi], [tau3_lo, tau3_hi]] with "
+                                        f"lo < 0 < hi [N m], got {json.dumps(lims)[:80]}")
+    summary = d.get("summary")
+    if not isinstance(summary, dict) or not isinstance(summary.get("status"), str):
+        raise TrajectoryFileError(path, "sidecar 'summary' must be an object with a 'status' string")
+    dur = _number(summary, "duration_s", "summary.", path, optional=True, lo=0.0)
+    rows = None
+    csv_info = d.get("csv")
+    if csv_info is not None:
+        if not isinstance(csv_info, dict):
+            raise TrajectoryFileError(path, "sidecar 'csv' must be an object")
+        r = csv_info.get("rows")
+        if isinstance(r, bool) or not isinstance(r, int) or r < 0:
+            raise TrajectoryFileError(path, f"csv.rows must be an integer >= 0, got {json.dumps(r)[:60]}")
+        rows = r
+    scene_ref, scene, place, holds = _scene(d, task, path)
+    return Sidecar(path=path, status=summary["status"], torso=torso, payload_kg=payload, tau_limits_nm=pairs,
+                   accel_limit_rad_s2=accel, rows=rows, duration_s=dur, robust=_robustness(d, task, payload, path),
+                   torque_rate_limit_nm_s=_torque_rate(task, d.get("robot"), d.get("scene"), path), robot=robot,
+                   phases=phases_of(scene_ref, place), scene_ref=scene_ref, scene=scene, place=place, holds=holds,
+                   reach=_reach(task, path))
+
+
+def _reach(task: dict, path: Path):
+    r = task.get("reach")
+    if r is None:
+        return None
+    from torso_planner.errors import TorsoError
+    from torso_planner.model.reach import ReachModel
+    try:
+        return ReachModel.from_dict(r)
+    except (TorsoError, TypeError, AttributeError) as exc:
+        raise TrajectoryFileError(path, f"task.reach: {exc}") from None
+
+
+def _scene_table(table, path: Path, key: str):
+    from torso_planner.errors import TorsoError
+    from torso_planner.world import Scene
+    if not isinstance(table, dict):
+        raise TrajectoryFileError(path, f"{key} must be a scene table, got {json.dumps(table)[:60]}")
+    try:
+        return Scene.from_dict(table)
+    except TorsoError as exc:
+        raise TrajectoryFileError(path, f"{key}: {exc}") from None
+
+
+def _scene(d: dict, task: dict, path: Path):
+    """(scene reference, recorded scene, place, holds) of the sidecar; all None for the empty world."""
+    ref = task.get("scene")
+    place = task.get("place")
+    if place is not None and (not isinstance(place, str) or not place):
+        raise TrajectoryFileError(path, f"task.place must be a place target name or null, got {json.dumps(place)[:60]}")
+    if ref is None:
+        if place is not None:
+            raise TrajectoryFileError(path, "task.place needs a task.scene")
+        if d.get("scene") is not None:
+            raise TrajectoryFileError(path, "the sidecar records a scene but its task has none")
+        return None, None, None, None
+    if isinstance(ref, dict):
+        ref = _scene_table(ref, path, "task.scene")
+    elif not isinstance(ref, str) or not ref.strip():
+        raise TrajectoryFileError(path, f"task.scene must be a scene name, a scene file or a scene table, "
+                                        f"got {json.dumps(ref)[:60]}")
+    if d.get("scene") is None:
+        raise TrajectoryFileError(path, "the task names a scene but the sidecar records no 'scene' table")
+    scene = _scene_table(d["scene"], path, "scene")
+    holds = d.get("holds")
+    if not isinstance(holds, dict):
+        raise TrajectoryFileError(path, f"sidecar 'holds' must be an object (payload hold per phase), got "
+                                        f"{json.dumps(holds)[:60]}")
+    return ref, scene, place, holds
+
+
+def _robot_table(table, path: Path, key: str):
+    """A robot description recorded in the sidecar (the table of a robot file) -> ``Torso``."""
+    from torso_planner.errors import TorsoError
+    from torso_planner.model.robot_file import torso_from_dict
+    try:
+        return torso_from_dict(table, key)
+    except TorsoError as exc:
+        raise TrajectoryFileError(path, f"{exc}") from None
+
+
+def _torque_rate(task: dict, robot_table, scene_table, path: Path) -> float | None:
+    """The task's torque-rate bound [N m/s]: a number, null (none) or "default" (robust tasks only).
+
+    The default depends on neither the robot nor the scene; the task is parsed with the recorded
+    robot and scene tables in place of its references, so that a robot or scene file named by a
+    relative path (or not present on this machine) does not stop the parse: which robot and scene
+    the file is checked against is decided in ``check_basis``, not here."""
+    v = task.get("torque_rate_limit_nm_s")
+    if v == "default":                       # as LiftTask.torque_rate_nm_s resolves it
+        from torso_planner.tasks.lift import LiftTask
+        parsed = dict(task)
+        if isinstance(robot_table, dict):
+            parsed["torso"] = robot_table
+        if isinstance(scene_table, dict) and parsed.get("scene") is not None:
+            parsed["scene"] = scene_table
+        try:
+            return LiftTask.from_dict(parsed).torque_rate_nm_s
+        except Exception as exc:
+            raise TrajectoryFileError(path, f"task: not a valid LiftTask ({exc}), so its torque-rate default is "
+                                            "unknown") from None
+    return _number(task, "torque_rate_limit_nm_s", "task.", path, optional=True, positive=True)
+
+
+def _robustness(d: dict, task: dict, payload: float, path: Path):
+    """The task's robustness (sidecars of nominal tasks, or written before robust retiming: None)."""
+    from torso_planner.retime.robust import DEFAULT_PAYLOAD_TOLERANCE, Robustness
+    robust = task.get("robust", False)
+    if not isinstance(robust, bool):
+        raise TrajectoryFileError(path, f"task.robust must be true or false, got {json.dumps(robust)[:60]}")
+    if not robust:
+        return None
+    tol = _number(task, "payload_tolerance_kg", "task.", path, optional=True, lo=0.0)
+    tol = DEFAULT_PAYLOAD_TOLERANCE * payload if tol is None else tol
+    margins = d.get("margins")
+    if not isinstance(margins, dict):
+        raise TrajectoryFileError(path, "sidecar 'margins' must be an object for a robust task")
+    f = _number(margins, "force_margin_n", "margins.", path, lo=0.0)
+    h = _number(margins, "tau_margin_nm", "margins.", path, lo=0.0)
+    return Robustness(max(0.0, payload - tol), payload + tol, f, h)
+

@@ -1,0 +1,1 @@
+"""The load-dependent workspace (paper Sec. II-A to II-C): one module per constraint, ``Workspace`` (valid / clearance / binding / explain), the compiled and cell-table fast paths, exact segments, capacity."""

@@ -1,0 +1,77 @@
+"""Scene files (TOML, schema in docs/scenes.md §1): read, write, and the shipped scenes by name.
+
+``load_scene("in-bin")`` reads the shipped ``scene/scenes/in-bin.toml``; any other argument is a
+path. ``write_scene`` writes the same schema back (a small writer for exactly this schema: the
+standard library reads TOML but does not write it), so generated scenes can be replayed.
+"""
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from torso_planner.errors import InvalidInputError, UnknownNameError
+from torso_planner.files import atomic_output
+from torso_planner.toml_text import toml_table, toml_value
+
+from torso_planner.world.scene import Scene
+
+SCENES_DIR = Path(__file__).resolve().parent / "scenes"
+
+
+def shipped_names() -> tuple[str, ...]:
+    """Names of the shipped scenes (package data ``scene/scenes/*.toml``)."""
+    return tuple(sorted(p.stem for p in SCENES_DIR.glob("*.toml")))
+
+
+def resolve(name_or_path) -> Path:
+    """The file of a shipped scene name, or the given path; InvalidInputError when neither exists."""
+    s = str(name_or_path)
+    if s in shipped_names():
+        return SCENES_DIR / f"{s}.toml"
+    p = Path(s)
+    if p.is_file():
+        return p
+    if p.suffix or "/" in s:
+        raise InvalidInputError("scene", f"no scene file {s!r}")
+    raise UnknownNameError("scene", s, shipped_names())
+
+
+def load_scene(name_or_path) -> Scene:
+    """A validated scene from a shipped name or a TOML file; errors name the file and the key."""
+    path = resolve(name_or_path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise InvalidInputError("scene", f"{path}: not valid TOML ({exc})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidInputError("scene", f"{path}: cannot read ({exc})") from None
+    try:
+        return Scene.from_dict(data)
+    except InvalidInputError as exc:
+        raise InvalidInputError(exc.argument, f"{exc.detail} (in {path})") from None
+
+
+# --------------------------------------------------------------------------- writer
+def scene_toml(scene: Scene) -> str:
+    """The scene as TOML text (``Scene.from_dict(tomllib.loads(text)) == scene``)."""
+    d = scene.as_dict()
+    lines = [f"# scene {scene.name!r}: solids in the robot's base frame [m] (docs/scenes.md)"]
+    for k in ("name", "description"):
+        if k in d:
+            lines.append(f"{k} = {toml_value(d[k], 'scene')}")
+    for kind in ("box", "cylinder", "place"):
+        for item in d.get(kind, []):
+            toml_table(lines, kind, item, "scene", array=True)
+    for key in ("object", "family"):
+        if key in d:
+            toml_table(lines, key, d[key], "scene")
+    return "\n".join(lines) + "\n"
+
+
+def write_scene(scene: Scene, path) -> Path:
+    """Write ``scene`` as a scene file (atomically); returns the path."""
+    path = Path(path)
+    text = scene_toml(scene)
+    with atomic_output(path) as tmp:
+        Path(tmp).write_text(text, encoding="utf-8")
+    return path

@@ -1,0 +1,235 @@
+"""A scene: obstacles, the object to pick and where it can be placed (docs/scenes.md §1).
+
+A ``Scene`` is validated when it is built: no degenerate solid, no two solids interpenetrating
+(touching is allowed), nothing below the floor, the object (and every place target) neither below
+the floor nor inside an obstacle, names unique. Errors are ``InvalidInputError`` naming the solid
+and the amount.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from torso_planner.errors import InvalidInputError
+from torso_planner.validate import integer, number, text
+
+from torso_planner.world.solids import OVERLAP_TOL_M, Box, Cylinder, Solid, overlap_depth
+
+DEFAULT_OBJECT_SIZE_M = (0.30, 0.20, 0.40)
+"""The object's default size [m]: the payload box of ``torso_planner.model.collision_geometry`` (a 0.40 m tall
+box grasped at its sides 0.20 m above the floor, the reach model's grasp height)."""
+
+
+def _refuse_unknown(d: dict, known, where: str) -> None:
+    if not isinstance(d, dict):
+        raise InvalidInputError(where, f"expected a table, got {d!r}")
+    extra = sorted(set(d) - set(known), key=str)
+    if extra:
+        raise InvalidInputError(where, f"unknown key(s) {', '.join(map(str, extra))}; known: {', '.join(known)}")
+
+
+def _required(d: dict, key: str, where: str):
+    if key not in d:
+        raise InvalidInputError(f"{where}.{key}", "missing")
+    return d[key]
+
+
+@dataclass(frozen=True)
+class PickObject:
+    """The box the robot picks (its size is the payload box once it is held).
+
+    Attributes:
+        centre_m: (x, y, z) [m] in the base frame; size_m: full sizes [m] along its own axes;
+        yaw_deg: the box turned about the vertical [deg] (0: along the base frame's axes).
+    """
+
+    centre_m: tuple[float, float, float]
+    size_m: tuple[float, float, float] = DEFAULT_OBJECT_SIZE_M
+    yaw_deg: float = 0.0
+
+    def __post_init__(self):
+        box = self.as_box()   # validates
+        object.__setattr__(self, "centre_m", box.centre_m)
+        object.__setattr__(self, "size_m", box.size_m)
+        object.__setattr__(self, "yaw_deg", box.yaw_deg)
+
+    def as_box(self, centre_m=None, name: str = "object") -> Box:
+        return Box(name, self.centre_m if centre_m is None else centre_m, self.size_m, self.yaw_deg)
+
+    def as_dict(self) -> dict:
+        """The scene file's ``[object]`` table."""
+        d = {"centre_m": list(self.centre_m), "size_m": list(self.size_m)}
+        if self.yaw_deg:
+            d["yaw_deg"] = self.yaw_deg
+        return d
+
+    @property
+    def azimuth_rad(self) -> float:
+        """Direction of the object from the q1 axis: the q1 that faces it [rad]."""
+        return math.atan2(self.centre_m[1], self.centre_m[0])
+
+    @property
+    def distance_m(self) -> float:
+        """Horizontal distance of the object's centre from the q1 (and hip) axis [m]."""
+        return math.hypot(self.centre_m[0], self.centre_m[1])
+
+
+@dataclass(frozen=True)
+class PlaceTarget:
+    """Where the object's centre goes when it is placed (name, centre (x, y, z) [m])."""
+
+    name: str
+    centre_m: tuple[float, float, float]
+
+    def __post_init__(self):
+        text(self.name, "place.name")
+        object.__setattr__(self, "centre_m", Box(self.name, self.centre_m, (1.0, 1.0, 1.0)).centre_m)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Obstacles in the base frame (the floor z = 0 always present), an optional object to pick and
+    place targets, and the generator that produced it (``family``: name, seed, parameters; empty for
+    a hand-written scene).
+    """
+
+    name: str
+    solids: tuple[Solid, ...] = ()
+    object: PickObject | None = None
+    places: tuple[PlaceTarget, ...] = ()
+    description: str = ""
+    family: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        text(self.name, "scene.name")
+        text(self.description, "scene.description")
+        object.__setattr__(self, "solids", tuple(self.solids))
+        object.__setattr__(self, "places", tuple(self.places))
+        self._validate()
+
+    # ---------------------------------------------------------------- validation
+    def _validate(self) -> None:
+        names = [s.name for s in self.solids] + [p.name for p in self.places]
+        for n in names:
+            if names.count(n) > 1:
+                raise InvalidInputError("scene", f"name {n!r} is used twice (solid and place names must be unique)")
+        if "object" in names:
+            raise InvalidInputError("scene", "the name 'object' is reserved for the object to pick")
+        for s in self.solids:
+            _above_floor(s, f"solid {s.name!r}")
+        for i, a in enumerate(self.solids):
+            for b in self.solids[i + 1:]:
+                d = overlap_depth(a, b)
+                if d > OVERLAP_TOL_M:
+                    raise InvalidInputError("scene", f"solids {a.name!r} and {b.name!r} overlap by {d * 1e3:.1f} mm "
+                                                     f"(solids may touch, not interpenetrate)")
+        if self.object is not None:
+            self._free(self.object.as_box(), "the object")
+            for p in self.places:
+                self._free(self.object.as_box(p.centre_m, p.name), f"the object at place target {p.name!r}")
+        elif self.places:
+            raise InvalidInputError("scene", "place targets need an [object] (its size decides what fits)")
+
+    def _free(self, box: Box, what: str) -> None:
+        _above_floor(box, what)
+        for s in self.solids:
+            d = overlap_depth(box, s)
+            if d > OVERLAP_TOL_M:
+                raise InvalidInputError("scene", f"{what} is inside obstacle {s.name!r} (by {d * 1e3:.1f} mm)")
+
+    # ----------------------------------------------------------------- access
+    def solid(self, name: str) -> Solid:
+        for s in self.solids:
+            if s.name == name:
+                return s
+        from torso_planner.errors import UnknownNameError
+        raise UnknownNameError("solid", name, [s.name for s in self.solids])
+
+    def place(self, name: str) -> PlaceTarget:
+        for p in self.places:
+            if p.name == name:
+                return p
+        from torso_planner.errors import UnknownNameError
+        raise UnknownNameError("place target", name, [p.name for p in self.places])
+
+    @property
+    def boxes(self) -> tuple[Box, ...]:
+        return tuple(s for s in self.solids if isinstance(s, Box))
+
+    @property
+    def cylinders(self) -> tuple[Cylinder, ...]:
+        return tuple(s for s in self.solids if isinstance(s, Cylinder))
+
+    # ------------------------------------------------------------ serialization
+    def as_dict(self) -> dict:
+        """The scene file's table (docs/scenes.md §1); ``from_dict(as_dict())`` gives the same scene."""
+        d: dict = {"name": self.name}
+        if self.description:
+            d["description"] = self.description
+        if self.boxes:
+            d["box"] = [b.as_dict() for b in self.boxes]
+        if self.cylinders:
+            d["cylinder"] = [c.as_dict() for c in self.cylinders]
+        if self.object is not None:
+            d["object"] = self.object.as_dict()
+        if self.places:
+            d["place"] = [{"name": p.name, "centre_m": list(p.centre_m)} for p in self.places]
+        if self.family:
+            d["family"] = {"name": self.family["name"], "seed": self.family["seed"],
+                           "params": dict(self.family.get("params", {}))}
+        return d
+
+    @classmethod
+    def from_dict(cls, d) -> "Scene":
+        """A scene from a scene file's table; unknown keys are refused by name at every level."""
+        _refuse_unknown(d, ("name", "description", "box", "cylinder", "object", "place", "family"), "scene")
+        solids: list = []
+        for kind, make, keys in (("box", _box, ("name", "centre_m", "size_m", "yaw_deg")),
+                                 ("cylinder", _cylinder, ("name", "centre_m", "radius_m", "height_m"))):
+            items = d.get(kind, [])
+            if not isinstance(items, list):
+                raise InvalidInputError(kind, f"expected an array of tables ([[{kind}]]), got {items!r}")
+            for i, item in enumerate(items):
+                where = f"{kind}[{i}]"
+                _refuse_unknown(item, keys, where)
+                solids.append(make(item, where))
+        obj = None
+        if "object" in d:
+            o = d["object"]
+            _refuse_unknown(o, ("centre_m", "size_m", "yaw_deg"), "object")
+            obj = PickObject(_required(o, "centre_m", "object"), o.get("size_m", DEFAULT_OBJECT_SIZE_M),
+                             o.get("yaw_deg", 0.0))
+        places = []
+        items = d.get("place", [])
+        if not isinstance(items, list):
+            raise InvalidInputError("place", f"expected an array of tables ([[place]]), got {items!r}")
+        for i, p in enumerate(items):
+            _refuse_unknown(p, ("name", "centre_m"), f"place[{i}]")
+            places.append(PlaceTarget(_required(p, "name", f"place[{i}]"), _required(p, "centre_m", f"place[{i}]")))
+        family = {}
+        if "family" in d:
+            f = d["family"]
+            _refuse_unknown(f, ("name", "seed", "params"), "family")
+            params = f.get("params", {})
+            _refuse_unknown(params, params.keys() if isinstance(params, dict) else (), "family.params")
+            family = {"name": text(_required(f, "name", "family"), "family.name"),
+                      "seed": integer(_required(f, "seed", "family"), "family.seed", lo=0),
+                      "params": {k: number(v, f"family.params.{k}") for k, v in params.items()}}
+        return cls(name=_required(d, "name", "scene"), solids=tuple(solids), object=obj, places=tuple(places),
+                   description=d.get("description", ""), family=family)
+
+
+def _above_floor(s: Solid, what: str) -> None:
+    z0 = s.z_range_m[0]
+    if z0 < -OVERLAP_TOL_M:
+        raise InvalidInputError("scene", f"{what} reaches {-z0 * 1e3:.1f} mm below the floor (z = 0)")
+
+
+def _box(item: dict, where: str) -> Box:
+    return Box(text(_required(item, "name", where), f"{where}.name"), _required(item, "centre_m", where),
+               _required(item, "size_m", where), item.get("yaw_deg", 0.0))
+
+
+def _cylinder(item: dict, where: str) -> Cylinder:
+    return Cylinder(text(_required(item, "name", where), f"{where}.name"), _required(item, "centre_m", where),
+                    _required(item, "radius_m", where), _required(item, "height_m", where))
