@@ -44,7 +44,7 @@ from torso_planner.world.robot_model import RobotCollisionModel
 
 from benchmarks.report_files import publish
 from benchmarks.targets import targets_of, verdicts
-from torso_planner.sweep.plots import wilson_interval
+from torso_planner.sweep.stats import wilson_interval
 
 SCENE = "in-bin"
 

@@ -52,7 +52,7 @@ import time
 import numpy as np
 
 from benchmarks.report_files import publish
-from torso_planner.sweep.plots import wilson_interval
+from torso_planner.sweep.stats import wilson_interval
 
 FAMILIES = (("in-bin", None), ("under-table", None), ("place-shelf", "on-shelf"))
 """The families of ``--retime topp`` (the place target, or None for a lift)."""

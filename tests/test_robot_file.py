@@ -156,8 +156,6 @@ def test_unreadable_files_are_named(tmp_path, text, match):
 
 def _cli(argv, capsys, monkeypatch):
     import torso_planner.cli.main as m
-    if "torso_planner.cli.robot" not in m.SUBCOMMANDS:
-        monkeypatch.setattr(m, "SUBCOMMANDS", m.SUBCOMMANDS + ("torso_planner.cli.robot",))
     rc = m.main(argv)
     cap = capsys.readouterr()
     assert "Traceback" not in cap.err and "internal error" not in cap.err

@@ -1,14 +1,15 @@
 """``torso bench``: run a benchmark sweep, lifts from the floor or tasks in scenes (the options of
 ``python -m benchmarks sweep``)."""
 from __future__ import annotations
+from torso_planner.sweep.cli import add_arguments
+from torso_planner.sweep.cli import run
+from torso_planner.cli.commands import COMMANDS
 
 
 def register(sub) -> None:
     """Add the ``bench`` sub-command to the ``torso`` CLI's subparsers."""
-    from torso_planner.sweep.cli import add_arguments
 
-    p = sub.add_parser("bench", help="run a benchmark sweep: plan success vs payload, OMPL logs, SQLite, figures "
-                                     "(--execute: also execute every planned lift in MuJoCo)",
+    p = sub.add_parser("bench", help=COMMANDS["bench"][1],
                        description="Run a lift-from-floor sweep (TOML spec or 'default' / 'small' / 'execute'), or a "
                                    "scene sweep ('scenes' / 'scenes-small', or --scenes / --family: the pick and place "
                                    "tasks of scene files and scene families, each scene written to <out>/scenes/); "
@@ -21,5 +22,4 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from torso_planner.sweep.cli import run
     return run(args)

@@ -6,10 +6,16 @@ import math
 import time
 
 from torso_planner.cli.robot_arg import add_torso_argument, resolve
+from torso_planner.errors import InvalidInputError
+from torso_planner.tasks.capability import DEFAULT_SETTINGS, CapabilitySetting
+from torso_planner.files import locked_directory, output_directory, write_text_atomic
+from torso_planner.tasks import capability as cap
+from torso_planner.tasks.capability_plots import plot_curves, plot_top_view
+from torso_planner.cli.commands import COMMANDS
 
 
 def register(sub) -> None:
-    p = sub.add_parser("capability", help="map the largest liftable payload over object distances (CSV + figures)",
+    p = sub.add_parser("capability", help=COMMANDS["capability"][1],
                        description=__doc__)
     p.add_argument("--out", default="out/capability", help="output directory")
     add_torso_argument(p)
@@ -29,9 +35,7 @@ def register(sub) -> None:
 
 
 def _settings(text: str):
-    from torso_planner.errors import InvalidInputError
 
-    from torso_planner.tasks.capability import DEFAULT_SETTINGS, CapabilitySetting
     named = {"default": DEFAULT_SETTINGS[0], "none": DEFAULT_SETTINGS[1], "140": DEFAULT_SETTINGS[2]}
     out = []
     for item in (t.strip() for t in text.split(",") if t.strip()):
@@ -58,10 +62,7 @@ def _settings(text: str):
 def run(args) -> int:
     import numpy as np
 
-    from torso_planner.errors import InvalidInputError
-    from torso_planner.files import locked_directory, output_directory, write_text_atomic
 
-    from torso_planner.tasks import capability as cap
     if not (0.0 <= args.d_min_m < args.d_max_m <= 5.0):
         raise InvalidInputError("--d-min-m/--d-max-m", f"need 0 <= d-min < d-max <= 5 m, got {args.d_min_m:g}, "
                                                        f"{args.d_max_m:g}")
@@ -102,7 +103,6 @@ def run(args) -> int:
     with locked_directory(out, "torso capability"):
         files = {"csv": str(cap.write_csv(curves, out / "capability.csv"))}
         if not args.no_figures:
-            from torso_planner.tasks.capability_plots import plot_curves, plot_top_view
             files["curves_png"] = str(plot_curves(curves, out / "capability.png"))
             files["top_view_png"] = str(plot_top_view(curves[0], torso.q1_range_rad, out / "capability_top.png"))
         files["json"] = str(write_text_atomic(out / "capability.json", json.dumps(dict(summary, files=files), indent=1)))

@@ -15,10 +15,12 @@ import sys
 from pathlib import Path
 
 from torso_planner.cli.robot_arg import add_torso_argument
+from torso_planner.verify.check import check_file, write_junit
+from torso_planner.cli.commands import COMMANDS
 
 
 def register(sub) -> None:
-    p = sub.add_parser("check", help="re-verify a trajectory CSV (exit 0 valid, 1 invalid, 2 unreadable)",
+    p = sub.add_parser("check", help=COMMANDS["check"][1],
                        description=__doc__)
     p.add_argument("trajectory", help="trajectory CSV written by `torso lift` (or any file with its columns)")
     p.add_argument("--payload-kg", type=float, default=None,
@@ -54,7 +56,6 @@ def _error(msg: str) -> int:
 
 
 def run(args) -> int:
-    from torso_planner.verify.check import check_file, write_junit
 
     if args.junit and not Path(args.junit).resolve().parent.is_dir():
         return _error(f"--junit: directory of {args.junit} does not exist")

@@ -13,6 +13,10 @@ from __future__ import annotations
 import json
 import sys
 import time
+from torso_planner.control import experiments
+from torso_planner.cli.robot_arg import resolve
+from torso_planner.cli.robot_arg import add_torso_argument
+from torso_planner.cli.commands import COMMANDS
 
 MAX_DURATION_S = 600.0
 """Upper bound of ``--duration`` [s]; the same as ``torso_planner.control.experiments.MAX_DURATION_S`` (checked in a test)."""
@@ -50,9 +54,7 @@ def _run(args) -> int:
         print(f"torso {args.command}: error: --duration must be in (0, {MAX_DURATION_S:g}] s, got {duration:g}",
               file=sys.stderr)
         return 2
-    from torso_planner.control import experiments
     write = experiments.write_exp1 if args.experiment == "exp1" else experiments.write_exp2
-    from torso_planner.cli.robot_arg import resolve
     torso = resolve(args.torso, experiments.DEFAULT_ROBOT)
     metrics = write(args.out, duration_s=duration, progress=_progress_printer(args.experiment), torso=torso)
     _print_runs(metrics)
@@ -61,12 +63,11 @@ def _run(args) -> int:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("control", help="simulate the paper's boundary-repulsion controller (experiments 1, 2)",
+    p = subparsers.add_parser("control", help=COMMANDS["control"][1],
                               description=__doc__.splitlines()[0])
     p.add_argument("experiment", choices=("exp1", "exp2"), help="which experiment of Sec. III")
     p.add_argument("--out", required=True, help="output directory for figures and metrics JSON")
     p.add_argument("--duration", type=float, default=None,
                    help=f"simulated time of each run [s], in (0, {MAX_DURATION_S:g}] (default 30 for exp1, 5 for exp2)")
-    from torso_planner.cli.robot_arg import add_torso_argument
     add_torso_argument(p, default=None, default_text="justin-conservative, the +-140 N m of the experiments")
     p.set_defaults(func=_run)

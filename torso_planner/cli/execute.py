@@ -25,6 +25,19 @@ import math
 import sys
 
 from torso_planner.errors import InvalidInputError
+from torso_planner.cli.robot_arg import add_torso_argument
+from torso_planner.execute.controller import Gains
+from torso_planner.execute.mismatch import Friction, Mismatch, SensorNoise
+from torso_planner.execute.safety import Repulsion
+from torso_planner.execute.verdict import Tolerances
+from torso_planner.cli.robot_arg import resolve
+from torso_planner.files import locked_directory, output_directory
+from torso_planner.verify.table import TrajectoryTable
+from torso_planner.execute.files import write_executed_csv, write_metrics_json, write_mjcf
+from torso_planner.execute.figures import execution_figure
+from torso_planner.execute.simulate import execute
+from torso_planner.execute.animation import animate_execution
+from torso_planner.cli.commands import COMMANDS
 
 _FLAGS = {
     "payload_actual_kg": "--payload-actual-kg", "friction_viscous_nms_rad": "--friction-viscous",
@@ -41,9 +54,7 @@ OUTPUT_FILES = ("executed.csv", "execution.json", "execution.png", "model.xml", 
 
 
 def register(sub) -> None:
-    from torso_planner.cli.robot_arg import add_torso_argument
-    p = sub.add_parser("execute", help="execute a trajectory in MuJoCo with a tracking controller and mismatch "
-                                       "(exit 0 within tolerance, 1 not, 2 bad input)", description=__doc__)
+    p = sub.add_parser("execute", help=COMMANDS["execute"][1], description=__doc__)
     p.add_argument("trajectory", help="trajectory CSV (t_s, phase, payload_kg, x_m, z_m, q*, dq*, ddq*, tau2_nm, tau3_nm)")
     p.add_argument("--out", required=True, help="output directory")
     add_torso_argument(p)
@@ -96,12 +107,7 @@ def _scaled(value, factor: float):
 
 def _build(args):
     """The library objects from the flags; InvalidInputError names the flag."""
-    from torso_planner.execute.controller import Gains
-    from torso_planner.execute.mismatch import Friction, Mismatch, SensorNoise
-    from torso_planner.execute.safety import Repulsion
-    from torso_planner.execute.verdict import Tolerances
 
-    from torso_planner.cli.robot_arg import resolve
     try:
         torso = resolve(args.torso)
         kw = dict(payload_actual_kg=args.payload_actual_kg,
@@ -174,12 +180,7 @@ def _print_summary(res, path) -> None:
 def run(args) -> int:
     from pathlib import Path
 
-    from torso_planner.files import locked_directory, output_directory
-    from torso_planner.verify.table import TrajectoryTable
 
-    from torso_planner.execute.files import write_executed_csv, write_metrics_json, write_mjcf
-    from torso_planner.execute.figures import execution_figure
-    from torso_planner.execute.simulate import execute
 
     torso, kw = _build(args)
     table = TrajectoryTable.read_csv(args.trajectory)
@@ -195,7 +196,6 @@ def run(args) -> int:
         files["execution_png"] = execution_figure(res, out / "execution.png")
         gif = Path(out) / "execution.gif"
         if args.gif:
-            from torso_planner.execute.animation import animate_execution
             files["execution_gif"] = animate_execution(res, gif)
         else:
             gif.unlink(missing_ok=True)    # a stale GIF of an earlier run would not match these files

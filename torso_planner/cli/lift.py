@@ -17,6 +17,17 @@ import sys
 from torso_planner.files import locked_directory, output_directory
 
 from torso_planner.cli.robot_arg import add_torso_argument
+from torso_planner.tasks.capability import DEFAULT_SETTINGS, CapabilitySetting, capability_map, write_csv
+from torso_planner.tasks.capability_plots import plot_curves, plot_top_view
+from torso_planner.execute.animation import animate_execution
+from torso_planner.execute.simulate import execute
+from torso_planner.errors import TaskFileError
+from torso_planner.tasks.export import export_result
+from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.tasks.capability import capability_hint
+from torso_planner.model.margins import Margins
+from torso_planner.workspace.plots import plot_kinematic_workspace, plot_load_cases, save_figure
+from torso_planner.cli.commands import COMMANDS
 
 
 TASK_OPTIONS = {   # option dest -> LiftTask field (defaults: LiftTask's, so a --task file is only overridden on purpose)
@@ -84,10 +95,10 @@ def _add_task_args(p, payload_default: float) -> None:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("lift", help="plan, retime and verify a lift-from-floor task", description=__doc__)
+    p = sub.add_parser("lift", help=COMMANDS["lift"][1], description=__doc__)
     _add_task_args(p, 10.0)
     p.set_defaults(func=run)
-    d = sub.add_parser("demo", help="the main job: a 10 kg lift from 0.5 m, figures and trajectory in --out")
+    d = sub.add_parser("demo", help=COMMANDS["demo"][1])
     _add_task_args(d, 10.0)
     d.set_defaults(func=run, demo=True)
 
@@ -102,8 +113,6 @@ def _demo_capability(task, out) -> dict:
     no planned confirmations): where else on the floor this payload could be lifted."""
     import numpy as np
 
-    from torso_planner.tasks.capability import DEFAULT_SETTINGS, CapabilitySetting, capability_map, write_csv
-    from torso_planner.tasks.capability_plots import plot_curves, plot_top_view
     d = np.round(np.arange(0.0, 1.1 + 1e-9, 0.005), 6)
     curves = capability_map([CapabilitySetting.of_task(task), DEFAULT_SETTINGS[1]], d, step_m=0.005,
                             torso=task.robot())
@@ -116,8 +125,6 @@ def _demo_capability(task, out) -> dict:
 def _demo_execution(res, out) -> dict:
     """The demo's lift executed in MuJoCo with the nominal payload, as an animation (stick figure on
     the workspace of the carried load, torque bars)."""
-    from torso_planner.execute.animation import animate_execution
-    from torso_planner.execute.simulate import execute
     run = execute(res.table, res.task.torso_model())
     return {"execution_gif": str(animate_execution(run, out / "execution.gif"))}
 
@@ -160,7 +167,6 @@ def _print_summary(res, files, out=None) -> None:
 def _load_task_file(path) -> dict:
     from pathlib import Path
 
-    from torso_planner.errors import TaskFileError
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8-sig")
@@ -196,8 +202,6 @@ def _task_from_args(args, task_cls):
 
 
 def run(args) -> int:
-    from torso_planner.tasks.export import export_result
-    from torso_planner.tasks.lift import LiftTask, solve_lift
 
     if not 100.0 <= args.rate_hz <= 1e4:     # also rejects NaN; 1e4 Hz keeps the table below ~1 GB
         print(f"torso {args.command}: error: --rate-hz must be in [100, 1e4] Hz, got {args.rate_hz:g}", file=sys.stderr)
@@ -210,8 +214,6 @@ def run(args) -> int:
         files = export_result(res, out, figures_too=not args.no_figures,
                               also_written=DEMO_FILES if demo_figures else ())
         if demo_figures:
-            from torso_planner.model.margins import Margins
-            from torso_planner.workspace.plots import plot_kinematic_workspace, plot_load_cases, save_figure
             torso = task.torso_model()
             files["paper_fig4_png"] = str(plot_load_cases(torso, tau_limits_nm=torso.tau_limits_nm,
                                                           margins=Margins.none(), path=out / "paper_fig4.png"))
@@ -221,7 +223,6 @@ def run(args) -> int:
                 files.update(_demo_execution(res, out))
     hint = ""
     if res.grasp is not None and not res.grasp.feasible:
-        from torso_planner.tasks.capability import capability_hint
         hint = capability_hint(task)
     if args.json:
         print(json.dumps(dict(res.summary(), files=files, hint=hint)))

@@ -8,34 +8,39 @@ import os
 import sys
 import warnings
 
+from torso_planner.cli.commands import COMMANDS
 from torso_planner.errors import TorsoError
 
-SUBCOMMANDS = (
-    "torso_planner.cli.workspace",
-    "torso_planner.cli.lift",
-    "torso_planner.cli.check",
-    "torso_planner.cli.capability",
-    "torso_planner.cli.execute",
-    "torso_planner.cli.control",
-    "torso_planner.cli.bench",
-    "torso_planner.cli.robot",
-    "torso_planner.cli.scene",
-)
+def _chosen(argv) -> str | None:
+    """The sub-command named in ``argv`` (the first word that is not an option), if it is one."""
+    for a in argv:
+        if not a.startswith("-"):
+            return a if a in COMMANDS else None
+    return None
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv=()) -> argparse.ArgumentParser:
+    """The parser, with the full parser of the command named in ``argv`` (all of them for None)."""
     parser = argparse.ArgumentParser(
         prog="torso", description="Feasibility-aware motion planning for the tendon-coupled torso of DLR's "
         "Rollin' Justin: workspace analysis, lift planning with OMPL + TOPP-RA, trajectory checks.")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="log more (-v info, -vv debug)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in SUBCOMMANDS:
-        importlib.import_module(name).register(sub)
+    chosen = _chosen(argv) if argv is not None else None
+    loaded = set()
+    for name, (module, help_) in COMMANDS.items():
+        if argv is None or name == chosen or COMMANDS.get(chosen, (None,))[0] == module:
+            if module not in loaded:
+                importlib.import_module(module).register(sub)
+                loaded.add(module)
+        else:
+            sub.add_parser(name, help=help_, add_help=False)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")

@@ -17,10 +17,20 @@ import json
 import math
 
 from torso_planner.cli.robot_arg import torso_help
+from torso_planner.model.torso import GRAVITY_M_S2
+from torso_planner.model.robot_file import dumps_robot, torso_to_dict
+from torso_planner.cli.robot_arg import resolve
+from torso_planner.errors import InvalidInputError
+from torso_planner.files import write_text_atomic
+from torso_planner.model.robot_file import write_robot
+from torso_planner.model.urdf import write_urdf
+from torso_planner.execute.mjcf import build_mjcf
+from torso_planner.model.urdf import load_urdf
+from torso_planner.cli.commands import COMMANDS
 
 
 def register(sub) -> None:
-    p = sub.add_parser("robot", help="show, export (URDF, MJCF, TOML) or import (URDF) a robot description",
+    p = sub.add_parser("robot", help=COMMANDS["robot"][1],
                        description=__doc__.split("Examples::")[0].strip(),
                        epilog="examples:" + __doc__.split("Examples::")[1].rstrip(),
                        formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -47,7 +57,6 @@ def register(sub) -> None:
 
 
 def _facts(t) -> list[str]:
-    from torso_planner.model.torso import GRAVITY_M_S2
     d = math.degrees
     (a, b), (c, e) = t.tau_limits_nm
     lines = [f"robot {t.name}: l2 = {t.l2_m:g} m, l3 = {t.l3_m:g} m, reach |p| in [{abs(t.l2_m - t.l3_m):g}, "
@@ -73,9 +82,7 @@ def _facts(t) -> list[str]:
 
 
 def _show(args) -> int:
-    from torso_planner.model.robot_file import dumps_robot, torso_to_dict
 
-    from torso_planner.cli.robot_arg import resolve
     t = resolve(args.robot)
     if args.json:
         print(json.dumps(torso_to_dict(t)))
@@ -88,12 +95,7 @@ def _show(args) -> int:
 
 
 def _export(args) -> int:
-    from torso_planner.errors import InvalidInputError
-    from torso_planner.files import write_text_atomic
-    from torso_planner.model.robot_file import write_robot
-    from torso_planner.model.urdf import write_urdf
 
-    from torso_planner.cli.robot_arg import resolve
     if not (args.urdf or args.mjcf or args.toml):
         raise InvalidInputError("torso robot export", "give at least one of --urdf, --mjcf, --toml")
     if args.coupling and not args.urdf:
@@ -103,7 +105,6 @@ def _export(args) -> int:
         u, c = write_urdf(t, args.urdf, args.coupling)
         print(f"wrote {u} (URDF of the chain q1..q4) and {c} (its coupling file)")
     if args.mjcf:
-        from torso_planner.execute.mjcf import build_mjcf
         path = write_text_atomic(args.mjcf, build_mjcf(t, upper_body_izz_kgm2=t.upper_body_izz_kgm2))
         print(f"wrote {path} (MJCF: tendon coupling, motors with the torque limits)")
     if args.toml:
@@ -113,8 +114,6 @@ def _export(args) -> int:
 
 
 def _import(args) -> int:
-    from torso_planner.model.robot_file import write_robot
-    from torso_planner.model.urdf import load_urdf
     t = load_urdf(args.urdf, args.coupling)
     path = write_robot(t, args.out, header=f"imported by `torso robot import {args.urdf} --coupling {args.coupling}`")
     for line in _facts(t):

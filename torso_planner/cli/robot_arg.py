@@ -7,6 +7,7 @@ a bad name or file is an ``InvalidInputError`` naming the value (exit code 2 in 
 from __future__ import annotations
 
 from torso_planner.model.shipped import shipped_names
+from torso_planner.model.torso import Torso
 
 
 def torso_help(default: str | None, what: str = "") -> str:
@@ -24,5 +25,4 @@ def add_torso_argument(parser, *, default: str | None = "justin", default_text: 
 
 def resolve(value, default: str = "justin"):
     """The ``Torso`` of a ``--torso`` value (None: ``default``)."""
-    from torso_planner.model.torso import Torso
     return Torso.load(default if value is None else value)

@@ -14,10 +14,24 @@ import argparse
 import math
 
 from torso_planner.cli.robot_arg import add_torso_argument, resolve
+from torso_planner.errors import InvalidInputError
+from torso_planner.files import output_directory
+from torso_planner.world import load_scene
+from torso_planner.world.figures import side_view, top_view
+from torso_planner.world.robot_model import RobotCollisionModel
+from torso_planner.world.clearance import SceneClearance
+from torso_planner.world.figures import robot_state
+from torso_planner.world import shipped_names
+from torso_planner.world.families import FAMILIES, family_params
+from torso_planner.world.families import write_family
+from torso_planner.files import write_text_atomic
+from torso_planner.model.margins import Margins
+from torso_planner.tasks.scene_task import plan_scene_task
+from torso_planner.cli.commands import COMMANDS
 
 
 def register(sub) -> None:
-    p = sub.add_parser("scene", help="show, list and generate scenes (obstacles for planning)",
+    p = sub.add_parser("scene", help=COMMANDS["scene"][1],
                        description="Show, list and generate scenes: solids in the robot's base frame (docs/scenes.md).",
                        epilog="examples:" + __doc__.split("Examples::")[1].rstrip()
                        + "\n\nBad input exits with code 2 and a message.",
@@ -58,7 +72,6 @@ def register(sub) -> None:
 
 
 def _seeds(text: str) -> list[int]:
-    from torso_planner.errors import InvalidInputError
     out: list[int] = []
     try:
         for item in (t.strip() for t in text.split(",") if t.strip()):
@@ -77,7 +90,6 @@ def _seeds(text: str) -> list[int]:
 
 
 def _params(items) -> dict:
-    from torso_planner.errors import InvalidInputError
     out = {}
     for item in items:
         key, sep, val = item.partition("=")
@@ -93,20 +105,14 @@ def _params(items) -> dict:
 
 
 def run_show(args) -> int:
-    from torso_planner.files import output_directory
 
-    from torso_planner.world import load_scene
-    from torso_planner.world.figures import side_view, top_view
-    from torso_planner.world.robot_model import RobotCollisionModel
-    from torso_planner.world.clearance import SceneClearance
     sc = load_scene(args.scene)
     model = RobotCollisionModel.default(resolve(args.torso))
     state = None if args.state_deg is None else [math.radians(v) for v in args.state_deg]
     out = output_directory(args.out)
     side = side_view(sc, out / f"{sc.name}-side.{args.format}", model=model, state_rad=state, held=args.held)
     top = top_view(sc, out / f"{sc.name}-top.{args.format}", model=model, state_rad=state, held=args.held)
-    from torso_planner.world.figures import _robot_state
-    q = _robot_state(sc, state)
+    q = robot_state(sc, state)
     contact = SceneClearance(model, sc, held=args.held).contact(q)
     print(f"scene {sc.name!r}: {len(sc.solids)} solids + floor"
           + (f", object at {sc.object.distance_m:.3f} m, azimuth {math.degrees(sc.object.azimuth_rad):.1f} deg"
@@ -119,8 +125,6 @@ def run_show(args) -> int:
 
 
 def run_list(args) -> int:
-    from torso_planner.world import load_scene, shipped_names
-    from torso_planner.world.families import FAMILIES, family_params
     print("shipped scenes:")
     for n in shipped_names():
         print(f"  {n:12s} {load_scene(n).description}")
@@ -132,9 +136,7 @@ def run_list(args) -> int:
 
 
 def run_family(args) -> int:
-    from torso_planner.files import output_directory
 
-    from torso_planner.world.families import write_family
     seeds = _seeds(args.seeds)
     params = _params(args.param)
     out = output_directory(args.out)
@@ -146,14 +148,7 @@ def run_family(args) -> int:
 def run_plan(args) -> int:
     import json
 
-    from torso_planner.errors import InvalidInputError
-    from torso_planner.files import output_directory, write_text_atomic
-    from torso_planner.model.margins import Margins
 
-    from torso_planner.tasks.scene_task import plan_scene_task
-    from torso_planner.world import load_scene
-    from torso_planner.world.figures import side_view
-    from torso_planner.world.robot_model import RobotCollisionModel
     for name, v, lo, hi in (("--payload-kg", args.payload_kg, 0.0, 1000.0), ("--time-limit-s", args.time_limit_s, 1e-3, 600.0),
                             ("--margin-mm", args.margin_mm, 0.0, 500.0)):
         if not (math.isfinite(v) and lo <= v <= hi):

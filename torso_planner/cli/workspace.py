@@ -17,11 +17,14 @@ from torso_planner.model.margins import Margins
 from torso_planner.model.torso import GRAVITY_M_S2, Torso
 
 from torso_planner.cli.robot_arg import add_torso_argument, resolve
+from torso_planner.workspace import plots
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.cli.commands import COMMANDS
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "workspace", help="draw the workspace of the torso for a load case (Fig. 3/4, GIF)",
+        "workspace", help=COMMANDS["workspace"][1],
         description="Draw the load-dependent workspace of the torso (paper Fig. 3 / Fig. 4, the load-sweep video).",
         epilog="examples:" + __doc__.split("Examples::")[1].rstrip() + "\n\nBad input exits with code 2 and a message.",
         formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -89,8 +92,6 @@ def _limits(args, torso: Torso):
 
 
 def run(args) -> int:
-    from torso_planner.workspace import plots
-    from torso_planner.workspace.workspace import Workspace
     torso = resolve(args.torso)
     margins = Margins.named(args.margins)
     limits = _limits(args, torso)

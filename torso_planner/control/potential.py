@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from torso_planner.validate import finite_scalar
+from torso_planner.errors import InvalidInputError
 
 
 CAP_FACTOR = 4.0
@@ -118,7 +119,6 @@ class JointLimitPotential:
 
     def __post_init__(self):
         if self.index not in (0, 1, 2):
-            from torso_planner.errors import InvalidInputError
             raise InvalidInputError("index", f"must be 0, 1 or 2 (q1, q2, q3), got {self.index!r}")
         finite_scalar(self.lower_rad, "lower_rad")
         object.__setattr__(self, "tau_max_nm", finite_scalar(self.tau_max_nm, "tau_max_nm", positive=True))

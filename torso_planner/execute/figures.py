@@ -23,6 +23,7 @@ from torso_planner.workspace.compiled import backend
 from torso_planner.workspace.plots import plot_workspace, save_figure
 
 from torso_planner.execute.simulate import ExecutionResult
+from torso_planner.execute.metrics import tcp_3d
 
 PLAN_COLOR = "#1f5fbf"
 CMD_COLOR = "#ef8f00"
@@ -85,7 +86,6 @@ def execution_figure(result: ExecutionResult, path) -> Path:
         labels = [tx.get_text() for tx in leg.get_texts()] + labels
     ax.legend(handles, labels, loc="lower left", fontsize=6, framealpha=0.9)
     ax = fig.add_subplot(2, 2, 4)
-    from torso_planner.execute.metrics import tcp_3d
     err = np.linalg.norm(tcp_3d(result.q[:, 0], result.tcp) - tcp_3d(result.q_plan[:, 0], result.tcp_plan), axis=1)
     _shade_true(ax, t, result.saturated.any(axis=1), EXEC_COLOR, "a motor saturated")
     ax.plot(t, err * 1e3, color=EXEC_COLOR, lw=1.2, label="TCP tracking error")

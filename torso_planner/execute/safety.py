@@ -40,6 +40,9 @@ from torso_planner.model.load import Load
 from torso_planner.model.torso import Torso
 from torso_planner.validate import finite_scalar
 from torso_planner.errors import InvalidInputError
+from torso_planner.control.potential import CubicPotential
+from torso_planner.control.repulsion import RepulsionField
+from torso_planner.control.law import damping_matrix
 
 MAX_FORCE_N = 1000.0
 """Largest f_max accepted [N]."""
@@ -97,8 +100,6 @@ class SafetyLayer:
     __slots__ = ("repulsion", "_fields", "_lo", "_hi")
 
     def __init__(self, torso: Torso, payloads_kg, repulsion: Repulsion, ctrl_range: np.ndarray):
-        from torso_planner.control.potential import CubicPotential
-        from torso_planner.control.repulsion import RepulsionField
         if not isinstance(repulsion, Repulsion):
             raise InvalidInputError("repulsion", f"expected an torso_planner.execute.safety.Repulsion, got {type(repulsion).__name__}")
         self.repulsion = repulsion
@@ -113,7 +114,6 @@ class SafetyLayer:
 
         ``mass``: (3, 3) reduced inertia [kg m^2] for the damping design. Zero beyond ``d_start``.
         """
-        from torso_planner.control.law import damping_matrix
         field = self._fields[float(payload_kg)]
         rep = field.evaluate(q[1:3])
         out = np.zeros(3)

@@ -29,6 +29,7 @@ from dataclasses import dataclass, fields
 
 from torso_planner.errors import InvalidInputError
 from torso_planner.validate import finite_scalar
+from torso_planner.validate import numbers_table
 
 SHOULDER_UP_M = 0.19
 """Shoulder bases above the TCP (public ``rokin`` model) [m]."""
@@ -127,5 +128,4 @@ class CollisionGeometry:
     def from_dict(cls, d) -> "CollisionGeometry":
         """Collision geometry from a table of its fields; unknown keys are refused by name, every
         value must be a number in metres (missing keys keep their defaults)."""
-        from torso_planner.validate import numbers_table
         return cls(**numbers_table(cls, d, "collision", lo=-10.0, hi=10.0, unit="m"))

@@ -1,7 +1,7 @@
 """The tendon-coupled torso: parameters, presets and kinematics (paper Sec. II-A, II-B).
 
 A ``Torso`` is the robot description; its numbers come from a robot file (docs/robot-file.md):
-the presets are the shipped ``feasibility/robots/*.toml`` (``Torso.preset``), any other robot a
+the presets are the shipped ``torso_planner/model/robots/*.toml`` (``Torso.preset``), any other robot a
 file (``Torso.load``). ``torso_planner.model.robot_file`` reads and writes the files, ``torso_planner.model.urdf``
 converts to and from URDF.
 
@@ -16,18 +16,21 @@ Arrays are batch-first: a (2,) joint vector or TCP point in, a scalar-shaped ans
 """
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+
+from pathlib import Path
 
 import numpy as np
 
 from torso_planner.validate import as_points, finite_scalar, interval, torque_limits
-from torso_planner.errors import InvalidInputError
+from torso_planner.errors import InvalidInputError, UnknownNameError
 from torso_planner.model.reach import ReachModel
 from torso_planner.model.shipped import justin_value
-
-GRAVITY_M_S2 = 9.81
-"""Standard gravity used throughout (the paper's 470 N upper body is 47.9 kg with it)."""
+from torso_planner.model.constants import GRAVITY_M_S2
+from torso_planner.model.robot_schema import RobotFileError, field_error, resolved_table, show, torso_fields
+from torso_planner.model.shipped import shipped_names, shipped_path
 
 
 def _justin_mass_kg() -> float:
@@ -141,25 +144,21 @@ class Torso:
         base = cls.preset("justin")
         if base.tau_limits_nm == ((-t, t), (-t, t)):
             return base
-        from dataclasses import replace
         return replace(base, name=f"justin-{t:g}nm", tau_limits_nm=((-t, t), (-t, t)))
 
     @classmethod
     def preset(cls, name: str) -> "Torso":
         """A shipped robot by name (``feasibility/robots/NAME.toml``): ``"justin"`` (+-230 N m) or
         ``"justin-conservative"`` (+-140 N m, Sec. III-A)."""
-        from torso_planner.model.robot_file import load_shipped
         return load_shipped(name)
 
     @classmethod
     def load(cls, source) -> "Torso":
         """A robot from a shipped name or a robot file path (TOML, docs/robot-file.md); a Torso passes through."""
-        from torso_planner.model.robot_file import load_robot
         return load_robot(source)
 
     def with_tau_limits(self, tau_limits_nm) -> "Torso":
         """A copy with other motor torque limits ((tau2_min, tau2_max), (tau3_min, tau3_max)) [N m]."""
-        from dataclasses import replace
         return replace(self, tau_limits_nm=tau_limits_nm)
 
     # ------------------------------------------------------------ geometry facts
@@ -251,3 +250,67 @@ class Torso:
         q1a = np.broadcast_to(np.asarray(q1, dtype=float), (arr.shape[0],))
         full = np.column_stack([q1a, arr[:, 0], arr[:, 1], -(arr[:, 0] + arr[:, 1])])
         return full[0] if single else full
+
+
+# ---------------------------------------------------------------- loading robot files
+def torso_from_dict(d: dict, where: str = "robot") -> Torso:
+    """A ``Torso`` from the table of a robot file (no ``extends``). ``where`` names the source in errors."""
+    fields_ = torso_fields(d, where)
+    try:
+        return Torso(**fields_)
+    except InvalidInputError as exc:
+        raise field_error(exc, where) from None
+
+
+@functools.lru_cache(maxsize=32)
+def _load_file_cached(path: str, mtime_ns: int, size: int) -> Torso:
+    p = Path(path)
+    return torso_from_dict(resolved_table(p), str(p))
+
+
+def load_robot_file(path) -> Torso:
+    """A ``Torso`` from a robot file (its ``extends`` chain resolved). Cached per file version."""
+    p = Path(path)
+    if not p.is_file():
+        raise RobotFileError(str(p), "", "no such robot file")
+    st = p.stat()
+    return _load_file_cached(str(p.resolve()), st.st_mtime_ns, st.st_size)
+
+
+def load_shipped(name: str) -> Torso:
+    """A shipped robot by name (``torso_planner/model/robots/NAME.toml``; package data, read once per process)."""
+    if not isinstance(name, str) or shipped_path(name) is None:
+        raise UnknownNameError("preset", str(name), shipped_names())
+    return _load_shipped_cached(name)
+
+
+@functools.lru_cache(maxsize=16)
+def _load_shipped_cached(name: str) -> Torso:
+    return load_robot_file(shipped_path(name))
+
+
+def load_robot(source) -> Torso:
+    """A ``Torso`` from a shipped name, a robot file path, or a ``Torso`` (returned as is).
+
+    A string is a shipped name if there is one of that name, else a path. A ``.urdf`` path is
+    refused with a pointer to ``torso robot import`` (a URDF needs its coupling sidecar).
+    """
+    if isinstance(source, Torso):
+        return source
+    if isinstance(source, Path):
+        source = str(source)
+    if not isinstance(source, str) or not source.strip():
+        raise InvalidInputError("torso", f"expected a robot name ({', '.join(shipped_names())}) or a robot file, "
+                                f"got {show(source)}")
+    if shipped_path(source) is not None:
+        return load_shipped(source)
+    p = Path(source)
+    if p.suffix.lower() == ".urdf":
+        raise InvalidInputError("torso", f"{source} is a URDF: convert it with its coupling sidecar first "
+                                "(torso robot import URDF --coupling C.toml -o robot.toml)")
+    if not p.is_file():
+        raise InvalidInputError("torso", f"unknown robot {source!r}: neither a shipped robot (choose one of "
+                                f"{', '.join(shipped_names())}) nor an existing robot file")
+    return load_robot_file(p)
+
+

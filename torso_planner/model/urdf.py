@@ -31,8 +31,11 @@ from xml.sax.saxutils import escape, quoteattr
 import numpy as np
 
 from torso_planner.errors import InvalidInputError
-from torso_planner.model.robot_file import RobotFileError, SCHEMA_VERSION, _check_keys, _read_toml, torso_from_dict, torso_to_dict
+from torso_planner.model.robot_file import torso_from_dict, torso_to_dict
+from torso_planner.model.robot_schema import SCHEMA_VERSION, RobotFileError, check_keys, read_toml
 from torso_planner.model.torso import GRAVITY_M_S2, Torso
+from torso_planner.toml_text import toml_table
+from torso_planner.files import write_text_atomic
 
 log = logging.getLogger(__name__)
 
@@ -123,7 +126,6 @@ def coupling_dict(torso: Torso) -> dict:
 
 def dumps_coupling(torso: Torso) -> str:
     """The coupling file (TOML text) of ``torso``."""
-    from torso_planner.toml_text import toml_table
     lines = ["# Coupling file of a torso URDF (docs/robot-file.md): what the URDF cannot express.",
              "# The URDF mimic tag follows one joint; the tendons tie q4 = -(q2 + q3) to two."]
     toml_table(lines, "", coupling_dict(torso), "coupling")
@@ -132,7 +134,6 @@ def dumps_coupling(torso: Torso) -> str:
 
 def write_urdf(torso: Torso, path, coupling_path=None) -> tuple[Path, Path]:
     """Write the URDF and its coupling file (default: ``<path stem>.coupling.toml``); returns both paths."""
-    from torso_planner.files import write_text_atomic
     p = Path(path)
     c = p.with_name(p.stem + ".coupling.toml") if coupling_path is None else Path(coupling_path)
     write_text_atomic(p, to_urdf(torso))
@@ -253,7 +254,7 @@ def _coupling_table(d: dict, where: str) -> dict:
                 if key not in COUPLING_SCHEMA[t]:
                     raise RobotFileError(where, f"{t}.{key}", f"unknown key in [{t}]; known: "
                                          f"{', '.join(COUPLING_SCHEMA[t])}")
-    _check_keys(own["coupling"], "coupling", where)
+    check_keys(own["coupling"], "coupling", where)
     return d
 
 
@@ -311,7 +312,7 @@ def load_urdf(urdf_path, coupling_path) -> Torso:
         xml = up.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise RobotFileError(str(up), "", f"cannot read the URDF: {getattr(exc, 'strerror', None) or exc}") from None
-    return torso_from_urdf(xml, _read_toml(cp), where=str(up), coupling_where=str(cp))
+    return torso_from_urdf(xml, read_toml(cp), where=str(up), coupling_where=str(cp))
 
 
 def pinocchio_model(torso: Torso):

@@ -15,7 +15,7 @@ import numpy as np
 from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.workspace.paths import resample_polyline  # noqa: F401 (also re-exported from here)
-from torso_planner.validate import as_points, finite_scalar
+from torso_planner.validate import finite_scalar
 
 from torso_planner.errors import InvalidInputError
 

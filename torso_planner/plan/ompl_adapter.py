@@ -17,7 +17,6 @@ are never freed by hand.
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from ompl import base as ob
@@ -25,6 +24,7 @@ from ompl import util as ou
 
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.errors import InvalidInputError
+from torso_planner.plan.motion_validator import ExactMotionValidator
 
 if ou.getLogLevel() in (ou.LOG_DEBUG, ou.LOG_INFO):   # the wheel defaults to LOG_DEBUG
     ou.setLogLevel(ou.LOG_WARN)
@@ -71,7 +71,6 @@ def space_information(ws: Workspace, with_q1: bool = False, segments=None):
     and ``motion_validator`` is None); ``si.setup()`` has been called. Keep ``si`` alive while
     OMPL uses the checkers (they hold no reference to it: docs/implementation-notes.md).
     """
-    from torso_planner.plan.motion_validator import ExactMotionValidator
 
     si = ob.SpaceInformation(make_space(ws, with_q1))
     checker = WorkspaceValidityChecker(si, ws, with_q1)

@@ -37,6 +37,14 @@ the full +-230 N m range in 0.23 s; with it a 2 ms control delay and sensor nois
 motors of the MuJoCo model at the payload interval's ends)."""
 
 
+def default_torque_rate_nm_s(robust: bool, tau_margin_nm: float) -> float | None:
+    """The torque-rate bound [N m/s] a task asks for with "default": ``DEFAULT_TORQUE_RATE_NM_S`` for a
+    robust task with a torque margin, else none. An averaged (rate-limited) law needs torque headroom
+    to leave a pose whose static torque sits at the limit: with no torque margin (the paper's exact
+    region) the default is none."""
+    return DEFAULT_TORQUE_RATE_NM_S if robust and tau_margin_nm > 0 else None
+
+
 @dataclass(frozen=True)
 class Robustness:
     """The payload interval, disturbance bound and headroom a trajectory must tolerate.

@@ -38,6 +38,17 @@ from torso_planner.errors import InvalidInputError, TorsoError
 from torso_planner.files import write_text_atomic
 
 from torso_planner.sweep.limits import MAX_JOBS, MAX_NAME_LEN, MAX_RUN_TIMEOUT_S, MAX_TIME_LIMIT_S
+from torso_planner.sweep.engine import load_spec
+from torso_planner.sweep.scenes import parse_family_option
+from torso_planner.sweep.lock import hold, holder
+from torso_planner.sweep.run import check_jobs
+from torso_planner.sweep.store import SweepStore
+from torso_planner.sweep.dask import run_dask
+from torso_planner.sweep.local import run_local
+from torso_planner.sweep.outputs import SPEC_NAME, SUMMARY_NAME, WORKER_LOG, executed_by_payload, success_by_payload, write_outputs
+from torso_planner.sweep.scenes import write_scene_files
+from torso_planner.sweep.scene_report import scene_report
+from torso_planner.sweep.scene_report import format_report
 
 log = logging.getLogger(__name__)
 
@@ -133,9 +144,7 @@ _ARGUMENT_KEY = {"planner": "planners"}
 
 def _load(args):
     """The spec with the command line's overrides; an error in an override names its flag."""
-    from torso_planner.sweep.engine import load_spec
 
-    from torso_planner.sweep.scenes import parse_family_option
 
     overrides = {k: getattr(args, k, None) for k in OVERRIDE_KEYS}
     if overrides.get("robust") is not None:
@@ -156,9 +165,6 @@ def _load(args):
 
 
 def run(args) -> int:
-    from torso_planner.sweep.lock import hold, holder
-    from torso_planner.sweep.run import check_jobs
-    from torso_planner.sweep.store import SweepStore
 
     check_jobs(args.jobs, "--jobs")        # before anything else: --jobs 0 is refused for every executor
     spec = _load(args)
@@ -194,12 +200,7 @@ def _report_foreign(store, runs) -> int:
 
 
 def _run_locked(args, spec, runs, out_dir: Path) -> int:
-    from torso_planner.sweep.dask import run_dask            # imports Dask only when it runs
-    from torso_planner.sweep.local import run_local
-    from torso_planner.sweep.outputs import SPEC_NAME, SUMMARY_NAME, WORKER_LOG, executed_by_payload, success_by_payload, write_outputs
-    from torso_planner.sweep.store import SweepStore
 
-    from torso_planner.sweep.scenes import write_scene_files
 
     store = SweepStore(out_dir)
     _report_foreign(store, runs)
@@ -236,7 +237,6 @@ def _run_locked(args, spec, runs, out_dir: Path) -> int:
         "success_by_payload": success_by_payload(records), "files": files,
     }
     if spec.has_scenes:
-        from torso_planner.sweep.scene_report import scene_report
         files["scenes"] = str(out_dir / "scenes")
         result["n_scene_files"] = len(scene_files)
         result["scenes"] = scene_report(records)
@@ -257,7 +257,6 @@ def _run_locked(args, spec, runs, out_dir: Path) -> int:
                   + ", ".join(f"{k}: {v['inside'][0]}/{v['inside'][1]} | {v['outside'][0]}/{v['outside'][1]}"
                               for k, v in result["executed_by_payload"].items()))
         if spec.has_scenes:
-            from torso_planner.sweep.scene_report import format_report
             print(format_report(result["scenes"]))
         for k, v in files.items():
             print(f"wrote {k}: {v}")

@@ -99,6 +99,9 @@ from torso_planner.tasks.lift import LiftTask
 from torso_planner.plan.registry import check_planner_name
 
 from torso_planner.sweep.limits import MAX_NAME_LEN, MAX_RUN_TIMEOUT_S, MAX_TIME_LIMIT_S
+from torso_planner.plan.objectives import OBJECTIVES
+from torso_planner.plan.registry import OPTIMIZING, PYTHON_OBJECTIVE_UNSUPPORTED
+from torso_planner.sweep.scenes import parse_families, parse_place, parse_scene_names, scene_cases
 
 POSITION_MODES = ("random", "grid")
 
@@ -434,7 +437,6 @@ class SweepSpec:
             if v > top:
                 raise InvalidInputError(key, f"must be in [0, {top:g}] {unit}, got {v:g}")
             set_(key, v)
-        from torso_planner.sweep.scenes import parse_families, parse_place, parse_scene_names, scene_cases
         set_("scenes", parse_scene_names(self.scenes) if self.scenes not in ((), []) else ())
         set_("families", parse_families(self.families) if self.families not in ((), []) else ())
         set_("place", parse_place(self.place, "place"))
@@ -579,7 +581,6 @@ class SweepSpec:
     def planner_objectives(self) -> tuple[tuple[str, str | None], ...]:
         """(planner, objective or None) of the runs, in order: every optimizing planner once per objective
         (the listed order), every feasibility planner (and every planner without ``objectives``) once with None."""
-        from torso_planner.plan.registry import OPTIMIZING
         out = []
         for p in self.planners:
             objs = self.objectives if (self.objectives and p in OPTIMIZING) else (None,)
@@ -630,8 +631,6 @@ class SweepSpec:
 
 def _objectives(value, planners, has_scenes: bool) -> tuple[str, ...]:
     """The ``objectives`` key, checked against the planners (module docstring, "Objectives")."""
-    from torso_planner.plan.objectives import OBJECTIVES
-    from torso_planner.plan.registry import OPTIMIZING, PYTHON_OBJECTIVE_UNSUPPORTED
     if value in ((), [], ""):
         return ()
     names = _names(value, "objectives")

@@ -29,6 +29,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from torso_planner.execute import SensorNoise, execute
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +51,6 @@ def execution_fields(run, result) -> dict:
         return out
     t0 = time.perf_counter()
     try:
-        from torso_planner.execute import SensorNoise, execute
         ex = execute(result.table, run.lift_task().torso_model(), payload_actual_kg=draw.payload_actual_kg,
                      delay_s=draw.delay_s, noise=SensorNoise(draw.noise_q_rad, draw.noise_dq_rad_s), seed=draw.seed)
     except Exception as exc:  # noqa: BLE001 -- record it, keep the planned outcome, keep sweeping

@@ -46,12 +46,15 @@ from torso_planner.files import write_text_atomic
 
 from torso_planner.sweep.engine import ExperimentKey, SweepSpec, experiment_key
 from torso_planner.sweep.records import RUN_STATUSES, planner_label
+from torso_planner.status import Status
+from torso_planner.sweep.scenes import FAMILY_PARAMETERS
+from torso_planner.sweep.engine import _POSITION_KEYS
+from torso_planner.errors import BackendError
 
 log = logging.getLogger(__name__)
 
 
 def _lift_statuses() -> tuple[str, ...]:
-    from torso_planner.status import Status
     return tuple(s.value for s in Status) + RUN_STATUSES
 
 
@@ -95,7 +98,6 @@ spaces turned into ``_`` (``plan_time``, ``peak_tau2_ratio``, ...)."""
 
 
 def _scene_run_properties() -> tuple[tuple[str, str, str], ...]:
-    from torso_planner.sweep.scenes import FAMILY_PARAMETERS
     return (("payload REAL", "payload_kg", "real"),
             ("scene STRING", "scene", "text"),
             ("scene name STRING", "scene_name", "text"),
@@ -190,7 +192,6 @@ def scene_experiment_properties(spec: SweepSpec, key: ExperimentKey) -> list[tup
 
 def _shown_params(spec: SweepSpec) -> dict:
     """The spec's keys for the log's setup text (a sweep with scenes without the unused position keys)."""
-    from torso_planner.sweep.engine import _POSITION_KEYS
     d = spec.to_dict()
     if spec.has_scenes:
         for k in _POSITION_KEYS:
@@ -283,6 +284,5 @@ def to_database(log_paths, db_path, *, python: str | None = None) -> Path:
     cmd = [python or sys.executable, "-m", "ompl.ompl_benchmark_statistics", *map(str, log_paths), "-d", str(db_path)]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
-        from torso_planner.errors import BackendError
         raise BackendError("ompl_benchmark_statistics", f"exit code {proc.returncode}: {proc.stderr.strip()[-2000:]}")
     return db_path

@@ -10,6 +10,8 @@ rewritten whole, atomically, from the store at the end of each session (partial 
 from __future__ import annotations
 
 from pathlib import Path
+from torso_planner.sweep.ompl_log import to_database, write_logs
+from torso_planner.sweep.plots import plot_all
 
 OMPL_DIR = "ompl"
 DB_NAME = "sweep.db"
@@ -61,7 +63,6 @@ def write_outputs(spec, runs, store, out_dir: Path, *, logs: bool = True, db: bo
     files = {"jsonl": str(store.path), "csv": str(store.write_csv(runs))}
     records = store.records(runs)
     if logs and records:
-        from torso_planner.sweep.ompl_log import to_database, write_logs
         for old in (out_dir / OMPL_DIR).glob("*.log"):   # logs of an earlier spec must not be converted with these
             old.unlink()
         paths = write_logs(spec, records, out_dir / OMPL_DIR)
@@ -69,6 +70,5 @@ def write_outputs(spec, runs, store, out_dir: Path, *, logs: bool = True, db: bo
         if db:
             files["db"] = str(to_database(paths, out_dir / DB_NAME))
     if plots and records:
-        from torso_planner.sweep.plots import plot_all
         files.update({k: str(v) for k, v in plot_all(records, out_dir / FIGURES_DIR).items()})
     return files

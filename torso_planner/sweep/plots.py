@@ -25,38 +25,14 @@ from pathlib import Path
 import numpy as np
 
 from torso_planner.errors import InvalidInputError
+from torso_planner.sweep.records import planner_label
+from torso_planner.plotting import pyplot, save_and_close
+from torso_planner.sweep.stats import wilson_interval  # noqa: F401 -- also this module's API
+from torso_planner.sweep.scene_plots import plot_scene_figures
 
 DPI = 120
 """Resolution of the figures [dots per inch]."""
-Z95 = 1.959963984540054
-"""Standard normal quantile for a two-sided 95 % interval."""
-
-
-def wilson_interval(successes, trials, z: float = Z95) -> tuple[np.ndarray, np.ndarray]:
-    """Wilson score interval of a binomial proportion.
-
-    Args:
-        successes, trials: (N,) counts (or scalars), 0 <= successes <= trials, trials >= 1.
-        z: normal quantile (1.96 for 95 %).
-
-    Returns:
-        (lo, hi): (N,) bounds in [0, 1] (scalars for scalar input).
-    """
-    k = np.asarray(successes, dtype=float)
-    n = np.asarray(trials, dtype=float)
-    if np.any(n < 1) or np.any(k < 0) or np.any(k > n) or not np.all(np.isfinite(k)):
-        raise InvalidInputError("successes/trials", f"need 0 <= successes <= trials and trials >= 1, got {k} / {n}")
-    p = k / n
-    den = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / den
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    lo = np.where(k == 0, 0.0, np.clip(centre - half, 0.0, 1.0))        # exact at the ends (no rounding)
-    hi = np.where(k == n, 1.0, np.clip(centre + half, 0.0, 1.0))
-    return (float(lo), float(hi)) if lo.ndim == 0 else (lo, hi)
-
-
 def _setting(r: dict) -> tuple:
-    from torso_planner.sweep.records import planner_label        # planner, plus "/objective" for a run with one
     return (planner_label(r), r["margins"], float(r["tau_limit_nm"]))
 
 
@@ -134,7 +110,7 @@ def plot_planned_vs_executed(records, path) -> Path:
     table = execution_table(records)
     if not table:
         raise InvalidInputError("records", "no record carries an execution outcome (run the sweep with --execute)")
-    plt = _plt()
+    plt = pyplot()
     labels = _labels(table)
     keys = sorted(table)
     fig, axes = plt.subplots(1, len(keys), figsize=(5.2 * len(keys), 4.4), sharey=True, squeeze=False)
@@ -156,28 +132,11 @@ def plot_planned_vs_executed(records, path) -> Path:
     axes[0][0].set_ylabel("success rate")
     fig.suptitle("Planned vs executed in MuJoCo (executed: TCP <= 5 mm, no saturation, inside Table I; "
                  "95 % Wilson intervals)", fontsize=9)
-    return _save(plt, fig, path)
-
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def _save(plt, fig, path) -> Path:
-    """Lay out, write atomically (``torso_planner.workspace.plots.save_figure``, 120 dpi) and close ``fig``; returns the path."""
-    from torso_planner.workspace.plots import save_figure
-    fig.tight_layout()
-    try:
-        return save_figure(fig, path, dpi=DPI)
-    finally:
-        plt.close(fig)
+    return save_and_close(plt, fig, path)
 
 
 def plot_success_vs_payload(records, path) -> Path:
-    plt = _plt()
+    plt = pyplot()
     table = success_table(records)
     labels = _labels(table)
     fig, ax = plt.subplots(figsize=(7, 4.2))
@@ -194,11 +153,11 @@ def plot_success_vs_payload(records, path) -> Path:
            title="Lift-from-floor success vs payload (95 % Wilson intervals)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    return _save(plt, fig, path)
+    return save_and_close(plt, fig, path)
 
 
 def plot_plan_times(records, path) -> Path:
-    plt = _plt()
+    plt = pyplot()
     groups: dict = defaultdict(lambda: ([], []))
     for r in records:
         if r["status"] in ("crashed", "error", "run_timeout"):
@@ -221,11 +180,11 @@ def plot_plan_times(records, path) -> Path:
             ax.text(0.5, 0.5, "no timed runs", transform=ax.transAxes, ha="center", va="center", color="0.4")
         ax.set(ylabel="time [ms]", title=title)
         ax.grid(alpha=0.3, axis="y")
-    return _save(plt, fig, path)
+    return save_and_close(plt, fig, path)
 
 
 def plot_duration_vs_payload(records, path) -> Path:
-    plt = _plt()
+    plt = pyplot()
     groups: dict = defaultdict(lambda: defaultdict(list))
     for r in records:
         if r["success"] and math.isfinite(float(r["duration_s"])):
@@ -243,7 +202,7 @@ def plot_duration_vs_payload(records, path) -> Path:
     ax.grid(alpha=0.3)
     if groups:
         ax.legend(fontsize=8)
-    return _save(plt, fig, path)
+    return save_and_close(plt, fig, path)
 
 
 def liftable_map(records, cell_m: float = 0.02):
@@ -265,7 +224,7 @@ def liftable_map(records, cell_m: float = 0.02):
 
 
 def plot_workspace_map(records, path, cell_m: float = 0.02) -> Path:
-    plt = _plt()
+    plt = pyplot()
     xe, ze, grid = liftable_map(records, cell_m)
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
     mesh = ax.pcolormesh(xe, ze, np.ma.masked_invalid(grid), cmap="viridis", shading="flat")
@@ -279,7 +238,7 @@ def plot_workspace_map(records, path, cell_m: float = 0.02) -> Path:
     ax.set_xlim(min(xe[0], 0.0) - pad, max(xe[-1], 0.0) + pad)
     ax.set_ylim(min(ze[0], 0.0) - 2 * pad, max(ze[-1], 0.0) + 2 * pad)
     ax.legend(fontsize=8, loc="upper left")
-    return _save(plt, fig, path)
+    return save_and_close(plt, fig, path)
 
 
 def plot_all(records, out_dir) -> dict[str, Path]:
@@ -298,6 +257,5 @@ def plot_all(records, out_dir) -> dict[str, Path]:
     if any(has_execution(r) for r in records):
         out["success_planned_vs_executed"] = plot_planned_vs_executed(records,
                                                                       out_dir / "success_planned_vs_executed.png")
-    from torso_planner.sweep.scene_plots import plot_scene_figures
     out.update(plot_scene_figures(records, out_dir))       # {} without scenes
     return out

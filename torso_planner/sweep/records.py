@@ -17,6 +17,11 @@ import os
 import socket
 
 from torso_planner.errors import InvalidInputError
+from torso_planner.sweep.scenes import FAMILY_PARAMETERS
+from torso_planner.sweep.scenes import scene_fields
+from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace.paths import min_clearance_along
+from torso_planner.status import Status
 
 STATUS_CRASHED = "crashed"          # the worker process died during the run (segfault, killed, OOM)
 STATUS_ERROR = "error"              # solve_lift raised (a bug: expected failures are statuses)
@@ -36,7 +41,6 @@ METRIC_FIELDS = ("success", "status", "reason", "failed_phase",
 """Deterministic outcome of a run: equal for equal tasks on any machine (up to float printing)."""
 
 def _scene_fields() -> tuple[str, ...]:
-    from torso_planner.sweep.scenes import FAMILY_PARAMETERS
     return (("scene", "scene_name", "scene_family", "scene_seed", "place")
             + tuple(f"scene_{p}" for p in FAMILY_PARAMETERS) + ("scene_params", "scene_sha", "scene_file"))
 
@@ -98,7 +102,6 @@ def planner_label(record: dict) -> str:
 
 def run_params_of(run) -> dict:
     """``params_of`` plus the run's ``SCENE_FIELDS`` (none for a run without a scene)."""
-    from torso_planner.sweep.scenes import scene_fields
     return dict(params_of(run), **scene_fields(getattr(run, "scene", None)))
 
 
@@ -138,9 +141,6 @@ def record_of(run, result, wall_s: float) -> dict:
     """
     import numpy as np
 
-    from torso_planner.workspace.workspace import Workspace
-    from torso_planner.workspace.paths import min_clearance_along
-    from torso_planner.status import Status
 
     rec = empty_record(run)
     task = result.task

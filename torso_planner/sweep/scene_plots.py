@@ -18,7 +18,8 @@ import numpy as np
 
 from torso_planner.errors import InvalidInputError
 
-from torso_planner.sweep.plots import _plt, _save, wilson_interval
+from torso_planner.plotting import pyplot, save_and_close
+from torso_planner.sweep.stats import wilson_interval
 from torso_planner.sweep.records import planner_label
 from torso_planner.sweep.scene_report import ALL, phase_times, scene_key
 
@@ -54,7 +55,7 @@ def plot_scene_success(records, path) -> Path:
     table = success_by_scene(records)
     if not table:
         raise InvalidInputError("records", "no record has a scene")
-    plt = _plt()
+    plt = pyplot()
     rows, cols = _grid(len(table))
     fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.6 * rows), sharey=True, squeeze=False)
     planners = sorted({p for by_p in table.values() for p in by_p})
@@ -75,7 +76,7 @@ def plot_scene_success(records, path) -> Path:
     for row in axes:
         row[0].set_ylabel("task success rate")
     fig.suptitle("Success vs payload per scene and planner (95 % Wilson intervals)", fontsize=10)
-    return _save(plt, fig, path)
+    return save_and_close(plt, fig, path)
 
 
 def _boxes(ax, groups: dict, ylabel: str, log: bool) -> None:
@@ -115,14 +116,14 @@ def _boxes(ax, groups: dict, ylabel: str, log: bool) -> None:
 def plot_scene_plan_times(records, path) -> Path:
     acc = phase_times([r for r in records if has_scene(r)])
     groups = {(s, p): [1e3 * t for t in v if t > 0] for s, by_p in acc.items() for p, v in by_p.items()}
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(groups) + 2), 4.2))
     if groups:
         _boxes(ax, groups, "plan time per motion phase [ms]", log=True)
     else:
         ax.text(0.5, 0.5, "no planned motion phases", transform=ax.transAxes, ha="center", va="center")
     ax.set_title("Plan time per motion phase, per scene and planner (wall clock)")
-    return _save(plt, fig, path)
+    return save_and_close(plt, fig, path)
 
 
 def plot_scene_durations(records, path) -> Path:
@@ -132,14 +133,14 @@ def plot_scene_durations(records, path) -> Path:
         if has_scene(r) and r["success"] and isinstance(d, (int, float)) and math.isfinite(d):
             groups[(scene_key(r), planner_label(r))].append(float(d))
             groups[(ALL, planner_label(r))].append(float(d))
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(groups) + 2), 4.2))
     if groups:
         _boxes(ax, dict(groups), "retimed task duration [s]", log=True)
     else:
         ax.text(0.5, 0.5, "no successful task", transform=ax.transAxes, ha="center", va="center")
     ax.set_title("Retimed duration of the verified tasks per planner (per scene and over all)")
-    return _save(plt, fig, path)
+    return save_and_close(plt, fig, path)
 
 
 def plot_scene_figures(records, out_dir) -> dict[str, Path]:

@@ -37,7 +37,7 @@ from itertools import combinations
 
 import numpy as np
 
-from torso_planner.sweep.plots import Z95, wilson_interval
+from torso_planner.sweep.stats import Z95, wilson_interval
 from torso_planner.sweep.records import planner_label
 
 ALL = "all"

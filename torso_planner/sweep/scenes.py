@@ -36,6 +36,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from torso_planner.errors import InvalidInputError, UnknownNameError
+from torso_planner.world.families import FAMILIES, family_params
+from torso_planner.world.files import resolve
+from torso_planner.world.files import scene_toml
+from torso_planner.world.families import generate
+from torso_planner.world.files import load_scene
+from torso_planner.files import write_text_atomic
+from torso_planner.world.scene import Scene
 
 MAX_SCENES = 10_000
 """A sweep with more scene cases than this is refused (a typo such as seeds = 1e9 would hang)."""
@@ -46,7 +53,6 @@ FAMILY_KEYS = ("name", "seeds", "params", "place")
 
 
 def _family_params_all() -> tuple[str, ...]:
-    from torso_planner.world.families import FAMILIES, family_params
     names: list[str] = []
     for fam in FAMILIES:
         for p in family_params(fam):
@@ -153,7 +159,6 @@ class FamilySpec:
     @classmethod
     def from_value(cls, value, index: int) -> "FamilySpec":
         """From a TOML table (or a ``FamilySpec``); every error names ``families[index]`` and the key."""
-        from torso_planner.world.families import FAMILIES, family_params
         if isinstance(value, FamilySpec):
             return value
         where = f"families[{index}]"
@@ -206,7 +211,6 @@ def parse_families(value) -> tuple[FamilySpec, ...]:
 
 def parse_scene_names(value) -> tuple[str, ...]:
     """The ``scenes`` key: shipped scene names or scene file paths (checked to exist)."""
-    from torso_planner.world.files import resolve
     if isinstance(value, str):
         value = [v.strip() for v in value.split(",") if v.strip()]
     if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) and v for v in value):
@@ -318,7 +322,6 @@ def _place_targets(scene, place, where: str) -> list[str]:
 
 
 def _case(scene, label: str, source: str, place: str) -> SceneCase:
-    from torso_planner.world.files import scene_toml
     text = scene_toml(scene)
     sha = scene_sha(scene.as_dict())
     fam = scene.family or {}
@@ -337,8 +340,6 @@ def scene_cases(scenes, families, place) -> list[SceneCase]:
         families: ``FamilySpec`` entries.
         place: the sweep's place setting (``parse_place``), each family may override it.
     """
-    from torso_planner.world.families import generate
-    from torso_planner.world.files import load_scene
     out: list[SceneCase] = []
     for s in scenes:
         sc = load_scene(s)
@@ -368,9 +369,6 @@ def write_scene_files(runs, out_dir) -> list[Path]:
     """Write the scene file of every scene run into ``out_dir`` (skipping files already there and
     equal); return the paths. A file that exists with other content is an error (the directory
     belongs to another sweep or was edited)."""
-    from torso_planner.files import write_text_atomic
-    from torso_planner.world.files import scene_toml
-    from torso_planner.world.scene import Scene
     out_dir = Path(out_dir)
     written: dict[str, Path] = {}
     for r in runs:

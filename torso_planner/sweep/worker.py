@@ -27,6 +27,9 @@ import time
 
 from torso_planner.sweep.engine import Run
 from torso_planner.sweep.records import STATUS_CRASHED, STATUS_ERROR, STATUS_RUN_TIMEOUT, failure_record, record_of, worker_name
+from torso_planner.tasks.lift import solve_lift
+from torso_planner.sweep.execute import execution_fields
+import torso_planner.tasks.lift  # noqa: F401 -- imported before the first run, so that its time is not the import
 
 log = logging.getLogger(__name__)
 
@@ -51,7 +54,6 @@ def solve_run(run: Run):
     phase is still verified at 1 kHz inside solve_lift; the table gets the same final check as
     ``torso check``).
     """
-    from torso_planner.tasks.lift import solve_lift
     return solve_lift(run.lift_task(), export_rate_hz=SWEEP_TABLE_RATE_HZ)
 
 
@@ -63,7 +65,6 @@ def execute_run(run: Run) -> dict:
         result = solve_run(run)
         fields = None
         if run.execution is not None:
-            from torso_planner.sweep.execute import execution_fields
             fields = execution_fields(run, result)
         rec = record_of(run, result, time.perf_counter() - t0)
         if fields is not None:
@@ -84,7 +85,6 @@ def child_main() -> int:
     logging.getLogger("toppra").setLevel(logging.ERROR)
     from ompl import util as ou
     ou.setLogLevel(ou.LOG_ERROR)
-    import torso_planner.tasks.lift  # noqa: F401 -- import before the first run so the first run's time is not the import
     import gc
     gc.collect()
     gc.freeze()    # the imported modules out of the cyclic GC: its full passes over them (30-70 ms,

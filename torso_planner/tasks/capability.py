@@ -35,6 +35,8 @@ from torso_planner.workspace.capacity import payload_capacity_kg
 from torso_planner.verify.check_basis import MAX_PAYLOAD_KG
 from torso_planner.tasks.grasp import ReachModel, grasp_exists, grasp_search
 from torso_planner.retime.robust import DEFAULT_PAYLOAD_TOLERANCE
+from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.files import atomic_output
 
 log = logging.getLogger(__name__)
 
@@ -297,7 +299,6 @@ def confirm_by_planning(curve: CapabilityCurve, distances_m, *, torso: Torso | N
     """Plan, retime and verify the lift at the found payload at each of ``distances_m``; where that
     fails, bisect the payload down with ``solve_lift``. Returns {d: (status at the found payload,
     largest payload whose lift succeeds [kg] or None)}."""
-    from torso_planner.tasks.lift import LiftTask, solve_lift
     s = curve.setting
     out = {}
     for dist in np.asarray(distances_m, dtype=float):
@@ -359,7 +360,6 @@ def write_csv(curves, path):
     import csv
     from pathlib import Path
 
-    from torso_planner.files import atomic_output
     path = Path(path)
     d = curves[0].distances_m
     with atomic_output(path) as tmp, open(tmp, "w", newline="") as fh:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from torso_planner.tasks.figures import _plt, _save
+from torso_planner.plotting import pyplot, save_and_close
 
 BASE_RADIUS_M = 0.35
 """Radius of the mobile base drawn in the top view [m] (schematic: an assumption, not a measured footprint)."""
@@ -14,7 +14,7 @@ BASE_RADIUS_M = 0.35
 
 def plot_curves(curves, path, marks_kg=(10.0, 20.0)) -> Path:
     """Largest liftable payload vs object distance, one curve per setting, with the certified band."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.8))
     for c in curves:
         line, = ax.plot(c.distances_m, c.payload_kg, lw=1.6, label=c.setting.name)
@@ -39,13 +39,13 @@ def plot_curves(curves, path, marks_kg=(10.0, 20.0)) -> Path:
     ax.set_ylim(bottom=0.0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    return _save(plt, fig, path)
+    return save_and_close(plt, fig, path)
 
 
 def plot_top_view(curve, q1_range_rad, path) -> Path:
     """The floor seen from above: the largest payload at every place the torso can turn to (the
     q1 sector) and reach; the robot's base drawn schematically at the origin."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.4, 6.2), subplot_kw={"projection": "polar"})
     lo, hi = q1_range_rad
     th = np.linspace(lo, hi, 181)
@@ -71,4 +71,4 @@ def plot_top_view(curve, q1_range_rad, path) -> Path:
                  f"; 0 deg = forward",
                  fontsize=9)
     fig.colorbar(pcm, ax=ax, shrink=0.7, label="kg")
-    return _save(plt, fig, path)
+    return save_and_close(plt, fig, path)

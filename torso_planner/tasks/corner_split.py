@@ -42,6 +42,7 @@ from torso_planner.retime.trajectory import PiecewiseTrajectory
 from torso_planner.plan.scene_joint_path import SPACING_M, certify_phase_spline, corner_turns_rad, scene_joint_path
 from torso_planner.status import Status
 from torso_planner.verify.verify import BetweenReport, VerifyReport
+from torso_planner.plan.joint_path import JointPath
 
 log = logging.getLogger(__name__)
 
@@ -112,7 +113,6 @@ def join_pieces(name: str, results, *, tcp_path=None, base: dict | None = None) 
     offs = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
     total = float(lengths.sum())
     s = np.concatenate([(o + jp.s[int(k > 0):] * L) / total for k, (jp, o, L) in enumerate(zip(jps, offs, lengths))])
-    from torso_planner.plan.joint_path import JointPath
     jp = JointPath(s=s, tcp=np.vstack([j.tcp[int(k > 0):] for k, j in enumerate(jps)]),
                    q=np.vstack([j.q[int(k > 0):] for k, j in enumerate(jps)]), length_m=total)
     reps = [r.verify for r in results]

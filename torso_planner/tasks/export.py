@@ -20,6 +20,10 @@ from pathlib import Path
 from torso_planner.files import write_text_atomic
 
 from torso_planner.tasks import figures
+from torso_planner.model.robot_file import torso_to_dict
+from torso_planner.tasks.scene_lift import collision_model
+from torso_planner.verify.scene_verify import hold_to_dict
+from torso_planner.verify.sidecar import phases_of
 
 
 OUTPUT_FILES = ("trajectory.csv", "trajectory.json", "workspace.png", "torques.png", "joints.png", "scene_side.png",
@@ -55,7 +59,6 @@ def export_result(result, out_dir, *, figures_too: bool = True, also_written=())
             (out / name).unlink(missing_ok=True)
     task = result.task
     torso = task.torso_model()
-    from torso_planner.model.robot_file import torso_to_dict
     files = {}
     if result.table is not None:
         files["csv"] = str(result.table.write_csv(out / "trajectory.csv"))
@@ -76,9 +79,6 @@ def export_result(result, out_dir, *, figures_too: bool = True, also_written=())
     }
     sc = task_scene(result)
     if sc is not None:
-        from torso_planner.tasks.scene_lift import collision_model
-        from torso_planner.verify.scene_verify import hold_to_dict
-        from torso_planner.verify.sidecar import phases_of
         sidecar["scene"] = sc.as_dict()
         sidecar["phases"] = list(phases_of(task.scene, task.place))
         sidecar["holds"] = {k: hold_to_dict(h) for k, h in (result.holds or {}).items()}

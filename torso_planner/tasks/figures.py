@@ -10,22 +10,10 @@ import numpy as np
 
 from torso_planner.model.load import Load
 from torso_planner.workspace.workspace import Workspace
-from torso_planner.files import atomic_output
-
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def _save(plt, fig, path) -> Path:
-    fig.tight_layout()
-    with atomic_output(path) as tmp:
-        fig.savefig(tmp, dpi=120, format=Path(path).suffix.lower().lstrip("."))
-    plt.close(fig)
-    return Path(path)
+from torso_planner.plotting import pyplot, save_and_close
+from torso_planner.workspace.plots import plot_workspace
+from torso_planner.world.figures import side_view
+from torso_planner.tasks.scene_lift import collision_model
 
 
 def _phase_spans(ax, table):
@@ -43,8 +31,7 @@ def _phase_spans(ax, table):
 
 def workspace_figure(result, path) -> Path:
     """Both load cases' workspaces (approach, lift) with the phase's TCP path drawn on each."""
-    from torso_planner.workspace.plots import plot_workspace
-    plt = _plt()
+    plt = pyplot()
     task = result.task
     torso, margins = task.torso_model(), task.margins_obj()
     fig, axes = plt.subplots(1, 2, figsize=(12, 5.6))
@@ -64,7 +51,7 @@ def workspace_figure(result, path) -> Path:
     where = (f"at {task.object_distance_m:g} m" if task.scene is None
              else f"in scene {task.scene_obj().name!r}" + (f", placed on {task.place!r}" if task.place else ""))
     fig.suptitle(f"Lift of {task.payload_kg:g} kg {where}: TCP path on the workspace")
-    return _save(plt, fig, path)
+    return save_and_close(plt, fig, path)
 
 
 _SAME_CASE = {"approach": ("return",), "lift": ("lift-off", "carry", "set-down")}
@@ -81,9 +68,7 @@ def _grasp_tcp(result):
 def scene_figure(result, path) -> Path:
     """Side view of the task's scene in the plane of the object's azimuth with the planned TCP path of
     every phase, the robot drawn at the grasp pose (``torso_planner.world.figures.side_view``)."""
-    from torso_planner.world.figures import side_view
 
-    from torso_planner.tasks.scene_lift import collision_model
     task = result.task
     plan = result.scene_plan
     state = None
@@ -97,7 +82,7 @@ def scene_figure(result, path) -> Path:
 
 def torque_figure(table, tau_limits_nm, path) -> Path:
     """Predicted motor torques tau2, tau3 vs time with their limit belts."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     for i, ax in enumerate(axes):
         lo, hi = tau_limits_nm[i]
@@ -111,12 +96,12 @@ def torque_figure(table, tau_limits_nm, path) -> Path:
         ax.legend(loc="lower right", fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
-    return _save(plt, fig, path)
+    return save_and_close(plt, fig, path)
 
 
 def joints_figure(table, speed_limits_rad_s, path) -> Path:
     """Joint angles and speeds vs time, with the speed limits."""
-    plt = _plt()
+    plt = pyplot()
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     for ax in (a1, a2):
         _phase_spans(ax, table)
@@ -132,4 +117,4 @@ def joints_figure(table, speed_limits_rad_s, path) -> Path:
     a2.set_xlabel("time [s]")
     a1.legend(loc="upper right", fontsize=8, ncol=4)
     a2.legend(loc="upper right", fontsize=8, ncol=5)
-    return _save(plt, fig, path)
+    return save_and_close(plt, fig, path)

@@ -27,7 +27,8 @@ import time
 import numpy as np
 
 from torso_planner.workspace import cache as models
-from torso_planner.tasks.lift import LiftResult, LiftTask, _assemble, _fail, _sum_timings, task_models, task_phases
+from torso_planner.tasks.lift_result import LiftResult, assemble_table, fail_result, sum_timings
+from torso_planner.tasks.lift_task import LiftTask, task_models, task_phases
 from torso_planner.tasks.corner_split import retime_split_phase
 from torso_planner.tasks.phase import PhaseResult
 from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M
@@ -35,6 +36,9 @@ from torso_planner.tasks.scene_task import plan_scene_task
 from torso_planner.verify.scene_verify import phase_contexts, verify_collisions
 from torso_planner.status import Status
 from torso_planner.verify.verify import verify
+from torso_planner.world.robot_model import RobotCollisionModel
+from torso_planner.plan.objectives import TIME_OPTIMAL_VERTEX_COST_S
+from torso_planner.verify.check import check_table
 
 log = logging.getLogger(__name__)
 
@@ -45,7 +49,6 @@ HELD_MOTIONS = ("lift-off", "lift", "carry", "set-down")
 def collision_model(task: LiftTask):
     """The robot's collision model for the task (its description's geometry, the task's reach), holding
     the scene's object (its box, turned with the chest from the grasp on)."""
-    from torso_planner.world.robot_model import RobotCollisionModel
     scene = task.scene_obj()
     model = RobotCollisionModel.default(task.torso_model(), task.reach_model)
     return model.holding_object(None if scene is None else scene.object)
@@ -56,7 +59,6 @@ def vertex_cost_for(task: LiftTask) -> float | None:
     phases are torque-rate limited, ``TIME_OPTIMAL_VERTEX_COST_S`` (0) when they are retimed
     time-optimally (``torso_planner.plan.objectives``: the kinks the constant avoids cost the time-optimal law
     little, and the estimate's gain is kept)."""
-    from torso_planner.plan.objectives import TIME_OPTIMAL_VERTEX_COST_S
     return None if task.torque_rate_nm_s is not None else TIME_OPTIMAL_VERTEX_COST_S
 
 
@@ -85,7 +87,7 @@ def solve_scene_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftR
     timings["scene_plan_s"] = time.perf_counter() - tp
 
     def fail(status, reason, phases):
-        r = _fail(status, reason, task, None, phases, _sum_timings(timings, phases), t0)
+        r = fail_result(status, reason, task, None, phases, sum_timings(timings, phases), t0)
         return LiftResult(r.status, r.reason, task, None, r.phases, None, r.timings, scene_plan=plan)
 
     if not plan.ok:
@@ -123,9 +125,8 @@ def solve_scene_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftR
         if ph.status is not Status.OK:
             return fail(ph.status, ph.reason, phases)
 
-    table = _assemble(torso, phases, (dyn_a, dyn_l), export_rate_hz)
+    table = assemble_table(torso, phases, (dyn_a, dyn_l), export_rate_hz)
     holds = {p.name: p.clearance.model.hold(p.hold) for p in plan.phases if p.name in HELD_MOTIONS}
-    from torso_planner.verify.check import check_table
     tc = time.perf_counter()
     contexts = phase_contexts(scene, collision_model(task), task_phases(task), holds, task.place)
     final = check_table(table, torso, task_payload_kg=float(task.payload_kg), min_rate_hz=min(export_rate_hz, 100.0),
@@ -134,7 +135,7 @@ def solve_scene_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftR
     tk = time.perf_counter()
     coll = verify_collisions(table.t_s, table.phase, table.q, contexts, DEFAULT_MARGIN_M, anchors=anchors(task))
     timings["collision_s"] = time.perf_counter() - tk
-    timings = _sum_timings(timings, phases)
+    timings = sum_timings(timings, phases)
 
     def result(status, reason, tab):
         timings["check_s"] = time.perf_counter() - tc

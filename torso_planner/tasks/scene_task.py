@@ -48,8 +48,7 @@ from torso_planner.world.edge_check import CertifiedEdgeChecker
 from torso_planner.world.obstacles import Obstacles
 from torso_planner.world.payload import PayloadHold
 from torso_planner.world.robot_model import RobotCollisionModel, RobotParts
-from torso_planner.world.scene import Scene
-from torso_planner.world.solids import OVERLAP_TOL_M, Box
+from torso_planner.world.scene import Scene, support_of
 
 from torso_planner.tasks.grasp import choose_grasp
 from torso_planner.plan.joint_path import JointPath
@@ -58,6 +57,8 @@ from torso_planner.plan.scene_joint_path import blend_corners, certify_phase_spl
 from torso_planner.plan.registry import DEFAULT_PLANNER, check_planner_name
 from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M, DEFAULT_VERTEX_EXTRA_M, SceneCheck, ScenePlanResult, plan_in_scene
 from torso_planner.status import Status
+from torso_planner.plan.tcp_plan import segment_checker
+from torso_planner.world import kernel
 
 STAND_Q_DEG = (-10.0, 20.0)
 """Default standing pose (q2, q3) [deg] when the robot gives none (docs/model.md §3)."""
@@ -121,21 +122,6 @@ class SceneTaskResult:
         return float(np.mean([not p.straight_valid for p in planned])) if planned else math.nan
 
 
-def support_of(scene: Scene, box: Box) -> str:
-    """The name of what ``box`` stands on: ``"floor"`` or a solid whose top is at its bottom and whose
-    footprint overlaps its own; ``""`` when it stands on nothing."""
-    z0 = box.z_range_m[0]
-    if abs(z0) <= OVERLAP_TOL_M:
-        return "floor"
-    from torso_planner.world.solids import overlap_depth
-    for s in scene.solids:
-        if abs(s.z_range_m[1] - z0) <= OVERLAP_TOL_M:
-            lifted = replace(box, centre_m=(box.centre_m[0], box.centre_m[1], box.centre_m[2] - 0.01))
-            if overlap_depth(lifted, s) > OVERLAP_TOL_M:
-                return s.name
-    return ""
-
-
 def vertical_support_edge(model: RobotCollisionModel, ws: Workspace, obstacles: Obstacles, support: str,
                           q1: float, tcp_low, rise_m: float, payload_offset_m, margin_m: float) -> tuple[bool, str]:
     """Certify the straight vertical TCP edge from ``tcp_low`` (x, z) up by ``rise_m`` with the payload held.
@@ -146,7 +132,6 @@ def vertical_support_edge(model: RobotCollisionModel, ws: Workspace, obstacles: 
     keeps ``margin_m`` from every obstacle except ``support`` (which it only leaves or approaches
     vertically). Returns (ok, reason).
     """
-    from torso_planner.plan.tcp_plan import segment_checker
     x, z = float(tcp_low[0]), float(tcp_low[1])
     if not segment_checker(ws).valid_xz_segment(x, z, x, z + rise_m):
         return False, "the vertical edge leaves the load case's workspace"
@@ -189,7 +174,6 @@ def _vertical_self_clearance(model: RobotCollisionModel, obstacles: Obstacles, q
     The payload-self distances are sampled at ``SELF_SAMPLES`` points; between two samples each can
     fall by at most its rate bound (``torso_planner.world.kernel.self_speed_bounds``: per unit of the edge
     parameter) times half the spacing, so the sampled minimum less that amount is a proven lower bound."""
-    from torso_planner.world import kernel
     held = SceneClearance(model, obstacles, held=True, payload_offset_m=payload_offset_m)
     t = np.linspace(0.0, 1.0, SELF_SAMPLES)
     states = np.column_stack([np.full_like(t, q1), np.full_like(t, x), z + rise_m * t])

@@ -24,6 +24,11 @@ from torso_planner.retime.robust import Robustness
 from torso_planner.verify.sidecar import LIFT_PHASES, UNLOADED_PHASES, Sidecar, read_sidecar
 from torso_planner.verify.table import TrajectoryTable
 from torso_planner.verify.verify import FAMILIES, VerifyReport, Violation, verify
+from torso_planner.verify.scene_verify import verify_collisions
+from torso_planner.errors import TorsoError
+from torso_planner.world.robot_model import RobotCollisionModel
+from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M
+from torso_planner.verify.scene_verify import phase_contexts
 
 TAU_COLUMN_TOL_NM = 0.05
 """Allowed difference between a file's tau column and the recomputed torque [N m] (CSV rounding)."""
@@ -277,7 +282,6 @@ def _expected_payload(table: TrajectoryTable, task_payload_kg: float) -> np.ndar
 
 def _collision(table: TrajectoryTable, contexts, required_m: float, anchors) -> list[Violation]:
     """Clearance of every sample to the scene (``torso_planner.verify.scene_verify.verify_collisions``)."""
-    from torso_planner.verify.scene_verify import verify_collisions
     known = np.isin(table.phase, list(contexts))
     if not known.any():
         return []
@@ -414,11 +418,7 @@ def _collision_args(basis: CheckBasis, side: Sidecar | None):
     """(contexts, required clearance, anchors) of a task in a scene, or None."""
     if basis.scene is None:
         return None
-    from torso_planner.errors import TorsoError
-    from torso_planner.world.robot_model import RobotCollisionModel
 
-    from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M
-    from torso_planner.verify.scene_verify import phase_contexts
     sc = basis.scene
     reach = basis.torso.reach
     if side is not None and side.reach is not None:

@@ -34,6 +34,8 @@ from torso_planner.model.shipped import shipped_names
 
 from torso_planner.errors import InvalidInputError, TrajectoryFileError
 from torso_planner.verify.sidecar import LIFT_PHASES, Sidecar
+from torso_planner.world import Scene, load_scene
+from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M
 
 MAX_PAYLOAD_KG = 1000.0
 """Largest payload accepted anywhere [kg]: far beyond any torso (1000 kg at 0.5 m needs ~5 kN m),
@@ -100,7 +102,6 @@ class CheckBasis:
         lines.append("torque-rate limit: " + ("none" if self.torque_rate_limit_nm_s is None else
                                               f"{self.torque_rate_limit_nm_s:g} N m/s ({self.torque_rate_source})"))
         if self.scene is not None:
-            from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M
             lines.append(f"scene: {self.scene.name} ({self.scene_source}); clearance >= {DEFAULT_MARGIN_M * 1e3:g} mm "
                          f"at every sample" + (f"; place target {self.place}" if self.place else ""))
         return lines
@@ -253,7 +254,6 @@ def _robust(sidecar, robust, tol, force, headroom):
 
 def _scene(sidecar: Sidecar | None, scene):
     """(scene, source, notes) the samples' clearance is checked against (None: no scene check)."""
-    from torso_planner.world import Scene, load_scene
     if scene is not None and (sidecar is None or sidecar.scene is None):
         raise InvalidInputError("--scene", "needs the sidecar of a task planned in a scene (its phases and payload "
                                            "holds); this file has none")

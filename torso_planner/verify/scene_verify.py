@@ -46,6 +46,7 @@ from torso_planner.world.robot_model import RobotCollisionModel, RobotParts
 from torso_planner.world.scene import Scene
 
 from torso_planner.verify.sidecar import PLACE_PHASES
+from torso_planner.world.scene import support_of
 
 ANCHOR_TOL_M = 1e-3
 """How far the held payload's centre may be from the object (grasp) or the target (release) [m]."""
@@ -60,7 +61,6 @@ that along its blend, far inside the clearance."""
 
 
 def _support_of(scene: Scene, box) -> str:
-    from torso_planner.tasks.scene_task import support_of
     return support_of(scene, box)
 
 

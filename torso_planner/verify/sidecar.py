@@ -15,6 +15,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from torso_planner.errors import TrajectoryFileError
+from torso_planner.errors import TorsoError
+from torso_planner.model.reach import ReachModel
+from torso_planner.world import Scene
+from torso_planner.model.robot_file import torso_from_dict
+from torso_planner.retime.robust import default_torque_rate_nm_s
+from torso_planner.retime.robust import DEFAULT_PAYLOAD_TOLERANCE, Robustness
 
 LIFT_PHASES = ("approach", "grasp", "lift")
 """The phases of a lift, in order; ``approach`` carries no payload, ``grasp`` and ``lift`` the task's."""
@@ -154,7 +160,7 @@ def read_sidecar(csv_path) -> Sidecar | None:
     scene_ref, scene, place, holds = _scene(d, task, path)
     return Sidecar(path=path, status=summary["status"], torso=torso, payload_kg=payload, tau_limits_nm=pairs,
                    accel_limit_rad_s2=accel, rows=rows, duration_s=dur, robust=_robustness(d, task, payload, path),
-                   torque_rate_limit_nm_s=_torque_rate(task, d.get("robot"), d.get("scene"), path), robot=robot,
+                   torque_rate_limit_nm_s=_torque_rate(task, d.get("margins"), path), robot=robot,
                    phases=phases_of(scene_ref, place), scene_ref=scene_ref, scene=scene, place=place, holds=holds,
                    reach=_reach(task, path))
 
@@ -163,8 +169,6 @@ def _reach(task: dict, path: Path):
     r = task.get("reach")
     if r is None:
         return None
-    from torso_planner.errors import TorsoError
-    from torso_planner.model.reach import ReachModel
     try:
         return ReachModel.from_dict(r)
     except (TorsoError, TypeError, AttributeError) as exc:
@@ -172,8 +176,6 @@ def _reach(task: dict, path: Path):
 
 
 def _scene_table(table, path: Path, key: str):
-    from torso_planner.errors import TorsoError
-    from torso_planner.world import Scene
     if not isinstance(table, dict):
         raise TrajectoryFileError(path, f"{key} must be a scene table, got {json.dumps(table)[:60]}")
     try:
@@ -211,40 +213,30 @@ def _scene(d: dict, task: dict, path: Path):
 
 def _robot_table(table, path: Path, key: str):
     """A robot description recorded in the sidecar (the table of a robot file) -> ``Torso``."""
-    from torso_planner.errors import TorsoError
-    from torso_planner.model.robot_file import torso_from_dict
     try:
         return torso_from_dict(table, key)
     except TorsoError as exc:
         raise TrajectoryFileError(path, f"{exc}") from None
 
 
-def _torque_rate(task: dict, robot_table, scene_table, path: Path) -> float | None:
-    """The task's torque-rate bound [N m/s]: a number, null (none) or "default" (robust tasks only).
-
-    The default depends on neither the robot nor the scene; the task is parsed with the recorded
-    robot and scene tables in place of its references, so that a robot or scene file named by a
-    relative path (or not present on this machine) does not stop the parse: which robot and scene
-    the file is checked against is decided in ``check_basis``, not here."""
+def _torque_rate(task: dict, d_margins, path: Path) -> float | None:
+    """The task's torque-rate bound [N m/s]: a number, null (none) or "default" (resolved by the
+    rule of robust tasks, ``retime.robust.default_torque_rate_nm_s``, from the task's robust flag and
+    the recorded torque margin)."""
     v = task.get("torque_rate_limit_nm_s")
     if v == "default":                       # as LiftTask.torque_rate_nm_s resolves it
-        from torso_planner.tasks.lift import LiftTask
-        parsed = dict(task)
-        if isinstance(robot_table, dict):
-            parsed["torso"] = robot_table
-        if isinstance(scene_table, dict) and parsed.get("scene") is not None:
-            parsed["scene"] = scene_table
-        try:
-            return LiftTask.from_dict(parsed).torque_rate_nm_s
-        except Exception as exc:
-            raise TrajectoryFileError(path, f"task: not a valid LiftTask ({exc}), so its torque-rate default is "
-                                            "unknown") from None
+        robust = task.get("robust", False)
+        margins = d_margins if isinstance(d_margins, dict) else {}
+        tau_margin = margins.get("tau_margin_nm")
+        if not isinstance(robust, bool) or isinstance(tau_margin, bool) or not isinstance(tau_margin, (int, float)):
+            raise TrajectoryFileError(path, "task: torque_rate_limit_nm_s is 'default' but the task's robust flag or "
+                                            "the sidecar's margins.tau_margin_nm is missing, so its value is unknown")
+        return default_torque_rate_nm_s(robust, float(tau_margin))
     return _number(task, "torque_rate_limit_nm_s", "task.", path, optional=True, positive=True)
 
 
 def _robustness(d: dict, task: dict, payload: float, path: Path):
     """The task's robustness (sidecars of nominal tasks, or written before robust retiming: None)."""
-    from torso_planner.retime.robust import DEFAULT_PAYLOAD_TOLERANCE, Robustness
     robust = task.get("robust", False)
     if not isinstance(robust, bool):
         raise TrajectoryFileError(path, f"task.robust must be true or false, got {json.dumps(robust)[:60]}")

@@ -23,6 +23,7 @@ import numpy as np
 from torso_planner.errors import InvalidInputError
 from torso_planner.model.torso import Torso
 from torso_planner.validate import torque_limits
+from torso_planner.retime.lumped import LumpedTorques
 
 COUPLING_TOL_RAD = 1e-9
 """Tolerance of the q4 = -(q2 + q3) coupling check [rad]."""
@@ -342,7 +343,6 @@ def verify_between_samples(traj, torso: Torso, dynamics, tau_limits_nm, *, rate_
     Returns:
         BetweenReport.
     """
-    from torso_planner.retime.lumped import LumpedTorques   # torso_planner.retime imports nothing from here
 
     t0 = time.perf_counter()
     lim = _limits2(tau_limits_nm)

@@ -27,6 +27,13 @@ from pathlib import Path
 import numpy as np
 
 from torso_planner.errors import InvalidInputError
+from torso_planner.workspace import point_test
+from torso_planner.workspace.constraints.clearance import arc_too_close, too_close_xz
+from torso_planner.workspace.constraints.elbow import elbow_xz
+from torso_planner.workspace.constraints.joint_sector import sector_holds
+from torso_planner.workspace.constraints.q3_range import r2_within
+from torso_planner.workspace.constraints.tau2 import tau2_holds
+from torso_planner.workspace.constraints.tau3 import tau3_holds
 
 log = logging.getLogger(__name__)
 
@@ -112,15 +119,7 @@ def _valid_point(x, z, p, rows):
 def _build():
     """Compile (or load from the cache) the kernels: module globals ``_static_valid`` ... are set to
     compiled copies of the constraint functions first, so the cached entry points see them."""
-    import numba
-
-    from torso_planner.workspace import point_test
-    from torso_planner.workspace.constraints.clearance import arc_too_close, too_close_xz
-    from torso_planner.workspace.constraints.elbow import elbow_xz
-    from torso_planner.workspace.constraints.joint_sector import sector_holds
-    from torso_planner.workspace.constraints.q3_range import r2_within
-    from torso_planner.workspace.constraints.tau2 import tau2_holds
-    from torso_planner.workspace.constraints.tau3 import tau3_holds
+    import numba      # optional: the numpy path is used without it
 
     cache = _install_cache_locator(numba)
     jit = numba.njit(inline="always", nogil=True)

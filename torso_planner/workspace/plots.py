@@ -19,11 +19,13 @@ from pathlib import Path
 import numpy as np
 
 from torso_planner.errors import InvalidInputError
-from torso_planner.files import atomic_output
+from torso_planner.plotting import check_output_path, save_figure  # noqa: F401 -- part of this module's API
 from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
 from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace.boundaries import kinematic_arcs
+from torso_planner.validate import as_points
 
 log = logging.getLogger(__name__)
 
@@ -37,7 +39,6 @@ VALID_COLOR = "#3aa655"         # Fig. 4 green
 TAU2_COLOR = "#1f5fbf"
 TAU3_MIN_COLOR = "#c62828"
 TAU3_MAX_COLOR = "#ef8f00"
-_IMAGE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
 # ------------------------------------------------------------------ helpers
@@ -56,18 +57,8 @@ def _axes(ax, figsize=(6.4, 5.6)):
     return fig, fig.add_subplot(1, 1, 1)
 
 
-def check_output_path(path, suffixes=_IMAGE_SUFFIXES, argument: str = "path") -> Path:
-    """``path`` as a Path with one of ``suffixes`` (else InvalidInputError); creates its directory."""
-    p = Path(path)
-    if p.suffix.lower() not in suffixes:
-        raise InvalidInputError(argument, f"file type must be one of {', '.join(suffixes)}, got {str(p)!r}")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    return p
-
-
 def _box(torso: Torso, pad_m: float = 0.06) -> tuple[float, float, float, float]:
     """Axis box (x0, x1, z0, z1) [m] around the kinematic workspace of ``torso``."""
-    from torso_planner.workspace.boundaries import kinematic_arcs
     pts = np.concatenate([a.sample(200) for a in kinematic_arcs(torso)])
     x0, z0 = pts.min(axis=0) - pad_m
     x1, z1 = pts.max(axis=0) + pad_m
@@ -221,7 +212,6 @@ def plot_workspace(ws: Workspace, ax=None, path=None, title: str | None = None, 
         labels.append("no tau3 boundary (eq. 10)")
 
     if path is not None:
-        from torso_planner.validate import as_points
         p, _ = as_points(path, "path")
         ax.plot(p[:, 0], p[:, 1], color="#6a1b9a", lw=2.0, zorder=6)
         ax.plot(p[0, 0], p[0, 1], marker="o", color="#6a1b9a", ms=6, zorder=6)
@@ -327,12 +317,4 @@ def animate_load_sweep(torso: Torso, forces_n, alpha_deg, tau_limits_nm, out_pat
             fig.tight_layout()
             writer.grab_frame()
     log.info("wrote %s (%d frames)", out, f.size)
-    return out
-
-
-def save_figure(fig, path, dpi: int = 120) -> Path:
-    """Write a Figure returned by the functions above to ``path`` (.png/.pdf/.svg)."""
-    out = check_output_path(path)
-    with atomic_output(out) as tmp:
-        fig.savefig(tmp, dpi=dpi, format=out.suffix.lower().lstrip("."))
     return out

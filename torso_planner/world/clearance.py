@@ -27,6 +27,7 @@ from torso_planner.world.distance import distance_table, self_table
 from torso_planner.world.obstacles import Obstacles
 from torso_planner.world.robot_model import RobotCollisionModel, RobotParts
 from torso_planner.world.scene import Scene
+from torso_planner.world.coal_backend import CoalDistances
 
 log = logging.getLogger(__name__)
 
@@ -178,6 +179,5 @@ class SceneClearance:
 
     def _coal_backend(self):
         if self._coal is None:
-            from torso_planner.world.coal_backend import CoalDistances
             self._coal = CoalDistances.for_model(self.model, self.obstacles)
         return self._coal

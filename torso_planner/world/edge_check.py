@@ -45,7 +45,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-import numpy as np
 
 from torso_planner.errors import InvalidInputError
 from torso_planner.validate import as_points, finite_scalar, integer

@@ -19,7 +19,6 @@ half of the planned motion phases (docs/scenes.md §3 says which phase and by wh
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +28,7 @@ from torso_planner.validate import integer, number
 
 from torso_planner.world.scene import DEFAULT_OBJECT_SIZE_M, PickObject, PlaceTarget, Scene
 from torso_planner.world.solids import Box
+from torso_planner.world.files import write_scene
 
 BASE = Box("mobile-base", (-0.125, 0.0, 0.325), (0.65, 0.70, 0.55))
 """The robot's mobile base as one box: x in [-0.45, 0.20], y in [-0.35, 0.35], z in [0.05, 0.60] m.
@@ -276,7 +276,6 @@ def replay(scene: Scene) -> Scene:
 
 def write_family(name: str, seeds, out_dir, **params) -> list[Path]:
     """Generate ``name`` for every seed and write ``<out_dir>/<name>-s<seed>.toml``; returns the paths."""
-    from torso_planner.world.files import write_scene
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     return [write_scene(generate(name, int(s), **params), out / f"{name}-s{int(s)}.toml") for s in seeds]

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from torso_planner.tasks.figures import _plt, _save
+from torso_planner.plotting import pyplot, save_and_close
 
 from torso_planner.world.robot_model import RobotCollisionModel
 from torso_planner.world.scene import Scene
@@ -66,7 +66,7 @@ def _all_solids(scene: Scene):
     return out
 
 
-def _robot_state(scene: Scene, state_rad):
+def robot_state(scene: Scene, state_rad):
     if state_rad is not None:
         return np.asarray(state_rad, float)
     phi = scene.object.azimuth_rad if scene.object is not None else 0.0
@@ -81,9 +81,9 @@ def side_view(scene: Scene, path, *, model: RobotCollisionModel | None = None, s
     own azimuth (x) and its height (hip height + z).
     """
     from matplotlib.patches import Rectangle
-    plt = _plt()
+    plt = pyplot()
     model = RobotCollisionModel.default() if model is None else model
-    q = _robot_state(scene, state_rad)
+    q = robot_state(scene, state_rad)
     phi = float(q[0])
     fig, ax = plt.subplots(figsize=(8, 6))
     for solid, colour in _all_solids(scene):
@@ -125,7 +125,7 @@ def side_view(scene: Scene, path, *, model: RobotCollisionModel | None = None, s
     ax.set_xlabel(f"distance along azimuth {math.degrees(phi):.0f} deg [m]")
     ax.set_ylabel("z [m]")
     ax.set_title(f"scene {scene.name!r}: side view (section filled, projections dashed)")
-    return _save(plt, fig, path)
+    return save_and_close(plt, fig, path)
 
 
 def _stadium(ax, a, b, r):
@@ -146,9 +146,9 @@ def top_view(scene: Scene, path, *, model: RobotCollisionModel | None = None, st
              held: bool = False) -> Path:
     """Top view: footprints of the solids, object, place targets, the robot and the azimuth line."""
     from matplotlib.patches import Circle, Polygon
-    plt = _plt()
+    plt = pyplot()
     model = RobotCollisionModel.default() if model is None else model
-    q = _robot_state(scene, state_rad)
+    q = robot_state(scene, state_rad)
     fig, ax = plt.subplots(figsize=(7, 7))
     for solid, colour in _all_solids(scene):
         if isinstance(solid, Box):
@@ -181,4 +181,4 @@ def top_view(scene: Scene, path, *, model: RobotCollisionModel | None = None, st
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(f"scene {scene.name!r}: top view (labels: top height)")
-    return _save(plt, fig, path)
+    return save_and_close(plt, fig, path)

@@ -22,6 +22,8 @@ from torso_planner.model.collision_geometry import SELF_MARGIN_M, CollisionGeome
 from torso_planner.errors import InvalidInputError
 from torso_planner.model.torso import Torso
 from torso_planner.validate import as_points, finite_scalar
+from torso_planner.model.reach import ReachModel
+from torso_planner.world.payload import PayloadHold
 
 
 @dataclass(frozen=True)
@@ -84,14 +86,12 @@ class RobotCollisionModel:
         object.__setattr__(self, "hip_height_m", finite_scalar(self.hip_height_m, "hip_height_m", positive=True))
         object.__setattr__(self, "self_margin_m", finite_scalar(self.self_margin_m, "self_margin_m", nonnegative=True))
         if self.reach is None:
-            from torso_planner.model.reach import ReachModel
             object.__setattr__(self, "reach", getattr(self.torso, "reach", None) or ReachModel())
 
     @classmethod
     def default(cls, torso: Torso | None = None, reach=None) -> "RobotCollisionModel":
         """The model of a robot: its description's collision geometry (``Torso.collision``, else the
         defaults) and hip height (``reach``, else the robot's reach model, else the default one)."""
-        from torso_planner.model.reach import ReachModel
         torso = Torso.justin() if torso is None else torso
         if reach is None:
             reach = getattr(torso, "reach", None) or ReachModel()
@@ -144,7 +144,6 @@ class RobotCollisionModel:
     def hold(self, payload_offset_m=None):
         """The payload hold: a ``torso_planner.world.payload.PayloadHold`` as given, a fixed one at (forward, up) [m],
         or (None) the geometry's default offset."""
-        from torso_planner.world.payload import PayloadHold
         if isinstance(payload_offset_m, PayloadHold):
             return payload_offset_m
         if payload_offset_m is None:

@@ -8,12 +8,13 @@ and the amount.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from torso_planner.errors import InvalidInputError
 from torso_planner.validate import integer, number, text
 
 from torso_planner.world.solids import OVERLAP_TOL_M, Box, Cylinder, Solid, overlap_depth
+from torso_planner.errors import UnknownNameError
 
 DEFAULT_OBJECT_SIZE_M = (0.30, 0.20, 0.40)
 """The object's default size [m]: the payload box of ``torso_planner.model.collision_geometry`` (a 0.40 m tall
@@ -142,14 +143,12 @@ class Scene:
         for s in self.solids:
             if s.name == name:
                 return s
-        from torso_planner.errors import UnknownNameError
         raise UnknownNameError("solid", name, [s.name for s in self.solids])
 
     def place(self, name: str) -> PlaceTarget:
         for p in self.places:
             if p.name == name:
                 return p
-        from torso_planner.errors import UnknownNameError
         raise UnknownNameError("place target", name, [p.name for p in self.places])
 
     @property
@@ -233,3 +232,17 @@ def _box(item: dict, where: str) -> Box:
 def _cylinder(item: dict, where: str) -> Cylinder:
     return Cylinder(text(_required(item, "name", where), f"{where}.name"), _required(item, "centre_m", where),
                     _required(item, "radius_m", where), _required(item, "height_m", where))
+
+
+def support_of(scene: Scene, box: Box) -> str:
+    """The name of what ``box`` stands on: ``"floor"`` or a solid whose top is at its bottom and whose
+    footprint overlaps its own; ``""`` when it stands on nothing."""
+    z0 = box.z_range_m[0]
+    if abs(z0) <= OVERLAP_TOL_M:
+        return "floor"
+    for s in scene.solids:
+        if abs(s.z_range_m[1] - z0) <= OVERLAP_TOL_M:
+            lifted = replace(box, centre_m=(box.centre_m[0], box.centre_m[1], box.centre_m[2] - 0.01))
+            if overlap_depth(lifted, s) > OVERLAP_TOL_M:
+                return s.name
+    return ""

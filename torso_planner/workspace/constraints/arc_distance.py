@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from torso_planner.workspace.geometry import Arc, in_sector
+from torso_planner.workspace.geometry import Arc
 
 
 def half_planes(start: float, end: float) -> tuple[tuple[float, float], tuple[float, float]]:

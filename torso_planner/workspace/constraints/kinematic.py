@@ -25,6 +25,7 @@ from torso_planner.workspace.constraints.clearance import ArcClearance
 from torso_planner.workspace.constraints.elbow import Elbow
 from torso_planner.workspace.constraints.joint_sector import JointSector
 from torso_planner.workspace.constraints.q3_range import Q3Range
+from torso_planner.workspace.constraints.base import circles_gap
 
 
 @functools.lru_cache(maxsize=64)
@@ -108,7 +109,6 @@ class KinematicRegion:
 
         The q3 band is not among them: the cell table decides the r^2 annulus of the whole test itself.
         """
-        from torso_planner.workspace.constraints.base import circles_gap
         p = points_of(self.elbow, p)
         tests = []
         for sector in (self.q2, self.q23):
