@@ -2,7 +2,8 @@
 """One-command set-up and tasks, needing only Python 3.11 and pip.
 
     python3 dev.py demo     # create .venv, install the project, run the lift-from-floor demo -> out/demo/
-    python3 dev.py test     # create .venv, install the project with its dev extra, run the tests
+    python3 dev.py test     # create .venv, install the project with its dev extra, run the fast test tier
+    python3 dev.py test --slow    # the slow end-to-end tier (CI runs both); --all: every test
     python3 dev.py bench [NAME]   # the performance benchmarks (default: all) -> out/bench/
 """
 from __future__ import annotations
@@ -44,7 +45,12 @@ def main(argv: list[str]) -> int:
         return run([str(BIN / "torso"), "demo", "--out", "out/demo", *rest])
     if task == "test":
         ensure_env()
-        return run([str(PY), "-m", "pytest", *rest])
+        tier = ["-m", "not slow"]
+        if "--slow" in rest or "--all" in rest:
+            tier = ["-m", "slow"] if "--slow" in rest else []
+            rest = [a for a in rest if a not in ("--slow", "--all")]
+        workers = ["-n", "auto"] if "-n" not in rest else []       # pytest-xdist: one worker per core
+        return run([str(PY), "-m", "pytest", *workers, *tier, *rest])
     if task == "bench":
         ensure_env()
         return run([str(PY), "-m", "benchmarks", *(rest or ["all"]), "--out", "out/bench"])

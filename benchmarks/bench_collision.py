@@ -13,7 +13,7 @@ states (q1, x, z) over the links' reach. In one process, for each backend:
   positive distance) over the batch states, and whether all three agree on which states collide.
 
 Prints which backend is fastest and by how much, and the verdict of the targets of
-``benchmarks.targets`` for ``collision`` (issue 13 asks for the single-state check in the OMPL
+``benchmarks.targets`` for ``collision`` (the target asks for the single-state check in the OMPL
 callback with 5 obstacles, ``single.kernel_callback_us``, to stay within 10 us). The machine may be shared: compare the ratios (taken in one run), not the
 absolute figures.
 
@@ -256,7 +256,7 @@ def markdown(r: dict) -> str:
         lines.append(f"Target {name} ({v['description']}): {v['value']:.2f} {v['unit']}, limit {v['limit']:g}: "
                      f"{'PASS' if v['pass'] else 'MISS'}")
     if not r.get("targets"):
-        lines.append("No target of benchmarks.targets judges this benchmark (issue 13 asks <= 10 us for "
+        lines.append("No target of benchmarks.targets judges this benchmark (the target asks <= 10 us for "
                      "single.kernel_callback_us).")
     return "\n".join(lines)
 

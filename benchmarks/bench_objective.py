@@ -362,7 +362,8 @@ def profile_callback(n: int = 20000) -> dict:
     from torso_planner.model.margins import Margins
     from torso_planner.model.torso import Torso
     from torso_planner.workspace.workspace import Workspace
-    from torso_planner.plan.objectives import DurationModel, DurationObjective, edge_cost
+    from torso_planner.plan.duration_kernel import edge_cost
+    from torso_planner.plan.objectives import DurationModel, DurationObjective
     torso = Torso.justin()
     ws = Workspace(torso, Load.carried(torso, 11.0), torso.tau_limits_nm, Margins())
     model = DurationModel.from_workspace(ws)

@@ -31,7 +31,7 @@ import numpy as np
 from torso_planner.model.torso import Torso
 from torso_planner.model.dynamics import TorsoDynamics
 from torso_planner.tasks.lift import LiftTask, solve_lift
-from torso_planner.verify.verify import verify_between_samples
+from torso_planner.verify.between import verify_between_samples
 
 from benchmarks import provenance
 from benchmarks.stats import summary

@@ -1,4 +1,4 @@
-"""Lift in a scene end to end: ``torso lift --scene in-bin`` (issue 13: lift with scene end to end median).
+"""Lift in a scene end to end: ``torso lift --scene in-bin`` (the target: the median end-to-end lift with a scene).
 
 ``python -m benchmarks.bench_scene_lift [--scene in-bin] [--place TARGET] [--repeats 21] [--out DIR]``
 

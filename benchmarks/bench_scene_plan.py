@@ -1,4 +1,4 @@
-"""Plan time per motion phase in the scene families (issue 13: median <= 10 ms, p95 <= 50 ms per phase
+"""Plan time per motion phase in the scene families (targets: median <= 10 ms, p95 <= 50 ms per phase
 for the feasibility planners in the in-bin and under-table families).
 
 ``python -m benchmarks.bench_scene_plan [--families in-bin,under-table] [--planners RRTConnect,KPIECE1,BKPIECE1]
@@ -48,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.report_files import publish
-from torso_planner.sweep.engine import SPEC_DIR
+from torso_planner.sweep.spec_file import SPEC_DIR
 from benchmarks.stats import summary
 from benchmarks.targets import targets_of, verdict_lines, verdicts
 
@@ -77,7 +77,8 @@ def _args(argv):
 
 def scene_cases(spec_path, families) -> tuple[list, float]:
     """(the spec's scene cases of ``families`` as lifts, its time limit [s])."""
-    from torso_planner.sweep.scenes import parse_families, scene_cases as cases_of
+    from torso_planner.sweep.scene_keys import parse_families
+    from torso_planner.sweep.scenes import scene_cases as cases_of
     spec = tomllib.loads(Path(spec_path).read_text())
     sweep = spec.get("sweep", {})
     fams = [f for f in parse_families(spec.get("families", sweep.get("families", []))) if f.name in families]

@@ -79,3 +79,42 @@ def _random_margins(rng: np.random.Generator, clearance_m: float = 0.0) -> Margi
 def random_margins():
     """``random_margins(rng, clearance_m=0.0)`` -> Margins with random non-zero entries."""
     return _random_margins
+
+
+SLOW_TESTS = (
+    # (file::test) -- end-to-end tests of the slow tier, each several seconds on one core of the 2-core
+    # machine (pytest --durations): sweeps through subprocesses and Dask, benchmarks, the golden
+    # files, the long closed-loop experiments. `python3 dev.py test` skips them, `--slow` runs them,
+    # CI runs both tiers.
+    "test_golden.py::test_golden_outputs_are_reproduced_byte_for_byte",
+    "test_sweep_scenes.py::test_rerun_resumes_and_kill_restart_redoes_nothing",
+    "test_sweep_scenes.py::test_tiny_scene_sweep_end_to_end",
+    "test_sweep_scenes.py::test_bad_spec_files_give_one_error_line_via_torso_bench",
+    "test_bench_objective.py::test_lift_mode_reports_the_lift_tasks_own_durations",
+    "test_check_roundtrip.py::test_every_verified_lift_passes_torso_check_after_a_round_trip_through_files",
+    "test_sweep.py::test_killed_sweep_resumes_to_the_same_table",
+    "test_sweep.py::test_small_sweep_end_to_end",
+    "test_sweep.py::test_dask_local_cluster_matches_local_pool",
+    "test_sweep.py::test_run_timeout_and_crash_are_recorded",
+    "test_control.py::test_higher_damping_dissipates_more_in_experiment_2",
+    "test_grasp_exact.py::test_thin_valid_regions_are_found_and_the_pose_is_valid_by_the_truth",
+    "test_sweep_objectives.py::test_tiny_sweep_with_objectives_records_csv_logs_and_report",
+    "test_sweep_hostile.py::test_dask_sweep_prints_no_log_noise_or_warnings",
+    "test_sweep_hostile.py::test_dask_jobs_out_of_range_is_refused_at_once",
+    "test_collision_bench.py::test_quick_run_cross_checks_the_three_backends",
+    "test_sweep_execute.py::test_cli_execute_sweep_writes_the_figure_and_resumes",
+    "test_sweep_scenes.py::test_an_edited_scene_file_in_the_output_is_refused",
+    "test_control.py::test_closed_loop_without_external_force_comes_to_rest_inside",
+    "test_control.py::test_bounded_push_crosses_a_kinematic_boundary_by_at_most_3cm",
+    "test_capability.py::test_cli_writes_a_csv_and_figures_that_read_back",
+    "test_cli_fuzz.py::test_task_files",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark the tests of ``SLOW_TESTS`` (and their parametrizations) ``slow``."""
+    slow = set(SLOW_TESTS)
+    for item in items:
+        key = f"{item.path.name}::{item.originalname}"
+        if key in slow:
+            item.add_marker(pytest.mark.slow)

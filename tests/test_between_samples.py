@@ -9,7 +9,8 @@ from torso_planner.model.torso import Torso
 from torso_planner.model.dynamics import TorsoDynamics
 from torso_planner.tasks.lift import LiftTask, solve_lift
 from torso_planner.retime import Trajectory
-from torso_planner.verify.verify import verify, verify_between_samples
+from torso_planner.verify.between import verify_between_samples
+from torso_planner.verify.verify import verify
 
 TORSO = Torso.justin()
 RATE = 2000.0
@@ -114,7 +115,7 @@ def test_a_violation_between_the_samples_is_found(lift):
 
 
 def test_a_failed_bound_fails_the_joined_report(lift):
-    from torso_planner.verify.verify import with_between
+    from torso_planner.verify.report import with_between
     ph = next(p for p in lift.phases if p.name == "lift")
     models = _models(lift, ph)
     t, q, qd, qdd = ph.trajectory.sample_uniform(1000.0)

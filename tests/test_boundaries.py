@@ -15,7 +15,6 @@ from scipy.spatial import cKDTree
 from torso_planner.workspace.geometry import Arc, Line
 from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
-from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.workspace.boundaries import kinematic_arcs, tau2_lines, tau3_semicircles
 from torso_planner.workspace.geometry import in_sector

@@ -5,7 +5,6 @@ outcome is INVALID (exit 1) or unreadable (exit 2) with a message naming what is
 """
 import csv
 import json
-import shutil
 
 import numpy as np
 import pytest

@@ -6,7 +6,6 @@ never a traceback and never an internal error.
 import contextlib
 import io
 import json
-import math
 import shutil
 import tempfile
 from pathlib import Path

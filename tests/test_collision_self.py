@@ -162,7 +162,7 @@ def test_the_payload_over_the_hip_is_refused_by_the_planner():
     from torso_planner.model.load import Load
     from torso_planner.model.torso import Torso
     from torso_planner.workspace.workspace import Workspace
-    from torso_planner.plan.scene_plan import SceneCheck
+    from torso_planner.plan.scene_check import SceneCheck
     torso = Torso.justin()
     q = np.radians([86.86, -81.19, 91.75])
     hold = (0.4531, -0.1799)

@@ -1,5 +1,4 @@
 """Certified collision check of the cubic joint spline against dense sampling."""
-import math
 
 import numpy as np
 import pytest

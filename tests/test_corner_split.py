@@ -18,7 +18,7 @@ from torso_planner.retime import retime
 from torso_planner.retime.smooth import SmoothedTrajectory
 from torso_planner.retime.trajectory import PiecewiseTrajectory
 from torso_planner.plan.scene_joint_path import SPACING_M, certify_phase_spline, corner_turns_rad, scene_joint_path
-from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M
+from torso_planner.plan.scene_check import DEFAULT_MARGIN_M
 from torso_planner.tasks.scene_task import plan_scene_task
 from torso_planner.status import Status
 from torso_planner.verify.verify import verify

@@ -4,7 +4,6 @@ import pytest
 
 from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
-from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.model.dynamics import TorsoDynamics
 from torso_planner.tasks.lift import LiftTask, solve_lift

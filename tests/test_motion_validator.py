@@ -16,7 +16,6 @@ from hypothesis import strategies as st
 
 from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
-from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.errors import InvalidInputError
 from torso_planner.plan.motion_validator import ExactMotionValidator, SegmentChecker

@@ -11,9 +11,11 @@ from torso_planner.model.margins import Margins
 from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.errors import InvalidInputError, UnknownNameError
-from torso_planner.plan.objectives import DurationModel, edge_cost, path_cost
+from torso_planner.plan.duration_kernel import edge_cost
+from torso_planner.plan.objectives import DurationModel, path_cost
 from torso_planner.plan.registry import ExcludedPlannerError, OPTIMIZING, check_planner_name
-from torso_planner.plan.scene_plan import SceneCheck, plan_in_scene
+from torso_planner.plan.scene_check import SceneCheck
+from torso_planner.plan.scene_plan import plan_in_scene
 from torso_planner.world import Cylinder, Scene
 from torso_planner.world.clearance import SceneClearance
 from torso_planner.world.robot_model import RobotCollisionModel
@@ -242,7 +244,7 @@ def test_bad_objective_and_planner_names():
 
 
 def test_shortcuts_under_the_objective_keep_every_edge_certified_and_lower_the_cost():
-    from torso_planner.plan.scene_plan import _edge_cost_function, shortcut_under_objective
+    from torso_planner.plan.objective_simplify import _edge_cost_function, shortcut_under_objective
     chk = SceneCheck(APPROACH, SceneClearance(MODEL, Scene("floor")))
     zig = np.array([[0.0, 0.05, 0.50], [0.1, 0.25, 0.45], [0.0, 0.10, 0.40], [0.2, 0.28, 0.32], [0.1, 0.20, 0.25]])
     assert chk.valid_path(zig)
@@ -257,7 +259,7 @@ def test_shortcuts_under_the_objective_keep_every_edge_certified_and_lower_the_c
 
 
 def test_vertex_reduction_under_the_objective_drops_only_certified_and_not_costlier_vertices():
-    from torso_planner.plan.scene_plan import _edge_cost_function, reduce_vertices_under_objective
+    from torso_planner.plan.objective_simplify import _edge_cost_function, reduce_vertices_under_objective
     # free space: the kinks of a zig-zag all go (each merged edge certified and, with the vertex cost, cheaper)
     free = SceneCheck(APPROACH, SceneClearance(MODEL, Scene("floor")))
     zig = np.array([[0.0, 0.05, 0.50], [0.02, 0.12, 0.47], [0.0, 0.18, 0.45], [0.03, 0.24, 0.40], [0.0, 0.30, 0.36]])
@@ -288,7 +290,7 @@ def test_vertex_reduction_under_the_objective_drops_only_certified_and_not_costl
 
 @pytest.mark.parametrize("objective", ["duration", "length"])
 def test_plan_with_an_objective_leaves_no_vertex_the_objective_could_drop(objective):
-    from torso_planner.plan.scene_plan import _edge_cost_function
+    from torso_planner.plan.objective_simplify import _edge_cost_function
     chk = _post_check()
     r = plan_in_scene(chk, START, GOAL, planner="RRTstar", seed=3, time_limit_s=0.3, objective=objective, smooth=False)
     assert r.ok and r.post == "simplified" and r.check(chk) and chk.valid_path(r.path), r.reason

@@ -8,7 +8,6 @@ import pytest
 
 from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
-from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.errors import InvalidInputError
 from torso_planner.plan.ompl_adapter import WorkspaceValidityChecker, make_space, reach_bounds, set_state, space_information, state_to_array

@@ -11,7 +11,6 @@ from PIL import Image
 from torso_planner.errors import InvalidInputError
 from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
-from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.workspace import plots
 from torso_planner.cli.main import main

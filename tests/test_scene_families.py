@@ -9,7 +9,7 @@ import pytest
 from torso_planner.errors import InvalidInputError
 from torso_planner.tasks.scene_task import plan_scene_task
 from torso_planner.world.scene import support_of
-from torso_planner.world import PickObject, PlaceTarget, Scene, load_scene
+from torso_planner.world import PickObject, Scene, load_scene
 from torso_planner.world.families import BASE, BASE_HALF_WIDTH_M, SIDE_GAP_MIN_M, UNDER_TABLE_MIN_GAP_M, _table, generate, replay
 from torso_planner.world.solids import overlap_depth
 

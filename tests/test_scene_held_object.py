@@ -10,7 +10,7 @@ import pytest
 from torso_planner.cli.main import main
 from torso_planner.tasks.lift import LiftTask, solve_lift
 from torso_planner.tasks.scene_lift import collision_model
-from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M
+from torso_planner.plan.scene_check import DEFAULT_MARGIN_M
 from torso_planner.world import load_scene
 from torso_planner.world.robot_model import RobotCollisionModel
 

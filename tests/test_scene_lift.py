@@ -12,8 +12,9 @@ from torso_planner.errors import InvalidInputError
 from torso_planner.cli.main import main
 from torso_planner.tasks.lift import LiftTask, solve_lift
 from torso_planner.tasks.scene_lift import collision_model
-from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M
-from torso_planner.verify.scene_verify import phase_contexts, verify_collisions
+from torso_planner.plan.scene_check import DEFAULT_MARGIN_M
+from torso_planner.verify.phase_context import phase_contexts
+from torso_planner.verify.scene_verify import verify_collisions
 from torso_planner.status import Status
 from torso_planner.world import load_scene
 

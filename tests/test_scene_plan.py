@@ -10,9 +10,11 @@ from torso_planner.model.margins import Margins
 from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.errors import InvalidInputError
-from torso_planner.plan.scene_plan import SCENE_RANGE_M, SceneCheck, make_scene_planner, plan_in_scene
+from torso_planner.plan.scene_check import SceneCheck
+from torso_planner.plan.scene_ompl import SCENE_RANGE_M, make_scene_planner
+from torso_planner.plan.scene_plan import plan_in_scene
 from torso_planner.status import Status
-from torso_planner.world import Box, Cylinder, Scene, load_scene
+from torso_planner.world import Box, Cylinder, Scene
 from torso_planner.world.clearance import SceneClearance
 from torso_planner.world.obstacles import Obstacles
 from torso_planner.world.robot_model import RobotCollisionModel

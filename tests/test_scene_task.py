@@ -9,7 +9,8 @@ from torso_planner.model.margins import Margins
 from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.errors import UnknownNameError
-from torso_planner.tasks.scene_task import plan_scene_task, vertical_support_edge
+from torso_planner.tasks.scene_task import plan_scene_task
+from torso_planner.tasks.vertical_edge import vertical_support_edge
 from torso_planner.world.scene import support_of
 from torso_planner.status import Status
 from torso_planner.world import Box, PickObject, PlaceTarget, Scene, load_scene

@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 
 from torso_planner.cli.main import main
-from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M
-from torso_planner.verify.scene_verify import hold_of, phase_contexts, verify_collisions
+from torso_planner.plan.scene_check import DEFAULT_MARGIN_M
+from torso_planner.verify.holds import hold_of
+from torso_planner.verify.phase_context import phase_contexts
+from torso_planner.verify.scene_verify import verify_collisions
 from torso_planner.verify.table import TrajectoryTable
 from torso_planner.world import Box, Scene, load_scene, write_scene
 from torso_planner.world.robot_model import RobotCollisionModel
@@ -169,7 +171,7 @@ def test_family_place_lifts_with_noise_pass_their_own_check(tmp_path, payload_kg
 def test_blend_states_may_differ_from_the_phase_ends_by_the_sampling_offset_only():
     """A phase starts at rest between two table samples, so its first sample lies up to a dt^2 / 2 from
     the blend's recorded state (1.4e-6 m seen at 1 kHz): that passes, a blend moved by 5 mm does not."""
-    from torso_planner.verify.scene_verify import BLEND_TOL, hold_problems
+    from torso_planner.verify.holds import BLEND_TOL, hold_problems
     from torso_planner.world.payload import PayloadHold
     q = np.array([[0.3, -0.4, 1.2], [0.1, -0.2, 0.9], [-0.2, 0.1, 0.5]])
     s = np.column_stack([q[:, 0], MODEL.torso.fk(q[:, 1:3]).reshape(-1, 2)])

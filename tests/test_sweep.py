@@ -14,7 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from torso_planner.sweep.engine import SweepSpec, load_spec, parse_payloads, run_id_of
+from torso_planner.sweep.engine import SweepSpec, load_spec
+from torso_planner.sweep.run_spec import run_id_of
+from torso_planner.sweep.spec_keys import parse_payloads
 from torso_planner.sweep.plots import liftable_map, plot_all, wilson_interval
 from torso_planner.sweep.local import run_local
 from torso_planner.sweep.records import FIELDS, METRIC_FIELDS, PARAM_FIELDS

@@ -12,7 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from torso_planner.sweep.engine import ExecutionDraw, SweepSpec, load_spec, run_id_of
+from torso_planner.sweep.engine import SweepSpec, load_spec
+from torso_planner.sweep.run_spec import ExecutionDraw, run_id_of
 from torso_planner.sweep.outputs import executed_by_payload
 from torso_planner.sweep.plots import execution_table, has_execution, plot_all, plot_planned_vs_executed
 from torso_planner.sweep.records import EXEC_FIELDS, FIELDS

@@ -334,7 +334,7 @@ def test_quiet_distributed_respects_verbose():
 
 # ---------------------------------------------------------------- 8: shipped specs are package data
 def test_shipped_specs_are_package_data(tmp_path, monkeypatch):
-    from torso_planner.sweep.engine import shipped_specs
+    from torso_planner.sweep.spec_file import shipped_specs
     cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())
     assert "sweeps/*.toml" in cfg["tool"]["setuptools"]["package-data"]["torso_planner.sweep"]
     assert {"default", "small"} <= set(shipped_specs())

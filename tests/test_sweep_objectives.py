@@ -12,7 +12,8 @@ import sys
 
 import pytest
 
-from torso_planner.sweep.engine import SweepSpec, load_spec, run_id_of
+from torso_planner.sweep.engine import SweepSpec, load_spec
+from torso_planner.sweep.run_spec import run_id_of
 from torso_planner.sweep.records import PARAM_FIELDS, planner_label
 from torso_planner.sweep.scene_report import scene_report
 from torso_planner.sweep.store import SweepStore

@@ -18,11 +18,13 @@ from pathlib import Path
 
 import pytest
 
-from torso_planner.sweep.engine import SweepSpec, load_spec, run_id_of
+from torso_planner.sweep.engine import SweepSpec, load_spec
+from torso_planner.sweep.run_spec import run_id_of
 from torso_planner.sweep.cli import main as sweep_main
 from torso_planner.sweep.records import METRIC_FIELDS, PARAM_FIELDS, SCENE_FIELDS, SCENE_METRIC_FIELDS
 from torso_planner.sweep.scene_report import scene_report
-from torso_planner.sweep.scenes import FAMILY_PARAMETERS, parse_family_option, scene_sha
+from torso_planner.sweep.scene_keys import parse_family_option
+from torso_planner.sweep.scenes import FAMILY_PARAMETERS, scene_sha
 from torso_planner.sweep.store import SweepStore
 from torso_planner.errors import InvalidInputError
 from torso_planner.world.families import generate, replay

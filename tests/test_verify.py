@@ -10,7 +10,8 @@ from torso_planner.errors import InvalidInputError
 from torso_planner.model.torso import Torso
 from torso_planner.model.dynamics import TorsoDynamics
 from torso_planner.retime import retime
-from torso_planner.verify.verify import VerifyReport, Violation, verify, verify_trajectory
+from torso_planner.verify.report import VerifyReport, Violation
+from torso_planner.verify.verify import verify, verify_trajectory
 
 D = math.radians
 STAND = np.array([0.0, D(-10.0), D(20.0)])

@@ -6,7 +6,8 @@ The subpackages follow the data flow, each importing only the ones before it:
 
 ``errors``, ``status``, ``validate``, ``files`` and ``toml_text`` are the foundation every stage uses.
 The names below are the ones a user needs; each is defined once in its subpackage and imported from
-there on first use (so ``import torso_planner`` stays cheap and ``torso --help`` does not load
+there on first use (``execute_trajectory`` is ``execute.simulate.execute``: ``torso_planner.execute``
+is the subpackage) (so ``import torso_planner`` stays cheap and ``torso --help`` does not load
 OMPL, TOPP-RA or MuJoCo)::
 
     import torso_planner as tp
@@ -24,9 +25,9 @@ _EXPORTS = {
     "Load": "torso_planner.model.load", "Margins": "torso_planner.model.margins",
     "TorsoDynamics": "torso_planner.model.dynamics", "ReachModel": "torso_planner.model.reach",
     "CollisionGeometry": "torso_planner.model.collision_geometry",
-    "load_robot": "torso_planner.model.robot_file",
+    "load_robot": "torso_planner.model.torso",
     # workspace
-    "Workspace": "torso_planner.workspace.workspace", "Verdict": "torso_planner.workspace.workspace",
+    "Workspace": "torso_planner.workspace.workspace", "Verdict": "torso_planner.workspace.explain",
     "Arc": "torso_planner.workspace.geometry", "Line": "torso_planner.workspace.geometry",
     # world
     "Scene": "torso_planner.world.scene", "PickObject": "torso_planner.world.scene",
@@ -37,12 +38,12 @@ _EXPORTS = {
     "TrajectoryTable": "torso_planner.verify.table", "check_file": "torso_planner.verify.check",
     "check_table": "torso_planner.verify.check", "CheckResult": "torso_planner.verify.check",
     # tasks
-    "LiftTask": "torso_planner.tasks.lift", "LiftResult": "torso_planner.tasks.lift",
+    "LiftTask": "torso_planner.tasks.lift_task", "LiftResult": "torso_planner.tasks.lift_result",
     "solve_lift": "torso_planner.tasks.lift",
     "CapabilitySetting": "torso_planner.tasks.capability", "capability_curve": "torso_planner.tasks.capability",
     "capability_map": "torso_planner.tasks.capability",
     # execute
-    "execute": "torso_planner.execute.simulate", "ExecutionResult": "torso_planner.execute.simulate",
+    "execute_trajectory": "torso_planner.execute.simulate:execute", "ExecutionResult": "torso_planner.execute.simulate",
     "Mismatch": "torso_planner.execute.mismatch", "Tolerances": "torso_planner.execute.verdict",
     # foundation
     "Status": "torso_planner.status",
@@ -58,10 +59,10 @@ __all__ = sorted(_EXPORTS)
 def __getattr__(name: str):
     """Import a public name from the module that defines it, on first use (PEP 562)."""
     try:
-        module = _EXPORTS[name]
+        module, _, attr = _EXPORTS[name].partition(":")
     except KeyError:
         raise AttributeError(f"module 'torso_planner' has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), name)
+    value = getattr(importlib.import_module(module), attr or name)
     globals()[name] = value
     return value
 

@@ -23,7 +23,7 @@ def toml_value(v, what: str) -> str:
             raise InvalidInputError(what, f"cannot write the non-finite number {v!r}")
         return repr(v)
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+        return toml_string(v, what)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(toml_value(x, what) for x in v) + "]"
     if isinstance(v, dict):
@@ -31,10 +31,32 @@ def toml_value(v, what: str) -> str:
     raise InvalidInputError(what, f"cannot write a {type(v).__name__} to TOML")
 
 
+_ESCAPES = {"\\": "\\\\", '"': '\\"', "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+_BARE_KEY = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-")
+
+
+def toml_string(s: str, what: str) -> str:
+    """A TOML basic string of ``s`` that ``tomllib`` reads back exactly: quote, backslash and every control
+    character (U+0000..U+001F, U+007F, which TOML does not allow raw) escaped. A lone surrogate (not
+    encodable in UTF-8) is refused."""
+    out = []
+    for i, ch in enumerate(s):
+        if ch in _ESCAPES:
+            out.append(_ESCAPES[ch])
+        elif ch < " " or ch == "\x7f":
+            out.append(f"\\u{ord(ch):04X}")
+        elif "\ud800" <= ch <= "\udfff":
+            raise InvalidInputError(what, f"cannot write the lone surrogate U+{ord(ch):04X} (position {i}) of "
+                                    f"the string {s[:40]!r} to TOML (not UTF-8)")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
 def toml_key(k, what: str = "toml") -> str:
-    """A bare key when it can be one, else a quoted one."""
+    """A bare key when it can be one (ASCII letters, digits, ``_``, ``-``), else a quoted one."""
     k = str(k)
-    return k if k and all(ch.isalnum() or ch in "_-" for ch in k) else toml_value(k, what)
+    return k if k and all(ch in _BARE_KEY for ch in k) else toml_string(k, what)
 
 
 def toml_table(lines: list, name: str, table: dict, what: str, *, array: bool = False) -> None:

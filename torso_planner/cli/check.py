@@ -15,7 +15,8 @@ import sys
 from pathlib import Path
 
 from torso_planner.cli.robot_arg import add_torso_argument
-from torso_planner.verify.check import check_file, write_junit
+from torso_planner.verify.check import check_file
+from torso_planner.verify.junit import write_junit
 from torso_planner.cli.commands import COMMANDS
 
 

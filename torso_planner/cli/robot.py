@@ -8,13 +8,20 @@ Examples::
     torso robot import torso.urdf --coupling torso.coupling.toml -o my_robot.toml
 
 ``export --urdf`` also writes the coupling file next to the URDF (``<stem>.coupling.toml``, or
-``--coupling``): the URDF mimic tag cannot express q4 = -(q2 + q3).
+``--coupling``): the URDF mimic tag cannot express q4 = -(q2 + q3). ``--toml -``, ``--mjcf -`` and
+``import -o -`` write to stdout (the "wrote" lines then go to stderr). Every output is built before
+the first one is written: a refused robot or path leaves no file behind.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import sys
+import xml.etree.ElementTree as ET
+from dataclasses import replace
+from pathlib import Path
+from xml.sax.saxutils import escape
 
 from torso_planner.cli.robot_arg import torso_help
 from torso_planner.model.torso import GRAVITY_M_S2
@@ -22,11 +29,13 @@ from torso_planner.model.robot_file import dumps_robot, torso_to_dict
 from torso_planner.cli.robot_arg import resolve
 from torso_planner.errors import InvalidInputError
 from torso_planner.files import write_text_atomic
-from torso_planner.model.robot_file import write_robot
-from torso_planner.model.urdf import write_urdf
+from torso_planner.model.urdf import dumps_coupling, to_urdf
 from torso_planner.execute.mjcf import build_mjcf
 from torso_planner.model.urdf import load_urdf
 from torso_planner.cli.commands import COMMANDS
+
+STDOUT = "-"
+"""The path that means stdout (``--toml``, ``--mjcf``, ``import -o``)."""
 
 
 def register(sub) -> None:
@@ -94,29 +103,129 @@ def _show(args) -> int:
     return 0
 
 
+def _output(value, flag: str, *, stdout_ok: bool) -> str | Path:
+    """The path of an output flag, checked before anything is written (STDOUT when allowed and given)."""
+    text = str(value)
+    if text == STDOUT:
+        if stdout_ok:
+            return STDOUT
+        raise InvalidInputError(flag, "'-' (stdout) is not supported here: the URDF goes with its coupling file; "
+                                "give a file path")
+    if not text.strip():
+        raise InvalidInputError(flag, "must name a file, got an empty string")
+    p = Path(text)
+    if p.is_dir():
+        raise InvalidInputError(flag, f"{text!r} is a directory: give the path of the file to write")
+    parent = p.parent
+    if not parent.is_dir():
+        what = "does not exist" if not parent.exists() else "is not a directory"
+        raise InvalidInputError(flag, f"cannot write {text!r}: its directory {str(parent)!r} {what}")
+    return p
+
+
+def _distinct(outputs: dict) -> None:
+    """Refuse two outputs on one path (or two on stdout): the second would overwrite the first."""
+    seen = {}
+    for flag, path in outputs.items():
+        key = STDOUT if path == STDOUT else path.resolve()
+        if key in seen:
+            shown = "stdout ('-')" if path == STDOUT else f"the file {str(path)!r}"
+            raise InvalidInputError(f"{seen[key]} and {flag}", f"both name {shown}: give each output its own path")
+        seen[key] = flag
+
+
+def _write(outputs: dict, texts: dict) -> None:
+    """Write each flag's text to its path (stdout for STDOUT); an OSError names the flag and the path."""
+    for flag, path in outputs.items():
+        if path == STDOUT:
+            sys.stdout.write(texts[flag])
+            sys.stdout.flush()
+            continue
+        try:
+            write_text_atomic(path, texts[flag])
+        except OSError as exc:
+            raise InvalidInputError(flag, f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
+
+
+def _shown(path) -> str:
+    return "to stdout" if path == STDOUT else str(path)
+
+
+def _well_formed(xml: str) -> bool:
+    try:
+        ET.fromstring(xml)
+    except ET.ParseError:
+        return False
+    return True
+
+
+def _mjcf_text(t) -> str:
+    """The MJCF of ``t``, well-formed XML for every robot name (build_mjcf puts the name into an
+    attribute and a comment as it is: a name with ``&``, ``<`` or ``--`` is handed over escaped)."""
+    text = build_mjcf(t, upper_body_izz_kgm2=t.upper_body_izz_kgm2)
+    if not _well_formed(text):
+        text = build_mjcf(replace(t, name=escape(t.name, {"-": "&#45;"})), upper_body_izz_kgm2=t.upper_body_izz_kgm2)
+    if not _well_formed(text):
+        raise InvalidInputError("--mjcf", f"the MJCF of robot {t.name!r} is not well-formed XML")
+    return text
+
+
 def _export(args) -> int:
 
     if not (args.urdf or args.mjcf or args.toml):
         raise InvalidInputError("torso robot export", "give at least one of --urdf, --mjcf, --toml")
     if args.coupling and not args.urdf:
         raise InvalidInputError("--coupling", "only goes with --urdf")
-    t = resolve(args.robot)
+    out = {}
     if args.urdf:
-        u, c = write_urdf(t, args.urdf, args.coupling)
-        print(f"wrote {u} (URDF of the chain q1..q4) and {c} (its coupling file)")
+        out["--urdf"] = _output(args.urdf, "--urdf", stdout_ok=False)
+        default = out["--urdf"].with_name(out["--urdf"].stem + ".coupling.toml")
+        flag = "--coupling" if args.coupling else "--coupling (default: <urdf stem>.coupling.toml)"
+        out[flag] = _output(args.coupling or default, flag, stdout_ok=False)
+    for flag, value in (("--mjcf", args.mjcf), ("--toml", args.toml)):
+        if value:
+            out[flag] = _output(value, flag, stdout_ok=True)
+    _distinct(out)
+    src = Path(args.robot)
+    for flag, path in out.items():
+        if flag != "--toml" and path != STDOUT and src.is_file() and path.resolve() == src.resolve():
+            raise InvalidInputError(f"{flag} and NAME|FILE", f"both name {args.robot!r}: the export would overwrite "
+                                    "the robot file it is made from")
+    t = resolve(args.robot)
+    build = {"--urdf": lambda: to_urdf(t), "--mjcf": lambda: _mjcf_text(t),
+             "--toml": lambda: dumps_robot(t, header=f"exported by `torso robot export {args.robot}`")}
+    texts = {flag: build.get(flag, lambda: dumps_coupling(t))() for flag in out}
+    _write(out, texts)
+    say = _say(out)
+    paths = list(out.values())
+    if args.urdf:
+        say(f"wrote {paths.pop(0)} (URDF of the chain q1..q4) and {paths.pop(0)} (its coupling file)")
     if args.mjcf:
-        path = write_text_atomic(args.mjcf, build_mjcf(t, upper_body_izz_kgm2=t.upper_body_izz_kgm2))
-        print(f"wrote {path} (MJCF: tendon coupling, motors with the torque limits)")
+        say(f"wrote {_shown(out['--mjcf'])} (MJCF: tendon coupling, motors with the torque limits)")
     if args.toml:
-        path = write_robot(t, args.toml, header=f"exported by `torso robot export {args.robot}`")
-        print(f"wrote {path} (robot file)")
+        say(f"wrote {_shown(out['--toml'])} (robot file)")
     return 0
 
 
+def _say(outputs: dict):
+    """print, or print to stderr when an output goes to stdout (which then holds only that output)."""
+    if STDOUT in outputs.values():
+        return lambda line: print(line, file=sys.stderr)
+    return print
+
+
 def _import(args) -> int:
+    outputs = {"-o": _output(args.out, "-o", stdout_ok=True)}
+    inputs = {"URDF": args.urdf, "--coupling": args.coupling}
+    for flag, value in inputs.items():
+        if outputs["-o"] != STDOUT and Path(value).exists() and Path(value).resolve() == outputs["-o"].resolve():
+            raise InvalidInputError(f"-o and {flag}", f"both name {str(value)!r}: the robot file would overwrite "
+                                    "the input it is built from; give another -o")
     t = load_urdf(args.urdf, args.coupling)
-    path = write_robot(t, args.out, header=f"imported by `torso robot import {args.urdf} --coupling {args.coupling}`")
+    text = dumps_robot(t, header=f"imported by `torso robot import {args.urdf} --coupling {args.coupling}`")
+    say = _say(outputs)
     for line in _facts(t):
-        print(line)
-    print(f"wrote {path}")
+        say(line)
+    _write(outputs, {"-o": text})
+    say(f"wrote {_shown(outputs['-o'])}")
     return 0

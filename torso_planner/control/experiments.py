@@ -31,6 +31,9 @@ Metrics (JSON): per boundary the maximum penetration [m] of the paper's boundari
 tau3 beyond +-140 N m (start, end, time outside, peak excess and its time; runs less than
 ``MERGE_GAP_S`` = 50 ms apart are one excursion). Experiment 1 is also run with the
 controller's boundaries built with load-dependent ``torso_planner.Margins`` to show their effect.
+
+The inputs are in ``torso_planner.control.experiment_setup``, the metrics in
+``torso_planner.control.experiment_metrics``; this module runs the experiments and writes their files.
 """
 from __future__ import annotations
 
@@ -48,6 +51,9 @@ from torso_planner.workspace.workspace import Workspace
 from torso_planner.model.dynamics import TorsoDynamics
 from torso_planner.errors import InvalidInputError
 
+from torso_planner.control.experiment_metrics import summarize
+from torso_planner.control.experiment_setup import (DEFAULT_ROBOT, EXP1_START_DEG, EXP1_WAYPOINTS, EXP2_PROFILE,
+                                                    MARGINS_DEMO, TAU_LIMITS_NM, HandGuide, torque_profile)
 from torso_planner.control.law import RepulsionController
 from torso_planner.control.potential import CubicPotential
 from torso_planner.control.repulsion import RepulsionField
@@ -98,143 +104,8 @@ def _run_progress(progress, name: str, index: int, total: int):
     return lambda t_s, duration_s: progress(RunProgress(name, index, total, t_s, duration_s))
 
 
-DEFAULT_ROBOT = "justin-conservative"
-"""The robot of the experiments: Justin with the conservative boundary limits +-140 N m (Sec. III-A).
-Every run takes its geometry, masses and boundary torque limits from the ``torso`` it is given."""
-TAU_LIMITS_NM = Torso.preset(DEFAULT_ROBOT).tau_limits_nm
-"""Conservative limits of the experiments (Sec. III-A) [N m], read from justin-conservative.toml."""
-
-
 def _robot(torso) -> Torso:
     return Torso.load(DEFAULT_ROBOT if torso is None else torso)
-
-EXP1_START_DEG = (-30.0, 80.0)
-"""Start configuration (q2, q3) [deg] of both experiments: TCP at about (0.08, 0.45) m."""
-
-EXP1_WAYPOINTS = ((0.0, (0.08, 0.45)), (4.0, (0.45, 0.40)), (5.0, (0.45, 0.40)),
-                  (9.0, (0.05, 0.75)), (10.0, (0.05, 0.75)), (14.0, (-0.45, 0.35)), (15.0, (-0.45, 0.35)),
-                  (19.0, (-0.05, 0.05)), (20.0, (-0.05, 0.05)), (24.0, (0.30, 0.02)), (25.0, (0.30, 0.02)),
-                  (29.0, (0.08, 0.45)), (30.0, (0.08, 0.45)))
-"""Hand target (time [s], (x, z) [m]) of experiment 1; linear in between."""
-
-EXP2_PROFILE = ((0.0, 0.8, (0.0, 7.0, 3.0)), (2.5, 3.5, (0.0, -8.0, 2.0)))
-"""Experiment 2 torque pulses (start [s], end [s], (tau1, tau2, tau3) [N m]) added to the control law."""
-
-MARGINS_DEMO = Margins(accel_margin_m_s2=0.5, force_margin_n=20.0, tau_margin_nm=0.0, clearance_margin_m=0.0,
-                       q3_min_deg=0.0)
-"""Load-disc margin for the comparison run of experiment 1: rho = 47.9 kg * 0.5 m/s^2 + 20 N = 44 N."""
-
-
-@dataclass(frozen=True)
-class HandGuide:
-    """A user's hand: spring-damper toward a moving target, force saturated at ``f_max_n``."""
-
-    waypoints: tuple = EXP1_WAYPOINTS
-    stiffness_n_m: float = 400.0
-    damping_n_s_m: float = 80.0
-    f_max_n: float = 45.0
-
-    def target(self, t_s: float) -> np.ndarray:
-        ts = np.array([w[0] for w in self.waypoints])
-        ps = np.array([w[1] for w in self.waypoints])
-        return np.array([np.interp(t_s, ts, ps[:, 0]), np.interp(t_s, ts, ps[:, 1])])
-
-    def __call__(self, t_s: float, tcp_m, tcp_vel_m_s) -> np.ndarray:
-        f = self.stiffness_n_m * (self.target(t_s) - tcp_m) - self.damping_n_s_m * np.asarray(tcp_vel_m_s)
-        norm = float(np.hypot(*f))
-        return f if norm <= self.f_max_n else f * (self.f_max_n / norm)
-
-
-def torque_profile(profile=EXP2_PROFILE):
-    """``t_s -> (3,)`` piecewise-constant joint torque [N m] from (start, end, torque) pulses."""
-    def extra(t_s: float) -> np.ndarray:
-        for t0, t1, tau in profile:
-            if t0 <= t_s < t1:
-                return np.asarray(tau, dtype=float)
-        return np.zeros(3)
-    return extra
-
-
-# ---------------------------------------------------------------------- metrics
-MERGE_GAP_S = 0.05
-"""Excursions of the same limit separated by less than this are merged into one [s]."""
-
-
-def torque_excursions(result: SimResult, limits_nm=None, merge_gap_s: float = MERGE_GAP_S) -> list[dict]:
-    """Every excursion of commanded tau2 or tau3 beyond its limit, as a list of dicts sorted by start.
-
-    Runs of samples outside the same limit that are separated by less than ``merge_gap_s`` are one
-    excursion (a chattering contact is one event, not hundreds). Each dict: ``torque``, ``limit``,
-    ``limit_nm``, ``t_start_s``, ``t_end_s`` (first / last sample outside), ``span_s`` (t_end - t_start
-    + dt), ``time_outside_s`` (samples outside x dt), ``peak_excess_nm`` [N m] and ``t_peak_s``.
-    ``limits_nm``: ((tau2_lo, tau2_hi), (tau3_lo, tau3_hi)) [N m] (None: ``TAU_LIMITS_NM``).
-    """
-    limits_nm = TAU_LIMITS_NM if limits_nm is None else limits_nm
-    out = []
-    gap = max(1, int(round(merge_gap_s / result.dt_s)))
-    for j, name in ((1, "tau2"), (2, "tau3")):
-        lo, hi = limits_nm[j - 1]
-        tau = result.tau_nm[:, j]
-        for side, excess in (("min", lo - tau), ("max", tau - hi)):
-            bad = excess > 0.0
-            if not bad.any():
-                continue
-            edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(int), [0]])))
-            runs = [[a, b] for a, b in zip(edges[::2], edges[1::2])]      # [first, one past last)
-            merged = [runs[0]]
-            for a, b in runs[1:]:
-                if a - merged[-1][1] < gap:
-                    merged[-1][1] = b
-                else:
-                    merged.append([a, b])
-            for a, b in merged:
-                k = a + int(np.argmax(excess[a:b]))
-                out.append({"torque": name, "limit": f"{name}_{side}", "limit_nm": lo if side == "min" else hi,
-                            "t_start_s": round(float(result.t_s[a]), 4), "t_end_s": round(float(result.t_s[b - 1]), 4),
-                            "span_s": round(float((b - a) * result.dt_s), 4),
-                            "time_outside_s": round(float(np.count_nonzero(bad[a:b]) * result.dt_s), 4),
-                            "peak_excess_nm": round(float(excess[k]), 3), "t_peak_s": round(float(result.t_s[k]), 4)})
-    return sorted(out, key=lambda e: e["t_start_s"])
-
-
-def penetrations(result: SimResult, torso: Torso, load: Load, stride: int = 10) -> dict:
-    """Max penetration [m] of each paper boundary (static load, Margins.none()) over the run (every ``stride`` step)."""
-    ref = RepulsionField(torso, load, tau_limits_nm=torso.tau_limits_nm, margins=Margins.none(), implicit_load_fix=False)
-    worst: dict[str, float] = {}
-    for q in result.q[::stride, 1:]:
-        for term in ref.evaluate(q).terms:
-            worst[term.name] = max(worst.get(term.name, 0.0), -term.distance_f_m)
-    return {k: round(max(v, 0.0), 5) for k, v in worst.items()}
-
-
-def joint_limit_excess_deg(result: SimResult, torso: Torso) -> dict:
-    """Largest excursion past each Table I bound (the simulated torso has no mechanical end stops) [deg]."""
-    q2, q3 = result.q[:, 1], result.q[:, 2]
-    (a0, a1), (b0, b1), (s0, s1) = torso.q2_range_rad, torso.q3_range_rad, torso.q23_range_rad
-    ex = {"q2_min": a0 - q2, "q2_max": q2 - a1, "q3_min": b0 - q3, "q3_max": q3 - b1,
-          "q2+q3_min": s0 - (q2 + q3), "q2+q3_max": (q2 + q3) - s1}
-    return {k: round(float(np.degrees(v.max())), 3) for k, v in ex.items() if v.max() > 0}
-
-
-def summarize(result: SimResult, torso: Torso, load: Load) -> dict:
-    exc = torque_excursions(result, torso.tau_limits_nm)
-    past = joint_limit_excess_deg(result, torso)
-    status = result.status
-    if status == "ok" and past:   # the simulation ran, but a real torso would have hit its end stops
-        status = "ok, but past Table I: " + ", ".join(f"{k} by {v:g} deg" for k, v in past.items())
-    return {"status": status, "duration_s": float(result.t_s[-1]), "dt_s": result.dt_s,
-            "joint_limit_excess_deg": past,
-            "max_penetration_m": penetrations(result, torso, load),
-            "torque_excursions": exc,
-            "max_torque_excess_nm": {n: max([e["peak_excess_nm"] for e in exc if e["torque"] == n], default=0.0)
-                                     for n in ("tau2", "tau3")},
-            "time_outside_torque_limits_s": round(sum(e["time_outside_s"] for e in exc), 4),
-            "max_abs_tau_nm": [round(float(v), 2) for v in np.abs(result.tau_nm[:, 1:]).max(axis=0)],
-            "max_repulsive_force_n": round(float(np.hypot(*result.f_rep_n.T).max()), 2),
-            "max_user_force_n": round(float(np.hypot(*result.f_ext_n.T).max()), 2),
-            "dissipated_j": round(result.dissipated_j, 4),
-            "base_dissipated_j": round(result.base_dissipated_j, 4),
-            "active_fraction": round(float(result.active.mean()), 4)}
 
 
 # ---------------------------------------------------------------------- runs
@@ -336,7 +207,7 @@ def write_exp1(out_dir, duration_s: float = 30.0, progress=None, torso=None) -> 
     duration_s = check_duration(duration_s)
     torso = _robot(torso)
     _check_progress(progress)
-    import matplotlib
+    import matplotlib              # local: matplotlib is heavy and needed only to write the figures
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -392,7 +263,7 @@ def write_exp2(out_dir, duration_s: float = 5.0, xis=(0.0, 0.3, 0.6), progress=N
     duration_s = check_duration(duration_s)
     torso = _robot(torso)
     _check_progress(progress)
-    import matplotlib
+    import matplotlib              # local: matplotlib is heavy and needed only to write the figures
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

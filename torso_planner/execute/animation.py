@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -49,10 +50,9 @@ def animate_execution(result: ExecutionResult, path, *, fps: float = 20.0, max_f
         max_frames: at most this many frames, in [2, MAX_FRAMES].
         dpi: resolution, 20-200 (the figure is 9 x 4.2 inches: 630 x 294 pixels at 70).
     """
+    # matplotlib (and Pillow, which it requires) on first use: heavy, and only the GIF needs them
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
-    from PIL import Image
 
     if not (isinstance(fps, (int, float)) and 0 < fps <= 60):
         raise InvalidInputError("fps", f"must be in (0, 60], got {fps!r}")
@@ -61,12 +61,46 @@ def animate_execution(result: ExecutionResult, path, *, fps: float = 20.0, max_f
     if not (isinstance(dpi, int) and 20 <= dpi <= 200):
         raise InvalidInputError("dpi", f"must be an integer in [20, 200], got {dpi!r}")
     out = check_output_path(path, (".gif",), "path")
-    torso = result.torso
-    l2 = torso.l2_m
     fig = Figure(figsize=(9.0, 4.2))
     FigureCanvasAgg(fig)
     ax = fig.add_axes((0.06, 0.12, 0.52, 0.78))
     axb = fig.add_axes((0.68, 0.12, 0.29, 0.78))
+    artists = _draw_workspace(ax, result)
+    artists.bars, artists.ff_ticks = _draw_torque_bars(axb, result)
+    frames = frame_indices(len(result), float(result.t_s[-1] - result.t_s[0]), fps, max_frames)
+    images = _render_frames(fig, dpi, result, frames, artists)
+    _write_gif(out, images, frames, result, fps)
+    log.info("wrote %s (%d frames)", out, len(frames))
+    return out
+
+
+@dataclass
+class _Artists:
+    """What changes from frame to frame: one workspace background per payload mass (image and load
+    description), the executed and planned stick figures, the chest, the payload, the title, the
+    torque bars and the feedforward ticks."""
+
+    backgrounds: dict
+    stick: object
+    ghost: object
+    chest: object
+    load_dot: object
+    title: object
+    bars: list = field(default_factory=list)
+    ff_ticks: list = field(default_factory=list)
+
+    def animated(self) -> list:
+        return ([img for img, _ in self.backgrounds.values()]
+                + [self.stick, self.chest, self.load_dot, self.ghost, self.title, *self.bars, *self.ff_ticks])
+
+
+def _draw_workspace(ax, result: ExecutionResult) -> _Artists:
+    """The left axes: the valid set of every carried load (hidden until its frames), the planned TCP
+    path and the (empty) moving artists."""
+    # matplotlib on first use (heavy, only the GIF needs it)
+    from matplotlib.colors import ListedColormap
+
+    torso = result.torso
     pts = np.concatenate([a.sample(100) for a in kinematic_arcs(torso)])
     (x0, z0), (x1, z1) = pts.min(axis=0) - 0.08, pts.max(axis=0) + 0.08
     box = (float(x0), float(x1), float(z0), float(z1) + 0.2)      # room for the chest above the TCP
@@ -92,6 +126,11 @@ def animate_execution(result: ExecutionResult, path, *, fps: float = 20.0, max_f
     ax.grid(True, lw=0.4, alpha=0.5)
     ax.legend(loc="lower left", fontsize=7)
     title = ax.set_title("", fontsize=9)
+    return _Artists(backgrounds, stick, ghost, chest, load_dot, title)
+
+
+def _draw_torque_bars(axb, result: ExecutionResult):
+    """The right axes: (bars of the applied tau1..tau3, ticks of the planned feedforward) against the limits."""
     lims = np.array(result.ctrl_range)
     names = ("tau1", "tau2", "tau3")
     bars = axb.bar(range(3), np.zeros(3), color="#888888", width=0.6)
@@ -105,8 +144,15 @@ def animate_execution(result: ExecutionResult, path, *, fps: float = 20.0, max_f
     axb.set_ylim(-1.15 * span, 1.15 * span)
     axb.set_ylabel("applied torque [N m] (blue: planned)")
     axb.grid(True, axis="y", lw=0.4, alpha=0.5)
-    frames = frame_indices(len(result), float(result.t_s[-1] - result.t_s[0]), fps, max_frames)
-    animated = [img for img, _ in backgrounds.values()] + [stick, chest, load_dot, ghost, title, *bars, *ff_ticks]
+    return bars, ff_ticks
+
+
+def _render_frames(fig, dpi: int, result: ExecutionResult, frames: np.ndarray, artists: _Artists) -> list:
+    """The RGB images of the frames: the static parts drawn once, the moving artists blitted on them."""
+    # Pillow on first use (a matplotlib requirement; only the GIF needs it)
+    from PIL import Image
+
+    animated = artists.animated()
     for a in animated:
         a.set_animated(True)
     fig.set_dpi(dpi)
@@ -115,29 +161,42 @@ def animate_execution(result: ExecutionResult, path, *, fps: float = 20.0, max_f
     static = canvas.copy_from_bbox(fig.bbox)
     images = []
     for k in frames:
-        m = float(result.payload_kg[k])
-        for mm, (img, _) in backgrounds.items():
-            img.set_visible(mm == m)
-        for line, q in ((stick, result.q[k, 1:3]), (ghost, result.q_plan[k, 1:3])):
-            knee = (l2 * math.sin(q[0]), l2 * math.cos(q[0]))
-            tcp = torso.fk(q)
-            line.set_data([0.0, knee[0], tcp[0]], [0.0, knee[1], tcp[1]])
-        tcp = result.tcp[k]
-        chest.set_data([tcp[0], tcp[0]], [tcp[1], tcp[1] + 0.25])
-        load_dot.set_data(([tcp[0] + 0.12], [tcp[1] - 0.05]) if m > 0 else ([], []))
-        for j in range(3):
-            bars[j].set_height(result.tau_applied[k, j])
-            bars[j].set_color("#c62828" if result.saturated[k, j] else "#888888")
-            ff_ticks[j].set_ydata([result.tau_ff[k, j]] * 2)
-        title.set_text(f"t = {result.t_s[k]:.2f} s  {result.phase[k]}  {backgrounds[m][1]}")
+        _update(artists, result, k)
         canvas.restore_region(static)
         for a in animated:
             fig.draw_artist(a)
         w, h = canvas.get_width_height()
         rgb = Image.frombuffer("RGBA", (w, h), bytes(canvas.buffer_rgba()), "raw", "RGBA", 0, 1).convert("RGB")
         images.append(rgb)
-    # one palette for all frames (from a montage of every 4th frame and the saturated ones), so that
-    # consecutive frames differ only where something moved and the GIF stays small
+    return images
+
+
+def _update(artists: _Artists, result: ExecutionResult, k: int) -> None:
+    """The moving artists at sample ``k``."""
+    torso, l2 = result.torso, result.torso.l2_m
+    m = float(result.payload_kg[k])
+    for mm, (img, _) in artists.backgrounds.items():
+        img.set_visible(mm == m)
+    for line, q in ((artists.stick, result.q[k, 1:3]), (artists.ghost, result.q_plan[k, 1:3])):
+        knee = (l2 * math.sin(q[0]), l2 * math.cos(q[0]))
+        tcp = torso.fk(q)
+        line.set_data([0.0, knee[0], tcp[0]], [0.0, knee[1], tcp[1]])
+    tcp = result.tcp[k]
+    artists.chest.set_data([tcp[0], tcp[0]], [tcp[1], tcp[1] + 0.25])
+    artists.load_dot.set_data(([tcp[0] + 0.12], [tcp[1] - 0.05]) if m > 0 else ([], []))
+    for j in range(3):
+        artists.bars[j].set_height(result.tau_applied[k, j])
+        artists.bars[j].set_color("#c62828" if result.saturated[k, j] else "#888888")
+        artists.ff_ticks[j].set_ydata([result.tau_ff[k, j]] * 2)
+    artists.title.set_text(f"t = {result.t_s[k]:.2f} s  {result.phase[k]}  {artists.backgrounds[m][1]}")
+
+
+def _write_gif(out: Path, images: list, frames: np.ndarray, result: ExecutionResult, fps: float) -> None:
+    """The GIF of the frames, with one palette for all of them (from a montage of every 4th frame and
+    the saturated ones), so that consecutive frames differ only where something moved and it stays small."""
+    # Pillow on first use (a matplotlib requirement; only the GIF needs it)
+    from PIL import Image
+
     pick = sorted(set(range(0, len(images), 4)) | {i for i, k in enumerate(frames) if result.saturated[k].any()})[:24]
     montage = Image.new("RGB", (images[0].width, images[0].height * len(pick)))
     for n, i in enumerate(pick):
@@ -147,8 +206,6 @@ def animate_execution(result: ExecutionResult, path, *, fps: float = 20.0, max_f
     with atomic_output(out) as tmp:
         images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=int(round(1000.0 / fps)),
                        loop=0, optimize=False)
-    log.info("wrote %s (%d frames)", out, len(frames))
-    return out
 
 
 __all__ = ["animate_execution", "frame_indices", "MAX_FRAMES"]

@@ -41,6 +41,7 @@ The MJCF mirrors ``torso_planner.model.dynamics.TorsoDynamics`` (docs/model.md Â
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from torso_planner.model.torso import GRAVITY_M_S2, Torso
 from torso_planner.validate import finite_scalar
@@ -128,16 +129,33 @@ def build_mjcf(torso: Torso, *, payload_kg: float = 0.0, upper_body_izz_kgm2: fl
     if not izz > 0.0:
         raise InvalidInputError("upper_body_izz_kgm2", f"{izz:g} kg m^2: MuJoCo needs a positive inertia on the "
                                                        "moving chest body")
+    return _document(torso, _Chest(m_ub, izz, m_pay, ox, oz), fr, lims, dt)
+
+
+class _Chest(NamedTuple):
+    """The moving chest of the MJCF: upper-body mass [kg] and isotropic inertia [kg m^2], the payload's
+    mass [kg] and offset (x, z) in the chest frame [m]."""
+
+    mass_kg: float
+    izz_kgm2: float
+    payload_kg: float
+    payload_x_m: float
+    payload_z_m: float
+
+
+def _joint(name: str, axis: str, fr: Friction, k: int | None) -> str:
+    """A hinge joint of the MJCF; ``k``: its index in the friction (None: frictionless)."""
+    extra = ""
+    if k is not None:
+        extra = f' damping="{_f(fr.viscous_nms_rad[k])}" frictionloss="{_f(fr.coulomb_nm[k])}"'
+    return f'<joint name="{name}" type="hinge" axis="{axis}" pos="0 0 0"{extra}/>'
+
+
+def _document(torso: Torso, chest: _Chest, fr: Friction, lims, dt: float) -> str:
+    """The MJCF text of ``build_mjcf`` (arguments validated)."""
     l2, l3 = torso.l2_m, torso.l3_m
     lm, li = _f(LINK_MASS_KG), " ".join([_f(LINK_INERTIA_KGM2)] * 3)
-    ub_inertia = " ".join([_f(izz)] * 3)
-
-    def joint(name: str, axis: str, k: int | None) -> str:
-        extra = ""
-        if k is not None:
-            extra = f' damping="{_f(fr.viscous_nms_rad[k])}" frictionloss="{_f(fr.coulomb_nm[k])}"'
-        return f'<joint name="{name}" type="hinge" axis="{axis}" pos="0 0 0"{extra}/>'
-
+    ub_inertia = " ".join([_f(chest.izz_kgm2)] * 3)
     vis = 'contype="0" conaffinity="0" group="1"'
     actuators = "\n".join(
         f'    <motor name="{a}" joint="{j}" gear="1" ctrllimited="true" ctrlrange="{_f(lo)} {_f(hi)}"/>'
@@ -151,23 +169,23 @@ def build_mjcf(torso: Torso, *, payload_kg: float = 0.0, upper_body_izz_kgm2: fl
   </option>
   <worldbody>
     <body name="q1_base" pos="0 0 0">
-      {joint("q1", "0 0 1", 0)}
+      {_joint("q1", "0 0 1", fr, 0)}
       <inertial pos="0 0 0" mass="{lm}" diaginertia="{li}"/>
       <body name="link2" pos="0 0 0">
-        {joint("q2", "0 1 0", 1)}
+        {_joint("q2", "0 1 0", fr, 1)}
         <inertial pos="0 0 0" mass="{lm}" diaginertia="{li}"/>
         <geom type="capsule" fromto="0 0 0 0 0 {_f(l2)}" size="0.03" {vis}/>
         <body name="link3" pos="0 0 {_f(l2)}">
-          {joint("q3", "0 1 0", 2)}
+          {_joint("q3", "0 1 0", fr, 2)}
           <inertial pos="0 0 0" mass="{lm}" diaginertia="{li}"/>
           <geom type="capsule" fromto="0 0 0 0 0 {_f(l3)}" size="0.03" {vis}/>
           <body name="{CHEST_BODY}" pos="0 0 {_f(l3)}">
-            {joint("q4", "0 1 0", None)}
-            <inertial pos="0 0 0" mass="{_f(m_ub)}" diaginertia="{ub_inertia}"/>
+            {_joint("q4", "0 1 0", fr, None)}
+            <inertial pos="0 0 0" mass="{_f(chest.mass_kg)}" diaginertia="{ub_inertia}"/>
             <geom type="box" size="0.1 0.2 0.15" pos="0 0 0.15" {vis}/>
             <site name="{TCP_SITE}" pos="0 0 0" size="0.02"/>
-            <body name="{PAYLOAD_BODY}" pos="{_f(ox)} 0 {_f(oz)}">
-              <inertial pos="0 0 0" mass="{_f(m_pay)}" diaginertia="0 0 0"/>
+            <body name="{PAYLOAD_BODY}" pos="{_f(chest.payload_x_m)} 0 {_f(chest.payload_z_m)}">
+              <inertial pos="0 0 0" mass="{_f(chest.payload_kg)}" diaginertia="0 0 0"/>
             </body>
           </body>
         </body>

@@ -25,6 +25,7 @@ be changed in the robot description's ``[collision]`` table.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 from torso_planner.errors import InvalidInputError
@@ -120,6 +121,22 @@ class CollisionGeometry:
                 and SHOULDER_LATERAL_M <= self.chest_half_width_m
                 and abs(SHOULDER_UP_M - self.chest_up_m) <= self.chest_half_height_m)
 
+    def payload_chest_gap_m(self) -> float:
+        """How far the payload box (at ``payload_forward_m``, ``payload_up_m``) is from the chest block
+        along the axis that separates them best [m]; <= 0: they touch or overlap (both are centred
+        laterally, so only forward and up can separate them)."""
+        forward = (abs(self.payload_forward_m - self.chest_forward_m)
+                   - self.payload_half_depth_m - self.chest_half_depth_m)
+        up = abs(self.payload_up_m - self.chest_up_m) - self.payload_half_height_m - self.chest_half_height_m
+        return max(forward, up)
+
+    def payload_segment_distance_m(self, a, b) -> float:
+        """Distance [m] from the payload box to the segment ``a``-``b`` of (forward, up) points in the chest
+        frame (a link's axis; it lies in the sagittal plane, which the box spans); 0 when they meet."""
+        return segment_box_distance((float(a[0]), float(a[1])), (float(b[0]), float(b[1])),
+                                    (self.payload_forward_m, self.payload_up_m),
+                                    (self.payload_half_depth_m, self.payload_half_height_m))
+
     def as_dict(self) -> dict:
         """{field: value} (the robot description's ``[collision]`` table)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -129,3 +146,23 @@ class CollisionGeometry:
         """Collision geometry from a table of its fields; unknown keys are refused by name, every
         value must be a number in metres (missing keys keep their defaults)."""
         return cls(**numbers_table(cls, d, "collision", lo=-10.0, hi=10.0, unit="m"))
+
+
+def _point_box_distance(p, centre, half) -> float:
+    return math.hypot(*(max(abs(p[i] - centre[i]) - half[i], 0.0) for i in range(2)))
+
+
+def segment_box_distance(a, b, centre, half, iterations: int = 100) -> float:
+    """Distance [m] between the segment ``a``-``b`` and the axis-aligned rectangle (``centre``, half sizes
+    ``half``) in a plane; 0 when they meet. The distance to a convex set along a segment is convex in
+    the segment parameter, so a ternary search finds its minimum (to ~1e-17 of the segment length)."""
+    def at(t):
+        return _point_box_distance((a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])), centre, half)
+    lo, hi = 0.0, 1.0
+    for _ in range(iterations):
+        m1, m2 = lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0
+        if at(m1) <= at(m2):
+            hi = m2
+        else:
+            lo = m1
+    return min(at(0.0), at(1.0), at(0.5 * (lo + hi)))

@@ -13,7 +13,7 @@ from pathlib import Path
 from torso_planner.errors import InvalidInputError
 from torso_planner.files import write_text_atomic
 from torso_planner.model.constants import GRAVITY_M_S2
-from torso_planner.model.robot_schema import COUPLING, SCHEMA, SCHEMA_VERSION, RobotFileError
+from torso_planner.model.robot_schema import COUPLING, SCHEMA, SCHEMA_VERSION, RobotFileError, check_name
 from torso_planner.model.torso import Torso, load_robot, load_robot_file, load_shipped, torso_from_dict
 from torso_planner.toml_text import toml_table
 
@@ -48,6 +48,7 @@ def torso_to_dict(torso: Torso) -> dict:
     if not isinstance(torso, Torso):
         raise InvalidInputError("torso", f"expected a torso_planner.Torso, got {type(torso).__name__}")
     t = torso
+    check_name(t.name, "torso", "name")     # a name the robot-file reader would refuse is not written
     w = t.upper_body_mass_kg * GRAVITY_M_S2
     mass = ({"upper_body_weight_n": _short(w)} if _short(w) / GRAVITY_M_S2 == t.upper_body_mass_kg
             else {"upper_body_mass_kg": t.upper_body_mass_kg})

@@ -49,6 +49,12 @@ OPTIONAL_TABLES = ("reach", "stand", "collision")
 COUPLING = ("q4", (-1.0, -1.0))
 """The one coupling of this model: q4 = -(q2 + q3) (eq. 1, the chest stays upright)."""
 MAX_LENGTH_M = 10.0
+MIN_LENGTH_M = 1e-3
+"""Shortest link length l2, l3 a robot file may give [m] (1 mm: below it the kinematics degenerate)."""
+MIN_UPPER_BODY_MASS_KG = 1.0
+"""Lightest lumped upper body [kg]: a massless chest has no dynamics (and MuJoCo refuses it)."""
+MAX_NAME_CHARS = 200
+"""Longest robot name [characters]."""
 MAX_TORQUE_NM = 1e6
 MAX_SPEED_DEG_S = 1e5
 MAX_MASS_KG = 1e5
@@ -84,6 +90,25 @@ def _pair(v, where, key, *, unit, lo=None, hi=None, lo_below_hi=True):
     if lo_below_hi and not a < b:
         raise RobotFileError(where, key, f"lower bound {a:g} must be below the upper bound {b:g} {unit}")
     return a, b
+
+
+def check_name(name, where: str, key: str = "name") -> str:
+    """``name`` when it is a usable robot name, else a RobotFileError naming ``key``: one line of printable
+    text (no control, format or separator characters but the space; no newline), no space at either
+    end, at most MAX_NAME_CHARS characters. Every such name reads back exactly from the TOML, URDF
+    and coupling files this package writes."""
+    if not isinstance(name, str) or not name.strip():
+        raise RobotFileError(where, key, f"expected a non-empty string, got {show(name)}")
+    if len(name) > MAX_NAME_CHARS:
+        raise RobotFileError(where, key, f"is {len(name)} characters long, at most {MAX_NAME_CHARS} are allowed: "
+                             f"{show(name)}")
+    bad = next((i for i, ch in enumerate(name) if not ch.isprintable()), None)
+    if bad is not None:
+        raise RobotFileError(where, key, f"has the non-printable character U+{ord(name[bad]):04X} at position {bad}: "
+                             f"a robot name is one line of printable text, got {show(name)}")
+    if name != name.strip():
+        raise RobotFileError(where, key, f"must not begin or end with a space, got {show(name)}")
+    return name
 
 
 def show(v) -> str:
@@ -131,6 +156,9 @@ def read_toml(path: Path) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise RobotFileError(str(path), "", f"not valid TOML: {exc}") from None
+    except RecursionError:
+        raise RobotFileError(str(path), "", "not valid TOML: arrays or inline tables nested too deeply for "
+                             "the TOML reader (a robot file nests at most one level)") from None
 
 
 def _resolved_table(path: Path, depth: int = 0, seen=()) -> dict:
@@ -178,15 +206,12 @@ def torso_fields(d: dict, where: str = "robot") -> dict:
             raise RobotFileError(where, t, f"expected a table, got {show(d[t])}")
         if t in d:
             check_keys(d[t], t, where)
-    name, desc = d["name"], d.get("description", "")
-    if not isinstance(name, str) or not name.strip():
-        raise RobotFileError(where, "name", f"expected a non-empty string, got {show(name)}")
+    name, desc = check_name(d["name"], where), d.get("description", "")
     if not isinstance(desc, str):
         raise RobotFileError(where, "description", f"expected a string, got {show(desc)}")
 
     g, j, c, a, m = (d[t] for t in REQUIRED_TABLES)
-    l2 = _num(g["l2_m"], where, "geometry.l2_m", positive=True, lo=0.0, hi=MAX_LENGTH_M, unit="m")
-    l3 = _num(g["l3_m"], where, "geometry.l3_m", positive=True, lo=0.0, hi=MAX_LENGTH_M, unit="m")
+    l2, l3 = (_length(g[k], where, f"geometry.{k}") for k in ("l2_m", "l3_m"))
     rng = {k: _pair(j[k], where, f"joints.{k}", unit="deg", lo=-720.0, hi=720.0)
            for k in ("q1_range_deg", "q2_range_deg", "q3_range_deg", "q23_range_deg")}
     sp = j["speed_limits_deg_s"]
@@ -208,11 +233,7 @@ def torso_fields(d: dict, where: str = "robot") -> dict:
             raise RobotFileError(where, f"actuators.{k}", f"must hold lo < 0 < hi (a motor that can hold "
                                  f"the torso both ways), got [{lo:g}, {hi:g}] N m")
         taus.append((lo, hi))
-    if "upper_body_weight_n" in m:
-        mass = _num(m["upper_body_weight_n"], where, "mass.upper_body_weight_n", lo=0.0,
-                    hi=MAX_MASS_KG * GRAVITY_M_S2, unit="N") / GRAVITY_M_S2
-    else:
-        mass = _num(m["upper_body_mass_kg"], where, "mass.upper_body_mass_kg", lo=0.0, hi=MAX_MASS_KG, unit="kg")
+    mass = _upper_body_mass(m, where)
     izz = _num(m["upper_body_izz_kgm2"], where, "mass.upper_body_izz_kgm2", lo=0.0, hi=1e5, unit="kg m^2")
     reach = None
     if "reach" in d:
@@ -224,13 +245,66 @@ def torso_fields(d: dict, where: str = "robot") -> dict:
             raise RobotFileError(where, "stand.q_deg", f"expected [q2, q3] [deg], got {show(q)}")
         stand = tuple(_num(v, where, "stand.q_deg", lo=-360.0, hi=360.0, unit="deg") for v in q)
     collision = _collision_from(d["collision"], where) if "collision" in d else None
+    if collision is not None:
+        _check_payload(collision, l2, l3, stand, where)
     r = math.radians
-    return dict(name=name.strip(), l2_m=l2, l3_m=l3,
+    return dict(name=name, l2_m=l2, l3_m=l3,
                 q1_range_rad=tuple(map(r, rng["q1_range_deg"])), q2_range_rad=tuple(map(r, rng["q2_range_deg"])),
                 q3_range_rad=tuple(map(r, rng["q3_range_deg"])),
                 q23_range_rad=tuple(map(r, rng["q23_range_deg"])), tau_limits_nm=tuple(taus),
                 speed_limits_rad_s=tuple(map(r, speeds)), upper_body_mass_kg=mass, upper_body_izz_kgm2=izz,
                 reach=reach, stand_q_deg=stand, collision=collision, description=desc)
+
+
+def _length(v, where, key) -> float:
+    x = _num(v, where, key, positive=True, lo=0.0, hi=MAX_LENGTH_M, unit="m")
+    if x < MIN_LENGTH_M:
+        raise RobotFileError(where, key, f"must be at least {MIN_LENGTH_M:g} m (1 mm), got {x:g} m")
+    return x
+
+
+def _upper_body_mass(m: dict, where: str) -> float:
+    """The upper body's mass [kg] from [mass] (weight in N or mass in kg), at least MIN_UPPER_BODY_MASS_KG."""
+    if "upper_body_weight_n" in m:
+        key, unit, scale = "mass.upper_body_weight_n", "N", GRAVITY_M_S2
+    else:
+        key, unit, scale = "mass.upper_body_mass_kg", "kg", 1.0
+    value = _num(m[key.split(".")[1]], where, key, lo=0.0, hi=MAX_MASS_KG * scale, unit=unit)
+    if value / scale < MIN_UPPER_BODY_MASS_KG:
+        least = (f"{MIN_UPPER_BODY_MASS_KG:g} kg" if scale == 1.0 else
+                 f"{MIN_UPPER_BODY_MASS_KG * scale:g} N ({MIN_UPPER_BODY_MASS_KG:g} kg)")
+        raise RobotFileError(where, key, f"the lumped upper body (chest, arms, head) must weigh at least {least}, "
+                             f"got {value:g} {unit}: a massless chest has no dynamics")
+    return value / scale
+
+
+def _check_payload(col: CollisionGeometry, l2: float, l3: float, stand, where: str) -> None:
+    """Refuse a [collision] payload box that touches the robot's own solids wherever the torso stands: the
+    chest block (fixed in the chest frame), the TCP end of link l3's capsule (fixed too) and, at the
+    standing pose (when the file has one), the capsules of links l2 and l3."""
+    box = (f"the payload box (centre {col.payload_forward_m:g} m forward and {col.payload_up_m:g} m up of the "
+           f"TCP, half depth {col.payload_half_depth_m:g} m, half height {col.payload_half_height_m:g} m)")
+    fix = "move it (payload_forward_m, payload_up_m) or make it smaller"
+    gap = col.payload_chest_gap_m()
+    if gap <= 0.0:
+        raise RobotFileError(where, "collision", f"{box} overlaps the chest block (centre {col.chest_forward_m:g} m "
+                             f"forward and {col.chest_up_m:g} m up, half depth {col.chest_half_depth_m:g} m, half "
+                             f"height {col.chest_half_height_m:g} m) by {-gap:g} m: a held box would always be in "
+                             f"self-collision; {fix}")
+    q2, q3 = (math.radians(v) for v in (stand or (0.0, 0.0)))
+    tcp = (l2 * math.sin(q2) + l3 * math.sin(q2 + q3), l2 * math.cos(q2) + l3 * math.cos(q2 + q3))
+    elbow = (l2 * math.sin(q2) - tcp[0], l2 * math.cos(q2) - tcp[1])
+    links = [("link l3 (its end at the TCP)", (0.0, 0.0), (0.0, 0.0), col.link3_radius_m)]
+    if stand is not None:
+        links = [("link l2", (-tcp[0], -tcp[1]), elbow, col.link2_radius_m),
+                 ("link l3", elbow, (0.0, 0.0), col.link3_radius_m)]
+    for label, a, b, radius in links:
+        dist = col.payload_segment_distance_m(a, b)
+        if dist <= radius:
+            pose = "" if stand is None else f" at the standing pose q = ({stand[0]:g}, {stand[1]:g}) deg"
+            raise RobotFileError(where, "collision", f"{box} touches {label}{pose}: it is {dist:.3g} m from the "
+                                 f"link's axis, within its capsule radius {radius:g} m; a held box would always "
+                                 f"be in self-collision; {fix}")
 
 
 def field_error(exc: InvalidInputError, where: str) -> RobotFileError:

@@ -18,7 +18,6 @@ The result carries the path as a numpy array (no OMPL objects escape: notes §9)
 """
 from __future__ import annotations
 
-import itertools
 import logging
 import math
 import time
@@ -28,7 +27,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
-from ompl import util as ou
 
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.workspace.paths import min_clearance_along
@@ -37,6 +35,7 @@ from torso_planner.errors import InvalidInputError
 
 from torso_planner.workspace.segments import SegmentChecker
 from torso_planner.plan.ompl_adapter import set_state, space_information, state_dim, state_to_array
+from torso_planner.plan.ompl_run import check_max_iterations, checked_seed, set_seed_quietly, termination_condition
 from torso_planner.plan.registry import DEFAULT_PLANNER, check_planner_name, make_planner
 from torso_planner.status import Status
 
@@ -150,16 +149,6 @@ def _state_problem(ws: Workspace, state: np.ndarray, with_q1: bool) -> str | Non
     return f"{v.constraint}: {v.message}"
 
 
-def _set_seed_quietly(seed: int) -> None:
-    """``ou.RNG.setSeed`` restarts the sequence but logs an error after the first use; mute it."""
-    level = ou.getLogLevel()
-    ou.setLogLevel(ou.LOG_NONE)
-    try:
-        ou.RNG.setSeed(seed)
-    finally:
-        ou.setLogLevel(level)
-
-
 def _to_numpy(path, dim: int) -> np.ndarray:
     return np.array([state_to_array(s, dim) for s in path.getStates()], dtype=float)
 
@@ -226,106 +215,131 @@ def plan_tcp_path(ws: Workspace, start, goal, *, planner: str = DEFAULT_PLANNER,
         InvalidInputError / UnknownNameError: malformed arguments or unknown planner name.
     """
     t0 = time.perf_counter()
+    start_a, goal_a, seed, time_limit_s = _checked_arguments(ws, start, goal, planner, seed, time_limit_s,
+                                                             max_iterations, with_q1)
+    run = _TcpRun(ws, start_a, goal_a, with_q1, t0, dict(planner=planner, seed=seed, with_q1=with_q1),
+                  measure_clearance)
+    for what, s, st in (("start", start_a, Status.START_INVALID), ("goal", goal_a, Status.GOAL_INVALID)):
+        problem = _state_problem(ws, s, with_q1)
+        if problem is not None:
+            return run.fail(st, f"{what} is infeasible: {problem}")
+
+    sc = run.sc = segment_checker(ws)
+    straight = np.stack([start_a, goal_a])
+    tr = time.perf_counter()
+    direct_ok = bool(sc.valid(start_a[-2:], goal_a[-2:]))       # q1 ends are in range already
+    run.timings["recheck_s"] = time.perf_counter() - tr
+    if allow_direct and direct_ok:
+        return run.finish(straight, "direct: the straight segment start -> goal is valid (planner not called)",
+                          "raw", direct=True)
+
+    # ------------------------------------------------------------ OMPL
+    ts = time.perf_counter()
+    set_seed_quietly(seed + 1)
+    si, checker, mv, pdef, pl = _ompl_problem(ws, with_q1, sc, start_a, goal_a, planner, range_m)
+    run.timings["setup_s"] = time.perf_counter() - ts
+    ts = time.perf_counter()
+    status = pl.solve(termination_condition(time_limit_s, max_iterations))
+    run.timings["solve_s"] = time.perf_counter() - ts
+    counts = dict(n_valid=checker.n_checks, n_motion=mv.n_checks)
+    if not (status == ob.PlannerStatus.EXACT_SOLUTION and pdef.hasExactSolution()):
+        if planner == "AORRTC" and status == ob.PlannerStatus.INVALID_GOAL and direct_ok:
+            return run.finish(straight, "direct: AORRTC reported a zero-length path; the straight segment "
+                                        "start -> goal is valid", "raw", direct=True, **counts)
+        return run.fail(Status.TIMEOUT, _timeout_reason(planner, status, pdef, time_limit_s),
+                        n_validity_checks=counts["n_valid"], n_motion_checks=counts["n_motion"])
+
+    path = og.PathGeometric(pdef.getSolutionPath())
+    raw = _to_numpy(path, run.dim)
+    raw[0], raw[-1] = start_a, goal_a                              # snap (goal tolerance 1e-9)
+    best, post, notes = _post_process(run, si, pdef, path, raw, simplify, smooth)
+    if post == "raw" and not run.path_ok(raw):
+        return run.fail(Status.PATH_INVALID, f"the raw {planner} path failed the exact edge re-check"
+                        + ("; " + "; ".join(notes) if notes else ""),
+                        n_validity_checks=checker.n_checks, n_motion_checks=mv.n_checks)
+    reason = f"{planner} found a path ({post}, {best.shape[0]} states)" + ("; " + "; ".join(notes) if notes else "")
+    for n in notes:
+        log.warning("plan_tcp_path: %s", n)
+    return run.finish(best, reason, post, n_valid=checker.n_checks, n_motion=mv.n_checks)
+
+
+def _checked_arguments(ws, start, goal, planner, seed, time_limit_s, max_iterations, with_q1):
+    """(start, goal, seed, time_limit_s) of ``plan_tcp_path`` validated (InvalidInputError, UnknownNameError)."""
     check_planner_name(planner)
     dim = state_dim(with_q1)
     start_a = _as_state(start, "start", dim)
     goal_a = _as_state(goal, "goal", dim)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0 or seed >= 2 ** 32 - 1:
-        raise InvalidInputError("seed", f"expected an integer in [0, 2^32 - 1), got {seed!r}")
-    seed = int(seed)
+    seed = checked_seed(seed)
     time_limit_s = finite_scalar(time_limit_s, "time_limit_s", positive=True)
-    if max_iterations is not None and (not isinstance(max_iterations, (int, np.integer)) or max_iterations < 1):
-        raise InvalidInputError("max_iterations", f"expected a positive integer, got {max_iterations!r}")
+    check_max_iterations(max_iterations)
     if not isinstance(ws, Workspace):
         raise InvalidInputError("ws", f"expected a Workspace, got {type(ws).__name__}")
-    timings: dict[str, float] = {}
-    common = dict(planner=planner, seed=seed, with_q1=with_q1)
+    return start_a, goal_a, seed, time_limit_s
 
-    problem = _state_problem(ws, start_a, with_q1)
-    if problem is not None:
-        return _result(Status.START_INVALID, f"start is infeasible: {problem}", timings=timings, t0=t0, **common)
-    problem = _state_problem(ws, goal_a, with_q1)
-    if problem is not None:
-        return _result(Status.GOAL_INVALID, f"goal is infeasible: {problem}", timings=timings, t0=t0, **common)
 
-    sc = segment_checker(ws)
-    straight = np.stack([start_a, goal_a])
+class _TcpRun:
+    """One ``plan_tcp_path`` call: its workspace and ends, timings, exact re-checks and the result it returns."""
 
-    def finish(pts, reason, post, n_valid=0, n_motion=0, direct=False):
+    def __init__(self, ws: Workspace, start: np.ndarray, goal: np.ndarray, with_q1: bool, t0: float, common: dict,
+                 measure_clearance: bool):
+        self.ws, self.start, self.goal, self.with_q1 = ws, start, goal, with_q1
+        self.t0, self.common, self.measure_clearance = t0, common, measure_clearance
+        self.dim = state_dim(with_q1)
+        self.sc: SegmentChecker | None = None
+        self.timings: dict[str, float] = {}
+
+    def fail(self, status: Status, reason: str, **kw) -> TcpPlanResult:
+        return _result(status, reason, timings=self.timings, t0=self.t0, **kw, **self.common)
+
+    def finish(self, pts, reason, post, n_valid=0, n_motion=0, direct=False) -> TcpPlanResult:
+        """The ``Status.OK`` result with the path's length and clearance."""
         tm = time.perf_counter()
-        length, clr = _metrics(ws, pts, measure_clearance)
-        timings["metrics_s"] = time.perf_counter() - tm
-        return _result(Status.OK, reason, path=pts, timings=timings, t0=t0, n_validity_checks=n_valid,
+        length, clr = _metrics(self.ws, pts, self.measure_clearance)
+        self.timings["metrics_s"] = time.perf_counter() - tm
+        return _result(Status.OK, reason, path=pts, timings=self.timings, t0=self.t0, n_validity_checks=n_valid,
                        n_motion_checks=n_motion, length_m=length, min_clearance_m=clr, direct=direct,
-                       post=post, **common)
+                       post=post, **self.common)
 
-    tr = time.perf_counter()
-    direct_ok = bool(sc.valid(start_a[-2:], goal_a[-2:]))       # q1 ends are in range already
-    timings["recheck_s"] = time.perf_counter() - tr
-    if allow_direct and direct_ok:
-        return finish(straight, "direct: the straight segment start -> goal is valid (planner not called)",
-                      "raw", direct=True)
+    def path_ok(self, pts: np.ndarray) -> bool:
+        """``_path_ok``, its time added to ``recheck_s``."""
+        tr = time.perf_counter()
+        ok = _path_ok(self.sc, self.ws, pts, self.with_q1)
+        self.timings["recheck_s"] += time.perf_counter() - tr
+        return ok
 
-    # ------------------------------------------------------------ OMPL
-    ts = time.perf_counter()
-    _set_seed_quietly(seed + 1)
+    def recheck(self, path_obj):
+        """The post-processed path as (K, dim) with exact endpoints, and whether every edge is valid."""
+        cand = _to_numpy(path_obj, self.dim)
+        cand[0], cand[-1] = self.start, self.goal
+        return cand, self.path_ok(cand)
+
+
+def _ompl_problem(ws: Workspace, with_q1: bool, sc: SegmentChecker, start, goal, planner: str, range_m):
+    """(si, validity checker, motion validator, problem definition, planner set up) of start -> goal."""
     si, checker, mv = space_information(ws, with_q1, sc)
     s_state, g_state = si.allocState(), si.allocState()
-    set_state(s_state, start_a)
-    set_state(g_state, goal_a)
+    set_state(s_state, start)
+    set_state(g_state, goal)
     pdef = ob.ProblemDefinition(si)
     pdef.setStartAndGoalStates(s_state, g_state, GOAL_THRESHOLD)
     pl = make_planner(planner, si, range_m)
     pl.setProblemDefinition(pdef)
     pl.setup()
-    timings["setup_s"] = time.perf_counter() - ts
+    return si, checker, mv, pdef, pl
 
-    ts = time.perf_counter()
-    ptc = ob.timedPlannerTerminationCondition(time_limit_s)
-    if max_iterations is not None:
-        counter = itertools.count()
-        limit = int(max_iterations)
-        ptc = ob.plannerOrTerminationCondition(ptc, ob.PlannerTerminationCondition(lambda: next(counter) >= limit))
-    status = pl.solve(ptc)
-    timings["solve_s"] = time.perf_counter() - ts
-    counts = dict(n_valid=checker.n_checks, n_motion=mv.n_checks)
 
-    exact = status == ob.PlannerStatus.EXACT_SOLUTION and pdef.hasExactSolution()
-    if not exact:
-        if planner == "AORRTC" and status == ob.PlannerStatus.INVALID_GOAL and direct_ok:
-            return finish(straight, "direct: AORRTC reported a zero-length path; the straight segment "
-                                    "start -> goal is valid", "raw", direct=True, **counts)
-        diff = pdef.getSolutionDifference() if pdef.hasApproximateSolution() else math.nan
-        reason = (f"no exact solution within {time_limit_s:g} s with {planner} (status {status}"
-                  + (f", best approximate path ends {diff:.3g} from the goal" if math.isfinite(diff) and diff >= 0 else "")
-                  + ")")
-        return _result(Status.TIMEOUT, reason, timings=timings, t0=t0, n_validity_checks=counts["n_valid"],
-                       n_motion_checks=counts["n_motion"], **common)
+def _timeout_reason(planner: str, status, pdef, time_limit_s: float) -> str:
+    diff = pdef.getSolutionDifference() if pdef.hasApproximateSolution() else math.nan
+    return (f"no exact solution within {time_limit_s:g} s with {planner} (status {status}"
+            + (f", best approximate path ends {diff:.3g} from the goal" if math.isfinite(diff) and diff >= 0 else "")
+            + ")")
 
-    path = og.PathGeometric(pdef.getSolutionPath())
-    raw = _to_numpy(path, dim)
-    raw[0], raw[-1] = start_a, goal_a                              # snap (goal tolerance 1e-9)
-    raw_checked: list[bool] = []
 
-    def raw_ok() -> bool:                                          # re-checked only if it is needed
-        if not raw_checked:
-            tr_ = time.perf_counter()
-            raw_checked.append(_path_ok(sc, ws, raw, with_q1))
-            timings["recheck_s"] += time.perf_counter() - tr_
-        return raw_checked[0]
-
+def _post_process(run: _TcpRun, si, pdef, path, raw: np.ndarray, simplify: bool, smooth: bool):
+    """(best path, "raw" / "simplified" / "smoothed", notes): simplification and smoothing of OMPL's
+    ``path``, each re-checked exactly (a step whose path fails falls back to the previous one)."""
     best, post, notes = raw, "raw", []
     ps = og.PathSimplifier(si) if (simplify or smooth) else None
-
-    def recheck(path_obj):
-        """The post-processed path as (K, dim) with exact endpoints, and whether every edge is valid."""
-        cand_ = _to_numpy(path_obj, dim)
-        cand_[0], cand_[-1] = start_a, goal_a
-        tr = time.perf_counter()
-        ok_ = _path_ok(sc, ws, cand_, with_q1)
-        timings["recheck_s"] += time.perf_counter() - tr
-        return cand_, ok_
-
     if simplify:
         tm = time.perf_counter()
         ps.reduceVertices(path)
@@ -333,8 +347,8 @@ def plan_tcp_path(ws: Workspace, start, goal, *, planner: str = DEFAULT_PLANNER,
         for _ in range(5):
             if not ps.partialShortcutPath(path):
                 break
-        timings["simplify_s"] = time.perf_counter() - tm
-        cand, good = recheck(path)
+        run.timings["simplify_s"] = time.perf_counter() - tm
+        cand, good = run.recheck(path)
         if good:
             best, post = cand, "simplified"
         else:
@@ -343,17 +357,10 @@ def plan_tcp_path(ws: Workspace, start, goal, *, planner: str = DEFAULT_PLANNER,
     if smooth:
         tm = time.perf_counter()
         ps.smoothBSpline(path, 3)
-        timings["smooth_s"] = time.perf_counter() - tm
-        cand, good = recheck(path)
+        run.timings["smooth_s"] = time.perf_counter() - tm
+        cand, good = run.recheck(path)
         if good:
             best, post = cand, "smoothed"
         else:
             notes.append(f"the smoothed path failed its re-check; kept the {post} path")
-    if post == "raw" and not raw_ok():
-        return _result(Status.PATH_INVALID, f"the raw {planner} path failed the exact edge re-check"
-                       + ("; " + "; ".join(notes) if notes else ""), timings=timings, t0=t0,
-                       n_validity_checks=checker.n_checks, n_motion_checks=mv.n_checks, **common)
-    reason = f"{planner} found a path ({post}, {best.shape[0]} states)" + ("; " + "; ".join(notes) if notes else "")
-    for n in notes:
-        log.warning("plan_tcp_path: %s", n)
-    return finish(best, reason, post, n_valid=checker.n_checks, n_motion=mv.n_checks)
+    return best, post, notes

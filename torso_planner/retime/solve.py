@@ -4,6 +4,8 @@ from __future__ import annotations
 import logging
 import math
 import time
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import toppra as ta
@@ -82,6 +84,52 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
         raise InvalidInputError("backend", f"expected 'fast' or 'toppra', got {backend!r}")
     w = as_waypoints(waypoints)
     sv = path_parameter(w, s)
+    lim = _limits(gridpoints, tau_limits_nm, speed_limits_rad_s, accel_limits_rad_s2, tau_backoff_nm, speed_backoff)
+    path, grid = _path_and_grid(sv, w, int(gridpoints), grid_spacing, refine_grid)
+    torque, tau_static, tau_static_hi = _static_torques(dynamics, lim.shrunk, tau_shift_nm, path, grid)
+    pre = static_precheck(grid, tau_static, lim.shrunk, lim.backoff, tau_static_hi)
+    if pre is not None:
+        reason, s_fail = pre
+        logger.info("retime infeasible: %s", reason)
+        return RetimeResult(Status.RETIME_INFEASIBLE, reason, None, grid.size - 1,
+                            _timings(t0, time.perf_counter() - t0, 0.0), return_code="static_precheck", failing_s=s_fail)
+
+    runs = _topp_runs(path, grid, torque, lim, backend, refine_grid, t0)
+    n = runs.grid.size - 1
+    if runs.sd is None or not np.isfinite(runs.sd).all() or runs.code_name != "Ok":
+        reason, i = _infeasible_reason(runs, tau_static, tau_static_hi, lim.shrunk)
+        logger.info("retime infeasible: %s", reason)
+        return RetimeResult(Status.RETIME_INFEASIBLE, reason, None, n, _timings(t0, runs.t_setup, runs.t_solve),
+                            return_code=runs.code_name, failing_s=float(runs.grid[i]))
+    return _retimed(path, runs, t0, refine_grid, w.shape[0])
+
+
+def _retimed(path, runs: _ToppRuns, t0: float, refine_grid: bool, n_waypoints: int) -> RetimeResult:
+    """The ``Status.OK`` result of the last TOPP-RA run: its time law as a ``Trajectory``."""
+    n = runs.grid.size - 1
+    traj = Trajectory.from_grid(path, runs.grid, np.maximum(runs.sd, 0.0))
+    timings = _timings(t0, runs.t_setup, runs.t_solve)
+    if refine_grid:
+        timings["refine_passes"] = runs.it
+    res = RetimeResult(Status.OK, "", traj, n, timings, return_code=runs.code_name)
+    logger.debug("retimed %d waypoints, N = %d: %.4f s in %.2f ms", n_waypoints, n, traj.duration_s,
+                 1e3 * res.timings["total_s"])
+    return res
+
+
+class _Limits(NamedTuple):
+    """The limits ``retime`` enforces: the torque back-off [N m], the shrunk (2, 2) torque limits [N m],
+    the scaled speed (3,) [rad/s] and acceleration (3,) [rad/s^2] limits (None: unlimited)."""
+
+    backoff: float
+    shrunk: np.ndarray
+    vmax: np.ndarray
+    amax: np.ndarray | None
+
+
+def _limits(gridpoints, tau_limits_nm, speed_limits_rad_s, accel_limits_rad_s2, tau_backoff_nm,
+            speed_backoff) -> _Limits:
+    """``retime``'s grid size and limits validated (InvalidInputError), the back-offs applied."""
     if not isinstance(gridpoints, (int, np.integer)) or isinstance(gridpoints, bool) or gridpoints < 2:
         raise InvalidInputError("gridpoints", f"expected an int >= 2 (number of grid intervals), got {gridpoints!r}")
     backoff = float(tau_backoff_nm)
@@ -93,11 +141,16 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
     shrunk = tau_limits(tau_limits_nm, backoff)
     vmax = positive3(speed_limits_rad_s, "speed_limits_rad_s") * sb
     amax = None if accel_limits_rad_s2 is None else positive3(accel_limits_rad_s2, "accel_limits_rad_s2") * sb
-    n = int(gridpoints)
+    return _Limits(backoff, shrunk, vmax, amax)
 
-    def _timings(t_setup, t_solve):
-        return {"setup_s": t_setup, "solve_s": t_solve, "total_s": time.perf_counter() - t0}
 
+def _timings(t0: float, t_setup: float, t_solve: float) -> dict:
+    return {"setup_s": t_setup, "solve_s": t_solve, "total_s": time.perf_counter() - t0}
+
+
+def _path_and_grid(sv: np.ndarray, w: np.ndarray, n: int, grid_spacing: str, refine_grid: bool):
+    """(TOPP-RA's spline through the waypoints, the (N+1,) grid of ``grid_spacing`` on its interval;
+    with ``refine_grid`` the spline's interior knots added, ``_with_knots``)."""
     try:
         path = ta.SplineInterpolator(sv, w)
     except Exception as exc:
@@ -112,10 +165,14 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
     grid[0], grid[-1] = lo, hi
     if refine_grid:
         grid = _with_knots(grid, np.asarray(path.cspl.x, dtype=float)[1:-1])
-        n = grid.size - 1
+    return path, grid
 
-    # static pre-check: where gravity alone breaks a limit, no time law can help (the torque
-    # constraint's own static term: closed form for the lumped-mass torso)
+
+def _static_torques(dynamics, shrunk: np.ndarray, tau_shift_nm, path, grid: np.ndarray):
+    """(the torque constraint, the smallest and largest static (tau2, tau3) over the models on the
+    grid, each moved out by the shift) [N m]: for the static pre-check (where gravity alone breaks a
+    limit, no time law can help; the torque constraint's own static term, closed form for the
+    lumped-mass torso)."""
     models = tuple(dynamics) if isinstance(dynamics, (list, tuple)) else (dynamics,)
     q_grid = path(grid)
     try:
@@ -126,90 +183,110 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
     except Exception as exc:
         raise BackendError("toppra", f"{type(exc).__name__}: {exc}") from exc
     shift = 0.0 if tau_shift_nm is None else np.asarray(tau_shift_nm(q_grid), dtype=float)
-    tau_static = np.minimum.reduce(statics) - shift
-    tau_static_hi = np.maximum.reduce(statics) + shift
-    pre = static_precheck(grid, tau_static, shrunk, backoff, tau_static_hi)
-    if pre is not None:
-        reason, s_fail = pre
-        logger.info("retime infeasible: %s", reason)
-        return RetimeResult(Status.RETIME_INFEASIBLE, reason, None, n, _timings(time.perf_counter() - t0, 0.0),
-                            return_code="static_precheck", failing_s=s_fail)
+    return torque, np.minimum.reduce(statics) - shift, np.maximum.reduce(statics) + shift
 
+
+@dataclass(frozen=True)
+class _ToppRuns:
+    """What the TOPP-RA runs of one ``retime`` call left: the last grid, its path speeds ``sd`` (None
+    when the forward pass failed), controllable sets ``K``, return code, refinements ``it`` and times [s]."""
+
+    grid: np.ndarray
+    sd: np.ndarray | None
+    K: np.ndarray | None
+    code_name: str
+    it: int
+    t_setup: float
+    t_solve: float
+
+
+def _topp_runs(path, grid: np.ndarray, torque, lim: _Limits, backend: str, refine_grid: bool, t0: float) -> _ToppRuns:
+    """TOPP-RA on ``grid``; with ``refine_grid`` the intervals where the torque inside comes near the
+    limits are split and TOPP-RA runs again, up to ``REFINE_PASSES`` more times (``retime``'s docstring)."""
     t_setup = t_solve = 0.0
     passes = REFINE_PASSES if refine_grid else 0
     for it in range(passes + 1):
-        n = grid.size - 1
         t_pass = time.perf_counter()
         try:
-            cons = [SpeedConstraint(vmax, over_intervals=refine_grid), torque]
-            if amax is not None:
+            cons = [SpeedConstraint(lim.vmax, over_intervals=refine_grid), torque]
+            if lim.amax is not None:
                 cons.append(ta_constraint.JointAccelerationConstraint(
-                    amax, discretization_scheme=ta_constraint.DiscretizationType.Interpolation))
-            if backend == "fast":
-                sw = seidelWrapper(cons, path, grid, solve_lp1d=True)
-                t_setup += time.perf_counter() - (t0 if it == 0 else t_pass)
-                t1 = time.perf_counter()
-                K = controllable_sets(sw, n, 0.0)
-                if np.isnan(K).any():
-                    xs, code_name = None, "FailUncontrollable"
-                else:
-                    xs, code_name = forward_pass(sw, n, K, 0.0)
-                sd = None if xs is None else np.sqrt(xs)
-            else:
-                inst = ta_algo.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel",
-                                      parametrizer="ParametrizeConstAccel")
-                t_setup += time.perf_counter() - (t0 if it == 0 else t_pass)
-                t1 = time.perf_counter()
-                _, sd, _, K = inst.compute_parameterization(0.0, 0.0, return_data=True)
-                code = inst.problem_data.return_code
-                code_name = getattr(code, "name", str(code))
-            t_solve += time.perf_counter() - t1
+                    lim.amax, discretization_scheme=ta_constraint.DiscretizationType.Interpolation))
+            sd, K, code_name, t_built, solve_s = _topp_pass(cons, path, grid, backend)
+            t_setup += t_built - (t0 if it == 0 else t_pass)
+            t_solve += solve_s
             if it == passes or sd is None or not np.isfinite(sd).all() or code_name != "Ok":
                 break
-            # the torque inside each grid interval (the Interpolation scheme bounds it at the ends only):
-            # split the intervals where it comes closer than half the backoff to the limits
             t1 = time.perf_counter()
-            over = torque.excess_between_nm(path, grid, np.maximum(sd, 0.0), REFINE_FRACTIONS)
-            target = max(0.5 * backoff, REFINE_MIN_TARGET_NM)
-            bad = np.flatnonzero(over > backoff - target)
+            finer = _split_near_limits(torque, path, grid, sd, lim.backoff)
             t_setup += time.perf_counter() - t1
-            if bad.size == 0:
+            if finer is None:
                 break
-            hump = over[bad] + backoff                    # the rise above the interval's end values, at most
-            parts = np.clip(np.ceil(np.sqrt(hump / target)), 2, REFINE_MAX_SPLIT).astype(int)
-            ds = np.diff(grid)
-            extra = [grid[k] + ds[k] * np.arange(1, m) / m for k, m in zip(bad, parts)]
-            grid = np.union1d(grid, np.concatenate(extra))
+            grid = finer
         except InvalidInputError:
             raise
         except Exception as exc:
             raise BackendError("toppra", f"{type(exc).__name__}: {exc}") from exc
+    return _ToppRuns(grid, sd, K, code_name, it, t_setup, t_solve)
 
-    if sd is None or not np.isfinite(sd).all() or code_name != "Ok":
-        if K is not None and np.isnan(K).any():
-            i = int(np.flatnonzero(np.isnan(K).any(axis=1)).max())     # the backward pass stops here
-            where = f"the controllable set at grid index {i} / {n} (s = {fmt_s(grid[i])}) cannot be computed"
-        elif sd is not None and np.isnan(sd).any():
-            i = int(np.flatnonzero(np.isnan(sd))[0])
-            where = f"the forward pass failed at grid index {i} / {n} (s = {fmt_s(grid[i])})"
+
+def _topp_pass(cons: list, path, grid: np.ndarray, backend: str):
+    """One TOPP-RA run rest to rest: (sd or None, K, return code name, the time its solver was set up,
+    its solve time [s])."""
+    n = grid.size - 1
+    if backend == "fast":
+        sw = seidelWrapper(cons, path, grid, solve_lp1d=True)
+        t_built = t1 = time.perf_counter()
+        K = controllable_sets(sw, n, 0.0)
+        if np.isnan(K).any():
+            xs, code_name = None, "FailUncontrollable"
         else:
-            i = 0
-            where = f"rest is not controllable at s = {fmt_s(grid[0])}"
-        peak = np.maximum(np.abs(tau_static), np.abs(tau_static_hi)).max(axis=0)
-        reason = (f"TOPP-RA {code_name}: {where}; peak static |tau2| = {peak[0]:.1f}, |tau3| = {peak[1]:.1f} N m "
-                  f"vs limits {shrunk[0].round(1).tolist()}, {shrunk[1].round(1).tolist()} N m")
-        logger.info("retime infeasible: %s", reason)
-        return RetimeResult(Status.RETIME_INFEASIBLE, reason, None, n, _timings(t_setup, t_solve),
-                            return_code=code_name, failing_s=float(grid[i]))
+            xs, code_name = forward_pass(sw, n, K, 0.0)
+        sd = None if xs is None else np.sqrt(xs)
+    else:
+        inst = ta_algo.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel",
+                              parametrizer="ParametrizeConstAccel")
+        t_built = t1 = time.perf_counter()
+        _, sd, _, K = inst.compute_parameterization(0.0, 0.0, return_data=True)
+        code = inst.problem_data.return_code
+        code_name = getattr(code, "name", str(code))
+    return sd, K, code_name, t_built, time.perf_counter() - t1
 
-    traj = Trajectory.from_grid(path, grid, np.maximum(sd, 0.0))
-    timings = _timings(t_setup, t_solve)
-    if refine_grid:
-        timings["refine_passes"] = it
-    res = RetimeResult(Status.OK, "", traj, n, timings, return_code=code_name)
-    logger.debug("retimed %d waypoints, N = %d: %.4f s in %.2f ms", w.shape[0], n, traj.duration_s,
-                 1e3 * res.timings["total_s"])
-    return res
+
+def _split_near_limits(torque, path, grid: np.ndarray, sd: np.ndarray, backoff: float) -> np.ndarray | None:
+    """The torque inside each grid interval (the Interpolation scheme bounds it at the ends only):
+    ``grid`` with the intervals split where it comes closer than half the backoff to the limits, or
+    None when none does."""
+    over = torque.excess_between_nm(path, grid, np.maximum(sd, 0.0), REFINE_FRACTIONS)
+    target = max(0.5 * backoff, REFINE_MIN_TARGET_NM)
+    bad = np.flatnonzero(over > backoff - target)
+    if bad.size == 0:
+        return None
+    hump = over[bad] + backoff                    # the rise above the interval's end values, at most
+    parts = np.clip(np.ceil(np.sqrt(hump / target)), 2, REFINE_MAX_SPLIT).astype(int)
+    ds = np.diff(grid)
+    extra = [grid[k] + ds[k] * np.arange(1, m) / m for k, m in zip(bad, parts)]
+    return np.union1d(grid, np.concatenate(extra))
+
+
+def _infeasible_reason(runs: _ToppRuns, tau_static: np.ndarray, tau_static_hi: np.ndarray,
+                       shrunk: np.ndarray) -> tuple[str, int]:
+    """(the reason of a failed TOPP-RA run, the grid index where it failed)."""
+    K, sd, grid, code_name = runs.K, runs.sd, runs.grid, runs.code_name
+    n = grid.size - 1
+    if K is not None and np.isnan(K).any():
+        i = int(np.flatnonzero(np.isnan(K).any(axis=1)).max())     # the backward pass stops here
+        where = f"the controllable set at grid index {i} / {n} (s = {fmt_s(grid[i])}) cannot be computed"
+    elif sd is not None and np.isnan(sd).any():
+        i = int(np.flatnonzero(np.isnan(sd))[0])
+        where = f"the forward pass failed at grid index {i} / {n} (s = {fmt_s(grid[i])})"
+    else:
+        i = 0
+        where = f"rest is not controllable at s = {fmt_s(grid[0])}"
+    peak = np.maximum(np.abs(tau_static), np.abs(tau_static_hi)).max(axis=0)
+    reason = (f"TOPP-RA {code_name}: {where}; peak static |tau2| = {peak[0]:.1f}, |tau3| = {peak[1]:.1f} N m "
+              f"vs limits {shrunk[0].round(1).tolist()}, {shrunk[1].round(1).tolist()} N m")
+    return reason, i
 
 
 REFINE_PASSES = 4

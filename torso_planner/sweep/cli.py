@@ -39,7 +39,7 @@ from torso_planner.files import write_text_atomic
 
 from torso_planner.sweep.limits import MAX_JOBS, MAX_NAME_LEN, MAX_RUN_TIMEOUT_S, MAX_TIME_LIMIT_S
 from torso_planner.sweep.engine import load_spec
-from torso_planner.sweep.scenes import parse_family_option
+from torso_planner.sweep.scene_keys import parse_family_option
 from torso_planner.sweep.lock import hold, holder
 from torso_planner.sweep.run import check_jobs
 from torso_planner.sweep.store import SweepStore

@@ -18,7 +18,8 @@ from typing import Iterator
 
 from torso_planner.errors import BackendError, InvalidInputError
 
-from torso_planner.sweep.engine import Run, check_duration
+from torso_planner.sweep.run_spec import Run
+from torso_planner.sweep.spec_keys import check_duration
 from torso_planner.sweep.limits import MAX_RUN_TIMEOUT_S
 from torso_planner.sweep.progress import Progress
 from torso_planner.sweep.records import STATUS_CRASHED, failure_record

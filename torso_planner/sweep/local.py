@@ -11,7 +11,8 @@ import select
 from collections import deque
 from typing import Iterator
 
-from torso_planner.sweep.engine import Run, check_duration
+from torso_planner.sweep.run_spec import Run
+from torso_planner.sweep.spec_keys import check_duration
 from torso_planner.sweep.limits import MAX_RUN_TIMEOUT_S
 from torso_planner.sweep.progress import Progress
 from torso_planner.sweep.run import RunSummary, check_jobs, execute

@@ -44,7 +44,8 @@ from pathlib import Path
 
 from torso_planner.files import write_text_atomic
 
-from torso_planner.sweep.engine import ExperimentKey, SweepSpec, experiment_key
+from torso_planner.sweep.engine import SweepSpec
+from torso_planner.sweep.experiment_key import ExperimentKey, experiment_key
 from torso_planner.sweep.records import RUN_STATUSES, planner_label
 from torso_planner.status import Status
 from torso_planner.sweep.scenes import FAMILY_PARAMETERS

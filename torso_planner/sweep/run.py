@@ -21,7 +21,7 @@ from typing import Callable, Iterator
 
 from torso_planner.errors import InvalidInputError
 
-from torso_planner.sweep.engine import Run
+from torso_planner.sweep.run_spec import Run
 from torso_planner.sweep.limits import MAX_JOBS
 from torso_planner.sweep.progress import Progress
 from torso_planner.sweep.store import SweepStore

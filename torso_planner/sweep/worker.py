@@ -25,7 +25,7 @@ import subprocess
 import sys
 import time
 
-from torso_planner.sweep.engine import Run
+from torso_planner.sweep.run_spec import Run
 from torso_planner.sweep.records import STATUS_CRASHED, STATUS_ERROR, STATUS_RUN_TIMEOUT, failure_record, record_of, worker_name
 from torso_planner.tasks.lift import solve_lift
 from torso_planner.sweep.execute import execution_fields

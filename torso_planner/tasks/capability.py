@@ -5,7 +5,8 @@ For each object distance d on a fine grid and each setting (margins, torque limi
 1. Lower bound, exact and achieved: the largest payload over the grasp poses of a TCP grid
    (default 1 mm) inside the reach disc of d that are valid for the approach load case, using the
    closed-form capacity of each pose (``torso_planner.workspace.capacity``). The disc moves along x with d, so
-   each grid row contributes a sliding-window maximum: the whole map is one pass over the grid.
+   each grid row contributes a sliding-window maximum: the whole map is one pass over the grid
+   (``torso_planner.tasks.capability_grid``).
 2. Upper bound, certified: the certified grasp test (``torso_planner.tasks.grasp.grasp_exists``, a branch and
    bound on 1-Lipschitz clearances, no sampling) at the lower bound + ``CERTIFY_STEP_KG`` proves
    that no pose holds a heavier payload; where it finds one (a region thinner than the grid), the
@@ -20,7 +21,6 @@ largest *nominal* payload is the capacity / (1 + tolerance).
 from __future__ import annotations
 
 import logging
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -30,9 +30,9 @@ from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
 from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
-from torso_planner.workspace.capacity import payload_capacity_kg
 
 from torso_planner.verify.check_basis import MAX_PAYLOAD_KG
+from torso_planner.tasks.capability_grid import grid_lower_bound, refine_locally
 from torso_planner.tasks.grasp import ReachModel, grasp_exists, grasp_search
 from torso_planner.retime.robust import DEFAULT_PAYLOAD_TOLERANCE
 from torso_planner.tasks.lift import LiftTask, solve_lift
@@ -131,80 +131,6 @@ class CapabilityCurve:
         return float(d.min()), float(d.max())
 
 
-def _grid_lower_bound(torso: Torso, reach: ReachModel, setting: CapabilitySetting, distances: np.ndarray,
-                      step_m: float):
-    """(capacity (N,) [kg] of the best grid pose in each disc, pose (N, 2)) by sliding-window maxima."""
-    from scipy.ndimage import maximum_filter1d
-    margins = setting.margins_obj()
-    lim = torso.tau_limits_nm
-    ws_a = Workspace(torso, Load.carried(torso), lim, margins)
-    rmax = torso.l2_m + torso.l3_m
-    centre0, radius = reach.disc(float(distances[0]))
-    xc = distances - distances[0] + centre0[0]                     # disc centres' x, aligned with the grid
-    zc = centre0[1]
-    k_lo = int(math.floor((-rmax - radius - xc[0]) / step_m)) - 1
-    k_hi = int(math.ceil((rmax + radius - xc[0]) / step_m)) + 1
-    xs = xc[0] + step_m * np.arange(k_lo, k_hi + 1)
-    col_of_centre = np.rint((xc - xs[0]) / step_m).astype(int)
-    zs = np.arange(max(zc - radius, -rmax), min(zc + radius, rmax) + step_m / 2, step_m)
-    inside_x = np.abs(xs) <= rmax
-    best = np.full(distances.size, -np.inf)
-    best_pose = np.full((distances.size, 2), np.nan)
-    for z in zs:
-        if (z - zc) ** 2 > radius * radius:          # the row misses every disc
-            continue
-        w = math.sqrt(radius * radius - (z - zc) ** 2)
-        n = int(math.floor(w / step_m + 1e-9))
-        row = np.full(xs.size, -np.inf)
-        cols = np.flatnonzero(inside_x & (xs * xs + z * z <= rmax * rmax))
-        if cols.size == 0:
-            continue
-        pts = np.column_stack([xs[cols], np.full(cols.size, z)])
-        cap = payload_capacity_kg(torso, margins, lim, pts)
-        cap = np.where(ws_a.valid(pts), cap, -np.inf)
-        row[cols] = cap
-        if not np.isfinite(row).any() and not np.isposinf(row).any():
-            continue
-        win = maximum_filter1d(row, size=2 * n + 1, mode="constant", cval=-np.inf)
-        v = win[col_of_centre]
-        better = v > best
-        if better.any():
-            best = np.where(better, v, best)
-            for i in np.flatnonzero(better):       # the pose: the best column inside this row's window
-                c = col_of_centre[i]
-                a, b = max(c - n, 0), min(c + n + 1, row.size)
-                best_pose[i] = (xs[a + int(np.argmax(row[a:b]))], z)
-    return best, best_pose
-
-
-def _refine_locally(torso: Torso, reach: ReachModel, setting: CapabilitySetting, distances: np.ndarray,
-                    best: np.ndarray, pose: np.ndarray, step_m: float, factor: int = 10):
-    """Raise each distance's lower bound on a grid ``factor`` times finer within +-1.5 cells of its best pose."""
-    margins = setting.margins_obj()
-    lim = torso.tau_limits_nm
-    ws_a = Workspace(torso, Load.carried(torso), lim, margins)
-    off = np.arange(-1.5 * factor, 1.5 * factor + 1) * (step_m / factor)
-    ox, oz = np.meshgrid(off, off)
-    local = np.column_stack([ox.ravel(), oz.ravel()])                  # (L, 2)
-    idx = np.flatnonzero(np.isfinite(pose).all(axis=1) & np.isfinite(best))
-    best, pose = best.copy(), pose.copy()
-    for chunk in np.array_split(idx, max(1, idx.size // 64)):
-        if chunk.size == 0:
-            continue
-        pts = (pose[chunk, None, :] + local[None, :, :]).reshape(-1, 2)
-        centres = np.array([reach.disc(float(distances[i]))[0] for i in chunk])
-        radius = reach.disc(float(distances[chunk[0]]))[1]
-        inside = np.hypot(*(pts.reshape(chunk.size, -1, 2) - centres[:, None, :]).transpose(2, 0, 1)) <= radius
-        cap = payload_capacity_kg(torso, margins, lim, pts)
-        cap = np.where(ws_a.valid(pts) & inside.ravel(), cap, -np.inf).reshape(chunk.size, -1)
-        k = np.argmax(cap, axis=1)
-        v = cap[np.arange(chunk.size), k]
-        better = v > best[chunk]
-        best[chunk[better]] = v[better]
-        pose[chunk[better]] = pts.reshape(chunk.size, -1, 2)[better, k[better]]
-    return best, pose
-
-
 def capability_curve(setting: CapabilitySetting, distances_m, *, torso: Torso | None = None,
                      reach: ReachModel | None = None, step_m: float = 0.001, certify: bool = True) -> CapabilityCurve:
     """The largest payload for each distance of ``distances_m`` (evenly spaced, increasing) [m].
@@ -217,8 +143,8 @@ def capability_curve(setting: CapabilitySetting, distances_m, *, torso: Torso | 
     margins = setting.margins_obj()
     lim = torso.tau_limits_nm
     t0 = time.perf_counter()
-    cap, pose = _grid_lower_bound(torso, reach, setting, d, step_m)
-    cap, pose = _refine_locally(torso, reach, setting, d, cap, pose, step_m)
+    cap, pose = grid_lower_bound(torso, reach, margins, d, step_m)
+    cap, pose = refine_locally(torso, reach, margins, d, cap, pose, step_m)
     cap = np.minimum(cap, MAX_PAYLOAD_KG)
     t_grid = time.perf_counter() - t0
     ws_a = Workspace(torso, Load.carried(torso), lim, margins)

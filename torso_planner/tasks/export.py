@@ -22,7 +22,7 @@ from torso_planner.files import write_text_atomic
 from torso_planner.tasks import figures
 from torso_planner.model.robot_file import torso_to_dict
 from torso_planner.tasks.scene_lift import collision_model
-from torso_planner.verify.scene_verify import hold_to_dict
+from torso_planner.verify.holds import hold_to_dict
 from torso_planner.verify.sidecar import phases_of
 
 

@@ -18,7 +18,7 @@ from torso_planner.tasks.grasp import GraspChoice
 from torso_planner.tasks.phase import PhaseResult
 from torso_planner.status import Status
 from torso_planner.verify.table import TrajectoryTable
-from torso_planner.verify.verify import VerifyReport
+from torso_planner.verify.report import VerifyReport
 from torso_planner.verify.check import check_table
 from torso_planner.tasks.lift_task import LiftTask, task_phases
 

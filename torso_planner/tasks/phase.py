@@ -3,10 +3,11 @@
 ``motion_phase`` plans the TCP path with OMPL against the phase's workspace, maps it to joints by
 the unique IK, re-checks the joint spline, retimes it with TOPP-RA under the (robust) torque limits
 and verifies it densely: Pinocchio at 1 kHz, then proven torque (and torque-rate) bounds between
-the samples (``torso_planner.verify.verify.verify_between_samples``). With a torque-rate limit (N m/s) the
-time-optimal law is averaged over a window (``torso_planner.retime.smooth``) chosen so that
-|d tau2/dt|, |d tau3/dt| stay below the limit, and the TOPP-RA limits are tightened when the
-averaged law leaves a torque or speed limit; the tries are judged with closed-form torques
+the samples (``torso_planner.verify.between.verify_between_samples``). With a torque-rate limit (N m/s) the
+time-optimal law is averaged over a window (``torso_planner.retime.smooth``; the loop:
+``torso_planner.tasks.rate_limited``) chosen so that |d tau2/dt|, |d tau3/dt| stay below the limit,
+and the TOPP-RA limits are tightened when the averaged law leaves a torque or speed limit; the
+tries are judged with closed-form torques
 (``torso_planner.retime.quick_check``), only the accepted one by the full verification.
 A phase that fails verification is never returned as ok.
 
@@ -24,13 +25,13 @@ import numpy as np
 
 from torso_planner.plan.joint_path import JointPath, recheck, tcp_to_joint_path
 from torso_planner.retime import RetimeResult, retime
-from torso_planner.retime.lumped import LumpedTorques
-from torso_planner.retime.quick_check import QuickLimits, peak_rate, quick_check
-from torso_planner.retime.smooth import SmoothedTrajectory
 from torso_planner.retime.robust import Robustness
 from torso_planner.status import Status
 from torso_planner.plan.tcp_plan import plan_tcp_path
-from torso_planner.verify.verify import VerifyReport, verify, verify_between_samples, with_between
+from torso_planner.tasks.rate_limited import RATE_ATTEMPTS, RATE_TOL, quick_limits, rate_limited_steps
+from torso_planner.verify.between import verify_between_samples
+from torso_planner.verify.report import VerifyReport, with_between
+from torso_planner.verify.verify import verify
 
 log = logging.getLogger(__name__)
 
@@ -246,149 +247,57 @@ def begin_retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payloa
         return PhaseResult(status=status, reason=reason, tcp_path=tcp_path, joint_path=jp,
                            duration_s=traj.duration_s, verify=rep, trajectory=traj, **base)
 
+    def _failed(rt):
+        return PhaseResult(status=rt.status, reason=f"{name}: {rt.reason}", tcp_path=tcp_path, joint_path=jp, **base)
+
     if rate is None:
-        # first on the plain grid; if that law fails its verification, once more on a grid refined
-        # until the law keeps the limits between the gridpoints too (``retime``'s ``refine_grid``:
-        # scene paths, whose torque varies too fast along s for N intervals)
-        for refine in (False, True):
-            backoff = 0.2
-            for _ in range(REFINED_ATTEMPTS if refine else NOMINAL_ATTEMPTS):
-                rt = _retime(backoff, 0.995, refine)
-                base["retime_timings"] = dict(rt.timings, refine_grid=True) if refine else dict(rt.timings)
-                if rt.status is not Status.OK:
-                    return PendingPhase(result=PhaseResult(status=rt.status, reason=f"{name}: {rt.reason}",
-                                                           tcp_path=tcp_path, joint_path=jp, **base))
-                traj = rt.trajectory
-                rep = _verify(traj, *traj.sample_uniform(1000.0))
-                between = [v.amount for v in rep.violations if v.constraint.endswith("_between")]
-                if rep.ok or len(between) != len(rep.violations):
-                    break
-                if refine:      # the largest excess of the bound (not only of the violations listed first)
-                    between.append(max(rep.between.tau_over_nm))
-                backoff += max(between) + 0.02     # only the bound between samples: tighter TOPP-RA limits
-            if rep.ok:
-                break
-        return PendingPhase(result=_result(traj, rep, 0.0))
+        law = _unlimited_law(_retime, _verify, base)
+        return PendingPhase(result=_failed(law) if isinstance(law, RetimeResult) else _result(*law, 0.0))
 
     def conclude(out, wall_s, cpu_s):
         if isinstance(out, RetimeResult):
             base["retime_timings"] = dict(out.timings)
-            return PhaseResult(status=out.status, reason=f"{name}: {out.reason}", tcp_path=tcp_path,
-                               joint_path=jp, **base)
+            return _failed(out)
         traj, rep, peak_rate, info = out
         # retime, averaging and their checks, all attempts; the TOPP-RA settings of the last attempt
         base["retime_timings"] = dict(info, rate_limited_total_s=wall_s, rate_limited_cpu_s=cpu_s)
         return _result(traj, rep, peak_rate)
 
-    steps = _rate_limited_steps(_retime, dyn, torso, tau_limits, amax, robust, rate, max_window_s, pause_window_s)
+    steps = rate_limited_steps(_retime, quick_limits(dyn, torso, tau_limits, amax, robust), rate, max_window_s,
+                               pause_window_s)
     return PendingPhase(steps, _verify, conclude)
 
 
 REFINED_ATTEMPTS = 5
 """TOPP-RA runs on the refined grid (``retime(refine_grid=True)``) of a phase without a rate limit
 whose plain law failed its verification."""
-RATE_ATTEMPTS = 8
-"""Retime / average attempts to meet a torque-rate limit (each widens the window or tightens the limits)."""
 NOMINAL_ATTEMPTS = 3
 """TOPP-RA runs of a phase without a rate limit when only the between-samples torque bound fails."""
-RATE_TOL = 1e-3
-"""Relative tolerance of the torque-rate limit (that of ``verify_between_samples``)."""
-RATE_FIRST_TAU_BACKOFF_NM = 0.22
-RATE_FIRST_SPEED_BACKOFF = 0.995 * 0.97
-"""First TOPP-RA settings of a rate-limited phase. Averaging the time law overshoots the speed bound
-where it is active (the mean of sd over the window exceeds the bound at the mean position by 2-3 %
-on lift phases): starting 3 % under the speed limits is what the tightening loop converged to on
-every measured lift, so one TOPP-RA run usually suffices (docs/implementation-notes.md)."""
 
 
-def _masses(dyn) -> tuple[float, ...]:
-    """Lumped masses M [kg] of the model(s): the closed-form torques are per kg of M."""
-    models_ = dyn if isinstance(dyn, (list, tuple)) else (dyn,)
-    return tuple(float(m.total_mass_kg) for m in models_)
-
-
-def _rate_limited_steps(retime_fn, dyn, torso, tau_limits, amax, robust: Robustness, rate: float,
-                        max_window_s: float | None = None, pause_window_s: float | None = None):
-    """The torque-rate limited time law of one phase, as a generator (driven by ``PendingPhase``).
-
-    TOPP-RA's time-optimal law, averaged over a window (``SmoothedTrajectory``) that brings the
-    torque rate under ``rate``; if the averaged law leaves a torque or speed limit, TOPP-RA runs
-    again with tighter limits. Each try is judged with the closed-form torques
-    (``torso_planner.retime.quick_check``: numpy, every payload of the interval at once); only the
-    accepted one is verified (Pinocchio at the samples, then the bounds between them: the generator
-    yields ("verify", trajectory, t, q, qd, qdd) and is sent back (report, verification wall time
-    [s])), which decides: a rate bound above the limit widens the window, a torque bound outside
-    tightens the TOPP-RA limits. The first time the window exceeds ``pause_window_s`` [s] it yields
-    ("paused", lower bound of the duration [s], window [s]) and goes on when resumed (sent None).
-
-    Returns (as the generator's value) a failed ``RetimeResult`` (also when the window exceeds ``max_window_s`` [s]), or
-    (trajectory, verify report, peak torque rate [N m/s], info).
-    """
-    lumped = LumpedTorques.of(torso)
-    masses = _masses(dyn)
-    lim = QuickLimits(lumped, masses, np.asarray(tau_limits, dtype=float), robust.shift_fn(torso),
-                      np.asarray(torso.speed_limits_rad_s, dtype=float),
-                      None if amax is None else np.asarray(amax, dtype=float))
-    backoff, speed_backoff, window = RATE_FIRST_TAU_BACKOFF_NM, RATE_FIRST_SPEED_BACKOFF, None
-    retimes = tries = 0
-    rt = traj = rep = None
-    peak = 0.0
-    timings = {"retime_s": 0.0, "verify_s": 0.0}
-    while retimes < RATE_ATTEMPTS:
-        rt = retime_fn(backoff, speed_backoff)
-        retimes += 1
-        timings["retime_s"] += rt.timings["total_s"]
-        if rt.status is not Status.OK:
-            return rt
-        if window is None:
-            t, q, qd, qdd = rt.trajectory.sample_uniform(1000.0)
-            step = peak_rate(t, q, qd, qdd, lumped, masses) * float(np.diff(t).max())
-            window = max(step / rate, 1e-3)
-        over, speed_bad, rep = 0.0, False, None
-        for _ in range(RATE_ATTEMPTS):
-            if max_window_s is not None and window > max_window_s:
-                return RetimeResult(Status.RETIME_INFEASIBLE, f"the torque-rate smoothing window {window:.3f} s exceeds "
-                                    f"the cap {max_window_s:.3f} s", None, rt.gridpoints,
-                                    dict(rt.timings, retime_s=timings["retime_s"], window_s=window,
-                                         min_duration_s=rt.trajectory.duration_s + window))
-            if pause_window_s is not None and window > pause_window_s:
-                pause_window_s = None            # once: the caller may come back for the rest
-                yield "paused", rt.trajectory.duration_s + window, window
-            tries += 1
-            traj = SmoothedTrajectory(rt.trajectory, window)
-            t, q, qd, qdd = traj.sample_uniform(1000.0)
-            qc = quick_check(t, q, qd, qdd, lim)
-            peak = qc.peak_rate_nm_s
-            if peak > rate:
-                window *= 1.05 * peak / rate     # widen the averaging window (no new retiming needed)
-                continue
-            if not qc.limits_ok(lim):
-                over, speed_bad = max(qc.tau_over_nm, 0.0), qc.speed_over_rad_s > lim.speed_tol_rad_s
+def _unlimited_law(retime_fn, verify_fn, base: dict):
+    """The law of a phase without a torque-rate limit: TOPP-RA's (``retime_fn(tau_backoff_nm,
+    speed_backoff, refine_grid)``), verified densely (``verify_fn(trajectory, t, q, qd, qdd)``), its
+    torque limits tightened while only the bound between the samples fails. Returns (trajectory,
+    report), or the failed ``RetimeResult``; the TOPP-RA timings go to ``base["retime_timings"]``."""
+    # first on the plain grid; if that law fails its verification, once more on a grid refined
+    # until the law keeps the limits between the gridpoints too (``retime``'s ``refine_grid``:
+    # scene paths, whose torque varies too fast along s for N intervals)
+    for refine in (False, True):
+        backoff = 0.2
+        for _ in range(REFINED_ATTEMPTS if refine else NOMINAL_ATTEMPTS):
+            rt = retime_fn(backoff, 0.995, refine)
+            base["retime_timings"] = dict(rt.timings, refine_grid=True) if refine else dict(rt.timings)
+            if rt.status is not Status.OK:
+                return rt
+            traj = rt.trajectory
+            rep = verify_fn(traj, *traj.sample_uniform(1000.0))
+            between = [v.amount for v in rep.violations if v.constraint.endswith("_between")]
+            if rep.ok or len(between) != len(rep.violations):
                 break
-            rep, dt = yield "verify", traj, t, q, qd, qdd
-            timings["verify_s"] += dt
-            if rep.ok:
-                break
-            rate_bad = [v for v in rep.violations if v.constraint.startswith("rate")]
-            if rate_bad and len(rate_bad) == len(rep.violations):   # only the bound between samples: wider
-                bound = max(rep.between.peak_rate_bound_nm_s)
-                peak = max(peak, bound)
-                window *= 1.01 * bound / rate
-                rep = None
-                continue
-            over = max((v.amount for v in rep.violations if v.constraint.startswith("tau")), default=0.0)
-            speed_bad = any(v.constraint.startswith("qd") for v in rep.violations)
+            if refine:      # the largest excess of the bound (not only of the violations listed first)
+                between.append(max(rep.between.tau_over_nm))
+            backoff += max(between) + 0.02     # only the bound between samples: tighter TOPP-RA limits
+        if rep.ok:
             break
-        if (rep is not None and rep.ok) or peak > rate:     # done, or the window cannot meet the rate
-            break
-        # the averaged law left a limit: retime with tighter ones
-        backoff += over + 0.02
-        if speed_bad:
-            speed_backoff *= 0.97
-    if rep is None:                            # no try passed: verify the last one for the report
-        rep, _ = yield "verify", traj, t, q, qd, qdd
-    if rep.between is not None:
-        peak = max(peak, max(rep.between.peak_rate_bound_nm_s))
-    info = dict(rt.timings, retime_s=timings["retime_s"], verify_s=timings["verify_s"], attempts=retimes,
-                tries=tries, window_s=window, tau_backoff_nm=backoff, speed_backoff=speed_backoff)
-    return traj, rep, peak, info
+    return traj, rep

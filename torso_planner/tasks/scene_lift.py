@@ -31,9 +31,10 @@ from torso_planner.tasks.lift_result import LiftResult, assemble_table, fail_res
 from torso_planner.tasks.lift_task import LiftTask, task_models, task_phases
 from torso_planner.tasks.corner_split import retime_split_phase
 from torso_planner.tasks.phase import PhaseResult
-from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M
+from torso_planner.plan.scene_check import DEFAULT_MARGIN_M
 from torso_planner.tasks.scene_task import plan_scene_task
-from torso_planner.verify.scene_verify import phase_contexts, verify_collisions
+from torso_planner.verify.phase_context import phase_contexts
+from torso_planner.verify.scene_verify import verify_collisions
 from torso_planner.status import Status
 from torso_planner.verify.verify import verify
 from torso_planner.world.robot_model import RobotCollisionModel

@@ -5,7 +5,7 @@ Phases (states (q1, x, z); q1 faces the object, then the place target):
 1. ``approach``: stand -> grasp pose, upper body only, the object an obstacle of the torso;
 2. ``lift-off``: grasp pose -> ``lift_off_m`` straight up, payload held. The payload leaves its
    support (the floor or the solid it stands on), so its distance to the support starts at 0;
-   this edge is certified apart (``vertical_support_edge``): the links and chest by conservative
+   this edge is certified apart (``torso_planner.tasks.vertical_edge``): the links and chest by conservative
    advancement, the payload's swept box (the box extended up by ``lift_off_m``) against every
    obstacle but the support;
 3. ``lift``: lift-off pose -> stand, payload held. While the torso rises, the arms bring the payload
@@ -43,11 +43,9 @@ from torso_planner.errors import InvalidInputError
 from torso_planner.model.reach import ReachModel
 from torso_planner.validate import finite_scalar
 from torso_planner.world.clearance import SceneClearance
-from torso_planner.world.distance import prism_box_distance, prism_cylinder_distance
-from torso_planner.world.edge_check import CertifiedEdgeChecker
 from torso_planner.world.obstacles import Obstacles
 from torso_planner.world.payload import PayloadHold
-from torso_planner.world.robot_model import RobotCollisionModel, RobotParts
+from torso_planner.world.robot_model import RobotCollisionModel
 from torso_planner.world.scene import Scene, support_of
 
 from torso_planner.tasks.grasp import choose_grasp
@@ -55,10 +53,10 @@ from torso_planner.plan.joint_path import JointPath
 from torso_planner.plan.joint_path import recheck
 from torso_planner.plan.scene_joint_path import blend_corners, certify_phase_spline, scene_joint_path
 from torso_planner.plan.registry import DEFAULT_PLANNER, check_planner_name
-from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M, DEFAULT_VERTEX_EXTRA_M, SceneCheck, ScenePlanResult, plan_in_scene
+from torso_planner.plan.scene_check import DEFAULT_MARGIN_M, DEFAULT_VERTEX_EXTRA_M, SceneCheck
+from torso_planner.plan.scene_plan import ScenePlanResult, plan_in_scene
 from torso_planner.status import Status
-from torso_planner.plan.tcp_plan import segment_checker
-from torso_planner.world import kernel
+from torso_planner.tasks.vertical_edge import vertical_support_edge
 
 STAND_Q_DEG = (-10.0, 20.0)
 """Default standing pose (q2, q3) [deg] when the robot gives none (docs/model.md §3)."""
@@ -122,72 +120,8 @@ class SceneTaskResult:
         return float(np.mean([not p.straight_valid for p in planned])) if planned else math.nan
 
 
-def vertical_support_edge(model: RobotCollisionModel, ws: Workspace, obstacles: Obstacles, support: str,
-                          q1: float, tcp_low, rise_m: float, payload_offset_m, margin_m: float) -> tuple[bool, str]:
-    """Certify the straight vertical TCP edge from ``tcp_low`` (x, z) up by ``rise_m`` with the payload held.
-
-    Checks: the TCP segment is exact in ``ws``; links and chest (not the payload) keep ``margin_m``
-    along the edge (conservative advancement); the payload keeps ``margin_m`` plus the self margin
-    from the robot's own l2, l3 and chest (``_vertical_self_clearance``); the payload's swept box
-    keeps ``margin_m`` from every obstacle except ``support`` (which it only leaves or approaches
-    vertically). Returns (ok, reason).
-    """
-    x, z = float(tcp_low[0]), float(tcp_low[1])
-    if not segment_checker(ws).valid_xz_segment(x, z, x, z + rise_m):
-        return False, "the vertical edge leaves the load case's workspace"
-    body = SceneClearance(model, obstacles, held=False)
-    v = CertifiedEdgeChecker(body, margin_m).check((q1, x, z), (q1, x, z + rise_m))
-    if not v.valid:
-        return False, f"links or chest: {v.reason}"
-    ok, why = _vertical_self_clearance(model, obstacles, q1, x, z, rise_m, payload_offset_m, margin_m)
-    if not ok:
-        return False, why
-    parts = model.parts_tcp((q1, x, z), held=True, payload_offset_m=payload_offset_m)
-    centre = parts.payload_centre.copy()
-    centre[0, 2] += 0.5 * rise_m
-    half = parts.payload_half_m + np.array([0.0, 0.0, 0.5 * rise_m])
-    yaw = parts.yaw_rad
-    names = obstacles.names
-    m = obstacles.boxes.shape[0]
-    for j, b in enumerate(obstacles.boxes):
-        if names[j] != support and prism_box_distance(centre, half, yaw, b)[0] < margin_m:
-            return False, f"the payload passes within {margin_m * 1e3:.0f} mm of {names[j]!r}"
-    for k, c in enumerate(obstacles.cylinders):
-        if names[m + k] != support and prism_cylinder_distance(centre, half, yaw, c)[0] < margin_m:
-            return False, f"the payload passes within {margin_m * 1e3:.0f} mm of {names[m + k]!r}"
-    if support != "floor" and centre[0, 2] - half[2] < margin_m:
-        return False, "the payload passes within the margin of the floor"
-    return True, ""
-
-
 SELF_NEED_EXTRA_M = 0.001
 """Grasp and place poses keep this much [m] more than the states' payload-self clearance (rounding)."""
-SELF_SAMPLES = 33
-"""Samples of the payload-self distances along a vertical edge (their Lipschitz bound covers between)."""
-
-
-def _vertical_self_clearance(model: RobotCollisionModel, obstacles: Obstacles, q1: float, x: float, z: float,
-                             rise_m: float, payload_offset_m, margin_m: float) -> tuple[bool, str]:
-    """Certify that the held payload keeps ``margin_m`` plus the self margin from the robot's own l2,
-    l3 and chest along the vertical TCP edge (x, z) -> (x, z + rise_m) at fixed hold (ok, reason).
-
-    The payload-self distances are sampled at ``SELF_SAMPLES`` points; between two samples each can
-    fall by at most its rate bound (``torso_planner.world.kernel.self_speed_bounds``: per unit of the edge
-    parameter) times half the spacing, so the sampled minimum less that amount is a proven lower bound."""
-    held = SceneClearance(model, obstacles, held=True, payload_offset_m=payload_offset_m)
-    t = np.linspace(0.0, 1.0, SELF_SAMPLES)
-    states = np.column_stack([np.full_like(t, q1), np.full_like(t, x), z + rise_m * t])
-    table = held.self_table(states, tcp=True)                      # (N, 3): l2, l3, chest
-    v_links, v_chest = kernel.self_speed_bounds(q1, x, z, q1, x, z + rise_m, held.params)
-    slack = 0.5 / (SELF_SAMPLES - 1) * np.array([v_links, v_links, v_chest])
-    need = margin_m + held.self_margin_m
-    low = table.min(axis=0) - slack
-    if (low >= need).all():
-        return True, ""
-    k = int(np.argmin(low - need))
-    return False, (f"the payload passes within {max(low[k], 0.0) * 1e3:.1f} mm of the robot's "
-                   f"{RobotParts.SELF_PAIRS[k]} (needs {need * 1e3:.0f} mm: {margin_m * 1e3:.0f} mm + the "
-                   f"{held.self_margin_m * 1e3:.0f} mm self margin)")
 
 
 def payload_chest_keep_clear(model: RobotCollisionModel, distance_m: float, centre_height_m: float, need_m: float):
@@ -267,130 +201,190 @@ def plan_scene_task(scene: Scene, payload_kg: float = 10.0, *, place: str | None
     stand = stand_q_deg or getattr(torso, "stand_q_deg", None) or STAND_Q_DEG
     stand_xz = torso.fk(np.radians(np.asarray(stand, float)))
     model = RobotCollisionModel.default(torso, reach).holding_object(scene.object)
-    approach_ws = Workspace(torso, Load.carried(torso), torso.tau_limits_nm, margins)
-    lift_ws = Workspace(torso, Load.carried(torso, payload_kg), torso.tau_limits_nm, margins)
-    obj = scene.object
-    q1_obj = obj.azimuth_rad
-    phases: list[ScenePhase] = []
-    kw = dict(planner=planner, seed=seed, time_limit_s=time_limit_s, allow_direct=allow_direct,
-              max_iterations=max_iterations, objective=objective, vertex_cost_s=vertex_cost_s)
-    ckw = dict(margin_m=margin_m, vertex_extra_m=vertex_extra_m)
+    task = _TaskPlanner(t0, scene, torso, reach, model,
+                        Workspace(torso, Load.carried(torso), torso.tau_limits_nm, margins),
+                        Workspace(torso, Load.carried(torso, payload_kg), torso.tau_limits_nm, margins), stand_xz,
+                        margin_m, vertex_extra_m, lift_off_m, certify_splines, blend_corners_m,
+                        dict(planner=planner, seed=seed, time_limit_s=time_limit_s, allow_direct=allow_direct,
+                             max_iterations=max_iterations, objective=objective, vertex_cost_s=vertex_cost_s))
+    return task.plan(target)
 
-    def done(status, reason, **extra):
-        return SceneTaskResult(status, reason, tuple(phases), timings={"total_s": time.perf_counter() - t0}, **extra)
 
-    support = support_of(scene, obj.as_box())
-    if not support:
-        return done(Status.GOAL_UNREACHABLE, "the object stands on nothing (neither the floor nor a solid's top)")
-    # the held payload must keep the states' clearance plus the self margin from the chest
-    self_need = margin_m + vertex_extra_m + model.self_margin_m + SELF_NEED_EXTRA_M
-    grasp = choose_grasp(replace(reach, grasp_height_m=obj.centre_m[2]), obj.distance_m, approach_ws, lift_ws,
-                         keep_clear=payload_chest_keep_clear(model, obj.distance_m, obj.centre_m[2], self_need))
-    if not grasp.feasible:
-        return done(Status.GOAL_UNREACHABLE, f"no grasp pose: {grasp.reason}", support=support)
-    g_xz = np.asarray(grasp.tcp, float)
-    offset = (obj.distance_m - float(g_xz[0]), obj.centre_m[2] - reach.hip_height_m - float(g_xz[1]))
-    info = dict(grasp_tcp=g_xz, payload_offset_m=offset, support=support)
+@dataclass
+class _TaskPlanner:
+    """One pick (and place) being planned by ``plan_scene_task``: the robot, its two load cases'
+    workspaces (``approach_ws``: upper body only; ``lift_ws``: with the payload), the standing TCP
+    (x, z), the settings (``plan_kw``: ``plan_in_scene``'s) and the phases so far. Not a result
+    (it grows while the phases are planned), hence not frozen."""
 
-    def spline(name, clearance, path, ws=None):
+    t0: float
+    scene: Scene
+    torso: Torso
+    reach: ReachModel
+    model: RobotCollisionModel
+    approach_ws: Workspace
+    lift_ws: Workspace
+    stand_xz: np.ndarray
+    margin_m: float
+    vertex_extra_m: float
+    lift_off_m: float
+    certify_splines: bool
+    blend_corners_m: float
+    plan_kw: dict
+    phases: list = field(default_factory=list)
+
+    def __post_init__(self):
+        self.ckw = dict(margin_m=self.margin_m, vertex_extra_m=self.vertex_extra_m)
+        self.scene_obst = Obstacles.from_scene(self.scene)
+        self.carry = (self.model.geometry.payload_forward_m, self.model.geometry.payload_up_m)
+        # the held payload must keep the states' clearance plus the self margin from the chest
+        self.self_need = self.margin_m + self.vertex_extra_m + self.model.self_margin_m + SELF_NEED_EXTRA_M
+
+    def done(self, status, reason, **extra) -> SceneTaskResult:
+        return SceneTaskResult(status, reason, tuple(self.phases), timings={"total_s": time.perf_counter() - self.t0},
+                               **extra)
+
+    def failed(self, info: dict) -> SceneTaskResult:
+        """The result ending at the last phase, which failed."""
+        return self.done(self.phases[-1].status, self.phases[-1].reason, **info)
+
+    def grasp_at(self, distance_m: float, centre_height_m: float):
+        """``choose_grasp`` for a payload whose centre is ``distance_m`` from the q1 axis, ``centre_height_m`` high."""
+        return choose_grasp(replace(self.reach, grasp_height_m=centre_height_m), distance_m, self.approach_ws,
+                            self.lift_ws, keep_clear=payload_chest_keep_clear(self.model, distance_m, centre_height_m,
+                                                                              self.self_need))
+
+    def held_check(self, hold) -> SceneCheck:
+        return SceneCheck(self.lift_ws, SceneClearance(self.model, self.scene_obst, held=True, payload_offset_m=hold),
+                          **self.ckw)
+
+    def plan(self, target) -> SceneTaskResult:
+        """The pick's phases, then (``target``: a place target, or None) the place's."""
+        obj = self.scene.object
+        support = support_of(self.scene, obj.as_box())
+        if not support:
+            return self.done(Status.GOAL_UNREACHABLE,
+                             "the object stands on nothing (neither the floor nor a solid's top)")
+        grasp = self.grasp_at(obj.distance_m, obj.centre_m[2])
+        if not grasp.feasible:
+            return self.done(Status.GOAL_UNREACHABLE, f"no grasp pose: {grasp.reason}", support=support)
+        g_xz = np.asarray(grasp.tcp, float)
+        offset = (obj.distance_m - float(g_xz[0]), obj.centre_m[2] - self.reach.hip_height_m - float(g_xz[1]))
+        info = dict(grasp_tcp=g_xz, payload_offset_m=offset, support=support)
+        failed, stand_held = self.pick(g_xz, offset, support, info)
+        if failed is not None:
+            return failed
+        if target is None:
+            return self.done(Status.OK, f"picked from the {support} in {len(self.phases)} phases", **info)
+        return self.place(target, stand_held, support, info)
+
+    def pick(self, g_xz, offset, support: str, info: dict):
+        """Approach, lift-off and lift from grasp pose ``g_xz`` holding the payload at ``offset``:
+        (the failed result or None, the standing state holding the payload)."""
+        q1_obj = self.scene.object.azimuth_rad
+        approach = SceneCheck(self.approach_ws, SceneClearance(self.model, Obstacles.from_scene(self.scene,
+                                                                                                include_object=True)),
+                              **self.ckw)
+        stand_obj = np.array([q1_obj, *self.stand_xz])
+        grasp_state = np.array([q1_obj, *g_xz])
+        if not self.planned("approach", approach, stand_obj, grasp_state, False):
+            return self.failed(info), None
+        if not self.vertical("lift-off", q1_obj, g_xz, True, support, self.scene_obst, offset):
+            return self.failed(info), None
+        lifted_state = grasp_state + [0.0, 0.0, self.lift_off_m]
+        stand_held = self.held_check(PayloadHold(self.carry)).nearest_valid_state(q1_obj, self.stand_xz)
+        if stand_held is None:
+            return self.done(Status.GOAL_UNREACHABLE, "lift: no valid pose holding the payload within 0.4 m of the "
+                             f"standing pose ({self.held_check(PayloadHold(self.carry)).state_problem(stand_obj)})",
+                             **info), None
+        # the arms bring the payload in as the TCP rises (progress by height): moving back at one height
+        # keeps the payload where the grasp held it, so it can leave a table's underside first
+        lift_hold = PayloadHold(offset, self.carry, (0.0, 0.0, float(lifted_state[2])),
+                                (0.0, 0.0, float(stand_held[2])))
+        if not self.planned("lift", self.held_check(lift_hold), lifted_state, stand_held, True):
+            return self.failed(info), None
+        return None, stand_held
+
+    def place(self, target, stand_held, support: str, info: dict) -> SceneTaskResult:
+        """Carry from ``stand_held``, set-down on place target ``target`` and return (after the pick)."""
+        q1_t = _q1_in_range(self.torso, math.atan2(target.centre_m[1], target.centre_m[0]))
+        if q1_t is None:
+            return self.done(Status.GOAL_UNREACHABLE,
+                             f"place target {target.name!r}: its azimuth is outside the q1 range", **info)
+        d_t = math.hypot(target.centre_m[0], target.centre_m[1])
+        placed_box = self.scene.object.as_box(target.centre_m, "object")
+        t_support = support_of(self.scene, placed_box)
+        if not t_support:
+            return self.done(Status.GOAL_UNREACHABLE,
+                             f"place target {target.name!r}: the object would stand on nothing", **info)
+        pg = self.grasp_at(d_t, target.centre_m[2])
+        if not pg.feasible:
+            return self.done(Status.GOAL_UNREACHABLE, f"place target {target.name!r} out of reach: {pg.reason}", **info)
+        p_xz = np.asarray(pg.tcp, float)
+        place_off = (d_t - float(p_xz[0]), target.centre_m[2] - self.reach.hip_height_m - float(p_xz[1]))
+        pre = np.array([q1_t, p_xz[0], p_xz[1] + self.lift_off_m])
+        carry_hold = PayloadHold(self.carry, place_off, tuple(stand_held), tuple(pre))
+        if not self.planned("carry", self.held_check(carry_hold), stand_held, pre, True):
+            return self.failed(info)
+        if not self.vertical("set-down", q1_t, p_xz, False, t_support, self.scene_obst, place_off):
+            return self.failed(info)
+        placed = Obstacles.from_solids(list(self.scene.solids) + [placed_box])
+        retreat = SceneCheck(self.approach_ws, SceneClearance(self.model, placed), **self.ckw)
+        if not self.planned("return", retreat, np.array([q1_t, *p_xz]), np.array([q1_t, *self.stand_xz]), False):
+            return self.failed(info)
+        return self.done(Status.OK, f"picked from the {support}, placed on {t_support!r} in {len(self.phases)} phases",
+                         **info)
+
+    def spline(self, name, clearance, path, ws=None):
         """(joint path, certified, failure reason or ""); corners blended when that certifies (the
         full margin and, with ``ws``, the workspace), else the path's own vertices (half the margin)."""
-        if certify_splines and ws is not None and blend_corners_m > 0.0 and path.shape[0] > 2:
+        if self.certify_splines and ws is not None and self.blend_corners_m > 0.0 and path.shape[0] > 2:
             try:
-                jb = scene_joint_path(torso, blend_corners(torso, path, radius_m=blend_corners_m))
+                jb = scene_joint_path(self.torso, blend_corners(self.torso, path, radius_m=self.blend_corners_m))
             except InvalidInputError:            # a blend out of reach: keep the corners
                 jb = None
-            if jb is not None and recheck(ws, jb)[0] and certify_phase_spline(clearance, jb, margin_m).valid:
+            if jb is not None and recheck(ws, jb)[0] and certify_phase_spline(clearance, jb, self.margin_m).valid:
                 return jb, True, ""
-        jp = scene_joint_path(torso, path)
-        if not certify_splines:
+        jp = scene_joint_path(self.torso, path)
+        if not self.certify_splines:
             return jp, None, ""
-        v = certify_phase_spline(clearance, jp, 0.5 * margin_m)
+        v = certify_phase_spline(clearance, jp, 0.5 * self.margin_m)
         return jp, v.valid, "" if v.valid else f"{name}: the joint spline through the path is not certified: {v.reason}"
 
-    def planned(name, check, a, b, held):
+    def planned(self, name, check, a, b, held) -> bool:
+        """Plan phase ``name`` from state ``a`` to ``b`` (``plan_in_scene``) and append it; whether it is OK."""
         ts = time.perf_counter()
-        r = plan_in_scene(check, a, b, **kw)
+        r = plan_in_scene(check, a, b, **self.plan_kw)
         status, reason, jp, cert = r.status, f"{name}: {r.reason}", None, None
         if r.ok:
-            jp, cert, why = spline(name, check.clearance, r.path, check.ws)
+            jp, cert, why = self.spline(name, check.clearance, r.path, check.ws)
             if why:
                 status, reason = Status.PATH_INVALID, why
-        phases.append(ScenePhase(name, status, reason, r.path, held, r.straight_valid, r,
-                                 time.perf_counter() - ts, jp, cert, check.clearance,
-                                 check.clearance.payload_offset_m if held else None,
-                                 margin_m=margin_m if certify_splines else None))
+        self.phases.append(ScenePhase(name, status, reason, r.path, held, r.straight_valid, r,
+                                      time.perf_counter() - ts, jp, cert, check.clearance,
+                                      check.clearance.payload_offset_m if held else None,
+                                      margin_m=self.margin_m if self.certify_splines else None))
         return status is Status.OK
 
-    def vertical(name, q1, low_xz, up: bool, sup: str, obstacles, off):
+    def vertical(self, name, q1, low_xz, up: bool, sup: str, obstacles, off) -> bool:
+        """Certify the vertical phase ``name`` at ``low_xz`` (up from it, or down to it) and append it;
+        whether it is OK."""
         ts = time.perf_counter()
-        ok, why = vertical_support_edge(model, lift_ws, obstacles, sup, q1, low_xz, lift_off_m, off, margin_m)
+        ok, why = vertical_support_edge(self.model, self.lift_ws, obstacles, sup, q1, low_xz, self.lift_off_m, off,
+                                        self.margin_m)
         low = np.array([q1, low_xz[0], low_xz[1]])
-        high = low + [0.0, 0.0, lift_off_m]
+        high = low + [0.0, 0.0, self.lift_off_m]
         path = np.stack([low, high] if up else [high, low])
         jp, cert, reason = None, None, f"{name}: " + ("certified vertical edge" if ok else why)
-        body = SceneClearance(model, obstacles, held=False)
+        body = SceneClearance(self.model, obstacles, held=False)
         if ok:
-            jp, cert, swhy = spline(name, body, path)
+            jp, cert, swhy = self.spline(name, body, path)
             if swhy:
                 ok, reason = False, swhy
-        phases.append(ScenePhase(name, Status.OK if ok else Status.PATH_INVALID, reason, path if ok else None,
-                                 True, ok, None, time.perf_counter() - ts, jp, cert, body, tuple(map(float, off)), sup))
+        self.phases.append(ScenePhase(name, Status.OK if ok else Status.PATH_INVALID, reason, path if ok else None,
+                                      True, ok, None, time.perf_counter() - ts, jp, cert, body,
+                                      tuple(map(float, off)), sup))
         return ok
-
-    scene_obst = Obstacles.from_scene(scene)
-    carry = (model.geometry.payload_forward_m, model.geometry.payload_up_m)
-
-    def held_check(hold):
-        return SceneCheck(lift_ws, SceneClearance(model, scene_obst, held=True, payload_offset_m=hold), **ckw)
-
-    approach = SceneCheck(approach_ws, SceneClearance(model, Obstacles.from_scene(scene, include_object=True)), **ckw)
-    stand_obj = np.array([q1_obj, *stand_xz])
-    grasp_state = np.array([q1_obj, *g_xz])
-    if not planned("approach", approach, stand_obj, grasp_state, False):
-        return done(phases[-1].status, phases[-1].reason, **info)
-    if not vertical("lift-off", q1_obj, g_xz, True, support, scene_obst, offset):
-        return done(phases[-1].status, phases[-1].reason, **info)
-    lifted_state = grasp_state + [0.0, 0.0, lift_off_m]
-    stand_held = held_check(PayloadHold(carry)).nearest_valid_state(q1_obj, stand_xz)
-    if stand_held is None:
-        return done(Status.GOAL_UNREACHABLE, "lift: no valid pose holding the payload within 0.4 m of the standing "
-                    f"pose ({held_check(PayloadHold(carry)).state_problem(stand_obj)})", **info)
-    # the arms bring the payload in as the TCP rises (progress by height): moving back at one height
-    # keeps the payload where the grasp held it, so it can leave a table's underside first
-    lift_hold = PayloadHold(offset, carry, (0.0, 0.0, float(lifted_state[2])), (0.0, 0.0, float(stand_held[2])))
-    if not planned("lift", held_check(lift_hold), lifted_state, stand_held, True):
-        return done(phases[-1].status, phases[-1].reason, **info)
-    if target is None:
-        return done(Status.OK, f"picked from the {support} in {len(phases)} phases", **info)
-
-    # ------------------------------------------------------------------ place
-    q1_t = _q1_in_range(torso, math.atan2(target.centre_m[1], target.centre_m[0]))
-    if q1_t is None:
-        return done(Status.GOAL_UNREACHABLE, f"place target {target.name!r}: its azimuth is outside the q1 range",
-                    **info)
-    d_t = math.hypot(target.centre_m[0], target.centre_m[1])
-    placed_box = obj.as_box(target.centre_m, "object")
-    t_support = support_of(scene, placed_box)
-    if not t_support:
-        return done(Status.GOAL_UNREACHABLE, f"place target {target.name!r}: the object would stand on nothing", **info)
-    pg = choose_grasp(replace(reach, grasp_height_m=target.centre_m[2]), d_t, approach_ws, lift_ws,
-                      keep_clear=payload_chest_keep_clear(model, d_t, target.centre_m[2], self_need))
-    if not pg.feasible:
-        return done(Status.GOAL_UNREACHABLE, f"place target {target.name!r} out of reach: {pg.reason}", **info)
-    p_xz = np.asarray(pg.tcp, float)
-    place_off = (d_t - float(p_xz[0]), target.centre_m[2] - reach.hip_height_m - float(p_xz[1]))
-    pre = np.array([q1_t, p_xz[0], p_xz[1] + lift_off_m])
-    carry_hold = PayloadHold(carry, place_off, tuple(stand_held), tuple(pre))
-    if not planned("carry", held_check(carry_hold), stand_held, pre, True):
-        return done(phases[-1].status, phases[-1].reason, **info)
-    if not vertical("set-down", q1_t, p_xz, False, t_support, scene_obst, place_off):
-        return done(phases[-1].status, phases[-1].reason, **info)
-    placed = Obstacles.from_solids(list(scene.solids) + [placed_box])
-    retreat = SceneCheck(approach_ws, SceneClearance(model, placed), **ckw)
-    if not planned("return", retreat, np.array([q1_t, *p_xz]), np.array([q1_t, *stand_xz]), False):
-        return done(phases[-1].status, phases[-1].reason, **info)
-    return done(Status.OK, f"picked from the {support}, placed on {t_support!r} in {len(phases)} phases", **info)
 
 
 def _q1_in_range(torso: Torso, az: float) -> float | None:

@@ -21,7 +21,8 @@ its own scene table is checked against it, with a note. The phases follow from t
 without a place target), the payload holds from the sidecar, but not trusted: the carry offset must
 be the robot's (its collision geometry's), every offset within the arms' reach, the holds continuous,
 the blends over their phases' recorded states, the payload at the object at the grasp and at the
-target at the release, and clear of the robot's own body (``torso_planner.verify.scene_verify``, docs/scenes.md §7).
+target at the release, and clear of the robot's own body (``torso_planner.verify.holds``,
+``torso_planner.verify.scene_verify``, docs/scenes.md §7).
 """
 from __future__ import annotations
 
@@ -35,7 +36,7 @@ from torso_planner.model.shipped import shipped_names
 from torso_planner.errors import InvalidInputError, TrajectoryFileError
 from torso_planner.verify.sidecar import LIFT_PHASES, Sidecar
 from torso_planner.world import Scene, load_scene
-from torso_planner.plan.scene_plan import DEFAULT_MARGIN_M
+from torso_planner.plan.scene_check import DEFAULT_MARGIN_M
 
 MAX_PAYLOAD_KG = 1000.0
 """Largest payload accepted anywhere [kg]: far beyond any torso (1000 kg at 0.5 m needs ~5 kN m),
@@ -128,87 +129,10 @@ def resolve_basis(sidecar: Sidecar | None, *, torso: str | Torso | None = None, 
     from the sidecar's robust task, else 0); otherwise the sidecar's robust task, else none.
     """
     notes = []
-    if isinstance(torso, Torso):
-        robot, torso_src = torso, "given"
-    elif torso is not None:
-        robot, torso_src = Torso.load(torso), "--torso"
-    elif sidecar is not None:
-        if isinstance(sidecar.torso, Torso) and sidecar.torso.name in shipped_names():
-            # a table that carries a shipped robot's name is held to that robot: it cannot loosen
-            # Justin's limits by being written inline (geometry etc. must match, limits only tighten)
-            robot = Torso.preset(sidecar.torso.name)
-            torso_src = f"shipped robot {robot.name!r} (named by the sidecar task's robot table)"
-            _same_robot(replace(sidecar, robot=sidecar.torso), robot, explicit=False)
-            robot = _tightened(robot, sidecar.torso, notes)
-        elif isinstance(sidecar.torso, Torso):
-            robot, torso_src = sidecar.torso, "the sidecar task's own robot table"
-            notes.append("the robot is the table recorded in the sidecar's task (no robot file to compare it "
-                         "with; give --torso FILE|NAME to check against a robot file)")
-        else:
-            try:
-                robot = Torso.load(sidecar.torso)
-            except TorsoError as exc:
-                raise TrajectoryFileError(sidecar.path, f"task.torso: {exc} (a relative robot file is looked up "
-                                          f"from the current directory; give --torso FILE|NAME to choose the "
-                                          f"robot to check against)") from None
-            torso_src = f"sidecar task.torso {sidecar.torso!r}"
-        if sidecar.robot is not None:
-            _same_robot(sidecar, robot, explicit=False)
-    else:
-        robot, torso_src = Torso.preset("justin"), "default robot"
-    if sidecar is not None and sidecar.robot is not None and torso is not None and not isinstance(torso, Torso):
-        note = _same_robot(sidecar, robot, explicit=True)
-        if note:
-            notes.append(note)
-    if sidecar is not None and sidecar.robot is not None:
-        own, side = robot.speed_limits_rad_s, sidecar.robot.speed_limits_rad_s
-        tight = tuple(min(o, v) for o, v in zip(own, side))
-        if any(v > o for o, v in zip(own, side)):
-            notes.append(f"the sidecar robot's speed limits {_deg_s(side)} are looser than the robot's {_deg_s(own)} "
-                         f"on some joint; the robot's apply there")
-        if tight != own:
-            robot = replace(robot, speed_limits_rad_s=tight)
-
-    if tau_limit_nm is not None:
-        lim = float(tau_limit_nm)
-        if not (0.0 < lim < math.inf):
-            raise InvalidInputError("--tau-limit-nm", f"must be a positive number [N m], got {tau_limit_nm!r}")
-        robot, tau_src = robot.with_tau_limits(((-lim, lim), (-lim, lim))), "--tau-limit-nm"
-    else:
-        tau_src = f"robot {robot.name}"
-        if sidecar is not None:
-            own = robot.tau_limits_nm
-            side = sidecar.tau_limits_nm
-            tight = tuple((max(o[0], s[0]), min(o[1], s[1])) for o, s in zip(own, side))
-            if any(s[0] < o[0] or s[1] > o[1] for o, s in zip(own, side)):
-                notes.append(f"the sidecar's torque limits {_fmt(side)} are looser than the robot's {_fmt(own)} "
-                             f"on some side; the robot's apply there (give --tau-limit-nm to check other limits)")
-            if tight != own:
-                robot = robot.with_tau_limits(tight)
-                tau_src = f"sidecar tau_limits_nm, stricter than robot {robot.name}"
-
-    if accel_limit_rad_s2 is not None:
-        acc = float(accel_limit_rad_s2)
-        if not (0.0 < acc < math.inf):
-            raise InvalidInputError("--accel-limit-rad-s2", f"must be a positive number, got {accel_limit_rad_s2!r}")
-        acc_src = "--accel-limit-rad-s2"
-    elif sidecar is not None and sidecar.accel_limit_rad_s2 is not None:
-        acc, acc_src = sidecar.accel_limit_rad_s2, "sidecar task.accel_limit_rad_s2"
-    else:
-        acc, acc_src = None, "none"
-
-    override = task_payload = None
-    if payload_kg is not None:
-        override = _payload(payload_kg, "--payload-kg")
-        pay_src = f"--payload-kg {override:g} for every row (the file's column and the sidecar's task are not used)"
-    elif sidecar is not None:
-        task_payload = sidecar.payload_kg
-        if task_payload > MAX_PAYLOAD_KG:
-            raise TrajectoryFileError(sidecar.path, f"task.payload_kg must be at most {MAX_PAYLOAD_KG:g} kg, "
-                                                    f"got {task_payload:g}")
-        pay_src = f"sidecar task.payload_kg; the file must hold the phases {', '.join(sidecar.phases)}"
-    else:
-        pay_src = "the file's payload_kg column"
+    robot, torso_src = _robot(sidecar, torso, notes)
+    robot, tau_src = _tau_limits(robot, sidecar, tau_limit_nm, notes)
+    acc, acc_src = _accel_limit(sidecar, accel_limit_rad_s2)
+    override, task_payload, pay_src = _payloads(sidecar, payload_kg)
     rob_kw, rob_src = _robust(sidecar, robust, payload_tolerance_kg, force_margin_n, headroom_nm)
     if rob_kw:
         smallest = min(abs(v) for pair in robot.tau_limits_nm for v in pair)
@@ -230,6 +154,107 @@ def resolve_basis(sidecar: Sidecar | None, *, torso: str | Torso | None = None, 
                       phases=LIFT_PHASES if sidecar is None else sidecar.phases, scene=sc, scene_source=sc_src,
                       place=None if sidecar is None else sidecar.place,
                       holds=None if sidecar is None else sidecar.holds)
+
+
+def _robot(sidecar: Sidecar | None, torso, notes: list) -> tuple[Torso, str]:
+    """(robot, source): ``--torso`` (or a given Torso), else the sidecar task's robot, else justin; its
+    speed limits tightened to the sidecar's recorded robot's (``notes`` gets what was ignored)."""
+    if isinstance(torso, Torso):
+        robot, torso_src = torso, "given"
+    elif torso is not None:
+        robot, torso_src = Torso.load(torso), "--torso"
+    elif sidecar is not None:
+        robot, torso_src = _sidecar_robot(sidecar, notes)
+    else:
+        robot, torso_src = Torso.preset("justin"), "default robot"
+    if sidecar is not None and sidecar.robot is not None and torso is not None and not isinstance(torso, Torso):
+        note = _same_robot(sidecar, robot, explicit=True)
+        if note:
+            notes.append(note)
+    if sidecar is not None and sidecar.robot is not None:
+        own, side = robot.speed_limits_rad_s, sidecar.robot.speed_limits_rad_s
+        tight = tuple(min(o, v) for o, v in zip(own, side))
+        if any(v > o for o, v in zip(own, side)):
+            notes.append(f"the sidecar robot's speed limits {_deg_s(side)} are looser than the robot's {_deg_s(own)} "
+                         f"on some joint; the robot's apply there")
+        if tight != own:
+            robot = replace(robot, speed_limits_rad_s=tight)
+    return robot, torso_src
+
+
+def _sidecar_robot(sidecar: Sidecar, notes: list) -> tuple[Torso, str]:
+    """(robot, source) the sidecar's task names (no ``--torso``), checked against its recorded robot."""
+    if isinstance(sidecar.torso, Torso) and sidecar.torso.name in shipped_names():
+        # a table that carries a shipped robot's name is held to that robot: it cannot loosen
+        # Justin's limits by being written inline (geometry etc. must match, limits only tighten)
+        robot = Torso.preset(sidecar.torso.name)
+        torso_src = f"shipped robot {robot.name!r} (named by the sidecar task's robot table)"
+        _same_robot(replace(sidecar, robot=sidecar.torso), robot, explicit=False)
+        robot = _tightened(robot, sidecar.torso, notes)
+    elif isinstance(sidecar.torso, Torso):
+        robot, torso_src = sidecar.torso, "the sidecar task's own robot table"
+        notes.append("the robot is the table recorded in the sidecar's task (no robot file to compare it "
+                     "with; give --torso FILE|NAME to check against a robot file)")
+    else:
+        try:
+            robot = Torso.load(sidecar.torso)
+        except TorsoError as exc:
+            raise TrajectoryFileError(sidecar.path, f"task.torso: {exc} (a relative robot file is looked up "
+                                      f"from the current directory; give --torso FILE|NAME to choose the "
+                                      f"robot to check against)") from None
+        torso_src = f"sidecar task.torso {sidecar.torso!r}"
+    if sidecar.robot is not None:
+        _same_robot(sidecar, robot, explicit=False)
+    return robot, torso_src
+
+
+def _tau_limits(robot: Torso, sidecar: Sidecar | None, tau_limit_nm, notes: list) -> tuple[Torso, str]:
+    """(robot with the torque limits applied, their source): ``--tau-limit-nm``, else the robot's,
+    tightened to the sidecar's."""
+    if tau_limit_nm is not None:
+        lim = float(tau_limit_nm)
+        if not (0.0 < lim < math.inf):
+            raise InvalidInputError("--tau-limit-nm", f"must be a positive number [N m], got {tau_limit_nm!r}")
+        return robot.with_tau_limits(((-lim, lim), (-lim, lim))), "--tau-limit-nm"
+    tau_src = f"robot {robot.name}"
+    if sidecar is not None:
+        own = robot.tau_limits_nm
+        side = sidecar.tau_limits_nm
+        tight = tuple((max(o[0], s[0]), min(o[1], s[1])) for o, s in zip(own, side))
+        if any(s[0] < o[0] or s[1] > o[1] for o, s in zip(own, side)):
+            notes.append(f"the sidecar's torque limits {_fmt(side)} are looser than the robot's {_fmt(own)} "
+                         f"on some side; the robot's apply there (give --tau-limit-nm to check other limits)")
+        if tight != own:
+            robot = robot.with_tau_limits(tight)
+            tau_src = f"sidecar tau_limits_nm, stricter than robot {robot.name}"
+    return robot, tau_src
+
+
+def _accel_limit(sidecar: Sidecar | None, accel_limit_rad_s2):
+    """(acceleration limit [rad/s^2] or None, its source)."""
+    if accel_limit_rad_s2 is not None:
+        acc = float(accel_limit_rad_s2)
+        if not (0.0 < acc < math.inf):
+            raise InvalidInputError("--accel-limit-rad-s2", f"must be a positive number, got {accel_limit_rad_s2!r}")
+        return acc, "--accel-limit-rad-s2"
+    if sidecar is not None and sidecar.accel_limit_rad_s2 is not None:
+        return sidecar.accel_limit_rad_s2, "sidecar task.accel_limit_rad_s2"
+    return None, "none"
+
+
+def _payloads(sidecar: Sidecar | None, payload_kg):
+    """(payload for every row or None, the task's payload or None, their source) [kg]."""
+    if payload_kg is not None:
+        override = _payload(payload_kg, "--payload-kg")
+        return override, None, (f"--payload-kg {override:g} for every row (the file's column and the sidecar's "
+                                f"task are not used)")
+    if sidecar is not None:
+        task_payload = sidecar.payload_kg
+        if task_payload > MAX_PAYLOAD_KG:
+            raise TrajectoryFileError(sidecar.path, f"task.payload_kg must be at most {MAX_PAYLOAD_KG:g} kg, "
+                                                    f"got {task_payload:g}")
+        return None, task_payload, f"sidecar task.payload_kg; the file must hold the phases {', '.join(sidecar.phases)}"
+    return None, None, "the file's payload_kg column"
 
 
 def _robust(sidecar, robust, tol, force, headroom):

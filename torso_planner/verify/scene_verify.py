@@ -1,33 +1,14 @@
 """Dense collision verification of a lift trajectory against its scene (docs/scenes.md §7).
 
-Every sample of a trajectory table is checked against the collision context of its phase: which
-obstacles the robot must keep clear of, whether the payload is held and where the hands hold it.
-The context follows from the phase name and the scene alone, except the payload hold, which the
-planner chose (``holds``: recorded in the sidecar, checked for continuity here):
-
-| phase | obstacles | payload |
-| --- | --- | --- |
-| approach | scene + the object where it stands | not held |
-| grasp, lift-off | scene | held at the grasp offset; it may touch its support (the floor or the solid under it) |
-| lift, carry | scene | held, blended hold (the arms bring it in / out) |
-| set-down, release | scene | held at the place offset; it may touch the target's support |
-| return | scene + the object at the place target | not held |
-
-In the grasp/release dwell and the vertical phases the payload is checked against every obstacle
-but its support (the floor included unless it is the support); links and chest against all.
+Every sample of a trajectory table is checked against the collision context of its phase
+(``torso_planner.verify.phase_context``: which obstacles, whether and how the payload is held).
 Wherever the payload is held it is also checked against the robot's own l2 and l3 capsules and
 chest block (payload-self pairs, with the extra ``RobotCollisionModel.self_margin_m``).
 Joint states (q1, q2, q3) [rad]; clearances [m]. The compiled kernel (``torso_planner.world.kernel``) is used
 for whole-robot clearances, the exact numpy prism distances (``torso_planner.world.distance``) for the payload
-with its support exempt.
-
-The holds are not trusted as recorded; what follows from the task is derived and compared
-(``phase_contexts``, ``hold_problems``): the lift ends and the carry starts at the robot's carry
-offset (``CollisionGeometry.payload_forward_m``, ``payload_up_m``), every offset lies in the arms'
-reach disc, the holds continue each other, the vertical phases hold the payload still, and a
-blended hold runs over its phase: the lift's by height from the lift's first state to its last, the
-carry's along the straight line from the carry's first state to its last. Where the payload sits
-at the grasp and the release is checked on the samples (``anchors``).
+with its support exempt. The payload holds are checked to follow from the task
+(``torso_planner.verify.holds``); where the payload sits at the grasp and the release is checked on
+the samples (``anchors``).
 """
 from __future__ import annotations
 
@@ -43,47 +24,11 @@ from torso_planner.world.distance import prism_box_distance, prism_cylinder_dist
 from torso_planner.world.obstacles import Obstacles
 from torso_planner.world.payload import PayloadHold
 from torso_planner.world.robot_model import RobotCollisionModel, RobotParts
-from torso_planner.world.scene import Scene
 
-from torso_planner.verify.sidecar import PLACE_PHASES
-from torso_planner.world.scene import support_of
+from torso_planner.verify.holds import hold_problems, tcp_states
 
 ANCHOR_TOL_M = 1e-3
 """How far the held payload's centre may be from the object (grasp) or the target (release) [m]."""
-HOLD_TOL_M = 1e-6
-"""Allowed mismatch of hold offsets that must agree (continuity, object centre) [m]."""
-BLEND_TOL = 1e-3
-"""Allowed mismatch [m or rad] between a blended hold's recorded states and its phase's first and last
-samples. The phases start and end at rest between two samples of the table, so its first and last
-samples lie up to a_max dt^2 / 2 from the planned states (measured: 1.4e-6 m at 1 kHz; up to about
-2.5e-4 m at the 100 Hz the check accepts); 1 mm, as for the anchors, moves the payload by less than
-that along its blend, far inside the clearance."""
-
-
-def _support_of(scene: Scene, box) -> str:
-    return support_of(scene, box)
-
-
-@dataclass(frozen=True)
-class PhaseContext:
-    """What one phase's samples are checked against.
-
-    Attributes:
-        name: the phase.
-        clearance: robot model + obstacles (+ payload hold when held and nothing is exempt).
-        exempt: the payload's support (payload-support pairs not checked), or None.
-        hold: the payload hold (None: not held).
-    """
-
-    name: str
-    clearance: SceneClearance
-    exempt: str | None = None
-    hold: PayloadHold | None = None
-
-    @property
-    def self_pairs(self) -> bool:
-        """The payload-self pairs are checked apart (numpy): held, but not in the kernel's clearance."""
-        return self.hold is not None and not self.clearance.held
 
 
 @dataclass(frozen=True)
@@ -139,148 +84,6 @@ class CollisionCheck:
                 f"{(self.required_m - self.min_clearance_m) * 1e3:.1f} mm inside the required clearance "
                 f"{self.required_m * 1e3:.1f} mm")
 
-
-def hold_of(value) -> PayloadHold:
-    """A ``PayloadHold`` from one (``hold_to_dict``'s) record: {"offset_a": [f, u], ...}."""
-    if isinstance(value, PayloadHold):
-        return value
-    if not isinstance(value, dict):
-        raise InvalidInputError("hold", f"expected a table with offset_a (and offset_b, state_a, state_b), got {value!r}")
-    extra = set(value) - {"offset_a", "offset_b", "state_a", "state_b"}
-    if extra:
-        raise InvalidInputError("hold", f"unknown key(s) {', '.join(sorted(extra))}")
-    return PayloadHold(value.get("offset_a"), value.get("offset_b"), value.get("state_a"), value.get("state_b"))
-
-
-def hold_to_dict(hold: PayloadHold) -> dict:
-    d = {"offset_a": list(hold.offset_a)}
-    if hold.blended:
-        d.update(offset_b=list(hold.offset_b), state_a=list(hold.state_a), state_b=list(hold.state_b))
-    return d
-
-
-def phase_contexts(scene: Scene, model: RobotCollisionModel, phases, holds: dict, place: str | None) -> dict:
-    """{phase: PhaseContext} for the phase names ``phases`` of a task in ``scene``.
-
-    ``holds``: {phase: PayloadHold or its record} for every held motion phase (lift-off, lift, and
-    with a place target carry, set-down); the dwells take the hold of the phase next to them.
-    Raises InvalidInputError for a missing or inconsistent hold (the grasp offset must put the
-    payload on the object, the place offset on the target, blends must continue each other)."""
-    if scene.object is None:
-        raise InvalidInputError("scene", f"scene {scene.name!r} has no [object]")
-    obj = scene.object
-    obst = Obstacles.from_scene(scene)
-    h = {}
-    for k in ("lift-off", "lift", "carry", "set-down"):
-        if k in phases:
-            if k not in holds:
-                raise InvalidInputError("holds", f"no payload hold recorded for phase {k!r}")
-            h[k] = hold_of(holds[k])
-    out = {}
-    for k, hold in h.items():
-        for which, off in (("starts", hold.offset_a), ("ends", _end(hold))):
-            why = model.reach_problem(off)
-            if why:
-                raise InvalidInputError("holds", f"the {k} hold {which} out of the arms' reach: {why}")
-    carry = model.carry_offset_m
-    for k, which, off in (("lift", "ends", _end(h["lift"]) if "lift" in h else None),
-                          ("carry", "starts", h["carry"].offset_a if "carry" in h else None)):
-        if off is not None and not _same(off, carry):
-            raise InvalidInputError("holds", f"the {k} hold {which} at the payload offset {_fmt(off)} m, not at the "
-                                             f"robot's carry offset {_fmt(carry)} m (payload_forward_m, payload_up_m "
-                                             f"of its collision geometry)")
-    if "lift-off" in h:
-        _fixed(h["lift-off"], "lift-off")
-        if "lift" in h and not _same(h["lift"].offset_a, h["lift-off"].offset_a):
-            raise InvalidInputError("holds", "the lift's hold does not start at the grasp offset "
-                                             f"{list(h['lift-off'].offset_a)} m")
-    target = None
-    if place is not None:
-        target = scene.place(place)
-        if "set-down" in h:
-            _fixed(h["set-down"], "set-down")
-            if "carry" in h:
-                end = h["carry"].offset_b if h["carry"].blended else h["carry"].offset_a
-                if not _same(end, h["set-down"].offset_a):
-                    raise InvalidInputError("holds", "the carry's hold does not end at the place offset "
-                                                     f"{list(h['set-down'].offset_a)} m")
-    for name in phases:
-        if name == "approach":
-            out[name] = PhaseContext(name, SceneClearance(model, Obstacles.from_scene(scene, include_object=True)))
-        elif name in ("grasp", "lift-off"):
-            hold = h.get("lift-off")
-            if hold is None:
-                raise InvalidInputError("holds", "no payload hold recorded for phase 'lift-off'")
-            out[name] = PhaseContext(name, SceneClearance(model, obst), _support_of(scene, obj.as_box()), hold)
-        elif name in ("lift", "carry"):
-            out[name] = PhaseContext(name, SceneClearance(model, obst, held=True, payload_offset_m=h[name]),
-                                     None, h[name])
-        elif name in ("set-down", "release"):
-            if target is None or "set-down" not in h:
-                raise InvalidInputError("place", f"phase {name!r} needs a place target and the set-down hold")
-            out[name] = PhaseContext(name, SceneClearance(model, obst),
-                                     _support_of(scene, obj.as_box(target.centre_m, "object")), h["set-down"])
-        elif name == "return":
-            if target is None:
-                raise InvalidInputError("place", "phase 'return' needs a place target")
-            placed = Obstacles.from_solids(list(scene.solids) + [obj.as_box(target.centre_m, "object")])
-            out[name] = PhaseContext(name, SceneClearance(model, placed))
-        else:
-            raise InvalidInputError("phase", f"{name!r} is not a phase of a task in a scene ({', '.join(PLACE_PHASES)})")
-    return out
-
-
-def _same(a, b) -> bool:
-    return max(abs(float(x) - float(y)) for x, y in zip(a, b)) <= HOLD_TOL_M
-
-
-def _end(hold: PayloadHold) -> tuple[float, float]:
-    return hold.offset_b if hold.blended else hold.offset_a
-
-
-def _fmt(v) -> str:
-    return "[" + ", ".join(f"{float(x):.4g}" for x in v) + "]"
-
-
-def _tcp_states(model: RobotCollisionModel, q: np.ndarray) -> np.ndarray:
-    """(N, 3) TCP states (q1, x, z) of joint states (N, 3)."""
-    return np.column_stack([q[:, 0], model.torso.fk(q[:, 1:3]).reshape(-1, 2)])
-
-
-def hold_problems(name: str, hold: PayloadHold | None, model: RobotCollisionModel, q: np.ndarray):
-    """None when the blended hold of motion phase ``name`` runs over that phase's samples ``q``
-    (N, 3) joints [rad] as the task defines it; else (amount [m or rad], what differs).
-
-    The lift blends by height (the arms bring the payload in as the torso rises): its states differ
-    in z only and are the heights of the lift's first and last samples. The carry blends along the
-    straight line between its first and last states (q1, x, z). A fixed hold (or another phase)
-    needs nothing here."""
-    if hold is None or not hold.blended or name not in ("lift", "carry") or len(q) == 0:
-        return None
-    s = _tcp_states(model, q[[0, -1]])
-    a, b = np.asarray(hold.state_a), np.asarray(hold.state_b)
-    if name == "lift":
-        if max(abs(a[0] - b[0]), abs(a[1] - b[1])) > HOLD_TOL_M:
-            return (max(abs(a[0] - b[0]), abs(a[1] - b[1])),
-                    f"the lift's payload hold must blend by height alone (states differing in z only), got "
-                    f"states {_fmt(a)} and {_fmt(b)}")
-        want = np.array([s[0, 2], s[1, 2]])
-        got = np.array([a[2], b[2]])
-        what = "heights"
-    else:
-        want, got, what = s.ravel(), np.concatenate([a, b]), "states (q1, x, z)"
-    err = float(np.abs(want - got).max())
-    if err > BLEND_TOL:
-        return (err, f"the {name}'s payload hold must blend from the {name}'s first to its last sample, at the {what} "
-                     f"{_fmt(want)}; the recorded hold blends between {_fmt(got)} ({err * 1e3:.1f} mm or mrad off)")
-    return None
-
-
-def _fixed(hold: PayloadHold, phase: str) -> None:
-    """The vertical phases hold the payload still in the hands (where it sits is checked on the
-    samples: ``verify_collisions``' ``anchors``)."""
-    if hold.blended:
-        raise InvalidInputError("holds", f"the {phase} hold must be fixed (the arms still), got a blended one")
 
 
 def _payload_clearance(model: RobotCollisionModel, obstacles: Obstacles, q: np.ndarray, hold: PayloadHold,
@@ -361,7 +164,7 @@ def self_step_bounds(clearance: SceneClearance, q: np.ndarray) -> tuple[np.ndarr
     hold = m.hold(clearance.payload_offset_m)
     blend = np.zeros(n)
     if hold.blended:
-        blend = math.dist(hold.offset_a, hold.offset_b) * np.abs(np.diff(hold.progress(_tcp_states(m, q))))
+        blend = math.dist(hold.offset_a, hold.offset_b) * np.abs(np.diff(hold.progress(tcp_states(m, q))))
     return 2.0 * planar + blend, blend
 
 

@@ -16,7 +16,6 @@ recompiles them.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import logging
 import math
 import os
@@ -27,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from torso_planner.errors import InvalidInputError
+from torso_planner.numba_cache import key_cache
 from torso_planner.workspace import point_test
 from torso_planner.workspace.constraints.clearance import arc_too_close, too_close_xz
 from torso_planner.workspace.constraints.elbow import elbow_xz
@@ -46,35 +46,6 @@ KERNEL_SOURCES = ("compiled.py", "point_test.py", "constraints/elbow.py", "const
 """Every source file the kernels are compiled from (their cache key is a hash of these files)."""
 _lock = threading.Lock()
 _kernels: dict = {}
-
-
-def _fingerprint() -> str:
-    h = hashlib.sha256()
-    for rel in KERNEL_SOURCES:
-        h.update((_HERE / rel).read_bytes())
-    return h.hexdigest()
-
-
-def _install_cache_locator(numba) -> bool:
-    """Key numba's cache of this module's kernels by ``_fingerprint`` (not only this file's mtime)."""
-    try:
-        from numba.core import caching
-        impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
-        bases = [getattr(caching, n, None) or getattr(caching, "_" + n) for n in ("InTreeCacheLocator", "UserWideCacheLocator")]
-    except (ImportError, AttributeError):
-        return False
-    stamp = _fingerprint()
-    ours = []
-    for base in bases:
-        def from_function(cls, py_func, py_file, _base=base):
-            if getattr(py_func, "__module__", None) != __name__:
-                return None
-            return _base.from_function.__func__(cls, py_func, py_file)
-        ours.append(type(f"Feasibility{base.__name__}", (base,), {
-            "get_source_stamp": lambda self: stamp, "from_function": classmethod(from_function)}))
-    if not any(c.__name__.startswith("Feasibility") for c in impl._locator_classes):
-        impl._locator_classes[:0] = ours
-    return True
 
 
 def _valid_flat(flat, out, p, rows):
@@ -121,7 +92,7 @@ def _build():
     compiled copies of the constraint functions first, so the cached entry points see them."""
     import numba      # optional: the numpy path is used without it
 
-    cache = _install_cache_locator(numba)
+    cache = key_cache(numba, __name__, [_HERE / rel for rel in KERNEL_SOURCES])
     jit = numba.njit(inline="always", nogil=True)
     env = {"math": math, "elbow_xz": jit(elbow_xz), "r2_within": jit(r2_within), "sector_holds": jit(sector_holds),
            "tau2_holds": jit(tau2_holds), "tau3_holds": jit(tau3_holds), "arc_too_close": jit(arc_too_close)}

@@ -43,6 +43,9 @@ def load_scene(name_or_path) -> Scene:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise InvalidInputError("scene", f"{path}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise InvalidInputError("scene", f"{path}: not valid TOML (arrays or inline tables nested too deeply for "
+                                "the TOML reader; a scene file nests a few levels)") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InvalidInputError("scene", f"{path}: cannot read ({exc})") from None
     try:
