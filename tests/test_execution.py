@@ -50,9 +50,11 @@ def test_exact_payload_tracks_within_5_mm_inside_table_1(nominal, lift):
     # the plan peaks at 99.9 % of the limits: any feedback saturates, but only briefly and by ~1 %
     assert m.planned_peak_ratio[1] > 0.998 and m.saturation_time_any_s < 0.02 and max(m.peak_commanded_ratio) < 1.03
     assert max(m.peak_applied_ratio) <= 1.0 + 1e-12
-    # the payload is attached at the grasp, not before
-    grasp = nominal.phase == "grasp"
-    assert (nominal.payload_kg[nominal.phase == "approach"] == 0).all() and (nominal.payload_kg[grasp] == 10.0).all()
+    # the payload is taken over during the grasp (the file's ramp), not before
+    grasp = nominal.payload_kg[nominal.phase == "grasp"]
+    assert (nominal.payload_kg[nominal.phase == "approach"] == 0).all()
+    assert np.all(np.diff(grasp) >= 0) and grasp[0] < 0.01 and grasp[-1] > 9.99
+    assert (nominal.payload_kg[nominal.phase == "lift"] == 10.0).all()
 
 
 def test_the_robust_retiming_absorbs_a_heavier_payload(lift_robust):

@@ -6,7 +6,8 @@ import pytest
 
 from torso_planner.errors import InvalidInputError, UnknownNameError
 from torso_planner.world import Box, Cylinder, PickObject, PlaceTarget, Scene, load_scene, shipped_names, write_scene
-from torso_planner.world.families import family_params, generate, replay, shipped_scenes, write_family
+from torso_planner.world.families import family_params, generate, replay, shipped_scenes
+from torso_planner.world.files import write_family
 from torso_planner.world.files import scene_toml
 
 

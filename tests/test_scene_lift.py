@@ -20,9 +20,20 @@ from torso_planner.world import load_scene
 
 
 def _payload_runs(table):
-    """[(phase, payload)] per contiguous run of the table."""
+    """[(phase, payload)] per contiguous run of the table: its payload, rounded to 0.1 kg, at the run's
+    middle (a dwell's load transfer is half done there) and whether it ramps (min != max)."""
     starts = np.flatnonzero(np.r_[True, table.phase[1:] != table.phase[:-1]])
-    return [(str(table.phase[k]), float(table.payload_kg[k])) for k in starts]
+    ends = np.r_[starts[1:], len(table)]
+    out = []
+    for a, b in zip(starts, ends):
+        p = table.payload_kg[a:b]
+        out.append((str(table.phase[a]), round(float(p[len(p) // 2]), 1), bool(p.max() - p.min() > 1.0)))
+    return out
+
+
+def _max_torque_rate(table):
+    """Largest |d tau / dt| [N m/s] of the file's torque columns over all steps."""
+    return float((np.abs(np.diff(table.tau, axis=0)) / np.diff(table.t_s)[:, None]).max())
 
 
 @pytest.fixture(scope="module")
@@ -53,8 +64,10 @@ def test_lift_from_the_bin_verifies(bin_result):
     r = bin_result
     assert r.ok, r.reason
     assert [p.name for p in r.phases] == ["approach", "grasp", "lift-off", "lift"]
-    # the load switches once, at the grasp
-    assert _payload_runs(r.table) == [("approach", 0.0), ("grasp", 10.0), ("lift-off", 10.0), ("lift", 10.0)]
+    # the load moves over during the grasp (a ramp, half done mid-dwell), at the torque-rate limit or below
+    assert _payload_runs(r.table) == [("approach", 0.0, False), ("grasp", 5.0, True), ("lift-off", 10.0, False),
+                                      ("lift", 10.0, False)]
+    assert _max_torque_rate(r.table) <= r.task.torque_rate_nm_s * (1 + 1e-3)
     assert r.collision.ok and r.collision.min_clearance_m >= DEFAULT_MARGIN_M
     assert r.check().ok
     # the trajectory starts at the standing pose and passes through the grasp pose
@@ -130,8 +143,13 @@ def test_place_on_the_table_switches_the_load_twice(place_result):
     names = [p.name for p in r.phases]
     assert names == ["approach", "grasp", "lift-off", "lift", "carry", "set-down", "release", "return"]
     runs = _payload_runs(r.table)
-    assert [p for p, _ in runs] == names
-    assert [m for _, m in runs] == [0.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 0.0]
+    assert [p for p, _, _ in runs] == names
+    # the load goes on over the grasp and off over the release, ramps, not steps
+    assert [(m, ramps) for _, m, ramps in runs] == [(0.0, False), (5.0, True), (10.0, False), (10.0, False),
+                                                    (10.0, False), (10.0, False), (5.0, True), (0.0, False)]
+    release = r.table.payload_kg[r.table.phase == "release"]
+    assert np.all(np.diff(release) <= 0) and release[0] > 9.99 and release[-1] < 0.01
+    assert _max_torque_rate(r.table) <= r.task.torque_rate_nm_s * (1 + 1e-3)
     assert r.collision.ok and r.check().ok
     # the release holds the payload at the place target: q1 faces it
     target = load_scene("place-table").place("on-table")
@@ -346,8 +364,8 @@ def test_a_place_target_in_a_scene_without_targets_says_so():
 
 
 def test_a_lift_in_a_relative_scene_file_is_checked_from_another_directory(tmp_path, monkeypatch, capsys):
-    """The sidecar records the scene file as given (relative); from elsewhere the check needs --scene and
-    says so, instead of failing while parsing the task."""
+    """The sidecar records the scene file as given (relative); from elsewhere the file is not found, and the
+    check is made against the scene table the sidecar records, saying so (D10)."""
     from torso_planner.world import load_scene
     from torso_planner.world.files import write_scene
     work = tmp_path / "work"
@@ -358,8 +376,8 @@ def test_a_lift_in_a_relative_scene_file_is_checked_from_another_directory(tmp_p
     capsys.readouterr()
     monkeypatch.chdir(tmp_path)
     rc = main(["check", "work/out/trajectory.csv"])
-    err = capsys.readouterr().err
-    assert rc == 2 and "bin.toml" in err and "give --scene FILE|NAME" in err and "Traceback" not in err
+    out = capsys.readouterr().out
+    assert rc == 0 and "'bin.toml' is not found" in out and "recorded in the sidecar" in out and "VALID" in out
     rc = main(["check", "work/out/trajectory.csv", "--scene", "work/bin.toml"])
     out = capsys.readouterr().out
     assert rc == 0 and "VALID" in out

@@ -43,6 +43,9 @@ def _settings(text: str):
             out.append(named[item])
             continue
         parts = item.split(":")
+        if len(parts) > 3:
+            raise InvalidInputError("--settings", f"{item!r} has {len(parts)} fields; expected LIMIT[:MARGINS[:ROBUST]] "
+                                                  "(at most 3, e.g. 200:none:nominal) or default, none, 140")
         try:
             lim = float(parts[0])
             margins = parts[1] if len(parts) > 1 else "default"

@@ -1,7 +1,11 @@
 """``torso check TRAJ.csv``: re-verify a trajectory file; exit 0 valid, 1 invalid, 2 unreadable.
 
 A trajectory planned in a scene (``torso lift --scene``) is also checked for collision clearance at
-every sample against the scene recorded in its sidecar (or ``--scene FILE|NAME``).
+every sample against the scene its sidecar names (or ``--scene FILE|NAME``; when the named scene file
+is not found from here, against the scene table the sidecar records, and the output says so). When
+the collisions of a scene task cannot be checked (no sidecar for a file with the phases of a scene
+task, or a recorded scene table that lacks a solid its own [family] record implies) the verdict says
+so and the exit code is 1; ``--no-collision`` asks explicitly for a check without collisions.
 
 The robot, limits and payloads come from the flags, else from the ``.json`` sidecar next to the
 file (it records the robot description the trajectory was planned for), else from the default
@@ -12,10 +16,16 @@ from __future__ import annotations
 
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from torso_planner.cli.robot_arg import add_torso_argument
 from torso_planner.verify.check import check_file
+from torso_planner.verify.check_basis import NO_COLLISION
+from torso_planner.verify.file_checks import COLLISION_FAMILY
+from torso_planner.verify.report import Violation
+from torso_planner.verify.sidecar import LIFT_PHASES, PLACE_PHASES
+from torso_planner.verify.table import TrajectoryTable
 from torso_planner.verify.junit import write_junit
 from torso_planner.cli.commands import COMMANDS
 
@@ -33,7 +43,12 @@ def register(sub) -> None:
     add_torso_argument(p, default=None, default_text="the robot recorded in the sidecar, else justin")
     p.add_argument("--scene", default=None, metavar="FILE|NAME",
                    help="for a task planned in a scene: check the clearance at every sample against this scene "
-                        "(default: the sidecar task's scene, which must equal the scene table the sidecar records)")
+                        "(default: the sidecar task's scene, which must equal the scene table the sidecar records; "
+                        "the recorded table when the task's scene file is not found from here)")
+    p.add_argument("--no-collision", action="store_true",
+                   help="check without the collision clearance to a scene, on purpose: without it a file that "
+                        "needs a collision check that cannot be made (the phases of a scene task but no sidecar, "
+                        "or a recorded scene that lacks solids of its [family] record) is not VALID (exit 1)")
     r = p.add_argument_group("robustness (default: the sidecar task's; without one, the nominal model only)")
     r.add_argument("--robust", choices=("none",), default=None, help="'none': check the nominal model only")
     r.add_argument("--payload-tolerance-kg", type=float, default=None,
@@ -56,6 +71,31 @@ def _error(msg: str) -> int:
     return 2
 
 
+SCENE_ONLY_PHASES = tuple(p for p in PLACE_PHASES if p not in LIFT_PHASES)
+"""Phases only a task planned in a scene has: lift-off, carry, set-down, release, return."""
+
+
+def scene_phases_unchecked(basis, path) -> str | None:
+    """Why collisions were not checked for a file without a sidecar whose phases are a scene task's
+    (lift-off, carry, ...): no scene is known. None when there is a sidecar, a scene, or --no-collision."""
+    if basis.sidecar is not None or basis.no_collision or basis.scene is not None:
+        return None
+    found = [str(p) for p in dict.fromkeys(TrajectoryTable.read_csv(path).phase.tolist()) if p in SCENE_ONLY_PHASES]
+    if not found:
+        return None
+    what = f"phases {', '.join(found)} are" if len(found) > 1 else f"phase {found[0]} is"
+    return f"the file's {what} of a task planned in a scene, but without its sidecar no scene is known"
+
+
+def _unchecked(res, reason: str):
+    """``res`` marked not ok by one collision-family entry saying why collisions were not checked."""
+    v = Violation(0.0, "collision unchecked", 1.0, f"collisions were not checked: {reason}", family=COLLISION_FAMILY)
+    checks = dict(res.checks)
+    checks[COLLISION_FAMILY] = checks.get(COLLISION_FAMILY, 0) + 1
+    return replace(res, ok=False, violations=(v,) + res.violations, checks=checks,
+                   basis=replace(res.basis, collision_unchecked=reason))
+
+
 def run(args) -> int:
 
     if args.junit and not Path(args.junit).resolve().parent.is_dir():
@@ -66,13 +106,19 @@ def run(args) -> int:
                     ("--torque-rate-limit-nm-s", args.torque_rate_limit_nm_s)):
         if v is not None and not (0.0 < v < math.inf):
             return _error(f"{flag} must be a positive finite number, got {v:g}")
+    if args.no_collision and args.scene is not None:
+        return _error(f"--no-collision checks without a scene, --scene {args.scene} against one: give one of them")
     res = check_file(args.trajectory, args.torso, payload_kg=args.payload_kg, use_sidecar=not args.no_sidecar,
                      tau_limit_nm=args.tau_limit_nm, accel_limit_rad_s2=args.accel_limit_rad_s2,
                      min_rate_hz=args.min_rate_hz, robust=False if args.robust == "none" else None,
                      payload_tolerance_kg=args.payload_tolerance_kg, force_margin_n=args.force_margin_n,
                      headroom_nm=args.headroom_nm,
                      torque_rate_limit_nm_s=args.torque_rate_limit_nm_s,
-                     scene=args.scene)   # a TorsoError: exit 2 (torso_planner.cli.main)
+                     scene=NO_COLLISION if args.no_collision else args.scene)   # a TorsoError: exit 2 (cli.main)
+    unchecked = res.basis.collision_unchecked or scene_phases_unchecked(res.basis, args.trajectory)
+    passed = res.ok
+    if unchecked:
+        res = _unchecked(res, unchecked)
     r, basis = res.report, res.basis
     print(f"{args.trajectory}: {res.n_samples} samples, peak |tau|/limit = {r.tau_ratios[0]:.3f} (tau2), "
           f"{r.tau_ratios[1]:.3f} (tau3), peak speed ratio {r.max_speed_ratio:.3f}")
@@ -82,7 +128,12 @@ def run(args) -> int:
     if res.ok:
         print("VALID: joint limits, coupling, speeds and rest at the ends, recomputed torques, torque columns, "
               "payload, phases, sampling and q/dq/ddq/TCP consistency all pass"
-              + ("; collision clearance to the scene at every sample" if basis.scene is not None else ""))
+              + ("; collision clearance to the scene at every sample" if basis.scene is not None else "")
+              + ("; collisions NOT checked (--no-collision)" if basis.no_collision else ""))
+    elif passed:
+        print(f"NOT VALID: collisions were not checked: {unchecked}. Every other check passes (joint limits, "
+              f"coupling, speeds, torques, payload, phases, sampling, consistency); give --no-collision to accept "
+              f"a check without collisions")
     else:
         n = len(res.violations)
         print(f"INVALID: {n} violation(s) (showing {min(n, args.max_violations)}) in the checks "

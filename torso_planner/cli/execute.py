@@ -1,10 +1,16 @@
 """``torso execute TRAJ.csv --out DIR``: execute a planned trajectory in MuJoCo; exit 0 within tolerance, 1 not, 2 bad input.
 
 Runs the trajectory file (``torso lift``'s ``trajectory.csv`` or any file with its columns,
-including tau2_nm and tau3_nm, the feedforward) on the MuJoCo model of the robot (``--torso
-FILE|NAME``, a shipped name or a robot file, default ``justin``; the MJCF is generated from it, its
-motor limits saturate the actuators) with a feedforward + joint PD
-tracking controller and the mismatch given by the flags (all seeded). Writes to DIR:
+including tau2_nm and tau3_nm, the feedforward) on the MuJoCo model of the robot with a
+feedforward + joint PD tracking controller and the mismatch given by the flags (all seeded). The
+robot: ``--torso FILE|NAME`` (a shipped name or a robot file), else the robot the file's sidecar
+(``trajectory.json`` next to it) records it was planned with, else ``justin``; the MJCF is
+generated from it, its motor limits saturate the actuators. The file is held to that robot before
+anything is simulated (exit 2 naming the column, row and time): its TCP columns x_m, z_m must be
+the robot's forward kinematics of q2, q3 within 1 mm (an explicit ``--torso`` for another robot
+is refused, naming the largest mismatch and both robots), the payload in [0, 1000] kg, the joints
+inside Table I up to 0.5 deg, the speeds within twice the speed limits. ``--control-rate-hz`` must
+divide the 2000 Hz physics rate (0.5 ms steps): 2000 / n Hz for n = 1..200. Writes to DIR:
 ``executed.csv`` (the trajectory-file format plus commands, feedforward, plan and saturation
 flags; with ``--repulsion`` also the safety layer's torque and the boundary distance), ``execution.json`` (metrics, status, settings), ``execution.png`` (planned vs executed
 torques and TCP path), ``model.xml`` (the MJCF it ran on) and, with ``--gif``, ``execution.gif``.
@@ -23,8 +29,9 @@ from __future__ import annotations
 
 import math
 import sys
+from pathlib import Path
 
-from torso_planner.errors import InvalidInputError
+from torso_planner.errors import InvalidInputError, TrajectoryFileError
 from torso_planner.cli.robot_arg import add_torso_argument
 from torso_planner.execute.controller import Gains
 from torso_planner.execute.mismatch import Friction, Mismatch, SensorNoise
@@ -33,9 +40,10 @@ from torso_planner.execute.verdict import Tolerances
 from torso_planner.cli.robot_arg import resolve
 from torso_planner.files import locked_directory, output_directory
 from torso_planner.verify.table import TrajectoryTable
-from torso_planner.execute.files import write_executed_csv, write_metrics_json, write_mjcf
+from torso_planner.execute.files import recorded_robot, write_executed_csv, write_metrics_json, write_mjcf
 from torso_planner.execute.figures import execution_figure
-from torso_planner.execute.simulate import execute
+from torso_planner.execute.reference import table_problem, tcp_mismatch
+from torso_planner.execute.simulate import control_substeps, execute
 from torso_planner.execute.animation import animate_execution
 from torso_planner.cli.commands import COMMANDS
 
@@ -57,7 +65,9 @@ def register(sub) -> None:
     p = sub.add_parser("execute", help=COMMANDS["execute"][1], description=__doc__)
     p.add_argument("trajectory", help="trajectory CSV (t_s, phase, payload_kg, x_m, z_m, q*, dq*, ddq*, tau2_nm, tau3_nm)")
     p.add_argument("--out", required=True, help="output directory")
-    add_torso_argument(p)
+    add_torso_argument(p, default=None, default_text="the robot recorded in the trajectory's sidecar, trajectory.json "
+                                                     "next to it, else justin; an explicit robot must match the "
+                                                     "file's TCP columns within 1 mm")
     g = p.add_argument_group("mismatch (all seeded)")
     g.add_argument("--payload-actual-kg", type=float, default=None,
                    help="mass really attached at the grasp [kg] (default: the file's payload)")
@@ -77,7 +87,9 @@ def register(sub) -> None:
     c = p.add_argument_group("controller and simulation")
     c.add_argument("--bandwidth-hz", type=float, default=5.0, help="PD bandwidth [Hz] (5, critically damped)")
     c.add_argument("--damping-ratio", type=float, default=1.0, help="PD damping ratio (1)")
-    c.add_argument("--control-rate-hz", type=float, default=1000.0, help="controller rate [Hz] (1000)")
+    c.add_argument("--control-rate-hz", type=float, default=1000.0,
+                   help="controller rate [Hz]: its period must be a whole number n of the 0.5 ms physics steps, "
+                        "so 2000 / n Hz for n = 1..200: 2000, 1000, 666.667, 500, 400, ..., 20, 10 (1000)")
     c.add_argument("--hold-s", type=float, default=0.0, help="hold the final pose this long after the end [s] (0)")
     c.add_argument("--tau1-limit-nm", type=float, default=None,
                    help="q1 motor limit [N m] (default: the largest |tau2| limit; the paper gives none)")
@@ -109,7 +121,8 @@ def _build(args):
     """The library objects from the flags; InvalidInputError names the flag."""
 
     try:
-        torso = resolve(args.torso)
+        torso = None if args.torso is None else resolve(args.torso)
+        control_substeps(args.control_rate_hz)
         kw = dict(payload_actual_kg=args.payload_actual_kg,
                   friction=Friction(_per_joint(args.friction_viscous, "--friction-viscous"),
                                     _per_joint(args.friction_coulomb, "--friction-coulomb")),
@@ -177,13 +190,34 @@ def _print_summary(res, path) -> None:
         w(f"NOT WITHIN TOLERANCE ({res.status}): {res.reason}")
 
 
+def _robot(args, explicit, table):
+    """The robot to execute ``table`` on (``--torso``, else the sidecar's, else justin), held to the
+    file: its forward kinematics must match the TCP columns, and every cell must be plausible for it."""
+    recorded, sidecar = recorded_robot(args.trajectory)
+    torso = explicit if explicit is not None else recorded if recorded is not None else resolve(None)
+    problem = tcp_mismatch(table, torso)
+    if problem is not None:
+        if explicit is not None:
+            where = (f"its sidecar {sidecar} records the robot {recorded.name!r}: run without --torso to use it"
+                     if recorded is not None else f"it has no sidecar ({sidecar}) recording its robot: pass the "
+                                                  f"robot it was planned with (or was the file edited?)")
+            raise InvalidInputError("--torso", f"{args.torso} (robot {explicit.name!r}) does not fit "
+                                               f"{args.trajectory}: {problem}; {where}")
+        where = (f"that is the robot its sidecar {sidecar} records: the file was edited or does not belong to "
+                 f"this sidecar" if recorded is not None else
+                 f"it has no sidecar ({sidecar}) recording its robot: a file planned for another robot needs "
+                 f"--torso FILE|NAME (else its x_m, z_m or q2, q3 were edited)")
+        raise TrajectoryFileError(args.trajectory, f"{problem}; {where}")
+    problem = table_problem(table, torso)
+    if problem is not None:
+        raise TrajectoryFileError(args.trajectory, problem)
+    return torso
+
+
 def run(args) -> int:
-    from pathlib import Path
-
-
-
-    torso, kw = _build(args)
+    explicit, kw = _build(args)
     table = TrajectoryTable.read_csv(args.trajectory)
+    torso = _robot(args, explicit, table)
     out = output_directory(args.out)
     try:
         res = execute(table, torso, **kw)

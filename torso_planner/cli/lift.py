@@ -21,7 +21,7 @@ from torso_planner.tasks.capability import DEFAULT_SETTINGS, CapabilitySetting, 
 from torso_planner.tasks.capability_plots import plot_curves, plot_top_view
 from torso_planner.execute.animation import animate_execution
 from torso_planner.execute.simulate import execute
-from torso_planner.errors import TaskFileError
+from torso_planner.errors import InvalidInputError, TaskFileError
 from torso_planner.tasks.export import export_result
 from torso_planner.tasks.lift import LiftTask, solve_lift
 from torso_planner.tasks.capability import capability_hint
@@ -54,7 +54,8 @@ def _add_task_args(p, payload_default: float) -> None:
     p.add_argument("--task", default=None, metavar="FILE",
                    help="start from a task file: JSON or TOML with the LiftTask fields (a trajectory.json sidecar "
                         "works too: its 'task' is used); the options below override it")
-    p.add_argument("--object-distance-m", type=float, default=None, help="object distance from the hip axis [m] (0.5)")
+    p.add_argument("--object-distance-m", type=float, default=None,
+                   help="object distance from the hip axis [m] (0.5); not with --scene (the scene places the object)")
     p.add_argument("--payload-kg", type=float, default=None, help=f"payload mass [kg] ({payload_default:g})")
     p.add_argument("--payload-tolerance-kg", type=float, default=None,
                    help="the payload is known to +- this [kg] (default 10 %% of --payload-kg); the lift is retimed "
@@ -66,10 +67,12 @@ def _add_task_args(p, payload_default: float) -> None:
                    help="default: robust retiming (payload interval, the margins' force_margin_n as an external "
                         "force bound and tau_margin_nm as controller headroom); none: time-optimal for the "
                         "nominal model only")
-    p.add_argument("--object-azimuth-deg", type=float, default=None, help="object direction about the vertical [deg] (0)")
+    p.add_argument("--object-azimuth-deg", type=float, default=None,
+                   help="object direction about the vertical [deg] (0); not with --scene")
     p.add_argument("--scene", default=None, metavar="FILE|NAME",
                    help="plan among the obstacles of a scene (a shipped name: torso scene list, or a scene file); "
-                        "its object replaces --object-distance-m and --object-azimuth-deg (default: the empty world)")
+                        "its object is where the scene places it, so --object-distance-m and --object-azimuth-deg "
+                        "are refused with it (default: the empty world)")
     p.add_argument("--place", default=None, metavar="TARGET",
                    help="with --scene: place the object on this place target of the scene (pick and place)")
     p.add_argument("--objective", default=None, choices=("duration", "length"),
@@ -196,9 +199,27 @@ def _task_from_args(args, task_cls):
     if over.get("torque_rate_limit_nm_s") == "none":
         over["torque_rate_limit_nm_s"] = None
     if args.task:             # a task file's own values, the options on top (a new --torso brings its stand and reach)
-        return task_cls.from_dict(dict(_load_task_file(args.task), **over))
-    over.setdefault("payload_kg", args.payload_default)
-    return task_cls(**over)
+        task = task_cls.from_dict(dict(_load_task_file(args.task), **over))
+    else:
+        over.setdefault("payload_kg", args.payload_default)
+        task = task_cls(**over)
+    _refuse_object_position_in_scene(args, task)
+    return task
+
+
+def _refuse_object_position_in_scene(args, task) -> None:
+    """In a scene the object is where the scene places it (the task records that position): an
+    explicit --object-distance-m or --object-azimuth-deg would be ignored, so it is refused."""
+    if task.scene_obj() is None:
+        return
+    for flag, value, unit in (("--object-distance-m", args.object_distance_m, "m"),
+                              ("--object-azimuth-deg", args.object_azimuth_deg, "deg")):
+        if value is not None:
+            raise InvalidInputError(flag, f"{value:g} {unit} is not used in a scene: the scene "
+                                          f"{task.scene_obj().name!r} places the object at {task.object_distance_m:g} m, "
+                                          f"azimuth {task.object_azimuth_deg:g} deg; give no --object-distance-m / "
+                                          f"--object-azimuth-deg with --scene"
+                                          + ("" if args.scene is not None else f" (the task file {args.task} names one)"))
 
 
 def run(args) -> int:

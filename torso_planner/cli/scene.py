@@ -11,7 +11,9 @@ Examples::
 from __future__ import annotations
 
 import argparse
+import json
 import math
+from collections import Counter
 
 from torso_planner.cli.robot_arg import add_torso_argument, resolve
 from torso_planner.errors import InvalidInputError
@@ -22,8 +24,8 @@ from torso_planner.world.robot_model import RobotCollisionModel
 from torso_planner.world.clearance import SceneClearance
 from torso_planner.world.figures import robot_state
 from torso_planner.world import shipped_names
-from torso_planner.world.families import FAMILIES, family_params
-from torso_planner.world.families import write_family
+from torso_planner.world.families import FAMILIES, check_params, family_params
+from torso_planner.world.files import write_family
 from torso_planner.files import write_text_atomic
 from torso_planner.model.margins import Margins
 from torso_planner.tasks.scene_task import plan_scene_task
@@ -71,21 +73,43 @@ def register(sub) -> None:
     fam.set_defaults(func=run_family)
 
 
-def _seeds(text: str) -> list[int]:
-    out: list[int] = []
+MAX_SEEDS = 100_000
+"""Most seeds one ``torso scene family`` writes (one scene file each)."""
+
+MAX_SEED = 2 ** 63 - 1
+"""Largest seed: a scene file records it as a TOML integer (64-bit)."""
+
+STATE_LIMIT_DEG = 360.0
+"""``--state-deg`` values lie in [-360, 360] deg."""
+
+
+def _seed_ranges(text: str) -> list[tuple[int, int]]:
+    """The (first, last) seed of every item of ``--seeds``, not yet expanded."""
+    ranges = []
     try:
         for item in (t.strip() for t in text.split(",") if t.strip()):
-            if "-" in item:
-                a, b = (int(v) for v in item.split("-", 1))
-                if b < a:
-                    raise ValueError
-                out.extend(range(a, b + 1))
-            else:
-                out.append(int(item))
+            a, b = (int(v) for v in item.split("-", 1)) if "-" in item else (int(item), int(item))
+            if b < a:
+                raise ValueError
+            ranges.append((a, b))
     except ValueError:
         raise InvalidInputError("--seeds", f"expected N, A-B or a comma-separated list of integers >= 0, got {text!r}") from None
-    if not out or min(out) < 0 or len(out) > 100_000:
-        raise InvalidInputError("--seeds", f"expected 1 to 100000 seeds >= 0, got {text!r}")
+    return ranges
+
+
+def _seeds(text: str) -> list[int]:
+    ranges = _seed_ranges(text)
+    if not ranges:
+        raise InvalidInputError("--seeds", f"names no seed, got {text!r}")
+    if min(a for a, _ in ranges) < 0 or max(b for _, b in ranges) > MAX_SEED:
+        raise InvalidInputError("--seeds", f"seeds must be in [0, {MAX_SEED}], got {text!r}")
+    count = sum(b - a + 1 for a, b in ranges)          # counted before the list is built
+    if count > MAX_SEEDS:
+        raise InvalidInputError("--seeds", f"{text!r} is {count} seeds; at most {MAX_SEEDS} are allowed")
+    out = [s for a, b in ranges for s in range(a, b + 1)]
+    if len(set(out)) < len(out):
+        twice = next(s for s, n in Counter(out).items() if n > 1)
+        raise InvalidInputError("--seeds", f"seed {twice} is given twice in {text!r} (each seed is one file)")
     return out
 
 
@@ -93,22 +117,37 @@ def _params(items) -> dict:
     out = {}
     for item in items:
         key, sep, val = item.partition("=")
+        key = key.strip()
         try:
             if not sep or not key:
                 raise ValueError
-            out[key.strip()] = float(val)
+            value = float(val)
         except ValueError:
             raise InvalidInputError("--param", f"expected KEY=VALUE with a number, got {item!r}") from None
-        if not math.isfinite(out[key.strip()]):
+        if not math.isfinite(value):
             raise InvalidInputError("--param", f"{key}: must be finite, got {val}")
+        if key in out:
+            raise InvalidInputError("--param", f"{key} is given twice ({key}={out[key]:g} and {item!r}); "
+                                    "give each parameter once")
+        out[key] = value
     return out
 
 
-def run_show(args) -> int:
+def _state_rad(state_deg):
+    """``--state-deg`` in radians (None: the default state); each value finite, in [-360, 360] deg."""
+    if state_deg is None:
+        return None
+    for name, v in zip(("Q1", "Q2", "Q3"), state_deg):
+        if not (math.isfinite(v) and abs(v) <= STATE_LIMIT_DEG):
+            raise InvalidInputError("--state-deg", f"{name} = {v:g} deg: must be finite and in "
+                                    f"[-{STATE_LIMIT_DEG:g}, {STATE_LIMIT_DEG:g}] deg")
+    return [math.radians(v) for v in state_deg]
 
+
+def run_show(args) -> int:
+    state = _state_rad(args.state_deg)
     sc = load_scene(args.scene)
     model = RobotCollisionModel.default(resolve(args.torso))
-    state = None if args.state_deg is None else [math.radians(v) for v in args.state_deg]
     out = output_directory(args.out)
     side = side_view(sc, out / f"{sc.name}-side.{args.format}", model=model, state_rad=state, held=args.held)
     top = top_view(sc, out / f"{sc.name}-top.{args.format}", model=model, state_rad=state, held=args.held)
@@ -136,9 +175,9 @@ def run_list(args) -> int:
 
 
 def run_family(args) -> int:
-
     seeds = _seeds(args.seeds)
     params = _params(args.param)
+    check_params(args.family, params, seed=seeds[0], where="--param")     # before any file is written
     out = output_directory(args.out)
     paths = write_family(args.family, seeds, out, **params)
     print(f"wrote {len(paths)} scene(s) of family {args.family!r} to {out}")
@@ -146,9 +185,6 @@ def run_family(args) -> int:
 
 
 def run_plan(args) -> int:
-    import json
-
-
     for name, v, lo, hi in (("--payload-kg", args.payload_kg, 0.0, 1000.0), ("--time-limit-s", args.time_limit_s, 1e-3, 600.0),
                             ("--margin-mm", args.margin_mm, 0.0, 500.0)):
         if not (math.isfinite(v) and lo <= v <= hi):

@@ -8,6 +8,11 @@ feedforward, the desired q1..q3 and TCP, and one 0/1 saturation flag per motor; 
 layer (``--repulsion``) also ``SAFETY_COLUMNS``: the torque it added per motor and the distance to
 the nearest workspace boundary. ``read_executed_csv`` reads every part back. Every file is
 written atomically.
+
+``recorded_robot`` reads the robot a trajectory file was planned with from its sidecar
+(``trajectory.json`` next to it, written by ``torso lift``; only its robot is read here, the rest is
+``torso check``'s, ``torso_planner.verify.sidecar``), which ``torso execute`` runs it on
+when no ``--torso`` is given.
 """
 from __future__ import annotations
 
@@ -19,7 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from torso_planner.files import atomic_output, write_text_atomic
-from torso_planner.errors import TrajectoryFileError
+from torso_planner.errors import TorsoError, TrajectoryFileError
+from torso_planner.model.robot_file import torso_from_dict
+from torso_planner.model.torso import Torso
 from torso_planner.verify.table import COLUMNS, TrajectoryTable
 
 from torso_planner.execute.simulate import ExecutionResult
@@ -101,6 +108,41 @@ def read_executed_csv(path) -> ExecutedFile:
     return ExecutedFile(table=table, extra={c: data[:, j] for j, c in enumerate(cols)})
 
 
+def recorded_robot(csv_path) -> tuple[Torso | None, Path]:
+    """(robot, sidecar path): the robot the sidecar next to ``csv_path`` records, None without a sidecar
+    (or one that records no robot).
+
+    The sidecar's ``robot`` table (the full description the run planned with, ``torso_from_dict``),
+    else its task's ``torso`` (a robot table, or a shipped name or robot file, which must still
+    resolve). Raises ``TrajectoryFileError`` naming the sidecar when it is not readable JSON or its
+    robot is not a valid robot.
+    """
+    path = Path(csv_path).with_suffix(".json")     # torso_planner.verify.sidecar.sidecar_path (a lighter import)
+    if not path.is_file():
+        return None, path
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise TrajectoryFileError(path, f"sidecar is not readable JSON: {exc}") from None
+    if not isinstance(doc, dict):
+        raise TrajectoryFileError(path, f"sidecar must be a JSON object, got a {type(doc).__name__}")
+    robot, key = doc.get("robot"), "robot"
+    if robot is None:
+        task = doc.get("task")
+        robot, key = (task.get("torso") if isinstance(task, dict) else None), "task.torso"
+    if robot is None:
+        return None, path
+    try:
+        if isinstance(robot, dict):
+            return torso_from_dict(robot, key), path
+        if isinstance(robot, str) and robot.strip():
+            return Torso.load(robot), path
+    except (TorsoError, OSError) as exc:
+        raise TrajectoryFileError(path, f"the recorded robot is not valid: {exc} (choose one with --torso)") from None
+    raise TrajectoryFileError(path, f"{key} must be a robot table, a robot name or a robot file, got "
+                                    f"{json.dumps(robot)[:60]}")
+
+
 def write_metrics_json(result: ExecutionResult, path, **extra) -> Path:
     """Write ``result.summary()`` (plus ``extra`` keys) as JSON; returns the path."""
     doc = dict(result.summary(), **extra)
@@ -112,5 +154,5 @@ def write_mjcf(result: ExecutionResult, path) -> Path:
     return write_text_atomic(path, result.mjcf)
 
 
-__all__ = ["write_executed_csv", "read_executed_csv", "write_metrics_json", "write_mjcf", "ExecutedFile", "EXTRA_COLUMNS",
-           "SAFETY_COLUMNS"]
+__all__ = ["write_executed_csv", "read_executed_csv", "write_metrics_json", "write_mjcf", "recorded_robot", "ExecutedFile",
+           "EXTRA_COLUMNS", "SAFETY_COLUMNS"]

@@ -28,6 +28,10 @@ MAX_NOISE_RAD_S = 50.0
 MAX_DELAY_S = 0.1
 """Largest control delay accepted [s]."""
 MAX_SEED = 2 ** 63 - 1
+MAX_PAYLOAD_KG = 1000.0
+"""Largest payload accepted [kg], attached or in a trajectory file: the planner's bound
+(``torso_planner.verify.check_basis.MAX_PAYLOAD_KG``, which imports the whole checker; a test keeps the two
+equal)."""
 
 
 def _bounded(value, argument: str, hi: float, unit: str) -> float:
@@ -111,7 +115,7 @@ class Mismatch:
     def __post_init__(self):
         if self.payload_actual_kg is not None:
             object.__setattr__(self, "payload_actual_kg",
-                               _bounded(self.payload_actual_kg, "payload_actual_kg", 1000.0, "kg"))
+                               _bounded(self.payload_actual_kg, "payload_actual_kg", MAX_PAYLOAD_KG, "kg"))
         if not isinstance(self.friction, Friction):
             raise InvalidInputError("friction", f"expected a Friction, got {type(self.friction).__name__}")
         if not isinstance(self.noise, SensorNoise):
@@ -133,4 +137,4 @@ class Mismatch:
                 "delay_s": self.delay_s, "seed": self.seed}
 
 
-__all__ = ["Friction", "SensorNoise", "Mismatch", "MAX_DELAY_S"]
+__all__ = ["Friction", "SensorNoise", "Mismatch", "MAX_DELAY_S", "MAX_PAYLOAD_KG"]

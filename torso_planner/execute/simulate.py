@@ -4,7 +4,10 @@
 reference on the controller's clock (``torso_planner.execute.reference``) and runs the closed loop:
 
 * physics: MuJoCo, ``implicitfast``, ``timestep_s`` = 0.5 ms; the controller runs at
-  ``control_rate_hz`` (1 kHz: every 2 physics steps) with a zero-order hold on its command;
+  ``control_rate_hz`` (1 kHz: every 2 physics steps) with a zero-order hold on its command; its
+  period must be a whole number n of physics steps, so the accepted rates are the physics rate
+  divided by n = 1, 2, ... down to ``MIN_CONTROL_RATE_HZ`` (2000, 1000, 666.667, 500, 400, ..., 10 Hz
+  at 0.5 ms; ``control_substeps``, checked before anything else is built);
 * at each control tick k (t_k = k / rate): measure q, dq (+ the seeded Gaussian noise), compute
   tau_ff + PD (``torso_planner.execute.controller``), with ``repulsion`` add the safety layer's bounded
   torque (``torso_planner.execute.safety``: the paper's repulsion field, zero away from the boundary, never
@@ -12,9 +15,10 @@ reference on the controller's clock (``torso_planner.execute.reference``) and ru
   it), and queue it; a command is applied ``delay_s`` later (rounded to whole
   physics steps: 2 ms = 4 steps). Before the first delayed command arrives the motors apply the
   command of tick 0 (the robot was standing still before the execution started);
-* the payload: MuJoCo's payload body gets the actual mass at the first tick whose planned payload
-  is > 0 (the grasp; ``payload_actual_kg``, default the file's), by writing ``model.body_mass``
-  between two steps. Rows with another planned payload p get p * actual / planned;
+* the payload: at every tick MuJoCo's payload body gets the file's payload of that time (the
+  reference's: linear within a phase, so a ramp is followed tick by tick, a step at a change of
+  phase such as the grasp), scaled by actual / planned (``payload_actual_kg``, default the file's
+  largest payload = planned), by writing ``model.body_mass`` between two steps;
 * the plant's friction is in the MJCF; the start state is the plan's first sample;
 * the simulated torso has no end stops (like ``control/``): the run stops early when a joint is
   ``END_STOP_RAD`` (10 deg) beyond Table I after a tick's physics steps, where a real torso would
@@ -38,6 +42,7 @@ import numpy as np
 
 from torso_planner.model.torso import Torso
 from torso_planner.errors import InvalidInputError
+from torso_planner.validate import finite_scalar
 from torso_planner.verify.table import TrajectoryTable
 
 from torso_planner.execute.controller import Gains, TrackingController
@@ -51,6 +56,8 @@ from torso_planner.execute.verdict import ExecStatus, Tolerances, judge
 
 log = logging.getLogger(__name__)
 
+MIN_CONTROL_RATE_HZ = 10.0
+"""Slowest controller accepted [Hz]."""
 END_STOP_RAD = math.radians(10.0)
 """A joint this far beyond Table I stops the run (a real torso would be on its end stops) [rad]."""
 
@@ -144,6 +151,35 @@ class ExecutionResult:
                 "timings_s": {k: round(v, 6) for k, v in self.timings.items()}}
 
 
+def control_substeps(control_rate_hz, timestep_s: float = DEFAULT_TIMESTEP_S) -> tuple[int, float]:
+    """(n, rate): the physics steps per control period and the rate [Hz] of a controller at
+    ``control_rate_hz`` on physics steps of ``timestep_s`` [s].
+
+    Accepted: the rates whose period is a whole number n >= 1 of physics steps, i.e. the physics rate
+    / n, down to ``MIN_CONTROL_RATE_HZ`` (2000, 1000, 666.667, 500, 400, ..., 10 Hz at 0.5 ms). A rate
+    within 1e-6 of one (666.667 for 2000/3) is taken as that one. Raises ``InvalidInputError``
+    ("control_rate_hz") naming the value, the accepted rates and the nearest ones.
+    """
+    rate = finite_scalar(control_rate_hz, "control_rate_hz", positive=True)
+    step = finite_scalar(timestep_s, "timestep_s", positive=True)
+    physics = 1.0 / step
+    n_max = max(1, int(math.floor(physics / MIN_CONTROL_RATE_HZ + 1e-9)))
+    x = physics / rate
+    n = int(round(x)) if x < 1e9 else 0
+    if 1 <= n <= n_max and abs(n / x - 1.0) <= 1e-6:
+        exact = abs(n * step - 1.0 / rate) <= 1e-9 / rate
+        return n, (rate if exact else 1.0 / (n * step))
+    shown = [physics / k for k in range(1, min(n_max, 5) + 1)]
+    listing = ", ".join(f"{v:g}" for v in shown) + (f", ..., {physics / (n_max - 1):g}, {physics / n_max:g}"
+                                                    if n_max > 7 else "")
+    near = sorted({min(max(k, 1), n_max) for k in (math.floor(x), math.ceil(x))} if x < 1e9 else {n_max})
+    nearest = " and ".join(f"{physics / k:g}" for k in near)
+    raise InvalidInputError("control_rate_hz", f"{rate:g} Hz: the control period ({1e3 / rate:g} ms) must be a whole "
+                                               f"number of physics steps of {step * 1e3:g} ms, so the accepted rates "
+                                               f"are {physics:g} Hz / n for n = 1..{n_max}: {listing} Hz "
+                                               f"(nearest: {nearest} Hz)")
+
+
 def _actual_payload(ref: Reference, mismatch: Mismatch) -> tuple[np.ndarray, float, float]:
     planned = float(ref.payload_kg.max())
     actual = planned if mismatch.payload_actual_kg is None else float(mismatch.payload_actual_kg)
@@ -173,7 +209,8 @@ def execute(table: TrajectoryTable, torso: Torso, *, payload_actual_kg: float | 
         seed: seed of the noise.
         gains: PD design (default ``Gains()``: 5 Hz, critically damped).
         tolerances: acceptance (default ``Tolerances()``: 5 mm, no saturation, no Table I excursion).
-        control_rate_hz: controller rate [Hz]; its period must be a whole number of physics steps.
+        control_rate_hz: controller rate [Hz]; its period must be a whole number of physics steps
+            (``control_substeps``: 2000 Hz / n, n = 1..200, at the 0.5 ms step).
         timestep_s: physics step [s] (0.5 ms).
         hold_s: time to hold the final pose after the trajectory's end [s].
         tau1_limit_nm: the q1 motor limit (None: the largest |tau2| limit).
@@ -198,11 +235,8 @@ def execute(table: TrajectoryTable, torso: Torso, *, payload_actual_kg: float | 
     if repulsion is not None and not isinstance(repulsion, Repulsion):
         raise InvalidInputError("repulsion", f"expected an torso_planner.execute.safety.Repulsion or None, got "
                                              f"{type(repulsion).__name__}")
-    ref = build_reference(table, torso, control_rate_hz, hold_s=hold_s, upper_body_izz_kgm2=upper_body_izz_kgm2)
-    n_sub = int(round(ref.dt_s / timestep_s)) if timestep_s > 0 else 0
-    if n_sub < 1 or abs(n_sub * timestep_s - ref.dt_s) > 1e-9 * ref.dt_s:
-        raise InvalidInputError("control_rate_hz", f"the control period {ref.dt_s * 1e3:g} ms must be a whole number "
-                                                   f"of physics steps of {timestep_s * 1e3:g} ms")
+    n_sub, rate = control_substeps(control_rate_hz, timestep_s)
+    ref = build_reference(table, torso, rate, hold_s=hold_s, upper_body_izz_kgm2=upper_body_izz_kgm2)
     actual, planned_kg, actual_kg = _actual_payload(ref, mismatch)
     t1 = time.perf_counter()
     xml = build_mjcf(torso, payload_kg=0.0, upper_body_izz_kgm2=upper_body_izz_kgm2, friction=mismatch.friction,
@@ -298,4 +332,4 @@ def _run(plant: TorsoPlant, ref: Reference, ctrl: TrackingController, actual: np
     return {key: v[:last] for key, v in rec.items()}, stop, diverged
 
 
-__all__ = ["execute", "ExecutionResult"]
+__all__ = ["execute", "ExecutionResult", "control_substeps", "MIN_CONTROL_RATE_HZ"]

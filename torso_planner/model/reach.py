@@ -67,8 +67,13 @@ class ReachModel:
 
     @classmethod
     def from_dict(cls, d, argument: str = "reach") -> "ReachModel":
-        """A reach model from a table of its fields (task and robot files); unknown keys are refused by name."""
-        return cls(**numbers_table(cls, d, argument, lo=-10.0, hi=10.0, unit="m"))
+        """A reach model from a table of its fields (task and robot files); unknown keys are refused by name,
+        and every error names ``argument`` (e.g. ``"robot.toml: reach"``) and the key."""
+        values = numbers_table(cls, d, argument, lo=-10.0, hi=10.0, unit="m")
+        try:
+            return cls(**values)
+        except InvalidInputError as exc:
+            raise InvalidInputError(f"{argument}.{exc.argument}", exc.detail) from None
 
 
 __all__ = ["ReachModel"]

@@ -111,6 +111,11 @@ def _retimed(path, runs: _ToppRuns, t0: float, refine_grid: bool, n_waypoints: i
     timings = _timings(t0, runs.t_setup, runs.t_solve)
     if refine_grid:
         timings["refine_passes"] = runs.it
+    if traj.duration_s > MAX_DURATION_S:
+        reason = (f"the time-optimal law lasts {traj.duration_s:.4g} s, more than the {MAX_DURATION_S:g} s a phase may "
+                  "last (retime.solve.MAX_DURATION_S): check the robot's speed and torque limits")
+        logger.info("retime infeasible: %s", reason)
+        return RetimeResult(Status.RETIME_INFEASIBLE, reason, None, n, timings, return_code="too_long")
     res = RetimeResult(Status.OK, "", traj, n, timings, return_code=runs.code_name)
     logger.debug("retimed %d waypoints, N = %d: %.4f s in %.2f ms", n_waypoints, n, traj.duration_s,
                  1e3 * res.timings["total_s"])
@@ -289,6 +294,10 @@ def _infeasible_reason(runs: _ToppRuns, tau_static: np.ndarray, tau_static_hi: n
     return reason, i
 
 
+MAX_DURATION_S = 600.0
+"""Longest phase the retimer returns [s]: every phase is sampled at 1 kHz for its verification and
+the file, so a longer one costs unbounded time and memory (a robot file with speed limits of
+0.001 deg/s made a lift take 26 s and 8 GB before this bound); a real torso motion lasts seconds."""
 REFINE_PASSES = 4
 """``refine_grid``: at most this many refinements of the grid (each a TOPP-RA run more)."""
 REFINE_FRACTIONS = np.arange(1, 8) / 8.0

@@ -1,7 +1,12 @@
 """Write a lift result: trajectory CSV, JSON sidecar (robot description, limits, margins, planner, timings), figures.
 
 The sidecar's ``robot`` is the full description of the robot the lift was planned with (the table
-of a robot file, the task's torque limit applied), so ``torso check`` re-verifies against it. In a
+of a robot file, the task's torque limit applied), so ``torso check`` re-verifies against it. The
+sidecar records every resolved number, never a word like "default": its ``task`` holds the
+torque-rate limit that was applied (a number or null), and ``robustness`` the payload tolerance
+[kg] (and the interval), the force margin [N], the headroom [N m] and the torque-rate limit
+[N m/s] that the retiming of the payload-carrying phases applied (``sidecar_task``,
+``robustness_record``). In a
 scene it also records the full scene table (``scene``), the phases, the payload hold of each held
 motion phase (``holds``) and the collision re-check (``collision``); ``scene_side.png`` is the
 scene's side view with the planned TCP paths.
@@ -24,6 +29,7 @@ from torso_planner.model.robot_file import torso_to_dict
 from torso_planner.tasks.scene_lift import collision_model
 from torso_planner.verify.holds import hold_to_dict
 from torso_planner.verify.sidecar import phases_of
+from torso_planner.tasks.load_transfer import RAMP_PEAK_SLOPE
 
 
 OUTPUT_FILES = ("trajectory.csv", "trajectory.json", "workspace.png", "torques.png", "joints.png", "scene_side.png",
@@ -35,6 +41,28 @@ OUTPUT_FILES = ("trajectory.csv", "trajectory.json", "workspace.png", "torques.p
 def task_scene(result):
     """The result's scene (``torso_planner.world.Scene``) or None for the empty world."""
     return result.task.scene_obj()
+
+
+def sidecar_task(task) -> dict:
+    """The task as the sidecar records it: ``LiftTask.to_dict`` with the torque-rate limit resolved
+    (``LiftTask.torque_rate_nm_s``: the number applied, or None for none) instead of "default"."""
+    d = task.to_dict()
+    d["torque_rate_limit_nm_s"] = task.torque_rate_nm_s
+    return d
+
+
+def robustness_record(task) -> dict:
+    """The robustness the retiming applied to the payload-carrying phases, every number resolved
+    (``LiftTask.robustness``; a nominal task: tolerance, force margin and headroom 0)."""
+    r = task.robustness()
+    return {"robust": task.robust, "payload_kg": task.payload_kg,
+            "payload_tolerance_kg": task.payload_tolerance_applied_kg(),
+            "payload_lo_kg": r.payload_lo_kg, "payload_hi_kg": r.payload_hi_kg,
+            "force_margin_n": r.force_margin_n, "headroom_nm": r.headroom_nm,
+            "torque_rate_limit_nm_s": task.torque_rate_nm_s,
+            "load_transfer": {"dwell_s": task.grasp_dwell_s, "ramp_s": task.grasp_dwell_s,
+                              "ramp": "smoothstep 3u^2 - 2u^3 over the whole dwell (tasks.load_transfer)",
+                              "peak_rate_factor": RAMP_PEAK_SLOPE}}
 
 
 def export_result(result, out_dir, *, figures_too: bool = True, also_written=()) -> dict:
@@ -64,10 +92,11 @@ def export_result(result, out_dir, *, figures_too: bool = True, also_written=())
         files["csv"] = str(result.table.write_csv(out / "trajectory.csv"))
     sidecar = {
         "summary": result.summary(),
-        "task": task.to_dict(),
+        "task": sidecar_task(task),
         "robot": torso_to_dict(torso),
         "model": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(torso).items()},
         "margins": task.margins_obj().as_dict(),
+        "robustness": robustness_record(task),
         "tau_limits_nm": [list(t) for t in torso.tau_limits_nm],
         "planner": {"name": task.planner, "seed": task.seed, "time_limit_s": task.time_limit_s},
         "retime": {"gridpoints": task.gridpoints, "scheme": "Interpolation", "parametrizer": "ParametrizeConstAccel"},

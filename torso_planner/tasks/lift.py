@@ -1,4 +1,4 @@
-"""The lift-from-floor task: stand -> approach (upper body only) -> grasp (load switch) -> lift.
+"""The lift-from-floor task: stand -> approach (upper body only) -> grasp (the load ramps on) -> lift.
 
 Building a task (``LiftTask``, serializable to JSON/TOML-like dicts) is separate from solving it
 (``solve_lift``). Each phase is planned in TCP space with OMPL against the workspace of its load
@@ -24,6 +24,7 @@ from torso_planner.verify.check import check_table
 from torso_planner.tasks.scene_lift import solve_scene_lift
 
 from torso_planner.tasks.lift_result import LiftResult, assemble_table, fail_result, sum_timings
+from torso_planner.tasks.load_transfer import transfer_problem
 from torso_planner.tasks.lift_task import LiftTask, task_models, task_phases, with_overrides
 
 __all__ = ["LiftTask", "LiftResult", "solve_lift", "task_models", "task_phases", "with_overrides"]
@@ -80,6 +81,9 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     phases.append(grasp_phase)
     if not dwell_rep.ok:
         return fail_result(Status.VERIFY_FAILED, grasp_phase.reason, task, grasp, phases, sum_timings(timings, phases), t0)
+    why = transfer_problem("grasp", dyn_a, dyn_l_ends[-1], qg, task.grasp_dwell_s, task.torque_rate_nm_s)
+    if why is not None:
+        return fail_result(Status.RETIME_INFEASIBLE, why, task, grasp, phases, sum_timings(timings, phases), t0)
     lift = motion_phase("lift", ws_l, dyn_l_ends, torso, tau_limits, grasp.tcp, stand, az, az, task, task.payload_kg,
                          rob_l)
     phases.append(lift)

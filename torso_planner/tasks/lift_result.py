@@ -21,6 +21,7 @@ from torso_planner.verify.table import TrajectoryTable
 from torso_planner.verify.report import VerifyReport
 from torso_planner.verify.check import check_table
 from torso_planner.tasks.lift_task import LiftTask, task_phases
+from torso_planner.tasks.load_transfer import carried_mass, ramp, transfer_torques
 
 log = logging.getLogger(__name__)
 
@@ -121,23 +122,28 @@ def sum_timings(timings, phases):
 def assemble_table(torso: Torso, phases, dyns, rate_hz: float) -> TrajectoryTable:
     """Concatenate the phases, sampled at ``rate_hz`` (each phase including its end point).
 
-    ``dyns``: the models without and with the payload; a dwell holds the previous phase's end pose."""
+    ``dyns``: the models without and with the payload; a dwell holds the previous phase's end pose
+    while the payload moves over from the previous phase's load to the next's
+    (``torso_planner.tasks.load_transfer``)."""
     parts = []
     t_offset = 0.0
     prev_q = None
-    for ph in phases:
+    for i, ph in enumerate(phases):
+        n = max(2, int(math.ceil(ph.duration_s * rate_hz)) + 1)
+        tt = np.linspace(0.0, ph.duration_s, n)
         if ph.trajectory is not None:
-            n = max(2, int(math.ceil(ph.duration_s * rate_hz)) + 1)
-            tt = np.linspace(0.0, ph.duration_s, n)
             q, qd, qdd = ph.trajectory.sample(tt)
             prev_q = ph.joint_path.q[-1]
-        else:   # the dwell, at the end of the previous motion
-            n = max(2, int(math.ceil(ph.duration_s * rate_hz)) + 1)
-            tt = np.linspace(0.0, ph.duration_s, n)
+            tau = dyns[0 if ph.payload_kg == 0.0 else 1].inverse_dynamics(q, qd, qdd)[:, 1:]
+            payload = np.full(tt.shape, ph.payload_kg)
+        else:   # the dwell, at the end of the previous motion: the load moves over to the next phase's
             q, qd, qdd = np.tile(prev_q, (n, 1)), np.zeros((n, 3)), np.zeros((n, 3))
-        tau = dyns[0 if ph.payload_kg == 0.0 else 1].inverse_dynamics(q, qd, qdd)[:, 1:]
-        part = [tt + t_offset, np.full(tt.shape, ph.name, dtype=object), np.full(tt.shape, ph.payload_kg),
-                q, qd, qdd, tau]
+            m_from = phases[i - 1].payload_kg if i > 0 else ph.payload_kg
+            m_to = phases[i + 1].payload_kg if i + 1 < len(phases) else ph.payload_kg
+            lam = ramp(tt / ph.duration_s)
+            tau = transfer_torques(dyns[0 if m_from == 0.0 else 1], dyns[0 if m_to == 0.0 else 1], prev_q, lam)[:, 1:]
+            payload = carried_mass(tt, ph.duration_s, m_from, m_to)
+        part = [tt + t_offset, np.full(tt.shape, ph.name, dtype=object), payload, q, qd, qdd, tau]
         if parts:
             # Two phases meet at rest at one time stamp, where the acceleration jumps (e.g. from the
             # dwell's 0 to the lift's first push). Keep the sample whose acceleration is larger, so

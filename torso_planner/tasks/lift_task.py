@@ -3,6 +3,7 @@ dicts), its phases and the models it is solved with. Building a task is separate
 (``torso_planner.tasks.lift.solve_lift``)."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 
@@ -78,7 +79,9 @@ class LiftTask:
             ``object_azimuth_deg``), or a scene with an object to pick: a shipped scene name
             ("in-bin"), a scene file path, or a scene table (``torso_planner.world.Scene.from_dict``; a ``Scene``
             is accepted too). The scene's object replaces ``object_distance_m`` and
-            ``object_azimuth_deg`` (ignored then); the phases are planned in (q1, x, z) among its
+            ``object_azimuth_deg``: they are set to the object's distance and azimuth (rounded to
+            1e-9 m and 1e-9 deg), whatever was given, so that a written task records where the
+            object really is; the phases are planned in (q1, x, z) among its
             obstacles (``torso_planner.tasks.scene_lift``, docs/scenes.md §7).
         place: None (lift the object back to the standing pose) or the name of a place target of
             the scene (pick and place: the load switches at the grasp and at the release).
@@ -171,6 +174,9 @@ class LiftTask:
             raise InvalidInputError("stand_q_deg", f"the robot {robot.name!r} has no standing pose ([stand] table "
                                                    "of its file) and the task gives none")
         set_("_scene", _resolve_scene(self.scene, self.place))
+        if self._scene is not None:      # the scene places the object: the task records where it is
+            set_("object_distance_m", object_distance_of(self._scene))
+            set_("object_azimuth_deg", object_azimuth_of(self._scene))
         if self.objective is not None:
             check_objective_name(text(self.objective, "objective"))
             if self._scene is None:
@@ -219,9 +225,15 @@ class LiftTask:
         m = float(self.payload_kg if payload_kg is None else payload_kg)
         if not self.robust:
             return Robustness.nominal(m)
-        tol = 0.0 if m == 0.0 else (DEFAULT_PAYLOAD_TOLERANCE * m if self.payload_tolerance_kg is None
-                                     else self.payload_tolerance_kg)
-        return Robustness.of(m, tol, self.margins_obj())
+        return Robustness.of(m, self.payload_tolerance_applied_kg(m), self.margins_obj())
+
+    def payload_tolerance_applied_kg(self, payload_kg: float | None = None) -> float:
+        """The payload tolerance [kg] the retiming applies when carrying ``payload_kg`` (default: the
+        task's): 0 for a nominal task or no payload, else the task's (None: 10 % of the payload)."""
+        m = float(self.payload_kg if payload_kg is None else payload_kg)
+        if not self.robust or m == 0.0:
+            return 0.0
+        return DEFAULT_PAYLOAD_TOLERANCE * m if self.payload_tolerance_kg is None else float(self.payload_tolerance_kg)
 
     @property
     def torque_rate_nm_s(self) -> float | None:
@@ -267,6 +279,19 @@ class LiftTask:
         if extra:
             raise InvalidInputError("task", f"unknown field(s) {', '.join(sorted(extra))}; known: {', '.join(sorted(known))}")
         return cls(**d)
+
+
+def object_distance_of(scene: Scene) -> float:
+    """The horizontal distance of the scene object's centre from the q1 axis [m], rounded to 1e-9 m (as
+    a task in the scene records it)."""
+    x, y = scene.object.centre_m[:2]
+    return round(math.hypot(x, y), 9)
+
+
+def object_azimuth_of(scene: Scene) -> float:
+    """The direction of the scene object about the vertical [deg], rounded to 1e-9 deg."""
+    x, y = scene.object.centre_m[:2]
+    return round(math.degrees(math.atan2(y, x)), 9)
 
 
 def _resolve_scene(scene, place):

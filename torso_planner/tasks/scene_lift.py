@@ -12,7 +12,7 @@
    with its own smoothing window), every replacement spline certified (``torso_planner.tasks.corner_split``) --, with the torques of
    its load: the upper body alone in ``approach`` and ``return``, the payload interval in the held
    phases (``lift-off``, ``lift``, ``carry``, ``set-down``);
-3. the dwells: ``grasp`` (after the approach, the load switches to the payload) and, for a place
+3. the dwells: ``grasp`` (after the approach, the payload ramps on over the dwell) and, for a place
    target, ``release`` (after the set-down; the static torques hold with and without the payload,
    the hands opening; the file records the payload until the return starts);
 4. the exported table is checked by ``torso check``'s code and re-verified against the scene at
@@ -28,6 +28,7 @@ import numpy as np
 
 from torso_planner.workspace import cache as models
 from torso_planner.tasks.lift_result import LiftResult, assemble_table, fail_result, sum_timings
+from torso_planner.tasks.load_transfer import transfer_problem
 from torso_planner.tasks.lift_task import LiftTask, task_models, task_phases
 from torso_planner.tasks.corner_split import retime_split_phase
 from torso_planner.tasks.phase import PhaseResult
@@ -106,9 +107,8 @@ def solve_scene_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftR
             ends = dyn_l_ends if name == "grasp" else (dyn_a,) + dyn_l_ends
             rep = verify(np.array([0.0, task.grasp_dwell_s]), qq, np.zeros((2, 3)), np.zeros((2, 3)), torso, ends,
                          tau_limits, tau_shift_nm=rob_l.shift_nm(torso, qq[:, 1:3]))
-            ph = PhaseResult(name=name, payload_kg=task.payload_kg, status=Status.OK if rep.ok else Status.VERIFY_FAILED,
-                             reason="" if rep.ok else f"{name}: {rep.violations[0].message}",
-                             duration_s=task.grasp_dwell_s, verify=rep)
+            ph = _dwell_result(name, rep, transfer_problem(name, dyn_a, dyn_l_ends[-1], q, task.grasp_dwell_s,
+                                                           task.torque_rate_nm_s), task)
         else:
             sp = by_name[name]
             held = name in HELD_MOTIONS
@@ -152,3 +152,11 @@ def solve_scene_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftR
     if not coll.ok:
         return result(Status.VERIFY_FAILED, f"exported trajectory failed its collision re-check: {coll.message}", None)
     return result(Status.OK, "", table)
+
+
+def _dwell_result(name: str, rep, transfer_why: str | None, task: LiftTask) -> PhaseResult:
+    """The dwell ``name`` (grasp, release) at rest: its static torques (``rep``) and its load transfer."""
+    status = Status.VERIFY_FAILED if not rep.ok else (Status.RETIME_INFEASIBLE if transfer_why else Status.OK)
+    reason = "" if status is Status.OK else (transfer_why or f"{name}: {rep.violations[0].message}")
+    return PhaseResult(name=name, payload_kg=task.payload_kg, status=status, reason=reason,
+                       duration_s=task.grasp_dwell_s, verify=rep)

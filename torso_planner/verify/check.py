@@ -23,7 +23,7 @@ from torso_planner.plan.scene_check import DEFAULT_MARGIN_M
 from torso_planner.retime.robust import Robustness
 from torso_planner.verify.check_basis import CheckBasis, resolve_basis
 from torso_planner.verify.consistency import CHUNK_ROWS, DENSE_STEP_S, consistency_violations
-from torso_planner.verify.file_checks import (COLLISION_FAMILY, collision_violations, expected_payload,
+from torso_planner.verify.file_checks import (COLLISION_FAMILY, DWELL_PHASES, collision_violations, expected_payload,
                                               file_level_violations, phase_sequence_violations,
                                               sidecar_violations, torque_column_violations,
                                               torque_rate_violations)
@@ -86,8 +86,7 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
             torques must stay inside the limits shrunk by ``headroom_nm + |J_i| force_margin_n`` for
             every payload within +- ``payload_tolerance_kg`` of each row's (non-zero) payload.
         torque_rate_limit_nm_s: optional bound on |d tau2/dt|, |d tau3/dt| [N m/s] of the recomputed
-            torques between neighbouring samples; a step where the payload changes (the grasp's load
-            switch) is not a motor's torque rate and is exempt.
+            torques between every two neighbouring samples, the load transfers at the dwells included.
         phases: the task's phase names in order (with ``task_payload_kg``; default: approach, grasp,
             lift). ``approach`` and ``return`` carry no payload, every other phase the task's.
         collision: optional (contexts, required_m, anchors) of a task in a scene
@@ -126,6 +125,8 @@ def _row_payloads(table: TrajectoryTable, payload_kg, task_payload_kg, phases) -
         return np.full(len(table), float(payload_kg))
     if task_payload_kg is not None:
         expect = expected_payload(table, float(task_payload_kg))
+        ramp = np.clip(table.payload_kg, 0.0, float(task_payload_kg))     # a load transfer (checked on its own)
+        expect = np.where(np.isin(table.phase, tuple(DWELL_PHASES)), ramp, expect)
         return np.where(np.isin(table.phase, phases or LIFT_PHASES), expect, table.payload_kg)
     return table.payload_kg
 

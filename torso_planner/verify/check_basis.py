@@ -14,10 +14,15 @@ the robot's apply; only an explicit ``--tau-limit-nm`` checks against limits oth
 A task that carried its own robot table (no file) is checked against that table, with a note.
 
 The scene (tasks in a scene): ``--scene FILE|NAME``, else the sidecar task's scene (a shipped name
-or a scene file, which must still resolve). The sidecar records the full scene table the task was
-planned in (``scene``); it must equal the named scene, else the file was planned among other
-obstacles (exit 2, naming the solid; ``--scene`` chooses the scene explicitly). A task that carried
-its own scene table is checked against it, with a note. The phases follow from the task (with or
+or a scene file). The sidecar records the full scene table the task was planned in (``scene``);
+it must equal the named scene when that exists, else the file was planned among other obstacles
+(exit 2, naming the solid; ``--scene`` chooses the scene explicitly). When the named file is not
+found from here (a relative path, run from another directory) the recorded table is used, and the
+basis says so. A task that carried its own scene table is checked against it, with a note. A
+table taken from the sidecar (inline or recorded) must hold every solid its own ``[family]``
+record implies (``torso_planner.world.families.replay``), else collisions are not checked and the
+basis says why (``collision_unchecked``: ``torso check`` then exits 1). ``scene=NO_COLLISION``
+(``torso check --no-collision``) checks without the scene. The phases follow from the task (with or
 without a place target), the payload holds from the sidecar, but not trusted: the carry offset must
 be the robot's (its collision geometry's), every offset within the arms' reach, the holds continuous,
 the blends over their phases' recorded states, the payload at the object at the grasp and at the
@@ -28,16 +33,26 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 from torso_planner.model.torso import Torso
 from torso_planner.errors import TorsoError
 from torso_planner.model.shipped import shipped_names
 
 from torso_planner.errors import InvalidInputError, TrajectoryFileError
-from torso_planner.verify.sidecar import LIFT_PHASES, Sidecar
-from torso_planner.world import Scene, load_scene
+from torso_planner.verify.sidecar import LIFT_PHASES, Sidecar, family_gap, scene_difference
+from torso_planner.world import Scene, load_scene, shipped_names as scene_names
 from torso_planner.plan.scene_check import DEFAULT_MARGIN_M
 
+
+class _NoCollision:
+    """The ``scene`` of ``resolve_basis`` (``check_file``) that checks without collisions (``--no-collision``)."""
+
+    def __repr__(self) -> str:
+        return "NO_COLLISION"
+
+
+NO_COLLISION = _NoCollision()
 MAX_PAYLOAD_KG = 1000.0
 """Largest payload accepted anywhere [kg]: far beyond any torso (1000 kg at 0.5 m needs ~5 kN m),
 and it keeps every force finite."""
@@ -58,6 +73,8 @@ class CheckBasis:
         notes: what was overridden or ignored, for the user.
         robust_kwargs: the robustness the file is checked against (``check_table``'s
             payload_tolerance_kg, force_margin_n, headroom_nm), and robust_source where it came from.
+        collision_unchecked: why the collisions of a scene task were not checked though they should
+            have been (then the file is not valid), or None; no_collision: ``--no-collision`` asked.
     """
 
     torso: Torso
@@ -79,6 +96,8 @@ class CheckBasis:
     scene_source: str = "none (the empty world)"
     place: str | None = None
     holds: dict | None = None
+    collision_unchecked: str | None = None
+    no_collision: bool = False
 
     def describe(self) -> list[str]:
         """Lines for humans: what was checked against and where from."""
@@ -105,6 +124,8 @@ class CheckBasis:
         if self.scene is not None:
             lines.append(f"scene: {self.scene.name} ({self.scene_source}); clearance >= {DEFAULT_MARGIN_M * 1e3:g} mm "
                          f"at every sample" + (f"; place target {self.place}" if self.place else ""))
+        elif self.no_collision or self.collision_unchecked:
+            lines.append(f"collision clearance: NOT CHECKED ({self.collision_unchecked or self.scene_source})")
         return lines
 
 
@@ -145,7 +166,7 @@ def resolve_basis(sidecar: Sidecar | None, *, torso: str | Torso | None = None, 
         rate, rate_src = sidecar.torque_rate_limit_nm_s, "sidecar task.torque_rate_limit_nm_s"
     else:
         rate, rate_src = None, "none"
-    sc, sc_src, scene_notes = _scene(sidecar, scene)
+    sc, sc_src, scene_notes, unchecked = _scene(sidecar, scene)
     notes += scene_notes
     return CheckBasis(torso=robot, torso_source=torso_src, tau_source=tau_src, accel_limit_rad_s2=acc,
                       accel_source=acc_src, payload_override_kg=override, task_payload_kg=task_payload,
@@ -153,7 +174,8 @@ def resolve_basis(sidecar: Sidecar | None, *, torso: str | Torso | None = None, 
                       robust_source=rob_src, torque_rate_limit_nm_s=rate, torque_rate_source=rate_src,
                       phases=LIFT_PHASES if sidecar is None else sidecar.phases, scene=sc, scene_source=sc_src,
                       place=None if sidecar is None else sidecar.place,
-                      holds=None if sidecar is None else sidecar.holds)
+                      holds=None if sidecar is None else sidecar.holds, collision_unchecked=unchecked,
+                      no_collision=scene is NO_COLLISION)
 
 
 def _robot(sidecar: Sidecar | None, torso, notes: list) -> tuple[Torso, str]:
@@ -278,25 +300,33 @@ def _robust(sidecar, robust, tol, force, headroom):
 
 
 def _scene(sidecar: Sidecar | None, scene):
-    """(scene, source, notes) the samples' clearance is checked against (None: no scene check)."""
+    """(scene, source, notes, why collisions are not checked) the samples' clearance is checked against
+    (scene None: no scene check; the reason None unless the check should have seen a scene but cannot)."""
+    if scene is NO_COLLISION:
+        planned = None if sidecar is None or sidecar.scene is None else sidecar.scene.name
+        return None, "--no-collision" + (f"; the task was planned in scene {planned!r}" if planned else ""), [], None
     if scene is not None and (sidecar is None or sidecar.scene is None):
         raise InvalidInputError("--scene", "needs the sidecar of a task planned in a scene (its phases and payload "
                                            "holds); this file has none")
     if sidecar is None or sidecar.scene is None:
-        return None, "none (the empty world)", []
+        return None, "none (the empty world)", [], None
     if scene is not None:
         sc = scene if isinstance(scene, Scene) else load_scene(scene)
         diff = scene_difference(sidecar.scene, sc)
         note = [] if diff is None else [f"the trajectory was planned in a scene where {diff}; it is checked "
                                         f"against --scene {sc.name!r}"]
-        return sc, "--scene", note
+        return sc, "--scene", note, None
     if isinstance(sidecar.scene_ref, Scene):
         if scene_difference(sidecar.scene, sidecar.scene_ref) is not None:
             raise TrajectoryFileError(sidecar.path, "scene: the recorded scene differs from the task's own scene "
                                                     f"table ({scene_difference(sidecar.scene, sidecar.scene_ref)})")
-        return sidecar.scene_ref, "the sidecar task's own scene table", [
+        return _recorded(sidecar, sidecar.scene_ref, "the sidecar task's own scene table", [
             "the scene is the table recorded in the sidecar's task (no scene file to compare it with; give "
-            "--scene FILE|NAME to check against a scene file)"]
+            "--scene FILE|NAME to check against a scene file)"])
+    ref = sidecar.scene_ref
+    if ref not in scene_names() and not Path(ref).is_file():      # e.g. a relative file, checked from elsewhere
+        return _recorded(sidecar, sidecar.scene, f"the scene table recorded in the sidecar: task.scene {ref!r} is "
+                                                 f"not found from {Path.cwd()} (no such file or shipped scene)", [])
     try:
         sc = load_scene(sidecar.scene_ref)
     except TorsoError as exc:
@@ -307,27 +337,20 @@ def _scene(sidecar: Sidecar | None, scene):
         raise TrajectoryFileError(sidecar.path, f"scene: the trajectory was planned in a scene where {diff}, unlike "
                                                 f"scene {sidecar.scene_ref!r} (a changed scene file?); give --scene "
                                                 f"FILE|NAME to check it against another scene explicitly")
-    return sc, f"sidecar task.scene {sidecar.scene_ref!r}", []
+    return sc, f"sidecar task.scene {sidecar.scene_ref!r}", [], None
 
 
-def scene_difference(recorded, scene) -> str | None:
-    """None when two scenes hold the same solids, object and place targets; else what differs, naming
-    the solid (or the object or target)."""
-    a = {s.name: s for s in recorded.solids}
-    b = {s.name: s for s in scene.solids}
-    for name in b:
-        if name not in a:
-            return f"solid {name!r} is missing"
-    for name in a:
-        if name not in b:
-            return f"there is a solid {name!r} that scene {scene.name!r} does not have"
-        if a[name] != b[name]:
-            return f"solid {name!r} is {a[name]!r}, not {b[name]!r}"
-    if recorded.object != scene.object:
-        return f"the object is {recorded.object!r}, not {scene.object!r}"
-    if recorded.places != scene.places:
-        return f"the place targets are {recorded.places!r}, not {scene.places!r}"
-    return None
+def _recorded(sidecar: Sidecar, table: Scene, source: str, notes: list):
+    """``_scene``'s answer for a table taken from the sidecar: not checked against when it lacks a solid
+    its own ``[family]`` record implies."""
+    try:
+        gap = family_gap(table)
+    except TorsoError as exc:
+        raise TrajectoryFileError(sidecar.path, f"scene.family: the record does not replay: {exc}") from None
+    if gap is not None:
+        return None, source, notes, (f"{gap}, so the recorded table ({source}) is not the scene it was generated "
+                                     f"as; give --scene FILE|NAME to check against a scene")
+    return table, source, notes, None
 
 
 IDENTITY_FIELDS = ("l2_m", "l3_m", "q1_range_rad", "q2_range_rad", "q3_range_rad", "q23_range_rad",

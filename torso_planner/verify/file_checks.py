@@ -26,6 +26,11 @@ COLLISION_FAMILY = "collision"
 """The check family of the scene clearance (tasks in a scene)."""
 TORQUE_RATE_TOL = 1e-3
 """Relative tolerance of the torque-rate check (finite differences of rounded columns)."""
+DWELL_PHASES = {"grasp": 1, "release": -1}
+"""The dwells at rest where the payload moves between the hands and the world: the carried mass may
+ramp there, up (+1: the grasp) or down (-1: the release), within [0, the task's payload]."""
+PAYLOAD_TOL_KG = 1e-9
+"""Allowed rounding of the payload column [kg]."""
 
 
 def expected_payload(table: TrajectoryTable, task_payload_kg: float) -> np.ndarray:
@@ -89,23 +94,43 @@ def file_level_violations(table: TrajectoryTable, torso: Torso, task_payload_kg,
         out.append(Violation(float(t[k]), "tcp columns", float(err[k]),
                              f"t = {t[k]:.3f} s: x_m, z_m are {err[k] * 1000:.3g} mm from FK(q2, q3)", family="kinematic_consistency"))
     if task_payload_kg is not None:
-        expect = expected_payload(table, float(task_payload_kg))
-        known = np.isin(table.phase, phases)
-        bad = np.flatnonzero(known & (np.abs(table.payload_kg - expect) > 1e-9))
-        for k in bad[:5]:
-            out.append(Violation(float(t[k]), "payload column", float(abs(table.payload_kg[k] - expect[k])),
-                                 f"t = {t[k]:.3f} s: payload_kg = {table.payload_kg[k]:g} in phase {table.phase[k]}, "
-                                 f"the task carries {expect[k]:g} kg there", family="payload"))
+        out += payload_violations(table, float(task_payload_kg), phases)
+    return out
+
+
+def payload_violations(table: TrajectoryTable, task_payload_kg: float, phases=LIFT_PHASES) -> list[Violation]:
+    """The payload column: the task's payload in every loaded phase, 0 in the unloaded ones, and in a
+    dwell (``DWELL_PHASES``) a monotone ramp within [0, the task's payload]."""
+    t, p = table.t_s, table.payload_kg
+    expect = expected_payload(table, task_payload_kg)
+    known = np.isin(table.phase, phases)
+    dwell = np.isin(table.phase, tuple(DWELL_PHASES))
+    off = np.where(dwell, np.maximum(p - task_payload_kg, -p), np.abs(p - expect))
+    out = [Violation(float(t[k]), "payload column", float(off[k]),
+                     f"t = {t[k]:.3f} s: payload_kg = {p[k]:g} in phase {table.phase[k]}, the task carries "
+                     + (f"0 to {task_payload_kg:g} kg there (the load transfer)" if dwell[k] else f"{expect[k]:g} kg there"),
+                     family="payload")
+           for k in np.flatnonzero(known & (off > PAYLOAD_TOL_KG))[:5]]
+    same_dwell = dwell[1:] & (table.phase[1:] == table.phase[:-1])
+    sign = np.array([DWELL_PHASES.get(str(ph), 0) for ph in table.phase[1:]])
+    back = np.flatnonzero(same_dwell & (sign * np.diff(p) < -PAYLOAD_TOL_KG))
+    for k in back[:5]:
+        out.append(Violation(float(t[k + 1]), "payload column", float(abs(p[k + 1] - p[k])),
+                             f"t = {t[k + 1]:.3f} s: payload_kg goes from {p[k]:g} to {p[k + 1]:g} kg in the "
+                             f"{table.phase[k + 1]}: the load transfer must be monotone", family="payload"))
     return out
 
 
 def torque_rate_violations(table: TrajectoryTable, tau: np.ndarray, payload: np.ndarray,
                            limit: float) -> list[Violation]:
-    """|d tau / dt| between neighbouring samples of constant payload must stay below ``limit`` [N m/s]."""
+    """|d tau / dt| between every two neighbouring samples must stay below ``limit`` [N m/s], where the
+    payload changes too (a load transfer is the motors' torque rate as any other: a load step in one
+    sample is a torque step). Between samples the torques follow the samples' interpolation: at rest
+    with a load ramp they are linear in the payload, so the finite difference is the rate there; in
+    motion ``verify_between_samples`` bounds them."""
     t = table.t_s
     rate = np.abs(np.diff(tau, axis=0)) / np.diff(t)[:, None]
-    same = (payload[1:] == payload[:-1])[:, None]
-    bad = np.argwhere(same & ~(rate <= limit * (1.0 + TORQUE_RATE_TOL) + 1e-6))
+    bad = np.argwhere(~(rate <= limit * (1.0 + TORQUE_RATE_TOL) + 1e-6))
     out = []
     for k, j in bad[:5]:
         out.append(Violation(float(t[k + 1]), f"tau{j + 2} rate", float(rate[k, j] - limit),

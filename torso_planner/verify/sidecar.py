@@ -6,6 +6,16 @@ description it was planned with, ``robot``: the table of a robot file), the torq
 acceleration limits of the task, the payload of each phase, the phase sequence, the number of rows and the status of the
 run that wrote it. Every field it uses is validated here; a sidecar that is not a JSON object or
 holds a wrong-typed field is unreadable (``TrajectoryFileError``), never silently skipped.
+
+Sidecars written since the robustness record hold every resolved number: the task's torque-rate
+limit as a number or null, and ``robustness`` (payload tolerance and interval [kg], force margin
+[N], headroom [N m], torque-rate limit [N m/s] the retiming applied). Older sidecars with
+``"torque_rate_limit_nm_s": "default"`` are resolved by the rule of ``LiftTask.torque_rate_nm_s``.
+The ``robustness`` record is for readers: the check holds the file to the numbers its task and
+``margins`` give (``_robustness``, ``_torque_rate``), whatever the record says.
+
+The recorded scene table is compared with a scene (``scene_difference``) and with its own
+``[family]`` record (``family_gap``) here too.
 """
 from __future__ import annotations
 
@@ -18,6 +28,7 @@ from torso_planner.errors import TrajectoryFileError
 from torso_planner.errors import TorsoError
 from torso_planner.model.reach import ReachModel
 from torso_planner.world import Scene
+from torso_planner.world.families import replay
 from torso_planner.model.robot_file import torso_from_dict
 from torso_planner.retime.robust import default_torque_rate_nm_s
 from torso_planner.retime.robust import DEFAULT_PAYLOAD_TOLERANCE, Robustness
@@ -251,3 +262,35 @@ def _robustness(d: dict, task: dict, payload: float, path: Path):
     h = _number(margins, "tau_margin_nm", "margins.", path, lo=0.0)
     return Robustness(max(0.0, payload - tol), payload + tol, f, h)
 
+
+def scene_difference(recorded, scene) -> str | None:
+    """None when two scenes hold the same solids, object and place targets; else what differs, naming
+    the solid (or the object or target)."""
+    a = {s.name: s for s in recorded.solids}
+    b = {s.name: s for s in scene.solids}
+    for name in b:
+        if name not in a:
+            return f"solid {name!r} is missing"
+    for name in a:
+        if name not in b:
+            return f"there is a solid {name!r} that scene {scene.name!r} does not have"
+        if a[name] != b[name]:
+            return f"solid {name!r} is {a[name]!r}, not {b[name]!r}"
+    if recorded.object != scene.object:
+        return f"the object is {recorded.object!r}, not {scene.object!r}"
+    if recorded.places != scene.places:
+        return f"the place targets are {recorded.places!r}, not {scene.places!r}"
+    return None
+
+
+def family_gap(scene: Scene) -> str | None:
+    """None when ``scene`` holds every solid its ``[family]`` record implies (or has no record); else the
+    first solid it lacks (or holds changed)."""
+    if not scene.family:
+        return None
+    have = {s.name: s for s in scene.solids}
+    for s in replay(scene).solids:
+        if have.get(s.name) != s:
+            return (f"scene {scene.name!r} lacks solid {s.name!r} that its [family] record ({scene.family['name']}, "
+                    f"seed {scene.family['seed']}) implies" + ("" if s.name not in have else f" (it holds {have[s.name]!r})"))
+    return None

@@ -19,7 +19,7 @@ half of the planned motion phases (docs/scenes.md §3 says which phase and by wh
 """
 from __future__ import annotations
 
-from pathlib import Path
+import inspect
 
 import numpy as np
 
@@ -28,7 +28,6 @@ from torso_planner.validate import integer, number
 
 from torso_planner.world.scene import DEFAULT_OBJECT_SIZE_M, PickObject, PlaceTarget, Scene
 from torso_planner.world.solids import Box
-from torso_planner.world.files import write_scene
 
 BASE = Box("mobile-base", (-0.125, 0.0, 0.325), (0.65, 0.70, 0.55))
 """The robot's mobile base as one box: x in [-0.45, 0.20], y in [-0.35, 0.35], z in [0.05, 0.60] m.
@@ -244,7 +243,6 @@ FAMILIES = {"open-floor": open_floor, "mobile-base": mobile_base, "under-table":
 
 def family_params(name: str) -> dict:
     """{parameter: default} of a family."""
-    import inspect
     gen = _gen(name)
     return {k: v.default for k, v in inspect.signature(gen).parameters.items() if v.kind is v.KEYWORD_ONLY}
 
@@ -267,18 +265,38 @@ def generate(name: str, seed: int = 0, **params) -> Scene:
     return _gen(name)(s, **vals)
 
 
+def check_params(name: str, params: dict, *, seed: int = 0, where: str = "params") -> None:
+    """Refuse what ``generate(name, seed, **params)`` refuses (unknown names, ranges, each family's
+    own checks: the generator is run once), naming a parameter ``<where>.<key>`` (``--param <key>``
+    when ``where`` is a flag); the scene file's ``[family]`` record and ``torso scene family`` use it."""
+    try:
+        generate(name, seed, **params)
+    except UnknownNameError:
+        raise
+    except InvalidInputError as exc:
+        sep = " " if where.startswith("--") else "."
+        if exc.argument in family_params(name):
+            raise InvalidInputError(f"{where}{sep}{exc.argument}", exc.detail) from None
+        if exc.argument == "params":
+            raise InvalidInputError(where, exc.detail) from None
+        raise InvalidInputError(where, f"family {name!r} (seed {seed}) builds no valid scene with {params}: "
+                                f"{exc}") from None
+
+
+def check_record(family: dict) -> None:
+    """A scene's ``[family]`` record (name, seed, params) through the family's own checks (those of
+    ``torso scene family``: the generator runs once); errors name the record's keys."""
+    try:
+        check_params(family["name"], family["params"], seed=family["seed"], where="family.params")
+    except UnknownNameError as exc:
+        raise InvalidInputError("family.name", exc.detail) from None
+
+
 def replay(scene: Scene) -> Scene:
     """Regenerate a scene from its ``[family]`` record (equal to ``scene`` if nothing was edited)."""
     if not scene.family:
         raise InvalidInputError("scene", f"scene {scene.name!r} has no [family] record to replay")
     return generate(scene.family["name"], scene.family["seed"], **scene.family["params"])
-
-
-def write_family(name: str, seeds, out_dir, **params) -> list[Path]:
-    """Generate ``name`` for every seed and write ``<out_dir>/<name>-s<seed>.toml``; returns the paths."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    return [write_scene(generate(name, int(s), **params), out / f"{name}-s{int(s)}.toml") for s in seeds]
 
 
 def shipped_scenes() -> dict[str, Scene]:

@@ -13,6 +13,7 @@ from torso_planner.errors import InvalidInputError, UnknownNameError
 from torso_planner.files import atomic_output
 from torso_planner.toml_text import toml_table, toml_value
 
+from torso_planner.world.families import check_record, generate
 from torso_planner.world.scene import Scene
 
 SCENES_DIR = Path(__file__).resolve().parent / "scenes"
@@ -49,7 +50,10 @@ def load_scene(name_or_path) -> Scene:
     except (OSError, UnicodeDecodeError) as exc:
         raise InvalidInputError("scene", f"{path}: cannot read ({exc})") from None
     try:
-        return Scene.from_dict(data)
+        scene = Scene.from_dict(data)
+        if scene.family:
+            check_record(scene.family)
+        return scene
     except InvalidInputError as exc:
         raise InvalidInputError(exc.argument, f"{exc.detail} (in {path})") from None
 
@@ -78,3 +82,10 @@ def write_scene(scene: Scene, path) -> Path:
     with atomic_output(path) as tmp:
         Path(tmp).write_text(text, encoding="utf-8")
     return path
+
+
+def write_family(name: str, seeds, out_dir, **params) -> list[Path]:
+    """Generate ``name`` for every seed and write ``<out_dir>/<name>-s<seed>.toml``; returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    return [write_scene(generate(name, int(s), **params), out / f"{name}-s{int(s)}.toml") for s in seeds]

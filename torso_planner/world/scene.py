@@ -8,17 +8,28 @@ and the amount.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass, field, replace
 
 from torso_planner.errors import InvalidInputError
 from torso_planner.validate import integer, number, text
 
-from torso_planner.world.solids import OVERLAP_TOL_M, Box, Cylinder, Solid, overlap_depth
+from torso_planner.world.solids import OVERLAP_TOL_M, Box, Cylinder, Solid, SolidIndex, overlap_depth
 from torso_planner.errors import UnknownNameError
 
 DEFAULT_OBJECT_SIZE_M = (0.30, 0.20, 0.40)
 """The object's default size [m]: the payload box of ``torso_planner.model.collision_geometry`` (a 0.40 m tall
 box grasped at its sides 0.20 m above the floor, the reach model's grasp height)."""
+
+MAX_SOLIDS = 500
+"""Most solids (boxes and cylinders) a scene may have: far above a real scene (the shipped ones have
+at most 7, a cluttered room a few tens), low enough that validating it (well under a second at the
+limit, measured) and the distance computations of planning stay bounded. More are refused before
+they are built."""
+
+MAX_PLACES = 100
+"""Most place targets a scene may have (the shipped scenes have at most one); each is checked
+against every solid."""
 
 
 def _refuse_unknown(d: dict, known, where: str) -> None:
@@ -33,6 +44,15 @@ def _required(d: dict, key: str, where: str):
     if key not in d:
         raise InvalidInputError(f"{where}.{key}", "missing")
     return d[key]
+
+
+class NoChoicesError(UnknownNameError):
+    """An ``UnknownNameError`` when there is nothing to choose from: the message says why, instead of
+    an empty list of choices."""
+
+    def __init__(self, kind: str, name: str, why: str):
+        InvalidInputError.__init__(self, kind, f"unknown {kind} {name!r}: {why}")
+        self.kind, self.name, self.choices = kind, name, ()
 
 
 @dataclass(frozen=True)
@@ -110,45 +130,47 @@ class Scene:
 
     # ---------------------------------------------------------------- validation
     def _validate(self) -> None:
+        _check_counts(len(self.solids), len(self.places))
         names = [s.name for s in self.solids] + [p.name for p in self.places]
+        uses = Counter(names)
         for n in names:
-            if names.count(n) > 1:
+            if uses[n] > 1:
                 raise InvalidInputError("scene", f"name {n!r} is used twice (solid and place names must be unique)")
         if "object" in names:
             raise InvalidInputError("scene", "the name 'object' is reserved for the object to pick")
         for s in self.solids:
             _above_floor(s, f"solid {s.name!r}")
-        for i, a in enumerate(self.solids):
-            for b in self.solids[i + 1:]:
-                d = overlap_depth(a, b)
-                if d > OVERLAP_TOL_M:
-                    raise InvalidInputError("scene", f"solids {a.name!r} and {b.name!r} overlap by {d * 1e3:.1f} mm "
-                                                     f"(solids may touch, not interpenetrate)")
+        index = SolidIndex(self.solids)
+        for i, j, d in index.pairs():         # the first pair of the loop over all pairs (i < j)
+            raise InvalidInputError("scene", f"solids {self.solids[i].name!r} and {self.solids[j].name!r} overlap by "
+                                             f"{d * 1e3:.1f} mm (solids may touch, not interpenetrate)")
         if self.object is not None:
-            self._free(self.object.as_box(), "the object")
+            self._free(index, self.object.as_box(), "the object")
             for p in self.places:
-                self._free(self.object.as_box(p.centre_m, p.name), f"the object at place target {p.name!r}")
+                self._free(index, self.object.as_box(p.centre_m, p.name), f"the object at place target {p.name!r}")
         elif self.places:
             raise InvalidInputError("scene", "place targets need an [object] (its size decides what fits)")
 
-    def _free(self, box: Box, what: str) -> None:
+    def _free(self, index: SolidIndex, box: Box, what: str) -> None:
         _above_floor(box, what)
-        for s in self.solids:
-            d = overlap_depth(box, s)
-            if d > OVERLAP_TOL_M:
-                raise InvalidInputError("scene", f"{what} is inside obstacle {s.name!r} (by {d * 1e3:.1f} mm)")
+        for k, d in index.hits(box):          # the first solid in the scene's order
+            raise InvalidInputError("scene", f"{what} is inside obstacle {self.solids[k].name!r} (by {d * 1e3:.1f} mm)")
 
     # ----------------------------------------------------------------- access
     def solid(self, name: str) -> Solid:
         for s in self.solids:
             if s.name == name:
                 return s
+        if not self.solids:
+            raise NoChoicesError("solid", name, f"scene {self.name!r} has no solids (only the floor)")
         raise UnknownNameError("solid", name, [s.name for s in self.solids])
 
     def place(self, name: str) -> PlaceTarget:
         for p in self.places:
             if p.name == name:
                 return p
+        if not self.places:
+            raise NoChoicesError("place target", name, f"scene {self.name!r} has no place targets ([[place]] tables)")
         raise UnknownNameError("place target", name, [p.name for p in self.places])
 
     @property
@@ -182,13 +204,12 @@ class Scene:
     def from_dict(cls, d) -> "Scene":
         """A scene from a scene file's table; unknown keys are refused by name at every level."""
         _refuse_unknown(d, ("name", "description", "box", "cylinder", "object", "place", "family"), "scene")
+        tables = {kind: _array(d, kind) for kind in ("box", "cylinder", "place")}
+        _check_counts(len(tables["box"]) + len(tables["cylinder"]), len(tables["place"]))   # before building them
         solids: list = []
         for kind, make, keys in (("box", _box, ("name", "centre_m", "size_m", "yaw_deg")),
                                  ("cylinder", _cylinder, ("name", "centre_m", "radius_m", "height_m"))):
-            items = d.get(kind, [])
-            if not isinstance(items, list):
-                raise InvalidInputError(kind, f"expected an array of tables ([[{kind}]]), got {items!r}")
-            for i, item in enumerate(items):
+            for i, item in enumerate(tables[kind]):
                 where = f"{kind}[{i}]"
                 _refuse_unknown(item, keys, where)
                 solids.append(make(item, where))
@@ -199,23 +220,40 @@ class Scene:
             obj = PickObject(_required(o, "centre_m", "object"), o.get("size_m", DEFAULT_OBJECT_SIZE_M),
                              o.get("yaw_deg", 0.0))
         places = []
-        items = d.get("place", [])
-        if not isinstance(items, list):
-            raise InvalidInputError("place", f"expected an array of tables ([[place]]), got {items!r}")
-        for i, p in enumerate(items):
+        for i, p in enumerate(tables["place"]):
             _refuse_unknown(p, ("name", "centre_m"), f"place[{i}]")
             places.append(PlaceTarget(_required(p, "name", f"place[{i}]"), _required(p, "centre_m", f"place[{i}]")))
-        family = {}
-        if "family" in d:
-            f = d["family"]
-            _refuse_unknown(f, ("name", "seed", "params"), "family")
-            params = f.get("params", {})
-            _refuse_unknown(params, params.keys() if isinstance(params, dict) else (), "family.params")
-            family = {"name": text(_required(f, "name", "family"), "family.name"),
-                      "seed": integer(_required(f, "seed", "family"), "family.seed", lo=0),
-                      "params": {k: number(v, f"family.params.{k}") for k, v in params.items()}}
+        family = _family_record(d["family"]) if "family" in d else {}
         return cls(name=_required(d, "name", "scene"), solids=tuple(solids), object=obj, places=tuple(places),
                    description=d.get("description", ""), family=family)
+
+
+def _array(d: dict, kind: str) -> list:
+    items = d.get(kind, [])
+    if not isinstance(items, list):
+        raise InvalidInputError(kind, f"expected an array of tables ([[{kind}]]), got {items!r}")
+    return items
+
+
+def _check_counts(n_solids: int, n_places: int) -> None:
+    if n_solids > MAX_SOLIDS:
+        raise InvalidInputError("scene", f"{n_solids} solids (boxes and cylinders); at most {MAX_SOLIDS} are allowed "
+                                "(MAX_SOLIDS in torso_planner.world.scene: a real scene has a few tens)")
+    if n_places > MAX_PLACES:
+        raise InvalidInputError("scene", f"{n_places} place targets; at most {MAX_PLACES} are allowed "
+                                "(MAX_PLACES in torso_planner.world.scene)")
+
+
+def _family_record(f) -> dict:
+    """The ``[family]`` table's keys and types (a scene file's loader also runs the family's own
+    parameter checks: ``world.families.check_record``)."""
+    _refuse_unknown(f, ("name", "seed", "params"), "family")
+    params = f.get("params", {})
+    _refuse_unknown(params, params.keys() if isinstance(params, dict) else (), "family.params")
+    family = {"name": text(_required(f, "name", "family"), "family.name"),
+              "seed": integer(_required(f, "seed", "family"), "family.seed", lo=0),
+              "params": {k: number(v, f"family.params.{k}") for k, v in params.items()}}
+    return family
 
 
 def _above_floor(s: Solid, what: str) -> None:

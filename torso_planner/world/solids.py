@@ -175,3 +175,102 @@ def overlap_depth(a: Solid, b: Solid) -> float:
     else:
         dxy = a.radius_m + b.radius_m - math.hypot(a.centre_m[0] - b.centre_m[0], a.centre_m[1] - b.centre_m[1])
     return min(dz, dxy)
+
+
+# ------------------------------------------------------- overlap search without testing every pair
+SWEEP_PAD_M = 1e-3
+"""Padding of the bounding intervals in ``SolidIndex`` [m]: two solids whose footprints' bounding
+intervals are farther apart than this cannot have ``overlap_depth > OVERLAP_TOL_M`` (their exact
+depth is below -1 mm), so the search skips them; every other pair is decided by ``overlap_depth``."""
+
+_ESTIMATE_SLACK_M = 1e-9
+"""How far below ``OVERLAP_TOL_M`` a vectorized footprint depth may be and still go to the exact
+test: rounding differs from ``overlap_depth`` by ~1e-12 m for coordinates within +-100 m."""
+
+
+class SolidIndex:
+    """The solids of a scene packed for the overlap search: sort and sweep on the footprints' x
+    intervals, then y and z intervals and a vectorized footprint depth, and ``overlap_depth`` (the
+    one exact test) on the few pairs that remain. The results are those of testing every pair."""
+
+    def __init__(self, solids):
+        self.solids = tuple(solids)
+        n = len(self.solids)
+        self.is_box = np.array([isinstance(s, Box) for s in self.solids], dtype=bool)
+        self.z = np.array([s.z_range_m for s in self.solids], dtype=float).reshape(n, 2)
+        self.centre = np.array([s.centre_m[:2] for s in self.solids], dtype=float).reshape(n, 2)
+        self.radius = np.array([0.0 if b else s.radius_m for s, b in zip(self.solids, self.is_box)])
+        self.corners = np.zeros((n, 4, 2))
+        self.axes = np.tile(np.eye(2), (n, 1, 1))
+        self.half = np.zeros((n, 2))
+        square = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
+        for k, s in enumerate(self.solids):
+            if self.is_box[k]:
+                self.corners[k], self.axes[k], self.half[k] = s.corners_xy(), _rect_axes(s), 0.5 * np.asarray(s.size_m[:2])
+            else:
+                self.corners[k] = self.centre[k] + s.radius_m * square
+        self.lo, self.hi = self.corners.min(axis=1), self.corners.max(axis=1)
+
+    def pairs(self):
+        """(i, j, depth) of every two solids that interpenetrate (depth > OVERLAP_TOL_M), i < j, in
+        the order of the loop over all pairs (i, then j)."""
+        n = len(self.solids)
+        order = np.argsort(self.lo[:, 0], kind="stable")
+        ends = np.searchsorted(self.lo[order, 0], self.hi[order, 0] + SWEEP_PAD_M, side="right")
+        counts = np.maximum(ends - np.arange(n) - 1, 0)
+        first = np.repeat(np.arange(n), counts)
+        second = first + 1 + np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+        a, b = order[first], order[second]
+        i, j = np.minimum(a, b), np.maximum(a, b)
+        keep = _candidates(self, i, self, j)
+        i, j = i[keep], j[keep]
+        for k in np.lexsort((j, i)):
+            d = overlap_depth(self.solids[i[k]], self.solids[j[k]])
+            if d > OVERLAP_TOL_M:
+                yield int(i[k]), int(j[k]), d
+
+    def hits(self, solid):
+        """(k, depth) of every solid ``k`` that ``solid`` interpenetrates, in the solids' order
+        (depth ``overlap_depth(solid, solids[k])``)."""
+        n = len(self.solids)
+        j = np.arange(n)
+        keep = _candidates(SolidIndex((solid,)), np.zeros(n, dtype=int), self, j)
+        for k in j[keep]:
+            d = overlap_depth(solid, self.solids[k])
+            if d > OVERLAP_TOL_M:
+                yield int(k), d
+
+
+def _candidates(p: SolidIndex, i, q: SolidIndex, j) -> np.ndarray:
+    """Mask of the pairs (p[i], q[j]) that may overlap: y intervals within ``SWEEP_PAD_M`` (x: the
+    sweep, or here too), the z overlap exactly as ``overlap_depth`` computes it, and a vectorized
+    footprint depth above ``OVERLAP_TOL_M - _ESTIMATE_SLACK_M``."""
+    near = ((p.lo[i] <= q.hi[j] + SWEEP_PAD_M) & (q.lo[j] <= p.hi[i] + SWEEP_PAD_M)).all(axis=1)
+    dz = np.minimum(p.z[i, 1], q.z[j, 1]) - np.maximum(p.z[i, 0], q.z[j, 0])
+    keep = near & (dz > OVERLAP_TOL_M)
+    keep[keep] = _footprint_depths(p, i[keep], q, j[keep]) > OVERLAP_TOL_M - _ESTIMATE_SLACK_M
+    return keep
+
+
+def _footprint_depths(p: SolidIndex, i, q: SolidIndex, j) -> np.ndarray:
+    """The footprint overlap of ``overlap_depth`` for many pairs at once (up to rounding) [m]."""
+    out = np.empty(len(i))
+    bi, bj = p.is_box[i], q.is_box[j]
+    rr = bi & bj
+    if rr.any():
+        axes = np.concatenate([p.axes[i[rr]], q.axes[j[rr]]], axis=1)             # (m, 4 axes, 2)
+        pa = np.einsum("mck,mak->mca", p.corners[i[rr]], axes)                    # (m, 4 corners, 4 axes)
+        pb = np.einsum("mck,mak->mca", q.corners[j[rr]], axes)
+        out[rr] = (np.minimum(pa.max(axis=1), pb.max(axis=1)) - np.maximum(pa.min(axis=1), pb.min(axis=1))).min(axis=1)
+    for mask, (bp, bk), (cp, ck) in ((bi & ~bj, (p, i), (q, j)), (~bi & bj, (q, j), (p, i))):   # box, cylinder
+        if mask.any():
+            bk, ck = bk[mask], ck[mask]
+            local = np.einsum("mak,mk->ma", bp.axes[bk], cp.centre[ck] - bp.centre[bk])
+            excess = np.abs(local) - bp.half[bk]
+            outside = np.hypot(*np.maximum(excess, 0.0).T)
+            out[mask] = cp.radius[ck] - np.where((excess <= 0.0).all(axis=1), excess.max(axis=1), outside)
+    cc = ~bi & ~bj
+    if cc.any():
+        d = p.centre[i[cc]] - q.centre[j[cc]]
+        out[cc] = p.radius[i[cc]] + q.radius[j[cc]] - np.hypot(d[:, 0], d[:, 1])
+    return out
