@@ -112,3 +112,21 @@ def test_a_robot_whose_phases_would_last_hours_gets_a_status_at_once(tmp_path, c
     assert main(["lift", "--torso", str(robot), "--payload-kg", "5", "--no-figures", "--out", str(tmp_path / "o")]) == 1
     out = capsys.readouterr().out
     assert "retime_infeasible" in out and f"more than the {MAX_DURATION_S:g} s a phase may last" in out, out
+
+
+def test_the_check_recomputes_ramp_rows_with_the_torques_of_their_own_mass(lift_file):
+    """``torso check`` blends two models for the many payloads of a ramp; the oracle is a Pinocchio model
+    per row's mass, also with motion (the blend is exact for any q, qd, qdd)."""
+    from torso_planner.verify.check import _verify_rows
+    table = TrajectoryTable.read_csv(lift_file)
+    torso = Torso.justin()
+    rng = np.random.default_rng(3)
+    moving = TrajectoryTable(t_s=table.t_s, phase=table.phase, payload_kg=table.payload_kg, tcp=table.tcp,
+                             q=table.q, dq=table.dq + 0.01 * rng.standard_normal(table.dq.shape),
+                             ddq=table.ddq + 0.5 * rng.standard_normal(table.ddq.shape), tau=table.tau)
+    _, tau_re = _verify_rows(moving, torso, moving.payload_kg, None, (1.0, 5.0, 5.0))
+    rows = np.flatnonzero(moving.phase == "grasp")[::37]
+    for k in rows:
+        dyn = models.dynamics(torso, float(moving.payload_kg[k]))
+        oracle = dyn.inverse_dynamics(moving.q[k:k + 1, :3], moving.dq[k:k + 1, :3], moving.ddq[k:k + 1, :3])[0, 1:]
+        assert np.allclose(tau_re[k], oracle, atol=1e-9)

@@ -105,7 +105,7 @@ def _draw_workspace(ax, result: ExecutionResult) -> _Artists:
     (x0, z0), (x1, z1) = pts.min(axis=0) - 0.08, pts.max(axis=0) + 0.08
     box = (float(x0), float(x1), float(z0), float(z1) + 0.2)      # room for the chest above the TCP
     backgrounds = {}
-    for m in np.unique(result.payload_kg):
+    for m in np.unique(_level(result.payload_kg)):
         ws = Workspace(torso, Load.carried(torso, float(m)), torso.tau_limits_nm, Margins.none())
         xs, zs, ok = valid_grid(ws, box, 160)
         dx, dz = (xs[1] - xs[0]) / 2, (zs[1] - zs[0]) / 2
@@ -174,7 +174,7 @@ def _render_frames(fig, dpi: int, result: ExecutionResult, frames: np.ndarray, a
 def _update(artists: _Artists, result: ExecutionResult, k: int) -> None:
     """The moving artists at sample ``k``."""
     torso, l2 = result.torso, result.torso.l2_m
-    m = float(result.payload_kg[k])
+    m = float(_level(result.payload_kg[k]))
     for mm, (img, _) in artists.backgrounds.items():
         img.set_visible(mm == m)
     for line, q in ((artists.stick, result.q[k, 1:3]), (artists.ghost, result.q_plan[k, 1:3])):
@@ -209,3 +209,12 @@ def _write_gif(out: Path, images: list, frames: np.ndarray, result: ExecutionRes
 
 
 __all__ = ["animate_execution", "frame_indices", "MAX_FRAMES"]
+
+
+BACKGROUND_STEP_KG = 0.5
+"""The workspace drawn behind a frame is that of the carried payload rounded to this step [kg]: a
+load transfer passes through many payloads, and one background is drawn per step."""
+
+
+def _level(payload_kg):
+    return np.round(np.asarray(payload_kg, dtype=float) / BACKGROUND_STEP_KG) * BACKGROUND_STEP_KG

@@ -113,8 +113,18 @@ def table1_excursion(torso: Torso, q: np.ndarray) -> np.ndarray:
     return out
 
 
+WORKSPACE_STEP_KG = 0.25
+"""A load transfer passes through many payloads: the workspace clearance of a tick is taken for its
+payload rounded to this step [kg] when a file holds more than 8 payloads, so one workspace is built
+per step, not per tick (a reported metric of the execution; the file itself is checked exactly by
+``torso check``)."""
+
+
 def _clearance_by_payload(torso: Torso, tcp: np.ndarray, payload: np.ndarray) -> np.ndarray:
     c = np.empty(tcp.shape[0])
+    values, counts = np.unique(payload, return_counts=True)
+    if values.size > 8:
+        payload = np.round(payload / WORKSPACE_STEP_KG) * WORKSPACE_STEP_KG
     for m in np.unique(payload):
         sel = payload == m
         ws = Workspace(torso, Load.carried(torso, float(m)), torso.tau_limits_nm, Margins.none())

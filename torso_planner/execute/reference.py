@@ -270,12 +270,17 @@ def build_reference(table: TrajectoryTable, torso: Torso, control_rate_hz: float
     q1_static = bool(np.all(table.dq[:, 0] == 0.0) and np.all(table.ddq[:, 0] == 0.0)
                      and np.ptp(table.q[:, 0]) == 0.0)
     mass = np.empty((n, 3, 3))
-    for m in np.unique(payload):
-        sel = payload == m
-        dyn = TorsoDynamics(torso, float(m), upper_body_izz_kgm2=upper_body_izz_kgm2)
-        mass[sel] = dyn.mass_matrix(q[sel]).reshape(-1, 3, 3)
-        if not q1_static:
-            tau_ff[sel, 0] = dyn.inverse_dynamics(q[sel], dq[sel], ddq[sel]).reshape(-1, 3)[:, 0]
+    # the mass matrix and the torques are linear in the payload (a point mass on the chest), so two
+    # models give every tick's exactly, however many payloads a load transfer's ramp passes through
+    top = float(payload.max())
+    dyn0 = TorsoDynamics(torso, 0.0, upper_body_izz_kgm2=upper_body_izz_kgm2)
+    dyn1 = TorsoDynamics(torso, top, upper_body_izz_kgm2=upper_body_izz_kgm2) if top > 0 else dyn0
+    w = payload / top if top > 0 else np.zeros(n)
+    m0 = dyn0.mass_matrix(q).reshape(-1, 3, 3)
+    mass[:] = m0 + w[:, None, None] * (dyn1.mass_matrix(q).reshape(-1, 3, 3) - m0)
+    if not q1_static:
+        t0 = dyn0.inverse_dynamics(q, dq, ddq).reshape(-1, 3)[:, 0]
+        tau_ff[:, 0] = t0 + w * (dyn1.inverse_dynamics(q, dq, ddq).reshape(-1, 3)[:, 0] - t0)
     return Reference(t_s=ticks, q=q, dq=dq, ddq=ddq, tau_ff=tau_ff, payload_kg=payload, phase=phase,
                      tcp=torso.fk(q[:, 1:]), mass_matrix=mass, dt_s=dt, end_s=t_end, q1_static=q1_static)
 

@@ -140,22 +140,58 @@ def _verify_rows(table: TrajectoryTable, torso: Torso, payload: np.ndarray, acce
     tau_re = np.empty((len(table), 2))
     reports = []
     amax = None if accel_limit_rad_s2 is None else (accel_limit_rad_s2,) * 3
-    for m in np.unique(payload):
-        dyn = models.dynamics(torso, float(m))
-        rob = Robustness.of(float(m), payload_tolerance_kg if m > 0 else 0.0,
-                            Margins(force_margin_n=force_margin_n, tau_margin_nm=headroom_nm))
-        ends = (dyn,) + tuple(models.dynamics(torso, e) for e in rob.payload_ends_kg if e != m)
-        rows = np.flatnonzero(payload == m)
+    margins = Margins(force_margin_n=force_margin_n, tau_margin_nm=headroom_nm)
+    values, counts = np.unique(payload, return_counts=True)
+    few = values[counts >= MIN_ROWS_PER_MODEL] if values.size > MAX_PAYLOAD_MODELS else values
+    blend = _PayloadBlend.of(torso, float(values.max())) if few.size < values.size else None
+    for m in [*few, None] if blend is not None else few:
+        rows = np.flatnonzero(~np.isin(payload, few) if m is None else payload == m)
         for c in range(0, rows.size, CHUNK_ROWS):
             sel = rows[c:c + CHUNK_ROWS]
+            p = payload[sel] if m is None else np.full(sel.size, float(m))
+            tol = np.where(p > 0, payload_tolerance_kg, 0.0)
+            rob = Robustness.of(float(p[0]), float(tol[0]), margins)
+            if m is None:       # rows of many payloads (a load transfer): the exact affine blend of two models
+                ends = (blend.at(p), blend.at(np.maximum(p - tol, 0.0)), blend.at(p + tol))
+            else:
+                dyn = models.dynamics(torso, float(m))
+                ends = (dyn,) + tuple(models.dynamics(torso, e) for e in rob.payload_ends_kg if e != m)
             q3 = table.q[sel, :3]
-            tau3 = dyn.inverse_dynamics(q3, table.dq[sel, :3], table.ddq[sel, :3])
+            tau3 = ends[0].inverse_dynamics(q3, table.dq[sel, :3], table.ddq[sel, :3])
             shift = None if rob.shift_fn(torso) is None else rob.shift_nm(torso, q3[:, 1:3])
             reports.append(verify(table.t_s[sel], q3, table.dq[sel, :3], table.ddq[sel, :3], torso, ends, limits,
                                   coupling_q4=table.q[sel, 3], tau_nm=tau3, accel_limits_rad_s2=amax,
                                   tau_shift_nm=shift))
             tau_re[sel] = tau3[:, 1:]
     return reports, tau_re
+
+
+MAX_PAYLOAD_MODELS = 8
+"""Payload values of a file checked with a Pinocchio model each; beyond, the values carried by fewer
+than ``MIN_ROWS_PER_MODEL`` rows (a load transfer's ramp) are checked by ``_PayloadBlend``."""
+MIN_ROWS_PER_MODEL = 50
+
+
+class _PayloadBlend:
+    """Motor torques for a payload per row from two Pinocchio models: RNEA is linear in the inertial
+    parameters and the payload adds a point mass to the chest, so tau(m) = tau(0) + (m / M) (tau(M) -
+    tau(0)) exactly (M > 0); tested against one model per mass."""
+
+    def __init__(self, dyn0, dyn_m, mass_kg: float, per_row=None):
+        self.dyn0, self.dyn_m, self.mass_kg, self.per_row = dyn0, dyn_m, mass_kg, per_row
+
+    @classmethod
+    def of(cls, torso: Torso, mass_kg: float) -> "_PayloadBlend":
+        return cls(models.dynamics(torso, 0.0), models.dynamics(torso, mass_kg), mass_kg)
+
+    def at(self, payload_kg: np.ndarray) -> "_PayloadBlend":
+        """The model of the payloads (K,) [kg] of the rows it will be asked for."""
+        return _PayloadBlend(self.dyn0, self.dyn_m, self.mass_kg, np.asarray(payload_kg, dtype=float))
+
+    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+        t0 = self.dyn0.inverse_dynamics(q, qd, qdd)
+        t1 = self.dyn_m.inverse_dynamics(q, qd, qdd)
+        return t0 + (self.per_row / self.mass_kg)[:, None] * (t1 - t0)
 
 
 def _notes(table: TrajectoryTable) -> tuple[str, ...]:
