@@ -108,6 +108,8 @@ SLOW_TESTS = (
     "test_control.py::test_bounded_push_crosses_a_kinematic_boundary_by_at_most_3cm",
     "test_capability.py::test_cli_writes_a_csv_and_figures_that_read_back",
     "test_cli_fuzz.py::test_task_files",
+    "test_sweep_scenes.py::test_scene_files_replay_the_runs",
+    "test_sweep.py::test_ompl_logs_convert_with_ompl_script",
 )
 
 
