@@ -16,6 +16,7 @@ def plot_curves(curves, path, marks_kg=(10.0, 20.0)) -> Path:
     """Largest liftable payload vs object distance, one curve per setting, with the certified band."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.8))
+    drawn = set()
     for c in curves:
         line, = ax.plot(c.distances_m, c.payload_kg, lw=1.6, label=c.setting.name)
         if np.isfinite(c.upper_kg).any():
@@ -26,16 +27,20 @@ def plot_curves(curves, path, marks_kg=(10.0, 20.0)) -> Path:
             static = c.payload_kg[int(np.argmin(np.abs(c.distances_m - d)))]
             if status == "ok":
                 ax.plot([d], [static], "o", color=line.get_color(), ms=3.5, mfc="none")
+                drawn.add("o")
             else:
                 ax.plot([d], [static], "x", color=line.get_color(), ms=6)
+                drawn.add("x")
                 if motion is not None:
                     ax.plot([d], [motion], "v", color=line.get_color(), ms=4)
+                    drawn.add("v")
     for m in marks_kg:
         ax.axhline(m, color="0.6", lw=0.7, ls=":")
     ax.set_xlabel("object distance from the hip axis d [m]")
     ax.set_ylabel("largest liftable payload [kg]")
-    ax.set_title("Largest payload liftable from the floor\n(band: certified bound; o: lift verified; "
-                 "x: grasp holds, motion fails; v: largest payload that moves)", fontsize=9)
+    keys = {"o": "o: lift verified", "x": "x: grasp holds, motion fails", "v": "v: largest payload that moves"}
+    legend = "; ".join(["band: certified bound"] + [keys[k] for k in "oxv" if k in drawn])
+    ax.set_title(f"Largest payload liftable from the floor\n({legend})", fontsize=9)
     ax.set_ylim(bottom=0.0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
