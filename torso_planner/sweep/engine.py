@@ -80,7 +80,6 @@ records still resume).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
@@ -88,6 +87,7 @@ import numpy as np
 
 from torso_planner.errors import InvalidInputError
 from torso_planner.tasks.lift import LiftTask
+from torso_planner.tasks.lift_task import object_position
 from torso_planner.plan.registry import OPTIMIZING
 
 from torso_planner.sweep.run_spec import ExecutionDraw, Run, run_id_of
@@ -290,10 +290,10 @@ class SweepSpec:
                 for tau in self.tau_limits_nm:
                     for planner, objective in pairs:
                         for k, case in enumerate(cases):
-                            x, y, _ = case.table["object"]["centre_m"]
+                            distance_m, azimuth_deg = object_position(*case.table["object"]["centre_m"][:2])
                             for rep in range(self.repetitions):
-                                base = LiftTask(object_distance_m=round(math.hypot(x, y), 9), payload_kg=payload,
-                                                object_azimuth_deg=round(math.degrees(math.atan2(y, x)), 9),
+                                base = LiftTask(object_distance_m=distance_m, payload_kg=payload,
+                                                object_azimuth_deg=azimuth_deg,
                                                 tau_limit_nm=tau, margins=margins, planner=planner,
                                                 seed=self.planner_seed(k, rep), time_limit_s=self.time_limit_s,
                                                 gridpoints=self.gridpoints, allow_direct=self.allow_direct,

@@ -175,8 +175,9 @@ class LiftTask:
                                                    "of its file) and the task gives none")
         set_("_scene", _resolve_scene(self.scene, self.place))
         if self._scene is not None:      # the scene places the object: the task records where it is
-            set_("object_distance_m", object_distance_of(self._scene))
-            set_("object_azimuth_deg", object_azimuth_of(self._scene))
+            distance_m, azimuth_deg = object_position(*self._scene.object.centre_m[:2])
+            set_("object_distance_m", distance_m)
+            set_("object_azimuth_deg", azimuth_deg)
         if self.objective is not None:
             check_objective_name(text(self.objective, "objective"))
             if self._scene is None:
@@ -281,17 +282,10 @@ class LiftTask:
         return cls(**d)
 
 
-def object_distance_of(scene: Scene) -> float:
-    """The horizontal distance of the scene object's centre from the q1 axis [m], rounded to 1e-9 m (as
-    a task in the scene records it)."""
-    x, y = scene.object.centre_m[:2]
-    return round(math.hypot(x, y), 9)
-
-
-def object_azimuth_of(scene: Scene) -> float:
-    """The direction of the scene object about the vertical [deg], rounded to 1e-9 deg."""
-    x, y = scene.object.centre_m[:2]
-    return round(math.degrees(math.atan2(y, x)), 9)
+def object_position(x_m: float, y_m: float) -> tuple[float, float]:
+    """(distance [m], azimuth [deg]) of an object centre (x, y) [m] from the q1 axis, each rounded to
+    1e-9 (as a task in a scene, and a sweep's run, record it)."""
+    return round(math.hypot(x_m, y_m), 9), round(math.degrees(math.atan2(y_m, x_m)), 9)
 
 
 def _resolve_scene(scene, place):
