@@ -63,7 +63,6 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
         return fail_result(Status.GOAL_UNREACHABLE, reason, task, grasp, [], timings, t0)
 
     dyn_a = models.dynamics(torso, 0.0)
-    dyn_l = models.dynamics(torso, float(task.payload_kg))
     dyn_l_ends = tuple(models.dynamics(torso, m) for m in rob_l.payload_ends_kg)
     phases = []
     approach = motion_phase("approach", ws_a, dyn_a, torso, tau_limits, stand, grasp.tcp, 0.0, az, task, 0.0, rob_a)
@@ -90,7 +89,7 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     if lift.status is not Status.OK:
         return fail_result(lift.status, lift.reason, task, grasp, phases, sum_timings(timings, phases), t0)
 
-    table = assemble_table(torso, phases, (dyn_a, dyn_l), export_rate_hz)
+    table = assemble_table(torso, phases, lambda m: models.dynamics(torso, m), export_rate_hz)
     # the exported table is checked by the same code as `torso check` (coupling q4, FK of the TCP
     # columns, payload per phase, sampling, rest at the ends, recomputed torques, q/dq/ddq consistency)
     tc = time.perf_counter()

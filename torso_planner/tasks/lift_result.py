@@ -78,8 +78,7 @@ class LiftResult:
         table = self.table
         if rate_hz is not None:
             rate = number(rate_hz, "rate_hz", lo=1.0, hi=1e5, unit="Hz")
-            table = assemble_table(torso, self.phases, (models.dynamics(torso, 0.0), models.dynamics(torso, float(self.task.payload_kg))),
-                              rate)
+            table = assemble_table(torso, self.phases, lambda m: models.dynamics(torso, m), rate)
         return check_table(table, torso, task_payload_kg=float(self.task.payload_kg),
                            min_rate_hz=min(100.0, float(rate_hz or 100.0)), phases=task_phases(self.task),
                            **self.task.robustness().check_kwargs(self.task.payload_kg)).report
@@ -119,12 +118,12 @@ def sum_timings(timings, phases):
     return out
 
 
-def assemble_table(torso: Torso, phases, dyns, rate_hz: float) -> TrajectoryTable:
+def assemble_table(torso: Torso, phases, dynamics_of, rate_hz: float) -> TrajectoryTable:
     """Concatenate the phases, sampled at ``rate_hz`` (each phase including its end point).
 
-    ``dyns``: the models without and with the payload; a dwell holds the previous phase's end pose
-    while the payload moves over from the previous phase's load to the next's
-    (``torso_planner.tasks.load_transfer``)."""
+    ``dynamics_of(payload_kg)``: the model carrying a payload (e.g. ``workspace.cache.dynamics``
+    bound to the torso); a dwell holds the previous phase's end pose while the payload moves over
+    from the previous phase's load to the next's (``torso_planner.tasks.load_transfer``)."""
     parts = []
     t_offset = 0.0
     prev_q = None
@@ -134,14 +133,14 @@ def assemble_table(torso: Torso, phases, dyns, rate_hz: float) -> TrajectoryTabl
         if ph.trajectory is not None:
             q, qd, qdd = ph.trajectory.sample(tt)
             prev_q = ph.joint_path.q[-1]
-            tau = dyns[0 if ph.payload_kg == 0.0 else 1].inverse_dynamics(q, qd, qdd)[:, 1:]
+            tau = dynamics_of(ph.payload_kg).inverse_dynamics(q, qd, qdd)[:, 1:]
             payload = np.full(tt.shape, ph.payload_kg)
         else:   # the dwell, at the end of the previous motion: the load moves over to the next phase's
             q, qd, qdd = np.tile(prev_q, (n, 1)), np.zeros((n, 3)), np.zeros((n, 3))
             m_from = phases[i - 1].payload_kg if i > 0 else ph.payload_kg
             m_to = phases[i + 1].payload_kg if i + 1 < len(phases) else ph.payload_kg
             lam = ramp(tt / ph.duration_s)
-            tau = transfer_torques(dyns[0 if m_from == 0.0 else 1], dyns[0 if m_to == 0.0 else 1], prev_q, lam)[:, 1:]
+            tau = transfer_torques(dynamics_of(m_from), dynamics_of(m_to), prev_q, lam)[:, 1:]
             payload = carried_mass(tt, ph.duration_s, m_from, m_to)
         part = [tt + t_offset, np.full(tt.shape, ph.name, dtype=object), payload, q, qd, qdd, tau]
         if parts:

@@ -44,9 +44,11 @@ def transfer_rate_nm_s(dyn_from, dyn_to, q, dwell_s: float) -> np.ndarray:
     return RAMP_PEAK_SLOPE * np.abs(step[1, 1:] - step[0, 1:]) / dwell_s
 
 
-def transfer_problem(name: str, dyn_from, dyn_to, q, dwell_s: float, limit_nm_s) -> str | None:
+def transfer_problem(name: str, dyn_from, dyn_to, q, dwell_s: float, limit_nm_s, *,
+                     setting: str = "grasp_dwell_s") -> str | None:
     """None when the load transfer of the dwell ``name`` keeps the torque-rate limit [N m/s] (None: no
-    limit), else the reason with the amounts and the shortest dwell that would keep it. ``dyn_to``
+    limit), else the reason with the amounts and the shortest dwell that would keep it (``setting``:
+    the task field that sets the dwell). ``dyn_to``
     (or ``dyn_from``) is the heaviest load of the payload interval: the real payload may be that."""
     if limit_nm_s is None:
         return None
@@ -56,4 +58,4 @@ def transfer_problem(name: str, dyn_from, dyn_to, q, dwell_s: float, limit_nm_s)
         return None
     need = dwell_s * rate[j] / limit_nm_s
     return (f"{name}: the load transfer over the {dwell_s:g} s dwell changes tau{j + 2} at {rate[j]:.0f} N m/s, above "
-            f"the torque-rate limit {limit_nm_s:g} N m/s; a dwell of at least {need:.3f} s is needed (grasp_dwell_s)")
+            f"the torque-rate limit {limit_nm_s:g} N m/s; a dwell of at least {need:.3f} s is needed ({setting})")

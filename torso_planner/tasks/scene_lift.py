@@ -95,7 +95,6 @@ def solve_scene_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftR
     if not plan.ok:
         return fail(plan.status, plan.reason, [])
     dyn_a = models.dynamics(torso, 0.0)
-    dyn_l = models.dynamics(torso, float(task.payload_kg))
     dyn_l_ends = tuple(models.dynamics(torso, m) for m in rob_l.payload_ends_kg)
     by_name = {p.name: p for p in plan.phases}
     phases: list[PhaseResult] = []
@@ -126,7 +125,7 @@ def solve_scene_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftR
         if ph.status is not Status.OK:
             return fail(ph.status, ph.reason, phases)
 
-    table = assemble_table(torso, phases, (dyn_a, dyn_l), export_rate_hz)
+    table = assemble_table(torso, phases, lambda m: models.dynamics(torso, m), export_rate_hz)
     holds = {p.name: p.clearance.model.hold(p.hold) for p in plan.phases if p.name in HELD_MOTIONS}
     tc = time.perf_counter()
     contexts = phase_contexts(scene, collision_model(task), task_phases(task), holds, task.place)

@@ -23,11 +23,11 @@ from torso_planner.plan.scene_check import DEFAULT_MARGIN_M
 from torso_planner.retime.robust import Robustness
 from torso_planner.verify.check_basis import CheckBasis, resolve_basis
 from torso_planner.verify.consistency import CHUNK_ROWS, DENSE_STEP_S, consistency_violations
-from torso_planner.verify.file_checks import (COLLISION_FAMILY, DWELL_PHASES, collision_violations, expected_payload,
-                                              file_level_violations, phase_sequence_violations,
-                                              sidecar_violations, torque_column_violations,
-                                              torque_rate_violations)
-from torso_planner.verify.phase_context import phase_contexts
+from torso_planner.verify.file_checks import (COLLISION_FAMILY, collision_violations, file_level_violations,
+                                              phase_sequence_violations, sidecar_violations,
+                                              torque_column_violations, torque_rate_violations)
+from torso_planner.verify.phase_context import move_contexts, phase_contexts
+from torso_planner.verify.phase_loads import lift_phase_loads, row_expectation
 from torso_planner.verify.report import FAMILIES, VerifyReport, Violation
 from torso_planner.verify.sidecar import LIFT_PHASES, Sidecar, read_sidecar
 from torso_planner.verify.table import TrajectoryTable
@@ -66,7 +66,7 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
                 min_rate_hz: float = MIN_RATE_HZ, accel_limit_rad_s2: float | None = None,
                 sidecar: Sidecar | None = None, payload_tolerance_kg: float = 0.0, force_margin_n: float = 0.0,
                 headroom_nm: float = 0.0, torque_rate_limit_nm_s: float | None = None,
-                phases: tuple[str, ...] | None = None, collision=None) -> CheckResult:
+                phases: tuple[str, ...] | None = None, collision=None, phase_loads=None) -> CheckResult:
     """Check a table.
 
     Args:
@@ -89,22 +89,27 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
             torques between every two neighbouring samples, the load transfers at the dwells included.
         phases: the task's phase names in order (with ``task_payload_kg``; default: approach, grasp,
             lift). ``approach`` and ``return`` carry no payload, every other phase the task's.
+        phase_loads: the payload of every phase of a general task (``torso_planner.verify.phase_loads.PhaseLoad``
+            s, in order; instead of ``task_payload_kg`` and ``phases``): the file must hold these phases
+            in this order, each row the payload of its phase (a ramp in a load transfer), and the torques
+            are recomputed with the payloads and held for each phase's payload tolerance.
         collision: optional (contexts, required_m, anchors) of a task in a scene
             (``torso_planner.verify.scene_verify``): every sample must keep the clearance to the scene.
     """
     t0 = time.perf_counter()
     if tau_limits_nm is not None:
         torso = torso.with_tau_limits(tau_limits_nm)
-    payload = _row_payloads(table, payload_kg, task_payload_kg, phases)
-    reports, tau_re = _verify_rows(table, torso, payload, accel_limit_rad_s2,
-                                   (payload_tolerance_kg, force_margin_n, headroom_nm))
+    if phase_loads is None and task_payload_kg is not None:
+        phase_loads = lift_phase_loads(phases or LIFT_PHASES, float(task_payload_kg), payload_tolerance_kg)
+    payload, tol = _row_payloads(table, payload_kg, phase_loads, payload_tolerance_kg)
+    reports, tau_re = _verify_rows(table, torso, payload, accel_limit_rad_s2, (tol, force_margin_n, headroom_nm))
     extra: list[Violation] = torque_column_violations(table, torso.tau_limits_nm, tau_re)
     if torque_rate_limit_nm_s is not None:
         extra += torque_rate_violations(table, tau_re, payload, float(torque_rate_limit_nm_s))
     extra += consistency_violations(table)
-    extra += file_level_violations(table, torso, task_payload_kg, min_rate_hz, phases or LIFT_PHASES)
-    if task_payload_kg is not None:
-        extra += phase_sequence_violations(table, phases or LIFT_PHASES)
+    extra += file_level_violations(table, torso, phase_loads, min_rate_hz)
+    if phase_loads is not None:
+        extra += phase_sequence_violations(table, tuple(p.name for p in phase_loads))
     if collision is not None:
         extra += collision_violations(table, *collision)
     if sidecar is not None:
@@ -119,23 +124,26 @@ def check_table(table: TrajectoryTable, torso: Torso, *, payload_kg: float | Non
                        n_samples=len(table), elapsed_s=time.perf_counter() - t0, notes=_notes(table))
 
 
-def _row_payloads(table: TrajectoryTable, payload_kg, task_payload_kg, phases) -> np.ndarray:
-    """(K,) payload [kg] the torques of each row are recomputed with (``check_table``'s arguments)."""
+def _row_payloads(table: TrajectoryTable, payload_kg, phase_loads, tolerance_kg: float):
+    """((K,) payload [kg] the torques of each row are recomputed with, (K,) payload tolerance [kg] of
+    each row) from ``check_table``'s arguments: the override, else the task's phase loads (a load
+    transfer's rows as the file has them, clipped to its ramp, which is checked on its own), else the
+    file's column."""
+    k = len(table)
     if payload_kg is not None:
-        return np.full(len(table), float(payload_kg))
-    if task_payload_kg is not None:
-        expect = expected_payload(table, float(task_payload_kg))
-        ramp = np.clip(table.payload_kg, 0.0, float(task_payload_kg))     # a load transfer (checked on its own)
-        expect = np.where(np.isin(table.phase, tuple(DWELL_PHASES)), ramp, expect)
-        return np.where(np.isin(table.phase, phases or LIFT_PHASES), expect, table.payload_kg)
-    return table.payload_kg
+        return np.full(k, float(payload_kg)), np.full(k, float(tolerance_kg))
+    if phase_loads is None:
+        return table.payload_kg, np.full(k, float(tolerance_kg))
+    known, lo, hi, _, tol = row_expectation(table.phase, phase_loads)
+    expect = np.where(lo == hi, lo, np.clip(table.payload_kg, lo, hi))
+    return np.where(known, expect, table.payload_kg), np.where(known, tol, float(tolerance_kg))
 
 
 def _verify_rows(table: TrajectoryTable, torso: Torso, payload: np.ndarray, accel_limit_rad_s2, robust):
     """(reports, recomputed tau2, tau3 (K, 2) [N m]): ``verify`` of the rows of each payload, in blocks.
 
-    ``robust``: (payload_tolerance_kg, force_margin_n, headroom_nm) of ``check_table``."""
-    payload_tolerance_kg, force_margin_n, headroom_nm = robust
+    ``robust``: ((K,) payload tolerance of each row [kg], force_margin_n, headroom_nm)."""
+    tol_rows, force_margin_n, headroom_nm = robust
     limits = torso.tau_limits_nm
     tau_re = np.empty((len(table), 2))
     reports = []
@@ -144,12 +152,13 @@ def _verify_rows(table: TrajectoryTable, torso: Torso, payload: np.ndarray, acce
     values, counts = np.unique(payload, return_counts=True)
     few = values[counts >= MIN_ROWS_PER_MODEL] if values.size > MAX_PAYLOAD_MODELS else values
     blend = _PayloadBlend.of(torso, float(values.max())) if few.size < values.size else None
-    for m in [*few, None] if blend is not None else few:
-        rows = np.flatnonzero(~np.isin(payload, few) if m is None else payload == m)
+    tol_all = np.where(payload > 0, tol_rows, 0.0)
+    for m, tv in [*_blocks(payload, tol_all, few), (None, None)] if blend is not None else _blocks(payload, tol_all, few):
+        rows = np.flatnonzero(~np.isin(payload, few) if m is None else (payload == m) & (tol_all == tv))
         for c in range(0, rows.size, CHUNK_ROWS):
             sel = rows[c:c + CHUNK_ROWS]
             p = payload[sel] if m is None else np.full(sel.size, float(m))
-            tol = np.where(p > 0, payload_tolerance_kg, 0.0)
+            tol = tol_all[sel]
             rob = Robustness.of(float(p[0]), float(tol[0]), margins)
             if m is None:       # rows of many payloads (a load transfer): the exact affine blend of two models
                 ends = (blend.at(p), blend.at(np.maximum(p - tol, 0.0)), blend.at(p + tol))
@@ -164,6 +173,13 @@ def _verify_rows(table: TrajectoryTable, torso: Torso, payload: np.ndarray, acce
                                   tau_shift_nm=shift))
             tau_re[sel] = tau3[:, 1:]
     return reports, tau_re
+
+
+def _blocks(payload: np.ndarray, tol: np.ndarray, few: np.ndarray) -> list[tuple[float, float]]:
+    """The (payload, tolerance) pairs [kg] of the rows whose payload is one of ``few``, sorted."""
+    sel = np.isin(payload, few)
+    pairs = np.unique(np.column_stack([payload[sel], tol[sel]]), axis=0)
+    return [(float(a), float(b)) for a, b in pairs]
 
 
 MAX_PAYLOAD_MODELS = 8
@@ -245,7 +261,8 @@ def check_file(path, torso: str | Torso | None = None, *, use_sidecar: bool = Tr
     res = check_table(table, basis.torso, payload_kg=basis.payload_override_kg, task_payload_kg=basis.task_payload_kg,
                       min_rate_hz=min_rate_hz, accel_limit_rad_s2=basis.accel_limit_rad_s2, sidecar=side,
                       torque_rate_limit_nm_s=basis.torque_rate_limit_nm_s, phases=basis.phases,
-                      collision=_collision_args(basis, side), **(basis.robust_kwargs or {}))
+                      collision=_collision_args(basis, side), phase_loads=basis.phase_loads,
+                      **(basis.robust_kwargs or {}))
     return replace(res, basis=basis, notes=basis.notes + res.notes)
 
 
@@ -258,7 +275,10 @@ def _collision_args(basis: CheckBasis, side: Sidecar | None):
     reach = basis.torso.reach
     if side is not None and side.reach is not None:
         reach = side.reach
-    model = RobotCollisionModel.default(basis.torso, reach).holding_object(sc.object)
+    model = RobotCollisionModel.default(basis.torso, reach)
+    if side is not None and side.moves:
+        return move_contexts(sc, model, basis.phase_loads), DEFAULT_MARGIN_M, {}
+    model = model.holding_object(sc.object)
     try:
         contexts = phase_contexts(sc, model, basis.phases, basis.holds or {}, basis.place)
     except TorsoError as exc:

@@ -67,8 +67,8 @@ class CheckBasis:
         torso_source, tau_source, accel_source, payload_source: where each came from.
         accel_limit_rad_s2: symmetric joint acceleration limit (q1..q3) [rad/s^2] or None.
         payload_override_kg: a payload for every row [kg] (``--payload-kg``) or None.
-        task_payload_kg: the task's payload [kg] when a sidecar names it: then the file must have
-            the phases approach, grasp, lift and the payload column 0 / this / this in them.
+        task_payload_kg: the task's payload [kg] when a sidecar names it (a general task: its largest).
+        phase_loads: the ``PhaseLoad`` of every phase the file must hold, in order (None: no task known).
         sidecar: the validated sidecar, or None.
         notes: what was overridden or ignored, for the user.
         robust_kwargs: the robustness the file is checked against (``check_table``'s
@@ -98,6 +98,7 @@ class CheckBasis:
     holds: dict | None = None
     collision_unchecked: str | None = None
     no_collision: bool = False
+    phase_loads: tuple | None = None
 
     def describe(self) -> list[str]:
         """Lines for humans: what was checked against and where from."""
@@ -107,9 +108,9 @@ class CheckBasis:
                  f"torque limits: tau2 [{a:g}, {b:g}] N m, tau3 [{c:g}, {d:g}] N m ({self.tau_source})",
                  "acceleration limit: " + ("none" if self.accel_limit_rad_s2 is None else
                                            f"{self.accel_limit_rad_s2:g} rad/s^2 ({self.accel_source})")]
-        if self.task_payload_kg is not None and self.payload_override_kg is None:
-            per = ", ".join(f"{p} {0.0 if p in ('approach', 'return') else self.task_payload_kg:g} kg"
-                            for p in self.phases)
+        if self.phase_loads is not None:
+            per = ", ".join(f"{p.name} {p.from_kg:g}" + (f"-{p.to_kg:g}" if p.transfer else "") + " kg"
+                            for p in self.phase_loads)
             lines.append(f"payload per phase: {per} ({self.payload_source})")
         else:
             lines.append(f"payload: {self.payload_source}")
@@ -168,6 +169,10 @@ def resolve_basis(sidecar: Sidecar | None, *, torso: str | Torso | None = None, 
         rate, rate_src = None, "none"
     sc, sc_src, scene_notes, unchecked = _scene(sidecar, scene)
     notes += scene_notes
+    tol, loads = (0.0 if rob_kw is None else rob_kw["payload_tolerance_kg"]), None
+    if sidecar is not None and override is None:       # a general task's own tolerances unless overridden
+        loads = tuple(replace(p, tolerance_kg=tol) if sidecar.moves and (rob_kw is None or payload_tolerance_kg
+                                                                         is not None) else p for p in sidecar.loads(tol))
     return CheckBasis(torso=robot, torso_source=torso_src, tau_source=tau_src, accel_limit_rad_s2=acc,
                       accel_source=acc_src, payload_override_kg=override, task_payload_kg=task_payload,
                       payload_source=pay_src, sidecar=sidecar, notes=tuple(notes), robust_kwargs=rob_kw,
@@ -175,7 +180,7 @@ def resolve_basis(sidecar: Sidecar | None, *, torso: str | Torso | None = None, 
                       phases=LIFT_PHASES if sidecar is None else sidecar.phases, scene=sc, scene_source=sc_src,
                       place=None if sidecar is None else sidecar.place,
                       holds=None if sidecar is None else sidecar.holds, collision_unchecked=unchecked,
-                      no_collision=scene is NO_COLLISION)
+                      no_collision=scene is NO_COLLISION, phase_loads=loads)
 
 
 def _robot(sidecar: Sidecar | None, torso, notes: list) -> tuple[Torso, str]:
@@ -275,7 +280,8 @@ def _payloads(sidecar: Sidecar | None, payload_kg):
         if task_payload > MAX_PAYLOAD_KG:
             raise TrajectoryFileError(sidecar.path, f"task.payload_kg must be at most {MAX_PAYLOAD_KG:g} kg, "
                                                     f"got {task_payload:g}")
-        return None, task_payload, f"sidecar task.payload_kg; the file must hold the phases {', '.join(sidecar.phases)}"
+        src = "sidecar phase_loads" if sidecar.moves else "sidecar task.payload_kg"
+        return None, task_payload, f"{src}; the file must hold the phases {', '.join(sidecar.phases)}"
     return None, None, "the file's payload_kg column"
 
 

@@ -11,7 +11,8 @@ import numpy as np
 from torso_planner.model.torso import Torso
 from torso_planner.verify.report import Violation
 from torso_planner.verify.scene_verify import verify_collisions
-from torso_planner.verify.sidecar import LIFT_PHASES, UNLOADED_PHASES, Sidecar
+from torso_planner.verify.phase_loads import row_expectation
+from torso_planner.verify.sidecar import LIFT_PHASES, Sidecar
 from torso_planner.verify.table import TrajectoryTable
 
 TAU_COLUMN_TOL_NM = 0.05
@@ -26,16 +27,8 @@ COLLISION_FAMILY = "collision"
 """The check family of the scene clearance (tasks in a scene)."""
 TORQUE_RATE_TOL = 1e-3
 """Relative tolerance of the torque-rate check (finite differences of rounded columns)."""
-DWELL_PHASES = {"grasp": 1, "release": -1}
-"""The dwells at rest where the payload moves between the hands and the world: the carried mass may
-ramp there, up (+1: the grasp) or down (-1: the release), within [0, the task's payload]."""
 PAYLOAD_TOL_KG = 1e-9
 """Allowed rounding of the payload column [kg]."""
-
-
-def expected_payload(table: TrajectoryTable, task_payload_kg: float) -> np.ndarray:
-    """(K,) payload [kg] each row carries in a task of ``task_payload_kg`` (0 in the unloaded phases)."""
-    return np.where(np.isin(table.phase, UNLOADED_PHASES), 0.0, task_payload_kg)
 
 
 def torque_column_violations(table: TrajectoryTable, limits, tau_re: np.ndarray) -> list[Violation]:
@@ -73,9 +66,9 @@ def collision_violations(table: TrajectoryTable, contexts, required_m: float, an
     return out
 
 
-def file_level_violations(table: TrajectoryTable, torso: Torso, task_payload_kg, min_rate_hz: float,
-                          phases=LIFT_PHASES) -> list[Violation]:
-    """Sampling density, rest at both ends, TCP columns vs FK, payload per phase."""
+def file_level_violations(table: TrajectoryTable, torso: Torso, phase_loads, min_rate_hz: float) -> list[Violation]:
+    """Sampling density, rest at both ends, TCP columns vs FK, payload per phase (``phase_loads``:
+    the task's ``PhaseLoad`` s, or None when no task is known)."""
     out = []
     t = table.t_s
     dt = np.diff(t)
@@ -93,27 +86,25 @@ def file_level_violations(table: TrajectoryTable, torso: Torso, task_payload_kg,
     for k in np.flatnonzero(err > TCP_TOL_M)[:5]:
         out.append(Violation(float(t[k]), "tcp columns", float(err[k]),
                              f"t = {t[k]:.3f} s: x_m, z_m are {err[k] * 1000:.3g} mm from FK(q2, q3)", family="kinematic_consistency"))
-    if task_payload_kg is not None:
-        out += payload_violations(table, float(task_payload_kg), phases)
+    if phase_loads is not None:
+        out += payload_violations(table, phase_loads)
     return out
 
 
-def payload_violations(table: TrajectoryTable, task_payload_kg: float, phases=LIFT_PHASES) -> list[Violation]:
-    """The payload column: the task's payload in every loaded phase, 0 in the unloaded ones, and in a
-    dwell (``DWELL_PHASES``) a monotone ramp within [0, the task's payload]."""
+def payload_violations(table: TrajectoryTable, phase_loads) -> list[Violation]:
+    """The payload column against the task's ``PhaseLoad`` s: the phase's payload in a motion, and in
+    a load transfer a monotone ramp between the payloads before and after it."""
     t, p = table.t_s, table.payload_kg
-    expect = expected_payload(table, task_payload_kg)
-    known = np.isin(table.phase, phases)
-    dwell = np.isin(table.phase, tuple(DWELL_PHASES))
-    off = np.where(dwell, np.maximum(p - task_payload_kg, -p), np.abs(p - expect))
+    known, lo, hi, sign, _ = row_expectation(table.phase, phase_loads)
+    off = np.maximum(p - hi, lo - p)
+    ramp = lo != hi
     out = [Violation(float(t[k]), "payload column", float(off[k]),
                      f"t = {t[k]:.3f} s: payload_kg = {p[k]:g} in phase {table.phase[k]}, the task carries "
-                     + (f"0 to {task_payload_kg:g} kg there (the load transfer)" if dwell[k] else f"{expect[k]:g} kg there"),
+                     + (f"{lo[k]:g} to {hi[k]:g} kg there (the load transfer)" if ramp[k] else f"{lo[k]:g} kg there"),
                      family="payload")
            for k in np.flatnonzero(known & (off > PAYLOAD_TOL_KG))[:5]]
-    same_dwell = dwell[1:] & (table.phase[1:] == table.phase[:-1])
-    sign = np.array([DWELL_PHASES.get(str(ph), 0) for ph in table.phase[1:]])
-    back = np.flatnonzero(same_dwell & (sign * np.diff(p) < -PAYLOAD_TOL_KG))
+    same = ramp[1:] & (table.phase[1:] == table.phase[:-1])
+    back = np.flatnonzero(same & (sign[1:] * np.diff(p) < -PAYLOAD_TOL_KG))
     for k in back[:5]:
         out.append(Violation(float(t[k + 1]), "payload column", float(abs(p[k + 1] - p[k])),
                              f"t = {t[k + 1]:.3f} s: payload_kg goes from {p[k]:g} to {p[k + 1]:g} kg in the "

@@ -96,3 +96,19 @@ def _context(name: str, scene: Scene, model: RobotCollisionModel, obst: Obstacle
         placed = Obstacles.from_solids(list(scene.solids) + [obj.as_box(target.centre_m, "object")])
         return PhaseContext(name, SceneClearance(model, placed))
     raise InvalidInputError("phase", f"{name!r} is not a phase of a task in a scene ({', '.join(PLACE_PHASES)})")
+
+
+def move_contexts(scene: Scene, model: RobotCollisionModel, phase_loads) -> dict:
+    """{phase: PhaseContext} of a general task's phases (``PhaseLoad`` s) in ``scene``: every phase keeps
+    clear of the scene's solids, its object where it stands and the floor; a phase that carries a
+    payload (at either end) holds it at the robot's carry offset (``RobotCollisionModel.hold()``), checked
+    against the scene and the robot's own body."""
+    obst = Obstacles.from_scene(scene, include_object=scene.object is not None)
+    hold = model.hold()
+    out = {}
+    for p in phase_loads:
+        if p.hi_kg > 0.0:
+            out[p.name] = PhaseContext(p.name, SceneClearance(model, obst, held=True, payload_offset_m=hold), None, hold)
+        else:
+            out[p.name] = PhaseContext(p.name, SceneClearance(model, obst))
+    return out

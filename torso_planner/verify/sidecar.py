@@ -32,6 +32,12 @@ from torso_planner.world.families import replay
 from torso_planner.model.robot_file import torso_from_dict
 from torso_planner.retime.robust import default_torque_rate_nm_s
 from torso_planner.retime.robust import DEFAULT_PAYLOAD_TOLERANCE, Robustness
+from torso_planner.errors import InvalidInputError
+from torso_planner.verify.phase_loads import lift_phase_loads, phase_loads_of_records
+
+MOVES_KIND = "moves"
+"""``task.kind`` of a general task (a list of moves, ``torso_planner.tasks.moves``); its sidecar records
+the payload of every phase (``phase_loads``: ``PhaseLoad.as_dict`` records) instead of one payload."""
 
 LIFT_PHASES = ("approach", "grasp", "lift")
 """The phases of a lift, in order; ``approach`` carries no payload, ``grasp`` and ``lift`` the task's."""
@@ -39,7 +45,6 @@ PICK_PHASES = ("approach", "grasp", "lift-off", "lift")
 """The phases of a lift in a scene without a place target."""
 PLACE_PHASES = PICK_PHASES + ("carry", "set-down", "release", "return")
 """The phases of a pick and place in a scene; ``approach`` and ``return`` carry no payload."""
-UNLOADED_PHASES = ("approach", "return")
 
 
 def phases_of(scene, place) -> tuple[str, ...]:
@@ -96,12 +101,19 @@ class Sidecar:
     place: str | None = None
     holds: dict | None = None
     reach: object = None
+    moves: bool = False
+    phase_loads: tuple = ()
+
+    def loads(self, tolerance_kg: float = 0.0) -> tuple:
+        """The ``PhaseLoad`` of every phase: a general task's records, else the lift's phases carrying
+        ``payload_kg`` with ``tolerance_kg``."""
+        return self.phase_loads if self.moves else lift_phase_loads(self.phases, self.payload_kg, tolerance_kg)
 
     def phase_payload_kg(self, phase: str) -> float | None:
-        """The payload the task carries in ``phase`` [kg] (None for a phase the task does not have)."""
-        if phase not in self.phases:
-            return None
-        return 0.0 if phase in UNLOADED_PHASES else self.payload_kg
+        """The payload the task carries in ``phase`` [kg] (None for a phase the task does not have; the
+        larger end of a load transfer)."""
+        by = {p.name: p for p in self.loads()}
+        return None if phase not in by else by[phase].hi_kg
 
 
 def sidecar_path(csv_path) -> Path:
@@ -136,7 +148,9 @@ def read_sidecar(csv_path) -> Sidecar | None:
     task = d.get("task")
     if not isinstance(task, dict):
         raise TrajectoryFileError(path, f"sidecar 'task' must be an object, got {json.dumps(task)[:60]}")
-    payload = _number(task, "payload_kg", "task.", path, lo=0.0)
+    moves = task.get("kind") == MOVES_KIND
+    loads = _phase_loads(d, path) if moves else ()
+    payload = max(p.hi_kg for p in loads) if moves else _number(task, "payload_kg", "task.", path, lo=0.0)
     accel = _number(task, "accel_limit_rad_s2", "task.", path, optional=True, positive=True)
     torso = task.get("torso", "justin")
     if isinstance(torso, dict):
@@ -168,12 +182,21 @@ def read_sidecar(csv_path) -> Sidecar | None:
         if isinstance(r, bool) or not isinstance(r, int) or r < 0:
             raise TrajectoryFileError(path, f"csv.rows must be an integer >= 0, got {json.dumps(r)[:60]}")
         rows = r
-    scene_ref, scene, place, holds = _scene(d, task, path)
+    scene_ref, scene, place, holds = _scene(d, task, path, moves)
+    robust = _robustness(d, task, payload, path, max((p.tolerance_kg for p in loads), default=None))
     return Sidecar(path=path, status=summary["status"], torso=torso, payload_kg=payload, tau_limits_nm=pairs,
-                   accel_limit_rad_s2=accel, rows=rows, duration_s=dur, robust=_robustness(d, task, payload, path),
+                   accel_limit_rad_s2=accel, rows=rows, duration_s=dur, robust=robust,
                    torque_rate_limit_nm_s=_torque_rate(task, d.get("margins"), path), robot=robot,
-                   phases=phases_of(scene_ref, place), scene_ref=scene_ref, scene=scene, place=place, holds=holds,
-                   reach=_reach(task, path))
+                   phases=tuple(p.name for p in loads) if moves else phases_of(scene_ref, place), scene_ref=scene_ref,
+                   scene=scene, place=place, holds=holds, reach=_reach(task, path), moves=moves, phase_loads=loads)
+
+
+def _phase_loads(d: dict, path: Path) -> tuple:
+    """The ``PhaseLoad`` records of a general task's sidecar (``phase_loads``)."""
+    try:
+        return phase_loads_of_records(d.get("phase_loads"), "phase_loads")
+    except InvalidInputError as exc:
+        raise TrajectoryFileError(path, str(exc)) from None
 
 
 def _reach(task: dict, path: Path):
@@ -195,8 +218,9 @@ def _scene_table(table, path: Path, key: str):
         raise TrajectoryFileError(path, f"{key}: {exc}") from None
 
 
-def _scene(d: dict, task: dict, path: Path):
-    """(scene reference, recorded scene, place, holds) of the sidecar; all None for the empty world."""
+def _scene(d: dict, task: dict, path: Path, moves: bool = False):
+    """(scene reference, recorded scene, place, holds) of the sidecar; all None for the empty world (a
+    general task's moves hold the payload at the robot's carry offset: it records no holds)."""
     ref = task.get("scene")
     place = task.get("place")
     if place is not None and (not isinstance(place, str) or not place):
@@ -215,6 +239,10 @@ def _scene(d: dict, task: dict, path: Path):
     if d.get("scene") is None:
         raise TrajectoryFileError(path, "the task names a scene but the sidecar records no 'scene' table")
     scene = _scene_table(d["scene"], path, "scene")
+    if moves:
+        if place is not None:
+            raise TrajectoryFileError(path, "task.place is not a field of a task of moves")
+        return ref, scene, None, None
     holds = d.get("holds")
     if not isinstance(holds, dict):
         raise TrajectoryFileError(path, f"sidecar 'holds' must be an object (payload hold per phase), got "
@@ -246,14 +274,16 @@ def _torque_rate(task: dict, d_margins, path: Path) -> float | None:
     return _number(task, "torque_rate_limit_nm_s", "task.", path, optional=True, positive=True)
 
 
-def _robustness(d: dict, task: dict, payload: float, path: Path):
-    """The task's robustness (sidecars of nominal tasks, or written before robust retiming: None)."""
+def _robustness(d: dict, task: dict, payload: float, path: Path, tolerance_kg: float | None = None):
+    """The task's robustness (sidecars of nominal tasks, or written before robust retiming: None);
+    ``tolerance_kg``: a general task's largest phase tolerance (its task has no single one)."""
     robust = task.get("robust", False)
     if not isinstance(robust, bool):
         raise TrajectoryFileError(path, f"task.robust must be true or false, got {json.dumps(robust)[:60]}")
     if not robust:
         return None
-    tol = _number(task, "payload_tolerance_kg", "task.", path, optional=True, lo=0.0)
+    tol = tolerance_kg if tolerance_kg is not None else \
+        _number(task, "payload_tolerance_kg", "task.", path, optional=True, lo=0.0)
     tol = DEFAULT_PAYLOAD_TOLERANCE * payload if tol is None else tol
     margins = d.get("margins")
     if not isinstance(margins, dict):
