@@ -40,6 +40,9 @@ _EXPORTS = {
     # tasks
     "LiftTask": "torso_planner.tasks.lift_task", "LiftResult": "torso_planner.tasks.lift_result",
     "solve_lift": "torso_planner.tasks.lift",
+    "Task": "torso_planner.tasks.moves", "Move": "torso_planner.tasks.moves", "load_task_file": "torso_planner.tasks.moves",
+    "plan_task": "torso_planner.tasks.plan_moves", "plan_move": "torso_planner.tasks.plan_moves",
+    "TaskResult": "torso_planner.tasks.plan_moves", "PhaseLoad": "torso_planner.verify.phase_loads",
     "CapabilitySetting": "torso_planner.tasks.capability", "capability_curve": "torso_planner.tasks.capability",
     "capability_map": "torso_planner.tasks.capability",
     # execute
