@@ -17,14 +17,13 @@ import numpy as np
 
 from torso_planner.workspace import cache as models
 from torso_planner.tasks.grasp import choose_grasp
-from torso_planner.tasks.phase import PhaseResult, motion_phase
+from torso_planner.tasks.phase import motion_phase
 from torso_planner.status import Status
-from torso_planner.verify.verify import verify
 from torso_planner.verify.check import check_table
 from torso_planner.tasks.scene_lift import solve_scene_lift
 
 from torso_planner.tasks.lift_result import LiftResult, assemble_table, fail_result, sum_timings
-from torso_planner.tasks.load_transfer import transfer_problem
+from torso_planner.tasks.dwell import dwell_phase
 from torso_planner.tasks.lift_task import LiftTask, task_models, task_phases, with_overrides
 
 __all__ = ["LiftTask", "LiftResult", "solve_lift", "task_models", "task_phases", "with_overrides"]
@@ -69,20 +68,12 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
     phases.append(approach)
     if approach.status is not Status.OK:
         return fail_result(approach.status, approach.reason, task, grasp, phases, sum_timings(timings, phases), t0)
-    # the grasp: at rest at the grasp pose, holding the payload; static torques must be inside the limits
-    qg = approach.joint_path.q[-1]
-    dwell_rep = verify(np.array([0.0, task.grasp_dwell_s]), np.vstack([qg, qg]), np.zeros((2, 3)), np.zeros((2, 3)),
-                       torso, dyn_l_ends, tau_limits, tau_shift_nm=rob_l.shift_nm(torso, np.vstack([qg, qg])[:, 1:3]))
-    grasp_phase = PhaseResult(name="grasp", payload_kg=task.payload_kg,
-                              status=Status.OK if dwell_rep.ok else Status.VERIFY_FAILED,
-                              reason="" if dwell_rep.ok else f"grasp: {dwell_rep.violations[0].message}",
-                              duration_s=task.grasp_dwell_s, verify=dwell_rep)
+    # the grasp: at rest at the grasp pose while the payload ramps on; static torques inside the limits
+    grasp_phase = dwell_phase("grasp", approach.joint_path.q[-1], torso, dyn_l_ends, tau_limits, rob_l,
+                              task.grasp_dwell_s, (dyn_a, dyn_l_ends[-1], task.torque_rate_nm_s), task.payload_kg)
     phases.append(grasp_phase)
-    if not dwell_rep.ok:
-        return fail_result(Status.VERIFY_FAILED, grasp_phase.reason, task, grasp, phases, sum_timings(timings, phases), t0)
-    why = transfer_problem("grasp", dyn_a, dyn_l_ends[-1], qg, task.grasp_dwell_s, task.torque_rate_nm_s)
-    if why is not None:
-        return fail_result(Status.RETIME_INFEASIBLE, why, task, grasp, phases, sum_timings(timings, phases), t0)
+    if grasp_phase.status is not Status.OK:
+        return fail_result(grasp_phase.status, grasp_phase.reason, task, grasp, phases, sum_timings(timings, phases), t0)
     lift = motion_phase("lift", ws_l, dyn_l_ends, torso, tau_limits, grasp.tcp, stand, az, az, task, task.payload_kg,
                          rob_l)
     phases.append(lift)

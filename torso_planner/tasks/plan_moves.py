@@ -27,14 +27,13 @@ from torso_planner.plan.scene_plan import plan_in_scene
 from torso_planner.status import Status
 from torso_planner.tasks.corner_split import retime_split_phase
 from torso_planner.tasks.lift_result import assemble_table, sum_timings
-from torso_planner.tasks.load_transfer import transfer_problem
+from torso_planner.tasks.dwell import dwell_phase
 from torso_planner.tasks.moves import Move, Task, q1_rad
 from torso_planner.tasks.phase import PhaseResult
 from torso_planner.verify.check import check_table
 from torso_planner.verify.phase_context import move_contexts
 from torso_planner.verify.phase_loads import PhaseLoad
 from torso_planner.verify.scene_verify import verify_collisions
-from torso_planner.verify.verify import verify
 from torso_planner.workspace import cache as models
 from torso_planner.world.clearance import SceneClearance
 from torso_planner.world.obstacles import Obstacles
@@ -187,22 +186,13 @@ class _TaskRun:
 
     def transfer(self, name: str, m_from: float, m_to: float) -> PhaseResult:
         """The dwell ``name`` at the last move's end pose while the payload goes from ``m_from`` to ``m_to`` [kg]."""
-        task = self.task
         q = self.phases[-1].joint_path.q[-1]
-        qq = np.vstack([q, q])
         (rob_a, _, dyn_a), (rob_b, _, dyn_b) = self.load_case(m_from), self.load_case(m_to)
         rob = rob_a if rob_a.payload_hi_kg >= rob_b.payload_hi_kg else rob_b
-        rep = verify(np.array([0.0, task.transfer_dwell_s]), qq, np.zeros((2, 3)), np.zeros((2, 3)), self.torso,
-                     dyn_a + dyn_b, self.torso.tau_limits_nm, tau_shift_nm=rob.shift_nm(self.torso, qq[:, 1:3]))
         lo, hi = (dyn_a, dyn_b) if m_to >= m_from else (dyn_b, dyn_a)
-        why = transfer_problem(name, lo[0], hi[-1], q, task.transfer_dwell_s, task.torque_rate_nm_s,
-                               setting="transfer_dwell_s")
-        status = Status.VERIFY_FAILED if not rep.ok else (Status.RETIME_INFEASIBLE if why else Status.OK)
-        reason = "" if status is Status.OK else why if status is Status.RETIME_INFEASIBLE else (
-            f"{name}: the load changing from {m_from:g} to {m_to:g} kg at the end of the previous move: "
-            f"{rep.violations[0].message}")
-        ph = PhaseResult(name=name, payload_kg=max(m_from, m_to), status=status, reason=reason,
-                         duration_s=task.transfer_dwell_s, verify=rep)
+        ph = dwell_phase(name, q, self.torso, dyn_a + dyn_b, self.torso.tau_limits_nm, rob, self.task.transfer_dwell_s,
+                         (lo[0], hi[-1], self.task.torque_rate_nm_s), max(m_from, m_to), setting="transfer_dwell_s",
+                         context=f"the load changing from {m_from:g} to {m_to:g} kg at the end of the previous move: ")
         self.phases.append(ph)
         return ph
 

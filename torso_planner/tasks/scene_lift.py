@@ -24,11 +24,10 @@ from __future__ import annotations
 import logging
 import time
 
-import numpy as np
 
 from torso_planner.workspace import cache as models
 from torso_planner.tasks.lift_result import LiftResult, assemble_table, fail_result, sum_timings
-from torso_planner.tasks.load_transfer import transfer_problem
+from torso_planner.tasks.dwell import dwell_phase
 from torso_planner.tasks.lift_task import LiftTask, task_models, task_phases
 from torso_planner.tasks.corner_split import retime_split_phase
 from torso_planner.tasks.phase import PhaseResult
@@ -37,7 +36,6 @@ from torso_planner.tasks.scene_task import plan_scene_task
 from torso_planner.verify.phase_context import phase_contexts
 from torso_planner.verify.scene_verify import verify_collisions
 from torso_planner.status import Status
-from torso_planner.verify.verify import verify
 from torso_planner.world.robot_model import RobotCollisionModel
 from torso_planner.plan.objectives import TIME_OPTIMAL_VERTEX_COST_S
 from torso_planner.verify.check import check_table
@@ -100,14 +98,9 @@ def solve_scene_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftR
     phases: list[PhaseResult] = []
     for name in task_phases(task):
         if name in ("grasp", "release"):
-            prev = phases[-1]
-            q = prev.joint_path.q[-1]
-            qq = np.vstack([q, q])
             ends = dyn_l_ends if name == "grasp" else (dyn_a,) + dyn_l_ends
-            rep = verify(np.array([0.0, task.grasp_dwell_s]), qq, np.zeros((2, 3)), np.zeros((2, 3)), torso, ends,
-                         tau_limits, tau_shift_nm=rob_l.shift_nm(torso, qq[:, 1:3]))
-            ph = _dwell_result(name, rep, transfer_problem(name, dyn_a, dyn_l_ends[-1], q, task.grasp_dwell_s,
-                                                           task.torque_rate_nm_s), task)
+            ph = dwell_phase(name, phases[-1].joint_path.q[-1], torso, ends, tau_limits, rob_l, task.grasp_dwell_s,
+                             (dyn_a, dyn_l_ends[-1], task.torque_rate_nm_s), task.payload_kg)
         else:
             sp = by_name[name]
             held = name in HELD_MOTIONS
@@ -151,11 +144,3 @@ def solve_scene_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftR
     if not coll.ok:
         return result(Status.VERIFY_FAILED, f"exported trajectory failed its collision re-check: {coll.message}", None)
     return result(Status.OK, "", table)
-
-
-def _dwell_result(name: str, rep, transfer_why: str | None, task: LiftTask) -> PhaseResult:
-    """The dwell ``name`` (grasp, release) at rest: its static torques (``rep``) and its load transfer."""
-    status = Status.VERIFY_FAILED if not rep.ok else (Status.RETIME_INFEASIBLE if transfer_why else Status.OK)
-    reason = "" if status is Status.OK else (transfer_why or f"{name}: {rep.violations[0].message}")
-    return PhaseResult(name=name, payload_kg=task.payload_kg, status=status, reason=reason,
-                       duration_s=task.grasp_dwell_s, verify=rep)
