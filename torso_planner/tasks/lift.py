@@ -14,17 +14,17 @@ import time
 
 import numpy as np
 
-
-from torso_planner.workspace import cache as models
-from torso_planner.tasks.grasp import choose_grasp
-from torso_planner.tasks.phase import motion_phase
+from torso_planner.plan.joint_path import tcp_to_joint_path
+from torso_planner.plan.tcp_plan import plan_tcp_path
 from torso_planner.status import Status
-from torso_planner.verify.check import check_table
-from torso_planner.tasks.scene_lift import solve_scene_lift
-
-from torso_planner.tasks.lift_result import LiftResult, assemble_table, fail_result, sum_timings
-from torso_planner.tasks.dwell import dwell_phase
+from torso_planner.tasks.grasp import choose_grasp
+from torso_planner.tasks.lift_result import LiftResult, fail_result, sum_timings
 from torso_planner.tasks.lift_task import LiftTask, task_models, task_phases, with_overrides
+from torso_planner.tasks.phase import PhaseResult
+from torso_planner.tasks.phase_list import Dwell, Motion, finish_phases, run_phases
+from torso_planner.tasks.scene_lift import solve_scene_lift
+from torso_planner.verify.phase_loads import lift_phase_loads
+from torso_planner.workspace import cache as models
 
 __all__ = ["LiftTask", "LiftResult", "solve_lift", "task_models", "task_phases", "with_overrides"]
 
@@ -63,39 +63,36 @@ def solve_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftResult:
 
     dyn_a = models.dynamics(torso, 0.0)
     dyn_l_ends = tuple(models.dynamics(torso, m) for m in rob_l.payload_ends_kg)
-    phases = []
-    approach = motion_phase("approach", ws_a, dyn_a, torso, tau_limits, stand, grasp.tcp, 0.0, az, task, 0.0, rob_a)
-    phases.append(approach)
-    if approach.status is not Status.OK:
-        return fail_result(approach.status, approach.reason, task, grasp, phases, sum_timings(timings, phases), t0)
-    # the grasp: at rest at the grasp pose while the payload ramps on; static torques inside the limits
-    grasp_phase = dwell_phase("grasp", approach.joint_path.q[-1], torso, dyn_l_ends, tau_limits, rob_l,
-                              task.grasp_dwell_s, (dyn_a, dyn_l_ends[-1], task.torque_rate_nm_s), task.payload_kg)
-    phases.append(grasp_phase)
-    if grasp_phase.status is not Status.OK:
-        return fail_result(grasp_phase.status, grasp_phase.reason, task, grasp, phases, sum_timings(timings, phases), t0)
-    lift = motion_phase("lift", ws_l, dyn_l_ends, torso, tau_limits, grasp.tcp, stand, az, az, task, task.payload_kg,
-                         rob_l)
-    phases.append(lift)
-    if lift.status is not Status.OK:
-        return fail_result(lift.status, lift.reason, task, grasp, phases, sum_timings(timings, phases), t0)
-
-    table = assemble_table(torso, phases, lambda m: models.dynamics(torso, m), export_rate_hz)
+    listed = [planned_motion("approach", ws_a, dyn_a, stand, grasp.tcp, (0.0, az), task, 0.0, rob_a),
+              Dwell("grasp", task.payload_kg, dyn_l_ends, rob_l, task.grasp_dwell_s, (dyn_a, dyn_l_ends[-1])),
+              planned_motion("lift", ws_l, dyn_l_ends, grasp.tcp, stand, (az, az), task, task.payload_kg, rob_l)]
+    phases = run_phases(listed[:1] if isinstance(listed[0], PhaseResult) else listed, torso, task)
+    if phases[-1].status is not Status.OK:
+        return fail_result(phases[-1].status, phases[-1].reason, task, grasp, phases, sum_timings(timings, phases), t0)
     # the exported table is checked by the same code as `torso check` (coupling q4, FK of the TCP
     # columns, payload per phase, sampling, rest at the ends, recomputed torques, q/dq/ddq consistency)
-    tc = time.perf_counter()
-    final = check_table(table, torso, task_payload_kg=float(task.payload_kg), min_rate_hz=min(export_rate_hz, 100.0),
-                        torque_rate_limit_nm_s=task.torque_rate_nm_s, phases=task_phases(task),
-                        **rob_l.check_kwargs(task.payload_kg))
-    if not final.ok:
-        v = final.violations[0]
-        return fail_result(Status.VERIFY_FAILED, f"exported trajectory failed its check: {v.message}", task, grasp, phases,
-                     sum_timings(timings, phases), t0)
+    kw = rob_l.check_kwargs(task.payload_kg)
+    fin = finish_phases(phases, torso, task, lift_phase_loads(task_phases(task), task.payload_kg,
+                                                              kw["payload_tolerance_kg"]), export_rate_hz, robust_kwargs=kw)
+    timings = dict(sum_timings(timings, phases), **fin.timings)
+    if fin.status is not Status.OK:
+        return fail_result(fin.status, fin.reason, task, grasp, phases, timings, t0)
     peak = tuple(float(max(p.verify.tau_ratios[i] for p in phases)) for i in range(2))
-    timings = sum_timings(timings, phases)
-    timings["check_s"] = time.perf_counter() - tc
     timings["total_s"] = time.perf_counter() - t0
-    return LiftResult(Status.OK, "", task, grasp, tuple(phases), table, timings, peak)
+    return LiftResult(Status.OK, "", task, grasp, tuple(phases), fin.table, timings, peak)
+
+
+def planned_motion(name, ws, dyn, start, goal, q1_rad, task, payload_kg, robust):
+    """The ``Motion`` of a phase of the lift from the floor planned in (x, z) with ``ws`` from ``start``
+    to ``goal`` (q1 from ``q1_rad[0]`` to ``q1_rad[1]`` along the path), or its failed ``PhaseResult``."""
+    plan = plan_tcp_path(ws, start, goal, planner=task.planner, seed=task.seed, time_limit_s=task.time_limit_s,
+                         measure_clearance=False, allow_direct=task.allow_direct)
+    base = dict(name=name, payload_kg=payload_kg, plan_timings=dict(plan.timings),
+                n_validity_checks=plan.n_validity_checks, planner_direct=bool(plan.direct))
+    if plan.status is not Status.OK:
+        return PhaseResult(status=plan.status, reason=f"{name}: {plan.reason}", **base)
+    jp = tcp_to_joint_path(ws.torso, plan.path, q1_start_rad=q1_rad[0], q1_end_rad=q1_rad[1])
+    return Motion(name, payload_kg, plan.path, jp, ws, robust, dyn, base)
 
 
 def _azimuth_in_range(az_rad: float, lo: float, hi: float) -> float | None:

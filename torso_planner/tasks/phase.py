@@ -1,18 +1,15 @@
-"""One rest-to-rest motion phase of a lift: plan in TCP space, map to joints, retime, verify.
+"""One rest-to-rest motion phase of a task along its planned joint path: re-check, retime, verify.
 
-``motion_phase`` plans the TCP path with OMPL against the phase's workspace, maps it to joints by
-the unique IK, re-checks the joint spline, retimes it with TOPP-RA under the (robust) torque limits
-and verifies it densely: Pinocchio at 1 kHz, then proven torque (and torque-rate) bounds between
+``retime_phase`` re-checks the joint spline against the phase's workspace, retimes it with TOPP-RA
+under the (robust) torque limits and verifies it densely: Pinocchio at 1 kHz, then proven torque (and torque-rate) bounds between
 the samples (``torso_planner.verify.between.verify_between_samples``). With a torque-rate limit (N m/s) the
 time-optimal law is averaged over a window (``torso_planner.retime.smooth``; the loop:
 ``torso_planner.tasks.rate_limited``) chosen so that |d tau2/dt|, |d tau3/dt| stay below the limit,
 and the TOPP-RA limits are tightened when the averaged law leaves a torque or speed limit; the
 tries are judged with closed-form torques
 (``torso_planner.retime.quick_check``), only the accepted one by the full verification.
-A phase that fails verification is never returned as ok.
-
-``retime_phase`` is the second half (re-check, retime, verify) for a given joint path, e.g. a
-phase planned in a scene (``torso_planner.tasks.scene_lift``).
+A phase that fails verification is never returned as ok. ``PhaseResult`` is the outcome of every
+phase of a task (``torso_planner.tasks.phase_list``), its dwells included.
 """
 from __future__ import annotations
 
@@ -23,11 +20,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from torso_planner.plan.joint_path import JointPath, recheck, tcp_to_joint_path
+from torso_planner.plan.joint_path import JointPath, recheck
 from torso_planner.retime import RetimeResult, retime
 from torso_planner.retime.robust import Robustness
 from torso_planner.status import Status
-from torso_planner.plan.tcp_plan import plan_tcp_path
 from torso_planner.tasks.rate_limited import RATE_ATTEMPTS, RATE_TOL, quick_limits, rate_limited_steps
 from torso_planner.verify.between import verify_between_samples
 from torso_planner.verify.report import VerifyReport, with_between
@@ -64,42 +60,17 @@ class PhaseResult:
         return float(rt.get("total_s", 0.0))
 
 
-def motion_phase(name, ws, dyn, torso, tau_limits, start, goal, q1a, q1b, task, payload_kg,
-                 robust: Robustness) -> PhaseResult:
-    """Plan, map to joints, re-check, retime and verify one rest-to-rest phase.
-
-    Args:
-        name: phase name ("approach", "lift").
-        ws: the workspace of the phase's load case (the OMPL validity checker and the re-check).
-        dyn: the dynamics model, or a tuple of models (the payload interval's ends), whose torques
-            must stay inside the limits.
-        torso: the ``torso_planner.Torso``; tau_limits: ((lo2, hi2), (lo3, hi3)) [N m].
-        start, goal: TCP positions (2,) [m]; q1a, q1b: q1 at the start and the end [rad].
-        task: the ``LiftTask`` (planner, seed, time limit, gridpoints, acceleration and torque-rate limits).
-        payload_kg: the phase's nominal payload [kg] (reported, not used for the torques).
-        robust: the payload interval, disturbance bound and headroom (``torso_planner.retime.robust``).
-    """
-    plan = plan_tcp_path(ws, start, goal, planner=task.planner, seed=task.seed, time_limit_s=task.time_limit_s,
-                         measure_clearance=False, allow_direct=task.allow_direct)
-    base = dict(name=name, payload_kg=payload_kg, plan_timings=dict(plan.timings),
-                n_validity_checks=plan.n_validity_checks, planner_direct=bool(getattr(plan, "direct", False)))
-    if plan.status is not Status.OK:
-        return PhaseResult(status=plan.status, reason=f"{name}: {plan.reason}", **base)
-    jp = tcp_to_joint_path(torso, plan.path, q1_start_rad=q1a, q1_end_rad=q1b)
-    return retime_phase(name, jp, dyn, torso, tau_limits, task, payload_kg, robust, ws=ws, tcp_path=plan.path,
-                        base=base)
-
-
 def retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payload_kg, robust: Robustness, *, ws=None,
                  tcp_path=None, base: dict | None = None, max_window_s: float | None = None) -> PhaseResult:
     """Re-check, retime and verify one rest-to-rest phase along a given joint path.
 
-    The second half of ``motion_phase``, for phases whose joint path comes from elsewhere (a scene
-    phase: ``torso_planner.plan.scene_joint_path``, q1 per vertex).
-
     Args:
         name: phase name; jp: the joint path (waypoints (M, 3) [rad] at s in [0, 1]).
-        dyn, torso, tau_limits, task, payload_kg, robust: as ``motion_phase``.
+        dyn: the dynamics model, or a tuple of models (the payload interval's ends), whose torques
+            must stay inside the limits; torso: the ``Torso``; tau_limits: ((lo2, hi2), (lo3, hi3)) [N m].
+        task: the retiming settings (``gridpoints``, ``accel_limit_rad_s2``, ``torque_rate_nm_s``).
+        payload_kg: the phase's nominal payload [kg] (reported); robust: the payload interval,
+            disturbance bound and headroom (``torso_planner.retime.robust``).
         ws: the workspace the joint spline is re-checked against (None: no re-check).
         tcp_path: the planned TCP path to report (None: the joint path's TCP points).
         base: PhaseResult fields already known (plan timings, validity checks, direct).

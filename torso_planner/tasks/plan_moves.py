@@ -21,19 +21,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from torso_planner.model.load import Load
-from torso_planner.plan.scene_check import DEFAULT_MARGIN_M, SceneCheck
+from torso_planner.plan.scene_check import SceneCheck
 from torso_planner.plan.scene_joint_path import certify_phase_spline, scene_joint_path
 from torso_planner.plan.scene_plan import plan_in_scene
 from torso_planner.status import Status
-from torso_planner.tasks.corner_split import retime_split_phase
-from torso_planner.tasks.lift_result import assemble_table, sum_timings
-from torso_planner.tasks.dwell import dwell_phase
+from torso_planner.tasks.lift_result import sum_timings
 from torso_planner.tasks.moves import Move, Task, q1_rad
 from torso_planner.tasks.phase import PhaseResult
-from torso_planner.verify.check import check_table
+from torso_planner.tasks.phase_list import Dwell, Motion, finish_phases, run_phases
 from torso_planner.verify.phase_context import move_contexts
 from torso_planner.verify.phase_loads import PhaseLoad
-from torso_planner.verify.scene_verify import verify_collisions
 from torso_planner.workspace import cache as models
 from torso_planner.world.clearance import SceneClearance
 from torso_planner.world.obstacles import Obstacles
@@ -113,7 +110,7 @@ def plan_task(task: Task, *, export_rate_hz: float = 1000.0) -> TaskResult:
 
 
 class _TaskRun:
-    """One ``plan_task`` call: the task's models, the phases so far, the result it returns."""
+    """One ``plan_task`` call: the task's models and the result it returns."""
 
     def __init__(self, task: Task, export_rate_hz: float):
         self.t0 = time.perf_counter()
@@ -124,32 +121,37 @@ class _TaskRun:
         self.scene = task.scene_obj()
         self.obstacles = Obstacles.from_scene(self.scene, include_object=self.scene.object is not None)
         self.loads = task_phase_loads(task)
-        self.phases: list[PhaseResult] = []
         self.timings: dict = {"plan_s": 0.0}
 
-    def result(self, status, reason, table=None, collision=None) -> TaskResult:
-        timings = sum_timings(self.timings, self.phases)
+    def result(self, status, reason, phases, table=None, collision=None) -> TaskResult:
+        timings = sum_timings(self.timings, phases)
         timings["total_s"] = time.perf_counter() - self.t0
         log.info("task of %d moves: %s %s", len(self.task.moves), status, reason)
-        return TaskResult(status, reason, self.task, tuple(self.phases), self.loads, table, timings, collision)
+        return TaskResult(status, reason, self.task, tuple(phases), self.loads, table, timings, collision)
 
     def run(self) -> TaskResult:
         names = iter(self.task.phase_names)
-        q1_prev, pose = 0.0, None
+        listed, q1_prev, pose = [], 0.0, None
         for i, move in enumerate(self.task.moves):
             start = move.start if move.start is not None else pose
             if i > 0 and move.payload_kg != self.task.moves[i - 1].payload_kg:
-                ph = self.transfer(next(names), self.task.moves[i - 1].payload_kg, move.payload_kg)
-                if ph.status is not Status.OK:
-                    return self.result(ph.status, ph.reason)
+                listed.append(self.transfer(next(names), self.task.moves[i - 1].payload_kg, move.payload_kg))
             a = np.array([q1_rad(start, q1_prev), start[0], start[1]])
             b = np.array([q1_rad(move.goal, a[0]), move.goal[0], move.goal[1]])
-            ph = self.move(next(names), move, a, b)
-            self.phases.append(ph)
-            if ph.status is not Status.OK:
-                return self.result(ph.status, ph.reason)
+            listed.append(self.move(next(names), move, a, b))
+            if isinstance(listed[-1], PhaseResult):          # a move that could not be planned ends the list
+                break
             q1_prev, pose = float(b[0]), (move.goal[0], move.goal[1], float(np.degrees(b[0])))
-        return self.finish()
+        phases = run_phases(listed, self.torso, self.task)
+        if phases[-1].status is not Status.OK:
+            return self.result(phases[-1].status, phases[-1].reason, phases)
+        rob_kw = {"force_margin_n": self.margins.force_margin_n, "headroom_nm": self.margins.tau_margin_nm} \
+            if self.task.robust else {}
+        fin = finish_phases(phases, self.torso, self.task, self.loads, self.rate_hz, robust_kwargs=rob_kw,
+                            collision=(move_contexts(self.scene, self.model, self.loads), {}))
+        self.timings.update(fin.timings)
+        return self.result(fin.status, fin.reason, phases, fin.table if fin.status is Status.OK else None,
+                           fin.collision)
 
     def load_case(self, payload_kg: float):
         """(robustness, workspace of the interval's top, dynamics models of the interval's ends) of a payload."""
@@ -158,8 +160,9 @@ class _TaskRun:
                               self.margins)
         return rob, ws, tuple(models.dynamics(self.torso, m) for m in rob.payload_ends_kg)
 
-    def move(self, name: str, move: Move, a: np.ndarray, b: np.ndarray) -> PhaseResult:
-        """Plan, certify, retime and verify one move from state ``a`` to ``b`` ((3,) q1 [rad], x, z [m])."""
+    def move(self, name: str, move: Move, a: np.ndarray, b: np.ndarray):
+        """The ``Motion`` of one move from state ``a`` to ``b`` ((3,) q1 [rad], x, z [m]): planned among the
+        obstacles, its joint spline certified; or its failed ``PhaseResult``."""
         task, m = self.task, move.payload_kg
         rob, ws, dyn = self.load_case(m)
         held = m > 0.0
@@ -181,40 +184,13 @@ class _TaskRun:
             return PhaseResult(status=Status.PATH_INVALID, tcp_path=plan.path, joint_path=jp,
                                reason=f"{name}: the joint spline through the path is not certified: {v.reason}", **base)
         split = task.torque_rate_nm_s is not None
-        return retime_split_phase(name, plan.path, jp, clearance if split else None, check.margin_m, dyn, self.torso,
-                                  self.torso.tau_limits_nm, task, m, rob, ws=ws, base=base)
+        return Motion(name, m, plan.path, jp, ws, rob, dyn, base, clearance if split else None, check.margin_m)
 
-    def transfer(self, name: str, m_from: float, m_to: float) -> PhaseResult:
-        """The dwell ``name`` at the last move's end pose while the payload goes from ``m_from`` to ``m_to`` [kg]."""
-        q = self.phases[-1].joint_path.q[-1]
+    def transfer(self, name: str, m_from: float, m_to: float) -> Dwell:
+        """The dwell ``name`` at the previous move's end pose while the payload goes from ``m_from`` to ``m_to`` [kg]."""
         (rob_a, _, dyn_a), (rob_b, _, dyn_b) = self.load_case(m_from), self.load_case(m_to)
         rob = rob_a if rob_a.payload_hi_kg >= rob_b.payload_hi_kg else rob_b
         lo, hi = (dyn_a, dyn_b) if m_to >= m_from else (dyn_b, dyn_a)
-        ph = dwell_phase(name, q, self.torso, dyn_a + dyn_b, self.torso.tau_limits_nm, rob, self.task.transfer_dwell_s,
-                         (lo[0], hi[-1], self.task.torque_rate_nm_s), max(m_from, m_to), setting="transfer_dwell_s",
-                         context=f"the load changing from {m_from:g} to {m_to:g} kg at the end of the previous move: ")
-        self.phases.append(ph)
-        return ph
-
-    def finish(self) -> TaskResult:
-        """Assemble the table, check it as ``torso check`` does and re-check its collisions densely."""
-        task = self.task
-        table = assemble_table(self.torso, self.phases, lambda m: models.dynamics(self.torso, m), self.rate_hz)
-        tc = time.perf_counter()
-        rob_kw = {"force_margin_n": self.margins.force_margin_n, "headroom_nm": self.margins.tau_margin_nm} \
-            if task.robust else {}
-        final = check_table(table, self.torso, min_rate_hz=min(self.rate_hz, 100.0), phase_loads=self.loads,
-                            torque_rate_limit_nm_s=task.torque_rate_nm_s, accel_limit_rad_s2=task.accel_limit_rad_s2,
-                            **rob_kw)
-        self.timings["check_s"] = time.perf_counter() - tc
-        tk = time.perf_counter()
-        coll = verify_collisions(table.t_s, table.phase, table.q, move_contexts(self.scene, self.model, self.loads),
-                                 DEFAULT_MARGIN_M, anchors={})
-        self.timings["collision_s"] = time.perf_counter() - tk
-        if not final.ok:
-            return self.result(Status.VERIFY_FAILED, f"the exported trajectory failed its check: "
-                                                     f"{final.violations[0].message}", None, coll)
-        if not coll.ok:
-            return self.result(Status.VERIFY_FAILED, f"the exported trajectory failed its collision re-check: "
-                                                     f"{coll.message}", None, coll)
-        return self.result(Status.OK, "", table, coll)
+        return Dwell(name, max(m_from, m_to), dyn_a + dyn_b, rob, self.task.transfer_dwell_s, (lo[0], hi[-1]),
+                     setting="transfer_dwell_s",
+                     context=f"the load changing from {m_from:g} to {m_to:g} kg at the end of the previous move: ")

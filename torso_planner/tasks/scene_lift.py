@@ -25,20 +25,16 @@ import logging
 import time
 
 
-from torso_planner.workspace import cache as models
-from torso_planner.tasks.lift_result import LiftResult, assemble_table, fail_result, sum_timings
-from torso_planner.tasks.dwell import dwell_phase
+from torso_planner.plan.objectives import TIME_OPTIMAL_VERTEX_COST_S
+from torso_planner.status import Status
+from torso_planner.tasks.lift_result import LiftResult, fail_result, sum_timings
 from torso_planner.tasks.lift_task import LiftTask, task_models, task_phases
-from torso_planner.tasks.corner_split import retime_split_phase
-from torso_planner.tasks.phase import PhaseResult
-from torso_planner.plan.scene_check import DEFAULT_MARGIN_M
+from torso_planner.tasks.phase_list import Dwell, Motion, finish_phases, run_phases
 from torso_planner.tasks.scene_task import plan_scene_task
 from torso_planner.verify.phase_context import phase_contexts
-from torso_planner.verify.scene_verify import verify_collisions
-from torso_planner.status import Status
+from torso_planner.verify.phase_loads import lift_phase_loads
+from torso_planner.workspace import cache as models
 from torso_planner.world.robot_model import RobotCollisionModel
-from torso_planner.plan.objectives import TIME_OPTIMAL_VERTEX_COST_S
-from torso_planner.verify.check import check_table
 
 log = logging.getLogger(__name__)
 
@@ -95,52 +91,35 @@ def solve_scene_lift(task: LiftTask, *, export_rate_hz: float = 1000.0) -> LiftR
     dyn_a = models.dynamics(torso, 0.0)
     dyn_l_ends = tuple(models.dynamics(torso, m) for m in rob_l.payload_ends_kg)
     by_name = {p.name: p for p in plan.phases}
-    phases: list[PhaseResult] = []
+    listed = []
     for name in task_phases(task):
         if name in ("grasp", "release"):
             ends = dyn_l_ends if name == "grasp" else (dyn_a,) + dyn_l_ends
-            ph = dwell_phase(name, phases[-1].joint_path.q[-1], torso, ends, tau_limits, rob_l, task.grasp_dwell_s,
-                             (dyn_a, dyn_l_ends[-1], task.torque_rate_nm_s), task.payload_kg)
-        else:
-            sp = by_name[name]
-            held = name in HELD_MOTIONS
-            base = dict(name=name, payload_kg=task.payload_kg if held else 0.0,
-                        plan_timings={"total_s": sp.time_s},
-                        n_validity_checks=0 if sp.plan is None else sp.plan.n_validity_checks,
-                        planner_direct=bool(sp.straight_valid))
-            # a planned phase may be split at its sharp corners (each piece rest to rest) when that
-            # is shorter; the vertical edges have none (``torso_planner.tasks.corner_split``)
-            split = sp.plan is not None and sp.margin_m is not None and task.torque_rate_nm_s is not None
-            ph = retime_split_phase(name, sp.path, sp.joint_path, sp.clearance if split else None, sp.margin_m,
-                                    dyn_l_ends if held else dyn_a, torso, tau_limits, task, base["payload_kg"],
-                                    rob_l if held else rob_a, ws=ws_l if held else ws_a, base=base)
-        phases.append(ph)
-        if ph.status is not Status.OK:
-            return fail(ph.status, ph.reason, phases)
-
-    table = assemble_table(torso, phases, lambda m: models.dynamics(torso, m), export_rate_hz)
+            listed.append(Dwell(name, task.payload_kg, ends, rob_l, task.grasp_dwell_s, (dyn_a, dyn_l_ends[-1])))
+            continue
+        sp = by_name[name]
+        held = name in HELD_MOTIONS
+        base = dict(name=name, payload_kg=task.payload_kg if held else 0.0, plan_timings={"total_s": sp.time_s},
+                    n_validity_checks=0 if sp.plan is None else sp.plan.n_validity_checks,
+                    planner_direct=bool(sp.straight_valid))
+        # a planned phase may be split at its sharp corners (each piece rest to rest) when that
+        # is shorter; the vertical edges have none (``torso_planner.tasks.corner_split``)
+        split = sp.plan is not None and sp.margin_m is not None and task.torque_rate_nm_s is not None
+        listed.append(Motion(name, base["payload_kg"], sp.path, sp.joint_path, ws_l if held else ws_a,
+                             rob_l if held else rob_a, dyn_l_ends if held else dyn_a, base,
+                             sp.clearance if split else None, sp.margin_m))
+    phases = run_phases(listed, torso, task)
+    if phases[-1].status is not Status.OK:
+        return fail(phases[-1].status, phases[-1].reason, phases)
     holds = {p.name: p.clearance.model.hold(p.hold) for p in plan.phases if p.name in HELD_MOTIONS}
-    tc = time.perf_counter()
     contexts = phase_contexts(scene, collision_model(task), task_phases(task), holds, task.place)
-    final = check_table(table, torso, task_payload_kg=float(task.payload_kg), min_rate_hz=min(export_rate_hz, 100.0),
-                        torque_rate_limit_nm_s=task.torque_rate_nm_s, phases=task_phases(task),
-                        **rob_l.check_kwargs(task.payload_kg))
-    tk = time.perf_counter()
-    coll = verify_collisions(table.t_s, table.phase, table.q, contexts, DEFAULT_MARGIN_M, anchors=anchors(task))
-    timings["collision_s"] = time.perf_counter() - tk
-    timings = sum_timings(timings, phases)
-
-    def result(status, reason, tab):
-        timings["check_s"] = time.perf_counter() - tc
-        timings["total_s"] = time.perf_counter() - t0
-        peak = None if tab is None else tuple(float(max(p.verify.tau_ratios[i] for p in phases)) for i in range(2))
-        log.info("lift in scene %s: %s %s", scene.name, status, reason)
-        return LiftResult(status, reason, task, None, tuple(phases), tab, timings, peak, scene_plan=plan,
-                          collision=coll, holds=holds)
-
-    if not final.ok:
-        return result(Status.VERIFY_FAILED, f"exported trajectory failed its check: {final.violations[0].message}",
-                      None)
-    if not coll.ok:
-        return result(Status.VERIFY_FAILED, f"exported trajectory failed its collision re-check: {coll.message}", None)
-    return result(Status.OK, "", table)
+    kw = rob_l.check_kwargs(task.payload_kg)
+    fin = finish_phases(phases, torso, task, lift_phase_loads(task_phases(task), task.payload_kg,
+                                                              kw["payload_tolerance_kg"]), export_rate_hz,
+                        robust_kwargs=kw, collision=(contexts, anchors(task)))
+    timings = dict(sum_timings(timings, phases), **fin.timings, total_s=time.perf_counter() - t0)
+    ok = fin.status is Status.OK
+    peak = tuple(float(max(p.verify.tau_ratios[i] for p in phases)) for i in range(2)) if ok else None
+    log.info("lift in scene %s: %s %s", scene.name, fin.status, fin.reason)
+    return LiftResult(fin.status, fin.reason, task, None, tuple(phases), fin.table if ok else None, timings, peak,
+                      scene_plan=plan, collision=fin.collision, holds=holds)
