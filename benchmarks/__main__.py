@@ -22,6 +22,7 @@ BENCHMARKS: dict[str, str] = {
     "corner_split": "benchmarks.bench_corner_split",
     "objective": "benchmarks.bench_objective",
     "summary": "benchmarks.summary",
+    "commits": "benchmarks.bench_commits",
 }
 ALL = ("feasibility", "planner", "throughput", "execution", "capability", "collision", "scene_lift", "scene_plan",
        "summary")
