@@ -21,9 +21,10 @@ from torso_planner.tasks.capability import DEFAULT_SETTINGS, CapabilitySetting, 
 from torso_planner.tasks.capability_plots import plot_curves, plot_top_view
 from torso_planner.execute.animation import animate_execution
 from torso_planner.execute.simulate import execute
-from torso_planner.errors import InvalidInputError, TaskFileError
+from torso_planner.errors import InvalidInputError
 from torso_planner.tasks.export import export_result
 from torso_planner.tasks.lift import LiftTask, solve_lift
+from torso_planner.tasks.moves import read_task_table
 from torso_planner.tasks.capability import capability_hint
 from torso_planner.model.margins import Margins
 from torso_planner.workspace.plots import plot_kinematic_workspace, plot_load_cases, save_figure
@@ -167,31 +168,6 @@ def _print_summary(res, files, out=None) -> None:
         w(f"wrote {v}")
 
 
-def _load_task_file(path) -> dict:
-    from pathlib import Path
-
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError:
-        raise TaskFileError(p, "is not a text file (not UTF-8): expected a JSON or TOML task file") from None
-    except OSError as exc:
-        raise TaskFileError(p, f"cannot read task file: {exc}") from exc
-    try:
-        if p.suffix.lower() == ".toml":
-            import tomllib
-            d = tomllib.loads(text)
-        else:
-            d = json.loads(text)
-    except ValueError as exc:
-        raise TaskFileError(p, f"not valid {'TOML' if p.suffix.lower() == '.toml' else 'JSON'}: {exc}") from exc
-    if isinstance(d, dict) and isinstance(d.get("task"), dict):
-        d = d["task"]
-    if not isinstance(d, dict):
-        raise TaskFileError(p, "expected a table of LiftTask fields")
-    return d
-
-
 def _task_from_args(args, task_cls):
     over = {field: getattr(args, dest) for dest, field in TASK_OPTIONS.items() if getattr(args, dest) is not None}
     if "robust" in over:
@@ -199,7 +175,7 @@ def _task_from_args(args, task_cls):
     if over.get("torque_rate_limit_nm_s") == "none":
         over["torque_rate_limit_nm_s"] = None
     if args.task:             # a task file's own values, the options on top (a new --torso brings its stand and reach)
-        task = task_cls.from_dict(dict(_load_task_file(args.task), **over))
+        task = task_cls.from_dict(dict(read_task_table(args.task, "LiftTask"), **over))
     else:
         over.setdefault("payload_kg", args.payload_default)
         task = task_cls(**over)

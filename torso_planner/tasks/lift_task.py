@@ -7,40 +7,30 @@ import math
 from dataclasses import dataclass, fields
 
 
+from torso_planner.errors import InvalidInputError
 from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
-from torso_planner.model.torso import Torso
-from torso_planner.validate import boolean, integer, number, text
-
-from torso_planner.workspace import cache as models
-from torso_planner.verify.check_basis import MAX_PAYLOAD_KG
-from torso_planner.errors import InvalidInputError
-from torso_planner.tasks.grasp import ReachModel
-from torso_planner.plan.registry import check_planner_name
-from torso_planner.retime.robust import DEFAULT_PAYLOAD_TOLERANCE, Robustness, default_torque_rate_nm_s
-from torso_planner.verify.sidecar import phases_of
-from torso_planner.world import Scene, load_scene
-from torso_planner.model.robot_file import torso_from_dict
-from torso_planner.plan.objectives import check_objective_name
 from torso_planner.model.robot_file import torso_to_dict
+from torso_planner.model.torso import Torso
+from torso_planner.retime.robust import Robustness
+from torso_planner.tasks.grasp import ReachModel
+from torso_planner.tasks.task_settings import (MAX_ACCEL_RAD_S2, MAX_DWELL_S, MAX_GRIDPOINTS, MAX_TAU_LIMIT_NM,
+                                               MAX_TIME_LIMIT_S, MIN_DWELL_S, TaskSettings, check_settings)
+from torso_planner.validate import number, text
+from torso_planner.verify.check_basis import MAX_PAYLOAD_KG
+from torso_planner.verify.sidecar import phases_of
+from torso_planner.workspace import cache as models
+from torso_planner.world import Scene, load_scene
 
+__all__ = ["LiftTask", "object_position", "task_models", "task_phases", "with_overrides", "MAX_DISTANCE_M",
+           "MAX_ACCEL_RAD_S2", "MAX_DWELL_S", "MAX_GRIDPOINTS", "MAX_TAU_LIMIT_NM", "MAX_TIME_LIMIT_S", "MIN_DWELL_S"]
 
 MAX_DISTANCE_M = 100.0
 """Largest |object distance| accepted [m] (anything beyond the arms is unreachable anyway)."""
-MAX_TAU_LIMIT_NM = 1e6
-"""Largest torque limit accepted [N m]."""
-MAX_TIME_LIMIT_S = 3600.0
-"""Largest planning time limit per phase [s]."""
-MIN_DWELL_S, MAX_DWELL_S = 0.05, 60.0
-"""Range of the grasp dwell [s]: hands need time to close, and the exported table grows with it."""
-MAX_ACCEL_RAD_S2 = 1e6
-"""Largest joint acceleration limit accepted [rad/s^2]."""
-MAX_GRIDPOINTS = 20000
-"""Most TOPP-RA gridpoints per phase (time and memory grow linearly)."""
 
 
 @dataclass(frozen=True)
-class LiftTask:
+class LiftTask(TaskSettings):
     """Parameters of one lift (all have defaults; units in the names).
 
     Attributes:
@@ -123,35 +113,10 @@ class LiftTask:
         set_("object_distance_m", number(self.object_distance_m, "object_distance_m", lo=-MAX_DISTANCE_M,
                                          hi=MAX_DISTANCE_M, unit="m"))
         set_("payload_kg", number(self.payload_kg, "payload_kg", lo=0.0, hi=MAX_PAYLOAD_KG, unit="kg"))
-        if self.payload_tolerance_kg is not None:
-            set_("payload_tolerance_kg", number(self.payload_tolerance_kg, "payload_tolerance_kg", lo=0.0,
-                                                hi=MAX_PAYLOAD_KG, unit="kg"))
-        set_("robust", boolean(self.robust, "robust"))
-        if self.torque_rate_limit_nm_s is not None and self.torque_rate_limit_nm_s != "default":
-            set_("torque_rate_limit_nm_s", number(self.torque_rate_limit_nm_s, "torque_rate_limit_nm_s", lo=0.0,
-                                                  lo_open=True, hi=1e7, unit="N m/s"))
+        check_settings(self)
         set_("object_azimuth_deg", number(self.object_azimuth_deg, "object_azimuth_deg", lo=-3600.0, hi=3600.0,
                                           unit="deg"))
-        if self.tau_limit_nm is not None:
-            set_("tau_limit_nm", number(self.tau_limit_nm, "tau_limit_nm", lo=0.0, lo_open=True,
-                                        hi=MAX_TAU_LIMIT_NM, unit="N m"))
-        if isinstance(self.margins, str):
-            Margins.named(self.margins)
-        elif isinstance(self.margins, dict):
-            set_("margins", Margins.from_dict(self.margins))
-        elif not isinstance(self.margins, Margins):
-            raise InvalidInputError("margins", f"expected 'default', 'none' or a table of Margins fields, "
-                                               f"got {self.margins!r}")
-        check_planner_name(text(self.planner, "planner"))     # an excluded planner keeps its reason
-        set_("seed", integer(self.seed, "seed", lo=0, hi=2 ** 31 - 1))
-        set_("time_limit_s", number(self.time_limit_s, "time_limit_s", lo=0.0, lo_open=True, hi=MAX_TIME_LIMIT_S,
-                                    unit="s"))
-        set_("allow_direct", boolean(self.allow_direct, "allow_direct"))
         set_("grasp_dwell_s", number(self.grasp_dwell_s, "grasp_dwell_s", lo=MIN_DWELL_S, hi=MAX_DWELL_S, unit="s"))
-        if self.accel_limit_rad_s2 is not None:
-            set_("accel_limit_rad_s2", number(self.accel_limit_rad_s2, "accel_limit_rad_s2", lo=0.0, lo_open=True,
-                                              hi=MAX_ACCEL_RAD_S2, unit="rad/s^2"))
-        set_("gridpoints", integer(self.gridpoints, "gridpoints", lo=10, hi=MAX_GRIDPOINTS))
         if self.stand_q_deg is not None:
             if isinstance(self.stand_q_deg, (str, bytes, dict)) or not hasattr(self.stand_q_deg, "__len__") \
                     or len(self.stand_q_deg) != 2:
@@ -162,10 +127,6 @@ class LiftTask:
             set_("reach", ReachModel.from_dict(self.reach))
         elif self.reach is not None and not isinstance(self.reach, ReachModel):
             raise InvalidInputError("reach", f"expected a table of ReachModel fields, got {self.reach!r}")
-        if isinstance(self.torso, dict):
-            set_("torso", torso_from_dict(self.torso, "task.torso"))
-        elif not isinstance(self.torso, Torso):
-            text(self.torso, "torso")
         robot = self.robot()                        # a bad name or file fails here, by name
         if self.reach is None and robot.reach is None:
             raise InvalidInputError("reach", f"the robot {robot.name!r} has no reach model ([reach] table of its "
@@ -179,7 +140,6 @@ class LiftTask:
             set_("object_distance_m", distance_m)
             set_("object_azimuth_deg", azimuth_deg)
         if self.objective is not None:
-            check_objective_name(text(self.objective, "objective"))
             if self._scene is None:
                 raise InvalidInputError("objective", f"an optimization objective ({self.objective!r}) is used when "
                                                      "planning in a scene (--scene FILE|NAME); the empty world's "
@@ -194,10 +154,6 @@ class LiftTask:
             set_("reach", robot.reach)
 
     # ------------------------------------------------------------ derived
-    def robot(self) -> Torso:
-        """The robot description of the task (its file is read once per version: cached)."""
-        return Torso.load(self.torso)
-
     def scene_obj(self):
         """The task's ``torso_planner.world.Scene`` (loaded once, at construction), or None for the empty world."""
         return self._scene
@@ -212,36 +168,14 @@ class LiftTask:
         """The reach model of the grasp: the task's, else the robot's (= ``reach``)."""
         return self.reach
 
-    def torso_model(self) -> Torso:
-        """The robot with the task's torque limit applied (``tau_limit_nm``)."""
-        t = self.robot()
-        if self.tau_limit_nm is not None:
-            lim = float(self.tau_limit_nm)
-            t = t.with_tau_limits(((-lim, lim), (-lim, lim)))
-        return t
-
     def robustness(self, payload_kg: float | None = None) -> Robustness:
         """What the retimed phases must tolerate when carrying ``payload_kg`` (default: the task's;
         0 for the approach, whose upper body is known)."""
-        m = float(self.payload_kg if payload_kg is None else payload_kg)
-        if not self.robust:
-            return Robustness.nominal(m)
-        return Robustness.of(m, self.payload_tolerance_applied_kg(m), self.margins_obj())
+        return self.robustness_of(self.payload_kg if payload_kg is None else payload_kg)
 
     def payload_tolerance_applied_kg(self, payload_kg: float | None = None) -> float:
-        """The payload tolerance [kg] the retiming applies when carrying ``payload_kg`` (default: the
-        task's): 0 for a nominal task or no payload, else the task's (None: 10 % of the payload)."""
-        m = float(self.payload_kg if payload_kg is None else payload_kg)
-        if not self.robust or m == 0.0:
-            return 0.0
-        return DEFAULT_PAYLOAD_TOLERANCE * m if self.payload_tolerance_kg is None else float(self.payload_tolerance_kg)
-
-    @property
-    def torque_rate_nm_s(self) -> float | None:
-        """The torque-rate bound applied [N m/s] (None: none), resolving "default"."""
-        if self.torque_rate_limit_nm_s == "default":
-            return default_torque_rate_nm_s(self.robust, self.margins_obj().tau_margin_nm)
-        return self.torque_rate_limit_nm_s
+        """The payload tolerance [kg] the retiming applies when carrying ``payload_kg`` (default: the task's)."""
+        return self.tolerance_kg(self.payload_kg if payload_kg is None else payload_kg)
 
     def load_cases(self) -> tuple[Load, Load]:
         """(approach, lift) load cases of the workspaces the task is planned in: the upper body alone,
@@ -255,9 +189,6 @@ class LiftTask:
         the interval's top."""
         a, lift = self.load_cases()
         return a if phase == "approach" else lift
-
-    def margins_obj(self) -> Margins:
-        return Margins.named(self.margins) if isinstance(self.margins, str) else self.margins
 
     def to_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in fields(self)}

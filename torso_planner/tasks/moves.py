@@ -31,13 +31,11 @@ from pathlib import Path
 
 from torso_planner.errors import InvalidInputError, TaskFileError
 from torso_planner.model.margins import Margins
-from torso_planner.model.robot_file import torso_from_dict, torso_to_dict
+from torso_planner.model.robot_file import torso_to_dict
 from torso_planner.model.torso import Torso
-from torso_planner.plan.objectives import check_objective_name
-from torso_planner.plan.registry import check_planner_name
-from torso_planner.retime.robust import DEFAULT_PAYLOAD_TOLERANCE, Robustness, default_torque_rate_nm_s
-from torso_planner.tasks.lift_task import MAX_ACCEL_RAD_S2, MAX_DWELL_S, MAX_GRIDPOINTS, MAX_TIME_LIMIT_S, MIN_DWELL_S
-from torso_planner.validate import boolean, integer, number, text
+from torso_planner.retime.robust import Robustness
+from torso_planner.tasks.task_settings import MAX_DWELL_S, MIN_DWELL_S, TaskSettings, check_settings
+from torso_planner.validate import number, text
 from torso_planner.verify.check_basis import MAX_PAYLOAD_KG
 from torso_planner.world import Scene, load_scene
 
@@ -116,7 +114,7 @@ class Move:
 
 
 @dataclass(frozen=True)
-class Task:
+class Task(TaskSettings):
     """A list of moves and how they are planned, retimed and verified (units in the names).
 
     Attributes:
@@ -164,39 +162,9 @@ class Task:
         if len(set(names)) != len(names):
             raise InvalidInputError("moves", f"move names must be unique, got {', '.join(names)}")
         set_("moves", moves)
-        if isinstance(self.margins, str):
-            Margins.named(self.margins)
-        elif isinstance(self.margins, dict):
-            set_("margins", Margins.from_dict(self.margins))
-        elif not isinstance(self.margins, Margins):
-            raise InvalidInputError("margins", f"expected 'default', 'none' or a table of Margins fields, got "
-                                               f"{self.margins!r}")
-        set_("robust", boolean(self.robust, "robust"))
-        if self.payload_tolerance_kg is not None:
-            set_("payload_tolerance_kg", number(self.payload_tolerance_kg, "payload_tolerance_kg", lo=0.0,
-                                                hi=MAX_PAYLOAD_KG, unit="kg"))
-        if self.torque_rate_limit_nm_s not in (None, "default"):
-            set_("torque_rate_limit_nm_s", number(self.torque_rate_limit_nm_s, "torque_rate_limit_nm_s", lo=0.0,
-                                                  lo_open=True, hi=1e7, unit="N m/s"))
+        check_settings(self)
         set_("transfer_dwell_s", number(self.transfer_dwell_s, "transfer_dwell_s", lo=MIN_DWELL_S, hi=MAX_DWELL_S,
                                         unit="s"))
-        check_planner_name(text(self.planner, "planner"))
-        set_("seed", integer(self.seed, "seed", lo=0, hi=2 ** 31 - 1))
-        set_("time_limit_s", number(self.time_limit_s, "time_limit_s", lo=0.0, lo_open=True, hi=MAX_TIME_LIMIT_S,
-                                    unit="s"))
-        set_("allow_direct", boolean(self.allow_direct, "allow_direct"))
-        if self.objective is not None:
-            check_objective_name(text(self.objective, "objective"))
-        if self.tau_limit_nm is not None:
-            set_("tau_limit_nm", number(self.tau_limit_nm, "tau_limit_nm", lo=0.0, lo_open=True, hi=1e6, unit="N m"))
-        if self.accel_limit_rad_s2 is not None:
-            set_("accel_limit_rad_s2", number(self.accel_limit_rad_s2, "accel_limit_rad_s2", lo=0.0, lo_open=True,
-                                              hi=MAX_ACCEL_RAD_S2, unit="rad/s^2"))
-        set_("gridpoints", integer(self.gridpoints, "gridpoints", lo=10, hi=MAX_GRIDPOINTS))
-        if isinstance(self.torso, dict):
-            set_("torso", torso_from_dict(self.torso, "task.torso"))
-        elif not isinstance(self.torso, Torso):
-            text(self.torso, "torso")
         self.robot()                                  # a bad robot name or file fails here, by name
         set_("_scene", _resolve_scene(self.scene))
         if isinstance(self.scene, dict):
@@ -218,43 +186,13 @@ class Task:
     def phase_names(self) -> tuple[str, ...]:
         return tuple(self.phase_names_of(self.moves))
 
-    def robot(self) -> Torso:
-        return Torso.load(self.torso)
-
-    def torso_model(self) -> Torso:
-        """The robot with the task's torque limit applied."""
-        t = self.robot()
-        if self.tau_limit_nm is not None:
-            lim = float(self.tau_limit_nm)
-            t = t.with_tau_limits(((-lim, lim), (-lim, lim)))
-        return t
-
     def scene_obj(self) -> Scene:
         """The task's scene (the empty world: a scene without solids)."""
         return self._scene
 
-    def margins_obj(self) -> Margins:
-        return Margins.named(self.margins) if isinstance(self.margins, str) else self.margins
-
-    def tolerance_kg(self, payload_kg: float) -> float:
-        """The payload tolerance [kg] applied when carrying ``payload_kg``: 0 for a nominal task or no payload."""
-        m = float(payload_kg)
-        if not self.robust or m == 0.0:
-            return 0.0
-        return DEFAULT_PAYLOAD_TOLERANCE * m if self.payload_tolerance_kg is None else float(self.payload_tolerance_kg)
-
     def robustness(self, payload_kg: float) -> Robustness:
         """What a move carrying ``payload_kg`` must tolerate."""
-        if not self.robust:
-            return Robustness.nominal(float(payload_kg))
-        return Robustness.of(float(payload_kg), self.tolerance_kg(payload_kg), self.margins_obj())
-
-    @property
-    def torque_rate_nm_s(self) -> float | None:
-        """The torque-rate bound applied [N m/s] (None: none), "default" resolved."""
-        if self.torque_rate_limit_nm_s == "default":
-            return default_torque_rate_nm_s(self.robust, self.margins_obj().tau_margin_nm)
-        return self.torque_rate_limit_nm_s
+        return self.robustness_of(payload_kg)
 
     def to_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
@@ -299,24 +237,34 @@ def _resolve_scene(scene) -> Scene:
     raise InvalidInputError("scene", f"expected a shipped scene name, a scene file or a scene table, got {scene!r}")
 
 
-def load_task_file(path) -> Task:
-    """The ``Task`` of a TOML or JSON task file (a ``trajectory.json`` of ``torso plan`` works too: its
-    ``task``); ``TaskFileError`` naming the file for unreadable input, ``InvalidInputError`` for bad fields."""
+def read_task_table(path, what: str) -> dict:
+    """The table of a TOML (``.toml``) or JSON task file -- a sidecar's ``task`` when it is one --;
+    ``TaskFileError`` naming the file for anything unreadable or not a table (``what``: the fields expected)."""
     p = Path(path)
     try:
         raw = p.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError:
-        raise TaskFileError(p, "is not a text file (not UTF-8): expected a TOML or JSON task file") from None
+        raise TaskFileError(p, "is not a text file (not UTF-8): expected a JSON or TOML task file") from None
     except OSError as exc:
-        raise TaskFileError(p, f"cannot read task file: {exc}") from None
+        raise TaskFileError(p, f"cannot read task file: {exc}") from exc
+    toml = p.suffix.lower() == ".toml"
     try:
-        d = tomllib.loads(raw) if p.suffix.lower() == ".toml" else json.loads(raw)
+        d = tomllib.loads(raw) if toml else json.loads(raw)
     except (ValueError, RecursionError) as exc:
-        raise TaskFileError(p, f"not valid {'TOML' if p.suffix.lower() == '.toml' else 'JSON'}: {exc}") from None
+        raise TaskFileError(p, f"not valid {'TOML' if toml else 'JSON'}: {exc}") from exc
     if isinstance(d, dict) and isinstance(d.get("task"), dict):
         d = d["task"]
-    if not isinstance(d, dict) or "moves" not in d:
-        raise TaskFileError(p, "expected a table of Task fields with [[moves]] entries")
+    if not isinstance(d, dict):
+        raise TaskFileError(p, f"expected a table of {what} fields")
+    return d
+
+
+def load_task_file(path) -> Task:
+    """The ``Task`` of a TOML or JSON task file (a ``trajectory.json`` of ``torso plan`` works too: its
+    ``task``); ``TaskFileError`` naming the file for unreadable input, ``InvalidInputError`` for bad fields."""
+    d = read_task_table(path, "Task")
+    if "moves" not in d:
+        raise TaskFileError(Path(path), "expected a table of Task fields with [[moves]] entries")
     return Task.from_dict(d)
 
 
