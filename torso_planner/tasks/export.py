@@ -65,6 +65,35 @@ def robustness_record(task) -> dict:
                               "peak_rate_factor": RAMP_PEAK_SLOPE}}
 
 
+def clear_outputs(out: Path, written) -> None:
+    """Remove the sidecar first, then every file of ``OUTPUT_FILES`` this run does not write (``written``)."""
+    (out / "trajectory.json").unlink(missing_ok=True)
+    for name in OUTPUT_FILES:
+        if name not in written:
+            (out / name).unlink(missing_ok=True)
+
+
+def finish_outputs(out: Path, table, sidecar: dict, files: dict, figures_of: dict) -> dict:
+    """Write ``table`` (or nothing), the figures (``figures_of``: {kind: callable(path) -> path} by file
+    name), the csv record and, last, the sidecar; return {kind: path}."""
+    if table is not None:
+        sidecar["csv"] = {"file": "trajectory.csv", "rows": len(table),
+                          "rate_hz": round((len(table) - 1) / max(table.duration_s, 1e-9), 3)}
+    for name, (kind, draw) in figures_of.items():
+        files[kind] = str(draw(out / name))
+    sidecar["files"] = {k: Path(v).name for k, v in files.items()}
+    jpath = out / "trajectory.json"
+    write_text_atomic(jpath, json.dumps(sidecar, indent=2, default=str))
+    files["json"] = str(jpath)
+    return files
+
+
+def table_figures(table, torso) -> dict:
+    """The figures of a trajectory table: torques against the limits, joint speeds against theirs."""
+    return {"torques.png": ("torques_png", lambda p: figures.torque_figure(table, torso.tau_limits_nm, p)),
+            "joints.png": ("joints_png", lambda p: figures.joints_figure(table, torso.speed_limits_rad_s, p))}
+
+
 def export_result(result, out_dir, *, figures_too: bool = True, also_written=()) -> dict:
     """Write ``trajectory.csv``, ``trajectory.json`` and (if ok) the figures; return {kind: path}.
 
@@ -81,10 +110,7 @@ def export_result(result, out_dir, *, figures_too: bool = True, also_written=())
             written.add("scene_side.png")
         if result.table is not None:
             written |= {"torques.png", "joints.png"}
-    (out / "trajectory.json").unlink(missing_ok=True)
-    for name in OUTPUT_FILES:
-        if name not in written:
-            (out / name).unlink(missing_ok=True)
+    clear_outputs(out, written)
     task = result.task
     torso = task.torso_model()
     files = {}
@@ -116,18 +142,11 @@ def export_result(result, out_dir, *, figures_too: bool = True, also_written=())
             "ok": result.collision.ok, "min_clearance_m": result.collision.min_clearance_m,
             "min_evaluated_m": result.collision.min_evaluated_m,
             "required_m": result.collision.required_m, "per_phase_min_m": result.collision.per_phase}
-    if result.table is not None:
-        sidecar["csv"] = {"file": "trajectory.csv", "rows": len(result.table),
-                          "rate_hz": round((len(result.table) - 1) / max(result.table.duration_s, 1e-9), 3)}
+    draw = {}
     if figures_too:
-        files["workspace_png"] = str(figures.workspace_figure(result, out / "workspace.png"))
+        draw["workspace.png"] = ("workspace_png", lambda p: figures.workspace_figure(result, p))
         if sc is not None:
-            files["scene_side_png"] = str(figures.scene_figure(result, out / "scene_side.png"))
+            draw["scene_side.png"] = ("scene_side_png", lambda p: figures.scene_figure(result, p))
         if result.table is not None:
-            files["torques_png"] = str(figures.torque_figure(result.table, torso.tau_limits_nm, out / "torques.png"))
-            files["joints_png"] = str(figures.joints_figure(result.table, torso.speed_limits_rad_s, out / "joints.png"))
-    sidecar["files"] = {k: Path(v).name for k, v in files.items()}
-    jpath = out / "trajectory.json"
-    write_text_atomic(jpath, json.dumps(sidecar, indent=2, default=str))
-    files["json"] = str(jpath)
-    return files
+            draw.update(table_figures(result.table, torso))
+    return finish_outputs(out, result.table, sidecar, files, draw)

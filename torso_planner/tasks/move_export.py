@@ -10,14 +10,11 @@ write are removed first (``torso_planner.tasks.export``'s rule).
 """
 from __future__ import annotations
 
-import json
 import platform
 from pathlib import Path
 
-from torso_planner.files import write_text_atomic
 from torso_planner.model.robot_file import torso_to_dict
-from torso_planner.tasks import figures
-from torso_planner.tasks.export import OUTPUT_FILES
+from torso_planner.tasks.export import clear_outputs, finish_outputs, table_figures
 from torso_planner.tasks.load_transfer import RAMP_PEAK_SLOPE
 from torso_planner.verify.sidecar import MOVES_KIND
 
@@ -42,10 +39,7 @@ def export_task_result(result, out_dir, *, figures_too: bool = True) -> dict:
         written.add("trajectory.csv")
         if figures_too:
             written |= {"torques.png", "joints.png"}
-    (out / "trajectory.json").unlink(missing_ok=True)
-    for name in OUTPUT_FILES:
-        if name not in written:
-            (out / name).unlink(missing_ok=True)
+    clear_outputs(out, written)
     task = result.task
     torso = task.torso_model()
     m = task.margins_obj()
@@ -72,14 +66,5 @@ def export_task_result(result, out_dir, *, figures_too: bool = True) -> dict:
                          for p in result.phases],
         "environment": {"python": platform.python_version(), "machine": platform.machine()},
     }
-    if result.table is not None:
-        sidecar["csv"] = {"file": "trajectory.csv", "rows": len(result.table),
-                          "rate_hz": round((len(result.table) - 1) / max(result.table.duration_s, 1e-9), 3)}
-        if figures_too:
-            files["torques_png"] = str(figures.torque_figure(result.table, torso.tau_limits_nm, out / "torques.png"))
-            files["joints_png"] = str(figures.joints_figure(result.table, torso.speed_limits_rad_s, out / "joints.png"))
-    sidecar["files"] = {k: Path(v).name for k, v in files.items()}
-    jpath = out / "trajectory.json"
-    write_text_atomic(jpath, json.dumps(sidecar, indent=2, default=str))
-    files["json"] = str(jpath)
-    return files
+    draw = table_figures(result.table, torso) if figures_too and result.table is not None else {}
+    return finish_outputs(out, result.table, sidecar, files, draw)
