@@ -16,6 +16,9 @@ DEFAULT_ROBOT = "justin-conservative"
 Every run takes its geometry, masses and boundary torque limits from the ``torso`` it is given."""
 TAU_LIMITS_NM = Torso.preset(DEFAULT_ROBOT).tau_limits_nm
 """Conservative limits of the experiments (Sec. III-A) [N m], read from justin-conservative.toml."""
+ACTUATOR_LIMITS_NM = Torso.justin().tau_limits_nm
+"""Where the plant's actuators saturate in every run [N m]: Rollin' Justin's own motor limits (Sec.
+III-A), read from justin.toml; the boundaries use the limits of the robot the experiment is given."""
 
 EXP1_START_DEG = (-30.0, 80.0)
 """Start configuration (q2, q3) [deg] of both experiments: TCP at about (0.08, 0.45) m."""

@@ -1,10 +1,10 @@
 """Experiments 1 and 2 of the paper (Sec. III) in simulation, with figures like Fig. 5-8 and metrics.
 
 Setup (paper Sec. III-A): F_load = 470 N, alpha = 90 deg, torque limits +-140 N m for the
-boundaries (the actuators saturate at +-230 N m), f_max = 50 N: the robot ``justin-conservative``
-(``DEFAULT_ROBOT``; any ``torso`` can be given: its geometry, upper body and torque limits are
-used). The plant is ``TorsoDynamics`` (Justin: 47.9 kg lumped at the TCP), the controller assumes
-the static load of the robot's upper body (Justin: 470 N).
+boundaries (the actuators saturate at Justin's +-230 N m, ``ACTUATOR_LIMITS_NM``), f_max = 50 N:
+the robot ``justin-conservative`` (``DEFAULT_ROBOT``; any ``torso`` can be given: its geometry,
+upper body and torque limits are used). The plant is ``TorsoDynamics`` (Justin: 47.9 kg lumped at
+the TCP), the controller assumes the static load of the robot's upper body (Justin: 470 N).
 
 * Experiment 1 (gravity compensation, xi = 0.3, d_start = 0.1 m): a scripted "hand-guiding"
   user. The hand is a spring-damper (``HandGuide``: 400 N/m, 80 N s/m, saturated at 45 N, a
@@ -52,8 +52,9 @@ from torso_planner.model.dynamics import TorsoDynamics
 from torso_planner.errors import InvalidInputError
 
 from torso_planner.control.experiment_metrics import summarize
-from torso_planner.control.experiment_setup import (DEFAULT_ROBOT, EXP1_START_DEG, EXP1_WAYPOINTS, EXP2_PROFILE,
-                                                    MARGINS_DEMO, TAU_LIMITS_NM, HandGuide, torque_profile)
+from torso_planner.control.experiment_setup import (ACTUATOR_LIMITS_NM, DEFAULT_ROBOT, EXP1_START_DEG, EXP1_WAYPOINTS,
+                                                    EXP2_PROFILE, MARGINS_DEMO, TAU_LIMITS_NM, HandGuide,
+                                                    torque_profile)
 from torso_planner.control.law import RepulsionController
 from torso_planner.control.potential import CubicPotential
 from torso_planner.control.repulsion import RepulsionField
@@ -137,7 +138,7 @@ def run_exp1(duration_s: float = 30.0, margins: Margins | None = None, xi: float
     torso, load, dyn, ctl = _setup(0.1, xi, margins, torso)
     q0 = np.array([0.0, *np.radians(EXP1_START_DEG)])
     res = simulate(dyn, ctl, q0, duration_s, dt_s=dt_s, external_force=HandGuide() if hand is None else hand,
-                   progress=progress)
+                   actuator_limit_nm=ACTUATOR_LIMITS_NM, progress=progress)
     return res, dict(summarize(res, torso, load), setup=controller_setup(ctl, dt_s))
 
 
@@ -151,7 +152,8 @@ def run_exp2(xi: float, duration_s: float = 5.0, dt_s: float = 1e-3, progress=No
     duration_s = check_duration(duration_s)
     torso, load, dyn, ctl = _setup(0.14, xi, None, torso)
     q0 = np.array([0.0, *np.radians(EXP1_START_DEG)])
-    res = simulate(dyn, ctl, q0, duration_s, dt_s=dt_s, extra_torque=torque_profile(), progress=progress)
+    res = simulate(dyn, ctl, q0, duration_s, dt_s=dt_s, extra_torque=torque_profile(),
+                   actuator_limit_nm=ACTUATOR_LIMITS_NM, progress=progress)
     return res, dict(summarize(res, torso, load), setup=controller_setup(ctl, dt_s))
 
 

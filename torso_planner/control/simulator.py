@@ -19,10 +19,11 @@ An optional ``progress(t_s, duration_s)`` callback is called about every 10 % of
 library does not print; the CLI shows it on stderr).
 
 First order; for the mass-spring part (k <= 1400 N/m on 48 kg, omega <= 5.4 rad/s) and dt = 1 ms
-the step is about 1/1000 of a period. ``sat`` clips to the *actuator* limits (default +-230 N m,
-Sec. III-A); the conservative +-140 N m limits of the experiments are not enforced by the plant,
-so their excursions can be measured. A singular mass matrix (the stretched pose q3 = 0) stops
-the run with a status, not an exception.
+the step is about 1/1000 of a period. ``sat`` clips tau2, tau3 to the *actuator* limits (default:
+the limits of the simulated torso, ``dynamics.torso.tau_limits_nm``); the experiments simulate the
+conservative boundary limits of Sec. III-A on actuators with Justin's own limits, so the boundary
+limits are not enforced by the plant and their excursions can be measured. A singular mass matrix
+(the stretched pose q3 = 0) stops the run with a status, not an exception.
 """
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from torso_planner.validate import as_points, finite_scalar
+from torso_planner.validate import as_points, finite_scalar, torque_limits
 from torso_planner.errors import InvalidInputError
 
 from torso_planner.control.law import RepulsionController
@@ -110,9 +111,19 @@ def _callback_value(value, name: str, width: int, t_s: float) -> np.ndarray:
     return arr
 
 
+def _actuator_limits(value) -> np.ndarray | None:
+    """``simulate``'s ``actuator_limit_nm`` as (2, 2) [[tau2_lo, tau2_hi], [tau3_lo, tau3_hi]] [N m]:
+    a number v -> +-v on both motors, a pair of (lo, hi) pairs as given; None stays None (the torso's)."""
+    if value is None:
+        return None
+    if np.ndim(value) == 0:
+        v = finite_scalar(value, "actuator_limit_nm", positive=True)
+        return np.array([[-v, v], [-v, v]])
+    return np.asarray(torque_limits(value, "actuator_limit_nm"), dtype=float)
+
+
 def simulate(dynamics, controller: RepulsionController, q0, duration_s: float, *, dt_s: float = 1e-3,
-             qd0=None, external_force=None, extra_torque=None, actuator_limit_nm: float = 230.0,
-             progress=None) -> SimResult:
+             qd0=None, external_force=None, extra_torque=None, actuator_limit_nm=None, progress=None) -> SimResult:
     """Simulate the closed loop for ``duration_s``.
 
     Args:
@@ -122,20 +133,21 @@ def simulate(dynamics, controller: RepulsionController, q0, duration_s: float, *
         duration_s: simulated time [s]; dt_s: fixed step [s] (default 1 ms).
         external_force: optional callable ``(t_s, tcp_m (2,), tcp_vel_m_s (2,)) -> (2,)`` force at the TCP [N].
         extra_torque: optional callable ``t_s -> (3,)`` joint torque added to the control law [N m].
-        actuator_limit_nm: saturation of tau2 and tau3 [N m] (the actuators, not the experiment limits).
+        actuator_limit_nm: saturation of tau2, tau3 [N m] (the actuators, not the experiment limits):
+            v (+-v), ((lo2, hi2), (lo3, hi3)), or None: the simulated ``dynamics.torso.tau_limits_nm``.
         progress: optional callable ``(t_s, duration_s) -> None``, called about every 10 % of the
             steps and once at the end (also when the run stops early) with the simulated time [s].
 
     Raises:
-        InvalidInputError: a bad state, a non-positive or non-finite duration / step / limit, or
-            more than ``MAX_STEPS`` steps (duration_s / dt_s).
+        InvalidInputError: a bad state or limit, a non-positive or non-finite duration / step, or more
+            than ``MAX_STEPS`` steps (duration_s / dt_s).
     """
     q, _ = as_points(q0, "q0", width=3)
     qd, _ = as_points(np.zeros(3) if qd0 is None else qd0, "qd0", width=3)
     q, qd = q[0].copy(), qd[0].copy()
     duration = finite_scalar(duration_s, "duration_s", positive=True)
     dt = finite_scalar(dt_s, "dt_s", positive=True)
-    sat = finite_scalar(actuator_limit_nm, "actuator_limit_nm", positive=True)
+    sat = _actuator_limits(actuator_limit_nm)
     steps = duration / dt
     if not steps <= MAX_STEPS:
         raise InvalidInputError("duration_s", f"{duration:g} s at dt_s = {dt:g} s is {steps:.3g} steps; "
@@ -145,6 +157,7 @@ def simulate(dynamics, controller: RepulsionController, q0, duration_s: float, *
     n = int(round(steps)) + 1
     every = max(1, (n - 1) // PROGRESS_STEPS)
     torso = dynamics.torso
+    sat_lo, sat_hi = (np.asarray(torso.tau_limits_nm, dtype=float) if sat is None else sat).T   # (2,) each [N m]
     rec = {k: np.zeros((n, w)) for k, w in (("q", 3), ("qd", 3), ("tau", 3), ("tcp", 2), ("vel", 2),
                                             ("fext", 2), ("textra", 3), ("frep", 2), ("fdamp", 2))}
     d_min, active, power, base_power = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n), np.zeros(n)
@@ -156,9 +169,8 @@ def simulate(dynamics, controller: RepulsionController, q0, duration_s: float, *
         out = controller(q, qd)
         extra = np.zeros(3) if extra_torque is None else _callback_value(extra_torque(t), "extra_torque", 3, t)
         tau = out.tau_nm + extra
-        tau[1:] = np.clip(tau[1:], -sat, sat)
-        jac = torso.jacobian(q[1:])
-        p, v = torso.fk(q[1:]), jac @ qd[1:]
+        tau[1:] = np.clip(tau[1:], sat_lo, sat_hi)
+        p, v = torso.fk(q[1:]), torso.jacobian(q[1:]) @ qd[1:]
         f = np.zeros(2) if external_force is None else _callback_value(external_force(t, p, v), "external_force", 2, t)
         for key, val in (("q", q), ("qd", qd), ("tau", tau), ("tcp", p), ("vel", v), ("fext", f),
                          ("textra", extra), ("frep", out.f_rep_n), ("fdamp", out.f_damp_n)):

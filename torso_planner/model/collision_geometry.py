@@ -26,9 +26,10 @@ be changed in the robot description's ``[collision]`` table.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 from torso_planner.errors import InvalidInputError
+from torso_planner.model.shipped import justin_value
 from torso_planner.validate import finite_scalar
 from torso_planner.validate import numbers_table
 
@@ -49,46 +50,42 @@ the robot's own body does not. Not a robot-file key (the robot files list every 
 key); ``torso_planner.world.robot_model.RobotCollisionModel(self_margin_m=...)`` changes it."""
 
 
+def _justin(key: str):
+    return field(default_factory=lambda: float(justin_value("collision", key)))
+
+
 @dataclass(frozen=True)
 class CollisionGeometry:
     """Sizes [m] of the torso's collision solids (chest-frame offsets are relative to the TCP).
 
-    Attributes (default, source):
-        link2_radius_m = 0.08: capsule radius of link l2 (assumption: a 0.16 m thick link housing).
-        link3_radius_m = 0.08: capsule radius of link l3 (assumption, as l2).
-        chest_forward_m = 0.02, chest_up_m = 0.20: centre of the chest/shoulders/head block
-            (derived: the block spans 0.12 m behind to 0.16 m in front of the TCP and 0.10 m below
-            to 0.50 m above it).
-        chest_half_depth_m = 0.14: half size along ``forward`` (derived: reaches 0.16 m forward,
-            the shoulder bases at 0.088 m (``rokin``) plus about 0.07 m of shoulder housing, an
-            assumption; 0.12 m behind the TCP for the back, an assumption).
-        chest_half_width_m = 0.30: half size along ``lateral`` (derived: shoulder bases at
-            +-0.256 m (``rokin``) plus about 0.045 m of housing, an assumption).
-        chest_half_height_m = 0.30: half size along ``up`` (derived: 0.10 m below the TCP for the q4
-            housing, up to 0.50 m: shoulders at 0.19 m (``rokin``) plus a head of about 0.31 m, an
-            assumption).
-        payload_forward_m = 0.40, payload_up_m = -0.25: centre of the held payload box when the
-            caller does not give the grasp's own offset (assumption: in front of and below the
-            chest, elbows bent; the planner passes the offset the grasp actually produced).
-        payload_half_depth_m = 0.15: half size along ``forward`` (assumption: a 0.30 m deep box).
-        payload_half_width_m = 0.10: half size along ``lateral`` (the reach model's hands, +-0.10 m
-            from the object centre, hold the box at its sides).
-        payload_half_height_m = 0.20: half size along ``up`` (the reach model grasps at 0.20 m above
-            the floor, the centre of a 0.40 m tall box standing on the floor).
+    Defaults: Justin's, the ``[collision]`` table of the shipped ``justin.toml`` (the one source of
+    the numbers; the file's comments give the source of each: ``rokin`` facts, derived sizes and
+    assumptions).
+
+    Attributes:
+        link2_radius_m, link3_radius_m: capsule radii of links l2 and l3 (the link housings).
+        chest_forward_m, chest_up_m: centre of the chest/shoulders/head block (sized to reach past
+            the shoulder bases of the ``rokin`` model, ``covers_shoulders``).
+        chest_half_depth_m, chest_half_width_m, chest_half_height_m: half sizes of that block along
+            ``forward``, ``lateral`` and ``up``.
+        payload_forward_m, payload_up_m: centre of the held payload box when the caller does not
+            give the grasp's own offset (the planner passes the offset the grasp actually produced).
+        payload_half_depth_m, payload_half_width_m, payload_half_height_m: half sizes of the payload
+            box along ``forward``, ``lateral`` (the reach model's hands hold it at its sides) and ``up``.
     """
 
-    link2_radius_m: float = 0.08
-    link3_radius_m: float = 0.08
-    chest_forward_m: float = 0.02
-    chest_up_m: float = 0.20
-    chest_half_depth_m: float = 0.14
-    chest_half_width_m: float = 0.30
-    chest_half_height_m: float = 0.30
-    payload_forward_m: float = 0.40
-    payload_up_m: float = -0.25
-    payload_half_depth_m: float = 0.15
-    payload_half_width_m: float = 0.10
-    payload_half_height_m: float = 0.20
+    link2_radius_m: float = _justin("link2_radius_m")
+    link3_radius_m: float = _justin("link3_radius_m")
+    chest_forward_m: float = _justin("chest_forward_m")
+    chest_up_m: float = _justin("chest_up_m")
+    chest_half_depth_m: float = _justin("chest_half_depth_m")
+    chest_half_width_m: float = _justin("chest_half_width_m")
+    chest_half_height_m: float = _justin("chest_half_height_m")
+    payload_forward_m: float = _justin("payload_forward_m")
+    payload_up_m: float = _justin("payload_up_m")
+    payload_half_depth_m: float = _justin("payload_half_depth_m")
+    payload_half_width_m: float = _justin("payload_half_width_m")
+    payload_half_height_m: float = _justin("payload_half_height_m")
 
     _POSITIVE = ("link2_radius_m", "link3_radius_m", "chest_half_depth_m", "chest_half_width_m",
                  "chest_half_height_m", "payload_half_depth_m", "payload_half_width_m", "payload_half_height_m")

@@ -138,10 +138,13 @@ class Torso:
 
     # ------------------------------------------------------------------ presets
     @classmethod
-    def justin(cls, tau_limit_nm: float = 230.0) -> "Torso":
-        """Rollin' Justin (the shipped ``justin.toml``), optionally with other symmetric torque limits [N m]."""
-        t = finite_scalar(tau_limit_nm, "tau_limit_nm", positive=True)
+    def justin(cls, tau_limit_nm: float | None = None) -> "Torso":
+        """Rollin' Justin: the shipped ``justin.toml`` with its torque limits, or (``tau_limit_nm`` given)
+        with other symmetric torque limits +-``tau_limit_nm`` [N m]."""
         base = cls.preset("justin")
+        if tau_limit_nm is None:
+            return base
+        t = finite_scalar(tau_limit_nm, "tau_limit_nm", positive=True)
         if base.tau_limits_nm == ((-t, t), (-t, t)):
             return base
         return replace(base, name=f"justin-{t:g}nm", tau_limits_nm=((-t, t), (-t, t)))

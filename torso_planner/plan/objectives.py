@@ -79,6 +79,7 @@ from functools import cached_property
 import numpy as np
 from ompl import base as ob
 
+from torso_planner.model.torque_shift import torque_shift_nm
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.errors import InvalidInputError, UnknownNameError
 from torso_planner.validate import finite_scalar
@@ -213,7 +214,7 @@ class DurationModel:
         v1, v2, v3 = self.speed_limits_rad_s
         pace = np.maximum.reduce([np.full(s.shape[0], abs(d[0]) / v1), np.abs(dq2) / v2, np.abs(dq3) / v3])
         tau_s = -np.einsum("nki,k->ni", j, np.asarray(self.force_n))          # (N, 2) static torques
-        shift = self.force_margin_n * np.linalg.norm(j, axis=1)               # |J_i| f_ext
+        shift = torque_shift_nm(np.linalg.norm(j, axis=1), self.force_margin_n)   # |J_i| f_ext (headroom in the limits)
         hp = np.maximum(np.asarray(self.tau_hi_nm) - shift - tau_s, HEADROOM_FLOOR_NM)
         hm = np.maximum(tau_s - np.asarray(self.tau_lo_nm) - shift, HEADROOM_FLOOR_NM)
         dp = math.hypot(d[1], d[2])

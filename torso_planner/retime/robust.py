@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from torso_planner.model.margins import Margins
+from torso_planner.model.torque_shift import jacobian_norms_m, torque_shift_nm
 from torso_planner.model.torso import Torso
 from torso_planner.validate import number
 
@@ -93,11 +94,9 @@ class Robustness:
         return self.payload_lo_kg == self.payload_hi_kg and self.force_margin_n == 0.0 and self.headroom_nm == 0.0
 
     def shift_nm(self, torso: Torso, q23) -> np.ndarray:
-        """d_i(q) = headroom + |J_i(q)| f_ext [N m]: (N, 2) joint angles (q2, q3) -> (N, 2) (tau2, tau3)."""
-        q = np.asarray(q23, dtype=float).reshape(-1, 2)
-        j = torso.jacobian(q)                                  # (N, 2, 2): columns dp/dq2, dp/dq3
-        norms = np.linalg.norm(j, axis=1)                      # (N, 2): |J_2| = |p|, |J_3| = l3
-        return self.headroom_nm + self.force_margin_n * norms
+        """d_i(q) = headroom + |J_i(q)| f_ext [N m] (``torso_planner.model.torque_shift``): (N, 2) joint
+        angles (q2, q3) [rad] -> (N, 2) (tau2, tau3)."""
+        return torque_shift_nm(jacobian_norms_m(torso, q23), self.force_margin_n, self.headroom_nm)
 
     def shift_fn(self, torso: Torso):
         """``shift_nm`` as a callable on (N, 3) joint positions (q1, q2, q3), for the retimer; None if zero."""

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 
+from torso_planner.model.torque_shift import torque_shift_nm, torque_shift_rate_nm_s
 from torso_planner.model.torso import Torso
 from torso_planner.validate import torque_limits
 from torso_planner.retime.lumped import LumpedTorques
@@ -96,15 +97,13 @@ def _rate_bounds(tau, d1, d2, g, gap, m_hi: float):
 
 
 def _limit_shift(torso: Torso, q, force_margin_n: float, headroom_nm: float):
-    """(shrink (P, 2) [N m] of the limits at the points, bound (2,) on its rate [N m/s]).
+    """(shrink (P, 2) [N m] of the limits at the (P, 3) joint positions ``q``, bound (2,) on its rate [N m/s]).
 
-    The limit shrink d = h + f |J_i|: |J_2| = |p| changes at most at the TCP speed, |J_3| = l3 is constant."""
-    vmax = np.asarray(torso.speed_limits_rad_s, dtype=float)
-    v_tcp = (torso.l2_m + torso.l3_m) * vmax[1] + torso.l3_m * vmax[2]
+    The limit shrink d = h + f |J_i| and its rate (``torso_planner.model.torque_shift``), with the
+    closed forms |J_2| = |p|, |J_3| = l3."""
     p = torso.fk(q[:, 1:3])
-    shift = headroom_nm + force_margin_n * np.column_stack([np.linalg.norm(p, axis=1), np.full(len(p), torso.l3_m)])
-    shift_rate = np.array([force_margin_n * v_tcp, 0.0])
-    return shift, shift_rate
+    norms = np.column_stack([np.linalg.norm(p, axis=1), np.full(len(p), torso.l3_m)])     # (P, 2) [m]
+    return torque_shift_nm(norms, force_margin_n, headroom_nm), torque_shift_rate_nm_s(torso, force_margin_n)
 
 
 def _worst_excess(tau_j, lo_j, hi_j, masses, r_piece_j, shift_rate_j, g, gap) -> np.ndarray:
