@@ -58,8 +58,6 @@ from torso_planner.plan.scene_plan import ScenePlanResult, plan_in_scene
 from torso_planner.status import Status
 from torso_planner.tasks.vertical_edge import vertical_support_edge
 
-STAND_Q_DEG = (-10.0, 20.0)
-"""Default standing pose (q2, q3) [deg] when the robot gives none (docs/model.md §3)."""
 
 
 @dataclass(frozen=True)
@@ -169,7 +167,7 @@ def plan_scene_task(scene: Scene, payload_kg: float = 10.0, *, place: str | None
         margin_m, vertex_extra_m: collision clearance of edges and extra for states [m].
         lift_off_m: height of the certified vertical edges at grasp and set-down [m]
             (default ``margin_m + vertex_extra_m + 0.01``).
-        stand_q_deg: standing pose (q2, q3) [deg] (default: the robot's, else (-10, 20)).
+        stand_q_deg: standing pose (q2, q3) [deg] (default: the robot's, else justin's).
         certify_splines: map every phase to the joint path the retimer follows and certify that its
             cubic spline keeps ``margin_m / 2`` (links and chest only for the vertical edges, whose
             payload is covered by the swept box); a phase whose spline fails is ``PATH_INVALID``.
@@ -198,7 +196,7 @@ def plan_scene_task(scene: Scene, payload_kg: float = 10.0, *, place: str | None
     blend_corners_m = finite_scalar(blend_corners_m, "blend_corners_m", nonnegative=True)
     lift_off_m = (margin_m + vertex_extra_m + 0.01) if lift_off_m is None else \
         finite_scalar(lift_off_m, "lift_off_m", positive=True)
-    stand = stand_q_deg or getattr(torso, "stand_q_deg", None) or STAND_Q_DEG
+    stand = stand_q_deg or getattr(torso, "stand_q_deg", None) or Torso.justin().stand_q_deg
     stand_xz = torso.fk(np.radians(np.asarray(stand, float)))
     model = RobotCollisionModel.default(torso, reach).holding_object(scene.object)
     task = _TaskPlanner(t0, scene, torso, reach, model,

@@ -15,12 +15,11 @@ import numpy as np
 
 from torso_planner.plotting import pyplot, save_and_close
 
+from torso_planner.model.torso import Torso
 from torso_planner.world.robot_model import RobotCollisionModel
 from torso_planner.world.scene import Scene
 from torso_planner.world.solids import Box, Cylinder
 
-STAND_Q23_DEG = (-10.0, 20.0)
-"""Standing pose (q2, q3) drawn by default (docs/model.md §3)."""
 
 
 def _line_box_section(box: Box, phi: float):
@@ -70,7 +69,8 @@ def robot_state(scene: Scene, state_rad):
     if state_rad is not None:
         return np.asarray(state_rad, float)
     phi = scene.object.azimuth_rad if scene.object is not None else 0.0
-    return np.array([phi, math.radians(STAND_Q23_DEG[0]), math.radians(STAND_Q23_DEG[1])])
+    q2, q3 = Torso.justin().stand_q_deg                # the standing pose drawn by default
+    return np.array([phi, math.radians(q2), math.radians(q3)])
 
 
 def side_view(scene: Scene, path, *, model: RobotCollisionModel | None = None, state_rad=None,

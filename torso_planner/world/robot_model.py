@@ -74,7 +74,7 @@ class RobotCollisionModel:
 
     torso: Torso
     geometry: CollisionGeometry = CollisionGeometry()
-    hip_height_m: float = 0.79
+    hip_height_m: float = ReachModel().hip_height_m
     self_margin_m: float = SELF_MARGIN_M
     reach: object = None
 
