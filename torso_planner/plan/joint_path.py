@@ -36,6 +36,16 @@ class JointPath:
     q: np.ndarray
     length_m: float
 
+    @classmethod
+    def through(cls, torso: Torso, s: np.ndarray, q1: np.ndarray, tcp: np.ndarray, length_m: float, name: str) -> JointPath:
+        """The JointPath at the (M,) parameters ``s`` with (M,) ``q1`` [rad] through the (M, 2) TCP points
+        ``tcp`` [m] (IK on the q3 >= 0 branch); InvalidInputError naming argument ``name`` if one is out of reach."""
+        q23, reach = torso.ik(tcp)
+        if not np.all(reach):
+            bad = int(np.flatnonzero(~np.asarray(reach))[0])
+            raise InvalidInputError(name, f"point {bad} ({tcp[bad, 0]:.3f}, {tcp[bad, 1]:.3f}) m is out of reach")
+        return cls(s=s, tcp=np.array(tcp, dtype=float), q=np.column_stack([q1, q23]), length_m=float(length_m))
+
     @property
     def q_full(self) -> np.ndarray:
         """(M, 4) (q1, q2, q3, q4) [rad]."""
@@ -59,12 +69,7 @@ def tcp_to_joint_path(torso: Torso, tcp_path, *, q1_start_rad: float = 0.0, q1_e
         raise InvalidInputError("tcp_path", "has zero length (start equals goal)")
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     s = cum / cum[-1]
-    q23, reach = torso.ik(pts)
-    if not reach.all():
-        bad = int(np.flatnonzero(~reach)[0])
-        raise InvalidInputError("tcp_path", f"point {bad} ({pts[bad, 0]:.3f}, {pts[bad, 1]:.3f}) m is out of reach")
-    q = np.column_stack([q1a + (q1b - q1a) * s, q23])
-    return JointPath(s=s, tcp=pts, q=q, length_m=float(cum[-1]))
+    return JointPath.through(torso, s, q1a + (q1b - q1a) * s, pts, cum[-1], "tcp_path")
 
 
 def recheck(ws: Workspace, path: JointPath, *, samples_per_segment: int = 10) -> tuple[bool, float | None]:

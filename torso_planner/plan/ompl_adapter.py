@@ -48,9 +48,10 @@ def reach_bounds(ws: Workspace, with_q1: bool = False) -> tuple[tuple[float, ...
     return lo, hi
 
 
-def make_space(ws: Workspace, with_q1: bool = False) -> ob.RealVectorStateSpace:
-    """The TCP state space (x, z) or (q1, x, z) with the bounds of ``reach_bounds``."""
-    lo, hi = reach_bounds(ws, with_q1)
+def make_space(ws: Workspace, with_q1: bool = False, bounds=None) -> ob.RealVectorStateSpace:
+    """The TCP state space (x, z) or (q1, x, z) with the bounds of ``reach_bounds`` (or ``bounds`` =
+    (low, high), each (dim,))."""
+    lo, hi = reach_bounds(ws, with_q1) if bounds is None else bounds
     n = len(lo)
     space = ob.RealVectorStateSpace(n)
     b = ob.RealVectorBounds(n)

@@ -21,7 +21,7 @@ from torso_planner.world import kernel
 from torso_planner.world.clearance import SceneClearance
 from torso_planner.world.edge_check import CertifiedEdgeChecker
 
-from torso_planner.plan.tcp_plan import segment_checker
+from torso_planner.plan.tcp_plan import WorkspaceValidity
 
 DEFAULT_MARGIN_M = 0.02
 """Clearance every point of a planned path keeps from the obstacles [m] (an assumption of this project)."""
@@ -63,7 +63,8 @@ class SceneCheck:
         self.margin_m = finite_scalar(margin_m, "margin_m", nonnegative=True)
         self.vertex_extra_m = finite_scalar(vertex_extra_m, "vertex_extra_m", positive=True)
         self.state_margin_m = self.margin_m + self.vertex_extra_m
-        self.segments = segment_checker(ws)
+        self.workspace_validity = WorkspaceValidity(ws, with_q1=True)
+        self.segments = self.workspace_validity.segments
         self.edges = CertifiedEdgeChecker(clearance, self.margin_m, grazing_m=grazing_m)
         self._valid_xz = ws.valid_xz
         self._q1_within = ws.torso.q1_within
@@ -129,12 +130,9 @@ class SceneCheck:
     def state_problem(self, s) -> str | None:
         """None when the state is valid, else '<constraint or obstacle>: <amount>'."""
         q1, x, z = (float(v) for v in s)
-        if not self._q1_within(q1):
-            lo, hi = self.ws.torso.q1_range_rad
-            return f"q1_range: q1 = {math.degrees(q1):.2f} deg outside [{math.degrees(lo):g}, {math.degrees(hi):g}] deg"
-        if not self._valid_xz(x, z):
-            v = self.ws.explain((x, z))
-            return f"{v.constraint}: {v.message}"
+        problem = self.workspace_validity.state_problem((q1, x, z))      # q1 range, then the workspace
+        if problem is not None:
+            return problem
         c = self.clearance.contact((q1, x, z), tcp=True)
         if c.clearance_m < self.state_margin_m:
             if c.self_pair:                  # the payload against the robot's own solid: its own margin

@@ -53,12 +53,7 @@ def scene_joint_path(torso: Torso, path, *, spacing_m: float = SPACING_M) -> Joi
         total += m
     samples = np.vstack(out)
     s = np.concatenate(cum) / total
-    q23, ok = torso.ik(samples[:, 1:])
-    if not np.all(ok):
-        bad = int(np.flatnonzero(~np.asarray(ok))[0])
-        raise InvalidInputError("path", f"point {bad} ({samples[bad, 1]:.3f}, {samples[bad, 2]:.3f}) m is out of reach")
-    q = np.column_stack([samples[:, 0], q23])
-    return JointPath(s=s, tcp=samples[:, 1:].copy(), q=q, length_m=float(total))
+    return JointPath.through(torso, s, samples[:, 0], samples[:, 1:], total, "path")
 
 
 def corner_turns_rad(torso: Torso, path) -> np.ndarray:

@@ -7,21 +7,19 @@ the docstrings of those constants (``python -m benchmarks scene_plan``). ``scene
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from ompl import base as ob
-from ompl import geometric as og
-from ompl import util as ou
 
 from torso_planner.validate import finite_scalar
 
 from torso_planner.plan.objectives import make_objective
-from torso_planner.plan.ompl_adapter import DIM_NAMES_3D, reach_bounds, set_state
-from torso_planner.plan.ompl_run import termination_condition
+from torso_planner.plan.ompl_adapter import make_space, reach_bounds
+from torso_planner.plan.pipeline import OmplProblem, ompl_path
 from torso_planner.plan.registry import make_planner
 from torso_planner.plan.scene_check import SceneCheck
-from torso_planner.plan.tcp_plan import GOAL_THRESHOLD
+
+__all__ = ["SceneValidityChecker", "SceneMotionValidator", "ROOT_AT_NARROW_END", "SCENE_RANGE_M",
+           "SCENE_PROJECTION_CELL_M", "make_scene_planner", "ompl_path", "scene_space", "SceneProblem", "scene_problem"]
 
 
 class SceneValidityChecker(ob.StateValidityChecker):
@@ -87,38 +85,6 @@ def make_scene_planner(name: str, si, range_m: float | None = None):
     return pl
 
 
-class _quiet_ompl:  # noqa: N801 (a context manager)
-    """OMPL's log at LOG_ERROR inside (process-global, restored after): with a Python objective the
-    informed samplers warn on every solve that it has no cost-to-go heuristic (ompl 2.0.1 binds no
-    way to give one); no other warning is expected there."""
-
-    def __init__(self, active: bool):
-        self.active, self.level = active, None
-
-    def __enter__(self):
-        if self.active:
-            self.level = ou.getLogLevel()
-            ou.setLogLevel(ou.LOG_ERROR)
-        return self
-
-    def __exit__(self, *exc):
-        if self.level is not None:
-            ou.setLogLevel(self.level)
-            self.level = None
-        return False
-
-
-
-def ompl_path(si, arr: np.ndarray):
-    """A ``PathGeometric`` through the (K, 3) states ``arr``."""
-    states = []
-    for row in arr:
-        st_ = si.allocState()
-        set_state(st_, row)
-        states.append(st_)
-    return og.PathGeometric(si, states)
-
-
 def scene_space(check: SceneCheck, start: np.ndarray, goal: np.ndarray, q1_slack_rad: float | None):
     """(si, validity checker, motion validator): the set-up ``SpaceInformation`` over (q1, x, z) of
     ``check``, q1 bounded to the start's and goal's q1 widened by ``q1_slack_rad`` (None: its range)."""
@@ -127,13 +93,7 @@ def scene_space(check: SceneCheck, start: np.ndarray, goal: np.ndarray, q1_slack
         slack = finite_scalar(q1_slack_rad, "q1_slack_rad", nonnegative=True)
         lo[0] = max(lo[0], min(start[0], goal[0]) - slack)
         hi[0] = min(hi[0], max(start[0], goal[0]) + slack)
-    space = ob.RealVectorStateSpace(3)
-    bounds = ob.RealVectorBounds(3)
-    bounds.low, bounds.high = lo, hi
-    space.setBounds(bounds)
-    for i, n in enumerate(DIM_NAMES_3D):
-        space.setDimensionName(i, n)
-    si = ob.SpaceInformation(space)
+    si = ob.SpaceInformation(make_space(check.ws, True, (lo, hi)))
     vc = SceneValidityChecker(si, check)
     mv = SceneMotionValidator(si, check)
     si.setStateValidityChecker(vc)
@@ -142,55 +102,17 @@ def scene_space(check: SceneCheck, start: np.ndarray, goal: np.ndarray, q1_slack
     return si, vc, mv
 
 
-@dataclass
-class SceneProblem:
-    """One OMPL problem of a phase in a scene, its planner set up (``scene_problem``).
-
-    Attributes:
-        si: the ``SpaceInformation``; pdef: the ``ProblemDefinition``; planner: the OMPL planner.
-        objective: the OMPL objective (None: the planner's default).
-        rooted_at_goal: OMPL plans from the goal to the start (``ROOT_AT_NARROW_END``).
-        quiet: the log muting of ``solve`` and ``setup`` (``_quiet_ompl``).
-    """
-
-    si: object
-    pdef: object
-    planner: object
-    objective: object | None
-    rooted_at_goal: bool
-    quiet: _quiet_ompl
-
-    def solve(self, time_limit_s: float, max_iterations: int | None):
-        """OMPL's status of ``solve`` within the time limit (and ``max_iterations`` polls)."""
-        ptc = termination_condition(time_limit_s, max_iterations)
-        with self.quiet:
-            return self.planner.solve(ptc)
-
-    def solution(self):
-        """A copy of OMPL's solution, from the start to the goal."""
-        p = og.PathGeometric(self.pdef.getSolutionPath())
-        if self.rooted_at_goal:
-            p.reverse()
-        return p
+SceneProblem = OmplProblem
+"""One OMPL problem of a phase in a scene (``scene_problem``): ``torso_planner.plan.pipeline.OmplProblem``."""
 
 
-def scene_problem(si, check: SceneCheck, start: np.ndarray, goal: np.ndarray, planner: str, objective: str | None,
-                  range_m: float | None, vertex_cost_s: float | None) -> SceneProblem:
-    """The problem start -> goal on ``si`` (``scene_space``) with ``planner`` set up for ``objective``;
-    a single-tree planner is rooted at the end nearer to the obstacles (``ROOT_AT_NARROW_END``)."""
-    s_state, g_state = si.allocState(), si.allocState()
+def scene_problem(space, check: SceneCheck, start: np.ndarray, goal: np.ndarray, planner: str, objective: str | None,
+                  range_m: float | None, vertex_cost_s: float | None) -> OmplProblem:
+    """The problem start -> goal on ``space`` = (si, validity checker, motion validator) of ``scene_space``
+    with ``planner`` set up for ``objective``; a single-tree planner is rooted at the end nearer to the
+    obstacles (``ROOT_AT_NARROW_END``)."""
     rooted_at_goal = planner in ROOT_AT_NARROW_END and objective is None and check.collision_clearance(goal) < \
         check.collision_clearance(start)
-    set_state(s_state, goal if rooted_at_goal else start)
-    set_state(g_state, start if rooted_at_goal else goal)
-    pdef = ob.ProblemDefinition(si)
-    pdef.setStartAndGoalStates(s_state, g_state, GOAL_THRESHOLD)
-    obj = make_objective(objective, si, check.ws, start, goal, vertex_cost_s=vertex_cost_s)
-    if obj is not None:
-        pdef.setOptimizationObjective(obj)
-    pl = make_scene_planner(planner, si, range_m)
-    pl.setProblemDefinition(pdef)
-    quiet = _quiet_ompl(obj is not None and objective == "duration")
-    with quiet:
-        pl.setup()
-    return SceneProblem(si, pdef, pl, obj, rooted_at_goal, quiet)
+    obj = make_objective(objective, space[0], check.ws, start, goal, vertex_cost_s=vertex_cost_s)
+    return OmplProblem.set_up(space, start, goal, lambda si: make_scene_planner(planner, si, range_m), obj,
+                              rooted_at_goal, quiet=obj is not None and objective == "duration")

@@ -1,30 +1,16 @@
 """Plan a TCP path in (q1, x, z) inside a workspace *and* among the obstacles of a scene (docs/scenes.md §6).
 
-Validity of a state (q1, x, z): q1 in its range, (x, z) valid in the load case's ``Workspace``
-(margins included) and the robot's clearance to the scene at least ``margin_m + vertex_extra_m``
-(``torso_planner.world.clearance.SceneClearance``: l2, l3, chest and, when held, the payload box;
-``torso_planner.plan.scene_check.SceneCheck``).
+Validity (``torso_planner.plan.scene_check.SceneCheck``): a state (q1, x, z) is valid when q1 is in its range,
+(x, z) in the load case's ``Workspace`` and the robot's clearance to the scene at least ``margin_m +
+vertex_extra_m``; an edge when both ends are, its TCP segment lies exactly inside the workspace and
+every point of it keeps ``margin_m``, proved by conservative advancement (no edge is accepted on
+samples alone, so a returned path keeps ``margin_m`` everywhere). ``SceneCheck`` remembers the end
+states it found valid and its edge verdicts, so the re-checks cost little for edges the planner or the
+simplifier already had decided. Planner settings in a scene (RRTConnect's range, a projection of
+BKPIECE1 onto (x, z), KPIECE1 rooted at the end nearer to the obstacles): ``torso_planner.plan.scene_ompl``.
 
-Validity of an edge (the straight segment between two states, what OMPL interpolates): both ends
-valid, the TCP segment exactly inside the workspace (``torso_planner.workspace.segments.SegmentChecker``) and
-every point of it at least ``margin_m`` from the obstacles, proved by conservative advancement
-(``torso_planner.world.edge_check.CertifiedEdgeChecker``). States are asked for ``vertex_extra_m`` more than
-edges, so the advancement out of a vertex starts with a step of at least ``vertex_extra_m / V``.
-No edge is accepted on samples alone, so a returned path keeps ``margin_m`` everywhere. An edge whose
-certified clearance comes within ``grazing_m`` (1 mm) of ``margin_m`` is rejected as not certified (it
-ends the advancement's slow approach to an obstacle; ``torso_planner.world.edge_check``). ``SceneCheck`` remembers
-the end states it found valid and its edge verdicts, so the re-checks below cost little for edges the
-planner or the simplifier already had decided.
-
-Planner settings in a scene (``torso_planner.plan.scene_ompl``: ``make_scene_planner``,
-``ROOT_AT_NARROW_END``): RRTConnect's range, a projection of BKPIECE1 onto (x, z), KPIECE1 rooted at
-the end nearer to the obstacles; the measurements behind them are in the docstrings of those
-constants (``python -m benchmarks scene_plan``).
-
-Pipeline (as ``torso_planner.plan.tcp_plan.plan_tcp_path``, with these validators): start and goal tested
-(the status names the constraint or the obstacle), the straight segment returned without OMPL if it
-is valid, else OMPL within the time limit, then simplification and B-spline smoothing, each
-re-checked edge by edge (a post-processed path that fails falls back to the previous one).
+Pipeline: ``torso_planner.plan.pipeline.run_pipeline`` with ``SceneValidity`` (start and goal tested, the straight
+edge, OMPL, simplification and smoothing with ``SMOOTH_STEPS``, each re-checked edge by edge).
 
 Objectives (``objective=``, ``torso_planner.plan.objectives``, docs/scenes.md §8): ``"duration"`` (an estimate of
 the retimed duration of the load case: joint speed limits through the IK Jacobian and the static
@@ -49,8 +35,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from ompl import base as ob
-from ompl import geometric as og
 
 from torso_planner.errors import InvalidInputError
 from torso_planner.status import Status
@@ -59,11 +43,11 @@ from torso_planner.validate import finite_scalar
 from torso_planner.plan.objective_simplify import (SHORTCUT_ATTEMPTS, _cost_function, _edge_cost_function,
                                                    reduce_vertices_under_objective, shortcut_under_objective)
 from torso_planner.plan.objectives import check_objective_name
-from torso_planner.plan.ompl_adapter import state_to_array
-from torso_planner.plan.ompl_run import check_max_iterations, checked_seed, set_seed_quietly
+from torso_planner.plan.ompl_run import check_max_iterations, checked_seed
+from torso_planner.plan.pipeline import OmplProblem, PlanOptions, run_pipeline
 from torso_planner.plan.registry import DEFAULT_PLANNER, PYTHON_OBJECTIVE_UNSUPPORTED, check_planner_name
 from torso_planner.plan.scene_check import SceneCheck
-from torso_planner.plan.scene_ompl import SceneProblem, ompl_path, scene_problem, scene_space
+from torso_planner.plan.scene_ompl import scene_problem, scene_space
 
 log = logging.getLogger(__name__)
 
@@ -139,6 +123,42 @@ def _state(value, name: str) -> np.ndarray:
 
 
 
+class SceneValidity:
+    """The pipeline's validity (``torso_planner.plan.pipeline``) of ``plan_in_scene``: (q1 [rad], x, z [m])
+    states and edges decided by ``check``, OMPL set up with the scene planners' settings.
+
+    Args:
+        check: the scene's validity of states and edges.
+        q1_slack_rad: the planning space's q1 interval: the ends' q1 widened by this [rad] (None: the q1 range).
+        objective: "duration", "length" or None; vertex_cost_s: the duration objective's cost per edge [s] or None.
+    """
+
+    dim = 3
+    smooth_steps = SMOOTH_STEPS
+    direct_reason = "direct: the straight edge start -> goal is valid (planner not called)"
+    zero_length_reason = "direct: AORRTC reported a zero-length path; the straight edge is valid"
+    raw_invalid_reason = "the raw {planner} path failed the edge re-check"
+    timeout_approximation = False
+
+    def __init__(self, check: SceneCheck, q1_slack_rad: float | None, objective: str | None, vertex_cost_s: float | None):
+        self.check, self.q1_slack_rad, self.objective, self.vertex_cost_s = check, q1_slack_rad, objective, vertex_cost_s
+        self.state_problem, self.valid_edge, self.valid_path = check.state_problem, check.valid_edge, check.valid_path
+        self.cost_of = _cost_function(objective, check, vertex_cost_s)
+        """(K, 3) path -> the objective's cost of it (NaN without an objective)."""
+
+    def ompl_problem(self, start: np.ndarray, goal: np.ndarray, planner: str, range_m: float | None) -> OmplProblem:
+        """``scene_space`` and ``scene_problem``: the phase's space, validators and planner, set up."""
+        space = scene_space(self.check, start, goal, self.q1_slack_rad)
+        return scene_problem(space, self.check, start, goal, planner, self.objective, range_m, self.vertex_cost_s)
+
+    def simplify_under_objective(self, pts: np.ndarray, seed: int) -> np.ndarray:
+        """Random shortcuts, then a vertex reduction, of a (K, 3) path, each kept when it lowers the
+        objective's cost (``pts`` itself when nothing improved)."""
+        edge_cost = _edge_cost_function(self.objective, self.check, pts[0], pts[-1], self.vertex_cost_s)
+        cand = shortcut_under_objective(self.check, pts, edge_cost, np.random.default_rng(seed), SHORTCUT_ATTEMPTS)
+        return reduce_vertices_under_objective(self.check, cand, edge_cost)
+
+
 def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLANNER, seed: int = 0,
                   time_limit_s: float = 1.0, simplify: bool = True, smooth: bool = True,
                   allow_direct: bool = True, range_m: float | None = None,
@@ -158,47 +178,23 @@ def plan_in_scene(check: SceneCheck, start, goal, *, planner: str = DEFAULT_PLAN
                                                              max_iterations, objective)
     if vertex_cost_s is not None:
         vertex_cost_s = finite_scalar(vertex_cost_s, "vertex_cost_s", nonnegative=True)
-    run = _SceneRun(check, t0, dict(planner=planner, seed=seed, margin_m=check.margin_m, objective=objective),
-                    _cost_function(objective, check, vertex_cost_s))
-    for what, s, st in (("start", start_a, Status.START_INVALID), ("goal", goal_a, Status.GOAL_INVALID)):
-        problem = check.state_problem(s)
-        if problem is not None:
-            return run.result(st, f"{what} is infeasible: {problem}")
-
-    straight_ok = run.valid_edge(start_a, goal_a)
-    straight = np.stack([start_a, goal_a])
-    if allow_direct and straight_ok:
-        return run.result(Status.OK, "direct: the straight edge start -> goal is valid (planner not called)",
-                          path=straight, direct=True, straight_valid=True, post="raw",
-                          sampled_clearance_m=check.sampled_clearance(straight))
-
-    ts = time.perf_counter()
-    set_seed_quietly(seed + 1)
-    si, vc, mv = scene_space(check, start_a, goal_a, q1_slack_rad)
-    problem = scene_problem(si, check, start_a, goal_a, planner, objective, range_m, vertex_cost_s)
-    run.timings["setup_s"] = time.perf_counter() - ts
-    ts = time.perf_counter()
-    status = problem.solve(time_limit_s, max_iterations)
-    run.timings["solve_s"] = time.perf_counter() - ts
-    counts = dict(n_validity_checks=vc.n_checks, n_motion_checks=mv.n_checks, straight_valid=straight_ok,
-                  n_motion_costs=getattr(problem.objective, "n_motion_costs", 0), rooted_at_goal=problem.rooted_at_goal)
-    if not (status == ob.PlannerStatus.EXACT_SOLUTION and problem.pdef.hasExactSolution()):
-        if planner == "AORRTC" and status == ob.PlannerStatus.INVALID_GOAL and straight_ok:
-            return run.result(Status.OK, "direct: AORRTC reported a zero-length path; the straight edge is valid",
-                              path=straight, direct=True, post="raw", sampled_clearance_m=check.sampled_clearance(straight),
-                              **counts)
-        return run.result(Status.TIMEOUT, f"no exact solution within {time_limit_s:g} s with {planner} (status {status})",
-                          **counts)
-
-    pp = _PostProcess(run, problem, start_a, goal_a, objective)
-    best, post, notes = pp.apply(simplify, smooth, seed, vertex_cost_s)
-    if post == "raw" and not run.recheck(pp.raw):
-        return run.result(Status.PATH_INVALID, f"the raw {planner} path failed the edge re-check", **counts)
-    for n in notes:
-        log.info("plan_in_scene: %s", n)   # expected outcomes of post-processing, also in the reason
-    reason = (f"{planner} found a path ({post}, {best.shape[0]} states{', planned from the goal' if problem.rooted_at_goal else ''})"
-              + ("; " + "; ".join(notes) if notes else ""))
-    return run.result(Status.OK, reason, path=best, post=post, sampled_clearance_m=check.sampled_clearance(best), **counts)
+    validity = SceneValidity(check, q1_slack_rad, objective, vertex_cost_s)
+    ev0 = check.edges.n_evaluations
+    options = PlanOptions(planner, seed, time_limit_s, simplify, smooth, allow_direct, range_m, max_iterations)
+    out = run_pipeline(validity, start_a, goal_a, options)
+    if out.ok:
+        for n in out.notes:
+            log.info("plan_in_scene: %s", n)   # expected outcomes of post-processing, also in the reason
+    path = out.path
+    sampled = math.nan if path is None else check.sampled_clearance(path)
+    timings = dict(out.timings, total_s=time.perf_counter() - t0)
+    return ScenePlanResult(out.status, out.reason, path, planner, seed, timings=timings,
+                           n_validity_checks=out.n_validity_checks_solve, n_motion_checks=out.n_motion_checks_solve,
+                           n_edge_evaluations=check.edges.n_evaluations - ev0, direct=out.direct,
+                           straight_valid=out.straight_valid, post=out.post, sampled_clearance_m=sampled,
+                           margin_m=check.margin_m, objective=objective,
+                           cost=math.nan if path is None else validity.cost_of(path), n_motion_costs=out.n_motion_costs,
+                           rooted_at_goal=out.rooted_at_goal)
 
 
 def _checked_arguments(check, start, goal, planner, seed, time_limit_s, max_iterations, objective):
@@ -215,123 +211,3 @@ def _checked_arguments(check, start, goal, planner, seed, time_limit_s, max_iter
     time_limit_s = finite_scalar(time_limit_s, "time_limit_s", positive=True)
     check_max_iterations(max_iterations)
     return start_a, goal_a, seed, time_limit_s
-
-
-class _SceneRun:
-    """The bookkeeping of one ``plan_in_scene`` call: its timings, re-checks and the result it returns."""
-
-    def __init__(self, check: SceneCheck, t0: float, common: dict, cost_of):
-        self.check, self.t0, self.common, self.cost_of = check, t0, common, cost_of
-        self.timings = {k: 0.0 for k in ("setup_s", "solve_s", "simplify_s", "smooth_s", "recheck_s")}
-        self.ev0 = check.edges.n_evaluations
-
-    def valid_edge(self, a, b) -> bool:
-        """``check.valid_edge``, its time added to ``recheck_s``."""
-        tr = time.perf_counter()
-        ok = self.check.valid_edge(a, b)
-        self.timings["recheck_s"] += time.perf_counter() - tr
-        return ok
-
-    def recheck(self, arr) -> bool:
-        """``check.valid_path``, its time added to ``recheck_s``."""
-        tr = time.perf_counter()
-        ok = self.check.valid_path(arr)
-        self.timings["recheck_s"] += time.perf_counter() - tr
-        return ok
-
-    def result(self, status, reason, **kw) -> ScenePlanResult:
-        self.timings["total_s"] = time.perf_counter() - self.t0
-        path = kw.pop("path", None)
-        if path is not None:
-            path = np.array(path, dtype=float)
-            path.setflags(write=False)
-        if path is not None and "cost" not in kw:
-            kw["cost"] = self.cost_of(path)
-        return ScenePlanResult(status, reason, path, timings=dict(self.timings),
-                               n_edge_evaluations=self.check.edges.n_evaluations - self.ev0, **self.common, **kw)
-
-
-class _PostProcess:
-    """Simplification and B-spline smoothing of OMPL's solution, each re-checked edge by edge (a
-    post-processed path that fails, or with an objective costs more, falls back to the previous one)."""
-
-    def __init__(self, run: _SceneRun, problem: SceneProblem, start: np.ndarray, goal: np.ndarray,
-                 objective: str | None):
-        self.run, self.problem, self.start, self.goal, self.objective = run, problem, start, goal, objective
-        self.path = problem.solution()
-        self.raw = self.to_numpy(self.path)
-        self.best, self.post, self.notes = self.raw, "raw", []
-        self.ps = None
-
-    def to_numpy(self, p) -> np.ndarray:
-        arr = np.array([state_to_array(s, 3) for s in p.getStates()], dtype=float)
-        arr[0], arr[-1] = self.start, self.goal
-        return arr
-
-    def better(self, cand, cur) -> bool:
-        """A post-processed candidate is kept only when not costlier (with an objective)."""
-        return self.objective is None or self.run.cost_of(cand) <= self.run.cost_of(cur) * (1.0 + 1e-9)
-
-    def apply(self, simplify: bool, smooth: bool, seed: int, vertex_cost_s: float | None):
-        """(best path, "raw" / "simplified" / "smoothed", notes) after the steps asked for."""
-        if simplify or smooth:
-            si, obj = self.problem.si, self.problem.objective
-            self.ps = og.PathSimplifier(si) if obj is None else og.PathSimplifier(si, self.problem.pdef.getGoal(), obj)
-        if simplify:
-            self._simplify()
-            if self.objective is not None:
-                self._simplify_under_objective(seed, vertex_cost_s)
-        if smooth:
-            self._smooth()
-        return self.best, self.post, self.notes
-
-    def _simplify(self) -> None:
-        ps, timings = self.ps, self.run.timings
-        tm = time.perf_counter()
-        ps.reduceVertices(self.path)
-        ps.collapseCloseVertices(self.path)
-        for _ in range(5):
-            if not ps.partialShortcutPath(self.path):
-                break
-        timings["simplify_s"] = time.perf_counter() - tm
-        cand = self.to_numpy(self.path)
-        if not self.run.recheck(cand):
-            self.notes.append("the simplified path failed its re-check; kept the raw path")
-            self.path = self.problem.solution()
-        elif not self.better(cand, self.best):
-            self.notes.append(f"the simplified path costs more ({self.objective}); kept the raw path")
-            self.path = self.problem.solution()
-        else:
-            self.best, self.post = cand, "simplified"
-
-    def _simplify_under_objective(self, seed: int, vertex_cost_s: float | None) -> None:
-        """Random shortcuts, then a vertex reduction, each kept when it lowers the objective's cost."""
-        check, timings = self.run.check, self.run.timings
-        tm = time.perf_counter()
-        cand = shortcut_under_objective(check, self.best, self._edge_cost(vertex_cost_s), np.random.default_rng(seed),
-                                        SHORTCUT_ATTEMPTS)
-        timings["simplify_s"] += time.perf_counter() - tm
-        if cand is not self.best:
-            self.best, self.post = cand, "simplified"
-        tm = time.perf_counter()
-        cand = reduce_vertices_under_objective(check, self.best, self._edge_cost(vertex_cost_s))
-        timings["simplify_s"] += time.perf_counter() - tm
-        if cand is not self.best:
-            self.best, self.post = cand, "simplified"
-
-    def _edge_cost(self, vertex_cost_s: float | None):
-        return _edge_cost_function(self.objective, self.run.check, self.start, self.goal, vertex_cost_s)
-
-    def _smooth(self) -> None:
-        # B-spline smoothing (3 steps; after a failed re-check, 1 step: it moves the vertices less)
-        for steps in SMOOTH_STEPS:
-            tm = time.perf_counter()
-            self.path = ompl_path(self.problem.si, self.best)
-            self.ps.smoothBSpline(self.path, steps)
-            self.run.timings["smooth_s"] += time.perf_counter() - tm
-            cand = self.to_numpy(self.path)
-            if self.run.recheck(cand):
-                self.best, self.post = cand, "smoothed"
-                break
-        else:
-            self.notes.append(f"the smoothed path failed its re-check; kept the {self.post} path")

@@ -1,20 +1,11 @@
 """Plan a TCP path (x, z) or (q1, x, z) inside a ``Workspace`` with OMPL, exactly edge-checked.
 
-Pipeline (re-check after every transformation):
-
-1. validate the inputs; start and goal states are tested (``START_INVALID`` / ``GOAL_INVALID``
-   with ``Workspace.explain``'s constraint and amount);
-2. if the straight segment start -> goal is valid (exact ``SegmentChecker``), return it without
-   calling OMPL (``direct=True``; avoids AORRTC's "zero-length path" quirk) unless
-   ``allow_direct=False``;
-3. seed OMPL (``ou.RNG.setSeed`` before any OMPL object is created), build the space, validity
-   checker and exact motion validator, and solve within the time limit (``TIMEOUT`` without an
-   exact solution);
-4. simplify (``reduceVertices`` + ``collapseCloseVertices`` + ``partialShortcutPath``) and smooth
-   (``smoothBSpline``), each followed by an exact re-check of every edge; a post-processed path
-   that fails falls back to the previous one (``PATH_INVALID`` only if the raw path fails).
-
-The result carries the path as a numpy array (no OMPL objects escape: notes §9).
+``plan_tcp_path`` runs the one planning pipeline (``torso_planner.plan.pipeline.run_pipeline``: start and
+goal tested with ``Workspace.explain``'s constraint and amount, the straight segment returned without
+OMPL when valid, OMPL seeded and solved, simplification and smoothing each re-checked) with
+``WorkspaceValidity``: a state is valid when its (x, z) is valid in the workspace (and q1 within its
+range), an edge when the exact ``SegmentChecker`` accepts its TCP segment. The result carries the path
+as a numpy array and its length and clearance.
 """
 from __future__ import annotations
 
@@ -25,8 +16,6 @@ import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
-from ompl import base as ob
-from ompl import geometric as og
 
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.workspace.paths import min_clearance_along
@@ -34,15 +23,16 @@ from torso_planner.validate import finite_scalar
 from torso_planner.errors import InvalidInputError
 
 from torso_planner.workspace.segments import SegmentChecker
-from torso_planner.plan.ompl_adapter import set_state, space_information, state_dim, state_to_array
-from torso_planner.plan.ompl_run import check_max_iterations, checked_seed, set_seed_quietly, termination_condition
+from torso_planner.plan.ompl_adapter import space_information, state_dim
+from torso_planner.plan.ompl_run import check_max_iterations, checked_seed
+from torso_planner.plan.pipeline import GOAL_THRESHOLD, OmplProblem, PlanOptions, run_pipeline
 from torso_planner.plan.registry import DEFAULT_PLANNER, check_planner_name, make_planner
 from torso_planner.status import Status
 
-log = logging.getLogger(__name__)
+__all__ = ["GOAL_THRESHOLD", "CLEARANCE_SPACING_M", "TIMING_KEYS", "TcpPlanResult", "WorkspaceValidity",
+           "plan_tcp_path", "segment_checker"]
 
-GOAL_THRESHOLD = 1e-9
-"""Goal tolerance in state-space units; the goal state itself ends the path (it is snapped)."""
+log = logging.getLogger(__name__)
 
 CLEARANCE_SPACING_M = 0.01
 """Sample spacing along the path for ``min_clearance_m`` [m] (vertices always included)."""
@@ -134,32 +124,55 @@ def _as_state(value, name: str, dim: int) -> np.ndarray:
     return arr
 
 
-def _state_problem(ws: Workspace, state: np.ndarray, with_q1: bool) -> str | None:
-    """None when the state is valid, else '<constraint>: <message>'."""
-    if with_q1:
-        q1 = float(state[0])
-        if not ws.torso.q1_within(q1):
-            lo, hi = ws.torso.q1_range_rad
-            return (f"q1_range: q1 = {math.degrees(q1):.2f} deg outside "
+class WorkspaceValidity:
+    """The pipeline's validity (``torso_planner.plan.pipeline``) of ``plan_tcp_path``: states (x, z) [m] or
+    (q1 [rad], x, z [m]) valid in ``ws`` (q1 within its range), edges decided exactly by its ``SegmentChecker``.
+
+    Args:
+        ws: the workspace of the load case (torque limits, margins).
+        with_q1: states are (q1, x, z); q1 interpolates linearly along an edge.
+    """
+
+    objective = None
+    smooth_steps = (3,)
+    direct_reason = "direct: the straight segment start -> goal is valid (planner not called)"
+    zero_length_reason = "direct: AORRTC reported a zero-length path; the straight segment start -> goal is valid"
+    raw_invalid_reason = "the raw {planner} path failed the exact edge re-check{notes}"
+    timeout_approximation = True
+
+    def __init__(self, ws: Workspace, with_q1: bool = False):
+        self.ws, self.with_q1 = ws, bool(with_q1)
+        self.dim = state_dim(self.with_q1)
+        self.segments = segment_checker(ws)
+
+    def state_problem(self, state: np.ndarray) -> str | None:
+        """None when the (dim,) state is valid, else '<constraint>: <message>'."""
+        if self.with_q1 and not self.ws.torso.q1_within(float(state[0])):
+            lo, hi = self.ws.torso.q1_range_rad
+            return (f"q1_range: q1 = {math.degrees(float(state[0])):.2f} deg outside "
                     f"[{math.degrees(lo):g}, {math.degrees(hi):g}] deg")
-    xz = state[-2:]
-    if ws.valid_xz(float(xz[0]), float(xz[1])):                 # == ws.valid (tested), no numpy overhead
-        return None
-    v = ws.explain(xz)
-    return f"{v.constraint}: {v.message}"
+        xz = state[-2:]
+        if self.ws.valid_xz(float(xz[0]), float(xz[1])):           # == ws.valid (tested), no numpy overhead
+            return None
+        v = self.ws.explain(xz)
+        return f"{v.constraint}: {v.message}"
 
+    def valid_edge(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """The straight edge between two (dim,) states (``valid_path`` of the two)."""
+        return self.valid_path(np.stack([a, b]))
 
-def _to_numpy(path, dim: int) -> np.ndarray:
-    return np.array([state_to_array(s, dim) for s in path.getStates()], dtype=float)
+    def valid_path(self, pts: np.ndarray) -> bool:
+        """Exact re-check of a (K, dim) path: every vertex and every edge (q1 range at every vertex)."""
+        if pts.shape[0] < 2:
+            return False
+        if self.with_q1 and not np.all(self.ws.torso.q1_within(pts[:, 0])):
+            return False
+        return bool(self.segments.valid_path(pts[:, -2:]).all())
 
-
-def _path_ok(sc: SegmentChecker, ws: Workspace, pts: np.ndarray, with_q1: bool) -> bool:
-    """Exact re-check: every vertex and every edge (q1 range at every vertex)."""
-    if pts.shape[0] < 2:
-        return False
-    if with_q1 and not np.all(ws.torso.q1_within(pts[:, 0])):
-        return False
-    return bool(sc.valid_path(pts[:, -2:]).all())
+    def ompl_problem(self, start: np.ndarray, goal: np.ndarray, planner: str, range_m: float | None) -> OmplProblem:
+        """Space (reach box), validity checker, exact motion validator and the planner, set up."""
+        space = space_information(self.ws, self.with_q1, self.segments)
+        return OmplProblem.set_up(space, start, goal, lambda si: make_planner(planner, si, range_m))
 
 
 def _metrics(ws: Workspace, pts: np.ndarray, clearance: bool = True) -> tuple[float, float]:
@@ -169,19 +182,6 @@ def _metrics(ws: Workspace, pts: np.ndarray, clearance: bool = True) -> tuple[fl
     if not clearance:
         return float(lens.sum()), math.nan
     return float(lens.sum()), min_clearance_along(ws, xz, CLEARANCE_SPACING_M)
-
-
-def _result(status, reason, planner, seed, timings, t0, **kw) -> TcpPlanResult:
-    timings = dict(timings)
-    for k in TIMING_KEYS:
-        timings.setdefault(k, 0.0)
-    timings["total_s"] = time.perf_counter() - t0
-    path = kw.pop("path", None)
-    if path is not None:
-        path = np.array(path, dtype=float)
-        path.setflags(write=False)
-    return TcpPlanResult(status=status, reason=reason, path=path, planner=planner, seed=seed,
-                         timings=timings, **kw)
 
 
 def plan_tcp_path(ws: Workspace, start, goal, *, planner: str = DEFAULT_PLANNER, seed: int = 0,
@@ -217,50 +217,20 @@ def plan_tcp_path(ws: Workspace, start, goal, *, planner: str = DEFAULT_PLANNER,
     t0 = time.perf_counter()
     start_a, goal_a, seed, time_limit_s = _checked_arguments(ws, start, goal, planner, seed, time_limit_s,
                                                              max_iterations, with_q1)
-    run = _TcpRun(ws, start_a, goal_a, with_q1, t0, dict(planner=planner, seed=seed, with_q1=with_q1),
-                  measure_clearance)
-    for what, s, st in (("start", start_a, Status.START_INVALID), ("goal", goal_a, Status.GOAL_INVALID)):
-        problem = _state_problem(ws, s, with_q1)
-        if problem is not None:
-            return run.fail(st, f"{what} is infeasible: {problem}")
-
-    sc = run.sc = segment_checker(ws)
-    straight = np.stack([start_a, goal_a])
-    tr = time.perf_counter()
-    direct_ok = bool(sc.valid(start_a[-2:], goal_a[-2:]))       # q1 ends are in range already
-    run.timings["recheck_s"] = time.perf_counter() - tr
-    if allow_direct and direct_ok:
-        return run.finish(straight, "direct: the straight segment start -> goal is valid (planner not called)",
-                          "raw", direct=True)
-
-    # ------------------------------------------------------------ OMPL
-    ts = time.perf_counter()
-    set_seed_quietly(seed + 1)
-    si, checker, mv, pdef, pl = _ompl_problem(ws, with_q1, sc, start_a, goal_a, planner, range_m)
-    run.timings["setup_s"] = time.perf_counter() - ts
-    ts = time.perf_counter()
-    status = pl.solve(termination_condition(time_limit_s, max_iterations))
-    run.timings["solve_s"] = time.perf_counter() - ts
-    counts = dict(n_valid=checker.n_checks, n_motion=mv.n_checks)
-    if not (status == ob.PlannerStatus.EXACT_SOLUTION and pdef.hasExactSolution()):
-        if planner == "AORRTC" and status == ob.PlannerStatus.INVALID_GOAL and direct_ok:
-            return run.finish(straight, "direct: AORRTC reported a zero-length path; the straight segment "
-                                        "start -> goal is valid", "raw", direct=True, **counts)
-        return run.fail(Status.TIMEOUT, _timeout_reason(planner, status, pdef, time_limit_s),
-                        n_validity_checks=counts["n_valid"], n_motion_checks=counts["n_motion"])
-
-    path = og.PathGeometric(pdef.getSolutionPath())
-    raw = _to_numpy(path, run.dim)
-    raw[0], raw[-1] = start_a, goal_a                              # snap (goal tolerance 1e-9)
-    best, post, notes = _post_process(run, si, pdef, path, raw, simplify, smooth)
-    if post == "raw" and not run.path_ok(raw):
-        return run.fail(Status.PATH_INVALID, f"the raw {planner} path failed the exact edge re-check"
-                        + ("; " + "; ".join(notes) if notes else ""),
-                        n_validity_checks=checker.n_checks, n_motion_checks=mv.n_checks)
-    reason = f"{planner} found a path ({post}, {best.shape[0]} states)" + ("; " + "; ".join(notes) if notes else "")
-    for n in notes:
-        log.warning("plan_tcp_path: %s", n)
-    return run.finish(best, reason, post, n_valid=checker.n_checks, n_motion=mv.n_checks)
+    options = PlanOptions(planner, seed, time_limit_s, simplify, smooth, allow_direct, range_m, max_iterations)
+    out = run_pipeline(WorkspaceValidity(ws, with_q1), start_a, goal_a, options)
+    timings = dict(out.timings, metrics_s=0.0)
+    length, clr = math.nan, math.nan
+    if out.ok:
+        for n in out.notes:
+            log.warning("plan_tcp_path: %s", n)
+        tm = time.perf_counter()
+        length, clr = _metrics(ws, out.path, measure_clearance)
+        timings["metrics_s"] = time.perf_counter() - tm
+    timings["total_s"] = time.perf_counter() - t0
+    return TcpPlanResult(status=out.status, reason=out.reason, path=out.path, planner=planner, seed=seed,
+                         timings=timings, n_validity_checks=out.n_validity_checks, n_motion_checks=out.n_motion_checks,
+                         length_m=length, min_clearance_m=clr, direct=out.direct, with_q1=with_q1, post=out.post)
 
 
 def _checked_arguments(ws, start, goal, planner, seed, time_limit_s, max_iterations, with_q1):
@@ -275,92 +245,3 @@ def _checked_arguments(ws, start, goal, planner, seed, time_limit_s, max_iterati
     if not isinstance(ws, Workspace):
         raise InvalidInputError("ws", f"expected a Workspace, got {type(ws).__name__}")
     return start_a, goal_a, seed, time_limit_s
-
-
-class _TcpRun:
-    """One ``plan_tcp_path`` call: its workspace and ends, timings, exact re-checks and the result it returns."""
-
-    def __init__(self, ws: Workspace, start: np.ndarray, goal: np.ndarray, with_q1: bool, t0: float, common: dict,
-                 measure_clearance: bool):
-        self.ws, self.start, self.goal, self.with_q1 = ws, start, goal, with_q1
-        self.t0, self.common, self.measure_clearance = t0, common, measure_clearance
-        self.dim = state_dim(with_q1)
-        self.sc: SegmentChecker | None = None
-        self.timings: dict[str, float] = {}
-
-    def fail(self, status: Status, reason: str, **kw) -> TcpPlanResult:
-        return _result(status, reason, timings=self.timings, t0=self.t0, **kw, **self.common)
-
-    def finish(self, pts, reason, post, n_valid=0, n_motion=0, direct=False) -> TcpPlanResult:
-        """The ``Status.OK`` result with the path's length and clearance."""
-        tm = time.perf_counter()
-        length, clr = _metrics(self.ws, pts, self.measure_clearance)
-        self.timings["metrics_s"] = time.perf_counter() - tm
-        return _result(Status.OK, reason, path=pts, timings=self.timings, t0=self.t0, n_validity_checks=n_valid,
-                       n_motion_checks=n_motion, length_m=length, min_clearance_m=clr, direct=direct,
-                       post=post, **self.common)
-
-    def path_ok(self, pts: np.ndarray) -> bool:
-        """``_path_ok``, its time added to ``recheck_s``."""
-        tr = time.perf_counter()
-        ok = _path_ok(self.sc, self.ws, pts, self.with_q1)
-        self.timings["recheck_s"] += time.perf_counter() - tr
-        return ok
-
-    def recheck(self, path_obj):
-        """The post-processed path as (K, dim) with exact endpoints, and whether every edge is valid."""
-        cand = _to_numpy(path_obj, self.dim)
-        cand[0], cand[-1] = self.start, self.goal
-        return cand, self.path_ok(cand)
-
-
-def _ompl_problem(ws: Workspace, with_q1: bool, sc: SegmentChecker, start, goal, planner: str, range_m):
-    """(si, validity checker, motion validator, problem definition, planner set up) of start -> goal."""
-    si, checker, mv = space_information(ws, with_q1, sc)
-    s_state, g_state = si.allocState(), si.allocState()
-    set_state(s_state, start)
-    set_state(g_state, goal)
-    pdef = ob.ProblemDefinition(si)
-    pdef.setStartAndGoalStates(s_state, g_state, GOAL_THRESHOLD)
-    pl = make_planner(planner, si, range_m)
-    pl.setProblemDefinition(pdef)
-    pl.setup()
-    return si, checker, mv, pdef, pl
-
-
-def _timeout_reason(planner: str, status, pdef, time_limit_s: float) -> str:
-    diff = pdef.getSolutionDifference() if pdef.hasApproximateSolution() else math.nan
-    return (f"no exact solution within {time_limit_s:g} s with {planner} (status {status}"
-            + (f", best approximate path ends {diff:.3g} from the goal" if math.isfinite(diff) and diff >= 0 else "")
-            + ")")
-
-
-def _post_process(run: _TcpRun, si, pdef, path, raw: np.ndarray, simplify: bool, smooth: bool):
-    """(best path, "raw" / "simplified" / "smoothed", notes): simplification and smoothing of OMPL's
-    ``path``, each re-checked exactly (a step whose path fails falls back to the previous one)."""
-    best, post, notes = raw, "raw", []
-    ps = og.PathSimplifier(si) if (simplify or smooth) else None
-    if simplify:
-        tm = time.perf_counter()
-        ps.reduceVertices(path)
-        ps.collapseCloseVertices(path)
-        for _ in range(5):
-            if not ps.partialShortcutPath(path):
-                break
-        run.timings["simplify_s"] = time.perf_counter() - tm
-        cand, good = run.recheck(path)
-        if good:
-            best, post = cand, "simplified"
-        else:
-            notes.append("the simplified path failed its re-check; kept the raw path")
-            path = og.PathGeometric(pdef.getSolutionPath())
-    if smooth:
-        tm = time.perf_counter()
-        ps.smoothBSpline(path, 3)
-        run.timings["smooth_s"] = time.perf_counter() - tm
-        cand, good = run.recheck(path)
-        if good:
-            best, post = cand, "smoothed"
-        else:
-            notes.append(f"the smoothed path failed its re-check; kept the {post} path")
-    return best, post, notes
