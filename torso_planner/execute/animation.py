@@ -17,14 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from torso_planner.model.load import Load
-from torso_planner.model.margins import Margins
-from torso_planner.workspace.workspace import Workspace
 from torso_planner.workspace.boundaries import kinematic_arcs
 from torso_planner.errors import InvalidInputError
 from torso_planner.files import atomic_output
 from torso_planner.workspace.plots import VALID_COLOR, check_output_path, valid_grid
 
+from torso_planner.execute.figures import new_figure
+from torso_planner.execute.metrics import carried_workspace
 from torso_planner.execute.simulate import ExecutionResult
 
 log = logging.getLogger(__name__)
@@ -50,10 +49,6 @@ def animate_execution(result: ExecutionResult, path, *, fps: float = 20.0, max_f
         max_frames: at most this many frames, in [2, MAX_FRAMES].
         dpi: resolution, 20-200 (the figure is 9 x 4.2 inches: 630 x 294 pixels at 70).
     """
-    # matplotlib (and Pillow, which it requires) on first use: heavy, and only the GIF needs them
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     if not (isinstance(fps, (int, float)) and 0 < fps <= 60):
         raise InvalidInputError("fps", f"must be in (0, 60], got {fps!r}")
     if not (isinstance(max_frames, int) and 2 <= max_frames <= MAX_FRAMES):
@@ -61,8 +56,7 @@ def animate_execution(result: ExecutionResult, path, *, fps: float = 20.0, max_f
     if not (isinstance(dpi, int) and 20 <= dpi <= 200):
         raise InvalidInputError("dpi", f"must be an integer in [20, 200], got {dpi!r}")
     out = check_output_path(path, (".gif",), "path")
-    fig = Figure(figsize=(9.0, 4.2))
-    FigureCanvasAgg(fig)
+    fig = new_figure((9.0, 4.2))
     ax = fig.add_axes((0.06, 0.12, 0.52, 0.78))
     axb = fig.add_axes((0.68, 0.12, 0.29, 0.78))
     artists = _draw_workspace(ax, result)
@@ -106,7 +100,7 @@ def _draw_workspace(ax, result: ExecutionResult) -> _Artists:
     box = (float(x0), float(x1), float(z0), float(z1) + 0.2)      # room for the chest above the TCP
     backgrounds = {}
     for m in np.unique(_level(result.payload_kg)):
-        ws = Workspace(torso, Load.carried(torso, float(m)), torso.tau_limits_nm, Margins.none())
+        ws = carried_workspace(torso, m)
         xs, zs, ok = valid_grid(ws, box, 160)
         dx, dz = (xs[1] - xs[0]) / 2, (zs[1] - zs[0]) / 2
         img = ax.imshow(np.where(ok, 1.0, np.nan), origin="lower", cmap=ListedColormap([VALID_COLOR]), vmin=0, vmax=1,

@@ -26,9 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torso_planner.validate import finite_scalar
-from torso_planner.errors import InvalidInputError
-
+from torso_planner.execute.mismatch import bounded_scalar, expect_type
 from torso_planner.execute.reference import Reference
 
 MAX_BANDWIDTH_HZ = 100.0
@@ -48,14 +46,10 @@ class Gains:
     damping_ratio: float = 1.0
 
     def __post_init__(self):
-        f = finite_scalar(self.bandwidth_hz, "bandwidth_hz", positive=True)
-        if f > MAX_BANDWIDTH_HZ:
-            raise InvalidInputError("bandwidth_hz", f"must be in (0, {MAX_BANDWIDTH_HZ:g}] Hz, got {f:g}")
-        z = finite_scalar(self.damping_ratio, "damping_ratio", positive=True)
-        if z > 10.0:
-            raise InvalidInputError("damping_ratio", f"must be in (0, 10], got {z:g}")
-        object.__setattr__(self, "bandwidth_hz", f)
-        object.__setattr__(self, "damping_ratio", z)
+        object.__setattr__(self, "bandwidth_hz", bounded_scalar(self.bandwidth_hz, "bandwidth_hz", MAX_BANDWIDTH_HZ,
+                                                                "Hz", positive=True))
+        object.__setattr__(self, "damping_ratio", bounded_scalar(self.damping_ratio, "damping_ratio", 10.0,
+                                                                 positive=True))
 
     @property
     def omega_rad_s(self) -> float:
@@ -75,19 +69,11 @@ class TrackingController:
     __slots__ = ("_ref", "_kp", "_kd")
 
     def __init__(self, reference: Reference, gains: Gains):
-        if not isinstance(reference, Reference):
-            raise InvalidInputError("reference", f"expected a Reference, got {type(reference).__name__}")
-        if not isinstance(gains, Gains):
-            raise InvalidInputError("gains", f"expected a Gains, got {type(gains).__name__}")
-        self._ref = reference
+        self._ref = expect_type(reference, Reference, "reference")
+        expect_type(gains, Gains, "gains")
         w, z = gains.omega_rad_s, gains.damping_ratio
         self._kp = w * w
         self._kd = 2.0 * z * w
-
-    def gain_matrices(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """(K_p, K_d) at tick ``k``: (3, 3) [N m/rad], (3, 3) [N m s/rad]."""
-        m = self._ref.mass_matrix[k]
-        return self._kp * m, self._kd * m
 
     def command(self, k: int, q_meas: np.ndarray, dq_meas: np.ndarray) -> np.ndarray:
         """Unclipped torque command (3,) [N m] at tick ``k`` from the measured q (3,) [rad], dq (3,) [rad/s]."""

@@ -16,14 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from torso_planner.model.load import Load
-from torso_planner.model.margins import Margins
-from torso_planner.workspace.workspace import Workspace
 from torso_planner.workspace.compiled import backend
 from torso_planner.workspace.plots import plot_workspace, save_figure
 
 from torso_planner.execute.simulate import ExecutionResult
-from torso_planner.execute.metrics import tcp_3d
+from torso_planner.execute.metrics import carried_workspace, tcp_3d
 
 PLAN_COLOR = "#1f5fbf"
 CMD_COLOR = "#ef8f00"
@@ -32,7 +29,9 @@ GRID_N = 300
 """Columns of the workspace shading grid."""
 
 
-def _new_figure(figsize):
+def new_figure(figsize):
+    """A matplotlib ``Figure`` of ``figsize`` (w, h) [inch] on its own Agg canvas (no pyplot state)."""
+    # matplotlib on first use: heavy, and only the figures need it
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     fig = Figure(figsize=figsize)
@@ -52,7 +51,7 @@ def _shade_true(ax, t: np.ndarray, mask: np.ndarray, color: str, label: str) -> 
 
 def execution_figure(result: ExecutionResult, path) -> Path:
     """Write the four-panel figure of ``result`` to ``path`` (.png/.pdf/.svg); returns the path."""
-    fig = _new_figure((13, 8.5))
+    fig = new_figure((13, 8.5))
     t = result.t_s
     for i, joint in ((1, "tau2"), (2, "tau3")):
         ax = fig.add_subplot(2, 2, i)
@@ -74,7 +73,7 @@ def execution_figure(result: ExecutionResult, path) -> Path:
     ax = fig.add_subplot(2, 2, 3)
     torso = result.torso
     m_after = float(result.payload_kg.max())
-    ws = Workspace(torso, Load.carried(torso, m_after), torso.tau_limits_nm, Margins.none())
+    ws = carried_workspace(torso, m_after)
     with backend("numpy"):
         plot_workspace(ws, ax=ax, path=result.tcp_plan, grid_n=GRID_N,
                        title=f"TCP path on the workspace of {ws.load.describe()} (no margins)")

@@ -120,6 +120,11 @@ per step, not per tick (a reported metric of the execution; the file itself is c
 ``torso check``)."""
 
 
+def carried_workspace(torso: Torso, payload_kg: float) -> Workspace:
+    """The workspace of the upper body carrying ``payload_kg`` [kg] at the robot's limits, ``Margins.none()``."""
+    return Workspace(torso, Load.carried(torso, float(payload_kg)), torso.tau_limits_nm, Margins.none())
+
+
 def _clearance_by_payload(torso: Torso, tcp: np.ndarray, payload: np.ndarray) -> np.ndarray:
     c = np.empty(tcp.shape[0])
     values, counts = np.unique(payload, return_counts=True)
@@ -127,8 +132,7 @@ def _clearance_by_payload(torso: Torso, tcp: np.ndarray, payload: np.ndarray) ->
         payload = np.round(payload / WORKSPACE_STEP_KG) * WORKSPACE_STEP_KG
     for m in np.unique(payload):
         sel = payload == m
-        ws = Workspace(torso, Load.carried(torso, float(m)), torso.tau_limits_nm, Margins.none())
-        c[sel] = ws.clearance(tcp[sel])
+        c[sel] = carried_workspace(torso, m).clearance(tcp[sel])
     return c
 
 
@@ -162,8 +166,7 @@ def compute_metrics(ref: Reference, torso: Torso, *, q: np.ndarray, tcp_xz: np.n
     sat_t = saturated.sum(axis=0) * dt
     clear = _clearance_by_payload(torso, tcp_xz, payload_actual)
     i_min = int(np.argmin(clear))
-    binding = Workspace(torso, Load.carried(torso, float(payload_actual[i_min])), torso.tau_limits_nm,
-                        Margins.none()).binding(tcp_xz[i_min])
+    binding = carried_workspace(torso, payload_actual[i_min]).binding(tcp_xz[i_min])
     planned_clear = _clearance_by_payload(torso, ref.tcp[:k], ref.payload_kg[:k])
     exc = table1_excursion(torso, q[:, :3])
     f = lambda a: tuple(float(v) for v in a)  # noqa: E731

@@ -34,11 +34,21 @@ MAX_PAYLOAD_KG = 1000.0
 equal)."""
 
 
-def _bounded(value, argument: str, hi: float, unit: str) -> float:
-    v = finite_scalar(value, argument, nonnegative=True)
+def bounded_scalar(value, argument: str, hi: float, unit: str = "", *, positive: bool = False) -> float:
+    """``value`` as a finite float in [0, hi] ((0, hi] if ``positive``; ``unit`` for the message), else
+    ``InvalidInputError`` naming ``argument``: the one bounds check of the execution's parameters."""
+    v = finite_scalar(value, argument, positive=positive, nonnegative=not positive)
     if v > hi:
-        raise InvalidInputError(argument, f"must be in [0, {hi:g}] {unit}, got {v:g}")
+        raise InvalidInputError(argument, f"must be in {'(' if positive else '['}0, {hi:g}]{' ' + unit if unit else ''}, "
+                                          f"got {v:g}")
     return v
+
+
+def expect_type(value, cls: type, argument: str, name: str = ""):
+    """``value`` if it is a ``cls``, else ``InvalidInputError``: "expected a <name>, got <its type>"."""
+    if not isinstance(value, cls):
+        raise InvalidInputError(argument, f"expected {name or 'a ' + cls.__name__}, got {type(value).__name__}")
+    return value
 
 
 def _per_joint(value, argument: str, hi: float, unit: str) -> tuple[float, float, float]:
@@ -46,8 +56,8 @@ def _per_joint(value, argument: str, hi: float, unit: str) -> tuple[float, float
     if isinstance(value, (tuple, list)):
         if len(value) != 3:
             raise InvalidInputError(argument, f"expected one value or three (q1, q2, q3), got {len(value)}")
-        return tuple(_bounded(v, f"{argument}[{k}]", hi, unit) for k, v in enumerate(value))
-    v = _bounded(value, argument, hi, unit)
+        return tuple(bounded_scalar(v, f"{argument}[{k}]", hi, unit) for k, v in enumerate(value))
+    v = bounded_scalar(value, argument, hi, unit)
     return (v, v, v)
 
 
@@ -68,10 +78,6 @@ class Friction:
                            _per_joint(self.viscous_nms_rad, "friction_viscous_nms_rad", MAX_VISCOUS_NMS_RAD, "N m s/rad"))
         object.__setattr__(self, "coulomb_nm", _per_joint(self.coulomb_nm, "friction_coulomb_nm", MAX_COULOMB_NM, "N m"))
 
-    @property
-    def none(self) -> bool:
-        return not any(self.viscous_nms_rad) and not any(self.coulomb_nm)
-
 
 @dataclass(frozen=True)
 class SensorNoise:
@@ -86,12 +92,8 @@ class SensorNoise:
     dq_rad_s: float = 0.0
 
     def __post_init__(self):
-        object.__setattr__(self, "q_rad", _bounded(self.q_rad, "noise_q_rad", MAX_NOISE_RAD, "rad"))
-        object.__setattr__(self, "dq_rad_s", _bounded(self.dq_rad_s, "noise_dq_rad_s", MAX_NOISE_RAD_S, "rad/s"))
-
-    @property
-    def none(self) -> bool:
-        return self.q_rad == 0.0 and self.dq_rad_s == 0.0
+        object.__setattr__(self, "q_rad", bounded_scalar(self.q_rad, "noise_q_rad", MAX_NOISE_RAD, "rad"))
+        object.__setattr__(self, "dq_rad_s", bounded_scalar(self.dq_rad_s, "noise_dq_rad_s", MAX_NOISE_RAD_S, "rad/s"))
 
 
 @dataclass(frozen=True)
@@ -115,12 +117,10 @@ class Mismatch:
     def __post_init__(self):
         if self.payload_actual_kg is not None:
             object.__setattr__(self, "payload_actual_kg",
-                               _bounded(self.payload_actual_kg, "payload_actual_kg", MAX_PAYLOAD_KG, "kg"))
-        if not isinstance(self.friction, Friction):
-            raise InvalidInputError("friction", f"expected a Friction, got {type(self.friction).__name__}")
-        if not isinstance(self.noise, SensorNoise):
-            raise InvalidInputError("noise", f"expected a SensorNoise, got {type(self.noise).__name__}")
-        object.__setattr__(self, "delay_s", _bounded(self.delay_s, "delay_s", MAX_DELAY_S, "s"))
+                               bounded_scalar(self.payload_actual_kg, "payload_actual_kg", MAX_PAYLOAD_KG, "kg"))
+        expect_type(self.friction, Friction, "friction")
+        expect_type(self.noise, SensorNoise, "noise")
+        object.__setattr__(self, "delay_s", bounded_scalar(self.delay_s, "delay_s", MAX_DELAY_S, "s"))
         s = self.seed
         if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= MAX_SEED:
             raise InvalidInputError("seed", f"expected an integer in [0, 2^63 - 1], got {s!r}")

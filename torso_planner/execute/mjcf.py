@@ -47,7 +47,7 @@ from torso_planner.model.torso import GRAVITY_M_S2, Torso
 from torso_planner.validate import finite_scalar
 from torso_planner.errors import InvalidInputError
 
-from torso_planner.execute.mismatch import Friction
+from torso_planner.execute.mismatch import MAX_PAYLOAD_KG, Friction, bounded_scalar, expect_type
 
 LINK_MASS_KG = 1e-6
 """Mass of each link body (MuJoCo needs a positive mass on a body with a joint) [kg]."""
@@ -61,8 +61,6 @@ TENDON = "coupling"
 CHEST_BODY = "chest"
 PAYLOAD_BODY = "payload"
 TCP_SITE = "tcp"
-MAX_PAYLOAD_KG = 1000.0
-"""Largest payload accepted [kg] (the project-wide bound)."""
 
 
 def _f(v: float) -> str:
@@ -70,18 +68,12 @@ def _f(v: float) -> str:
     return repr(float(v))
 
 
-def tau1_limits(torso: Torso, tau1_limit_nm: float | None) -> tuple[float, float]:
-    """The q1 actuator range (lo, hi) [N m]: symmetric ``tau1_limit_nm``, default the largest |tau2| limit."""
-    if tau1_limit_nm is None:
-        lim = max(abs(v) for v in torso.tau_limits_nm[0])
-    else:
-        lim = finite_scalar(tau1_limit_nm, "tau1_limit_nm", positive=True)
-    return (-lim, lim)
-
-
 def actuator_limits(torso: Torso, tau1_limit_nm: float | None = None) -> tuple[tuple[float, float], ...]:
-    """((lo1, hi1), (lo2, hi2), (lo3, hi3)) [N m]: the ``ctrlrange`` of the three motors."""
-    return (tau1_limits(torso, tau1_limit_nm),) + tuple(tuple(map(float, t)) for t in torso.tau_limits_nm)
+    """((lo1, hi1), (lo2, hi2), (lo3, hi3)) [N m]: the ``ctrlrange`` of the three motors; q1's is symmetric
+    ``tau1_limit_nm``, default the largest |tau2| limit."""
+    lim = (max(abs(v) for v in torso.tau_limits_nm[0]) if tau1_limit_nm is None
+           else finite_scalar(tau1_limit_nm, "tau1_limit_nm", positive=True))
+    return ((-lim, lim),) + tuple(tuple(map(float, t)) for t in torso.tau_limits_nm)
 
 
 def build_mjcf(torso: Torso, *, payload_kg: float = 0.0, upper_body_izz_kgm2: float | None = None,
@@ -102,19 +94,13 @@ def build_mjcf(torso: Torso, *, payload_kg: float = 0.0, upper_body_izz_kgm2: fl
     Returns:
         The MJCF document as a string (load it with ``mujoco.MjModel.from_xml_string``).
     """
-    if not isinstance(torso, Torso):
-        raise InvalidInputError("torso", f"expected a torso_planner.Torso, got {type(torso).__name__}")
-    m_pay = finite_scalar(payload_kg, "payload_kg", nonnegative=True)
-    if m_pay > MAX_PAYLOAD_KG:
-        raise InvalidInputError("payload_kg", f"must be in [0, {MAX_PAYLOAD_KG:g}] kg, got {m_pay:g}")
+    expect_type(torso, Torso, "torso", "a torso_planner.Torso")
+    m_pay = bounded_scalar(payload_kg, "payload_kg", MAX_PAYLOAD_KG, "kg")
     izz = finite_scalar(torso.upper_body_izz_kgm2 if upper_body_izz_kgm2 is None else upper_body_izz_kgm2,
                         "upper_body_izz_kgm2", nonnegative=True)
-    dt = finite_scalar(timestep_s, "timestep_s", positive=True)
-    if dt > 0.01:
-        raise InvalidInputError("timestep_s", f"must be in (0, 0.01] s, got {dt:g}")
-    fr = Friction() if friction is None else friction
-    if not isinstance(fr, Friction):
-        raise InvalidInputError("friction", f"expected an torso_planner.execute.mismatch.Friction, got {type(fr).__name__}")
+    dt = bounded_scalar(timestep_s, "timestep_s", 0.01, "s", positive=True)
+    fr = expect_type(Friction() if friction is None else friction, Friction, "friction",
+                     "an torso_planner.execute.mismatch.Friction")
     try:
         ox, oz = (finite_scalar(v, "payload_offset_m") for v in payload_offset_m)
     except (TypeError, ValueError) as exc:
@@ -209,5 +195,5 @@ def _document(torso: Torso, chest: _Chest, fr: Friction, lims, dt: float) -> str
 """
 
 
-__all__ = ["build_mjcf", "actuator_limits", "tau1_limits", "LINK_MASS_KG", "LINK_INERTIA_KGM2", "DEFAULT_TIMESTEP_S",
+__all__ = ["build_mjcf", "actuator_limits", "LINK_MASS_KG", "LINK_INERTIA_KGM2", "DEFAULT_TIMESTEP_S",
            "JOINTS", "ACTUATORS", "TENDON", "CHEST_BODY", "PAYLOAD_BODY", "TCP_SITE"]

@@ -10,13 +10,16 @@ Radians, rad/s, rad/s^2, N m, batch-first (N, 3) arrays like ``TorsoDynamics``.
 """
 from __future__ import annotations
 
+import logging
+import re
+
 import numpy as np
 
 from torso_planner.validate import as_points, finite_scalar
 from torso_planner.model.dynamics import S_MATRIX
 from torso_planner.errors import BackendError, InvalidInputError
 
-from torso_planner.execute.mjcf import ACTUATORS, JOINTS, PAYLOAD_BODY, TCP_SITE, TENDON
+from torso_planner.execute.mjcf import ACTUATORS, JOINTS, PAYLOAD_BODY, TCP_SITE
 
 
 def _mujoco():
@@ -33,7 +36,6 @@ def _mujoco():
 
 def compile_error_message(xml: str, exc: Exception) -> str:
     """One line: MuJoCo's compile error (its lines joined) and the MJCF line it names, which carries the value."""
-    import re
     text = " ".join(part.strip() for part in str(exc).splitlines() if part.strip())
     text = re.sub(r"^Error:\s*", "", text)
     m = re.search(r"\bline (\d+)\b", text)
@@ -53,7 +55,6 @@ def compile_error_message(xml: str, exc: Exception) -> str:
 
 
 def _log_warning(msg) -> None:
-    import logging
     logging.getLogger("execution.mujoco").warning("%s", msg)
 
 
@@ -91,7 +92,6 @@ class TorsoPlant:
             raise BackendError("mujoco", f"unexpected actuator order {self.actuator_ids}")
         self.payload_body = name(mujoco.mjtObj.mjOBJ_BODY, PAYLOAD_BODY)
         self.tcp_site = name(mujoco.mjtObj.mjOBJ_SITE, TCP_SITE)
-        self.tendon = name(mujoco.mjtObj.mjOBJ_TENDON, TENDON)
         self.ctrl_range = np.array(m.actuator_ctrlrange, dtype=float)
 
     # ------------------------------------------------------------------ state
@@ -111,22 +111,6 @@ class TorsoPlant:
     def set_payload(self, payload_kg: float) -> None:
         """Attach (or change) the payload: ``model.body_mass`` of the payload body [kg]."""
         self.model.body_mass[self.payload_body] = finite_scalar(payload_kg, "payload_kg", nonnegative=True)
-
-    @property
-    def payload_kg(self) -> float:
-        return float(self.model.body_mass[self.payload_body])
-
-    def coupling_rad(self) -> float:
-        """q2 + q3 + q4 of the current state (the tendon length) [rad]; 0 when the coupling holds."""
-        q = self.data.qpos
-        return float(q[1] + q[2] + q[3])
-
-    def tcp_sagittal(self) -> np.ndarray:
-        """TCP (x, z) [m] in the chest's sagittal plane (rotated back by q1), from the model's kinematics
-        of the last mj_forward / mj_step (i.e. of the state before the last step)."""
-        p = self.data.site_xpos[self.tcp_site]
-        c, s = np.cos(self.data.qpos[0]), np.sin(self.data.qpos[0])
-        return np.array([c * p[0] + s * p[1], p[2]])
 
     # --------------------------------------------------------- model dynamics
     def _reduced(self, q, qd, qdd, gravity_only: bool) -> np.ndarray:

@@ -45,7 +45,7 @@ from torso_planner.model.dynamics import TorsoDynamics
 from torso_planner.errors import InvalidInputError
 from torso_planner.verify.table import TrajectoryTable
 
-from torso_planner.execute.mismatch import MAX_PAYLOAD_KG
+from torso_planner.execute.mismatch import MAX_PAYLOAD_KG, bounded_scalar, expect_type
 
 MAX_TICKS = 2_000_000
 """Most control ticks of one execution (about 33 minutes at 1 kHz; every tick is recorded)."""
@@ -70,8 +70,7 @@ class Reference:
         payload_kg: (K,) planned payload [kg]; phase: (K,) phase names.
         tcp: (K, 2) planned TCP (x, z) in the sagittal plane [m] (forward kinematics of q_d).
         mass_matrix: (K, 3, 3) planned reduced inertia M(q_d) [kg m^2].
-        dt_s: the control period [s]; end_s: the file's last time stamp [s].
-        q1_static: q1 does not move in the file (tau1 feedforward 0).
+        dt_s: the control period [s].
     """
 
     t_s: np.ndarray
@@ -84,8 +83,6 @@ class Reference:
     tcp: np.ndarray
     mass_matrix: np.ndarray
     dt_s: float
-    end_s: float
-    q1_static: bool
 
     def __len__(self) -> int:
         return int(self.t_s.shape[0])
@@ -217,8 +214,7 @@ def build_reference(table: TrajectoryTable, torso: Torso, control_rate_hz: float
             accepts only the rates whose period is a whole number of physics steps), a hold outside
             [0, 10] s, or more than ``MAX_TICKS`` ticks.
     """
-    if not isinstance(table, TrajectoryTable):
-        raise InvalidInputError("table", f"expected a torso_planner.verify.table.TrajectoryTable, got {type(table).__name__}")
+    expect_type(table, TrajectoryTable, "table", "a torso_planner.verify.table.TrajectoryTable")
     if len(table) < 2:
         raise InvalidInputError("table", f"needs at least 2 samples, has {len(table)}")
     check_table(table, torso)
@@ -229,14 +225,10 @@ def build_reference(table: TrajectoryTable, torso: Torso, control_rate_hz: float
                                              f"as the feedforward)")
     if (np.diff(table.t_s) <= 0).any():
         raise InvalidInputError("table", "time is not strictly increasing")
-    if (table.payload_kg < 0).any():
-        raise InvalidInputError("table", "negative payload_kg")
     rate = finite_scalar(control_rate_hz, "control_rate_hz", positive=True)
     if not 10.0 <= rate <= 20000.0:
         raise InvalidInputError("control_rate_hz", f"must be in [10, 20000] Hz, got {rate:g}")
-    hold = finite_scalar(hold_s, "hold_s", nonnegative=True)
-    if hold > MAX_HOLD_S:
-        raise InvalidInputError("hold_s", f"must be in [0, {MAX_HOLD_S:g}] s, got {hold:g}")
+    hold = bounded_scalar(hold_s, "hold_s", MAX_HOLD_S, "s")
     dt = 1.0 / rate
     t = np.asarray(table.t_s, dtype=float)
     t0, t_end = float(t[0]), float(t[-1])
@@ -282,7 +274,7 @@ def build_reference(table: TrajectoryTable, torso: Torso, control_rate_hz: float
         t0 = dyn0.inverse_dynamics(q, dq, ddq).reshape(-1, 3)[:, 0]
         tau_ff[:, 0] = t0 + w * (dyn1.inverse_dynamics(q, dq, ddq).reshape(-1, 3)[:, 0] - t0)
     return Reference(t_s=ticks, q=q, dq=dq, ddq=ddq, tau_ff=tau_ff, payload_kg=payload, phase=phase,
-                     tcp=torso.fk(q[:, 1:]), mass_matrix=mass, dt_s=dt, end_s=t_end, q1_static=q1_static)
+                     tcp=torso.fk(q[:, 1:]), mass_matrix=mass, dt_s=dt)
 
 
 __all__ = ["Reference", "build_reference", "check_table", "table_problem", "tcp_mismatch", "MAX_TICKS",

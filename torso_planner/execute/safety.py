@@ -38,11 +38,11 @@ import numpy as np
 
 from torso_planner.model.load import Load
 from torso_planner.model.torso import Torso
-from torso_planner.validate import finite_scalar
-from torso_planner.errors import InvalidInputError
 from torso_planner.control.potential import CubicPotential
 from torso_planner.control.repulsion import RepulsionField
 from torso_planner.control.law import damping_matrix
+
+from torso_planner.execute.mismatch import bounded_scalar, expect_type
 
 MAX_FORCE_N = 1000.0
 """Largest f_max accepted [N]."""
@@ -65,18 +65,10 @@ class Repulsion:
     damping_ratio: float = 0.3
 
     def __post_init__(self):
-        f = finite_scalar(self.f_max_n, "repulsion_force_n", positive=True)
-        if f > MAX_FORCE_N:
-            raise InvalidInputError("repulsion_force_n", f"must be in (0, {MAX_FORCE_N:g}] N, got {f:g}")
-        d = finite_scalar(self.d_start_m, "repulsion_start_m", positive=True)
-        if d > MAX_START_M:
-            raise InvalidInputError("repulsion_start_m", f"must be in (0, {MAX_START_M:g}] m, got {d:g}")
-        xi = finite_scalar(self.damping_ratio, "repulsion_damping_ratio", nonnegative=True)
-        if xi > 10.0:
-            raise InvalidInputError("repulsion_damping_ratio", f"must be in [0, 10], got {xi:g}")
-        object.__setattr__(self, "f_max_n", f)
-        object.__setattr__(self, "d_start_m", d)
-        object.__setattr__(self, "damping_ratio", xi)
+        for name, argument, hi, unit, positive in (("f_max_n", "repulsion_force_n", MAX_FORCE_N, "N", True),
+                                                   ("d_start_m", "repulsion_start_m", MAX_START_M, "m", True),
+                                                   ("damping_ratio", "repulsion_damping_ratio", 10.0, "", False)):
+            object.__setattr__(self, name, bounded_scalar(getattr(self, name), argument, hi, unit, positive=positive))
 
     def to_dict(self) -> dict:
         return {"f_max_n": self.f_max_n, "d_start_m": self.d_start_m, "damping_ratio": self.damping_ratio,
@@ -100,9 +92,7 @@ class SafetyLayer:
     __slots__ = ("repulsion", "_fields", "_lo", "_hi")
 
     def __init__(self, torso: Torso, payloads_kg, repulsion: Repulsion, ctrl_range: np.ndarray):
-        if not isinstance(repulsion, Repulsion):
-            raise InvalidInputError("repulsion", f"expected an torso_planner.execute.safety.Repulsion, got {type(repulsion).__name__}")
-        self.repulsion = repulsion
+        self.repulsion = expect_type(repulsion, Repulsion, "repulsion", "an torso_planner.execute.safety.Repulsion")
         pot = CubicPotential(f_max_n=repulsion.f_max_n, d_start_m=repulsion.d_start_m)
         self._fields = {float(m): RepulsionField(torso, Load.carried(torso, float(m)), pot)
                         for m in np.unique(np.asarray(payloads_kg, dtype=float))}
@@ -132,7 +122,6 @@ class SafetyLayer:
         if not raw.any():
             return raw, d_min
         return bounded(tau_track, raw, self._lo, self._hi), d_min
-
 
 
 __all__ = ["Repulsion", "SafetyLayer", "bounded"]

@@ -4,10 +4,8 @@
 reference on the controller's clock (``torso_planner.execute.reference``) and runs the closed loop:
 
 * physics: MuJoCo, ``implicitfast``, ``timestep_s`` = 0.5 ms; the controller runs at
-  ``control_rate_hz`` (1 kHz: every 2 physics steps) with a zero-order hold on its command; its
-  period must be a whole number n of physics steps, so the accepted rates are the physics rate
-  divided by n = 1, 2, ... down to ``MIN_CONTROL_RATE_HZ`` (2000, 1000, 666.667, 500, 400, ..., 10 Hz
-  at 0.5 ms; ``control_substeps``, checked before anything else is built);
+  ``control_rate_hz`` (1 kHz: every 2 physics steps; a whole number of physics steps,
+  ``control_substeps``, checked before anything else is built) with a zero-order hold on its command;
 * at each control tick k (t_k = k / rate): measure q, dq (+ the seeded Gaussian noise), compute
   tau_ff + PD (``torso_planner.execute.controller``), with ``repulsion`` add the safety layer's bounded
   torque (``torso_planner.execute.safety``: the paper's repulsion field, zero away from the boundary, never
@@ -47,7 +45,7 @@ from torso_planner.verify.table import TrajectoryTable
 
 from torso_planner.execute.controller import Gains, TrackingController
 from torso_planner.execute.metrics import ExecutionMetrics, compute_metrics
-from torso_planner.execute.mismatch import Friction, Mismatch, SensorNoise
+from torso_planner.execute.mismatch import Friction, Mismatch, SensorNoise, expect_type
 from torso_planner.execute.mjcf import DEFAULT_TIMESTEP_S, build_mjcf
 from torso_planner.execute.plant import TorsoPlant
 from torso_planner.execute.reference import Reference, build_reference
@@ -209,8 +207,7 @@ def execute(table: TrajectoryTable, torso: Torso, *, payload_actual_kg: float | 
         seed: seed of the noise.
         gains: PD design (default ``Gains()``: 5 Hz, critically damped).
         tolerances: acceptance (default ``Tolerances()``: 5 mm, no saturation, no Table I excursion).
-        control_rate_hz: controller rate [Hz]; its period must be a whole number of physics steps
-            (``control_substeps``: 2000 Hz / n, n = 1..200, at the 0.5 ms step).
+        control_rate_hz: controller rate [Hz] (``control_substeps``: 2000 Hz / n, n = 1..200, at 0.5 ms).
         timestep_s: physics step [s] (0.5 ms).
         hold_s: time to hold the final pose after the trajectory's end [s].
         tau1_limit_nm: the q1 motor limit (None: the largest |tau2| limit).
@@ -226,15 +223,9 @@ def execute(table: TrajectoryTable, torso: Torso, *, payload_actual_kg: float | 
     t0 = time.perf_counter()
     mismatch = Mismatch(payload_actual_kg=payload_actual_kg, friction=Friction() if friction is None else friction,
                         noise=SensorNoise() if noise is None else noise, delay_s=delay_s, seed=seed)
-    gains = Gains() if gains is None else gains
-    tolerances = Tolerances() if tolerances is None else tolerances
-    if not isinstance(gains, Gains):
-        raise InvalidInputError("gains", f"expected a Gains, got {type(gains).__name__}")
-    if not isinstance(tolerances, Tolerances):
-        raise InvalidInputError("tolerances", f"expected a Tolerances, got {type(tolerances).__name__}")
-    if repulsion is not None and not isinstance(repulsion, Repulsion):
-        raise InvalidInputError("repulsion", f"expected an torso_planner.execute.safety.Repulsion or None, got "
-                                             f"{type(repulsion).__name__}")
+    gains = expect_type(Gains() if gains is None else gains, Gains, "gains")
+    tolerances = expect_type(Tolerances() if tolerances is None else tolerances, Tolerances, "tolerances")
+    expect_type(repulsion, (Repulsion, type(None)), "repulsion", "an torso_planner.execute.safety.Repulsion or None")
     n_sub, rate = control_substeps(control_rate_hz, timestep_s)
     ref = build_reference(table, torso, rate, hold_s=hold_s, upper_body_izz_kgm2=upper_body_izz_kgm2)
     actual, planned_kg, actual_kg = _actual_payload(ref, mismatch)

@@ -13,10 +13,8 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
-from torso_planner.validate import finite_scalar
-from torso_planner.errors import InvalidInputError
-
 from torso_planner.execute.metrics import ExecutionMetrics
+from torso_planner.execute.mismatch import bounded_scalar
 
 
 class ExecStatus(str, Enum):
@@ -48,10 +46,7 @@ class Tolerances:
 
     def __post_init__(self):
         for name, hi in (("tcp_error_m", 10.0), ("saturation_s", 3600.0), ("table1_rad", math.pi)):
-            v = finite_scalar(getattr(self, name), name, nonnegative=True)
-            if v > hi:
-                raise InvalidInputError(name, f"must be in [0, {hi:g}], got {v:g}")
-            object.__setattr__(self, name, v)
+            object.__setattr__(self, name, bounded_scalar(getattr(self, name), name, hi))
 
     def to_dict(self) -> dict:
         return {"tcp_error_m": self.tcp_error_m, "saturation_s": self.saturation_s, "table1_rad": self.table1_rad}

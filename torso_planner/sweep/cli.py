@@ -47,11 +47,9 @@ from torso_planner.sweep.dask import run_dask
 from torso_planner.sweep.local import run_local
 from torso_planner.sweep.outputs import SPEC_NAME, SUMMARY_NAME, WORKER_LOG, executed_by_payload, success_by_payload, write_outputs
 from torso_planner.sweep.scenes import write_scene_files
-from torso_planner.sweep.scene_report import scene_report
-from torso_planner.sweep.scene_report import format_report
+from torso_planner.sweep.scene_report import format_report, scene_report
 
 log = logging.getLogger(__name__)
-
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -124,10 +122,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     o.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
 
-OVERRIDE_KEYS = ("name", "payloads_kg", "planners", "margins", "tau_limits_nm", "positions", "draws", "distances_m",
-                 "azimuths_deg", "repetitions", "seed", "time_limit_s", "gridpoints", "allow_direct", "run_timeout_s",
-                 "robust", "payload_tolerance", "execute", "execute_payload_error", "execute_delay_ms",
-                 "execute_noise_q_rad", "execute_noise_dq_rad_s", "scenes", "families", "place", "objectives")
 FLAGS = {"name": "--name", "payloads_kg": "--payloads", "planners": "--planners", "margins": "--margins",
          "tau_limits_nm": "--tau-limits", "positions": "--positions", "draws": "--draws", "distances_m": "--distances",
          "azimuths_deg": "--azimuths", "repetitions": "--repetitions", "seed": "--seed",
@@ -137,16 +131,15 @@ FLAGS = {"name": "--name", "payloads_kg": "--payloads", "planners": "--planners"
          "execute_delay_ms": "--execute-delay-ms", "execute_noise_q_rad": "--execute-noise-rad",
          "execute_noise_dq_rad_s": "--execute-noise-rad-s", "scenes": "--scenes", "families": "--family",
          "place": "--place", "objectives": "--objectives"}
-"""The command-line flag of each spec key (error messages name the flag when the value came from it)."""
+"""The command-line flag of each spec key that the command line overrides (error messages name the flag when
+the value came from it)."""
 _ARGUMENT_KEY = {"planner": "planners"}
 """Error arguments that are not spec keys -> the key they come from."""
 
 
 def _load(args):
     """The spec with the command line's overrides; an error in an override names its flag."""
-
-
-    overrides = {k: getattr(args, k, None) for k in OVERRIDE_KEYS}
+    overrides = {k: getattr(args, k, None) for k in FLAGS}
     if overrides.get("robust") is not None:
         overrides["robust"] = overrides["robust"] == "default"
     if overrides.get("families") is not None:
@@ -165,7 +158,6 @@ def _load(args):
 
 
 def run(args) -> int:
-
     check_jobs(args.jobs, "--jobs")        # before anything else: --jobs 0 is refused for every executor
     spec = _load(args)
     runs = spec.runs()
@@ -200,18 +192,15 @@ def _report_foreign(store, runs) -> int:
 
 
 def _run_locked(args, spec, runs, out_dir: Path) -> int:
-
-
     store = SweepStore(out_dir)
     _report_foreign(store, runs)
     write_text_atomic(out_dir / SPEC_NAME, json.dumps(spec.to_dict(), indent=1))
     scene_files = write_scene_files(runs, out_dir)     # before any run: every record's scene file exists
     t0 = time.monotonic()
-    interrupted = False
-    summary = None
+    interrupted, summary, dask = False, None, args.dask_scheduler or args.dask
     try:
-        if args.dask_scheduler or args.dask:
-            summary = run_dask(runs, store, scheduler=args.dask_scheduler or args.dask, jobs=args.jobs,
+        if dask:
+            summary = run_dask(runs, store, scheduler=dask, jobs=args.jobs,
                                timeout_s=spec.run_timeout_s, progress=not args.no_progress)
         else:
             summary = run_local(runs, store, jobs=args.jobs, timeout_s=spec.run_timeout_s,
@@ -232,8 +221,7 @@ def _run_locked(args, spec, runs, out_dir: Path) -> int:
         "n_on_disk": len(records), "n_ok": sum(bool(r["success"]) for r in records),
         "session": summary.as_dict() if summary else None, "interrupted": interrupted,
         "session_wall_s": round(t_run, 3), "outputs_s": round(time.monotonic() - tw, 3),
-        "executor": (f"dask {args.dask_scheduler or args.dask}" if (args.dask_scheduler or args.dask)
-                     else f"local x{args.jobs or os.cpu_count()}"),
+        "executor": f"dask {dask}" if dask else f"local x{args.jobs or os.cpu_count()}",
         "success_by_payload": success_by_payload(records), "files": files,
     }
     if spec.has_scenes:

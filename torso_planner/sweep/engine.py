@@ -63,8 +63,7 @@ planner among ``planners``, and ``"duration"`` with a planner that ignores a Pyt
 (``LiftTask.to_dict`` writes ``objective`` only when set), so the runs without one, and the ids and
 spec hash of a spec without ``objectives``, are those of before the key existed.
 
-Every key is type-checked (a list where a list is expected, a number where a number is, ...);
-a wrong type, an out-of-range value or an unknown key raises ``InvalidInputError`` naming the key.
+Every key is checked (``torso_planner.sweep.spec_keys``): an error names the key.
 
 Seeds: position draw k uses ``numpy.random.default_rng([seed, k])`` (``[seed, k, payload index]``
 when not paired); the OMPL seed of (draw k, repetition r) is drawn from ``SeedSequence([seed, k, r, 1])``
@@ -81,6 +80,7 @@ records still resume).
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from itertools import product
 from pathlib import Path
 
 import numpy as np
@@ -231,39 +231,44 @@ class SweepSpec:
         return int(np.random.SeedSequence([self.seed, draw, repetition, 1]).generate_state(1)[0]) & 0x7FFFFFFF
 
     def runs(self) -> list[Run]:
-        """All runs, ordered payload, margins, tau limit, planner, draw, repetition (draw = scene case
-        for a sweep with scenes)."""
-        if self.has_scenes:
-            return self._scene_runs()
-        n = (len(self.payloads_kg) * len(self.margins) * len(self.tau_limits_nm) * len(self.planners)
-             * self.repetitions * (self.draws if self.positions == "random" else len(self.distances_m) * len(self.azimuths_deg)))
+        """All runs, ordered payload, margins, tau limit, planner (and objective), draw, repetition (draw =
+        scene case for a sweep with scenes; ids as in the module docstring)."""
+        cases, pairs = self._scene_cases, self.planner_objectives()
+        per_payload = len(cases) or (self.draws if self.positions == "random"
+                                     else len(self.distances_m) * len(self.azimuths_deg))
+        n = (len(self.payloads_kg) * len(self.margins) * len(self.tau_limits_nm) * len(pairs)
+             * self.repetitions * per_payload)
         if n > MAX_RUNS:
-            raise InvalidInputError("sweep", f"{n} runs; at most {MAX_RUNS} (fewer payloads, draws or planners)")
+            raise InvalidInputError("sweep", f"{n} runs; at most {MAX_RUNS} (fewer payloads, "
+                                    f"{'scenes' if cases else 'draws'} or planners)")
         out: list[Run] = []
         seen: set[str] = set()
         for ip, payload in enumerate(self.payloads_kg):
-            positions = self.positions_for(ip)
-            for margins in self.margins:
-                for tau in self.tau_limits_nm:
-                    for planner in self.planners:
-                        for draw, dist, az in positions:
-                            for rep in range(self.repetitions):
-                                task = LiftTask(object_distance_m=dist, payload_kg=payload, object_azimuth_deg=az,
-                                                tau_limit_nm=tau, margins=margins, planner=planner,
-                                                seed=self.planner_seed(draw, rep), time_limit_s=self.time_limit_s,
-                                                gridpoints=self.gridpoints, allow_direct=self.allow_direct,
-                                                robust=self.robust,
-                                                payload_tolerance_kg=self.payload_tolerance * payload
-                                                if self.robust else None).to_dict()
-                                _drop_empty_scene(task)
-                                ex = None
-                                if self.execute:
-                                    ex = self.execution_draw(draw, rep, ip, payload, task["seed"]).to_dict()
-                                rid = run_id_of(task if ex is None else {"task": task, "execution": ex})
-                                if rid in seen:        # identical task (e.g. repeated grid point): run once
-                                    continue
-                                seen.add(rid)
-                                out.append(Run(rid, len(out), draw, rep, task, ex))
+            places = ([(k, *object_position(*c.table["object"]["centre_m"][:2]), c) for k, c in enumerate(cases)]
+                      or [(k, d, a, None) for k, d, a in self.positions_for(ip)])
+            for margins, tau, (planner, objective) in product(self.margins, self.tau_limits_nm, pairs):
+                for (draw, dist, az, case), rep in product(places, range(self.repetitions)):
+                    task = LiftTask(object_distance_m=dist, payload_kg=payload, object_azimuth_deg=az,
+                                    tau_limit_nm=tau, margins=margins, planner=planner,
+                                    seed=self.planner_seed(draw, rep), time_limit_s=self.time_limit_s,
+                                    gridpoints=self.gridpoints, allow_direct=self.allow_direct, robust=self.robust,
+                                    payload_tolerance_kg=self.payload_tolerance * payload if self.robust else None,
+                                    objective=objective,          # the task checks an objective against its scene
+                                    scene=case.table if objective else None).to_dict()
+                    task.pop("scene", None), task.pop("place", None)    # hashed without the scene's table
+                    ident = {"task": task}
+                    if case is not None:
+                        ident["scene"] = {"sha": case.sha, "place": case.place}
+                    ex = self.execution_draw(draw, rep, ip, payload, task["seed"]).to_dict() if self.execute else None
+                    if ex is not None:
+                        ident["execution"] = ex
+                    rid = run_id_of(ident if len(ident) > 1 else task)
+                    if rid in seen:        # an identical task (a repeated grid point or scene): run once
+                        continue
+                    seen.add(rid)
+                    if case is not None:
+                        task = dict(task, scene=case.table, place=case.place or None)
+                    out.append(Run(rid, len(out), draw, rep, task, ex, None if case is None else case.meta()))
         return out
 
     def planner_objectives(self) -> tuple[tuple[str, str | None], ...]:
@@ -274,56 +279,6 @@ class SweepSpec:
             objs = self.objectives if (self.objectives and p in OPTIMIZING) else (None,)
             out.extend((p, o) for o in objs)
         return tuple(out)
-
-    def _scene_runs(self) -> list[Run]:
-        """The runs of a sweep with scenes (see the module docstring: ids from the scene's content hash)."""
-        cases = self._scene_cases
-        pairs = self.planner_objectives()
-        n = (len(self.payloads_kg) * len(self.margins) * len(self.tau_limits_nm) * len(pairs)
-             * self.repetitions * len(cases))
-        if n > MAX_RUNS:
-            raise InvalidInputError("sweep", f"{n} runs; at most {MAX_RUNS} (fewer payloads, scenes or planners)")
-        out: list[Run] = []
-        seen: set[str] = set()
-        for ip, payload in enumerate(self.payloads_kg):
-            for margins in self.margins:
-                for tau in self.tau_limits_nm:
-                    for planner, objective in pairs:
-                        for k, case in enumerate(cases):
-                            distance_m, azimuth_deg = object_position(*case.table["object"]["centre_m"][:2])
-                            for rep in range(self.repetitions):
-                                base = LiftTask(object_distance_m=distance_m, payload_kg=payload,
-                                                object_azimuth_deg=azimuth_deg,
-                                                tau_limit_nm=tau, margins=margins, planner=planner,
-                                                seed=self.planner_seed(k, rep), time_limit_s=self.time_limit_s,
-                                                gridpoints=self.gridpoints, allow_direct=self.allow_direct,
-                                                robust=self.robust,
-                                                payload_tolerance_kg=self.payload_tolerance * payload
-                                                if self.robust else None, objective=objective,
-                                                # the task checks an objective against its scene
-                                                scene=case.table if objective else None).to_dict()
-                                base.pop("scene", None), base.pop("place", None)
-                                ident = {"task": base, "scene": {"sha": case.sha, "place": case.place}}
-                                ex = None
-                                if self.execute:
-                                    ex = self.execution_draw(k, rep, ip, payload, base["seed"]).to_dict()
-                                    ident["execution"] = ex
-                                rid = run_id_of(ident)
-                                if rid in seen:        # the same scene listed twice: run once
-                                    continue
-                                seen.add(rid)
-                                task = dict(base, scene=case.table, place=case.place or None)
-                                out.append(Run(rid, len(out), k, rep, task, ex, case.meta()))
-        return out
-
-
-def _drop_empty_scene(task: dict) -> dict:
-    """Remove the empty-world ``scene`` / ``place`` (None) from a task dict, in place: a task without a
-    scene hashes (and so numbers its run) as it did before ``LiftTask`` had these fields."""
-    for k in ("scene", "place"):
-        if k in task and task[k] is None:
-            del task[k]
-    return task
 
 
 _SCENE_KEYS = ("scenes", "families", "place")

@@ -1,8 +1,7 @@
 """Execute one sweep run's planned lift in MuJoCo: the ``ExecutionDraw`` of the run -> the record's execution fields.
 
-A run of a sweep with ``execute = true`` carries an ``ExecutionDraw`` (``torso_planner.sweep.engine``): the
-actual payload (the planned one times 1 + e, e drawn inside *and* outside the tolerance), the
-control delay and the sensor noise. After ``solve_lift`` the worker hands the result to
+A run of a sweep with ``execute = true`` carries an ``ExecutionDraw`` (the module docstring of
+``torso_planner.sweep.engine``). After ``solve_lift`` the worker hands the result to
 ``execution_fields``, which runs ``torso_planner.execute.execute`` on the lift's trajectory table with the
 default controller and tolerances (PD 5 Hz critically damped, 1 kHz control, MuJoCo implicitfast
 0.5 ms; within tolerance: TCP error <= 5 mm, no saturation, no Table I excursion) and returns the
@@ -29,7 +28,9 @@ from __future__ import annotations
 import logging
 import math
 import time
+
 from torso_planner.execute import SensorNoise, execute
+from torso_planner.sweep.records import EXEC_FIELDS
 
 log = logging.getLogger(__name__)
 
@@ -42,10 +43,9 @@ EXEC_ERROR = "error"
 def execution_fields(run, result) -> dict:
     """The ``EXEC_FIELDS`` and ``execute_s`` of ``run`` (a ``Run`` with an execution draw) planned as ``result``."""
     draw = run.execution_draw()
-    out = {"payload_actual_kg": draw.payload_actual_kg, "payload_error": draw.payload_error,
-           "payload_error_inside": draw.inside, "executed_ok": False, "exec_reason": "",
-           "exec_max_tcp_error_m": math.nan, "exec_saturation_s": math.nan, "exec_peak_command_ratio": math.nan,
-           "exec_table1_excursion_rad": math.nan, "execute_s": math.nan}
+    out = dict.fromkeys(EXEC_FIELDS + ("execute_s",), math.nan)
+    out.update(payload_actual_kg=draw.payload_actual_kg, payload_error=draw.payload_error,
+               payload_error_inside=draw.inside, executed_ok=False, exec_reason="")
     if not result.ok:
         out["exec_status"] = NOT_PLANNED
         return out

@@ -65,15 +65,9 @@ def run_local(runs, store: SweepStore, *, jobs: int | None = None, timeout_s: fl
               progress: Progress | bool = False, worker_log=None) -> RunSummary:
     """Execute the runs not yet in ``store`` on ``jobs`` local worker children (default: all cores).
 
-    Args:
-        runs: the sweep's runs (``SweepSpec.runs()``).
-        store: where each record goes the moment it arrives.
-        jobs: number of worker children (1..``MAX_JOBS``).
-        timeout_s: per-run timeout [s], in (0, ``MAX_RUN_TIMEOUT_S``].
-        progress: a ``Progress`` (or True for one on stderr; False for none).
-        worker_log: path of a file for the children's stderr (None: inherit).
-
-    Ctrl-C (KeyboardInterrupt) kills the children and re-raises; everything stored stays stored.
+    ``runs``, ``store``, ``progress``: as ``sweep_run.execute``; ``jobs``: 1..``MAX_JOBS``; ``timeout_s``
+    [s]: in (0, ``MAX_RUN_TIMEOUT_S``]; ``worker_log``: as ``local_records``. Ctrl-C (KeyboardInterrupt)
+    kills the children and re-raises; everything stored stays stored.
     """
     timeout_s = check_duration(timeout_s, "timeout_s", MAX_RUN_TIMEOUT_S)
     jobs = check_jobs(jobs)

@@ -81,10 +81,8 @@ class SweepLockedError(OutputBusyError):
 
 
 def holder(out_dir) -> LockHolder | None:
-    """Who holds ``out_dir``'s lock, or None if nobody does. Creates, takes and changes nothing.
-
-    The calling process counts as a holder if it holds the lock (``LockHolder.is_this_process``).
-    """
+    """Who holds ``out_dir``'s lock, or None (creates, takes and changes nothing); the calling process
+    counts as a holder if it holds the lock (``LockHolder.is_this_process``)."""
     try:
         fd = os.open(Path(out_dir) / LOCK_NAME, os.O_RDONLY)
     except (FileNotFoundError, NotADirectoryError):
@@ -112,10 +110,8 @@ def other_writer(out_dir) -> LockHolder | None:
 
 @contextlib.contextmanager
 def hold(out_dir, name: str):
-    """Hold ``out_dir``'s lock for the sweep ``name`` (the directory is created); SweepLockedError if taken.
-
-    Yields the directory as a Path. Raises InvalidInputError (``--out``) if ``out_dir`` is an existing file.
-    """
+    """Hold ``out_dir``'s lock for the sweep ``name`` (the directory is created; yielded as a Path);
+    SweepLockedError if taken, InvalidInputError (``--out``) if ``out_dir`` is an existing file."""
     out = output_directory(out_dir, "--out")
     stack = contextlib.ExitStack()
     try:

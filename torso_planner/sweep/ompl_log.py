@@ -1,7 +1,7 @@
 """OMPL benchmark log files of a sweep, in the grammar OMPL's ``ompl_benchmark_statistics`` reads.
 
 One log per experiment = payload x margin setting x torque limit (x scene label x place target in
-a sweep with scenes: ``sweep.ExperimentKey``); the planners are the log's planners, each run of the
+a sweep with scenes: ``ExperimentKey``); the planners are the log's planners, each run of the
 sweep is one run line, the run metrics are run properties, and the sweep parameters are experiment
 properties. In a sweep with scenes the payload, the scene label (family or listed scene), its
 family, the place target and the number of scene cases are experiment properties, and every run
@@ -39,27 +39,49 @@ import os
 import platform
 import re
 import socket
+import subprocess
+import sys
 from collections import defaultdict
+from dataclasses import dataclass
+from importlib.metadata import version
 from pathlib import Path
 
-from torso_planner.files import write_text_atomic
-
-from torso_planner.sweep.engine import SweepSpec
-from torso_planner.sweep.experiment_key import ExperimentKey, experiment_key
-from torso_planner.sweep.records import RUN_STATUSES, planner_label
-from torso_planner.status import Status
-from torso_planner.sweep.scenes import FAMILY_PARAMETERS
-from torso_planner.sweep.engine import _POSITION_KEYS
 from torso_planner.errors import BackendError
+from torso_planner.files import write_text_atomic
+from torso_planner.status import Status
+
+from torso_planner.sweep.engine import _POSITION_KEYS, _SCENE_KEYS, SweepSpec
+from torso_planner.sweep.records import RUN_STATUSES, planner_label
+from torso_planner.sweep.scenes import FAMILY_PARAMETERS
 
 log = logging.getLogger(__name__)
 
+@dataclass(frozen=True)
+class ExperimentKey:
+    """What one OMPL experiment groups: payload x margin setting x torque limit (x scene label x
+    place target in a sweep with scenes; both "" otherwise, and the name is as before they existed)."""
 
-def _lift_statuses() -> tuple[str, ...]:
-    return tuple(s.value for s in Status) + RUN_STATUSES
+    payload_kg: float
+    margins: str
+    tau_limit_nm: float
+    scene: str = ""
+    place: str = ""
+
+    @property
+    def name(self) -> str:
+        base = f"lift_{self.payload_kg:g}kg_{self.margins}_{self.tau_limit_nm:g}Nm"
+        if self.scene:
+            base += f"_{self.scene}" + (f"_place-{self.place}" if self.place else "")
+        return re.sub(r"\s+", "_", base)        # the name is the last token of its log line: no spaces
 
 
-LIFT_STATUSES = _lift_statuses()
+def experiment_key(record: dict) -> ExperimentKey:
+    """The experiment a sweep record belongs to (its scene and place: "" when not strings)."""
+    text = [v if isinstance(v := record.get(k, ""), str) else "" for k in ("scene", "place")]
+    return ExperimentKey(float(record["payload_kg"]), str(record["margins"]), float(record["tau_limit_nm"]), *text)
+
+
+LIFT_STATUSES = tuple(s.value for s in Status) + RUN_STATUSES
 """Values of the ``lift status`` ENUM, in enum order (planner statuses, then run statuses)."""
 
 ENUM_NAME = "lift_status"
@@ -98,21 +120,17 @@ RUN_PROPERTIES: tuple[tuple[str, str, str], ...] = (
 spaces turned into ``_`` (``plan_time``, ``peak_tau2_ratio``, ...)."""
 
 
-def _scene_run_properties() -> tuple[tuple[str, str, str], ...]:
-    return (("payload REAL", "payload_kg", "real"),
-            ("scene STRING", "scene", "text"),
-            ("scene name STRING", "scene_name", "text"),
-            ("scene family STRING", "scene_family", "text"),
-            ("scene seed INTEGER", "scene_seed", "int"),
-            ("place STRING", "place", "text"),
-            *((f"scene {p} REAL", f"scene_{p}", "real") for p in FAMILY_PARAMETERS),
-            ("scene sha STRING", "scene_sha", "text"),
-            ("scene file STRING", "scene_file", "text"),
-            ("motion phases INTEGER", "n_motion_phases", "int"),
-            ("straight invalid phases INTEGER", "n_straight_invalid", "int"))
-
-
-SCENE_RUN_PROPERTIES = _scene_run_properties()
+SCENE_RUN_PROPERTIES = (("payload REAL", "payload_kg", "real"),
+                        ("scene STRING", "scene", "text"),
+                        ("scene name STRING", "scene_name", "text"),
+                        ("scene family STRING", "scene_family", "text"),
+                        ("scene seed INTEGER", "scene_seed", "int"),
+                        ("place STRING", "place", "text"),
+                        *((f"scene {p} REAL", f"scene_{p}", "real") for p in FAMILY_PARAMETERS),
+                        ("scene sha STRING", "scene_sha", "text"),
+                        ("scene file STRING", "scene_file", "text"),
+                        ("motion phases INTEGER", "n_motion_phases", "int"),
+                        ("straight invalid phases INTEGER", "n_straight_invalid", "int"))
 """Run properties added in a sweep with scenes (after ``RUN_PROPERTIES``): the payload, the scene
 (label, name, family, seed, place target, every family parameter ``scene_<parameter>``, content
 hash, file inside the output directory) and the motion phases with an invalid straight edge, so
@@ -165,19 +183,15 @@ def experiment_properties(spec: SweepSpec, key: ExperimentKey) -> list[tuple[str
               ("master_seed", "INTEGER", str(spec.seed))]
     if spec.has_scenes:                 # the object positions are the scenes': no position keys
         return own + common + scene_experiment_properties(spec, key)
+    rnd = spec.positions == "random"
     return own + [
         ("positions", "STRING", spec.positions),
-        ("draws", "INTEGER", str(spec.draws if spec.positions == "random"
-                                 else len(spec.distances_m) * len(spec.azimuths_deg))),
-        ("repetitions", "INTEGER", str(spec.repetitions)),
-        ("distance_min_m", "REAL", repr(dlo if spec.positions == "random" else min(spec.distances_m))),
-        ("distance_max_m", "REAL", repr(dhi if spec.positions == "random" else max(spec.distances_m))),
-        ("azimuth_min_deg", "REAL", repr(alo if spec.positions == "random" else min(spec.azimuths_deg))),
-        ("azimuth_max_deg", "REAL", repr(ahi if spec.positions == "random" else max(spec.azimuths_deg))),
-        ("time_limit_s", "REAL", repr(spec.time_limit_s)),
-        ("gridpoints", "INTEGER", str(spec.gridpoints)),
-        ("master_seed", "INTEGER", str(spec.seed)),
-    ]
+        ("draws", "INTEGER", str(spec.draws if rnd else len(spec.distances_m) * len(spec.azimuths_deg))),
+        common[0],
+        ("distance_min_m", "REAL", repr(dlo if rnd else min(spec.distances_m))),
+        ("distance_max_m", "REAL", repr(dhi if rnd else max(spec.distances_m))),
+        ("azimuth_min_deg", "REAL", repr(alo if rnd else min(spec.azimuths_deg))),
+        ("azimuth_max_deg", "REAL", repr(ahi if rnd else max(spec.azimuths_deg)))] + common[1:]
 
 
 def scene_experiment_properties(spec: SweepSpec, key: ExperimentKey) -> list[tuple[str, str, str]]:
@@ -194,12 +208,8 @@ def scene_experiment_properties(spec: SweepSpec, key: ExperimentKey) -> list[tup
 def _shown_params(spec: SweepSpec) -> dict:
     """The spec's keys for the log's setup text (a sweep with scenes without the unused position keys)."""
     d = spec.to_dict()
-    if spec.has_scenes:
-        for k in _POSITION_KEYS:
-            d.pop(k)
-    else:
-        for k in ("scenes", "families", "place"):
-            d.pop(k)
+    for k in _POSITION_KEYS if spec.has_scenes else _SCENE_KEYS:
+        d.pop(k)
     return d
 
 
@@ -207,7 +217,6 @@ def format_log(spec: SweepSpec, key: ExperimentKey, records: list[dict], *, date
                host: str | None = None) -> str:
     """The text of one experiment's log (``records``: that experiment's runs, any planners)."""
     try:
-        from importlib.metadata import version
         ompl_version = version("ompl")
     except Exception:  # noqa: BLE001 -- metadata is cosmetic here
         ompl_version = "0.0.0"
@@ -267,18 +276,13 @@ def write_logs(spec: SweepSpec, records: list[dict], out_dir) -> list[Path]:
     for r in records:
         groups[experiment_key(r)].append(r)
     order = sorted(groups, key=lambda k: (k.scene, k.place, k.margins, k.tau_limit_nm, k.payload_kg))
-    paths = []
-    for key in order:
-        paths.append(write_text_atomic(out_dir / f"{key.name}.log", format_log(spec, key, groups[key])))
+    paths = [write_text_atomic(out_dir / f"{key.name}.log", format_log(spec, key, groups[key])) for key in order]
     log.info("wrote %d OMPL logs to %s", len(paths), out_dir)
     return paths
 
 
 def to_database(log_paths, db_path, *, python: str | None = None) -> Path:
     """Run OMPL's shipped ``ompl_benchmark_statistics`` on the logs (a subprocess) -> the SQLite file."""
-    import subprocess
-    import sys
-
     db_path = Path(db_path)
     if db_path.exists():
         db_path.unlink()

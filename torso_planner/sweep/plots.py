@@ -25,13 +25,12 @@ from pathlib import Path
 import numpy as np
 
 from torso_planner.errors import InvalidInputError
-from torso_planner.sweep.records import planner_label
 from torso_planner.plotting import pyplot, save_and_close
-from torso_planner.sweep.stats import wilson_interval  # noqa: F401 -- also this module's API
+from torso_planner.sweep.records import RUN_STATUSES, planner_label
 from torso_planner.sweep.scene_plots import plot_scene_figures
+from torso_planner.sweep.stats import n_label, rate_arrays, tally, wilson_interval  # wilson_interval: also this API
 
-DPI = 120
-"""Resolution of the figures [dots per inch]."""
+
 def _setting(r: dict) -> tuple:
     return (planner_label(r), r["margins"], float(r["tau_limit_nm"]))
 
@@ -52,14 +51,8 @@ def success_table(records) -> dict:
     """{setting: (payloads (P,), successes (P,), trials (P,))}; setting = (planner, margins, tau_limit_nm)."""
     acc: dict = defaultdict(lambda: defaultdict(lambda: [0, 0]))
     for r in records:
-        cell = acc[_setting(r)][float(r["payload_kg"])]
-        cell[0] += bool(r["success"])
-        cell[1] += 1
-    out = {}
-    for s, by_p in acc.items():
-        ps = np.array(sorted(by_p))
-        out[s] = (ps, np.array([by_p[p][0] for p in ps]), np.array([by_p[p][1] for p in ps]))
-    return out
+        tally(acc[_setting(r)][float(r["payload_kg"])], r["success"])
+    return {s: rate_arrays(by_p) for s, by_p in acc.items()}
 
 
 def has_execution(record: dict) -> bool:
@@ -87,16 +80,8 @@ def execution_table(records) -> dict:
         if planned:
             counts.append((f"executed | planned, {side} tolerance", r["executed_ok"]))
         for series, ok in counts:
-            c = cells[series][p]
-            c[0] += bool(ok)
-            c[1] += 1
-    out: dict = {}
-    for s, by_series in acc.items():
-        out[s] = {}
-        for series, by_p in by_series.items():
-            ps = np.array(sorted(by_p))
-            out[s][series] = (ps, np.array([by_p[q][0] for q in ps]), np.array([by_p[q][1] for q in ps]))
-    return out
+            tally(cells[series][p], ok)
+    return {s: {series: rate_arrays(by_p) for series, by_p in by_series.items()} for s, by_series in acc.items()}
 
 
 EXEC_SERIES_STYLE = {"planned": ("o-", "C0"), "executed": ("D-", "C1"),
@@ -123,8 +108,7 @@ def plot_planned_vs_executed(records, path) -> Path:
             lo, hi = wilson_interval(k, n)
             off = (j - 1.5) * 0.006 * span
             style, colour = EXEC_SERIES_STYLE[series]
-            ns = f"{int(n.min())}" if n.min() == n.max() else f"{int(n.min())}..{int(n.max())}"
-            ax.plot(ps + off, k / n, style, ms=4, color=colour, label=f"{series} (n = {ns})")
+            ax.plot(ps + off, k / n, style, ms=4, color=colour, label=f"{series} (n = {n_label(n)})")
             ax.vlines(ps + off, lo, hi, color=colour, lw=0.8, alpha=0.7)
         ax.set(xlabel="payload [kg]", title=labels[s], ylim=(-0.02, 1.02))
         ax.grid(alpha=0.3)
@@ -145,8 +129,7 @@ def plot_success_vs_payload(records, path) -> Path:
         lo, hi = wilson_interval(k, n)
         rate = k / n
         off = (j - (len(table) - 1) / 2) * 0.004 * span      # a small shift so that equal lines stay visible
-        ns = f"{int(n.min())}" if n.min() == n.max() else f"{int(n.min())}..{int(n.max())}"
-        line, = ax.plot(ps + off, rate, "o-", ms=3, label=f"{labels[s]} (n = {ns} per payload)")
+        line, = ax.plot(ps + off, rate, "o-", ms=3, label=f"{labels[s]} (n = {n_label(n)} per payload)")
         ax.fill_between(ps + off, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
         ax.vlines(ps + off, lo, hi, color=line.get_color(), lw=0.8, alpha=0.7)
     ax.set(xlabel="payload [kg]", ylabel="lift success rate", ylim=(-0.02, 1.02),
@@ -160,7 +143,7 @@ def plot_plan_times(records, path) -> Path:
     plt = pyplot()
     groups: dict = defaultdict(lambda: ([], []))
     for r in records:
-        if r["status"] in ("crashed", "error", "run_timeout"):
+        if r["status"] in RUN_STATUSES:
             continue
         g = groups[_setting(r)]
         for lst, key in ((g[0], "plan_s"), (g[1], "total_s")):

@@ -12,13 +12,15 @@ These records are the rows of ``runs.jsonl`` / ``runs.csv`` and the runs of the 
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import socket
 
+import numpy as np
+
 from torso_planner.errors import InvalidInputError
-from torso_planner.sweep.scenes import FAMILY_PARAMETERS
-from torso_planner.sweep.scenes import scene_fields
+from torso_planner.sweep.scenes import FAMILY_PARAMETERS, scene_fields
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.workspace.paths import min_clearance_along
 from torso_planner.status import Status
@@ -40,12 +42,8 @@ METRIC_FIELDS = ("success", "status", "reason", "failed_phase",
                  "n_validity_checks", "n_direct_phases")
 """Deterministic outcome of a run: equal for equal tasks on any machine (up to float printing)."""
 
-def _scene_fields() -> tuple[str, ...]:
-    return (("scene", "scene_name", "scene_family", "scene_seed", "place")
-            + tuple(f"scene_{p}" for p in FAMILY_PARAMETERS) + ("scene_params", "scene_sha", "scene_file"))
-
-
-SCENE_FIELDS = _scene_fields()
+SCENE_FIELDS = (("scene", "scene_name", "scene_family", "scene_seed", "place")
+                + tuple(f"scene_{p}" for p in FAMILY_PARAMETERS) + ("scene_params", "scene_sha", "scene_file"))
 """The scene of a run in a sweep with scenes (``torso_planner.sweep.scenes.scene_fields``): the label the
 figures group by (family or scene name), the scene's name, family, seed, place target ("" for a
 lift), one column per family parameter (``scene_<parameter>``, NaN where the family has none), all
@@ -84,13 +82,10 @@ def worker_name() -> str:
 def params_of(run) -> dict:
     """The ``PARAM_FIELDS`` of a ``torso_planner.sweep.engine.Run``."""
     t = run.task
-    return {"run_id": run.run_id, "index": run.index, "draw": run.draw, "repetition": run.repetition,
-            "payload_kg": t["payload_kg"], "object_distance_m": t["object_distance_m"],
-            "object_azimuth_deg": t["object_azimuth_deg"], "planner": t["planner"],
-            "objective": t.get("objective") or "",
-            "margins": t["margins"] if isinstance(t["margins"], str) else "custom",
-            "tau_limit_nm": t["tau_limit_nm"], "seed": t["seed"], "time_limit_s": t["time_limit_s"],
-            "gridpoints": t["gridpoints"]}
+    out = {"run_id": run.run_id, "index": run.index, "draw": run.draw, "repetition": run.repetition}
+    out.update((k, t.get(k)) for k in PARAM_FIELDS[4:])      # the task's fields of the same name
+    out.update(objective=t.get("objective") or "", margins=t["margins"] if isinstance(t["margins"], str) else "custom")
+    return out
 
 
 def planner_label(record: dict) -> str:
@@ -139,17 +134,13 @@ def record_of(run, result, wall_s: float) -> dict:
     payload interval's top for the phases that hold the payload, the upper body for the others), sampled every ``CLEARANCE_SPACING_M`` along the planned TCP path; the
     record's ``min_clearance_m`` is the smaller of the path's and the grasp pose's.
     """
-    import numpy as np
-
-
     rec = empty_record(run)
-    task = result.task
+    task, plan = result.task, getattr(result, "scene_plan", None)
     ok = result.status is Status.OK
     rec.update(success=ok, status=str(result.status), reason=result.reason, wall_s=wall_s, worker=worker_name())
     for k in LIFT_TIMING_KEYS:
         rec[k] = float(result.timings.get(k, math.nan))
     if not ok:
-        plan = getattr(result, "scene_plan", None)
         if not result.phases and plan is not None and not plan.ok and plan.phases:
             rec["failed_phase"] = plan.phases[-1].name     # a scene plan ends at its first failed phase
         elif not result.phases:
@@ -169,7 +160,6 @@ def record_of(run, result, wall_s: float) -> dict:
         rec["peak_tau3_ratio"] = float(max(r[1] for r in ratios))
     # clearance along the planned TCP paths, in the workspace of each phase's load case
     torso, margins = task.torso_model(), task.margins_obj()
-    plan = getattr(result, "scene_plan", None)
     held = {ph.name: ph.held for ph in plan.phases} if plan is not None else {}
     approach_load, lift_load = task.load_cases()
     clr = []
@@ -190,7 +180,6 @@ def record_of(run, result, wall_s: float) -> dict:
     if ok:
         rec["tcp_path_length_m"] = float(sum(p.joint_path.length_m for p in result.phases if p.joint_path is not None))
         rec["duration_s"] = float(result.duration_s)
-    plan = getattr(result, "scene_plan", None)
     if plan is not None:
         rec.update(scene_plan_fields(plan))
     return rec
@@ -200,7 +189,6 @@ def scene_plan_fields(plan) -> dict:
     """``SCENE_METRIC_FIELDS`` and ``phase_plan_s`` of a ``torso_planner.tasks.scene_task.SceneTaskResult``: its
     planned motion phases (those with an OMPL plan result), how many had an invalid straight edge,
     and each one's plan time [s]."""
-    import json
     planned = [p for p in plan.phases if getattr(p, "plan", None) is not None]
     return {"n_motion_phases": len(planned), "n_straight_invalid": sum(not p.straight_valid for p in planned),
             "phase_plan_s": json.dumps({p.name: round(float(p.time_s), 6) for p in planned})}

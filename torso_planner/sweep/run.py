@@ -19,9 +19,8 @@ from collections import Counter
 from dataclasses import dataclass
 from typing import Callable, Iterator
 
-from torso_planner.errors import InvalidInputError
-
 from torso_planner.sweep.run_spec import Run
+from torso_planner.sweep.spec_keys import check_int
 from torso_planner.sweep.limits import MAX_JOBS
 from torso_planner.sweep.progress import Progress
 from torso_planner.sweep.store import SweepStore
@@ -63,15 +62,7 @@ def pending_runs(runs, store: SweepStore) -> list[Run]:
 
 def check_jobs(jobs, argument: str = "jobs") -> int:
     """The number of workers: ``jobs`` (a positive integer, at most ``MAX_JOBS``), or all cores if None."""
-    if jobs is None:
-        return os.cpu_count() or 1
-    try:
-        ok = not isinstance(jobs, bool) and int(jobs) == jobs and 1 <= int(jobs) <= MAX_JOBS
-    except (TypeError, ValueError, OverflowError):
-        ok = False
-    if not ok:
-        raise InvalidInputError(argument, f"expected a positive integer (at most {MAX_JOBS}), got {jobs!r}")
-    return int(jobs)
+    return (os.cpu_count() or 1) if jobs is None else check_int(jobs, argument, MAX_JOBS)
 
 
 def execute(runs, store: SweepStore, executor: Executor, *, progress: Progress | bool = False) -> RunSummary:

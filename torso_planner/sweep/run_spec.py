@@ -94,7 +94,11 @@ class ExecutionDraw:
         return cls(**{f.name: d[f.name] for f in fields(cls)})
 
 
+def canonical_sha1(obj) -> str:
+    """SHA-1 (40 hex digits) of the canonical JSON of ``obj`` (sorted keys, no spaces, no NaN)."""
+    return hashlib.sha1(json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()).hexdigest()
+
+
 def run_id_of(task: dict) -> str:
-    """Stable id of a task dict: the first 16 hex digits of SHA-1 of its canonical JSON."""
-    blob = json.dumps(task, sort_keys=True, separators=(",", ":"), allow_nan=False)
-    return hashlib.sha1(blob.encode()).hexdigest()[:16]
+    """Stable id of a task dict: the first 16 hex digits of ``canonical_sha1``."""
+    return canonical_sha1(task)[:16]

@@ -20,23 +20,33 @@ FAMILY_KEYS = ("name", "seeds", "params", "place")
 """The keys of one ``[[families]]`` entry."""
 
 
-def _shown(value) -> str:
+def shown(value) -> str:
+    """``value``'s repr for a message, shortened to 60 characters."""
     text = repr(value)
     return (text[:57] + "...") if len(text) > 60 else text
 
 
-def _is_number(v) -> bool:
+def is_number(v) -> bool:
+    """A real number, not a bool (TOML's true would otherwise pass as 1)."""
     return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+
+def inclusive_range(text: str, start: float, stop: float, step: float, arg: str, noun: str) -> tuple[float, ...]:
+    """The values of ``text`` = ``"start:stop:step"`` (stop included; at most ``MAX_SCENES``), rounded to 1e-9."""
+    n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    if n > MAX_SCENES:
+        raise InvalidInputError(arg, f"{text!r} gives {n} {noun}; at most {MAX_SCENES}")
+    return tuple(round(start + i * step, 9) for i in range(n))
 
 
 # ---------------------------------------------------------------------------------------------- parsing
 def parse_seeds(value, where: str) -> tuple[int, ...]:
     """``N`` (seeds 0..N-1, N in 1..MAX_SCENES) or a list of distinct integers >= 0."""
     arg = f"{where}.seeds"
-    if _is_number(value) and not isinstance(value, bool):
+    if is_number(value) and not isinstance(value, bool):
         if not (float(value).is_integer() and 1 <= value <= MAX_SCENES):
             raise InvalidInputError(arg, f"expected a number of seeds in 1..{MAX_SCENES} or a list of seeds >= 0, "
-                                    f"got {_shown(value)}")
+                                    f"got {shown(value)}")
         return tuple(range(int(value)))
     if isinstance(value, str):
         try:
@@ -46,11 +56,11 @@ def parse_seeds(value, where: str) -> tuple[int, ...]:
                 from None
     if not isinstance(value, (list, tuple)) or not value:
         raise InvalidInputError(arg, f"expected a number of seeds in 1..{MAX_SCENES} or a non-empty list of seeds "
-                                f">= 0, got {_shown(value)}")
+                                f">= 0, got {shown(value)}")
     out = []
     for v in value:
-        if not (_is_number(v) and float(v).is_integer() and 0 <= v < 2 ** 31):
-            raise InvalidInputError(arg, f"a seed must be an integer in [0, 2^31), got {_shown(v)}")
+        if not (is_number(v) and float(v).is_integer() and 0 <= v < 2 ** 31):
+            raise InvalidInputError(arg, f"a seed must be an integer in [0, 2^31), got {shown(v)}")
         out.append(int(v))
     if len(set(out)) != len(out):
         raise InvalidInputError(arg, f"has duplicate seeds: {out}")
@@ -71,16 +81,13 @@ def parse_values(value, arg: str) -> tuple[float, ...]:
             start, stop, step = nums
             if not all(math.isfinite(v) for v in nums) or step <= 0 or stop < start:
                 raise InvalidInputError(arg, f"need finite start <= stop and step > 0, got {value!r}")
-            n = int(math.floor((stop - start) / step + 1e-9)) + 1
-            if n > MAX_SCENES:
-                raise InvalidInputError(arg, f"{value!r} gives {n} values; at most {MAX_SCENES}")
-            return tuple(round(start + i * step, 9) for i in range(n))
+            return inclusive_range(value, start, stop, step, arg, "values")
         value = nums
-    if _is_number(value):
+    if is_number(value):
         value = [value]
-    if not isinstance(value, (list, tuple)) or not value or not all(_is_number(v) for v in value):
+    if not isinstance(value, (list, tuple)) or not value or not all(is_number(v) for v in value):
         raise InvalidInputError(arg, f"expected a number, a non-empty list of numbers or 'start:stop:step', "
-                                f"got {_shown(value)}")
+                                f"got {shown(value)}")
     out = tuple(float(v) for v in value)
     bad = [v for v in out if not math.isfinite(v)]
     if bad:
@@ -96,7 +103,7 @@ def parse_place(value, where: str):
         value = [v.strip() for v in value.split(",") if v.strip()]
     if not isinstance(value, (list, tuple)) or not value or not all(isinstance(v, str) and v for v in value):
         raise InvalidInputError(where, f"expected \"all\", \"none\" or a list of place target names, got "
-                                f"{_shown(value)}")
+                                f"{shown(value)}")
     if len(set(value)) != len(value):
         raise InvalidInputError(where, f"has duplicates: {list(value)}")
     return tuple(value)
@@ -118,21 +125,21 @@ class FamilySpec:
             return value
         where = f"families[{index}]"
         if not isinstance(value, dict):
-            raise InvalidInputError(where, f"expected a table (name, seeds, params, place), got {_shown(value)}")
+            raise InvalidInputError(where, f"expected a table (name, seeds, params, place), got {shown(value)}")
         extra = sorted(set(value) - set(FAMILY_KEYS))
         if extra:
             raise InvalidInputError(where, f"unknown key(s) {', '.join(extra)}; known: {', '.join(FAMILY_KEYS)}")
         name = value.get("name")
         if not isinstance(name, str):
             raise InvalidInputError(f"{where}.name", f"expected a family name; choose one of "
-                                    f"{', '.join(sorted(FAMILIES))}, got {_shown(name)}")
+                                    f"{', '.join(sorted(FAMILIES))}, got {shown(name)}")
         if name not in FAMILIES:
             raise InvalidInputError(f"{where}.name", f"unknown scene family {name!r}; choose one of "
                                     f"{', '.join(sorted(FAMILIES))}")
         seeds = parse_seeds(value.get("seeds", 1), where)
         params = value.get("params", {})
         if not isinstance(params, dict):
-            raise InvalidInputError(f"{where}.params", f"expected a table {{parameter = values}}, got {_shown(params)}")
+            raise InvalidInputError(f"{where}.params", f"expected a table {{parameter = values}}, got {shown(params)}")
         known = family_params(name)
         unknown = sorted(set(params) - set(known))
         if unknown:
@@ -160,7 +167,7 @@ def parse_families(value) -> tuple[FamilySpec, ...]:
     if isinstance(value, dict):
         value = [value]
     if not isinstance(value, (list, tuple)):
-        raise InvalidInputError("families", f"expected a list of tables ([[families]]), got {_shown(value)}")
+        raise InvalidInputError("families", f"expected a list of tables ([[families]]), got {shown(value)}")
     return tuple(FamilySpec.from_value(v, i) for i, v in enumerate(value))
 
 
@@ -169,7 +176,7 @@ def parse_scene_names(value) -> tuple[str, ...]:
     if isinstance(value, str):
         value = [v.strip() for v in value.split(",") if v.strip()]
     if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) and v for v in value):
-        raise InvalidInputError("scenes", f"expected a list of scene names or files, got {_shown(value)}")
+        raise InvalidInputError("scenes", f"expected a list of scene names or files, got {shown(value)}")
     if len(set(value)) != len(value):
         raise InvalidInputError("scenes", f"has duplicates: {list(value)}")
     for v in value:

@@ -19,13 +19,9 @@ import numpy as np
 from torso_planner.errors import InvalidInputError
 
 from torso_planner.plotting import pyplot, save_and_close
-from torso_planner.sweep.stats import wilson_interval
 from torso_planner.sweep.records import planner_label
-from torso_planner.sweep.scene_report import ALL, phase_times, scene_key
-
-
-def has_scene(record: dict) -> bool:
-    return isinstance(record.get("scene"), str) and bool(record["scene"])
+from torso_planner.sweep.scene_report import ALL, has_scene, phase_times, scene_key
+from torso_planner.sweep.stats import n_label, rate_arrays, tally, wilson_interval
 
 
 def success_by_scene(records) -> dict:
@@ -34,16 +30,8 @@ def success_by_scene(records) -> dict:
     for r in records:
         if not has_scene(r):
             continue
-        c = acc[scene_key(r)][planner_label(r)][float(r["payload_kg"])]
-        c[0] += bool(r["success"])
-        c[1] += 1
-    out: dict = {}
-    for s in sorted(acc):
-        out[s] = {}
-        for p, by_m in sorted(acc[s].items()):
-            ms = np.array(sorted(by_m))
-            out[s][p] = (ms, np.array([by_m[m][0] for m in ms]), np.array([by_m[m][1] for m in ms]))
-    return out
+        tally(acc[scene_key(r)][planner_label(r)][float(r["payload_kg"])], r["success"])
+    return {s: {p: rate_arrays(by_m) for p, by_m in sorted(acc[s].items())} for s in sorted(acc)}
 
 
 def _grid(n: int):
@@ -65,8 +53,7 @@ def plot_scene_success(records, path) -> Path:
         for j, (p, (ms, k, n)) in enumerate(table[s].items()):
             lo, hi = wilson_interval(k, n)
             off = (j - (len(table[s]) - 1) / 2) * 0.01 * span
-            ns = f"{int(n.min())}" if n.min() == n.max() else f"{int(n.min())}..{int(n.max())}"
-            ax.plot(ms + off, k / n, "o-", ms=4, color=colour[p], label=f"{p} (n = {ns})")
+            ax.plot(ms + off, k / n, "o-", ms=4, color=colour[p], label=f"{p} (n = {n_label(n)})")
             ax.vlines(ms + off, lo, hi, color=colour[p], lw=1.0, alpha=0.7)
         ax.set(title=s, xlabel="payload [kg]", ylim=(-0.02, 1.02))
         ax.grid(alpha=0.3)

@@ -37,14 +37,15 @@ from itertools import combinations
 
 import numpy as np
 
-from torso_planner.sweep.stats import Z95, wilson_interval
+from torso_planner.sweep.stats import Z95, tally, wilson_interval
 from torso_planner.sweep.records import planner_label
 
 ALL = "all"
 """The key of the totals over every scene."""
 
 
-def _is_scene(r: dict) -> bool:
+def has_scene(r: dict) -> bool:
+    """The record is a run in a scene (its ``scene`` label is a non-empty string)."""
     return isinstance(r.get("scene"), str) and bool(r["scene"])
 
 
@@ -62,9 +63,7 @@ def _success(records) -> dict:
     acc: dict = defaultdict(lambda: defaultdict(lambda: [0, 0]))
     for r in records:
         for s in (scene_key(r), ALL):
-            c = acc[s][planner_label(r)]
-            c[0] += bool(r["success"])
-            c[1] += 1
+            tally(acc[s][planner_label(r)], r["success"])
     out = {}
     for s in _ordered(acc):
         out[s] = {}
@@ -86,11 +85,17 @@ def _durations(records) -> dict:
         out[s] = {}
         for p, v in acc[s].items():
             a = np.asarray(v)
-            half = Z95 * a.std(ddof=1) / math.sqrt(a.size) if a.size >= 2 else None
-            out[s][p] = {"n": int(a.size), "mean": round(float(a.mean()), 4), "median": round(float(np.median(a)), 4),
-                         "lo": None if half is None else round(float(a.mean() - half), 4),
-                         "hi": None if half is None else round(float(a.mean() + half), 4)}
+            mean, lo, hi = _mean_interval(a)
+            out[s][p] = {"n": int(a.size), "mean": mean, "median": round(float(np.median(a)), 4), "lo": lo, "hi": hi}
     return out
+
+
+def _mean_interval(a: np.ndarray) -> tuple:
+    """(mean, lo, hi) of ``a`` (N,), rounded to 1e-4: the mean -+ 1.96 standard errors (None, None for N < 2)."""
+    if a.size < 2:
+        return round(float(a.mean()), 4), None, None
+    half = Z95 * a.std(ddof=1) / math.sqrt(a.size)
+    return round(float(a.mean()), 4), round(float(a.mean() - half), 4), round(float(a.mean() + half), 4)
 
 
 def _apart(a: dict, b: dict) -> bool:
@@ -140,9 +145,7 @@ def _paired(records) -> list[dict]:
                    f"only_{q}_ok": int(only_q), "both_ok": int(d.size), "duration_diff_s": None, "lo": None,
                    "hi": None, "differs": False}
             if d.size >= 2:
-                half = Z95 * d.std(ddof=1) / math.sqrt(d.size)
-                row.update(duration_diff_s=round(float(d.mean()), 4), lo=round(float(d.mean() - half), 4),
-                           hi=round(float(d.mean() + half), 4))
+                row["duration_diff_s"], row["lo"], row["hi"] = _mean_interval(d)
                 row["differs"] = bool(row["lo"] > 0 or row["hi"] < 0)
             out.append(row)
     return out
@@ -192,7 +195,7 @@ def _phase_ms(records) -> dict:
 
 def scene_report(records) -> dict:
     """The report of the scene runs among ``records`` (see the module docstring); {} without any."""
-    records = [r for r in records if _is_scene(r)]
+    records = [r for r in records if has_scene(r)]
     if not records:
         return {}
     success, durations = _success(records), _durations(records)
@@ -241,4 +244,4 @@ def format_report(rep: dict) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["scene_report", "format_report", "phase_times", "scene_key", "ALL"]
+__all__ = ["scene_report", "format_report", "phase_times", "scene_key", "has_scene", "ALL"]

@@ -28,36 +28,25 @@ are parsed and checked in ``torso_planner.sweep.scene_keys``.
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from torso_planner.world.families import FAMILIES, family_params
-from torso_planner.world.files import scene_toml
-from torso_planner.world.families import generate
-from torso_planner.world.files import load_scene
+from torso_planner.world.families import FAMILIES, family_params, generate
+from torso_planner.world.files import load_scene, scene_toml
 from torso_planner.errors import InvalidInputError
 from torso_planner.files import write_text_atomic
 from torso_planner.world.scene import Scene
 
+from torso_planner.sweep.run_spec import canonical_sha1
 from torso_planner.sweep.scene_keys import MAX_SCENES
 
 SCENES_DIR = "scenes"
 """Where the scene files go inside the sweep's output directory."""
 
 
-def _family_params_all() -> tuple[str, ...]:
-    names: list[str] = []
-    for fam in FAMILIES:
-        for p in family_params(fam):
-            if p not in names:
-                names.append(p)
-    return tuple(names)
-
-
-FAMILY_PARAMETERS = _family_params_all()
+FAMILY_PARAMETERS = tuple(dict.fromkeys(p for fam in FAMILIES for p in family_params(fam)))
 """Every parameter of every shipped family, in first-seen order (one record column each: ``scene_<param>``)."""
 
 
@@ -67,8 +56,7 @@ def scene_sha(table: dict) -> str:
 
     It does not depend on how the file is formatted: ``scene_sha(load_scene(file).as_dict())`` of a
     written scene file is the hash its runs record."""
-    blob = json.dumps(table, sort_keys=True, separators=(",", ":"), allow_nan=False)
-    return hashlib.sha1(blob.encode("utf-8")).hexdigest()
+    return canonical_sha1(table)
 
 
 @dataclass(frozen=True)

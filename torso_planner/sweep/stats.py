@@ -1,4 +1,4 @@
-"""Statistics of sweep outcomes: the Wilson score interval of a success rate."""
+"""Statistics of sweep outcomes: the Wilson score interval of a success rate, and counting successes."""
 from __future__ import annotations
 
 import numpy as np
@@ -30,3 +30,21 @@ def wilson_interval(successes, trials, z: float = Z95) -> tuple[np.ndarray, np.n
     lo = np.where(k == 0, 0.0, np.clip(centre - half, 0.0, 1.0))        # exact at the ends (no rounding)
     hi = np.where(k == n, 1.0, np.clip(centre + half, 0.0, 1.0))
     return (float(lo), float(hi)) if lo.ndim == 0 else (lo, hi)
+
+
+def tally(cell: list, ok) -> None:
+    """Count one trial in ``cell`` = [successes, trials], a success if ``ok``."""
+    cell[0] += bool(ok)
+    cell[1] += 1
+
+
+def rate_arrays(by_x: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """{x: [successes, trials]} -> (xs (P,) in increasing order, successes (P,), trials (P,))."""
+    xs = np.array(sorted(by_x))
+    return xs, np.array([by_x[x][0] for x in xs]), np.array([by_x[x][1] for x in xs])
+
+
+def n_label(trials: np.ndarray) -> str:
+    """The trials (P,) of a plotted rate for its label: "20", or "18..20" when they differ."""
+    lo, hi = int(trials.min()), int(trials.max())
+    return f"{lo}" if lo == hi else f"{lo}..{hi}"

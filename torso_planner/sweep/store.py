@@ -94,9 +94,6 @@ class SweepStore:
         fsync: fsync after every record (default True; False only for throwaway output).
         read_only: only read: create nothing, repair nothing, ``append`` refuses (e.g. ``--dry-run``,
             or a look at a sweep that is running).
-
-    A store that is not read-only also leaves the file alone (no repair) and refuses to append
-    while another process holds the directory's lock (``sweep_lock``).
     """
 
     def __init__(self, out_dir, *, fsync: bool = True, read_only: bool = False):

@@ -63,13 +63,8 @@ def execute_run(run: Run) -> dict:
     t0 = time.perf_counter()
     try:
         result = solve_run(run)
-        fields = None
-        if run.execution is not None:
-            fields = execution_fields(run, result)
-        rec = record_of(run, result, time.perf_counter() - t0)
-        if fields is not None:
-            rec.update(fields)
-        return rec
+        fields = execution_fields(run, result) if run.execution is not None else {}
+        return dict(record_of(run, result, time.perf_counter() - t0), **fields)
     except Exception as exc:  # noqa: BLE001 -- any exception is a bug in a run; record it, keep sweeping
         log.exception("run %s raised", run.run_id)
         return failure_record(run, STATUS_ERROR, f"{type(exc).__name__}: {exc}", wall_s=time.perf_counter() - t0,

@@ -4,8 +4,7 @@ For each object distance d on a fine grid and each setting (margins, torque limi
 
 1. Lower bound, exact and achieved: the largest payload over the grasp poses of a TCP grid
    (default 1 mm) inside the reach disc of d that are valid for the approach load case, using the
-   closed-form capacity of each pose (``torso_planner.workspace.capacity``). The disc moves along x with d, so
-   each grid row contributes a sliding-window maximum: the whole map is one pass over the grid
+   closed-form capacity of each pose (``torso_planner.workspace.capacity``), in one pass over the grid
    (``torso_planner.tasks.capability_grid``).
 2. Upper bound, certified: the certified grasp test (``torso_planner.tasks.grasp.grasp_exists``, a branch and
    bound on 1-Lipschitz clearances, no sampling) at the lower bound + ``CERTIFY_STEP_KG`` proves
@@ -20,9 +19,14 @@ largest *nominal* payload is the capacity / (1 + tolerance).
 """
 from __future__ import annotations
 
+import csv
 import logging
+import multiprocessing as mp
+import re
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -141,20 +145,18 @@ def capability_curve(setting: CapabilitySetting, distances_m, *, torso: Torso | 
     reach = (base.reach or ReachModel()) if reach is None else reach     # the robot's reach (Justin's if it has none)
     d = np.asarray(distances_m, dtype=float)
     margins = setting.margins_obj()
-    lim = torso.tau_limits_nm
     t0 = time.perf_counter()
     cap, pose = grid_lower_bound(torso, reach, margins, d, step_m)
     cap, pose = refine_locally(torso, reach, margins, d, cap, pose, step_m)
     cap = np.minimum(cap, MAX_PAYLOAD_KG)
     t_grid = time.perf_counter() - t0
-    ws_a = Workspace(torso, Load.carried(torso), lim, margins)
+    ws_a = _workspace(torso, 0.0, margins)
 
     def holds(top_kg: float, dist: float) -> bool:
-        return grasp_exists(reach, dist, ws_a, Workspace(torso, Load.carried(torso, top_kg), lim, margins), grid_m=0.05)
+        return grasp_exists(reach, dist, ws_a, _workspace(torso, top_kg, margins), grid_m=0.05)
 
     def pose_for(top_kg: float, dist: float) -> np.ndarray:
-        ws_l = Workspace(torso, Load.carried(torso, top_kg), lim, margins)
-        return grasp_search(reach, dist, ws_a, ws_l, grid_m=0.05, stop_at_feasible=True)[1]
+        return grasp_search(reach, dist, ws_a, _workspace(torso, top_kg, margins), grid_m=0.05, stop_at_feasible=True)[1]
 
     upper = np.full(d.size, np.nan)
     binding = []
@@ -163,7 +165,7 @@ def capability_curve(setting: CapabilitySetting, distances_m, *, torso: Torso | 
     for i, dist in enumerate(d):
         c = cap[i]
         if not np.isfinite(c) or c < 0.0:
-            why = _why_none(torso, reach, dist, ws_a, lim, margins) if certify else "no grid pose"
+            why = _why_none(torso, reach, dist, ws_a, margins) if certify else "no grid pose"
             if why is None:                      # a pose thinner than the grid: find it by bisection
                 c = _raise_by_bisection(holds, 0.0, dist)
                 pose[i] = pose_for(c, dist)
@@ -180,7 +182,7 @@ def capability_curve(setting: CapabilitySetting, distances_m, *, torso: Torso | 
                 n_bisect += 1
             upper[i] = lo_top + CERTIFY_STEP_KG
         cap[i] = lo_top
-        binding.append(_binding_at(torso, pose[i], lo_top, lim, margins))
+        binding.append(_binding_at(torso, pose[i], lo_top, margins))
     t_cert = time.perf_counter() - t1
     payload = np.where(np.isfinite(cap), setting.nominal_of_top(np.nan_to_num(cap, nan=0.0)), np.nan)
     return CapabilityCurve(setting, d, payload, setting.nominal_of_top(upper), tuple(binding), pose,
@@ -192,23 +194,32 @@ def _raise_by_bisection(holds, start_kg: float, dist: float, tol_kg: float = CER
     lo, hi = start_kg, max(2.0 * start_kg, start_kg + 1.0)
     while holds(hi, dist) and hi < MAX_PAYLOAD_KG:
         lo, hi = hi, min(2.0 * hi, MAX_PAYLOAD_KG)
+    return _bisect(lambda m: holds(m, dist), lo, hi, tol_kg)
+
+
+def _bisect(ok, lo: float, hi: float, tol_kg: float) -> float:
+    """The largest payload in [lo, hi] [kg], to ``tol_kg``, at which ``ok`` holds (it holds at ``lo``)."""
     while hi - lo > tol_kg:
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if holds(mid, dist) else (lo, mid)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
     return lo
 
 
-def _binding_at(torso, pose, top_kg, lim, margins) -> str:
+def _workspace(torso: Torso, payload_kg: float, margins: Margins) -> Workspace:
+    """The workspace of the upper body carrying ``payload_kg`` [kg] at the torso's limits."""
+    return Workspace(torso, Load.carried(torso, payload_kg), torso.tau_limits_nm, margins)
+
+
+def _binding_at(torso, pose, top_kg, margins) -> str:
     if top_kg >= MAX_PAYLOAD_KG or not np.isfinite(pose).all():
         return f"none below {MAX_PAYLOAD_KG:g} kg"
-    ws = Workspace(torso, Load.carried(torso, top_kg + CERTIFY_STEP_KG), lim, margins)
-    return str(ws.binding(pose))
+    return str(_workspace(torso, top_kg + CERTIFY_STEP_KG, margins).binding(pose))
 
 
-def _why_none(torso, reach, dist, ws_a, lim, margins) -> str | None:
+def _why_none(torso, reach, dist, ws_a, margins) -> str | None:
     """What fails at the pose closest to valid when no pose holds even the bare upper body (a
     certified search); None if a valid pose exists after all."""
-    ws_0 = Workspace(torso, Load.carried(torso), lim, margins)
+    ws_0 = _workspace(torso, 0.0, margins)
     v, p = grasp_search(reach, dist, ws_a, ws_0, grid_m=0.05, stop_at_feasible=False)
     if p is None:
         return "reach"
@@ -241,13 +252,8 @@ def confirm_by_planning(curve: CapabilityCurve, distances_m, *, torso: Torso | N
             return solve_lift(task, export_rate_hz=1000.0)
         first = ok(m)
         motion = float(m) if first.ok else None
-        if not first.ok:
-            lo, hi = 0.0, float(m)
-            if ok(lo).ok:
-                while hi - lo > tol_kg:
-                    mid = 0.5 * (lo + hi)
-                    lo, hi = (mid, hi) if ok(mid).ok else (lo, mid)
-                motion = lo
+        if not first.ok and ok(0.0).ok:
+            motion = _bisect(lambda p: ok(p).ok, 0.0, float(m), tol_kg)
         out[float(curve.distances_m[i])] = (str(first.status), motion)
     return out
 
@@ -264,8 +270,6 @@ def capability_map(settings, distances_m, *, step_m: float = 0.001, certify: boo
     d = np.asarray(distances_m, dtype=float)
     if jobs <= 1 or d.size < 2 * jobs:
         return [capability_curve(s, d, step_m=step_m, certify=certify, torso=torso) for s in settings]
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
     chunks = np.array_split(d, jobs)
     work = [(s, c, step_m, certify, torso) for s in settings for c in chunks if c.size]
     with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork")) as pool:
@@ -283,9 +287,6 @@ def capability_map(settings, distances_m, *, step_m: float = 0.001, certify: boo
 
 def write_csv(curves, path):
     """One row per distance: distance_m, then per setting: payload, certified upper bound, binding."""
-    import csv
-    from pathlib import Path
-
     path = Path(path)
     d = curves[0].distances_m
     with atomic_output(path) as tmp, open(tmp, "w", newline="") as fh:
@@ -309,7 +310,6 @@ def _fmt(v, nd: int = 3) -> str:
 
 
 def _tag(s: CapabilitySetting) -> str:
-    import re
     return re.sub(r"[^a-z0-9]+", "_", s.name.lower()).strip("_")
 
 
