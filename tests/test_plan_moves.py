@@ -204,3 +204,16 @@ def test_a_transfer_dwell_too_short_for_the_rate_limit_says_how_long_it_must_be(
     # taking over a load the pose cannot hold is a status naming the torque and the amount
     res = plan_task(Task(moves=[Move((0.4, 0.3), (0.0, 0.59)), Move((0.0, 0.59), payload_kg=15.0)]))
     assert res.status is Status.VERIFY_FAILED and "from 0 to 15 kg" in res.reason and "tau2" in res.reason
+
+
+def test_a_planned_sequence_executes_in_mujoco_with_its_load_transfers(sequence, tmp_path):
+    """The execution follows the file's payload column (the transfers ramp the weight on and off)."""
+    out = tmp_path / "exec"
+    assert main(["execute", str(sequence), "--out", str(out)]) == 0
+    executed = TrajectoryTable.read_csv(out / "executed.csv")
+    planned = TrajectoryTable.read_csv(sequence)
+    for name in ("reach", "transfer-2", "stow", "transfer-3", "back"):
+        e, p = executed.payload_kg[executed.phase == name], planned.payload_kg[planned.phase == name]
+        assert e.size > 0 and p.min() - 1e-9 <= e.min() and e.max() <= p.max() + 1e-9, name
+    up = executed.payload_kg[executed.phase == "transfer-2"]
+    assert np.all(np.diff(up) >= -1e-9) and up[-1] - up[0] > 5.9      # the weight goes on over the dwell
