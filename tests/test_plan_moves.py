@@ -217,3 +217,17 @@ def test_a_planned_sequence_executes_in_mujoco_with_its_load_transfers(sequence,
         assert e.size > 0 and p.min() - 1e-9 <= e.min() and e.max() <= p.max() + 1e-9, name
     up = executed.payload_kg[executed.phase == "transfer-2"]
     assert np.all(np.diff(up) >= -1e-9) and up[-1] - up[0] > 5.9      # the weight goes on over the dwell
+
+
+def test_a_move_planned_by_ompl_in_a_scene_keeps_the_clearance_by_an_independent_distance_engine():
+    res = plan_move((0.0, 0.59, 0.0), (0.3, 0.35, 40.0), 6.0, scene="under-table", allow_direct=False)
+    assert res.ok, res.reason
+    assert not res.phases[0].planner_direct and res.phases[0].n_validity_checks > 0
+    tab = res.table
+    model = RobotCollisionModel.default(Torso.justin())
+    obst = Obstacles.from_scene(load_scene("under-table"), include_object=True)
+    c = SceneClearance(model, obst, held=True).clearance(tab.q[::5, :3], backend="coal")
+    assert c.min() >= 0.02 - 1e-4
+    # the goal among the shelf's boards is refused by name and amount
+    res = plan_move((0.0, 0.59, 0.0), (0.3, 0.35, 40.0), 0.0, scene="place-shelf")
+    assert res.status is Status.GOAL_INVALID and "shelf" in res.reason and "mm" in res.reason
