@@ -9,14 +9,13 @@ Examples::
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
 
 from torso_planner.files import locked_directory, output_directory
 
-from torso_planner.cli.robot_arg import add_torso_argument
+from torso_planner.cli.task_args import add_settings_args, settings_from_args
 from torso_planner.tasks.capability import DEFAULT_SETTINGS, CapabilitySetting, capability_map, write_csv
 from torso_planner.tasks.capability_plots import plot_curves, plot_top_view
 from torso_planner.execute.animation import animate_execution
@@ -31,24 +30,9 @@ from torso_planner.workspace.plots import plot_kinematic_workspace, plot_load_ca
 from torso_planner.cli.commands import COMMANDS
 
 
-TASK_OPTIONS = {   # option dest -> LiftTask field (defaults: LiftTask's, so a --task file is only overridden on purpose)
-    "object_distance_m": "object_distance_m", "payload_kg": "payload_kg", "object_azimuth_deg": "object_azimuth_deg",
-    "tau_limit_nm": "tau_limit_nm", "margins": "margins", "planner": "planner", "seed": "seed",
-    "time_limit_s": "time_limit_s", "gridpoints": "gridpoints", "allow_direct": "allow_direct",
-    "accel_limit_rad_s2": "accel_limit_rad_s2", "payload_tolerance_kg": "payload_tolerance_kg", "robust": "robust",
-    "torque_rate_limit_nm_s": "torque_rate_limit_nm_s", "torso": "torso", "scene": "scene", "place": "place",
-    "objective": "objective",
-}
-
-
-def _rate_arg(text: str):
-    """``--torque-rate-limit-nm-s``: a number, or ``none`` (no bound; stored as a sentinel for the task)."""
-    if text.strip().lower() == "none":
-        return "none"
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number [N m/s] or 'none', got {text!r}") from None
+LIFT_OPTIONS = ("object_distance_m", "payload_kg", "object_azimuth_deg", "place")
+"""Options of ``torso lift`` that are ``LiftTask`` fields besides the shared ones (``cli.task_args``); their
+defaults are LiftTask's, so a --task file is only overridden on purpose."""
 
 
 def _add_task_args(p, payload_default: float) -> None:
@@ -58,44 +42,15 @@ def _add_task_args(p, payload_default: float) -> None:
     p.add_argument("--object-distance-m", type=float, default=None,
                    help="object distance from the hip axis [m] (0.5); not with --scene (the scene places the object)")
     p.add_argument("--payload-kg", type=float, default=None, help=f"payload mass [kg] ({payload_default:g})")
-    p.add_argument("--payload-tolerance-kg", type=float, default=None,
-                   help="the payload is known to +- this [kg] (default 10 %% of --payload-kg); the lift is retimed "
-                        "for every payload in the interval")
-    p.add_argument("--torque-rate-limit-nm-s", type=_rate_arg, default=None, metavar="N_M_PER_S|none",
-                   help="bound on |d tau/dt| of tau2, tau3 within each motion [N m/s]: continuous torques, rest "
-                        "to rest with zero acceleration (default: 2000 with robust retiming; none: no bound)")
-    p.add_argument("--robust", dest="robust", choices=("default", "none"), default=None, type=str,
-                   help="default: robust retiming (payload interval, the margins' force_margin_n as an external "
-                        "force bound and tau_margin_nm as controller headroom); none: time-optimal for the "
-                        "nominal model only")
     p.add_argument("--object-azimuth-deg", type=float, default=None,
                    help="object direction about the vertical [deg] (0); not with --scene")
-    p.add_argument("--scene", default=None, metavar="FILE|NAME",
-                   help="plan among the obstacles of a scene (a shipped name: torso scene list, or a scene file); "
-                        "its object is where the scene places it, so --object-distance-m and --object-azimuth-deg "
-                        "are refused with it (default: the empty world)")
     p.add_argument("--place", default=None, metavar="TARGET",
                    help="with --scene: place the object on this place target of the scene (pick and place)")
-    p.add_argument("--objective", default=None, choices=("duration", "length"),
-                   help="with --scene: the OMPL optimization objective of every phase (with an optimizing planner "
-                        "such as RRTstar or BITstar): duration (an estimate of the retimed duration) or length")
-    add_torso_argument(p, default=None, default_text="the task file's, else justin")
-    p.add_argument("--tau-limit-nm", type=float, default=None, help="symmetric tau2/tau3 limit [N m] (the robot's)")
-    p.add_argument("--margins", default=None, help="safety margins: default | none (exactly the paper's region)")
-    p.add_argument("--planner", default=None, help="OMPL planner: RRTConnect (default), RRTstar, BITstar, ...")
-    p.add_argument("--seed", type=int, default=None, help="random seed (0)")
-    p.add_argument("--time-limit-s", type=float, default=None, help="planning time limit per phase [s] (1)")
-    p.add_argument("--gridpoints", type=int, default=None, help="TOPP-RA gridpoints per phase (200)")
-    p.add_argument("--accel-limit-rad-s2", type=float, default=None,
-                   help="joint acceleration limit for the retiming [rad/s^2] (default: none)")
-    p.add_argument("--no-direct", dest="allow_direct", action="store_const", const=False, default=None,
-                   help="always plan with OMPL, even when the straight TCP segment is valid")
+    add_settings_args(p, per="phase", out_default="out/lift",
+                      scene_help="plan among the obstacles of a scene (a shipped name: torso scene list, or a scene "
+                                 "file); its object is where the scene places it, so --object-distance-m and "
+                                 "--object-azimuth-deg are refused with it (default: the empty world)")
     p.set_defaults(payload_default=payload_default)
-    p.add_argument("--rate-hz", type=float, default=1000.0,
-                   help="CSV sample rate [Hz] (>= 100; default 1000, dense enough for `torso check` to verify ddq)")
-    p.add_argument("--out", default="out/lift", help="output directory")
-    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    p.add_argument("--no-figures", action="store_true", help="write only the CSV and JSON")
 
 
 def register(sub) -> None:
@@ -169,11 +124,7 @@ def _print_summary(res, files, out=None) -> None:
 
 
 def _task_from_args(args, task_cls):
-    over = {field: getattr(args, dest) for dest, field in TASK_OPTIONS.items() if getattr(args, dest) is not None}
-    if "robust" in over:
-        over["robust"] = over["robust"] == "default"
-    if over.get("torque_rate_limit_nm_s") == "none":
-        over["torque_rate_limit_nm_s"] = None
+    over = dict(settings_from_args(args), **{k: getattr(args, k) for k in LIFT_OPTIONS if getattr(args, k) is not None})
     if args.task:             # a task file's own values, the options on top (a new --torso brings its stand and reach)
         task = task_cls.from_dict(dict(read_task_table(args.task, "LiftTask"), **over))
     else:

@@ -18,22 +18,12 @@ import json
 import sys
 
 from torso_planner.cli.commands import COMMANDS
-from torso_planner.cli.robot_arg import add_torso_argument
+from torso_planner.cli.task_args import add_settings_args, settings_from_args
 from torso_planner.errors import InvalidInputError
 from torso_planner.files import locked_directory, output_directory
 from torso_planner.tasks.move_export import export_task_result
 from torso_planner.tasks.moves import Move, Task, load_task_file, parse_pose
 from torso_planner.tasks.plan_moves import plan_task
-
-SETTINGS = ("scene", "torso", "margins", "payload_tolerance_kg", "transfer_dwell_s", "planner", "seed", "time_limit_s",
-            "tau_limit_nm", "accel_limit_rad_s2", "gridpoints", "objective")
-"""Options that override a task file's field of the same name."""
-
-
-def _rate_arg(text: str):
-    if text.strip().lower() == "none":
-        return "none"
-    return float(text)
 
 
 def register(sub) -> None:
@@ -41,40 +31,21 @@ def register(sub) -> None:
     p.add_argument("--start", default=None, metavar="X,Z[,Q1_DEG]", help="start pose of the move [m, m, deg]")
     p.add_argument("--goal", default=None, metavar="X,Z[,Q1_DEG]", help="goal pose of the move [m, m, deg]")
     p.add_argument("--payload-kg", type=float, default=None, help="payload carried during the move [kg] (0)")
-    p.add_argument("--task", default=None, metavar="FILE", help="a task file with a list of moves (TOML or JSON)")
-    p.add_argument("--scene", default=None, metavar="FILE|NAME", help="plan among a scene's obstacles (torso scene "
-                   "list; default: the empty world, the floor only)")
-    add_torso_argument(p, default=None, default_text="the task file's, else justin")
-    p.add_argument("--margins", default=None, help="safety margins: default | none")
-    p.add_argument("--robust", choices=("default", "none"), default=None,
-                   help="default: robust retiming (payload interval, force margin, headroom); none: nominal only")
-    p.add_argument("--payload-tolerance-kg", type=float, default=None,
-                   help="the payloads are known to +- this [kg] (default 10 %% of each)")
-    p.add_argument("--torque-rate-limit-nm-s", type=_rate_arg, default=None, metavar="N_M_PER_S|none",
-                   help="bound on |d tau/dt| everywhere [N m/s] (default: 2000 with robust retiming)")
+    p.add_argument("--task", default=None, metavar="FILE", help="a task file with a list of moves (TOML or JSON); "
+                   "the options below override its fields")
     p.add_argument("--transfer-dwell-s", type=float, default=None,
                    help="dwell at rest where the payload changes between moves [s] (0.5)")
-    p.add_argument("--planner", default=None, help="OMPL planner (RRTConnect)")
-    p.add_argument("--objective", default=None, choices=("duration", "length"), help="OMPL optimization objective")
-    p.add_argument("--seed", type=int, default=None, help="random seed (0)")
-    p.add_argument("--time-limit-s", type=float, default=None, help="planning time limit per move [s] (1)")
-    p.add_argument("--tau-limit-nm", type=float, default=None, help="symmetric tau2/tau3 limit [N m] (the robot's)")
-    p.add_argument("--accel-limit-rad-s2", type=float, default=None, help="joint acceleration limit [rad/s^2]")
-    p.add_argument("--gridpoints", type=int, default=None, help="TOPP-RA gridpoints per move (200)")
-    p.add_argument("--rate-hz", type=float, default=1000.0, help="CSV sample rate [Hz] (100-10000; 1000)")
-    p.add_argument("--out", default="out/plan", help="output directory")
-    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    p.add_argument("--no-figures", action="store_true", help="write only the CSV and JSON")
+    add_settings_args(p, per="move", out_default="out/plan",
+                      scene_help="plan among a scene's obstacles (a shipped name: torso scene list, or a scene file; "
+                                 "default: the empty world, the floor only)")
     p.set_defaults(func=run)
 
 
 def task_from_args(args) -> Task:
     """The ``Task`` of the command line: a task file with the options on top, or one move."""
-    over = {k: getattr(args, k) for k in SETTINGS if getattr(args, k) is not None}
-    if args.robust is not None:
-        over["robust"] = args.robust == "default"
-    if args.torque_rate_limit_nm_s is not None:
-        over["torque_rate_limit_nm_s"] = None if args.torque_rate_limit_nm_s == "none" else args.torque_rate_limit_nm_s
+    over = settings_from_args(args)
+    if args.transfer_dwell_s is not None:
+        over["transfer_dwell_s"] = args.transfer_dwell_s
     if args.task is not None:
         for flag, v in (("--start", args.start), ("--goal", args.goal), ("--payload-kg", args.payload_kg)):
             if v is not None:
