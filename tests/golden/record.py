@@ -94,9 +94,16 @@ RUNS: tuple[Run, ...] = (
     # pick and place
     Run("lift-place-table", ("lift", "--scene", "place-table", "--place", "on-table", "--payload-kg", "10",
                              "--seed", "0", "--time-limit-s", TL, "--rate-hz", "250", "--no-figures")),
+    # a general move planned with OMPL among obstacles carrying 6 kg, and a task file of three moves
+    Run("plan-move", ("plan", "--start", "0,0.59,0", "--goal", "0.3,0.35,40", "--payload-kg", "6", "--scene",
+                      "under-table", "--no-direct", "--seed", "0", "--time-limit-s", TL, "--rate-hz", "250",
+                      "--no-figures")),
+    Run("plan-sequence", ("plan", "--task", str(Path(__file__).resolve().parent / "moves.toml"), "--rate-hz", "250",
+                          "--no-figures")),
     # re-verification of written trajectories (reads the files of the runs above)
     Run("check-lift-empty", ("check", "lift-empty/trajectory.csv"), has_out=False),
     Run("check-place-table", ("check", "lift-place-table/trajectory.csv"), has_out=False),
+    Run("check-plan-sequence", ("check", "plan-sequence/trajectory.csv"), has_out=False),
     # MuJoCo execution of the robust lift with seeded mismatch (payload +10 %, noise, 2 ms delay)
     Run("execute-robust", ("execute", "lift-robust-0.4m-15kg/trajectory.csv", "--payload-actual-kg", "16.5",
                            "--noise-rad", "2e-5", "--noise-rad-s", "2e-3", "--delay-ms", "2", "--seed", "3",
