@@ -110,6 +110,8 @@ SLOW_TESTS = (
     "test_cli_fuzz.py::test_task_files",
     "test_sweep_scenes.py::test_scene_files_replay_the_runs",
     "test_sweep.py::test_ompl_logs_convert_with_ompl_script",
+    "test_view.py::test_the_page_draws_in_a_headless_browser_and_the_slider_drives_it",
+    "test_view.py::test_a_pick_and_place_page_jumps_to_the_smallest_torque_margin",
 )
 
 

@@ -12,7 +12,8 @@ import torso_planner
 
 ROOT = Path(torso_planner.__file__).resolve().parent
 FOUNDATION = ("errors", "status", "validate", "files", "toml_text", "plotting", "numba_cache")
-STAGES = ("model", "workspace", "world", "plan", "retime", "verify", "tasks", "control", "execute", "sweep", "cli")
+STAGES = ("model", "workspace", "world", "plan", "retime", "verify", "tasks", "control", "execute", "view", "sweep",
+          "cli")
 """Data-flow order: a stage may import the foundation, itself and the stages before it."""
 
 

@@ -16,6 +16,7 @@ COMMANDS = {
               "(--execute: also execute every planned lift in MuJoCo)"),
     "robot": ("torso_planner.cli.robot", "show, export (URDF, MJCF, TOML) or import (URDF) a robot description"),
     "scene": ("torso_planner.cli.scene", "show, list and generate scenes (obstacles for planning)"),
+    "view": ("torso_planner.cli.view", "write one self-contained interactive HTML page of a trajectory (3-D, workspace, torques)"),
 }
 """Every sub-command: the module that defines it (``register(subparsers)``) and its one-line help.
 Only the module of the command given is imported (``torso --help`` and ``torso check`` do not load
