@@ -15,7 +15,7 @@ import sys
 
 from torso_planner.files import locked_directory, output_directory
 
-from torso_planner.cli.task_args import add_settings_args, settings_from_args
+from torso_planner.cli.task_args import add_settings_args, settings_from_args, write_view_beside
 from torso_planner.tasks.capability import DEFAULT_SETTINGS, CapabilitySetting, capability_map, write_csv
 from torso_planner.tasks.capability_plots import plot_curves, plot_top_view
 from torso_planner.execute.animation import animate_execution
@@ -169,6 +169,7 @@ def run(args) -> int:
             files.update(_demo_capability(task, out))
             if res.ok:
                 files.update(_demo_execution(res, out))
+        write_view_beside(res.table, out, files, args)
     hint = ""
     if res.grasp is not None and not res.grasp.feasible:
         hint = capability_hint(task)

@@ -18,7 +18,7 @@ import json
 import sys
 
 from torso_planner.cli.commands import COMMANDS
-from torso_planner.cli.task_args import add_settings_args, settings_from_args
+from torso_planner.cli.task_args import add_settings_args, settings_from_args, write_view_beside
 from torso_planner.errors import InvalidInputError
 from torso_planner.files import locked_directory, output_directory
 from torso_planner.tasks.move_export import export_task_result
@@ -84,6 +84,7 @@ def run(args) -> int:
     res = plan_task(task, export_rate_hz=args.rate_hz)
     with locked_directory(out, "torso plan"):
         files = export_task_result(res, out, figures_too=not args.no_figures)
+        write_view_beside(res.table, out, files, args)
     if args.json:
         print(json.dumps(dict(res.summary(), files=files)))
     else:

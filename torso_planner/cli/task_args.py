@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from torso_planner.cli.robot_arg import add_torso_argument
+from torso_planner.view.page import write_view
 
 
 def rate_arg(text: str):
@@ -48,7 +49,16 @@ def add_settings_args(p, *, per: str, scene_help: str, out_default: str) -> None
                    help="CSV sample rate [Hz] (>= 100; default 1000, dense enough for `torso check` to verify ddq)")
     p.add_argument("--out", default=out_default, help="output directory")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    p.add_argument("--no-figures", action="store_true", help="write only the CSV and JSON")
+    p.add_argument("--no-figures", action="store_true", help="write only the CSV and JSON (no figures, no view)")
+    p.add_argument("--no-view", action="store_true",
+                   help="do not write view.html (the interactive page of the trajectory, `torso view`)")
+
+
+def write_view_beside(table, out, files: dict, args) -> None:
+    """Write ``view.html`` (``torso view``) next to the trajectory in ``out`` unless there is none or
+    ``--no-figures`` / ``--no-view`` was given; add it to ``files``."""
+    if table is not None and not args.no_figures and not args.no_view:
+        files["view_html"] = str(write_view(out / "trajectory.csv", out / "view.html"))
 
 
 SETTINGS = ("payload_tolerance_kg", "scene", "objective", "torso", "tau_limit_nm", "margins", "planner", "seed",

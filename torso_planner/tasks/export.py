@@ -34,7 +34,7 @@ from torso_planner.tasks.load_transfer import RAMP_PEAK_SLOPE
 
 OUTPUT_FILES = ("trajectory.csv", "trajectory.json", "workspace.png", "torques.png", "joints.png", "scene_side.png",
                 "paper_fig3.png", "paper_fig4.png", "capability.png", "capability_top.png", "capability.csv",
-                "execution.gif")
+                "execution.gif", "view.html")
 """Every file ``torso lift`` / ``torso demo`` may write into its output directory."""
 
 

@@ -10,7 +10,8 @@ IPython) as dependencies; viser needs a running server; a hand-written renderer 
 plotly's full bundle (4.8 MB) is above the page budget, so it is inlined deflated (about 2.2 MB,
 ``torso_planner.view.bundle``) and inflated by the browser; a 4.6 s lift's page is about 2.5 MB.
 
-Nothing imports this subpackage but ``torso_planner.cli.view``.
+Nothing imports this subpackage but the CLI (``torso view``, and ``torso lift`` / ``torso plan``,
+which write ``view.html`` beside their trajectory).
 """
 from torso_planner.view.page import page_html, write_view
 
