@@ -45,6 +45,7 @@ from torso_planner.sweep.run import check_jobs
 from torso_planner.sweep.store import SweepStore
 from torso_planner.sweep.dask import run_dask
 from torso_planner.sweep.local import run_local
+from torso_planner.sweep.report_html import write_report
 from torso_planner.sweep.outputs import SPEC_NAME, SUMMARY_NAME, WORKER_LOG, executed_by_payload, success_by_payload, write_outputs
 from torso_planner.sweep.scenes import write_scene_files
 from torso_planner.sweep.scene_report import format_report, scene_report
@@ -118,7 +119,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     o = p.add_argument_group("outputs")
     o.add_argument("--no-logs", action="store_true", help="skip the OMPL logs and the SQLite database")
     o.add_argument("--no-db", action="store_true", help="write the OMPL logs but do not convert them")
-    o.add_argument("--no-plots", action="store_true", help="skip the figures")
+    o.add_argument("--no-plots", action="store_true", help="skip the figures (and report.html)")
+    o.add_argument("--no-report", action="store_true",
+                   help="skip report.html (success vs payload, the planners compared, a sample of runs re-solved "
+                        "with their views)")
     o.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
 
@@ -216,6 +220,8 @@ def _run_locked(args, spec, runs, out_dir: Path) -> int:
     files = write_outputs(spec, runs, store, out_dir, logs=not args.no_logs, db=not (args.no_logs or args.no_db),
                           plots=not args.no_plots)
     records = store.records(runs)
+    if not args.no_plots and not args.no_report and records:
+        files["report"] = str(write_report(spec.name, runs, records, out_dir))
     result = {
         "sweep": spec.name, "spec_hash": spec.spec_hash(), "out": str(out_dir), "n_runs": len(runs),
         "n_on_disk": len(records), "n_ok": sum(bool(r["success"]) for r in records),
