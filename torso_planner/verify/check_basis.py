@@ -35,11 +35,9 @@ import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from torso_planner.model.torso import Torso
-from torso_planner.errors import TorsoError
+from torso_planner.errors import InvalidInputError, TorsoError, TrajectoryFileError
 from torso_planner.model.shipped import shipped_names
-
-from torso_planner.errors import InvalidInputError, TrajectoryFileError
+from torso_planner.model.torso import Torso
 from torso_planner.verify.sidecar import LIFT_PHASES, Sidecar, family_gap, scene_difference
 from torso_planner.world import Scene, load_scene, shipped_names as scene_names
 from torso_planner.plan.scene_check import DEFAULT_MARGIN_M
