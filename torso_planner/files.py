@@ -16,6 +16,10 @@ from pathlib import Path
 from torso_planner.errors import InvalidInputError, TorsoError
 
 
+LOCK_NAME = ".lock"
+"""The lock file ``locked_directory`` holds inside an output directory."""
+
+
 class OutputBusyError(TorsoError):
     """Another process is writing to the same output directory.
 
@@ -73,9 +77,9 @@ def output_directory(value, argument: str = "--out") -> Path:
 
 @contextlib.contextmanager
 def locked_directory(path, owner: str):
-    """Hold an exclusive lock on directory ``path`` (``.lock`` inside it) or raise OutputBusyError."""
+    """Hold an exclusive lock on directory ``path`` (``LOCK_NAME`` inside it) or raise OutputBusyError."""
     import fcntl
-    lock = Path(path) / ".lock"
+    lock = Path(path) / LOCK_NAME
     fh = open(lock, "a+")
     try:
         try:

@@ -29,6 +29,15 @@ def pyplot():
     return plt
 
 
+def new_figure(figsize):
+    """A matplotlib ``Figure`` of ``figsize`` (w, h) [inch] on its own Agg canvas (no pyplot state)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg   # heavy: only when a figure is drawn
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig
+
+
 def save_figure(fig, path, dpi: int = DPI) -> Path:
     """Write ``fig`` to ``path`` (.png/.pdf/.svg, atomically); returns the path."""
     out = check_output_path(path)

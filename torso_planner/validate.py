@@ -7,6 +7,7 @@ a deprecated alias.
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 
 import numpy as np
 
@@ -53,6 +54,23 @@ def finite_scalar(value, argument: str, *, positive: bool = False, nonnegative: 
     if nonnegative and v < 0.0:
         raise InvalidInputError(argument, f"must be >= 0, got {v:g}")
     return v
+
+
+def bounded_scalar(value, argument: str, hi: float, unit: str = "", *, positive: bool = False) -> float:
+    """``value`` as a finite float in [0, hi] ((0, hi] if ``positive``; ``unit`` for the message), else
+    ``InvalidInputError`` naming ``argument``."""
+    v = finite_scalar(value, argument, positive=positive, nonnegative=not positive)
+    if v > hi:
+        raise InvalidInputError(argument, f"must be in {'(' if positive else '['}0, {hi:g}]{' ' + unit if unit else ''}, "
+                                          f"got {v:g}")
+    return v
+
+
+def expect_type(value, cls: type, argument: str, name: str = ""):
+    """``value`` if it is a ``cls``, else ``InvalidInputError``: "expected a <name>, got <its type>"."""
+    if not isinstance(value, cls):
+        raise InvalidInputError(argument, f"expected {name or 'a ' + cls.__name__}, got {type(value).__name__}")
+    return value
 
 
 def number(value, argument: str, *, lo: float | None = None, hi: float | None = None,
@@ -126,7 +144,6 @@ def torque_limits(value, argument: str = "tau_limits_nm") -> tuple[tuple[float, 
 def numbers_table(cls, d, argument: str, **number_kw) -> dict:
     """A table of a dataclass's number fields from typed data: a dict with known keys only, each value
     a ``number`` (``number_kw``: its bounds and unit). Returns {field: float}."""
-    from dataclasses import fields
     if not isinstance(d, dict):
         raise InvalidInputError(argument, f"expected a table of {cls.__name__} fields, got {_show(d)}")
     known = [f.name for f in fields(cls)]

@@ -70,6 +70,8 @@ class Run:
     timeout_s: float = 120.0
 
 
+INPUTS = ("moves.toml",)
+"""Files next to this script that runs read (copied into the scratch directory first)."""
 TL = "10"
 """OMPL time limit per phase [s] of the runs that really plan with OMPL (RRTConnect, KPIECE1: they stop at
 the first exact solution, so the limit changes no output unless it is hit). The default 1 s is hit on a
@@ -98,8 +100,7 @@ RUNS: tuple[Run, ...] = (
     Run("plan-move", ("plan", "--start", "0,0.59,0", "--goal", "0.3,0.35,40", "--payload-kg", "6", "--scene",
                       "under-table", "--no-direct", "--seed", "0", "--time-limit-s", TL, "--rate-hz", "250",
                       "--no-figures")),
-    Run("plan-sequence", ("plan", "--task", str(Path(__file__).resolve().parent / "moves.toml"), "--rate-hz", "250",
-                          "--no-figures")),
+    Run("plan-sequence", ("plan", "--task", "moves.toml", "--rate-hz", "250", "--no-figures")),   # INPUTS
     # re-verification of written trajectories (reads the files of the runs above)
     Run("check-lift-empty", ("check", "lift-empty/trajectory.csv"), has_out=False),
     Run("check-place-table", ("check", "lift-place-table/trajectory.csv"), has_out=False),
@@ -389,6 +390,9 @@ def main(argv=None) -> int:
         tmp = tempfile.TemporaryDirectory(prefix="torso-golden-")
         work = Path(tmp.name).resolve()
     t_all = time.perf_counter()
+    work.mkdir(parents=True, exist_ok=True)
+    for name in INPUTS:                    # input files the runs name relative to the scratch directory
+        shutil.copy(Path(__file__).resolve().parent / name, work / name)
     try:
         for run in runs:
             dt = run_one(run, work, outdir)

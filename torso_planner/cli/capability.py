@@ -4,6 +4,9 @@ from __future__ import annotations
 import json
 import math
 import time
+from dataclasses import replace
+
+import numpy as np
 
 from torso_planner.cli.robot_arg import add_torso_argument, resolve
 from torso_planner.errors import InvalidInputError
@@ -35,7 +38,6 @@ def register(sub) -> None:
 
 
 def _settings(text: str):
-
     named = {"default": DEFAULT_SETTINGS[0], "none": DEFAULT_SETTINGS[1], "140": DEFAULT_SETTINGS[2]}
     out = []
     for item in (t.strip() for t in text.split(",") if t.strip()):
@@ -63,9 +65,6 @@ def _settings(text: str):
 
 
 def run(args) -> int:
-    import numpy as np
-
-
     if not (0.0 <= args.d_min_m < args.d_max_m <= 5.0):
         raise InvalidInputError("--d-min-m/--d-max-m", f"need 0 <= d-min < d-max <= 5 m, got {args.d_min_m:g}, "
                                                        f"{args.d_max_m:g}")
@@ -86,7 +85,6 @@ def run(args) -> int:
     t_map = time.perf_counter() - t0
     if args.confirm_step_mm:
         every = max(1, int(round(args.confirm_step_mm / args.step_mm)))
-        from dataclasses import replace
         curves = [replace(c, confirm=cap.confirm_by_planning(c, c.distances_m[::every], torso=torso)) for c in curves]
     t_all = time.perf_counter() - t0
     summary = {"robot": torso.name, "settings": [], "map_s": round(t_map, 3), "total_s": round(t_all, 3), "distances": int(d.size)}
@@ -127,5 +125,3 @@ def run(args) -> int:
     for k, v in files.items():
         print(f"wrote {v}")
     return 0
-
-

@@ -97,7 +97,6 @@ def _unchecked(res, reason: str):
 
 
 def run(args) -> int:
-
     if args.junit and not Path(args.junit).resolve().parent.is_dir():
         return _error(f"--junit: directory of {args.junit} does not exist")
     if not (0.0 < args.min_rate_hz <= 1e6) or not (0 <= args.max_violations <= 10 ** 6):

@@ -14,8 +14,7 @@ import json
 import sys
 import time
 from torso_planner.control import experiments
-from torso_planner.cli.robot_arg import resolve
-from torso_planner.cli.robot_arg import add_torso_argument
+from torso_planner.cli.robot_arg import add_torso_argument, resolve
 from torso_planner.cli.commands import COMMANDS
 
 MAX_DURATION_S = 600.0

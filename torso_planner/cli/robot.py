@@ -23,15 +23,13 @@ from dataclasses import replace
 from pathlib import Path
 from xml.sax.saxutils import escape
 
-from torso_planner.cli.robot_arg import torso_help
+from torso_planner.cli.robot_arg import resolve, torso_help
 from torso_planner.model.torso import GRAVITY_M_S2
 from torso_planner.model.robot_file import dumps_robot, torso_to_dict
-from torso_planner.cli.robot_arg import resolve
 from torso_planner.errors import InvalidInputError
 from torso_planner.files import write_text_atomic
-from torso_planner.model.urdf import dumps_coupling, to_urdf
+from torso_planner.model.urdf import dumps_coupling, load_urdf, to_urdf
 from torso_planner.execute.mjcf import build_mjcf
-from torso_planner.model.urdf import load_urdf
 from torso_planner.cli.commands import COMMANDS
 
 STDOUT = "-"
@@ -91,7 +89,6 @@ def _facts(t) -> list[str]:
 
 
 def _show(args) -> int:
-
     t = resolve(args.robot)
     if args.json:
         print(json.dumps(torso_to_dict(t)))
@@ -171,7 +168,6 @@ def _mjcf_text(t) -> str:
 
 
 def _export(args) -> int:
-
     if not (args.urdf or args.mjcf or args.toml):
         raise InvalidInputError("torso robot export", "give at least one of --urdf, --mjcf, --toml")
     if args.coupling and not args.urdf:

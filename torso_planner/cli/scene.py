@@ -17,16 +17,13 @@ from collections import Counter
 
 from torso_planner.cli.robot_arg import add_torso_argument, resolve
 from torso_planner.errors import InvalidInputError
-from torso_planner.files import output_directory
-from torso_planner.world import load_scene
-from torso_planner.world.figures import side_view, top_view
+from torso_planner.files import output_directory, write_text_atomic
+from torso_planner.world import load_scene, shipped_names
+from torso_planner.world.figures import robot_state, side_view, top_view
 from torso_planner.world.robot_model import RobotCollisionModel
 from torso_planner.world.clearance import SceneClearance
-from torso_planner.world.figures import robot_state
-from torso_planner.world import shipped_names
 from torso_planner.world.families import FAMILIES, check_params, family_params
 from torso_planner.world.files import write_family
-from torso_planner.files import write_text_atomic
 from torso_planner.model.margins import Margins
 from torso_planner.tasks.scene_task import plan_scene_task
 from torso_planner.cli.commands import COMMANDS

@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 import math
 
+import numpy as np
+
 from torso_planner.errors import InvalidInputError
 from torso_planner.model.load import MAX_FORCE_N, Load
 from torso_planner.model.margins import Margins
@@ -121,7 +123,6 @@ def run(args) -> int:
         out = plots.save_figure(plots.plot_kinematic_workspace(torso), args.kinematic)
         print(f"wrote {out} (kinematic workspace, Table II arcs 1-6)")
     if args.gif:
-        import numpy as np
         forces = np.linspace(0.0, gif_max, args.gif_frames)
         out = plots.animate_load_sweep(torso, forces, load.alpha_deg, limits, args.gif, margins=margins)
         print(f"wrote {out} ({args.gif_frames} frames, F = 0..{gif_max:g} N at alpha = {load.alpha_deg:g} deg; {lim_txt})")

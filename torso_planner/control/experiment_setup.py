@@ -65,4 +65,3 @@ def torque_profile(profile=EXP2_PROFILE):
                 return np.asarray(tau, dtype=float)
         return np.zeros(3)
     return extra
-

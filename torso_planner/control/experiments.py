@@ -50,6 +50,7 @@ from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.model.dynamics import TorsoDynamics
 from torso_planner.errors import InvalidInputError
+from torso_planner.plotting import pyplot, save_and_close
 
 from torso_planner.control.experiment_metrics import summarize
 from torso_planner.control.experiment_setup import (ACTUATOR_LIMITS_NM, DEFAULT_ROBOT, EXP1_START_DEG, EXP1_WAYPOINTS,
@@ -119,6 +120,18 @@ def _setup(d_start_m: float, xi: float, margins: Margins | None, torso=None):
     return torso, load, dyn, RepulsionController(dyn, field, xi=xi)
 
 
+def _simulate(d_start_m: float, xi: float, margins: Margins | None, torso, duration_s, dt_s: float, progress,
+              **inputs) -> tuple[SimResult, dict]:
+    """One run from the start pose of both experiments (``inputs``: ``simulate``'s external force or
+    extra torque): (result, metrics)."""
+    duration_s = check_duration(duration_s)
+    torso, load, dyn, ctl = _setup(d_start_m, xi, margins, torso)
+    q0 = np.array([0.0, *np.radians(EXP1_START_DEG)])
+    res = simulate(dyn, ctl, q0, duration_s, dt_s=dt_s, actuator_limit_nm=ACTUATOR_LIMITS_NM, progress=progress,
+                   **inputs)
+    return res, dict(summarize(res, torso, load), setup=controller_setup(ctl, dt_s))
+
+
 def controller_setup(ctl: RepulsionController, dt_s: float) -> dict:
     """The parameters of the controller that ran (for the metrics; read from the objects, not restated)."""
     pot, load = ctl.field.potential, ctl.field.load
@@ -134,12 +147,8 @@ def run_exp1(duration_s: float = 30.0, margins: Margins | None = None, xi: float
     ``duration_s`` in (0, 600] s; ``progress``: ``simulate``'s ``(t_s, duration_s)`` callback;
     ``torso``: the robot (a ``Torso``, name or file; None: ``DEFAULT_ROBOT``).
     """
-    duration_s = check_duration(duration_s)
-    torso, load, dyn, ctl = _setup(0.1, xi, margins, torso)
-    q0 = np.array([0.0, *np.radians(EXP1_START_DEG)])
-    res = simulate(dyn, ctl, q0, duration_s, dt_s=dt_s, external_force=HandGuide() if hand is None else hand,
-                   actuator_limit_nm=ACTUATOR_LIMITS_NM, progress=progress)
-    return res, dict(summarize(res, torso, load), setup=controller_setup(ctl, dt_s))
+    return _simulate(0.1, xi, margins, torso, duration_s, dt_s, progress,
+                     external_force=HandGuide() if hand is None else hand)
 
 
 def run_exp2(xi: float, duration_s: float = 5.0, dt_s: float = 1e-3, progress=None,
@@ -149,15 +158,20 @@ def run_exp2(xi: float, duration_s: float = 5.0, dt_s: float = 1e-3, progress=No
     ``duration_s`` in (0, 600] s; ``progress``: ``simulate``'s ``(t_s, duration_s)`` callback;
     ``torso``: the robot (None: ``DEFAULT_ROBOT``).
     """
-    duration_s = check_duration(duration_s)
-    torso, load, dyn, ctl = _setup(0.14, xi, None, torso)
-    q0 = np.array([0.0, *np.radians(EXP1_START_DEG)])
-    res = simulate(dyn, ctl, q0, duration_s, dt_s=dt_s, extra_torque=torque_profile(),
-                   actuator_limit_nm=ACTUATOR_LIMITS_NM, progress=progress)
-    return res, dict(summarize(res, torso, load), setup=controller_setup(ctl, dt_s))
+    return _simulate(0.14, xi, None, torso, duration_s, dt_s, progress, extra_torque=torque_profile())
 
 
 # ---------------------------------------------------------------------- figures
+def _begin(out_dir, duration_s, progress, torso):
+    """(duration [s], torso, output directory, pyplot) of ``write_exp*``, checked before anything runs."""
+    duration_s = check_duration(duration_s)
+    torso = _robot(torso)
+    _check_progress(progress)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    return duration_s, torso, out, pyplot()
+
+
 def _workspace_axes(ax, torso: Torso, load: Load):
     ws = Workspace(torso, load, torso.tau_limits_nm, Margins.none())
     xs, zs = np.linspace(-0.65, 0.65, 400), np.linspace(-0.45, 0.75, 370)
@@ -206,15 +220,7 @@ def write_exp1(out_dir, duration_s: float = 30.0, progress=None, torso=None) -> 
     ``progress``: optional callable taking a ``RunProgress``, about every 10 % of each of the three runs;
     ``torso``: the robot (None: ``DEFAULT_ROBOT``).
     """
-    duration_s = check_duration(duration_s)
-    torso = _robot(torso)
-    _check_progress(progress)
-    import matplotlib              # local: matplotlib is heavy and needed only to write the figures
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    duration_s, torso, out, plt = _begin(out_dir, duration_s, progress, torso)
     load = Load.carried(torso)
     strong = HandGuide(f_max_n=70.0)
     kinds = {"paper": {}, "margins": {"margins": MARGINS_DEMO}, "strong_hand_70N": {"hand": strong}}
@@ -232,9 +238,7 @@ def write_exp1(out_dir, duration_s: float = 30.0, progress=None, torso=None) -> 
             ax.annotate(f"({i})", res.tcp_m[k], fontsize=8)
         ax.set_title(f"Exp. 1 ({name}): TCP path, {load.force_n:.0f} N, {torso.name}", fontsize=10)
         ax.legend(loc="lower left", fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "exp1_path.png", dpi=120)
-    plt.close(fig)
+    save_and_close(plt, fig, out / "exp1_path.png")
     fig, axes = plt.subplots(4, 1, figsize=(11, 10), sharex=True)
     for (name, (res, _)), color in zip(runs.items(), ("tab:blue", "tab:orange", "tab:green")):
         _plot_time(axes, res, name, color, torso.tau_limits_nm)
@@ -242,9 +246,7 @@ def write_exp1(out_dir, duration_s: float = 30.0, progress=None, torso=None) -> 
     axes[0].legend(fontsize=7, ncol=3)
     axes[3].legend(fontsize=7)
     fig.suptitle("Exp. 1: repulsive / damping / user forces, active state, tau2, tau3 (commanded)")
-    fig.tight_layout()
-    fig.savefig(out / "exp1_forces_torques.png", dpi=120)
-    plt.close(fig)
+    save_and_close(plt, fig, out / "exp1_forces_torques.png")
     metrics = {"experiment": 1, "setup": {**next(iter(runs.values()))[1]["setup"],
                                           "hand": asdict(hand) | {"waypoints": None},
                                           "strong_hand_f_max_n": strong.f_max_n,
@@ -262,15 +264,7 @@ def write_exp2(out_dir, duration_s: float = 5.0, xis=(0.0, 0.3, 0.6), progress=N
     ``progress``: optional callable taking a ``RunProgress``, about every 10 % of each run (one per xi);
     ``torso``: the robot (None: ``DEFAULT_ROBOT``).
     """
-    duration_s = check_duration(duration_s)
-    torso = _robot(torso)
-    _check_progress(progress)
-    import matplotlib              # local: matplotlib is heavy and needed only to write the figures
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    duration_s, torso, out, plt = _begin(out_dir, duration_s, progress, torso)
     load = Load.carried(torso)
     xis = tuple(xis)
     runs = {xi: run_exp2(xi, duration_s, progress=_run_progress(progress, f"xi={xi:g}", i, len(xis)), torso=torso)
@@ -282,17 +276,13 @@ def write_exp2(out_dir, duration_s: float = 5.0, xis=(0.0, 0.3, 0.6), progress=N
         ax.plot(res.tcp_m[:, 0], res.tcp_m[:, 1], color=c, lw=1.2, label=f"xi = {xi:g}")
     ax.legend(fontsize=8)
     ax.set_title("Exp. 2: TCP path, d_start = 0.14 m")
-    fig.tight_layout()
-    fig.savefig(out / "exp2_paths.png", dpi=120)
-    plt.close(fig)
+    save_and_close(plt, fig, out / "exp2_paths.png")
     fig, axes = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
     for (xi, (res, _)), c in zip(runs.items(), colors):
         _plot_time(axes, res, f"xi={xi:g}", c, torso.tau_limits_nm)
     axes[0].legend(fontsize=7, ncol=3)
     fig.suptitle("Exp. 2: repulsive and damping forces, active state, tau2, tau3")
-    fig.tight_layout()
-    fig.savefig(out / "exp2_forces_torques.png", dpi=120)
-    plt.close(fig)
+    save_and_close(plt, fig, out / "exp2_forces_torques.png")
     metrics = {"experiment": 2, "setup": {**{k: v for k, v in next(iter(runs.values()))[1]["setup"].items() if k != "xi"},
                                           "torque_profile": EXP2_PROFILE},
                "runs": {f"xi={xi:g}": m for xi, (_, m) in runs.items()}}

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torso_planner.validate import as_points, finite_scalar
+from torso_planner.validate import as_points, expect_type, finite_scalar
 from torso_planner.errors import InvalidInputError
 
 from torso_planner.control.potential import JointLimitPotential
@@ -122,8 +122,7 @@ class RepulsionController:
                  singularity: JointLimitPotential | None = DEFAULT_SINGULARITY,
                  base_damping_n_s_m: float = 40.0,
                  q1_ref_rad: float = 0.0, q1_stiffness_nm_rad: float = 100.0, q1_damping_nms_rad: float = 20.0):
-        if not isinstance(field, RepulsionField):
-            raise InvalidInputError("field", f"expected a RepulsionField, got {type(field).__name__}")
+        expect_type(field, RepulsionField, "field")
         td, tf = dynamics.torso, field.torso
         if (td.l2_m, td.l3_m) != (tf.l2_m, tf.l3_m):
             raise InvalidInputError("dynamics", f"link lengths of the dynamics model ({td.l2_m}, {td.l3_m}) m "

@@ -57,7 +57,7 @@ from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
 from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
-from torso_planner.validate import as_points
+from torso_planner.validate import as_points, expect_type
 from torso_planner.workspace.geometry import Arc, Line
 from torso_planner.workspace.boundaries import tau2_lines, tau3_semicircles
 from torso_planner.errors import InvalidInputError
@@ -96,10 +96,6 @@ class _FastArc:
         self.e0 = (self.cx + self.r * self.s0, self.cz + self.r * self.c0)
         self.e1 = (self.cx + self.r * self.s1, self.cz + self.r * self.c1)
         self.sign = 1.0 if valid_inside else -1.0   # valid inside: invalid side is away from the centre
-
-    def local_valid(self, x: float, z: float) -> bool:
-        """``Arc.signed_distance >= 0``: the point is on the arc's valid side of its circle."""
-        return (math.hypot(x - self.cx, z - self.cz) <= self.r) == (self.sign > 0.0)
 
     def distance_normal(self, x: float, z: float) -> tuple[float, float, float]:
         """(distance [m], outward normal x, outward normal z) at the point (x, z)."""
@@ -143,9 +139,6 @@ class _FastLine:
 
     def __init__(self, line: Line):
         self.name, (self.nx, self.nz), self.off = line.name, line.normal, line.offset_m
-
-    def local_valid(self, x: float, z: float) -> bool:
-        return self.off - self.nx * x - self.nz * z >= 0.0
 
     def away(self, x: float, z: float) -> tuple[float, float] | None:
         sd = self.off - self.nx * x - self.nz * z
@@ -226,8 +219,7 @@ class RepulsionField:
     def __init__(self, torso: Torso, load: Load, potential: CubicPotential | None = None,
                  tau_limits_nm=None, margins: Margins | None = None, implicit_load_fix: bool = True):
         self.potential = CubicPotential() if potential is None else potential
-        if not isinstance(self.potential, CubicPotential):
-            raise InvalidInputError("potential", f"expected a CubicPotential, got {type(potential).__name__}")
+        expect_type(self.potential, CubicPotential, "potential")
         self.workspace = Workspace(torso, load, tau_limits_nm, Margins.none() if margins is None else margins)
         self.torso, self.load = torso, load
         self.implicit_load_fix = bool(implicit_load_fix)
@@ -332,7 +324,7 @@ class RepulsionField:
 
         def add(name, kind, d_f, normal, d_new):
             d = d_f if math.isnan(d_new) else min(d_f, d_new)             # eq. (19)
-            f = self._magnitude(kind, d) * normal                        # eq. (20)
+            f = self._magnitude(kind, d)[0] * normal                        # eq. (20)
             terms.append(BoundaryTerm(name, kind, float(d), float(d_f), float(d_new),
                                       (float(normal[0]), float(normal[1])), (float(f[0]), float(f[1]))))
 
@@ -350,7 +342,7 @@ class RepulsionField:
             add(name, kind, d_f, normal, d_new)
 
         total = np.sum([t.force_n for t in terms], axis=0)
-        mags = [self._magnitude(t.kind, t.distance_m) for t in terms]
+        mags = [self._magnitude(t.kind, t.distance_m)[0] for t in terms]
         k_min = int(np.argmin([t.distance_m for t in terms]))
         k_max = int(np.argmax(mags))
         d_min = terms[k_min].distance_m
@@ -358,18 +350,15 @@ class RepulsionField:
         if norm > 1e-12 * pot.f_max_n:
             direction = total / norm                                  # eq. (21)
             force = mags[k_max] * direction                           # eq. (22)-(23): F(d_min) = max_i F_i(d_i)
-            stiff = self._stiffness(terms[k_max].kind, terms[k_max].distance_m)
+            stiff = self._magnitude(terms[k_max].kind, terms[k_max].distance_m)[1]
         else:
             direction, force, stiff = np.zeros(2), np.zeros(2), 0.0
         return Repulsion(force, direction, float(d_min), stiff, terms[k_min].name, tuple(terms))
 
-    def _magnitude(self, kind: str, d_m: float) -> float:
-        """F_rep(d) [N]: eq. (24); for torque boundaries saturated at f_max for d <= 0 (module docstring)."""
-        return self.potential.force_stiffness(d_m if kind == KINEMATIC else max(d_m, 0.0))[0]
-
-    def _stiffness(self, kind: str, d_m: float) -> float:
-        """K(d) [N/m] for the damping design; for torque boundaries K(max(d, 0)) (K(0) beyond the boundary)."""
-        return self.potential.force_stiffness(d_m if kind == KINEMATIC else max(d_m, 0.0))[1]
+    def _magnitude(self, kind: str, d_m: float) -> tuple[float, float]:
+        """(F_rep(d) [N], K(d) [N/m]): eq. (24); torque boundaries take max(d, 0), so their force saturates
+        at f_max and the damping design's stiffness is K(0) beyond the boundary (module docstring)."""
+        return self.potential.force_stiffness(d_m if kind == KINEMATIC else max(d_m, 0.0))
 
     def forces_n(self, q) -> np.ndarray:
         """F_rep (eq. 23) for a stack of configurations: (2,) -> (2,), (N, 2) -> (N, 2) [N]."""

@@ -30,8 +30,7 @@ from dataclasses import dataclass, field, fields
 
 from torso_planner.errors import InvalidInputError
 from torso_planner.model.shipped import justin_value
-from torso_planner.validate import finite_scalar
-from torso_planner.validate import numbers_table
+from torso_planner.validate import finite_scalar, numbers_table
 
 SHOULDER_UP_M = 0.19
 """Shoulder bases above the TCP (public ``rokin`` model) [m]."""
@@ -96,11 +95,6 @@ class CollisionGeometry:
             if abs(v) > 10.0:
                 raise InvalidInputError(f.name, f"must be within +-10 m, got {v:g} m")
             object.__setattr__(self, f.name, v)
-
-    @property
-    def chest_centre_m(self) -> tuple[float, float, float]:
-        """(forward, lateral, up) of the chest block's centre in the chest frame [m]."""
-        return (self.chest_forward_m, 0.0, self.chest_up_m)
 
     @property
     def chest_half_extents_m(self) -> tuple[float, float, float]:

@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from torso_planner.validate import as_points, finite_scalar
+from torso_planner.validate import as_points, expect_type, finite_scalar
 from torso_planner.errors import BackendError, InvalidInputError
 from torso_planner.model.torso import GRAVITY_M_S2, Torso
 
@@ -64,8 +64,7 @@ class TorsoDynamics:
 
     def __init__(self, torso: Torso, payload_kg: float = 0.0, *,
                  upper_body_izz_kgm2: float | None = None, nthreads: int = 1):
-        if not isinstance(torso, Torso):
-            raise InvalidInputError("torso", f"expected a torso_planner.Torso, got {type(torso).__name__}")
+        expect_type(torso, Torso, "torso", "a torso_planner.Torso")
         payload = finite_scalar(payload_kg, "payload_kg", nonnegative=True)
         izz = finite_scalar(torso.upper_body_izz_kgm2 if upper_body_izz_kgm2 is None else upper_body_izz_kgm2,
                             "upper_body_izz_kgm2", nonnegative=True)
@@ -272,4 +271,3 @@ class TorsoDynamics:
 
 
 __all__ = ["TorsoDynamics", "S_MATRIX", "DEFAULT_UPPER_BODY_IZZ_KGM2"]
-

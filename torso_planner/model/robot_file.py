@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from torso_planner.errors import InvalidInputError
+from torso_planner.validate import expect_type
 from torso_planner.files import write_text_atomic
 from torso_planner.model.constants import GRAVITY_M_S2
 from torso_planner.model.robot_schema import COUPLING, SCHEMA, SCHEMA_VERSION, RobotFileError, check_name
@@ -45,8 +45,7 @@ def _deg(rad: float) -> float:
 
 def torso_to_dict(torso: Torso) -> dict:
     """The robot-file table of ``torso`` (reads back to an equal ``Torso``)."""
-    if not isinstance(torso, Torso):
-        raise InvalidInputError("torso", f"expected a torso_planner.Torso, got {type(torso).__name__}")
+    expect_type(torso, Torso, "torso", "a torso_planner.Torso")
     t = torso
     check_name(t.name, "torso", "name")     # a name the robot-file reader would refuse is not written
     w = t.upper_body_mass_kg * GRAVITY_M_S2

@@ -24,13 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-from torso_planner.validate import as_points, finite_scalar, interval, torque_limits
+from torso_planner.validate import as_points, expect_type, finite_scalar, interval, torque_limits
 from torso_planner.errors import InvalidInputError, UnknownNameError
 from torso_planner.model.reach import ReachModel
-from torso_planner.model.shipped import justin_value
+from torso_planner.model.shipped import justin_value, shipped_names, shipped_path
 from torso_planner.model.constants import GRAVITY_M_S2
 from torso_planner.model.robot_schema import RobotFileError, field_error, resolved_table, show, torso_fields
-from torso_planner.model.shipped import shipped_names, shipped_path
 
 
 def _justin_mass_kg() -> float:
@@ -120,8 +119,7 @@ class Torso:
             raise InvalidInputError(
                 "q23_range_rad", f"[{d(s0):g}, {d(s1):g}] deg does not meet the sums q2 + q3 of the q2 range "
                 f"[{d(a0):g}, {d(a1):g}] deg and the q3 range [{d(b0):g}, {d(b1):g}] deg: no configuration is valid")
-        if self.reach is not None and not isinstance(self.reach, ReachModel):
-            raise InvalidInputError("reach", f"expected a ReachModel or None, got {type(self.reach).__name__}")
+        expect_type(self.reach, (ReachModel, type(None)), "reach", "a ReachModel or None")
         if self.stand_q_deg is not None:
             try:
                 st = tuple(finite_scalar(v, "stand_q_deg") for v in self.stand_q_deg)
@@ -315,5 +313,3 @@ def load_robot(source) -> Torso:
         raise InvalidInputError("torso", f"unknown robot {source!r}: neither a shipped robot (choose one of "
                                 f"{', '.join(shipped_names())}) nor an existing robot file")
     return load_robot_file(p)
-
-

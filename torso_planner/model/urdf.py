@@ -26,12 +26,13 @@ from __future__ import annotations
 import logging
 import math
 import xml.etree.ElementTree as ET
+from dataclasses import replace
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from torso_planner.errors import InvalidInputError
+from torso_planner.validate import expect_type
 from torso_planner.model.robot_file import torso_from_dict, torso_to_dict
 from torso_planner.model.robot_schema import (MIN_UPPER_BODY_MASS_KG, SCHEMA_VERSION, RobotFileError, check_keys,
                                               check_name, read_toml)
@@ -67,8 +68,7 @@ def _f(v: float) -> str:
 
 def to_urdf(torso: Torso) -> str:
     """The URDF (XML text) of ``torso``'s chain; pair it with ``coupling_dict(torso)`` to import it back."""
-    if not isinstance(torso, Torso):
-        raise InvalidInputError("torso", f"expected a torso_planner.Torso, got {type(torso).__name__}")
+    expect_type(torso, Torso, "torso", "a torso_planner.Torso")
     t = torso
     check_name(t.name, "torso", "name")     # a name the robot-file reader would refuse is not written
     tau2 = max(abs(v) for v in t.tau_limits_nm[0])
@@ -355,7 +355,6 @@ def torso_from_urdf(xml: str, coupling: dict, *, where: str = "URDF", coupling_w
             table[k] = c[k]
     t = torso_from_dict(table, f"{where} + {coupling_where}")
     # degrees were only the file's unit: put the URDF's radians back exactly
-    from dataclasses import replace
     exact = dict(q1_range_rad=r1, q2_range_rad=r2, q3_range_rad=r3,
                  speed_limits_rad_s=tuple(float(v) for v in ch["velocity_rad_s"]))
     if "q23_range_deg" not in c.get("joints", {}):

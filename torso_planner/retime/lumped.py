@@ -29,8 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torso_planner.model.torso import Torso
-from torso_planner.model.torso import GRAVITY_M_S2
+from torso_planner.model.torso import GRAVITY_M_S2, Torso
 
 
 @dataclass(frozen=True)

@@ -89,10 +89,6 @@ class Robustness:
             return (self.payload_lo_kg,)
         return (self.payload_lo_kg, self.payload_hi_kg)
 
-    @property
-    def is_nominal(self) -> bool:
-        return self.payload_lo_kg == self.payload_hi_kg and self.force_margin_n == 0.0 and self.headroom_nm == 0.0
-
     def shift_nm(self, torso: Torso, q23) -> np.ndarray:
         """d_i(q) = headroom + |J_i(q)| f_ext [N m] (``torso_planner.model.torque_shift``): (N, 2) joint
         angles (q2, q3) [rad] -> (N, 2) (tau2, tau3)."""

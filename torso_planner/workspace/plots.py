@@ -19,13 +19,13 @@ from pathlib import Path
 import numpy as np
 
 from torso_planner.errors import InvalidInputError
-from torso_planner.plotting import check_output_path, save_figure  # noqa: F401 -- part of this module's API
+from torso_planner.plotting import check_output_path, new_figure, save_figure  # noqa: F401 -- part of this module's API
 from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
 from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.workspace.boundaries import kinematic_arcs
-from torso_planner.validate import as_points
+from torso_planner.validate import as_points, expect_type
 
 log = logging.getLogger(__name__)
 
@@ -42,18 +42,10 @@ TAU3_MAX_COLOR = "#ef8f00"
 
 
 # ------------------------------------------------------------------ helpers
-def _new_figure(figsize):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=figsize)
-    FigureCanvasAgg(fig)
-    return fig
-
-
 def _axes(ax, figsize=(6.4, 5.6)):
     if ax is not None:
         return ax.figure, ax
-    fig = _new_figure(figsize)
+    fig = new_figure(figsize)
     return fig, fig.add_subplot(1, 1, 1)
 
 
@@ -103,6 +95,12 @@ def _finish(ax, box, title):
         ax.set_title(title, fontsize=10)
 
 
+def _circle(arc) -> np.ndarray:
+    """(300, 2) points of the whole circle of ``arc`` [m]."""
+    t = np.linspace(0, 2 * math.pi, 300)
+    return np.asarray(arc.center) + arc.radius_m * np.column_stack([np.sin(t), np.cos(t)])
+
+
 def _proxy(color, alpha):
     from matplotlib.patches import Patch
     return Patch(facecolor=color, alpha=alpha, edgecolor="none")
@@ -114,8 +112,7 @@ def plot_kinematic_workspace(torso: Torso, ax=None, title: str | None = None):
 
     Returns the Figure (``ax.figure`` when an ``ax`` is given).
     """
-    if not isinstance(torso, Torso):
-        raise InvalidInputError("torso", f"expected a Torso, got {type(torso).__name__}")
+    expect_type(torso, Torso, "torso")
     fig, ax = _axes(ax)
     ws = Workspace(torso, Load(0.0), ((-1.0, 1.0), (-1.0, 1.0)), Margins.none())   # kinematics only
     box = _box(torso)
@@ -125,9 +122,7 @@ def plot_kinematic_workspace(torso: Torso, ax=None, title: str | None = None):
         num = arc.name.split(" ")[0][3:]
         pts = arc.sample(200)
         ax.plot(pts[:, 0], pts[:, 1], color="k", lw=1.8, zorder=4)
-        # the full circle, faint, as in the paper's construction
-        circ = np.asarray(arc.center) + arc.radius_m * np.column_stack(
-            [np.sin(np.linspace(0, 2 * math.pi, 300)), np.cos(np.linspace(0, 2 * math.pi, 300))])
+        circ = _circle(arc)                     # the full circle, faint, as in the paper's construction
         ax.plot(circ[:, 0], circ[:, 1], color="0.6", lw=0.5, ls=":", zorder=2)
         tm = 0.5 * (arc.theta_start_rad + arc.theta_end_rad)
         mid = arc.point_at(tm)
@@ -166,8 +161,7 @@ def plot_workspace(ws: Workspace, ax=None, path=None, title: str | None = None, 
 
     Returns the Figure.
     """
-    if not isinstance(ws, Workspace):
-        raise InvalidInputError("ws", f"expected a Workspace, got {type(ws).__name__}")
+    expect_type(ws, Workspace, "ws")
     from matplotlib.lines import Line2D
     fig, ax = _axes(ax)
     torso = ws.torso
@@ -197,8 +191,7 @@ def plot_workspace(ws: Workspace, ax=None, path=None, title: str | None = None, 
     for label, color in (("tau3_min", TAU3_MIN_COLOR), ("tau3_max", TAU3_MAX_COLOR)):
         arcs = [a for a in ws.tau3_arcs if a.name.startswith(label)]
         for arc in arcs:
-            full = np.asarray(arc.center) + arc.radius_m * np.column_stack(
-                [np.sin(np.linspace(0, 2 * math.pi, 300)), np.cos(np.linspace(0, 2 * math.pi, 300))])
+            full = _circle(arc)
             ax.plot(full[:, 0], full[:, 1], color=color, lw=0.6, ls=":", alpha=0.7, zorder=2)
             pts = arc.sample(200)
             ax.plot(pts[:, 0], pts[:, 1], color=color, lw=1.6, zorder=3)
@@ -257,7 +250,7 @@ def plot_load_cases(torso: Torso, loads=FIG4_LOADS, tau_limits_nm=None, margins:
     out = None if path is None else check_output_path(path)
     rows = 1 if len(loads) <= 2 else 2
     cols = 1 if len(loads) == 1 else 2
-    fig = _new_figure((6.2 * cols, 5.4 * rows))
+    fig = new_figure((6.2 * cols, 5.4 * rows))
     for k, load in enumerate(loads):
         ax = fig.add_subplot(rows, cols, k + 1)
         ws = Workspace(torso, load, tau_limits_nm, margins)
@@ -306,7 +299,7 @@ def animate_load_sweep(torso: Torso, forces_n, alpha_deg, tau_limits_nm, out_pat
         raise InvalidInputError("fps", f"must be > 0, got {fps!r}")
     out = check_output_path(out_path, (".gif",), "out_path")
     margins = Margins.none() if margins is None else margins
-    fig = _new_figure((6.4, 5.6))
+    fig = new_figure((6.4, 5.6))
     writer = PillowWriter(fps=fps)
     with writer.saving(fig, str(out), dpi):
         for k in range(f.size):

@@ -48,6 +48,7 @@ import math
 import numpy as np
 
 from torso_planner.errors import InvalidInputError
+from torso_planner.validate import expect_type
 from torso_planner.workspace.workspace import Workspace
 
 
@@ -141,12 +142,10 @@ class SegmentChecker:
 
     Attributes:
         circles: (C, 3) array of (cx, cz, R) [m] of all circles whose crossings are roots.
-        n_segments: number of segments checked since construction.
     """
 
     def __init__(self, ws: Workspace, prune: bool = True):
-        if not isinstance(ws, Workspace):
-            raise InvalidInputError("ws", f"expected a Workspace, got {type(ws).__name__}")
+        expect_type(ws, Workspace, "ws")
         self.ws = ws
         # every constraint's zero circles, and the reach circles where the elbow degenerates
         kin = ws.kinematic
@@ -181,7 +180,6 @@ class SegmentChecker:
         self._has_tau2 = (fx != 0.0 or fz != 0.0) and not prune
         self._t2c_py = tuple(float(c) for c in self._t2c)
         self._valid_xz = ws.valid_xz
-        self.n_segments = 0
 
     # ------------------------------------------------------------------ roots
     def roots(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -248,7 +246,6 @@ class SegmentChecker:
                                                f"got {a.shape} and {b.shape}")
         if not (np.isfinite(a2).all() and np.isfinite(b2).all()):
             raise InvalidInputError("segment", "contains NaN or inf")
-        self.n_segments += a2.shape[0]
         t = self.test_parameters(a2, b2)
         rows, cols = np.nonzero(np.isfinite(t))
         tt = t[rows, cols]
@@ -281,7 +278,6 @@ class SegmentChecker:
 
     def valid_xz_segment(self, ax: float, az: float, bx: float, bz: float) -> bool:
         """Pure-Python exact test of one segment (plain floats [m]); ends first, then the midpoints."""
-        self.n_segments += 1
         vxz = self._valid_xz
         if not (vxz(ax, az) and vxz(bx, bz)):
             return False

@@ -25,19 +25,17 @@ import threading
 
 import numpy as np
 
-from torso_planner.workspace import cell_table as cell_policy
-from torso_planner.workspace import compiled, parallel
+from torso_planner.workspace import cell_table as cell_policy, compiled, parallel
 from torso_planner.workspace.cell_table import CellTable
 from torso_planner.workspace.constraints import Elbow, KinematicRegion, Q3Min, Tau2Limit, Tau3Limit
 from torso_planner.workspace.constraints.base import argmin_rows, min_rows
-from torso_planner.errors import InvalidInputError
 from torso_planner.workspace.explain import Verdict, explain
 from torso_planner.workspace.geometry import Arc, Line
 from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
 from torso_planner.workspace.point_test import PointTest
 from torso_planner.model.torso import Torso
-from torso_planner.validate import as_points, torque_limits
+from torso_planner.validate import as_points, expect_type, torque_limits
 
 __all__ = ["Workspace", "Verdict"]
 
@@ -76,16 +74,13 @@ class Workspace:
     """
 
     def __init__(self, torso: Torso, load: Load, tau_limits_nm=None, margins: Margins | None = None):
-        if not isinstance(torso, Torso):
-            raise InvalidInputError("torso", f"expected a Torso, got {type(torso).__name__}")
-        if not isinstance(load, Load):
-            raise InvalidInputError("load", f"expected a Load, got {type(load).__name__}")
+        expect_type(torso, Torso, "torso")
+        expect_type(load, Load, "load")
         if tau_limits_nm is None:
             tau_limits_nm = torso.tau_limits_nm
         lims = torque_limits(tau_limits_nm)
         margins = Margins() if margins is None else margins
-        if not isinstance(margins, Margins):
-            raise InvalidInputError("margins", f"expected Margins, got {type(margins).__name__}")
+        expect_type(margins, Margins, "margins", "Margins")
         self.torso, self.load, self.tau_limits_nm, self.margins = torso, load, lims, margins
 
         l3 = torso.l3_m

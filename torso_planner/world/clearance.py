@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from torso_planner.errors import InvalidInputError, UnknownNameError
-from torso_planner.validate import as_points
+from torso_planner.validate import as_points, expect_type
 
 from torso_planner.world import kernel
 from torso_planner.world.distance import distance_table, self_table
@@ -79,12 +79,10 @@ class SceneClearance:
     """
 
     def __init__(self, model: RobotCollisionModel, obstacles, *, held: bool = False, payload_offset_m=None):
-        if not isinstance(model, RobotCollisionModel):
-            raise InvalidInputError("model", f"expected a RobotCollisionModel, got {type(model).__name__}")
+        expect_type(model, RobotCollisionModel, "model")
         if isinstance(obstacles, Scene):
             obstacles = Obstacles.from_scene(obstacles)
-        if not isinstance(obstacles, Obstacles):
-            raise InvalidInputError("obstacles", f"expected Obstacles or a Scene, got {type(obstacles).__name__}")
+        expect_type(obstacles, Obstacles, "obstacles", "Obstacles or a Scene")
         self.model = model
         self.obstacles = obstacles
         self.held = bool(held)
@@ -145,21 +143,19 @@ class SceneClearance:
 
     def table(self, q, *, tcp: bool = False, backend: str = "numpy") -> np.ndarray:
         """(N, 4, n_obstacles) clearance of every part to every obstacle [m] (numpy or coal)."""
-        parts = self.parts(q, tcp=tcp)
-        if backend == "numpy":
-            return distance_table(parts, self.obstacles)
-        if backend == "coal":
-            return self._coal_backend().distance_table(parts)
-        raise UnknownNameError("backend", backend, ("numpy", "coal"))
+        return self._table(q, tcp, backend, lambda parts: distance_table(parts, self.obstacles), "distance_table")
 
     def self_table(self, q, *, tcp: bool = False, backend: str = "numpy") -> np.ndarray:
         """(N, 3) distances [m] of the held payload to the robot's l2 capsule, l3 capsule and chest
         block (``RobotParts.SELF_PAIRS``; not less the self margin); +inf when nothing is held."""
+        return self._table(q, tcp, backend, self_table, "self_table")
+
+    def _table(self, q, tcp: bool, backend: str, numpy_table, coal_method: str) -> np.ndarray:
         parts = self.parts(q, tcp=tcp)
         if backend == "numpy":
-            return self_table(parts)
+            return numpy_table(parts)
         if backend == "coal":
-            return self._coal_backend().self_table(parts)
+            return getattr(self._coal_backend(), coal_method)(parts)
         raise UnknownNameError("backend", backend, ("numpy", "coal"))
 
     def contact(self, q, *, tcp: bool = False) -> Contact:

@@ -47,7 +47,7 @@ from dataclasses import dataclass, replace
 
 
 from torso_planner.errors import InvalidInputError
-from torso_planner.validate import as_points, finite_scalar, integer
+from torso_planner.validate import as_points, expect_type, finite_scalar, integer
 
 from torso_planner.world import kernel
 from torso_planner.world.clearance import SceneClearance
@@ -105,8 +105,7 @@ class CertifiedEdgeChecker:
 
     def __init__(self, clearance: SceneClearance, required_m: float = 0.0, *, min_step: float = MIN_STEP,
                  max_evaluations: int = MAX_EVALUATIONS, grazing_m: float = GRAZING_M):
-        if not isinstance(clearance, SceneClearance):
-            raise InvalidInputError("clearance", f"expected a SceneClearance, got {type(clearance).__name__}")
+        expect_type(clearance, SceneClearance, "clearance")
         self.clr = clearance
         self.required_m = finite_scalar(required_m, "required_m", nonnegative=True)
         self.min_step = finite_scalar(min_step, "min_step", positive=True)
@@ -126,12 +125,11 @@ class CertifiedEdgeChecker:
         # rho of each body is hypot(x_max + c_fwd, half width), c_fwd = |forward| + half depth
         self._rho_terms = tuple((abs(fwd) + hd, hw * hw) for fwd, hd, hw in self._bodies)
         self._blend = None
-        if held and self._hold.blended:                  # PayloadHold.offset_speed with the constants taken out
+        if held and self._hold.blended:                  # the offset speed |offset_b - offset_a| |(b - a) . w|
             w = self._hold.w
             self._blend = (math.dist(self._hold.offset_a, self._hold.offset_b), float(w[0]), float(w[1]), float(w[2]))
         self._kernel_args = clearance.kernel_args
         self._held = held
-        self.n_edges = 0
         self.n_evaluations = 0
 
     # ------------------------------------------------------------------ bounds
@@ -179,7 +177,6 @@ class CertifiedEdgeChecker:
     def _certify(self, a, b):
         """The kernel's (code, evaluations, t, clearance) for a canonical edge a <= b (tuples of floats);
         code 2: the singularity (no speed bound)."""
-        self.n_edges += 1
         v = self.speed_bounds(a, b)
         vmax = max(v)
         if vmax == math.inf:

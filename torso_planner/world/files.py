@@ -10,7 +10,7 @@ import tomllib
 from pathlib import Path
 
 from torso_planner.errors import InvalidInputError, UnknownNameError
-from torso_planner.files import atomic_output
+from torso_planner.files import write_text_atomic
 from torso_planner.toml_text import toml_table, toml_value
 
 from torso_planner.world.families import check_record, generate
@@ -77,11 +77,7 @@ def scene_toml(scene: Scene) -> str:
 
 def write_scene(scene: Scene, path) -> Path:
     """Write ``scene`` as a scene file (atomically); returns the path."""
-    path = Path(path)
-    text = scene_toml(scene)
-    with atomic_output(path) as tmp:
-        Path(tmp).write_text(text, encoding="utf-8")
-    return path
+    return write_text_atomic(path, scene_toml(scene))
 
 
 def write_family(name: str, seeds, out_dir, **params) -> list[Path]:

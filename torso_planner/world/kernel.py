@@ -248,24 +248,12 @@ def certify_edge(a0, a1, a2, b0, b1, b2, v0, v1, v2, v3, required, min_step, max
     while True:
         for side in range(2):
             t = lo if side == 0 else hi
-            c0, c1, c2, c3, c4, c5 = part_clearances_tcp(a0 + t * d0, a1 + t * d1, a2 + t * d2, params, boxes, cyls)
+            cl = part_clearances_tcp(a0 + t * d0, a1 + t * d1, a2 + t * d2, params, boxes, cyls)
             n += 1
-            cmin = min(min(min(c0, c1), min(c2, c3)), min(c4, c5))
+            cmin = min(min(min(cl[0], cl[1]), min(cl[2], cl[3])), min(cl[4], cl[5]))
             if cmin < required:
                 return 0, n, t, cmin
-            step = math.inf
-            if v0 > 0.0:
-                step = min(step, (c0 - required) / v0)
-            if v1 > 0.0:
-                step = min(step, (c1 - required) / v1)
-            if v2 > 0.0:
-                step = min(step, (c2 - required) / v2)
-            if v3 > 0.0 and c3 < math.inf:
-                step = min(step, (c3 - required) / v3)
-            if vsl > 0.0 and c4 < math.inf:
-                step = min(step, (c4 - required) / vsl)
-            if vsc > 0.0 and c5 < math.inf:
-                step = min(step, (c5 - required) / vsc)
+            step = _step(cl, (v0, v1, v2, v3, vsl, vsc), required)
             if step == math.inf:
                 return 1, n, t, cmin
             if side == 0:
@@ -278,6 +266,18 @@ def certify_edge(a0, a1, a2, b0, b1, b2, v0, v1, v2, v3, required, min_step, max
                 return -1, n, t, cmin
             if n >= max_evaluations:
                 return -2, n, t, cmin
+
+
+@_jit
+def _step(c, v, required):
+    """Advancement min_k (c_k - required) / v_k over the parts with a speed bound v_k > 0 [unit t or s]:
+    ``c``, ``v`` the 6 clearances and bounds (l2, l3, chest, payload, payload-links, payload-chest);
+    the payload entries count only when held (c_k < inf). +inf when nothing bounds the step."""
+    step = math.inf
+    for k in range(6):
+        if v[k] > 0.0 and (k < 3 or c[k] < math.inf):
+            step = min(step, (c[k] - required) / v[k])
+    return step
 
 
 @_jit
@@ -343,28 +343,15 @@ def certify_spline(x, c, v, required, min_step, max_evaluations, params, boxes, 
                 q1 = ((c[0, i, 0] * h + c[1, i, 0]) * h + c[2, i, 0]) * h + c[3, i, 0]
                 q2 = ((c[0, i, 1] * h + c[1, i, 1]) * h + c[2, i, 1]) * h + c[3, i, 1]
                 q3 = ((c[0, i, 2] * h + c[1, i, 2]) * h + c[2, i, 2]) * h + c[3, i, 2]
-                c0, c1, c2, c3, c4, c5 = part_clearances_joint(q1, q2, q3, params, boxes, cyls)
+                cl = part_clearances_joint(q1, q2, q3, params, boxes, cyls)
                 n += 1
-                cmin = min(min(min(c0, c1), min(c2, c3)), min(c4, c5))
+                cmin = min(min(min(cl[0], cl[1]), min(cl[2], cl[3])), min(cl[4], cl[5]))
                 if cmin < required:
                     return 0, n, x[i] + h, cmin
-                step = math.inf
-                if v[i, 0] > 0.0:
-                    step = min(step, (c0 - required) / v[i, 0])
-                if v[i, 1] > 0.0:
-                    step = min(step, (c1 - required) / v[i, 1])
-                if v[i, 2] > 0.0:
-                    step = min(step, (c2 - required) / v[i, 2])
-                if v[i, 3] > 0.0 and c3 < math.inf:
-                    step = min(step, (c3 - required) / v[i, 3])
                 # payload-self pairs: both solids move; their speed bounds add (the q1 rotation,
                 # common to both, is counted, which is conservative)
-                vs = max(v[i, 0], v[i, 1]) + v[i, 3]
-                if vs > 0.0 and c4 < math.inf:
-                    step = min(step, (c4 - required) / vs)
-                vs = v[i, 2] + v[i, 3]
-                if vs > 0.0 and c5 < math.inf:
-                    step = min(step, (c5 - required) / vs)
+                step = _step(cl, (v[i, 0], v[i, 1], v[i, 2], v[i, 3], max(v[i, 0], v[i, 1]) + v[i, 3],
+                                 v[i, 2] + v[i, 3]), required)
                 if side == 0:
                     lo = h + step
                 else:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from torso_planner.errors import InvalidInputError
+from torso_planner.validate import expect_type
 
 from torso_planner.world.scene import Scene
 from torso_planner.world.solids import Box, Cylinder
@@ -29,8 +30,7 @@ class Obstacles:
     def from_scene(cls, scene: Scene, *, object_centre_m=None, include_object: bool = False) -> "Obstacles":
         """The scene's solids; with ``include_object`` also the object to pick (at ``object_centre_m``,
         default its own centre) -- an obstacle for the torso until it is held."""
-        if not isinstance(scene, Scene):
-            raise InvalidInputError("scene", f"expected a Scene, got {type(scene).__name__}")
+        expect_type(scene, Scene, "scene")
         solids = list(scene.solids)
         if include_object:
             if scene.object is None:

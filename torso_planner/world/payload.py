@@ -83,13 +83,6 @@ class PayloadHold:
         """Largest |forward| offset of the hold [m]."""
         return max(abs(self.offset_a[0]), abs(self.offset_b[0])) if self.blended else abs(self.offset_a[0])
 
-    def offset_speed(self, a, b) -> float:
-        """Bound of the offset's motion per unit of the edge a -> b ((3,) states) [m]."""
-        if not self.blended:
-            return 0.0
-        delta = math.dist(self.offset_a, self.offset_b)
-        return delta * abs(float(np.subtract(b, a) @ self.w))
-
     def kernel_params(self) -> list[float]:
         """The 9 kernel entries 16-24: blend flag, offset_b (2), state_a (3), w (3)."""
         if not self.blended:

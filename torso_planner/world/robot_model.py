@@ -21,7 +21,7 @@ import numpy as np
 from torso_planner.model.collision_geometry import SELF_MARGIN_M, CollisionGeometry
 from torso_planner.errors import InvalidInputError
 from torso_planner.model.torso import Torso
-from torso_planner.validate import as_points, finite_scalar
+from torso_planner.validate import as_points, expect_type, finite_scalar
 from torso_planner.model.reach import ReachModel
 from torso_planner.world.payload import PayloadHold
 
@@ -79,10 +79,8 @@ class RobotCollisionModel:
     reach: object = None
 
     def __post_init__(self):
-        if not isinstance(self.torso, Torso):
-            raise InvalidInputError("torso", f"expected a Torso, got {type(self.torso).__name__}")
-        if not isinstance(self.geometry, CollisionGeometry):
-            raise InvalidInputError("geometry", f"expected a CollisionGeometry, got {type(self.geometry).__name__}")
+        expect_type(self.torso, Torso, "torso")
+        expect_type(self.geometry, CollisionGeometry, "geometry")
         object.__setattr__(self, "hip_height_m", finite_scalar(self.hip_height_m, "hip_height_m", positive=True))
         object.__setattr__(self, "self_margin_m", finite_scalar(self.self_margin_m, "self_margin_m", nonnegative=True))
         if self.reach is None:
@@ -152,10 +150,6 @@ class RobotCollisionModel:
         if not single:
             raise InvalidInputError("payload_offset_m", f"expected (forward, up) [m], got shape {arr.shape}")
         return PayloadHold((float(arr[0, 0]), float(arr[0, 1])))
-
-    def payload_offset(self, payload_offset_m=None) -> tuple[float, float]:
-        """(forward, up) of a fixed hold [m] (the first offset of a blended one)."""
-        return self.hold(payload_offset_m).offset_a
 
     def parts(self, q, *, held: bool = False, payload_offset_m=None) -> RobotParts:
         """The solids for joint states ``q`` (3,) or (N, 3) = (q1, q2, q3) [rad]."""

@@ -11,11 +11,10 @@ import math
 from collections import Counter
 from dataclasses import dataclass, field, replace
 
-from torso_planner.errors import InvalidInputError
+from torso_planner.errors import InvalidInputError, UnknownNameError
 from torso_planner.validate import integer, number, text
 
 from torso_planner.world.solids import OVERLAP_TOL_M, Box, Cylinder, Solid, SolidIndex, overlap_depth
-from torso_planner.errors import UnknownNameError
 
 DEFAULT_OBJECT_SIZE_M = (0.30, 0.20, 0.40)
 """The object's default size [m]: the payload box of ``torso_planner.model.collision_geometry`` (a 0.40 m tall
@@ -158,20 +157,10 @@ class Scene:
 
     # ----------------------------------------------------------------- access
     def solid(self, name: str) -> Solid:
-        for s in self.solids:
-            if s.name == name:
-                return s
-        if not self.solids:
-            raise NoChoicesError("solid", name, f"scene {self.name!r} has no solids (only the floor)")
-        raise UnknownNameError("solid", name, [s.name for s in self.solids])
+        return _named(self.solids, name, "solid", f"scene {self.name!r} has no solids (only the floor)")
 
     def place(self, name: str) -> PlaceTarget:
-        for p in self.places:
-            if p.name == name:
-                return p
-        if not self.places:
-            raise NoChoicesError("place target", name, f"scene {self.name!r} has no place targets ([[place]] tables)")
-        raise UnknownNameError("place target", name, [p.name for p in self.places])
+        return _named(self.places, name, "place target", f"scene {self.name!r} has no place targets ([[place]] tables)")
 
     @property
     def boxes(self) -> tuple[Box, ...]:
@@ -226,6 +215,16 @@ class Scene:
         family = _family_record(d["family"]) if "family" in d else {}
         return cls(name=_required(d, "name", "scene"), solids=tuple(solids), object=obj, places=tuple(places),
                    description=d.get("description", ""), family=family)
+
+
+def _named(items, name: str, kind: str, why_none: str):
+    """The item of ``items`` called ``name``, else UnknownNameError (NoChoicesError saying ``why_none``)."""
+    for item in items:
+        if item.name == name:
+            return item
+    if not items:
+        raise NoChoicesError(kind, name, why_none)
+    raise UnknownNameError(kind, name, [item.name for item in items])
 
 
 def _array(d: dict, kind: str) -> list:

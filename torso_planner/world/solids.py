@@ -58,11 +58,6 @@ class Box:
     kind = "box"
 
     @property
-    def half_m(self) -> np.ndarray:
-        """Half sizes (3,) [m]."""
-        return 0.5 * np.asarray(self.size_m)
-
-    @property
     def z_range_m(self) -> tuple[float, float]:
         return (self.centre_m[2] - 0.5 * self.size_m[2], self.centre_m[2] + 0.5 * self.size_m[2])
 
@@ -139,14 +134,6 @@ def _rect_rect_overlap(a: Box, b: Box) -> float:
         pa, pb = ca @ axis, cb @ axis
         depth = min(depth, min(pa.max(), pb.max()) - max(pa.min(), pb.min()))
     return depth
-
-
-def point_rect_distance(point_xy, box: Box) -> float:
-    """Distance of a point (2,) to the footprint of ``box`` (0 inside) [m]."""
-    rot = _rect_axes(box)
-    local = rot @ (np.asarray(point_xy, float) - np.asarray(box.centre_m[:2]))
-    excess = np.maximum(np.abs(local) - 0.5 * np.asarray(box.size_m[:2]), 0.0)
-    return float(np.hypot(*excess))
 
 
 def _rect_disc_overlap(box: Box, cyl: Cylinder) -> float:

@@ -23,7 +23,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from torso_planner.errors import InvalidInputError
-from torso_planner.validate import finite_scalar, integer
+from torso_planner.validate import expect_type, finite_scalar, integer
 
 from torso_planner.world import kernel
 from torso_planner.world.clearance import SceneClearance
@@ -75,8 +75,7 @@ def certify_joint_spline(clearance: SceneClearance, s, q, required_m: float = 0.
     Returns an ``EdgeVerdict`` whose ``t_fail`` is the path parameter s of a violation (or of the
     step that became too small).
     """
-    if not isinstance(clearance, SceneClearance):
-        raise InvalidInputError("clearance", f"expected a SceneClearance, got {type(clearance).__name__}")
+    expect_type(clearance, SceneClearance, "clearance")
     s = np.asarray(s, float)
     q = np.asarray(q, float)
     if s.ndim != 1 or s.shape[0] < 2 or q.shape != (s.shape[0], 3):

@@ -20,12 +20,11 @@ import numpy as np
 from torso_planner.workspace.boundaries import kinematic_arcs
 from torso_planner.workspace.geometry import Arc
 from torso_planner.workspace.constraints.arc_distance import ArcSet
-from torso_planner.workspace.constraints.base import argmin_rows, points_of
+from torso_planner.workspace.constraints.base import argmin_rows, circles_gap, points_of
 from torso_planner.workspace.constraints.clearance import ArcClearance
 from torso_planner.workspace.constraints.elbow import Elbow
 from torso_planner.workspace.constraints.joint_sector import JointSector
 from torso_planner.workspace.constraints.q3_range import Q3Range
-from torso_planner.workspace.constraints.base import circles_gap
 
 
 @functools.lru_cache(maxsize=64)

@@ -139,4 +139,3 @@ class Tau3Limit:
         lim0 = self.limits_nm[name == "tau3_max"]
         rel = "below" if tau3_nm < lim else "above"
         return f"tau3 = {tau3_nm:.1f} N m {rel} {lim:.1f} N m (limit {lim0:g} N m) at {load_txt}"
-
