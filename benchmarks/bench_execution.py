@@ -12,6 +12,12 @@ damped, 1 kHz control, implicitfast 0.5 ms) with the sensor noise ``NOISE`` and 
   each row PASS or FAIL: the motors never saturate, TCP tracking error <= 5 mm, no Table I excursion;
 * **robust lifts outside the tolerance** (0.8 m and 1.2 m, -+20 %): no target (the plan promises
   nothing there); each row says OUTSIDE TOLERANCE and what happened (saturated, tracking error...);
+* **scene tasks** (``SCENE_TASKS``: in-bin and under-table lifts, pick and place onto the table and
+  into the shelf) planned with the default robust settings and executed among the scene's solids
+  (``torso_planner.execute.scene_geoms.ContactScene.of_lift``: MuJoCo checks the robot's collision
+  solids against the scene, phase by phase) at the tolerance's ends (0.9 m, 1.1 m) and outside it
+  (0.8 m, 1.2 m). Targets inside (``SCENE_CHECKS``): no robot-scene contact and the checks above;
+  outside rows report what happened (contacts: steps, pairs, the deepest penetration);
 * **nominal lifts** (``robust=False``: time-optimal for the exact model): the same lifts executed
   with the exact payload and with +10 %. The claim checked: they fail at +10 % (CONFIRMED / NOT
   CONFIRMED), which is what the robust retiming is for;
@@ -29,7 +35,8 @@ damped, 1 kHz control, implicitfast 0.5 ms) with the sensor noise ``NOISE`` and 
 Noise (``NOISE``): q 2e-5 rad (about one count of an 18-bit encoder), dq 2e-3 rad/s (a filtered
 difference quotient) -- assumptions, not datasheet figures. Prints the table and writes
 ``execution.json`` and ``execution.md`` to DIR (default ``out/bench``); exit 0 when every target
-passes (inside rows, the nominal claim, both wall times), 1 otherwise.
+passes (inside rows, the scene rows inside the tolerance, the nominal claim, both wall times), 1
+otherwise.
 """
 from __future__ import annotations
 
@@ -46,6 +53,7 @@ from pathlib import Path
 import numpy as np
 
 from torso_planner.execute import Repulsion, SensorNoise, Tolerances, execute
+from torso_planner.execute.scene_geoms import ContactScene
 from torso_planner.model.torso import Torso
 from torso_planner.tasks.lift import LiftTask, solve_lift
 
@@ -67,6 +75,12 @@ DELAY_S = 0.002
 NOISE = SensorNoise(q_rad=2e-5, dq_rad_s=2e-3)
 TOL = Tolerances()
 INSIDE_CHECKS = ("no saturation", f"TCP error <= {TOL.tcp_error_m * 1e3:g} mm", "no Table I excursion")
+SCENE_TASKS = (("in-bin", None), ("under-table", None), ("place-table", "on-table"), ("place-shelf", "on-shelf"))
+"""(scene, place target or None) of the scene tasks executed (``LiftTask``'s default payload, 10 kg)."""
+SCENE_CASES = (("lower end", -TOLERANCE), ("upper end", TOLERANCE)) + tuple((f"outside {e:+.0%}", e) for e in OUTSIDE)
+SCENE_CHECKS = ("no contact",) + INSIDE_CHECKS
+SCENE_SEED0 = 1000
+"""First noise seed of the scene rows (the lift rows use 0, 1, ...)."""
 WALL_TARGET_S = target("execution_wall_4s").limit
 WALL_DURATION_S = 4.0
 WALL_LIFT = (10.0, 0.5)
@@ -128,6 +142,61 @@ def mismatch_table(plans: dict, torso: Torso, draws: int) -> list[dict]:
                              "exact" if err == 0 else f"{err:+.0%}", err, seed, torso))
             seed += 1
     return rows
+
+
+def plan_scene(scene: str, place: str | None):
+    res = solve_lift(LiftTask(scene=scene, place=place))
+    if not res.ok:
+        raise RuntimeError(f"the scene task {scene}{'' if place is None else ' -> ' + place} failed: "
+                           f"{res.status} {res.reason}")
+    return res
+
+
+def _scene_row(res, scene: str, place: str | None, case: str, error: float, seed: int) -> dict:
+    """One execution of a scene task among its solids with the actual payload (1 + error) x planned."""
+    payload = res.task.payload_kg
+    actual = round(payload * (1.0 + error), 9)
+    ex = execute(res.table, res.task.torso_model(), payload_actual_kg=actual, delay_s=DELAY_S, noise=NOISE, seed=seed,
+                 scene=ContactScene.of_lift(res))
+    m, c = ex.metrics, ex.contacts
+    checks = {SCENE_CHECKS[0]: c.ok, SCENE_CHECKS[1]: m.saturation_time_any_s <= TOL.saturation_s,
+              SCENE_CHECKS[2]: m.max_tcp_error_m <= TOL.tcp_error_m, SCENE_CHECKS[3]: m.table1_excursion_rad <= TOL.table1_rad}
+    if abs(error) <= TOLERANCE * (1 + 1e-12):
+        kind, verdict = "scene-inside", "PASS" if all(checks.values()) else "FAIL"
+    else:
+        kind, verdict = "scene-outside", "OUTSIDE TOLERANCE: " + ("within tolerance anyway" if ex.ok else
+                                                                   f"not within tolerance ({ex.status})")
+    return {"plan": "robust", "scene": scene, "place": place, "payload_kg": payload, "case": case,
+            "payload_error": error, "payload_actual_kg": actual, "kind": kind, "status": str(ex.status), "ok": ex.ok,
+            "verdict": verdict, "checks": checks, "reason": ex.reason, "contact_steps": c.contact_steps,
+            "contact_pairs": [f"{p.robot} - {p.obstacle}" for p in c.pairs],
+            "max_penetration_mm": round(c.max_penetration_m * 1e3, 3),
+            "min_distance_mm": None if c.min_distance_m is None else round(c.min_distance_m * 1e3, 1),
+            "closest": None if c.closest is None else " - ".join(c.closest),
+            "saturation_ms": round(m.saturation_time_any_s * 1e3, 1), "max_tcp_error_mm": round(m.max_tcp_error_m * 1e3, 3),
+            "peak_command_ratio": round(max(m.peak_commanded_ratio), 4), "planned_s": round(res.table.duration_s, 3),
+            "seed": seed}
+
+
+def scene_table() -> list[dict]:
+    """Every scene task of ``SCENE_TASKS``, planned once and executed at every case of ``SCENE_CASES``."""
+    rows, seed = [], SCENE_SEED0
+    for scene, place in SCENE_TASKS:
+        res = plan_scene(scene, place)
+        for case, err in SCENE_CASES:
+            rows.append(_scene_row(res, scene, place, case, err, seed))
+            seed += 1
+    return rows
+
+
+def scene_claims(rows: list[dict]) -> dict:
+    """The scene verdict: every scene row inside the tolerance passes (no contact, no saturation, ...)."""
+    inside = [r for r in rows if r["kind"] == "scene-inside"]
+    outside = [r for r in rows if r["kind"] == "scene-outside"]
+    return {"scene_inside_rows": len(inside), "scene_inside_pass": sum(r["verdict"] == "PASS" for r in inside),
+            "scene_inside_verdict": "PASS" if inside and all(r["verdict"] == "PASS" for r in inside) else "FAIL",
+            "scene_outside_rows": len(outside), "scene_outside_contact": sum(r["contact_steps"] > 0 for r in outside),
+            "scene_outside_not_within": sum(not r["ok"] for r in outside)}
 
 
 def claims(rows: list[dict]) -> dict:
@@ -197,19 +266,21 @@ def run(repeats: int = 5, draws: int = DRAWS) -> dict:
     plans = {(kind, p, d): plan(p, d, kind == "robust") for kind in ("robust", "nominal") for p, d in LIFTS}
     rows = mismatch_table(plans, torso, draws)
     verdicts = claims(rows)
+    scene_rows = scene_table()
+    verdicts.update(scene_claims(scene_rows))
     wall = wall_time(plans[("robust",) + WALL_LIFT], torso, repeats)
     wall_rep = wall_time(plans[("robust",) + WALL_LIFT], torso, repeats, Repulsion())
     cli = cli_wall_time(plans[("robust",) + WALL_LIFT], max(1, min(repeats, 3)))
     machine = provenance.machine()
     ok = (verdicts["inside_verdict"] == "PASS" and verdicts["nominal_claim"] == "CONFIRMED"
-          and wall["verdict"] == "PASS" and cli["verdict"] == "PASS")
+          and verdicts["scene_inside_verdict"] == "PASS" and wall["verdict"] == "PASS" and cli["verdict"] == "PASS")
     return {"benchmark": "execution", "lifts": [list(x) for x in LIFTS], "payload_tolerance": TOLERANCE,
             "noise": {"q_rad": NOISE.q_rad, "dq_rad_s": NOISE.dq_rad_s}, "delay_s": DELAY_S, "draws": draws,
             "checks_inside": list(INSIDE_CHECKS),
             "plans": {f"{k[0]} {k[1]:g} kg at {k[2]:g} m": {"duration_s": round(v.table.duration_s, 4),
                                                              "peak_tau_ratio": [round(x, 4) for x in v.peak_tau_ratio]}
                       for k, v in plans.items()},
-            "rows": rows, "claims": verdicts, "wall_time": wall, "cli_wall_time": cli,
+            "rows": rows, "scene_rows": scene_rows, "claims": verdicts, "wall_time": wall, "cli_wall_time": cli,
             "wall_time_repulsion": wall_rep,
             "verdict": "PASS" if ok else "FAIL", "elapsed_wall_s": round(time.perf_counter() - w0, 2),
             "loadavg_start": load0, "loadavg_end": provenance.loadavg(), "cpu_count": machine["cpu_count"],
@@ -235,6 +306,7 @@ def markdown(result: dict) -> str:
         lines.append(f"| {r['plan']} | {r['payload_kg']:g} kg at {r['object_distance_m']:g} m | {r['case']} | "
                      f"{r['payload_actual_kg']:.3f} kg | {r['saturation_ms']:g} | {r['max_tcp_error_mm']:.3f} | "
                      f"{r['peak_command_ratio']:.4f} | {r['table1_excursion_deg']:g} | {r['status']} | {r['verdict']} |")
+    lines += scene_markdown(result)
     w, cl = result["wall_time"], result["cli_wall_time"]
     s = w["split_median_s"]
     lines += ["", f"Wall time of executing {w['simulated_s']:g} s at 1 kHz ({w['ticks']} ticks, {w['physics_steps']} "
@@ -253,6 +325,25 @@ def markdown(result: dict) -> str:
               f"(load average {result['loadavg_start']} -> {result['loadavg_end']}, {result['cpu_count']} CPUs; "
               f"timings on a shared machine are noisy)"]
     return "\n".join(lines)
+
+
+def scene_markdown(result: dict) -> list[str]:
+    """The scene rows' lines of the Markdown report."""
+    c = result["claims"]
+    lines = ["", f"Scene tasks executed among their solids (MuJoCo contacts; targets inside the tolerance: "
+                 f"{', '.join(SCENE_CHECKS)}): {c['scene_inside_pass']}/{c['scene_inside_rows']} rows pass -> "
+                 f"{c['scene_inside_verdict']}; outside: {c['scene_outside_contact']}/{c['scene_outside_rows']} rows "
+                 f"with a contact, {c['scene_outside_not_within']} not within tolerance", "",
+             "| scene task | case | actual payload | contact steps | deepest [mm] | closest [mm] | saturated [ms] | "
+             "max TCP error [mm] | status | verdict |",
+             "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- | --- |"]
+    for r in result["scene_rows"]:
+        task = r["scene"] + ("" if r["place"] is None else f" -> {r['place']}")
+        near = "-" if r["min_distance_mm"] is None else f"{r['min_distance_mm']:g} ({r['closest']})"
+        lines.append(f"| {task} | {r['case']} | {r['payload_actual_kg']:.3f} kg | {r['contact_steps']} | "
+                     f"{r['max_penetration_mm']:g} | {near} | {r['saturation_ms']:g} | {r['max_tcp_error_mm']:.3f} | "
+                     f"{r['status']} | {r['verdict']} |")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:

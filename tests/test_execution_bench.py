@@ -1,7 +1,8 @@
 """The execution benchmark's cases and verdicts (the benchmark itself runs outside the test suite)."""
 from __future__ import annotations
 
-from benchmarks.bench_execution import DRAWS, OUTSIDE, TOLERANCE, cases, claims
+from benchmarks.bench_execution import (DRAWS, OUTSIDE, SCENE_CASES, SCENE_TASKS, TOLERANCE, cases, claims,
+                                        scene_claims)
 
 
 def test_cases_cover_both_ends_draws_inside_and_outside():
@@ -27,3 +28,15 @@ def test_claims_fail_on_one_failed_inside_row_and_on_a_nominal_lift_that_copes()
     assert claims(good + [_r("inside", False)])["inside_verdict"] == "FAIL"
     assert claims(good + [_r("nominal", True, 0.1)])["nominal_claim"] == "NOT CONFIRMED"
     assert claims([_r("nominal", False)])["inside_verdict"] == "FAIL"          # no inside rows is no pass
+
+
+def test_scene_rows_cover_the_ends_and_outside_and_fail_on_a_contact_inside():
+    assert {e for _, e in SCENE_CASES} == {-TOLERANCE, TOLERANCE, *OUTSIDE}
+    assert [s for s, _ in SCENE_TASKS] == ["in-bin", "under-table", "place-table", "place-shelf"]
+    good = [dict(kind="scene-inside", verdict="PASS", ok=True, contact_steps=0),
+            dict(kind="scene-outside", verdict="OUTSIDE TOLERANCE: ...", ok=False, contact_steps=3)]
+    c = scene_claims(good)
+    assert c["scene_inside_verdict"] == "PASS" and c["scene_outside_contact"] == 1 and c["scene_outside_not_within"] == 1
+    bad = good + [dict(kind="scene-inside", verdict="FAIL", ok=False, contact_steps=1)]
+    assert scene_claims(bad)["scene_inside_verdict"] == "FAIL"
+    assert scene_claims(good[1:])["scene_inside_verdict"] == "FAIL"          # no inside rows is no pass

@@ -16,7 +16,15 @@ flags; with ``--repulsion`` also the safety layer's torque and the boundary dist
 torques and TCP path), ``model.xml`` (the MJCF it ran on) and, with ``--gif``, ``execution.gif``.
 
 Within tolerance means: TCP tracking error <= ``--tcp-tol-mm`` (5 mm), motors saturated for at
-most ``--saturation-tol-ms`` (0 ms), joints inside Table I up to ``--table1-tol-deg`` (0 deg).
+most ``--saturation-tol-ms`` (0 ms), joints inside Table I up to ``--table1-tol-deg`` (0 deg), and,
+when the sidecar records a scene, no robot-scene contact.
+
+A task planned in a scene (its sidecar records the scene, the phases and the payload holds) is
+executed among the scene's solids (``torso_planner.execute.scene_geoms``): MuJoCo checks the robot's
+collision solids (``link_l2``, ``link_l3``, ``chest`` and the held ``payload``, the planner's own)
+against ``solid:<name>``, the ``floor`` and the object, phase by phase like ``torso check``, with its
+own collision routines; every penetration is reported (steps, pairs, depth) and fails the run.
+``--no-contacts`` executes without the scene.
 
 ``--repulsion`` adds the safety layer (``torso_planner.execute.safety``): the paper's repulsion field (eq.
 16-24, ``control/``) of the planned load case on top of the tracking command. It is exactly zero
@@ -40,7 +48,8 @@ from torso_planner.execute.verdict import Tolerances
 from torso_planner.cli.robot_arg import resolve
 from torso_planner.files import locked_directory, output_directory
 from torso_planner.verify.table import TrajectoryTable
-from torso_planner.execute.files import recorded_robot, write_executed_csv, write_metrics_json, write_mjcf
+from torso_planner.execute.files import (recorded_contact_scene, recorded_robot, write_executed_csv,
+                                         write_metrics_json, write_mjcf)
 from torso_planner.execute.figures import execution_figure
 from torso_planner.execute.reference import table_problem, tcp_mismatch
 from torso_planner.execute.simulate import control_substeps, execute
@@ -102,6 +111,8 @@ def register(sub) -> None:
                    help="distance from the boundary where the field starts [mm] (5)")
     r.add_argument("--repulsion-damping", type=float, default=0.3,
                    help="damping ratio along the repulsion direction (0.3)")
+    p.add_argument("--no-contacts", action="store_true",
+                   help="execute without the scene the sidecar records (no robot-scene contact check)")
     p.add_argument("--gif", action="store_true", help="also write execution.gif (stick figure + torque bars, 20 fps)")
     p.set_defaults(func=run)
 
@@ -182,12 +193,26 @@ def _print_summary(res, path) -> None:
           f"acted for {rs['active_s'] * 1e3:.0f} ms ({rs['active_ticks']} ticks), largest added torque "
           + " ".join(f"{v:.2f}" for v in rs["max_abs_torque_nm"]) + " N m (tau1..tau3); closest boundary "
           + ("n/a" if dmin is None else f"{dmin * 1e3:.1f} mm"))
+    if res.contacts is not None:
+        _print_contacts(res.contacts)
     tol = res.tolerances
     if res.ok:
         w(f"WITHIN TOLERANCE: TCP error <= {tol.tcp_error_m * 1e3:g} mm, saturation <= {tol.saturation_s * 1e3:g} ms, "
-          f"Table I excursion <= {math.degrees(tol.table1_rad):g} deg")
+          f"Table I excursion <= {math.degrees(tol.table1_rad):g} deg"
+          + (", no robot-scene contact" if res.contacts is not None else ""))
     else:
         w(f"NOT WITHIN TOLERANCE ({res.status}): {res.reason}")
+
+
+def _print_contacts(c) -> None:
+    """The contact check: one line, and one CONTACT line per penetrating pair."""
+    near = ("no pair within " f"{c.band_m * 1e3:g} mm" if c.min_distance_m is None else
+            f"closest {c.closest[0]} - {c.closest[1]} {c.min_distance_m * 1e3:.1f} mm")
+    print(f"contacts in scene {c.scene!r} (MuJoCo): {c.contact_steps} of {c.checked_steps} steps, "
+          f"{len(c.pairs)} pair(s), deepest penetration {c.max_penetration_m * 1e3:.2f} mm; {near}")
+    for p in c.pairs:
+        print(f"CONTACT: {p.robot} - {p.obstacle}: penetrates by up to {p.max_penetration_m * 1e3:.2f} mm for "
+              f"{p.steps} steps ({p.steps * c.timestep_s * 1e3:.1f} ms) from t = {p.first_t_s:.3f} s ({p.phase})")
 
 
 def _robot(args, explicit, table):
@@ -218,9 +243,10 @@ def run(args) -> int:
     explicit, kw = _build(args)
     table = TrajectoryTable.read_csv(args.trajectory)
     torso = _robot(args, explicit, table)
+    scene = None if args.no_contacts else recorded_contact_scene(args.trajectory, torso)
     out = output_directory(args.out)
     try:
-        res = execute(table, torso, **kw)
+        res = execute(table, torso, scene=scene, **kw)
     except InvalidInputError as exc:
         raise _flagged(exc) from None
     with locked_directory(out, f"torso {args.command}"):

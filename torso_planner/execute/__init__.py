@@ -9,21 +9,26 @@ model. This package asks whether a torque-controlled robot can *follow* it:
 * ``reference``: the trajectory file resampled on the controller's clock (feedforward, inertia);
 * ``controller``: feedforward + inertia-scaled joint PD; ``mismatch``: payload, friction, noise, delay;
 * ``safety``: the optional safety layer (the paper's repulsion field from ``control``, near the boundary only);
+* ``scene_geoms``: a task's scene and the robot's collision solids as MuJoCo geoms (``ContactScene``);
+  ``contacts``: the robot-scene contacts MuJoCo finds during the run (``ContactReport``);
 * ``simulate``: ``execute(table, torso, ...) -> ExecutionResult``; ``metrics``, ``verdict``: how well, ok or not;
 * ``files``, ``figures``, ``animation``: the executed CSV + metrics JSON, the figure, the GIF;
 * the command ``torso execute TRAJ.csv --out DIR`` is in ``torso_planner.cli.execute``.
 
-Data flow: TrajectoryTable + Torso -> reference -> (plant <- mjcf) x controller x mismatch -> simulate
--> metrics -> verdict -> files / figures.
+Data flow: TrajectoryTable + Torso [+ ContactScene] -> reference -> (plant <- mjcf) x controller x
+mismatch [x contacts] -> simulate -> metrics -> verdict -> files / figures.
 """
+from torso_planner.execute.contacts import ContactReport
 from torso_planner.execute.controller import Gains, TrackingController
 from torso_planner.execute.metrics import ExecutionMetrics
 from torso_planner.execute.mismatch import Friction, Mismatch, SensorNoise
 from torso_planner.execute.mjcf import build_mjcf
 from torso_planner.execute.plant import TorsoPlant
 from torso_planner.execute.safety import Repulsion
+from torso_planner.execute.scene_geoms import ContactScene
 from torso_planner.execute.simulate import ExecutionResult, execute
 from torso_planner.execute.verdict import ExecStatus, Tolerances
 
 __all__ = ["build_mjcf", "TorsoPlant", "execute", "ExecutionResult", "ExecutionMetrics", "ExecStatus", "Tolerances",
-           "Gains", "TrackingController", "Friction", "SensorNoise", "Mismatch", "Repulsion"]
+           "Gains", "TrackingController", "Friction", "SensorNoise", "Mismatch", "Repulsion", "ContactScene",
+           "ContactReport"]

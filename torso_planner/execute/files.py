@@ -12,7 +12,8 @@ written atomically.
 ``recorded_robot`` reads the robot a trajectory file was planned with from its sidecar
 (``trajectory.json`` next to it, written by ``torso lift``; only its robot is read here, the rest is
 ``torso check``'s, ``torso_planner.verify.sidecar``), which ``torso execute`` runs it on
-when no ``--torso`` is given.
+when no ``--torso`` is given; ``recorded_contact_scene`` reads the scene it records (with
+``torso_planner.verify.sidecar.read_sidecar``) as the execution's contact check.
 """
 from __future__ import annotations
 
@@ -29,7 +30,9 @@ from torso_planner.model.robot_file import torso_from_dict
 from torso_planner.model.torso import Torso
 from torso_planner.verify.table import COLUMNS, TrajectoryTable
 
+from torso_planner.execute.scene_geoms import ContactScene
 from torso_planner.execute.simulate import ExecutionResult
+from torso_planner.verify.sidecar import read_sidecar, sidecar_path
 
 EXTRA_COLUMNS = ("tau1_nm", "tau1_cmd_nm", "tau2_cmd_nm", "tau3_cmd_nm", "tau1_ff_nm", "tau2_ff_nm", "tau3_ff_nm",
                  "q1_plan_rad", "q2_plan_rad", "q3_plan_rad", "x_plan_m", "z_plan_m",
@@ -117,7 +120,7 @@ def recorded_robot(csv_path) -> tuple[Torso | None, Path]:
     resolve). Raises ``TrajectoryFileError`` naming the sidecar when it is not readable JSON or its
     robot is not a valid robot.
     """
-    path = Path(csv_path).with_suffix(".json")     # torso_planner.verify.sidecar.sidecar_path (a lighter import)
+    path = sidecar_path(csv_path)
     if not path.is_file():
         return None, path
     try:
@@ -143,6 +146,28 @@ def recorded_robot(csv_path) -> tuple[Torso | None, Path]:
                                     f"{json.dumps(robot)[:60]}")
 
 
+def recorded_contact_scene(csv_path, torso: Torso) -> ContactScene | None:
+    """The contact check of the task the sidecar next to ``csv_path`` records, executed on ``torso``:
+    its scene, the robot's collision solids and the holds (``ContactScene.of_sidecar``); None without a
+    sidecar or when it records no scene (the empty world). Raises ``TrajectoryFileError`` naming the
+    sidecar when it is not valid or its scene, phases and holds do not fit together."""
+    path = sidecar_path(csv_path)
+    if not path.is_file():
+        return None
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise TrajectoryFileError(path, f"sidecar is not readable JSON: {exc}") from None
+    task = doc.get("task") if isinstance(doc, dict) else None
+    if not isinstance(doc, dict) or (doc.get("scene") is None and not (isinstance(task, dict) and task.get("scene"))):
+        return None
+    side = read_sidecar(csv_path)
+    try:
+        return ContactScene.of_sidecar(side, torso)
+    except TorsoError as exc:
+        raise TrajectoryFileError(path, f"the recorded scene task cannot be checked for contacts: {exc}") from None
+
+
 def write_metrics_json(result: ExecutionResult, path, **extra) -> Path:
     """Write ``result.summary()`` (plus ``extra`` keys) as JSON; returns the path."""
     doc = dict(result.summary(), **extra)
@@ -154,5 +179,6 @@ def write_mjcf(result: ExecutionResult, path) -> Path:
     return write_text_atomic(path, result.mjcf)
 
 
-__all__ = ["write_executed_csv", "read_executed_csv", "write_metrics_json", "write_mjcf", "recorded_robot", "ExecutedFile",
+__all__ = ["write_executed_csv", "read_executed_csv", "write_metrics_json", "write_mjcf", "recorded_robot",
+           "recorded_contact_scene", "ExecutedFile",
            "EXTRA_COLUMNS", "SAFETY_COLUMNS"]

@@ -94,6 +94,20 @@ class TorsoPlant:
         self.tcp_site = name(mujoco.mjtObj.mjOBJ_SITE, TCP_SITE)
         self.ctrl_range = np.array(m.actuator_ctrlrange, dtype=float)
 
+    def geom_id(self, name: str) -> int:
+        """The id of geom ``name``; BackendError when the model has none of that name."""
+        return self._id(self._mj.mjtObj.mjOBJ_GEOM, name, "geom")
+
+    def body_id(self, name: str) -> int:
+        """The id of body ``name``; BackendError when the model has none of that name."""
+        return self._id(self._mj.mjtObj.mjOBJ_BODY, name, "body")
+
+    def _id(self, kind, name: str, what: str) -> int:
+        i = self._mj.mj_name2id(self.model, kind, name)
+        if i < 0:
+            raise BackendError("mujoco", f"the model has no {what} {name!r}")
+        return int(i)
+
     # ------------------------------------------------------------------ state
     @property
     def timestep_s(self) -> float:

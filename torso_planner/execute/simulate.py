@@ -25,6 +25,12 @@ reference on the controller's clock (``torso_planner.execute.reference``) and ru
   status ``diverged`` when the state becomes non-finite or MuJoCo reports a bad acceleration (a
   numerical failure).
 
+With ``scene`` (a ``torso_planner.execute.scene_geoms.ContactScene``: the task was planned in a scene) the
+MJCF has the scene's solids and the robot's collision solids, and a
+``torso_planner.execute.contacts.ContactMonitor`` switches the geoms of each tick's phase and tallies
+MuJoCo's robot-scene contacts after every physics step (the result's ``contacts``); a penetration
+fails the execution (``collision``). Without one there are no contacts.
+
 Recorded at each tick (K ticks): the true state before the tick's first physics step, that
 step's acceleration, applied actuator torques and TCP (MuJoCo's ``tcp`` site). The result's
 ``status`` comes from ``torso_planner.execute.verdict.judge`` with the given tolerances.
@@ -35,6 +41,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -43,6 +50,7 @@ from torso_planner.errors import InvalidInputError
 from torso_planner.validate import finite_scalar
 from torso_planner.verify.table import TrajectoryTable
 
+from torso_planner.execute.contacts import ContactMonitor, ContactReport
 from torso_planner.execute.controller import Gains, TrackingController
 from torso_planner.execute.metrics import ExecutionMetrics, compute_metrics
 from torso_planner.execute.mismatch import Friction, Mismatch, SensorNoise, expect_type
@@ -50,6 +58,7 @@ from torso_planner.execute.mjcf import DEFAULT_TIMESTEP_S, build_mjcf
 from torso_planner.execute.plant import TorsoPlant
 from torso_planner.execute.reference import Reference, build_reference
 from torso_planner.execute.safety import Repulsion, SafetyLayer
+from torso_planner.execute.scene_geoms import ContactScene
 from torso_planner.execute.verdict import ExecStatus, Tolerances, judge
 
 log = logging.getLogger(__name__)
@@ -81,6 +90,8 @@ class ExecutionResult:
         timings: seconds: reference_s, build_s, loop_s, metrics_s, total_s.
         mjcf: the model's XML text.
         torso: the robot.
+        contacts: the robot-scene contact check (``torso_planner.execute.contacts.ContactReport``), None
+            without a scene.
     """
 
     status: ExecStatus
@@ -112,6 +123,7 @@ class ExecutionResult:
     tau_safety: np.ndarray | None = None
     boundary_distance_m: np.ndarray | None = None
     repulsion: Repulsion | None = None
+    contacts: ContactReport | None = None
 
     @property
     def ok(self) -> bool:
@@ -146,6 +158,7 @@ class ExecutionResult:
                 "actuator_limits_nm": [list(r) for r in self.ctrl_range],
                 "timestep_s": self.timestep_s, "control_rate_hz": self.control_rate_hz,
                 "delay_steps": self.delay_steps, "torso": None if self.torso is None else self.torso.name,
+                "contacts": None if self.contacts is None else self.contacts.to_dict(),
                 "timings_s": {k: round(v, 6) for k, v in self.timings.items()}}
 
 
@@ -194,7 +207,7 @@ def execute(table: TrajectoryTable, torso: Torso, *, payload_actual_kg: float | 
             gains: Gains | None = None, tolerances: Tolerances | None = None, control_rate_hz: float = 1000.0,
             timestep_s: float = DEFAULT_TIMESTEP_S, hold_s: float = 0.0, tau1_limit_nm: float | None = None,
             payload_offset_m=(0.0, 0.0), upper_body_izz_kgm2: float | None = None,
-            repulsion: Repulsion | None = None) -> ExecutionResult:
+            repulsion: Repulsion | None = None, scene: ContactScene | None = None) -> ExecutionResult:
     """Execute ``table`` on the MuJoCo model of ``torso`` (see the module docstring).
 
     Args:
@@ -215,6 +228,8 @@ def execute(table: TrajectoryTable, torso: Torso, *, payload_actual_kg: float | 
         upper_body_izz_kgm2: the upper body's inertia [kg m^2] (None: the torso's, ``torso.upper_body_izz_kgm2``,
             as ``TorsoDynamics`` uses it: one model for the planner, the controller and MuJoCo).
         repulsion: the safety layer's parameters (``torso_planner.execute.safety.Repulsion``), None: off.
+        scene: the scene the task was planned in with the robot's collision solids and the contexts of
+            its phases (``ContactScene``, e.g. ``ContactScene.of_sidecar``), None: no scene, no contacts.
 
     Returns:
         ``ExecutionResult``; expected failures (saturation, tracking error, Table I, divergence)
@@ -226,23 +241,27 @@ def execute(table: TrajectoryTable, torso: Torso, *, payload_actual_kg: float | 
     gains = expect_type(Gains() if gains is None else gains, Gains, "gains")
     tolerances = expect_type(Tolerances() if tolerances is None else tolerances, Tolerances, "tolerances")
     expect_type(repulsion, (Repulsion, type(None)), "repulsion", "an torso_planner.execute.safety.Repulsion or None")
+    expect_type(scene, (ContactScene, type(None)), "scene", "a torso_planner.execute.scene_geoms.ContactScene or None")
     n_sub, rate = control_substeps(control_rate_hz, timestep_s)
     ref = build_reference(table, torso, rate, hold_s=hold_s, upper_body_izz_kgm2=upper_body_izz_kgm2)
     actual, planned_kg, actual_kg = _actual_payload(ref, mismatch)
     t1 = time.perf_counter()
     xml = build_mjcf(torso, payload_kg=0.0, upper_body_izz_kgm2=upper_body_izz_kgm2, friction=mismatch.friction,
-                     tau1_limit_nm=tau1_limit_nm, payload_offset_m=payload_offset_m, timestep_s=timestep_s)
+                     tau1_limit_nm=tau1_limit_nm, payload_offset_m=payload_offset_m, timestep_s=timestep_s,
+                     contacts=scene)
     plant = TorsoPlant(xml)
     ctrl = TrackingController(ref, gains)
-    safety = None if repulsion is None else SafetyLayer(torso, ref.payload_kg, repulsion, plant.ctrl_range)
+    layers = _Layers(None if repulsion is None else SafetyLayer(torso, ref.payload_kg, repulsion, plant.ctrl_range),
+                     None if scene is None else ContactMonitor(plant, scene, ref.phase, ref.t_s))
     t2 = time.perf_counter()
-    rec, stop, diverged = _run(plant, ref, ctrl, actual, mismatch, n_sub, torso, safety)
+    rec, stop, diverged = _run(plant, ref, ctrl, actual, mismatch, n_sub, torso, layers)
+    contacts = None if layers.contacts is None else layers.contacts.report()
     t3 = time.perf_counter()
     k = rec["q"].shape[0]
     metrics = compute_metrics(ref, torso, q=rec["q"], tcp_xz=rec["tcp"], tau_cmd=rec["cmd"], tau_applied=rec["applied"],
                               saturated=rec["sat"], payload_actual=actual[:k], ctrl_range=plant.ctrl_range,
                               payload_planned_kg=planned_kg, payload_actual_kg=actual_kg)
-    status, reason = judge(metrics, tolerances, diverged=diverged, stopped=stop)
+    status, reason = judge(metrics, tolerances, diverged=diverged, stopped=stop, contacts=contacts)
     t4 = time.perf_counter()
     timings = {"reference_s": t1 - t0, "build_s": t2 - t1, "loop_s": t3 - t2, "metrics_s": t4 - t3, "total_s": t4 - t0}
     log.info("execution %s in %.3f s (%d ticks): %s", status, t4 - t0, k, reason or "within tolerance")
@@ -253,11 +272,18 @@ def execute(table: TrajectoryTable, torso: Torso, *, payload_actual_kg: float | 
         gains=gains, tolerances=tolerances, ctrl_range=tuple(tuple(map(float, r)) for r in plant.ctrl_range),
         timestep_s=float(timestep_s), control_rate_hz=float(1.0 / ref.dt_s), delay_steps=mismatch.delay_steps(timestep_s),
         timings=timings, mjcf=xml, torso=torso, tau_safety=rec["safety"], boundary_distance_m=rec["dist"],
-        repulsion=repulsion)
+        repulsion=repulsion, contacts=contacts)
+
+
+class _Layers(NamedTuple):
+    """What runs with the loop besides the controller: the safety layer and the contact check (None: off)."""
+
+    safety: SafetyLayer | None
+    contacts: ContactMonitor | None
 
 
 def _run(plant: TorsoPlant, ref: Reference, ctrl: TrackingController, actual: np.ndarray, mismatch: Mismatch,
-         n_sub: int, torso: Torso, safety: SafetyLayer | None = None) -> tuple[dict, str, str]:
+         n_sub: int, torso: Torso, layers: _Layers) -> tuple[dict, str, str]:
     """The closed loop. Returns the recorded arrays (K' <= K ticks), an end-stop message and a
     numerical-failure message ("" each if the run went through)."""
     import mujoco
@@ -281,12 +307,15 @@ def _run(plant: TorsoPlant, ref: Reference, ctrl: TrackingController, actual: np
     (lo1, hi1), (lo2, hi2), (lo3, hi3), (lo23, hi23) = (torso.q1_range_rad, torso.q2_range_rad,
                                                         torso.q3_range_rad, torso.q23_range_rad)
     es = END_STOP_RAD
+    safety, contacts = layers
     for k in range(n):
         if actual[k] != current:
             current = float(actual[k])
             model.body_mass[plant.payload_body] = current
         q, dq = qpos.copy(), qvel.copy()
         rec["q"][k], rec["dq"][k] = q, dq
+        if contacts is not None:
+            contacts.enter(k, q)
         qm, dqm = q[:3] + noise_q[k], dq[:3] + noise_dq[k]
         c = ctrl.command(k, qm, dqm)
         if safety is not None:
@@ -301,6 +330,8 @@ def _run(plant: TorsoPlant, ref: Reference, ctrl: TrackingController, actual: np
             src = (i0 + j - nd) // n_sub
             data.ctrl[:] = clipped[src if src > 0 else 0]
             mujoco.mj_step(model, data)
+            if contacts is not None:
+                contacts.after_step(k)
             if j == 0:
                 rec["ddq"][k] = qacc
                 rec["applied"][k] = force

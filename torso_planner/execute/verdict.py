@@ -2,10 +2,13 @@
 
 An execution is ``ok`` when the TCP tracking error stays within ``tcp_error_m`` (default 5 mm),
 the motors saturate for at most ``saturation_s`` (default 0: never), and the joints stay within
-Table I up to ``table1_rad`` (default 0). Otherwise the status names the first failure in the order
-diverged > saturated > joint_limits > tracking_error (a numerical failure first, then the cause
-before its consequences: a saturated motor lets the joints fall behind, out of Table I and off the
-path), and the reason lists every failure with its numbers. Expected failures are statuses, not exceptions.
+Table I up to ``table1_rad`` (default 0), and, for a task planned in a scene, no robot geom
+penetrates a scene geom (``torso_planner.execute.contacts``: no tolerance, a contact is a failure).
+Otherwise the status names the first failure in the order diverged > collision > saturated >
+joint_limits > tracking_error (a numerical failure first; then a collision, the failure a scene
+task is checked for, whose contact forces distort everything after it; then the cause before its
+consequences: a saturated motor lets the joints fall behind, out of Table I and off the path), and
+the reason lists every failure with its numbers. Expected failures are statuses, not exceptions.
 """
 from __future__ import annotations
 
@@ -13,6 +16,7 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
+from torso_planner.execute.contacts import ContactReport
 from torso_planner.execute.metrics import ExecutionMetrics
 from torso_planner.execute.mismatch import bounded_scalar
 
@@ -22,6 +26,7 @@ class ExecStatus(str, Enum):
 
     OK = "ok"
     DIVERGED = "diverged"                # the simulation became non-finite or MuJoCo reported a bad state
+    COLLISION = "collision"              # a robot geom penetrated a scene geom
     SATURATED = "saturated"              # a motor's command exceeded its limit for longer than allowed
     JOINT_LIMITS = "joint_limits"        # the joints left Table I
     TRACKING_ERROR = "tracking_error"    # the TCP left the planned path by more than the tolerance
@@ -52,16 +57,20 @@ class Tolerances:
         return {"tcp_error_m": self.tcp_error_m, "saturation_s": self.saturation_s, "table1_rad": self.table1_rad}
 
 
-def judge(metrics: ExecutionMetrics, tol: Tolerances, *, diverged: str = "", stopped: str = "") -> tuple[ExecStatus, str]:
+def judge(metrics: ExecutionMetrics, tol: Tolerances, *, diverged: str = "", stopped: str = "",
+          contacts: ContactReport | None = None) -> tuple[ExecStatus, str]:
     """(status, reason) of an execution.
 
     ``diverged``: the simulation's numerical-failure message; ``stopped``: why it stopped early
     (the end stops); "" each when it ran through. A stopped run always fails (its Table I
-    excursion is beyond any tolerance the end stops allow).
+    excursion is beyond any tolerance the end stops allow). ``contacts``: the contact check of a
+    task in a scene (None: no scene); any penetration fails.
     """
     fails: list[tuple[ExecStatus, str]] = []
     if diverged:
         fails.append((ExecStatus.DIVERGED, diverged))
+    if contacts is not None and not contacts.ok:
+        fails.append((ExecStatus.COLLISION, contacts.describe()))
     m = metrics
     if m.saturation_time_any_s > tol.saturation_s:
         per = ", ".join(f"tau{i + 1} {t * 1000:.0f} ms" for i, t in enumerate(m.saturation_time_s) if t > 0)
