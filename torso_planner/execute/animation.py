@@ -22,7 +22,7 @@ from torso_planner.errors import InvalidInputError
 from torso_planner.files import atomic_output
 from torso_planner.workspace.plots import VALID_COLOR, check_output_path, valid_grid
 
-from torso_planner.execute.figures import new_figure
+from torso_planner.plotting import new_figure
 from torso_planner.execute.metrics import carried_workspace
 from torso_planner.execute.simulate import ExecutionResult
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torso_planner.execute.mismatch import bounded_scalar, expect_type
+from torso_planner.validate import bounded_scalar, expect_type
 from torso_planner.execute.reference import Reference
 
 MAX_BANDWIDTH_HZ = 100.0

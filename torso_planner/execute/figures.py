@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from torso_planner.plotting import new_figure
 from torso_planner.workspace.compiled import backend
 from torso_planner.workspace.plots import plot_workspace, save_figure
 
@@ -27,16 +28,6 @@ CMD_COLOR = "#ef8f00"
 EXEC_COLOR = "#c62828"
 GRID_N = 300
 """Columns of the workspace shading grid."""
-
-
-def new_figure(figsize):
-    """A matplotlib ``Figure`` of ``figsize`` (w, h) [inch] on its own Agg canvas (no pyplot state)."""
-    # matplotlib on first use: heavy, and only the figures need it
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=figsize)
-    FigureCanvasAgg(fig)
-    return fig
 
 
 def _shade_true(ax, t: np.ndarray, mask: np.ndarray, color: str, label: str) -> None:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from torso_planner.validate import finite_scalar
+from torso_planner.validate import bounded_scalar, expect_type
 from torso_planner.errors import InvalidInputError
 
 MAX_VISCOUS_NMS_RAD = 1e4
@@ -32,23 +32,6 @@ MAX_PAYLOAD_KG = 1000.0
 """Largest payload accepted [kg], attached or in a trajectory file: the planner's bound
 (``torso_planner.verify.check_basis.MAX_PAYLOAD_KG``, which imports the whole checker; a test keeps the two
 equal)."""
-
-
-def bounded_scalar(value, argument: str, hi: float, unit: str = "", *, positive: bool = False) -> float:
-    """``value`` as a finite float in [0, hi] ((0, hi] if ``positive``; ``unit`` for the message), else
-    ``InvalidInputError`` naming ``argument``: the one bounds check of the execution's parameters."""
-    v = finite_scalar(value, argument, positive=positive, nonnegative=not positive)
-    if v > hi:
-        raise InvalidInputError(argument, f"must be in {'(' if positive else '['}0, {hi:g}]{' ' + unit if unit else ''}, "
-                                          f"got {v:g}")
-    return v
-
-
-def expect_type(value, cls: type, argument: str, name: str = ""):
-    """``value`` if it is a ``cls``, else ``InvalidInputError``: "expected a <name>, got <its type>"."""
-    if not isinstance(value, cls):
-        raise InvalidInputError(argument, f"expected {name or 'a ' + cls.__name__}, got {type(value).__name__}")
-    return value
 
 
 def _per_joint(value, argument: str, hi: float, unit: str) -> tuple[float, float, float]:

@@ -47,10 +47,10 @@ import math
 from typing import NamedTuple
 
 from torso_planner.model.torso import GRAVITY_M_S2, Torso
-from torso_planner.validate import finite_scalar
 from torso_planner.errors import InvalidInputError
 
-from torso_planner.execute.mismatch import MAX_PAYLOAD_KG, Friction, bounded_scalar, expect_type
+from torso_planner.execute.mismatch import MAX_PAYLOAD_KG, Friction
+from torso_planner.validate import bounded_scalar, expect_type, finite_scalar
 from torso_planner.execute.scene_geoms import ContactScene
 
 LINK_MASS_KG = 1e-6

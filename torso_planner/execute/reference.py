@@ -40,12 +40,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from torso_planner.model.torso import Torso
-from torso_planner.validate import finite_scalar
 from torso_planner.model.dynamics import TorsoDynamics
 from torso_planner.errors import InvalidInputError
 from torso_planner.verify.table import TrajectoryTable
 
-from torso_planner.execute.mismatch import MAX_PAYLOAD_KG, bounded_scalar, expect_type
+from torso_planner.execute.mismatch import MAX_PAYLOAD_KG
+from torso_planner.validate import bounded_scalar, expect_type, finite_scalar
 
 MAX_TICKS = 2_000_000
 """Most control ticks of one execution (about 33 minutes at 1 kHz; every tick is recorded)."""

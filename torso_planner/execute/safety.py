@@ -42,7 +42,7 @@ from torso_planner.control.potential import CubicPotential
 from torso_planner.control.repulsion import RepulsionField
 from torso_planner.control.law import damping_matrix
 
-from torso_planner.execute.mismatch import bounded_scalar, expect_type
+from torso_planner.validate import bounded_scalar, expect_type
 
 MAX_FORCE_N = 1000.0
 """Largest f_max accepted [N]."""

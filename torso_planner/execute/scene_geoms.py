@@ -51,7 +51,7 @@ from torso_planner.world.robot_model import RobotCollisionModel
 from torso_planner.world.scene import Scene
 from torso_planner.world.solids import Box
 
-from torso_planner.execute.mismatch import expect_type
+from torso_planner.validate import expect_type
 
 LINK_L2_GEOM, LINK_L3_GEOM, CHEST_GEOM, PAYLOAD_GEOM = "link_l2", "link_l3", "chest", "payload"
 ROBOT_GEOMS = (LINK_L2_GEOM, LINK_L3_GEOM, CHEST_GEOM, PAYLOAD_GEOM)

@@ -47,13 +47,13 @@ import numpy as np
 
 from torso_planner.model.torso import Torso
 from torso_planner.errors import InvalidInputError
-from torso_planner.validate import finite_scalar
 from torso_planner.verify.table import TrajectoryTable
 
 from torso_planner.execute.contacts import ContactMonitor, ContactReport
 from torso_planner.execute.controller import Gains, TrackingController
 from torso_planner.execute.metrics import ExecutionMetrics, compute_metrics
-from torso_planner.execute.mismatch import Friction, Mismatch, SensorNoise, expect_type
+from torso_planner.execute.mismatch import Friction, Mismatch, SensorNoise
+from torso_planner.validate import expect_type, finite_scalar
 from torso_planner.execute.mjcf import DEFAULT_TIMESTEP_S, build_mjcf
 from torso_planner.execute.plant import TorsoPlant
 from torso_planner.execute.reference import Reference, build_reference

@@ -18,7 +18,7 @@ from enum import Enum
 
 from torso_planner.execute.contacts import ContactReport
 from torso_planner.execute.metrics import ExecutionMetrics
-from torso_planner.execute.mismatch import bounded_scalar
+from torso_planner.validate import bounded_scalar
 
 
 class ExecStatus(str, Enum):

@@ -19,10 +19,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from torso_planner.files import OutputBusyError, locked_directory, output_directory
-
-LOCK_NAME = ".lock"
-"""The lock file of ``torso_planner.files.locked_directory`` (it has no public name for it)."""
+from torso_planner.files import LOCK_NAME, OutputBusyError, locked_directory, output_directory
 SWEEP_OWNER = "sweep"
 """First word of a sweep's owner text in the lock file (``"sweep NAME"``)."""
 _HOLDER_TEXT = re.compile(r"pid (\d+): (.*)", re.S)

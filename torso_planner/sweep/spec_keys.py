@@ -10,7 +10,8 @@ import math
 import re
 from dataclasses import fields
 
-from torso_planner.execute.mismatch import MAX_NOISE_RAD, MAX_NOISE_RAD_S, bounded_scalar
+from torso_planner.execute.mismatch import MAX_NOISE_RAD, MAX_NOISE_RAD_S
+from torso_planner.validate import bounded_scalar
 from torso_planner.validate import finite_scalar, interval
 from torso_planner.errors import InvalidInputError
 from torso_planner.plan.registry import check_planner_name
