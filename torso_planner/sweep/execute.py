@@ -15,7 +15,8 @@ default controller and tolerances (PD 5 Hz critically damped, 1 kHz control, MuJ
   ``error`` when the execution raised (its message is ``exec_reason``; the planned outcome is kept);
 * ``exec_reason`` (every failed tolerance with its numbers), ``exec_max_tcp_error_m`` [m],
   ``exec_saturation_s`` [s] (any motor), ``exec_peak_command_ratio`` (largest commanded
-  |tau| / limit over the motors), ``exec_table1_excursion_rad`` [rad]: the metrics that decide it.
+  |tau| / limit over the motors), ``exec_table1_excursion_rad`` [rad]: the metrics that decide it. A run in a scene is executed among
+its solids (``ContactScene.of_lift``): a contact fails the execution (``exec_status`` collision).
 
 The executed table is the sweep's own (``sweep_worker.SWEEP_TABLE_RATE_HZ``, 200 Hz): the
 reference interpolates it to the 1 kHz control clock (cubic Hermite in q, dq; linear torque).
@@ -30,6 +31,7 @@ import math
 import time
 
 from torso_planner.execute import SensorNoise, execute
+from torso_planner.execute.scene_geoms import ContactScene
 from torso_planner.sweep.records import EXEC_FIELDS
 
 log = logging.getLogger(__name__)
@@ -52,7 +54,8 @@ def execution_fields(run, result) -> dict:
     t0 = time.perf_counter()
     try:
         ex = execute(result.table, run.lift_task().torso_model(), payload_actual_kg=draw.payload_actual_kg,
-                     delay_s=draw.delay_s, noise=SensorNoise(draw.noise_q_rad, draw.noise_dq_rad_s), seed=draw.seed)
+                     delay_s=draw.delay_s, noise=SensorNoise(draw.noise_q_rad, draw.noise_dq_rad_s), seed=draw.seed,
+                     scene=ContactScene.of_lift(result))
     except Exception as exc:  # noqa: BLE001 -- record it, keep the planned outcome, keep sweeping
         log.exception("execution of run %s raised", run.run_id)
         out.update(exec_status=EXEC_ERROR, exec_reason=f"{type(exc).__name__}: {exc}",
