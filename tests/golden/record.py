@@ -108,7 +108,7 @@ RUNS: tuple[Run, ...] = (
     # MuJoCo execution of the robust lift with seeded mismatch (payload +10 %, noise, 2 ms delay)
     Run("execute-robust", ("execute", "lift-robust-0.4m-15kg/trajectory.csv", "--payload-actual-kg", "16.5",
                            "--noise-rad", "2e-5", "--noise-rad-s", "2e-3", "--delay-ms", "2", "--seed", "3",
-                           "--control-rate-hz", "500")),
+                           "--control-rate-hz", "500", "--no-view")),
     # capability map on a coarse grid (50 mm), with planned confirmations every 200 mm
     Run("capability", ("capability", "--d-min-m", "0.3", "--d-max-m", "0.7", "--step-mm", "50",
                        "--confirm-step-mm", "200", "--jobs", "1", "--no-figures")),

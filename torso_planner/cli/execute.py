@@ -55,6 +55,7 @@ from torso_planner.execute.reference import table_problem, tcp_mismatch
 from torso_planner.execute.simulate import control_substeps, execute
 from torso_planner.execute.animation import animate_execution
 from torso_planner.cli.commands import COMMANDS
+from torso_planner.view.page import write_view
 
 _FLAGS = {
     "payload_actual_kg": "--payload-actual-kg", "friction_viscous_nms_rad": "--friction-viscous",
@@ -74,6 +75,8 @@ def register(sub) -> None:
     p = sub.add_parser("execute", help=COMMANDS["execute"][1], description=__doc__)
     p.add_argument("trajectory", help="trajectory CSV (t_s, phase, payload_kg, x_m, z_m, q*, dq*, ddq*, tau2_nm, tau3_nm)")
     p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--no-view", action="store_true",
+                   help="do not write view.html (the interactive page of the plan with the executed path beside it)")
     add_torso_argument(p, default=None, default_text="the robot recorded in the trajectory's sidecar, trajectory.json "
                                                      "next to it, else justin; an explicit robot must match the "
                                                      "file's TCP columns within 1 mm")
@@ -259,6 +262,11 @@ def run(args) -> int:
             files["execution_gif"] = animate_execution(res, gif)
         else:
             gif.unlink(missing_ok=True)    # a stale GIF of an earlier run would not match these files
+        view = Path(out) / "view.html"
+        if args.no_view:
+            view.unlink(missing_ok=True)
+        else:
+            files["view_html"] = write_view(args.trajectory, view, executed_csv=out / "executed.csv")
     _print_summary(res, args.trajectory)
     for v in files.values():
         print(f"wrote {v}")
