@@ -41,6 +41,8 @@ for _ in range(n):
     t0 = time.perf_counter(); solve_lift(task); times.append(time.perf_counter() - t0)
 print(json.dumps({"status": str(r.status), "duration_s": r.duration_s, "times_s": times}))
 """
+CALLS_PER_PROCESS = 3
+"""Timed ``solve_lift`` calls per child process (after its warm-up call) and repeat."""
 WORSE_TIME = 1.05
 """A lift may take at most this much longer than on the base commit."""
 
@@ -88,7 +90,7 @@ def run(base: str, repeats: int, sweeps: list[str]) -> dict:
                 times = {k: [] for k in trees}
                 for _ in range(repeats):                                            # interleaved
                     for k, t in trees.items():
-                        times[k] += _measure_task(t, kw, 1)["times_s"]
+                        times[k] += _measure_task(t, kw, CALLS_PER_PROCESS)["times_s"]
                 tasks[label] = {k: {"status": res[k]["status"], "duration_s": res[k]["duration_s"],
                                     "median_ms": 1e3 * statistics.median(times[k])} for k in trees}
             sweep = {name: {k: _sweep(t, name, work) for k, t in trees.items()} for name in sweeps}
