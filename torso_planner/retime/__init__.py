@@ -28,9 +28,22 @@ over (N, 3) arrays returning (N, 3) torques [N m] (``TorsoDynamics`` is the one 
 """
 from __future__ import annotations
 
-from torso_planner.retime.constraints import BatchedTorqueConstraint, SpeedConstraint
-from torso_planner.retime.result import RetimeResult
-from torso_planner.retime.solve import retime
-from torso_planner.retime.trajectory import Trajectory
+import importlib
 
-__all__ = ["retime", "RetimeResult", "Trajectory", "BatchedTorqueConstraint", "SpeedConstraint"]
+_EXPORTS = {"retime": "torso_planner.retime.solve", "RetimeResult": "torso_planner.retime.result",
+            "Trajectory": "torso_planner.retime.trajectory",
+            "BatchedTorqueConstraint": "torso_planner.retime.constraints",
+            "SpeedConstraint": "torso_planner.retime.constraints"}
+"""Names imported from their module on first use (PEP 562): importing ``torso_planner.retime.robust``
+(what a margin means, which the file check needs) does not load TOPP-RA, scipy and matplotlib."""
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module 'torso_planner.retime' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value

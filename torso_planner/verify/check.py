@@ -177,9 +177,7 @@ def _verify_rows(table: TrajectoryTable, torso: Torso, payload: np.ndarray, acce
 
 def _blocks(payload: np.ndarray, tol: np.ndarray, few: np.ndarray) -> list[tuple[float, float]]:
     """The (payload, tolerance) pairs [kg] of the rows whose payload is one of ``few``, sorted."""
-    sel = np.isin(payload, few)
-    pairs = np.unique(np.column_stack([payload[sel], tol[sel]]), axis=0)
-    return [(float(a), float(b)) for a, b in pairs]
+    return [(float(m), float(tv)) for m in np.sort(few) for tv in np.unique(tol[payload == m])]
 
 
 MAX_PAYLOAD_MODELS = 8
