@@ -32,7 +32,7 @@ from torso_planner.verify.table import COLUMNS, TrajectoryTable
 
 from torso_planner.execute.scene_geoms import ContactScene
 from torso_planner.execute.simulate import ExecutionResult
-from torso_planner.verify.sidecar import read_sidecar, sidecar_path
+from torso_planner.verify.sidecar import load_sidecar_json, read_sidecar
 
 EXTRA_COLUMNS = ("tau1_nm", "tau1_cmd_nm", "tau2_cmd_nm", "tau3_cmd_nm", "tau1_ff_nm", "tau2_ff_nm", "tau3_ff_nm",
                  "q1_plan_rad", "q2_plan_rad", "q3_plan_rad", "x_plan_m", "z_plan_m",
@@ -120,15 +120,9 @@ def recorded_robot(csv_path) -> tuple[Torso | None, Path]:
     resolve). Raises ``TrajectoryFileError`` naming the sidecar when it is not readable JSON or its
     robot is not a valid robot.
     """
-    path = sidecar_path(csv_path)
-    if not path.is_file():
+    doc, path = load_sidecar_json(csv_path)
+    if doc is None:
         return None, path
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
-        raise TrajectoryFileError(path, f"sidecar is not readable JSON: {exc}") from None
-    if not isinstance(doc, dict):
-        raise TrajectoryFileError(path, f"sidecar must be a JSON object, got a {type(doc).__name__}")
     robot, key = doc.get("robot"), "robot"
     if robot is None:
         task = doc.get("task")
@@ -151,15 +145,9 @@ def recorded_contact_scene(csv_path, torso: Torso) -> ContactScene | None:
     its scene, the robot's collision solids and the holds (``ContactScene.of_sidecar``); None without a
     sidecar or when it records no scene (the empty world). Raises ``TrajectoryFileError`` naming the
     sidecar when it is not valid or its scene, phases and holds do not fit together."""
-    path = sidecar_path(csv_path)
-    if not path.is_file():
-        return None
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
-        raise TrajectoryFileError(path, f"sidecar is not readable JSON: {exc}") from None
-    task = doc.get("task") if isinstance(doc, dict) else None
-    if not isinstance(doc, dict) or (doc.get("scene") is None and not (isinstance(task, dict) and task.get("scene"))):
+    doc, path = load_sidecar_json(csv_path)
+    task = None if doc is None else doc.get("task")
+    if doc is None or (doc.get("scene") is None and not (isinstance(task, dict) and task.get("scene"))):
         return None
     side = read_sidecar(csv_path)
     try:

@@ -74,9 +74,10 @@ def clear_outputs(out: Path, written) -> None:
 
 
 def finish_outputs(out: Path, table, sidecar: dict, files: dict, figures_of: dict) -> dict:
-    """Write ``table`` (or nothing), the figures (``figures_of``: {kind: callable(path) -> path} by file
-    name), the csv record and, last, the sidecar; return {kind: path}."""
+    """Write ``table`` as ``trajectory.csv`` (None: nothing), the figures (``figures_of``: {kind:
+    callable(path) -> path} by file name) and, last, the sidecar with the csv record; return {kind: path}."""
     if table is not None:
+        files["csv"] = str(table.write_csv(out / "trajectory.csv"))
         sidecar["csv"] = {"file": "trajectory.csv", "rows": len(table),
                           "rate_hz": round((len(table) - 1) / max(table.duration_s, 1e-9), 3)}
     for name, (kind, draw) in figures_of.items():
@@ -114,8 +115,6 @@ def export_result(result, out_dir, *, figures_too: bool = True, also_written=())
     task = result.task
     torso = task.torso_model()
     files = {}
-    if result.table is not None:
-        files["csv"] = str(result.table.write_csv(out / "trajectory.csv"))
     sidecar = {
         "summary": result.summary(),
         "task": sidecar_task(task),

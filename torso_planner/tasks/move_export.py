@@ -44,8 +44,6 @@ def export_task_result(result, out_dir, *, figures_too: bool = True) -> dict:
     torso = task.torso_model()
     m = task.margins_obj()
     files = {}
-    if result.table is not None:
-        files["csv"] = str(result.table.write_csv(out / "trajectory.csv"))
     sidecar = {
         "summary": result.summary(),
         "task": sidecar_task(task),

@@ -134,17 +134,26 @@ def _number(d: dict, key: str, where: str, path: Path, *, optional: bool = False
     return float(v)
 
 
-def read_sidecar(csv_path) -> Sidecar | None:
-    """The validated sidecar next to ``csv_path`` (same name, ``.json``), or None if there is none."""
+def load_sidecar_json(csv_path) -> tuple[dict | None, Path]:
+    """(the JSON object of the sidecar next to ``csv_path``, or None when there is none; its path);
+    ``TrajectoryFileError`` when it is not readable JSON or not an object."""
     path = sidecar_path(csv_path)
     if not path.is_file():
-        return None
+        return None, path
     try:
         d = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
         raise TrajectoryFileError(path, f"sidecar is not readable JSON: {exc}") from None
     if not isinstance(d, dict):
         raise TrajectoryFileError(path, f"sidecar must be a JSON object, got a {type(d).__name__}")
+    return d, path
+
+
+def read_sidecar(csv_path) -> Sidecar | None:
+    """The validated sidecar next to ``csv_path`` (same name, ``.json``), or None if there is none."""
+    d, path = load_sidecar_json(csv_path)
+    if d is None:
+        return None
     task = d.get("task")
     if not isinstance(task, dict):
         raise TrajectoryFileError(path, f"sidecar 'task' must be an object, got {json.dumps(task)[:60]}")
