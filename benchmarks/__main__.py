@@ -16,6 +16,7 @@ BENCHMARKS: dict[str, str] = {
     "execution": "benchmarks.bench_execution",
     "capability": "benchmarks.bench_capability",
     "robust": "benchmarks.bench_robust",
+    "rate_optimal": "benchmarks.bench_rate_optimal",
     "collision": "benchmarks.bench_collision",
     "scene_lift": "benchmarks.bench_scene_lift",
     "scene_plan": "benchmarks.bench_scene_plan",

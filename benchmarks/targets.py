@@ -190,6 +190,14 @@ TARGETS: tuple[Target, ...] = _feasibility_targets() + (
            "dense verification incl. the between-samples bounds)",
            baseline=Baseline("retime_ms.nominal.median", "nominal retime (TOPP-RA alone), same lifts"),
            cpu_key="retime_cpu_ms.robust_rate.median"),
+    Target("rate_optimal_gap_max", "rate_optimal", "gap_pct_max.optimal", 2.0, "%", "<=",
+           "torque-rate limited phases (default method) against the third-order time optimum under the same "
+           "constraints (IPOPT reference), largest gap over the default lifts and two scene lifts",
+           baseline=Baseline("gap_pct_max.smooth", "the smoothed method")),
+    Target("rate_optimal_retime", "rate_optimal", "retime_ms.optimal.median", 10.0, "ms", "<=",
+           "retime time per phase of the default (near-optimal) rate-limited method, median (every TOPP-RA run, "
+           "the linear programs, the final dense verification)",
+           baseline=Baseline("retime_ms.smooth.median", "the smoothed method, same phases")),
     Target("collision_callback_us", "collision", "single.kernel_callback_us", 10.0, "us", "<=",
            "single-state collision check in an OMPL validity callback, 5 obstacles (in-bin scene, payload held)"),
     Target("scene_lift_median", "scene_lift", "wall_ms.scene.median", 60.0, "ms", "<=",

@@ -27,7 +27,7 @@ from torso_planner.world.families import generate
 
 @pytest.fixture(scope="module")
 def under_table():
-    return solve_lift(LiftTask(scene="under-table"))
+    return solve_lift(LiftTask(scene="under-table", retime_method="smooth"))
 
 
 def _phase(result, name):
@@ -121,7 +121,7 @@ def test_a_split_phase_in_a_shipped_task_exports_and_checks():
     static torque pre-check near the grasp); its file passes ``torso check`` and the collision re-check."""
     split = []
     for scene, place in (("mobile-base", None), ("place-shelf", "on-shelf"), ("place-table", "on-table")):
-        r = solve_lift(LiftTask(scene=scene, place=place))
+        r = solve_lift(LiftTask(scene=scene, place=place, retime_method="smooth"))
         split = [p for p in r.phases if isinstance(p.trajectory, PiecewiseTrajectory)]
         if split:
             break
@@ -145,7 +145,7 @@ def test_smooth_phases_are_returned_as_they_are(under_table):
 def test_the_in_bin_lift_takes_the_sparse_spline():
     """OMPL's smoothed in-bin path (15 kinks of 0.2-2 deg): the spline through 1 cm waypoints needs a
     0.81 s window (2.50 s); through waypoints every 5 cm it keeps a straight phase's 0.12 s."""
-    r = solve_lift(LiftTask(scene="in-bin"))
+    r = solve_lift(LiftTask(scene="in-bin", retime_method="smooth"))
     assert r.ok, r.reason
     ph, sp = _phase(r, "lift")
     rt = ph.retime_timings

@@ -14,7 +14,7 @@ from torso_planner.status import Status
 @pytest.fixture(scope="module")
 def in_bin_lift():
     """The in-bin lift's planned joint path: its spline needs a 0.81 s window (a slow phase)."""
-    r = solve_lift(LiftTask(scene="in-bin"))
+    r = solve_lift(LiftTask(scene="in-bin", retime_method="smooth"))
     assert r.ok, r.reason
     sp = next(p for p in r.scene_plan.phases if p.name == "lift")
     task = r.task

@@ -160,8 +160,9 @@ def test_place_on_the_table_switches_the_load_twice(place_result):
 
 def test_empty_world_unchanged():
     """Without a scene the lift is today's: same phases, same samples as before scenes existed
-    (duration and row count measured on the commit before LiftTask.scene)."""
-    r = solve_lift(LiftTask())
+    (duration and row count measured on the commit before LiftTask.scene, with the torque-rate
+    limited retiming of that time, ``retime_method="smooth"``)."""
+    r = solve_lift(LiftTask(retime_method="smooth"))
     assert r.ok
     assert [p.name for p in r.phases] == ["approach", "grasp", "lift"]
     assert len(r.table) == 3992

@@ -71,13 +71,15 @@ def tiny(tmp_path_factory):
 
 # ------------------------------------------------------------------------------------------ spec
 def test_sweeps_without_scenes_keep_their_ids_and_spec_hash():
-    """Pinned from the code before the scene keys existed (and before LiftTask had scene / place)."""
+    """Pinned from the code before the scene keys existed (and before LiftTask had scene / place); the
+    run ids re-pinned when LiftTask gained ``retime_method`` (its runs retime differently, so a cache
+    of the old runs must not answer for them); the spec hashes are those of before."""
     spec = load_spec("small")
     runs = spec.runs()
     assert spec.spec_hash() == "1f9a5f6c97a0a486"
-    assert (runs[0].run_id, runs[-1].run_id) == ("115f17daa7519964", "c08d493fd8a5a9cd")
+    assert (runs[0].run_id, runs[-1].run_id) == ("0ce37f16d4ac8b72", "91555be978423aee")
     assert hashlib.sha1("".join(r.run_id for r in runs).encode()).hexdigest() == \
-        "e08fa1150df11c5aa7cfaeca0ea7ad67c92afbc3"
+        "8ba1c0f01ef6dbb61fec2af9f97a1d0224b2b557"
     assert all(r.scene is None and "scene" not in r.task and r.run_id == run_id_of(r.task) for r in runs)
     assert load_spec("default").spec_hash() == "b50abfeff3cb4742"
 

@@ -41,6 +41,9 @@ def add_settings_args(p, *, per: str, scene_help: str, out_default: str) -> None
     p.add_argument("--seed", type=int, default=None, help="random seed (0)")
     p.add_argument("--time-limit-s", type=float, default=None, help=f"planning time limit per {per} [s] (1)")
     p.add_argument("--gridpoints", type=int, default=None, help=f"TOPP-RA gridpoints per {per} (200)")
+    p.add_argument("--retime", dest="retime_method", default=None, choices=("optimal", "smooth"),
+                   help="torque-rate limited retiming: optimal (near time-optimal linear programs, default) or "
+                        "smooth (TOPP-RA's law averaged over its largest torque step: faster to compute, longer)")
     p.add_argument("--accel-limit-rad-s2", type=float, default=None,
                    help="joint acceleration limit for the retiming [rad/s^2] (default: none)")
     p.add_argument("--no-direct", dest="allow_direct", action="store_const", const=False, default=None,
@@ -62,7 +65,7 @@ def write_view_beside(table, out, files: dict, args) -> None:
 
 
 SETTINGS = ("payload_tolerance_kg", "scene", "objective", "torso", "tau_limit_nm", "margins", "planner", "seed",
-            "time_limit_s", "gridpoints", "accel_limit_rad_s2", "allow_direct")
+            "time_limit_s", "gridpoints", "retime_method", "accel_limit_rad_s2", "allow_direct")
 """The options of ``add_settings_args`` that are task fields of the same name as given."""
 
 

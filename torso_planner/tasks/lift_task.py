@@ -61,6 +61,9 @@ class LiftTask(TaskSettings):
         accel_limit_rad_s2: optional symmetric joint acceleration limit for q1..q3 in the retiming
             [rad/s^2] (None: only speed and torque limits).
         gridpoints: TOPP-RA gridpoints per phase.
+        retime_method: the torque-rate limited retiming: "optimal" (near time-optimal linear programs,
+            ``torso_planner.retime.rate_lp``) or "smooth" (TOPP-RA's law averaged over the window its
+            largest torque step needs); with an acceleration limit always "smooth".
         torso: the robot: a shipped name ("justin"), a robot file path, or a ``Torso`` (a table in
             a task file); ``robot()`` builds it.
         reach: the reach model of the grasp (None: the robot's, ``Torso.reach``, filled in at
@@ -100,6 +103,7 @@ class LiftTask(TaskSettings):
     grasp_dwell_s: float = 0.5
     accel_limit_rad_s2: float | None = None
     gridpoints: int = 200
+    retime_method: str = "optimal"
     torso: str | Torso = "justin"
     reach: ReachModel | None = None
     scene: object = None

@@ -129,7 +129,7 @@ class Task(TaskSettings):
             "default": the robust tasks' default; None: none.
         transfer_dwell_s: the dwell at rest where the payload changes between two moves [s].
         planner, seed, time_limit_s, allow_direct, objective: per move, as ``torso lift``.
-        tau_limit_nm, accel_limit_rad_s2, gridpoints: as ``LiftTask``.
+        tau_limit_nm, accel_limit_rad_s2, gridpoints, retime_method: as ``LiftTask``.
     """
 
     moves: tuple = ()
@@ -148,6 +148,7 @@ class Task(TaskSettings):
     tau_limit_nm: float | None = None
     accel_limit_rad_s2: float | None = None
     gridpoints: int = 200
+    retime_method: str = "optimal"
 
     def __post_init__(self):
         set_ = lambda name, v: object.__setattr__(self, name, v)  # noqa: E731

@@ -24,7 +24,9 @@ from torso_planner.plan.joint_path import JointPath, recheck
 from torso_planner.retime import RetimeResult, retime
 from torso_planner.retime.robust import Robustness
 from torso_planner.status import Status
-from torso_planner.tasks.rate_limited import RATE_ATTEMPTS, RATE_TOL, quick_limits, rate_limited_steps
+from torso_planner.retime.rate_lp import rate_limited_law
+from torso_planner.tasks.rate_limited import (RATE_ATTEMPTS, RATE_TOL, optimal_rate_steps, quick_limits,
+                                             rate_limited_steps)
 from torso_planner.verify.between import verify_between_samples
 from torso_planner.verify.report import VerifyReport, with_between
 from torso_planner.verify.verify import verify
@@ -234,9 +236,20 @@ def begin_retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payloa
         base["retime_timings"] = dict(info, rate_limited_total_s=wall_s, rate_limited_cpu_s=cpu_s)
         return _result(traj, rep, peak_rate)
 
-    steps = rate_limited_steps(_retime, quick_limits(dyn, torso, tau_limits, amax, robust), rate, max_window_s,
-                               pause_window_s)
-    return PendingPhase(steps, _verify, conclude)
+    lim = quick_limits(dyn, torso, tau_limits, amax, robust)
+
+    def _smooth():
+        return rate_limited_steps(_retime, lim, rate, max_window_s, pause_window_s)
+
+    if getattr(task, "retime_method", "optimal") == "smooth" or amax is not None:
+        return PendingPhase(_smooth(), _verify, conclude)
+
+    def _law(topp, backoff, speed_backoff, rho):
+        return rate_limited_law(topp, dyn, np.asarray(tau_limits, dtype=float) + np.array([backoff, -backoff]), rate,
+                                np.asarray(torso.speed_limits_rad_s, dtype=float) * speed_backoff,
+                                shift_fn=robust.shift_fn(torso), rho=rho)
+
+    return PendingPhase(optimal_rate_steps(_retime, _law, lim, rate, max_window_s, _smooth), _verify, conclude)
 
 
 REFINED_ATTEMPTS = 5

@@ -1,8 +1,12 @@
-"""The torque-rate limited time law of one phase: TOPP-RA's law averaged over a window, tightened until it passes.
+"""The torque-rate limited time law of one phase, by one of two methods, tightened until it passes.
 
-A generator driven by ``torso_planner.tasks.phase.PendingPhase`` (``begin_retime_phase`` makes it):
-each try is judged with the closed-form torques (``torso_planner.retime.quick_check``), only the
-accepted one is handed out for the dense verification.
+``RETIME_METHODS``: "optimal" (default; ``optimal_rate_steps``): the near time-optimal law of
+``torso_planner.retime.rate_lp`` (linear programs on TOPP-RA's grid, averaged over 10 ms);
+"smooth" (``rate_limited_steps``): TOPP-RA's law averaged over the window its largest torque step
+needs (about 0.12 s on a lift phase: cheaper to compute, 6-8 % longer). Both are generators driven by
+``torso_planner.tasks.phase.PendingPhase`` (``begin_retime_phase`` makes them): each try is judged
+with the closed-form torques (``torso_planner.retime.quick_check``), only the accepted one is handed
+out for the dense verification.
 """
 from __future__ import annotations
 
@@ -13,10 +17,13 @@ import numpy as np
 from torso_planner.retime import RetimeResult
 from torso_planner.retime.lumped import LumpedTorques
 from torso_planner.retime.quick_check import QuickLimits, peak_rate, quick_check
+from torso_planner.retime.rate_lp import LP_RHO
 from torso_planner.retime.robust import Robustness
 from torso_planner.retime.smooth import SmoothedTrajectory
 from torso_planner.status import Status
 
+RETIME_METHODS = ("optimal", "smooth")
+"""The torque-rate limited retiming methods (``retime_method`` of a task; the first is the default)."""
 RATE_ATTEMPTS = 8
 """Retime / average attempts to meet a torque-rate limit (each widens the window or tightens the limits)."""
 RATE_TOL = 1e-3
@@ -109,7 +116,8 @@ def rate_limited_steps(retime_fn, lim: QuickLimits, rate: float, max_window_s: f
     if rep.between is not None:
         law.peak = max(law.peak, max(rep.between.peak_rate_bound_nm_s))
     info = dict(rt.timings, retime_s=law.retime_s, verify_s=law.verify_s, attempts=law.retimes,
-                tries=law.tries, window_s=law.window, tau_backoff_nm=law.backoff, speed_backoff=law.speed_backoff)
+                tries=law.tries, window_s=law.window, tau_backoff_nm=law.backoff, speed_backoff=law.speed_backoff,
+                method="smooth")
     return law.traj, rep, law.peak, info
 
 
@@ -159,3 +167,79 @@ def _smoothing_tries(law: _Law, rt, lim: QuickLimits, rate: float, max_window_s:
         speed_bad = any(v.constraint.startswith("qd") for v in rep.violations)
         break
     return over, speed_bad
+
+
+OPTIMAL_SPEED_BACKOFF = 0.995
+"""TOPP-RA's speed back-off for the near-optimal law (its 10 ms average barely overshoots the speed bound)."""
+OPTIMAL_RHO_STEP = 0.98
+"""Factor on the ratio limit / found rate by which a try over the rate bound lowers rho."""
+
+
+def optimal_rate_steps(retime_fn, law_fn, lim: QuickLimits, rate: float, max_window_s: float | None = None,
+                       fallback=None):
+    """The near time-optimal torque-rate limited law of one phase, as a generator (driven by ``PendingPhase``).
+
+    TOPP-RA's law (``retime_fn(tau_backoff_nm, speed_backoff)``) starts the linear programs of
+    ``law_fn(trajectory, tau_backoff_nm, speed_backoff, rho) -> RateLaw``
+    (``torso_planner.retime.rate_lp``). Each law is judged with the closed-form torques, then
+    verified densely (yields ("verify", trajectory, t, q, qd, qdd), sent back (report, wall time
+    [s])), as ``rate_limited_steps``: a rate above the bound (sampled, or the proven bound between the
+    samples) lowers rho, a torque outside raises the torque back-off, a speed outside the speed
+    back-off. When no try passes (or a program fails), ``fallback()`` (a ``rate_limited_steps``
+    generator) decides: the near-optimal method never fails a phase the smoothed one would pass.
+    Returns what ``rate_limited_steps`` returns; the info has ``method`` "optimal" (or "smooth" when
+    it fell back), ``lp_s``, ``programs`` and ``rho``.
+    """
+    backoff, speed_backoff, rho = RATE_FIRST_TAU_BACKOFF_NM, OPTIMAL_SPEED_BACKOFF, LP_RHO
+    retime_s = verify_s = lp_s = 0.0
+    programs = tries = 0
+    for attempt in range(RATE_ATTEMPTS):
+        rt = retime_fn(backoff, speed_backoff)
+        retime_s += rt.timings["total_s"]
+        if rt.status is not Status.OK:
+            return rt
+        law = law_fn(rt.trajectory, backoff, speed_backoff, rho)
+        lp_s += law.lp_s
+        programs += law.programs
+        if not law.ok:
+            break
+        if max_window_s is not None and law.window_s > max_window_s:
+            return RetimeResult(Status.RETIME_INFEASIBLE, f"the averaging window {law.window_s:.3f} s exceeds the cap "
+                                f"{max_window_s:.3f} s", None, rt.gridpoints,
+                                dict(rt.timings, retime_s=retime_s, window_s=law.window_s,
+                                     min_duration_s=law.trajectory.duration_s))
+        tries += 1
+        sample = law.trajectory.sample_uniform(1000.0)
+        qc = quick_check(*sample, lim)
+        if qc.peak_rate_nm_s > rate * (1.0 + RATE_TOL):
+            rho *= OPTIMAL_RHO_STEP * rate / qc.peak_rate_nm_s
+            continue
+        if not qc.limits_ok(lim):
+            backoff += max(qc.tau_over_nm, 0.0) + 0.02
+            if qc.speed_over_rad_s > lim.speed_tol_rad_s:
+                speed_backoff *= 0.99
+            continue
+        rep, dt = yield ("verify", law.trajectory, *sample)
+        verify_s += dt
+        peak = qc.peak_rate_nm_s
+        if rep.between is not None:
+            peak = max(peak, max(rep.between.peak_rate_bound_nm_s))
+        if rep.ok and peak <= rate * (1.0 + RATE_TOL):
+            info = dict(rt.timings, retime_s=retime_s, verify_s=verify_s, attempts=attempt + 1, tries=tries,
+                        window_s=law.window_s, tau_backoff_nm=backoff, speed_backoff=speed_backoff,
+                        method="optimal", lp_s=lp_s, programs=programs, rho=rho)
+            return law.trajectory, rep, peak, info
+        if rep.ok or all(v.constraint.startswith("rate") for v in rep.violations):
+            rho *= OPTIMAL_RHO_STEP * rate / max(peak, rate)
+            continue
+        backoff += max((v.amount for v in rep.violations if v.constraint.startswith("tau")), default=0.0) + 0.02
+        if any(v.constraint.startswith("qd") for v in rep.violations):
+            speed_backoff *= 0.99
+    if fallback is None:
+        return RetimeResult(Status.RETIME_INFEASIBLE, f"no near-optimal rate-limited law after {RATE_ATTEMPTS} "
+                            "attempts", None, 0, {"retime_s": retime_s, "lp_s": lp_s})
+    out = yield from fallback()
+    if not isinstance(out, RetimeResult):
+        traj, rep, peak, info = out
+        out = traj, rep, peak, dict(info, lp_s=lp_s, programs=programs, retime_s=info["retime_s"] + retime_s)
+    return out

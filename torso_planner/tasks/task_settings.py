@@ -13,6 +13,7 @@ from torso_planner.model.torso import Torso
 from torso_planner.plan.objectives import check_objective_name
 from torso_planner.plan.registry import check_planner_name
 from torso_planner.retime.robust import DEFAULT_PAYLOAD_TOLERANCE, Robustness, default_torque_rate_nm_s
+from torso_planner.tasks.rate_limited import RETIME_METHODS
 from torso_planner.validate import boolean, integer, number, text
 from torso_planner.verify.check_basis import MAX_PAYLOAD_KG
 
@@ -31,7 +32,7 @@ MAX_GRIDPOINTS = 20000
 def check_settings(task) -> None:
     """Validate and normalise the shared fields of a frozen task in place: payload_tolerance_kg,
     robust, torque_rate_limit_nm_s, tau_limit_nm, margins, planner, seed, time_limit_s, allow_direct,
-    accel_limit_rad_s2, gridpoints, torso, objective (its name). InvalidInputError naming the field."""
+    accel_limit_rad_s2, gridpoints, retime_method, torso, objective (its name). InvalidInputError naming the field."""
     set_ = lambda name, v: object.__setattr__(task, name, v)  # noqa: E731
     if task.payload_tolerance_kg is not None:
         set_("payload_tolerance_kg", number(task.payload_tolerance_kg, "payload_tolerance_kg", lo=0.0,
@@ -59,6 +60,9 @@ def check_settings(task) -> None:
         set_("accel_limit_rad_s2", number(task.accel_limit_rad_s2, "accel_limit_rad_s2", lo=0.0, lo_open=True,
                                           hi=MAX_ACCEL_RAD_S2, unit="rad/s^2"))
     set_("gridpoints", integer(task.gridpoints, "gridpoints", lo=10, hi=MAX_GRIDPOINTS))
+    method = text(task.retime_method, "retime_method")
+    if method not in RETIME_METHODS:
+        raise InvalidInputError("retime_method", f"expected one of {', '.join(RETIME_METHODS)}, got {method!r}")
     if isinstance(task.torso, dict):
         set_("torso", torso_from_dict(task.torso, "task.torso"))
     elif not isinstance(task.torso, Torso):

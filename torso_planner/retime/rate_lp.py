@@ -1,0 +1,288 @@
+"""Near time-optimal torque-rate limited time law: linear programs in TOPP-RA's variables, then a short average.
+
+TOPP-RA's law (``torso_planner.retime.solve``) is time-optimal under torque and speed limits but
+bang-bang: the path acceleration u = sdd is constant on each grid interval and jumps at the
+gridpoints, and with it the motor torques tau = a(s) u + b(s) x + c(s) (x = sd^2). A torque-rate
+bound R [N m/s] asks for a continuous torque that changes by at most R per second. This module
+finds, on the same grid and path, the squared path speeds x_0..x_N (x_0 = x_N = 0: rest to rest)
+of the fastest law whose moving average over a short window w (``SmoothedTrajectory``: sdd
+continuous, zero at both ends) keeps the rate bound, by a short sequence of linear programs:
+
+* variables x_1..x_{N-1}; u_i = (x_{i+1} - x_i) / (2 ds_i) on interval i (TOPP-RA's relation);
+* torque limits at both ends of every interval (TOPP-RA's Interpolation scheme), shrunk by the
+  robust shift d(q) (headroom + |J_i| f_ext) and the backoff; speed limits as bounds on x;
+* the rate of the averaged law: its torque is (to first order in w) the mean of the base law's
+  torque over [t - w, t], whose rate is (tau(t) - tau(t - w)) / w. So at every gridpoint time t_i
+  (both one-sided values) |tau(t_i) - tau(t_i -+ w)| <= rho R w, the value at t_i -+ w
+  interpolated inside its interval (before the start / after the end: the static torque at rest),
+  and inside each interval |tau(t_{i+1}^-) - tau(t_i^+)| <= rho R dt_i;
+* objective: the total time sum_i 2 ds_i / (sd_i + sd_{i+1}), convex in x, linearised.
+
+The gridpoint times t_i and interval times dt_i depend on x: they are taken from the previous
+solution (sequential linear programming, starting from TOPP-RA's law, with a trust region from
+the second program on), until the duration changes by less than ``LP_TOLERANCE``. The result is
+an approximation of the continuous problem, so it proves nothing by itself: the caller
+(``torso_planner.tasks.rate_limited``) judges the averaged law with the closed-form torques,
+verifies it densely with the proven bounds between samples, and tightens rho or the torque limits
+when it falls short. The averaged law lasts w longer than the base law (``SmoothedTrajectory``).
+
+Units: s path parameter, x [1/s^2], u [1/s^2], t [s], torques [N m], R [N m/s].
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import linprog
+
+from torso_planner.retime.constraints import BatchedTorqueConstraint
+from torso_planner.retime.smooth import SmoothedTrajectory
+from torso_planner.retime.trajectory import Trajectory
+
+log = logging.getLogger(__name__)
+
+LP_WINDOW_S = 0.01
+"""Averaging window of the near-optimal law [s]: the averaged law lasts this much longer than the base law;
+about one grid interval of a 200-point lift phase (shorter windows need finer grids to ramp at the rate)."""
+LP_RHO = 0.97
+"""First fraction of the rate bound the programs use (the averaged law's rate is a first-order estimate)."""
+LP_ITERATIONS = 6
+"""Most linear programs per law."""
+LP_TOLERANCE = 1e-4
+"""Relative change of the duration below which the sequence stops."""
+LP_TRUST = (0.7, 1.4)
+"""Trust region from the second program on: x_i within these factors of the previous x_i."""
+MIN_SPEED2 = 1e-12
+"""Smallest interior squared path speed [1/s^2] of an accepted law (a law that stops inside the path is rejected)."""
+
+
+@dataclass(frozen=True, eq=False)
+class RateLaw:
+    """Outcome of ``rate_limited_law``.
+
+    Attributes:
+        trajectory: the averaged law (``SmoothedTrajectory`` over ``window_s``), None when the programs failed.
+        base: the base law (``Trajectory`` on TOPP-RA's grid) it averages, None when failed.
+        window_s: the averaging window [s]; rho: the fraction of the rate bound used.
+        programs: linear programs solved; lp_s: their wall time [s] (with the assembly).
+        reason: why it failed ("" when it did not).
+    """
+
+    trajectory: SmoothedTrajectory | None
+    base: Trajectory | None
+    window_s: float
+    rho: float
+    programs: int
+    lp_s: float
+    reason: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.trajectory is not None
+
+
+def rate_limited_law(topp: Trajectory, models, tau_limits_nm, rate_nm_s: float, speed_limits_rad_s, *,
+                     shift_fn=None, window_s: float = LP_WINDOW_S, rho: float = LP_RHO,
+                     iterations: int = LP_ITERATIONS) -> RateLaw:
+    """The fastest law on ``topp``'s path and grid whose average over ``window_s`` keeps the rate bound.
+
+    Args:
+        topp: TOPP-RA's law (``Trajectory``) under the same limits: start point and grid.
+        models: the dynamics model(s) whose torques must keep the limits (the payload interval's ends).
+        tau_limits_nm: (2, 2) ((lo2, hi2), (lo3, hi3)) limits already shrunk by the backoff [N m].
+        rate_nm_s: the bound on |d tau2/dt|, |d tau3/dt| [N m/s].
+        speed_limits_rad_s: (3,) joint speed limits already scaled by the speed backoff [rad/s].
+        shift_fn: None or (N, 3) q -> (N, 2) shrink of the limits [N m] (``Robustness.shift_fn``).
+        window_s: averaging window w [s]; rho: fraction of ``rate_nm_s`` the programs allow.
+        iterations: most linear programs.
+    """
+    t0 = time.perf_counter()
+    prob = _Problem.of(topp, models, np.asarray(tau_limits_nm, dtype=float), shift_fn,
+                       np.asarray(speed_limits_rad_s, dtype=float))
+    x = np.minimum(np.asarray(topp.sd, dtype=float) ** 2, prob.xmax)
+    x[0] = x[-1] = 0.0
+    duration = np.inf
+    for k in range(iterations):
+        x_new = prob.solve(x, float(rate_nm_s) * float(rho), float(window_s), trust=k > 0)
+        if x_new is None:
+            reason = f"the rate-limited linear program {k + 1} is infeasible or failed"
+            return RateLaw(None, None, window_s, rho, k + 1, time.perf_counter() - t0, reason)
+        x = x_new
+        d_new = float(_times(x, prob.ds)[0][-1])
+        if abs(duration - d_new) <= LP_TOLERANCE * d_new:
+            duration = d_new
+            break
+        duration = d_new
+    if (x[1:-1] <= MIN_SPEED2).any():
+        return RateLaw(None, None, window_s, rho, k + 1, time.perf_counter() - t0,
+                       "the rate-limited law stops inside the path")
+    base = Trajectory.from_grid(topp.path, topp.grid_s, np.sqrt(x))
+    law = SmoothedTrajectory(base, float(window_s))
+    log.debug("rate-limited law: %d programs, %.4f s (TOPP-RA %.4f s) in %.1f ms", k + 1, law.duration_s,
+              topp.duration_s, 1e3 * (time.perf_counter() - t0))
+    return RateLaw(law, base, float(window_s), float(rho), k + 1, time.perf_counter() - t0)
+
+
+def _times(x: np.ndarray, ds: np.ndarray):
+    """((N+1,) gridpoint times [s], (N,) interval times [s]) of the squared path speeds ``x``."""
+    sx = np.sqrt(np.maximum(x, 0.0))
+    dt = 2.0 * ds / np.maximum(sx[:-1] + sx[1:], 1e-300)
+    return np.concatenate([[0.0], np.cumsum(dt)]), dt
+
+
+@dataclass(frozen=True, eq=False)
+class _Values:
+    """Torques of one joint that are linear in two neighbouring x: tau = lo * x_i + hi * x_{i+1} + const
+    for the (K,) intervals ``i`` (each array (K,))."""
+
+    i: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    const: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class _Problem:
+    """The data of the programs on one grid: per binding model and joint the torque at the start (R)
+    and end (L) of each interval as ``_Values``, the static torques at rest, the limits at the gridpoints."""
+
+    ds: np.ndarray
+    xmax: np.ndarray
+    right: tuple            # per model: per joint _Values
+    left: tuple
+    rest: np.ndarray        # (M, 2, 2): [model, joint, (start, end)] static torque [N m]
+    lo: np.ndarray          # (N+1, 2) lower limits at the gridpoints [N m]
+    hi: np.ndarray
+
+    @classmethod
+    def of(cls, topp: Trajectory, models, lim: np.ndarray, shift_fn, vmax: np.ndarray) -> "_Problem":
+        grid = np.asarray(topp.grid_s, dtype=float)
+        path = topp.path
+        ds = np.diff(grid)
+        models = tuple(models) if isinstance(models, (list, tuple)) else (models,)
+        cons = BatchedTorqueConstraint(models, lim, shift_nm=shift_fn)
+        terms, d = cons._terms(path, grid)
+        d = np.zeros_like(terms[0][0]) if d is None else d
+        lo = lim[:, 0][None, :] + d
+        hi = lim[:, 1][None, :] - d
+        # tau ~ M for the lumped torso: with limits on both sides of 0 the heaviest model binds every
+        # row (limits and rates); any other set of models: the rows of each
+        binding = list(range(len(models)))
+        if cons._lumped() is not None and (lo < 0.0).all() and (hi > 0.0).all():
+            binding = [int(np.argmax([float(m.total_mass_kg) for m in models]))]
+        vals = [_values(*terms[m], ds) for m in binding]
+        rest = np.array([[[terms[m][2][0, j], terms[m][2][-1, j]] for j in range(2)] for m in binding])
+        qs = path(grid, 1)
+        with np.errstate(divide="ignore"):
+            xmax = np.where(np.abs(qs) > 0.0, (vmax / np.abs(qs)) ** 2, np.inf).min(axis=1)
+        return cls(ds, xmax, tuple(v[0] for v in vals), tuple(v[1] for v in vals), rest, lo, hi)
+
+    def solve(self, x: np.ndarray, rate: float, w: float, trust: bool):
+        """One program around ``x`` ((N+1,) squared path speeds); the new (N+1,) x or None."""
+        n = self.ds.size
+        tg, dt = _times(x, self.ds)
+        rows = _Rows(n)
+        for m, (right, left) in enumerate(zip(self.right, self.left)):
+            for j in range(2):
+                R, L = right[j], left[j]
+                rows.add_bounds(R, self.lo[:-1, j], self.hi[:-1, j])
+                rows.add_bounds(L, self.lo[1:, j], self.hi[1:, j])
+                rows.add_abs_diff(L, R, rate * dt)
+                c0, cn = self.rest[m, j]
+                for shift in (-w, w):
+                    at = _interpolated(R, L, tg, dt, tg + shift, c0, cn)
+                    rows.add_abs_diff(_node_values(R, c0, cn, plus=True), at, np.full(n + 1, rate * w))
+                    rows.add_abs_diff(_node_values(L, c0, cn, plus=False), at, np.full(n + 1, rate * w))
+        A, ub = rows.matrix()
+        sx = np.sqrt(np.maximum(x, MIN_SPEED2))
+        den = sx[:-1] + sx[1:]
+        g = np.zeros(n + 1)
+        np.add.at(g, np.arange(n), -self.ds / den ** 2 / sx[:-1])
+        np.add.at(g, np.arange(1, n + 1), -self.ds / den ** 2 / sx[1:])
+        lo_b = np.zeros(n - 1)
+        hi_b = np.minimum(self.xmax[1:-1], 1e12)
+        if trust:
+            lo_b = np.minimum(LP_TRUST[0] * x[1:-1], hi_b)
+            hi_b = np.minimum(hi_b, LP_TRUST[1] * x[1:-1] + 1e-4)
+        try:
+            res = linprog(g[1:-1], A_ub=A, b_ub=ub, bounds=np.column_stack([lo_b, hi_b]), method="highs")
+        except ValueError as exc:            # e.g. non-finite data: the caller falls back
+            log.debug("rate-limited program failed: %s", exc)
+            return None
+        if res.status != 0 or res.x is None:
+            return None
+        return np.concatenate([[0.0], np.clip(res.x, lo_b, hi_b), [0.0]])
+
+
+def _values(a, b, c, ds):
+    """Per joint, (R values, L values): the torque at the start and end of each interval under its u."""
+    n = ds.size
+    i = np.arange(n)
+    k = 0.5 / ds
+    right = tuple(_Values(i, b[:-1, j] - a[:-1, j] * k, a[:-1, j] * k, c[:-1, j]) for j in range(2))
+    left = tuple(_Values(i, -a[1:, j] * k, b[1:, j] + a[1:, j] * k, c[1:, j]) for j in range(2))
+    return right, left
+
+
+def _node_values(v: _Values, c0: float, cn: float, plus: bool) -> _Values:
+    """The (N+1,) one-sided torques at the gridpoints: just after (``plus``: R of interval i, rest after
+    the end) or just before (L of interval i - 1, rest before the start)."""
+    z = np.zeros(1)
+    if plus:
+        return _Values(np.concatenate([v.i, [v.i[-1]]]), np.concatenate([v.lo, z]), np.concatenate([v.hi, z]),
+                       np.concatenate([v.const, [cn]]))
+    return _Values(np.concatenate([[0], v.i]), np.concatenate([z, v.lo]), np.concatenate([z, v.hi]),
+                   np.concatenate([[c0], v.const]))
+
+
+def _interpolated(R: _Values, L: _Values, tg, dt, t, c0: float, cn: float) -> _Values:
+    """The base law's torque at times ``t``: inside interval k linear in time between its R and L
+    values (the gridpoint times of the previous program); at rest before the start / after the end."""
+    n = dt.size
+    k = np.clip(np.searchsorted(tg, t, side="right") - 1, 0, n - 1)
+    th = np.clip((t - tg[k]) / dt[k], 0.0, 1.0)
+    inside = ((t >= 0.0) & (t <= tg[-1])).astype(float)
+    const = (1 - th) * R.const[k] + th * L.const[k]
+    const = np.where(t < 0.0, c0, np.where(t > tg[-1], cn, const))
+    return _Values(k, inside * ((1 - th) * R.lo[k] + th * L.lo[k]), inside * ((1 - th) * R.hi[k] + th * L.hi[k]),
+                   const)
+
+
+class _Rows:
+    """Rows A x <= ub over the interior x_1..x_{N-1} (x_0 = x_N = 0 drop out), gathered as triplets."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self.r, self.c, self.v, self.ub = [], [], [], []
+        self.count = 0
+
+    def _add(self, cols_vals, ub):
+        k = ub.size
+        rows = self.count + np.arange(k)
+        for cols, vals in cols_vals:
+            keep = (cols >= 1) & (cols <= self.n - 1) & (vals != 0.0)
+            self.r.append(rows[keep])
+            self.c.append(cols[keep] - 1)
+            self.v.append(vals[keep])
+        self.ub.append(ub)
+        self.count += k
+
+    def add_bounds(self, v: _Values, lo, hi):
+        """lo <= tau <= hi."""
+        self._add([(v.i, v.lo), (v.i + 1, v.hi)], hi - v.const)
+        self._add([(v.i, -v.lo), (v.i + 1, -v.hi)], v.const - lo)
+
+    def add_abs_diff(self, p: _Values, q: _Values, budget):
+        """|tau_p - tau_q| <= budget."""
+        dc = p.const - q.const
+        terms = [(p.i, p.lo), (p.i + 1, p.hi), (q.i, -q.lo), (q.i + 1, -q.hi)]
+        self._add(terms, budget - dc)
+        self._add([(c, -v) for c, v in terms], budget + dc)
+
+    def matrix(self):
+        A = sp.csr_matrix((np.concatenate(self.v), (np.concatenate(self.r), np.concatenate(self.c))),
+                          shape=(self.count, self.n - 1))
+        return A, np.concatenate(self.ub)
