@@ -260,7 +260,7 @@ def outlier_lift():
     obj = scene.object
     scene = dataclasses.replace(scene, object=dataclasses.replace(obj, yaw_deg=math.degrees(obj.azimuth_rad)))
     task = LiftTask(scene=scene, payload_kg=5.0, tau_limit_nm=230.0,
-                    gridpoints=200, planner="RRTConnect", seed=0, time_limit_s=0.5)
+                    gridpoints=200, planner="RRTConnect", seed=0, time_limit_s=0.5, retime_method="smooth")
     torso, margins, tau_limits, (_, rob_l), (_, ws_l) = task_models(task)
     plan = plan_scene_task(task.scene_obj(), rob_l.payload_hi_kg, torso=torso, margins=margins,
                            reach=task.reach_model, planner=task.planner, seed=task.seed,

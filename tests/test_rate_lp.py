@@ -73,11 +73,12 @@ def test_law_is_the_short_average_of_a_base_law_on_toppra_grid(lifts):
     assert slow.ok and slow.trajectory.duration_s > law.trajectory.duration_s + 0.05
 
 
-def test_scene_task_and_moves_use_the_optimal_method():
+def test_scene_phases_keep_the_smoothed_method():
+    """Phases among a scene's solids go through the corner comparison, gated by the smoothing window:
+    they are retimed by the smoothed method (the near-optimal one is not near-optimal on 1 cm splines yet)."""
     r = solve_lift(LiftTask(scene="in-bin"))
     assert r.ok
-    methods = {p.retime_timings.get("method") for p in r.phases if p.trajectory is not None and p.name != "grasp"}
-    assert methods <= {"optimal", "smooth"} and "optimal" in methods
+    assert {p.retime_timings.get("method") for p in r.phases if p.name != "grasp"} == {"smooth"}
 
 
 def test_acceleration_limit_takes_the_smoothed_method():

@@ -51,7 +51,7 @@ LP_RHO = 0.97
 """First fraction of the rate bound the programs use (the averaged law's rate is a first-order estimate)."""
 LP_ITERATIONS = 6
 """Most linear programs per law."""
-LP_TOLERANCE = 1e-4
+LP_TOLERANCE = 1e-3
 """Relative change of the duration below which the sequence stops."""
 LP_TRUST = (0.7, 1.4)
 """Trust region from the second program on: x_i within these factors of the previous x_i."""
@@ -207,14 +207,39 @@ class _Problem:
         if trust:
             lo_b = np.minimum(LP_TRUST[0] * x[1:-1], hi_b)
             hi_b = np.minimum(hi_b, LP_TRUST[1] * x[1:-1] + 1e-4)
+        return _solve_active(g[1:-1], A, ub, lo_b, hi_b, x[1:-1])
+
+
+def _solve_active(cost, A, ub, lo_b, hi_b, x0):
+    """min cost . x, A x <= ub, lo_b <= x <= hi_b by constraint generation: the program with the rows
+    that are near active at ``x0`` (slack below ``ACTIVE_SLACK_NM``), then the rows its solution
+    violates added, until it satisfies them all (the full program's optimum: the rows left out are
+    inactive there). Returns the (N-1,) x with 0 at the fixed ends added, or None."""
+    full_slack = ub - A @ np.clip(x0, lo_b, hi_b)
+    active = full_slack < ACTIVE_SLACK_NM
+    for _ in range(ACTIVE_ROUNDS):
+        rows = np.flatnonzero(active)
         try:
-            res = linprog(g[1:-1], A_ub=A, b_ub=ub, bounds=np.column_stack([lo_b, hi_b]), method="highs")
+            res = linprog(cost, A_ub=A[rows], b_ub=ub[rows], bounds=np.column_stack([lo_b, hi_b]), method="highs")
         except ValueError as exc:            # e.g. non-finite data: the caller falls back
             log.debug("rate-limited program failed: %s", exc)
             return None
         if res.status != 0 or res.x is None:
             return None
-        return np.concatenate([[0.0], np.clip(res.x, lo_b, hi_b), [0.0]])
+        x = np.clip(res.x, lo_b, hi_b)
+        bad = (A @ x - ub > ACTIVE_TOL_NM) & ~active
+        if not bad.any():
+            return np.concatenate([[0.0], x, [0.0]])
+        active |= (ub - A @ x) < ACTIVE_SLACK_NM
+    return None
+
+
+ACTIVE_SLACK_NM = 15.0
+"""Rows with less slack than this [N m] at the previous solution enter a program (the others wait until violated)."""
+ACTIVE_ROUNDS = 6
+"""Most rounds of constraint generation per program."""
+ACTIVE_TOL_NM = 1e-7
+"""A left-out row violated by more than this [N m] enters the program."""
 
 
 def _values(a, b, c, ds):

@@ -131,6 +131,11 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
     verification: ``unsplit_reason`` says which) and ``unsplit_min_duration_s`` (its lower bound [s]).
     """
     t0 = time.perf_counter()
+    if clearance is not None and getattr(task, "retime_method", "smooth") != "smooth":
+        # the comparison below is gated by the smoothing window; the near-optimal method's 10 ms window
+        # says nothing of a slow phase, and on the 1 cm scene splines it is not near-optimal yet
+        # (measured: in-bin lift 2.055 s against 1.795 s smoothed through the sparser spline)
+        task = replace(task, retime_method="smooth")
     s = _Search(name, path, whole_jp, clearance, margin_m, dyn, torso, tau_limits, task, payload_kg, robust, ws, base)
     if clearance is None:
         return s.unsplit().finish()
