@@ -73,12 +73,19 @@ def test_law_is_the_short_average_of_a_base_law_on_toppra_grid(lifts):
     assert slow.ok and slow.trajectory.duration_s > law.trajectory.duration_s + 0.05
 
 
-def test_scene_phases_keep_the_smoothed_method():
-    """Phases among a scene's solids go through the corner comparison, gated by the smoothing window:
-    they are retimed by the smoothed method (the near-optimal one is not near-optimal on 1 cm splines yet)."""
+def test_scene_phase_is_retimed_near_optimally_along_the_chosen_path():
+    """Among a scene's solids the corner search (gated by the smoothing window) picks the path with the
+    smoothed method; that path is then retimed near-optimally and the shorter law kept, verified."""
+    smooth = solve_lift(LiftTask(scene="in-bin", retime_method="smooth"))
     r = solve_lift(LiftTask(scene="in-bin"))
-    assert r.ok
-    assert {p.retime_timings.get("method") for p in r.phases if p.name != "grasp"} == {"smooth"}
+    assert r.ok and smooth.ok
+    lift, lift_s = (next(p for p in x.phases if p.name == "lift") for x in (r, smooth))
+    assert lift.retime_timings["method"] == "optimal" and lift.verify.ok and lift.verify.between is not None
+    assert lift.retime_timings["smooth_duration_s"] == pytest.approx(lift_s.duration_s)
+    assert lift.duration_s < lift_s.duration_s
+    assert np.array_equal(lift.joint_path.q, lift_s.joint_path.q)      # the same chosen path
+    _check_phase(lift, r.task, r.task.torso_model())
+    assert r.collision is None or r.collision.ok
 
 
 def test_acceleration_limit_takes_the_smoothed_method():

@@ -20,7 +20,7 @@ continuous, zero at both ends) keeps the rate bound, by a short sequence of line
 
 The gridpoint times t_i and interval times dt_i depend on x: they are taken from the previous
 solution (sequential linear programming, starting from TOPP-RA's law, with a trust region from
-the second program on), until the duration changes by less than ``LP_TOLERANCE``. The result is
+the second program on; HiGHS through ``highspy``), until the duration changes by less than ``LP_TOLERANCE``. The result is
 an approximation of the continuous problem, so it proves nothing by itself: the caller
 (``torso_planner.tasks.rate_limited``) judges the averaged law with the closed-form torques,
 verifies it densely with the proven bounds between samples, and tightens rho or the torque limits
@@ -34,9 +34,9 @@ import logging
 import time
 from dataclasses import dataclass
 
+import highspy
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import linprog
 
 from torso_planner.retime.constraints import BatchedTorqueConstraint
 from torso_planner.retime.smooth import SmoothedTrajectory
@@ -51,7 +51,7 @@ LP_RHO = 0.97
 """First fraction of the rate bound the programs use (the averaged law's rate is a first-order estimate)."""
 LP_ITERATIONS = 6
 """Most linear programs per law."""
-LP_TOLERANCE = 1e-3
+LP_TOLERANCE = 2e-3
 """Relative change of the duration below which the sequence stops."""
 LP_TRUST = (0.7, 1.4)
 """Trust region from the second program on: x_i within these factors of the previous x_i."""
@@ -214,20 +214,32 @@ def _solve_active(cost, A, ub, lo_b, hi_b, x0):
     """min cost . x, A x <= ub, lo_b <= x <= hi_b by constraint generation: the program with the rows
     that are near active at ``x0`` (slack below ``ACTIVE_SLACK_NM``), then the rows its solution
     violates added, until it satisfies them all (the full program's optimum: the rows left out are
-    inactive there). Returns the (N-1,) x with 0 at the fixed ends added, or None."""
-    full_slack = ub - A @ np.clip(x0, lo_b, hi_b)
-    active = full_slack < ACTIVE_SLACK_NM
+    inactive there). HiGHS (``highspy``) keeps the model between the rounds, so each round starts
+    from the last basis. Returns the (N+1,) x with 0 at the fixed ends added, or None."""
+    A = A.tocsr()
+    active = (ub - A @ np.clip(x0, lo_b, hi_b)) < ACTIVE_SLACK_NM
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("presolve", "off")
+    lp = highspy.HighsLp()
+    lp.num_col_ = cost.size
+    lp.col_cost_ = np.asarray(cost, dtype=float)
+    lp.col_lower_ = np.asarray(lo_b, dtype=float)
+    lp.col_upper_ = np.asarray(hi_b, dtype=float)
+    h.passModel(lp)
+    added = np.zeros(ub.size, dtype=bool)
     for _ in range(ACTIVE_ROUNDS):
-        rows = np.flatnonzero(active)
-        try:
-            res = linprog(cost, A_ub=A[rows], b_ub=ub[rows], bounds=np.column_stack([lo_b, hi_b]), method="highs")
-        except ValueError as exc:            # e.g. non-finite data: the caller falls back
-            log.debug("rate-limited program failed: %s", exc)
+        new = np.flatnonzero(active & ~added)
+        sub = A[new]
+        h.addRows(new.size, np.full(new.size, -highspy.kHighsInf), ub[new], sub.nnz,
+                  sub.indptr[:-1].astype(np.int32), sub.indices.astype(np.int32), sub.data)
+        added[new] = True
+        h.run()
+        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            log.debug("rate-limited program: %s", h.modelStatusToString(h.getModelStatus()))
             return None
-        if res.status != 0 or res.x is None:
-            return None
-        x = np.clip(res.x, lo_b, hi_b)
-        bad = (A @ x - ub > ACTIVE_TOL_NM) & ~active
+        x = np.clip(np.asarray(h.getSolution().col_value, dtype=float), lo_b, hi_b)
+        bad = (A @ x - ub > ACTIVE_TOL_NM) & ~added
         if not bad.any():
             return np.concatenate([[0.0], x, [0.0]])
         active |= (ub - A @ x) < ACTIVE_SLACK_NM
@@ -288,10 +300,9 @@ class _Rows:
         k = ub.size
         rows = self.count + np.arange(k)
         for cols, vals in cols_vals:
-            keep = (cols >= 1) & (cols <= self.n - 1) & (vals != 0.0)
-            self.r.append(rows[keep])
-            self.c.append(cols[keep] - 1)
-            self.v.append(vals[keep])
+            self.r.append(rows)
+            self.c.append(cols)
+            self.v.append(vals)
         self.ub.append(ub)
         self.count += k
 
@@ -308,6 +319,8 @@ class _Rows:
         self._add([(c, -v) for c, v in terms], budget + dc)
 
     def matrix(self):
-        A = sp.csr_matrix((np.concatenate(self.v), (np.concatenate(self.r), np.concatenate(self.c))),
-                          shape=(self.count, self.n - 1))
+        """(A as CSR over x_1..x_{N-1}, ub); the columns of x_0, x_N and the zero entries dropped, duplicates summed."""
+        r, c, v = np.concatenate(self.r), np.concatenate(self.c), np.concatenate(self.v)
+        keep = (c >= 1) & (c <= self.n - 1) & (v != 0.0)
+        A = sp.csr_matrix((v[keep], (r[keep], c[keep] - 1)), shape=(self.count, self.n - 1))
         return A, np.concatenate(self.ub)

@@ -38,7 +38,8 @@ import numpy as np
 
 from torso_planner.errors import InvalidInputError
 
-from torso_planner.tasks.phase import PhaseResult, begin_retime_phase
+from torso_planner.retime.trajectory import PiecewiseTrajectory
+from torso_planner.tasks.phase import PhaseResult, begin_retime_phase, retime_phase
 from torso_planner.tasks.piecewise_phase import join_pieces
 from torso_planner.tasks.retime_options import KnownOption, UnsplitOption, least_option
 from torso_planner.plan.scene_joint_path import SPACING_M, certify_phase_spline, corner_turns_rad, scene_joint_path
@@ -132,10 +133,15 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
     """
     t0 = time.perf_counter()
     if clearance is not None and getattr(task, "retime_method", "smooth") != "smooth":
-        # the comparison below is gated by the smoothing window; the near-optimal method's 10 ms window
-        # says nothing of a slow phase, and on the 1 cm scene splines it is not near-optimal yet
-        # (measured: in-bin lift 2.055 s against 1.795 s smoothed through the sparser spline)
-        task = replace(task, retime_method="smooth")
+        # the search below is gated by the smoothing window (the near-optimal method's 10 ms says
+        # nothing of a slow phase): it runs with the smoothed method, and the path it chooses is then
+        # retimed near-optimally (on the 1 cm planned spline itself the programs are far from optimal:
+        # in-bin lift 2.055 s against 1.795 s smoothed through the sparser spline)
+        r = retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, tau_limits,
+                               replace(task, retime_method="smooth"), payload_kg, robust, ws=ws, base=base,
+                               min_turn_deg=min_turn_deg, max_candidates=max_candidates,
+                               gate_window_s=gate_window_s, sparse_spacings_m=sparse_spacings_m)
+        return _optimal_on_chosen_path(r, dyn, torso, tau_limits, task, payload_kg, robust, ws)
     s = _Search(name, path, whole_jp, clearance, margin_m, dyn, torso, tau_limits, task, payload_kg, robust, ws, base)
     if clearance is None:
         return s.unsplit().finish()
@@ -165,6 +171,26 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
     if won[0] == 0:                          # the planned phase: exactly retime_phase's result
         return won[1].result
     return _replacement(s, won, split, info)
+
+
+def _optimal_on_chosen_path(r: PhaseResult, dyn, torso, tau_limits, task, payload_kg, robust, ws) -> PhaseResult:
+    """The near-optimal law along the joint path the smoothed search chose (the planned or a sparser
+    spline; a split phase stays as it is), kept when it is shorter. ``retime_timings`` keeps the
+    search's records and counts the work of both (``rate_limited_total_s``); ``smooth_duration_s`` or
+    ``optimal_duration_s`` says what the other one gave (None: it failed)."""
+    if r.status is not Status.OK or r.joint_path is None or isinstance(r.trajectory, PiecewiseTrajectory):
+        return r
+    base = dict(name=r.name, payload_kg=r.payload_kg, plan_timings=r.plan_timings,
+                n_validity_checks=r.n_validity_checks, planner_direct=r.planner_direct)
+    o = retime_phase(r.name, r.joint_path, dyn, torso, tau_limits, task, payload_kg, robust, ws=ws,
+                     tcp_path=r.tcp_path, base=base)
+    total = r.retime_timings.get("rate_limited_total_s", 0.0) + o.retime_timings.get("rate_limited_total_s", 0.0)
+    if o.status is not Status.OK or o.duration_s >= r.duration_s:
+        return replace(r, retime_timings=dict(r.retime_timings, rate_limited_total_s=total,
+                                              optimal_duration_s=o.duration_s if o.status is Status.OK else None))
+    kept = {k: v for k, v in r.retime_timings.items() if k not in o.retime_timings}
+    return replace(o, retime_timings=dict(o.retime_timings, **kept, rate_limited_total_s=total,
+                                          smooth_duration_s=r.duration_s))
 
 
 def _window(r) -> float:
