@@ -36,7 +36,6 @@ from dataclasses import dataclass
 
 import highspy
 import numpy as np
-import scipy.sparse as sp
 
 from torso_planner.retime.constraints import BatchedTorqueConstraint
 from torso_planner.retime.smooth import SmoothedTrajectory
@@ -196,7 +195,7 @@ class _Problem:
                     at = _interpolated(R, L, tg, dt, tg + shift, c0, cn)
                     rows.add_abs_diff(_node_values(R, c0, cn, plus=True), at, np.full(n + 1, rate * w))
                     rows.add_abs_diff(_node_values(L, c0, cn, plus=False), at, np.full(n + 1, rate * w))
-        A, ub = rows.matrix()
+        A = rows.matrix()
         sx = np.sqrt(np.maximum(x, MIN_SPEED2))
         den = sx[:-1] + sx[1:]
         g = np.zeros(n + 1)
@@ -207,17 +206,16 @@ class _Problem:
         if trust:
             lo_b = np.minimum(LP_TRUST[0] * x[1:-1], hi_b)
             hi_b = np.minimum(hi_b, LP_TRUST[1] * x[1:-1] + 1e-4)
-        return _solve_active(g[1:-1], A, ub, lo_b, hi_b, x[1:-1])
+        return _solve_active(g[1:-1], A, lo_b, hi_b, x[1:-1])
 
 
-def _solve_active(cost, A, ub, lo_b, hi_b, x0):
+def _solve_active(cost, A: "_RowMatrix", lo_b, hi_b, x0):
     """min cost . x, A x <= ub, lo_b <= x <= hi_b by constraint generation: the program with the rows
     that are near active at ``x0`` (slack below ``ACTIVE_SLACK_NM``), then the rows its solution
     violates added, until it satisfies them all (the full program's optimum: the rows left out are
     inactive there). HiGHS (``highspy``) keeps the model between the rounds, so each round starts
     from the last basis. Returns the (N+1,) x with 0 at the fixed ends added, or None."""
-    A = A.tocsr()
-    active = (ub - A @ np.clip(x0, lo_b, hi_b)) < ACTIVE_SLACK_NM
+    active = A.slack(np.clip(x0, lo_b, hi_b)) < ACTIVE_SLACK_NM
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
     h.setOptionValue("presolve", "off")
@@ -227,22 +225,21 @@ def _solve_active(cost, A, ub, lo_b, hi_b, x0):
     lp.col_lower_ = np.asarray(lo_b, dtype=float)
     lp.col_upper_ = np.asarray(hi_b, dtype=float)
     h.passModel(lp)
-    added = np.zeros(ub.size, dtype=bool)
+    added = np.zeros(A.ub.size, dtype=bool)
     for _ in range(ACTIVE_ROUNDS):
         new = np.flatnonzero(active & ~added)
-        sub = A[new]
-        h.addRows(new.size, np.full(new.size, -highspy.kHighsInf), ub[new], sub.nnz,
-                  sub.indptr[:-1].astype(np.int32), sub.indices.astype(np.int32), sub.data)
+        starts, index, value = A.csr_rows(new)
+        h.addRows(new.size, np.full(new.size, -highspy.kHighsInf), A.ub[new], value.size, starts, index, value)
         added[new] = True
         h.run()
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             log.debug("rate-limited program: %s", h.modelStatusToString(h.getModelStatus()))
             return None
         x = np.clip(np.asarray(h.getSolution().col_value, dtype=float), lo_b, hi_b)
-        bad = (A @ x - ub > ACTIVE_TOL_NM) & ~added
-        if not bad.any():
+        slack = A.slack(x)
+        if not ((slack < -ACTIVE_TOL_NM) & ~added).any():
             return np.concatenate([[0.0], x, [0.0]])
-        active |= (ub - A @ x) < ACTIVE_SLACK_NM
+        active |= slack < ACTIVE_SLACK_NM
     return None
 
 
@@ -289,22 +286,21 @@ def _interpolated(R: _Values, L: _Values, tg, dt, t, c0: float, cn: float) -> _V
 
 
 class _Rows:
-    """Rows A x <= ub over the interior x_1..x_{N-1} (x_0 = x_N = 0 drop out), gathered as triplets."""
+    """Rows a . x <= ub over x_0..x_N, each with at most 4 entries (two neighbouring pairs), gathered in blocks."""
 
     def __init__(self, n: int):
         self.n = n
-        self.r, self.c, self.v, self.ub = [], [], [], []
-        self.count = 0
+        self.cols, self.vals, self.ub = [], [], []
 
     def _add(self, cols_vals, ub):
         k = ub.size
-        rows = self.count + np.arange(k)
-        for cols, vals in cols_vals:
-            self.r.append(rows)
-            self.c.append(cols)
-            self.v.append(vals)
+        c = np.zeros((k, 4), dtype=np.int64)
+        v = np.zeros((k, 4))
+        for j, (cols, vals) in enumerate(cols_vals):
+            c[:, j], v[:, j] = cols, vals
+        self.cols.append(c)
+        self.vals.append(v)
         self.ub.append(ub)
-        self.count += k
 
     def add_bounds(self, v: _Values, lo, hi):
         """lo <= tau <= hi."""
@@ -318,9 +314,35 @@ class _Rows:
         self._add(terms, budget - dc)
         self._add([(c, -v) for c, v in terms], budget + dc)
 
-    def matrix(self):
-        """(A as CSR over x_1..x_{N-1}, ub); the columns of x_0, x_N and the zero entries dropped, duplicates summed."""
-        r, c, v = np.concatenate(self.r), np.concatenate(self.c), np.concatenate(self.v)
-        keep = (c >= 1) & (c <= self.n - 1) & (v != 0.0)
-        A = sp.csr_matrix((v[keep], (r[keep], c[keep] - 1)), shape=(self.count, self.n - 1))
-        return A, np.concatenate(self.ub)
+    def matrix(self) -> "_RowMatrix":
+        cols, vals = np.concatenate(self.cols), np.concatenate(self.vals)
+        for a in range(4):                      # one entry per column and row: duplicates summed into the first
+            for b in range(a + 1, 4):
+                same = cols[:, a] == cols[:, b]
+                vals[:, a] += np.where(same, vals[:, b], 0.0)
+                vals[:, b] = np.where(same, 0.0, vals[:, b])
+        vals[(cols == 0) | (cols == self.n)] = 0.0            # x_0 = x_N = 0 are not variables
+        return _RowMatrix(cols, vals, np.concatenate(self.ub))
+
+
+@dataclass(frozen=True, eq=False)
+class _RowMatrix:
+    """Rows of at most 4 entries: ``cols`` (R, 4) indices into x_0..x_N, ``vals`` (R, 4) (0: no entry),
+    ``ub`` (R,)."""
+
+    cols: np.ndarray
+    vals: np.ndarray
+    ub: np.ndarray
+
+    def slack(self, x_inner: np.ndarray) -> np.ndarray:
+        """ub - A x for the (N-1,) interior x."""
+        x = np.concatenate([[0.0], x_inner, [0.0]])
+        return self.ub - (self.vals * x[self.cols]).sum(axis=1)
+
+    def csr_rows(self, rows: np.ndarray):
+        """(starts, column indices, values) of ``rows`` over the interior x_1..x_{N-1}, as HiGHS reads them."""
+        v = self.vals[rows]
+        keep = v != 0.0
+        counts = keep.sum(axis=1)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int32)
+        return starts, (self.cols[rows][keep] - 1).astype(np.int32), v[keep]
