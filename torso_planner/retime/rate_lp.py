@@ -226,7 +226,9 @@ def _solve_active(cost, A: "_RowMatrix", lo_b, hi_b, x0):
     lp.col_upper_ = np.asarray(hi_b, dtype=float)
     h.passModel(lp)
     added = np.zeros(A.ub.size, dtype=bool)
-    for _ in range(ACTIVE_ROUNDS):
+    for k in range(ACTIVE_ROUNDS):
+        if k == ACTIVE_ROUNDS - 1:           # the last round: every row (the full program)
+            active[:] = True
         new = np.flatnonzero(active & ~added)
         starts, index, value = A.csr_rows(new)
         h.addRows(new.size, np.full(new.size, -highspy.kHighsInf), A.ub[new], value.size, starts, index, value)
@@ -245,8 +247,8 @@ def _solve_active(cost, A: "_RowMatrix", lo_b, hi_b, x0):
 
 ACTIVE_SLACK_NM = 15.0
 """Rows with less slack than this [N m] at the previous solution enter a program (the others wait until violated)."""
-ACTIVE_ROUNDS = 6
-"""Most rounds of constraint generation per program."""
+ACTIVE_ROUNDS = 12
+"""Most rounds of constraint generation per program (the last one takes every row)."""
 ACTIVE_TOL_NM = 1e-7
 """A left-out row violated by more than this [N m] enters the program."""
 

@@ -169,7 +169,7 @@ def _smoothing_tries(law: _Law, rt, lim: QuickLimits, rate: float, max_window_s:
     return over, speed_bad
 
 
-OPTIMAL_SPEED_BACKOFF = 0.995
+OPTIMAL_SPEED_BACKOFF = 0.999
 """TOPP-RA's speed back-off for the near-optimal law (its 10 ms average barely overshoots the speed bound)."""
 OPTIMAL_RHO_STEP = 0.98
 """Factor on the ratio limit / found rate by which a try over the rate bound lowers rho."""
