@@ -85,7 +85,7 @@ class RateLaw:
 
 def rate_limited_law(topp: Trajectory, models, tau_limits_nm, rate_nm_s: float, speed_limits_rad_s, *,
                      shift_fn=None, window_s: float = LP_WINDOW_S, rho: float = LP_RHO,
-                     iterations: int = LP_ITERATIONS) -> RateLaw:
+                     iterations: int = LP_ITERATIONS, start: Trajectory | None = None) -> RateLaw:
     """The fastest law on ``topp``'s path and grid whose average over ``window_s`` keeps the rate bound.
 
     Args:
@@ -97,11 +97,14 @@ def rate_limited_law(topp: Trajectory, models, tau_limits_nm, rate_nm_s: float, 
         shift_fn: None or (N, 3) q -> (N, 2) shrink of the limits [N m] (``Robustness.shift_fn``).
         window_s: averaging window w [s]; rho: fraction of ``rate_nm_s`` the programs allow.
         iterations: most linear programs.
+        start: a base law of an earlier call on the same grid (e.g. before rho was lowered) to start
+            the programs from instead of TOPP-RA's law (fewer programs); ignored on another grid.
     """
     t0 = time.perf_counter()
     prob = _Problem.of(topp, models, np.asarray(tau_limits_nm, dtype=float), shift_fn,
                        np.asarray(speed_limits_rad_s, dtype=float))
-    x = np.minimum(np.asarray(topp.sd, dtype=float) ** 2, prob.xmax)
+    warm = start is not None and np.array_equal(start.grid_s, topp.grid_s)
+    x = np.minimum(np.asarray((start if warm else topp).sd, dtype=float) ** 2, prob.xmax)
     x[0] = x[-1] = 0.0
     duration = np.inf
     for k in range(iterations):

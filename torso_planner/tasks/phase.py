@@ -244,10 +244,10 @@ def begin_retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payloa
     if getattr(task, "retime_method", "optimal") == "smooth" or amax is not None:
         return PendingPhase(_smooth(), _verify, conclude)
 
-    def _law(topp, backoff, speed_backoff, rho):
+    def _law(topp, backoff, speed_backoff, rho, start):
         return rate_limited_law(topp, dyn, np.asarray(tau_limits, dtype=float) + np.array([backoff, -backoff]), rate,
                                 np.asarray(torso.speed_limits_rad_s, dtype=float) * speed_backoff,
-                                shift_fn=robust.shift_fn(torso), rho=rho)
+                                shift_fn=robust.shift_fn(torso), rho=rho, start=start)
 
     return PendingPhase(optimal_rate_steps(_retime, _law, lim, rate, max_window_s, _smooth), _verify, conclude)
 

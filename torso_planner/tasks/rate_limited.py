@@ -180,7 +180,8 @@ def optimal_rate_steps(retime_fn, law_fn, lim: QuickLimits, rate: float, max_win
     """The near time-optimal torque-rate limited law of one phase, as a generator (driven by ``PendingPhase``).
 
     TOPP-RA's law (``retime_fn(tau_backoff_nm, speed_backoff)``) starts the linear programs of
-    ``law_fn(trajectory, tau_backoff_nm, speed_backoff, rho) -> RateLaw``
+    ``law_fn(trajectory, tau_backoff_nm, speed_backoff, rho, start) -> RateLaw``, each after the first
+    started from the last law's base (``start``)
     (``torso_planner.retime.rate_lp``). Each law is judged with the closed-form torques, then
     verified densely (yields ("verify", trajectory, t, q, qd, qdd), sent back (report, wall time
     [s])), as ``rate_limited_steps``: a rate above the bound (sampled, or the proven bound between the
@@ -193,16 +194,18 @@ def optimal_rate_steps(retime_fn, law_fn, lim: QuickLimits, rate: float, max_win
     backoff, speed_backoff, rho = RATE_FIRST_TAU_BACKOFF_NM, OPTIMAL_SPEED_BACKOFF, LP_RHO
     retime_s = verify_s = lp_s = 0.0
     programs = tries = 0
+    last = None
     for attempt in range(RATE_ATTEMPTS):
         rt = retime_fn(backoff, speed_backoff)
         retime_s += rt.timings["total_s"]
         if rt.status is not Status.OK:
             return rt
-        law = law_fn(rt.trajectory, backoff, speed_backoff, rho)
+        law = law_fn(rt.trajectory, backoff, speed_backoff, rho, last)
         lp_s += law.lp_s
         programs += law.programs
         if not law.ok:
             break
+        last = law.base
         if max_window_s is not None and law.window_s > max_window_s:
             return RetimeResult(Status.RETIME_INFEASIBLE, f"the averaging window {law.window_s:.3f} s exceeds the cap "
                                 f"{max_window_s:.3f} s", None, rt.gridpoints,
