@@ -2,12 +2,13 @@
 
 ``retime_phase`` re-checks the joint spline against the phase's workspace, retimes it with TOPP-RA
 under the (robust) torque limits and verifies it densely: Pinocchio at 1 kHz, then proven torque (and torque-rate) bounds between
-the samples (``torso_planner.verify.between.verify_between_samples``). With a torque-rate limit (N m/s) the
-time-optimal law is averaged over a window (``torso_planner.retime.smooth``; the loop:
-``torso_planner.tasks.rate_limited``) chosen so that |d tau2/dt|, |d tau3/dt| stay below the limit,
-and the TOPP-RA limits are tightened when the averaged law leaves a torque or speed limit; the
-tries are judged with closed-form torques
-(``torso_planner.retime.quick_check``), only the accepted one by the full verification.
+the samples (``torso_planner.verify.between.verify_between_samples``). With a torque-rate limit (N m/s)
+the law is, by the task's ``retime_method`` (``torso_planner.tasks.rate_limited``): "optimal", the near
+time-optimal law of ``torso_planner.retime.rate_lp`` (linear programs on TOPP-RA's grid, averaged over
+10 ms), or "smooth", TOPP-RA's law averaged over the window (``torso_planner.retime.smooth``) that
+keeps |d tau2/dt|, |d tau3/dt| below the limit; in both the limits are tightened when a try leaves
+one. The tries are judged with closed-form torques (``torso_planner.retime.quick_check``), only the
+accepted one by the full verification.
 A phase that fails verification is never returned as ok. ``PhaseResult`` is the outcome of every
 phase of a task (``torso_planner.tasks.phase_list``), its dwells included.
 """
