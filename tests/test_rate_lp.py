@@ -98,3 +98,19 @@ def test_acceleration_limit_takes_the_smoothed_method():
 def test_unknown_method_is_refused_by_name(bad):
     with pytest.raises(InvalidInputError, match="retime_method"):
         LiftTask(retime_method=bad)
+
+
+def test_split_pieces_are_retimed_near_optimally():
+    """A phase split at its corners (the place-table carry) keeps the split the smoothed search chose,
+    each piece then retimed near-optimally when shorter; the joined phase keeps every limit."""
+    from torso_planner.retime.trajectory import PiecewiseTrajectory
+    r = solve_lift(LiftTask(scene="place-table", place="on-table"))
+    smooth = solve_lift(LiftTask(scene="place-table", place="on-table", retime_method="smooth"))
+    assert r.ok and smooth.ok
+    carry, carry_s = (next(p for p in x.phases if p.name == "carry") for x in (r, smooth))
+    assert isinstance(carry.trajectory, PiecewiseTrajectory) and isinstance(carry_s.trajectory, PiecewiseTrajectory)
+    windows = [p.window_s for p in carry.trajectory.pieces]
+    assert LP_WINDOW_S in windows and len(windows) == len(carry_s.trajectory.pieces)
+    assert carry.duration_s < carry_s.duration_s and carry.verify.ok
+    _check_phase(carry, r.task, r.task.torso_model())
+    assert r.collision.ok

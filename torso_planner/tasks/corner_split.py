@@ -131,18 +131,28 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
     ``unsplit_duration_s`` (None when the planned phase failed, was pruned or never needed its
     verification: ``unsplit_reason`` says which) and ``unsplit_min_duration_s`` (its lower bound [s]).
     """
-    t0 = time.perf_counter()
+    optimal = None
     if clearance is not None and getattr(task, "retime_method", "smooth") != "smooth":
-        # the search below is gated by the smoothing window (the near-optimal method's 10 ms says
-        # nothing of a slow phase): it runs with the smoothed method, and the path it chooses is then
-        # retimed near-optimally (on the 1 cm planned spline itself the programs are far from optimal:
-        # in-bin lift 2.055 s against 1.795 s smoothed through the sparser spline)
-        r = retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, tau_limits,
-                               replace(task, retime_method="smooth"), payload_kg, robust, ws=ws, base=base,
-                               min_turn_deg=min_turn_deg, max_candidates=max_candidates,
-                               gate_window_s=gate_window_s, sparse_spacings_m=sparse_spacings_m)
-        return _optimal_on_chosen_path(r, dyn, torso, tau_limits, task, payload_kg, robust, ws)
+        # the search is gated by the smoothing window (the near-optimal method's 10 ms says nothing of
+        # a slow phase): it runs with the smoothed method, and the path it chooses (each piece of a
+        # split) is then retimed near-optimally, kept when shorter (on the 1 cm planned spline itself
+        # the programs are far from optimal: in-bin lift 2.055 s against 1.795 s smoothed through the
+        # sparser spline)
+        optimal, task = task, replace(task, retime_method="smooth")
+    r = _search(name, path, whole_jp, clearance, margin_m, dyn, torso, tau_limits, task, payload_kg, robust, ws,
+                base, min_turn_deg, max_candidates, gate_window_s, sparse_spacings_m, optimal)
+    if optimal is None or isinstance(r.trajectory, PiecewiseTrajectory):
+        return r
+    return _optimal_on_chosen_path(r, dyn, torso, tau_limits, optimal, payload_kg, robust, ws)
+
+
+def _search(name, path, whole_jp, clearance, margin_m, dyn, torso, tau_limits, task, payload_kg, robust, ws, base,
+            min_turn_deg, max_candidates, gate_window_s, sparse_spacings_m, optimal_task) -> PhaseResult:
+    """``retime_split_phase``'s search with the task's (smoothed) method; ``optimal_task``: the task of the
+    near-optimal method that the pieces of a winning split are retimed with too (None: not)."""
+    t0 = time.perf_counter()
     s = _Search(name, path, whole_jp, clearance, margin_m, dyn, torso, tau_limits, task, payload_kg, robust, ws, base)
+    s.optimal_task = optimal_task
     if clearance is None:
         return s.unsplit().finish()
     # the same result as uncapped whenever the cap is not reached; paused once the window shows it slow
@@ -211,7 +221,8 @@ class _Search:
     Attributes (besides the phase's): cands: (order, option): the planned phase 0, the sparse variants
     1, 2, ..., a split last; pieces: {(i, j): the piece between split nodes i and j retimed up to its
     dense verification, None without a certified spline}; spacing_of: {order: waypoint spacing [m] of
-    a sparse variant}; cap_s: the window cap of the pieces begun from now on [s] (inf: none).
+    a sparse variant}; cap_s: the window cap of the pieces begun from now on [s] (inf: none); optimal_task:
+    the task whose near-optimal method retimes the pieces of a winning split too (None: not).
     """
 
     name: str
@@ -230,6 +241,7 @@ class _Search:
     cands: list = field(default_factory=list)
     pieces: dict = field(default_factory=dict)
     spacing_of: dict = field(default_factory=dict)
+    optimal_task: object = None
     cap_s: float = math.inf
 
     def unsplit(self, cap_s=None, pause_s=None):
@@ -366,7 +378,11 @@ def _replacement(s: _Search, won, split, info: dict) -> PhaseResult:
         rt = dict(out.retime_timings, sparse_spacing_m=s.spacing_of[order], **info)
         kind = "sparse"
     else:
-        out = join_pieces(s.name, split[1], tcp_path=s.path, base=s.base)
+        pieces = split[1]
+        if s.optimal_task is not None:
+            pieces = [_optimal_on_chosen_path(p, s.dyn, s.torso, s.tau_limits, s.optimal_task, s.payload_kg, s.robust,
+                                              s.ws) for p in pieces]
+        out = join_pieces(s.name, pieces, tcp_path=s.path, base=s.base)
         rt = dict(out.retime_timings, split_at=split[0], **info)
         kind = "split"
     # the phase's retime time is the whole search less the chosen result's final verification
