@@ -158,6 +158,7 @@ class _Problem:
     rest: np.ndarray        # (M, 2, 2): [model, joint, (start, end)] static torque [N m]
     lo: np.ndarray          # (N+1, 2) lower limits at the gridpoints [N m]
     hi: np.ndarray
+    bounds: tuple | None = None     # the limit rows (blocks of _Rows), built by the first program
 
     @classmethod
     def of(cls, topp: Trajectory, models, lim: np.ndarray, shift_fn, vmax: np.ndarray) -> "_Problem":
@@ -187,17 +188,24 @@ class _Problem:
         n = self.ds.size
         tg, dt = _times(x, self.ds)
         rows = _Rows(n)
+        if self.bounds is None:                  # the limit rows do not depend on x: built once
+            for right, left in zip(self.right, self.left):
+                for j in range(2):
+                    rows.add_bounds(right[j], self.lo[:-1, j], self.hi[:-1, j])
+                    rows.add_bounds(left[j], self.lo[1:, j], self.hi[1:, j])
+            object.__setattr__(self, "bounds", (list(rows.cols), list(rows.vals), list(rows.ub)))
+        else:
+            rows.cols, rows.vals, rows.ub = (list(b) for b in self.bounds)
+        t_both = np.concatenate([tg - w, tg + w])
+        budget = np.full(2 * (n + 1), rate * w)
         for m, (right, left) in enumerate(zip(self.right, self.left)):
             for j in range(2):
                 R, L = right[j], left[j]
-                rows.add_bounds(R, self.lo[:-1, j], self.hi[:-1, j])
-                rows.add_bounds(L, self.lo[1:, j], self.hi[1:, j])
                 rows.add_abs_diff(L, R, rate * dt)
                 c0, cn = self.rest[m, j]
-                for shift in (-w, w):
-                    at = _interpolated(R, L, tg, dt, tg + shift, c0, cn)
-                    rows.add_abs_diff(_node_values(R, c0, cn, plus=True), at, np.full(n + 1, rate * w))
-                    rows.add_abs_diff(_node_values(L, c0, cn, plus=False), at, np.full(n + 1, rate * w))
+                at = _interpolated(R, L, tg, dt, t_both, c0, cn)          # at t_i - w, then at t_i + w
+                rows.add_abs_diff(_twice(_node_values(R, c0, cn, plus=True)), at, budget)
+                rows.add_abs_diff(_twice(_node_values(L, c0, cn, plus=False)), at, budget)
         A = rows.matrix()
         sx = np.sqrt(np.maximum(x, MIN_SPEED2))
         den = sx[:-1] + sx[1:]
@@ -275,6 +283,11 @@ def _node_values(v: _Values, c0: float, cn: float, plus: bool) -> _Values:
                        np.concatenate([v.const, [cn]]))
     return _Values(np.concatenate([[0], v.i]), np.concatenate([z, v.lo]), np.concatenate([z, v.hi]),
                    np.concatenate([[c0], v.const]))
+
+
+def _twice(v: _Values) -> _Values:
+    """``v`` repeated (the node values against both shifted times)."""
+    return _Values(np.tile(v.i, 2), np.tile(v.lo, 2), np.tile(v.hi, 2), np.tile(v.const, 2))
 
 
 def _interpolated(R: _Values, L: _Values, tg, dt, t, c0: float, cn: float) -> _Values:
