@@ -173,6 +173,8 @@ OPTIMAL_SPEED_BACKOFF = 0.999
 """TOPP-RA's speed back-off for the near-optimal law (its 10 ms average barely overshoots the speed bound)."""
 OPTIMAL_RHO_STEP = 0.98
 """Factor on the ratio limit / found rate by which a try over the rate bound lowers rho."""
+OPTIMAL_RHO_BETWEEN_STEP = 0.95
+"""The least factor on rho when only the proven bound between the samples is over the rate limit."""
 
 
 def optimal_rate_steps(retime_fn, law_fn, lim: QuickLimits, rate: float, max_window_s: float | None = None,
@@ -233,7 +235,9 @@ def optimal_rate_steps(retime_fn, law_fn, lim: QuickLimits, rate: float, max_win
                         method="optimal", lp_s=lp_s, programs=programs, rho=rho)
             return law.trajectory, rep, peak, info
         if rep.ok or all(v.constraint.startswith("rate") for v in rep.violations):
-            rho *= OPTIMAL_RHO_STEP * rate / max(peak, rate)
+            # the samples kept the rate (the quick check passed) but the proven bound between them
+            # did not: a small step (the bound is conservative where the law's pieces meet)
+            rho *= max(OPTIMAL_RHO_STEP * rate / max(peak, rate), OPTIMAL_RHO_BETWEEN_STEP)
             continue
         backoff += max((v.amount for v in rep.violations if v.constraint.startswith("tau")), default=0.0) + 0.02
         if any(v.constraint.startswith("qd") for v in rep.violations):
