@@ -139,20 +139,18 @@ def retime_split_phase(name, path, whole_jp, clearance, margin_m, dyn, torso, ta
         # the programs are far from optimal: in-bin lift 2.055 s against 1.795 s smoothed through the
         # sparser spline)
         optimal, task = task, replace(task, retime_method="smooth")
-    r = _search(name, path, whole_jp, clearance, margin_m, dyn, torso, tau_limits, task, payload_kg, robust, ws,
-                base, min_turn_deg, max_candidates, gate_window_s, sparse_spacings_m, optimal)
+    r = _search(_Search(name, path, whole_jp, clearance, margin_m, dyn, torso, tau_limits, task, payload_kg, robust,
+                        ws, base, optimal_task=optimal), min_turn_deg, max_candidates, gate_window_s, sparse_spacings_m)
     if optimal is None or isinstance(r.trajectory, PiecewiseTrajectory):
         return r
     return _optimal_on_chosen_path(r, dyn, torso, tau_limits, optimal, payload_kg, robust, ws)
 
 
-def _search(name, path, whole_jp, clearance, margin_m, dyn, torso, tau_limits, task, payload_kg, robust, ws, base,
-            min_turn_deg, max_candidates, gate_window_s, sparse_spacings_m, optimal_task) -> PhaseResult:
-    """``retime_split_phase``'s search with the task's (smoothed) method; ``optimal_task``: the task of the
-    near-optimal method that the pieces of a winning split are retimed with too (None: not)."""
+def _search(s: "_Search", min_turn_deg, max_candidates, gate_window_s, sparse_spacings_m) -> PhaseResult:
+    """``retime_split_phase``'s search of the phase ``s`` with its task's (smoothed) method (the other
+    arguments as there)."""
     t0 = time.perf_counter()
-    s = _Search(name, path, whole_jp, clearance, margin_m, dyn, torso, tau_limits, task, payload_kg, robust, ws, base)
-    s.optimal_task = optimal_task
+    clearance, path, torso = s.clearance, s.path, s.torso
     if clearance is None:
         return s.unsplit().finish()
     # the same result as uncapped whenever the cap is not reached; paused once the window shows it slow
