@@ -138,6 +138,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--nodes", type=int, default=2000, help="nodes of the reference transcription (2000)")
     ap.add_argument("--out", default="out/bench", help="output directory (rate_optimal.json, rate_optimal.md)")
     args = ap.parse_args(argv)
+    try:
+        import casadi  # noqa: F401  (the reference's solver)
+    except ImportError:
+        print("python -m benchmarks rate_optimal needs casadi for its IPOPT reference: "
+              "pip install casadi (or pip install -e .[bench])")
+        return 2
     r = run(args.nodes)
     publish(args.out, "rate_optimal", r, markdown(r))
     return 0
