@@ -25,6 +25,7 @@ from torso_planner.plan.joint_path import JointPath, recheck
 from torso_planner.retime import RetimeResult, retime
 from torso_planner.retime.robust import Robustness
 from torso_planner.status import Status
+from torso_planner.retime.inputs import tau_limits as shrunk_tau_limits
 from torso_planner.retime.rate_lp import rate_limited_law
 from torso_planner.tasks.rate_limited import (RATE_ATTEMPTS, RATE_TOL, optimal_rate_steps, quick_limits,
                                              rate_limited_steps)
@@ -246,7 +247,7 @@ def begin_retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payloa
         return PendingPhase(_smooth(), _verify, conclude)
 
     def _law(topp, backoff, speed_backoff, rho, start):
-        return rate_limited_law(topp, dyn, np.asarray(tau_limits, dtype=float) + np.array([backoff, -backoff]), rate,
+        return rate_limited_law(topp, dyn, shrunk_tau_limits(tau_limits, backoff), rate,
                                 np.asarray(torso.speed_limits_rad_s, dtype=float) * speed_backoff,
                                 shift_fn=robust.shift_fn(torso), rho=rho, start=start)
 

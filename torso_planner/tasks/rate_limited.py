@@ -196,12 +196,14 @@ def optimal_rate_steps(retime_fn, law_fn, lim: QuickLimits, rate: float, max_win
     backoff, speed_backoff, rho = RATE_FIRST_TAU_BACKOFF_NM, OPTIMAL_SPEED_BACKOFF, LP_RHO
     retime_s = verify_s = lp_s = 0.0
     programs = tries = 0
-    last = None
+    last = rt = settings = None
     for attempt in range(RATE_ATTEMPTS):
-        rt = retime_fn(backoff, speed_backoff)
-        retime_s += rt.timings["total_s"]
-        if rt.status is not Status.OK:
-            return rt
+        if (backoff, speed_backoff) != settings:     # only rho changed: TOPP-RA's law is the same
+            settings = (backoff, speed_backoff)
+            rt = retime_fn(backoff, speed_backoff)
+            retime_s += rt.timings["total_s"]
+            if rt.status is not Status.OK:
+                return rt
         law = law_fn(rt.trajectory, backoff, speed_backoff, rho, last)
         lp_s += law.lp_s
         programs += law.programs
