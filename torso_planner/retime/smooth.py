@@ -89,6 +89,21 @@ class SmoothedTrajectory(TimeLawSampling):
         p = np.where(before, s_lo * t, np.where(after, self._p_knots[-1] + s_hi * (t - T), p))
         return s, v, u, p
 
+    def _integral(self, t):
+        """P = integral of the base law's s from 0 at times t, extended at rest (``_base_state``'s P alone)."""
+        b = self.base
+        T = b.duration_s
+        tc = np.clip(t, 0.0, T)
+        idx = np.clip(np.searchsorted(b.t_grid_s, tc, side="right") - 1, 0, b.sdd.size - 1)
+        d = tc - b.t_grid_s[idx]
+        p = self._p_knots[idx] + b.grid_s[idx] * d + 0.5 * b.sd[idx] * d * d + b.sdd[idx] * (d * d * d) / 6.0
+        return np.where(t < 0.0, b.grid_s[0] * t, np.where(t > T, self._p_knots[-1] + b.grid_s[-1] * (t - T), p))
+
+    def _position(self, tau):
+        """s of the averaged law at times ``tau`` (the first value of ``_params``, computed alone)."""
+        w = float(self.window_s)
+        return np.clip((self._integral(tau) - self._integral(tau - w)) / w, self.base.grid_s[0], self.base.grid_s[-1])
+
     def _params(self, tau, jerk: bool = False):
         w = float(self.window_s)
         s1, v1, u1, p1 = self._base_state(tau)

@@ -35,6 +35,10 @@ class TimeLawSampling:
             return q[0], qd[0], qdd[0]
         return q, qd, qdd
 
+    def _position(self, t):
+        """s at (K,) times ``t`` in [0, duration] (``_params``'s first value; subclasses may compute it alone)."""
+        return self._params(t)[0]
+
     def sample_derivatives(self, t_s):
         """Positions and their first four time derivatives at (K,) times ``t_s`` clamped to [0, duration].
 

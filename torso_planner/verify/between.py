@@ -32,7 +32,7 @@ def _knot_gaps(traj, samples: np.ndarray):
     Newton from the bracketing samples; the gap around it is widened until it provably brackets it."""
     n = samples.size
     knots = traj.path_knots_s()
-    s_all = traj._params(samples)[0]
+    s_all = traj._position(samples)
     knots = knots[(knots > s_all[0]) & (knots < s_all[-1])]
     i_hi = np.clip(np.searchsorted(s_all, knots), 1, n - 1)
     t_lo, t_hi = samples[i_hi - 1], samples[i_hi]
@@ -42,7 +42,7 @@ def _knot_gaps(traj, samples: np.ndarray):
     tk = np.clip(tk - np.where(vk > 0.0, (sk - knots) / np.maximum(vk, 1e-300), 0.0), t_lo, t_hi)
     half_k = np.full(tk.shape, KNOT_GAP_S)
     for _ in range(3):
-        s_ab = traj._params(np.concatenate([tk - half_k, tk + half_k]))[0]
+        s_ab = traj._position(np.concatenate([tk - half_k, tk + half_k]))
         s_a, s_b = s_ab[:tk.size], s_ab[tk.size:]
         bad = ~((s_a <= knots) & (knots <= s_b))
         if not bad.any():
