@@ -20,7 +20,7 @@ from torso_planner.cli.main import main
 from torso_planner.errors import InvalidInputError
 from torso_planner.execute.files import read_executed_csv, recorded_robot
 from torso_planner.execute.mismatch import MAX_PAYLOAD_KG
-from torso_planner.execute.mjcf import PAYLOAD_BODY
+from torso_planner.execute.mjcf import PAYLOAD_BODY, build_mjcf
 from torso_planner.execute.reference import table_problem, tcp_mismatch
 from torso_planner.execute.simulate import control_substeps, execute
 from torso_planner.model.dynamics import TorsoDynamics
@@ -312,3 +312,11 @@ def test_tcp_mismatch_is_none_for_the_robots_own_kinematics():
     assert tcp_mismatch(table, torso) is None
     assert tcp_mismatch(table, replace(torso, name="long", l3_m=0.302)) is not None
     assert tcp_mismatch(table, replace(torso, name="close", l3_m=0.3009)) is None
+
+
+@pytest.mark.parametrize("name", ['a"b<c>&d', "x--y", "&amp;", "justin"])
+def test_mjcf_escapes_the_robot_name(name):
+    """Any robot name gives an MJCF MuJoCo parses, whose model name is the robot's name unchanged."""
+    xml = build_mjcf(replace(Torso.justin(), name=name))
+    model = mujoco.MjModel.from_xml_string(xml)
+    assert bytes(model.names).split(b"\x00")[0].decode() == name
