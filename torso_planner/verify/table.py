@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import csv
 import math
+from operator import itemgetter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,7 +43,7 @@ MAX_CELL_CHARS = 64
 """Longest numeric cell or phase name accepted (a number needs at most ~25 characters)."""
 MAX_ABS_VALUE = 1e12
 """Largest magnitude accepted in a numeric cell; beyond it physics overflows (e.g. ddq^2 terms)."""
-_BLOCK_ROWS = 16384
+_BLOCK_ROWS = 4096
 
 
 @dataclass(frozen=True)
@@ -134,7 +135,8 @@ class TrajectoryTable:
     def read_csv(cls, path) -> "TrajectoryTable":
         """Read and validate a trajectory CSV; raises TrajectoryFileError with a precise message.
 
-        Streams the file (memory about twice the numeric data, not the text). Accepts a UTF-8 BOM.
+        Streams the file in blocks of ``_BLOCK_ROWS`` rows (memory about twice the numeric data plus
+        one block of text), each parsed column-wise by numpy. Accepts a UTF-8 BOM.
         """
         path = Path(path)
         try:
@@ -156,63 +158,54 @@ def cell_rounding(txt: str) -> float:
 
 
 def _read(path: Path, reader) -> TrajectoryTable:
+    header = None
     try:
         header = next(reader, None)
-        if header is None:
-            raise TrajectoryFileError(path, "is empty (no header row)")
-        header = [h.strip() for h in header]
-        missing = [c for c in COLUMNS if c not in header]
-        if missing:
-            shown = ", ".join(h[:MAX_CELL_CHARS] for h in header[:40])
-            raise TrajectoryFileError(path, f"missing column(s) {', '.join(missing)} (header has {shown})")
-        idx = [header.index(c) for c in NUMERIC_COLUMNS]
-        ridx = [NUMERIC_COLUMNS.index(c) for c in _ROUNDED]
-        i_phase = header.index("phase")
-        width = len(header)
-        blocks, rblocks, buf, rbuf, phases, names = [], [], [], [], [], {}
-        for r in reader:
-            line = reader.line_num
-            if len(r) != width:
-                if not any(c.strip() for c in r):
-                    continue
-                raise TrajectoryFileError(path, f"line {line}: {len(r)} fields, header has {width}")
-            cells = [r[i].strip() for i in idx]
-            vals = []
-            for c, txt in zip(NUMERIC_COLUMNS, cells):
-                if len(txt) > MAX_CELL_CHARS:
-                    raise TrajectoryFileError(path, f"line {line}, column {c}: a {len(txt)}-character cell "
-                                                    f"(at most {MAX_CELL_CHARS})")
-                try:
-                    v = float(txt)
-                except ValueError:
-                    raise TrajectoryFileError(path, f"line {line}, column {c}: not a number: {txt!r}") from None
-                if not math.isfinite(v):
-                    raise TrajectoryFileError(path, f"line {line}, column {c}: {txt} (NaN or inf)")
-                if abs(v) > MAX_ABS_VALUE:
-                    raise TrajectoryFileError(path, f"line {line}, column {c}: {txt} is beyond the accepted "
-                                                    f"magnitude {MAX_ABS_VALUE:g}")
-                vals.append(v)
-            name = r[i_phase].strip()
-            if len(name) > MAX_CELL_CHARS:
-                raise TrajectoryFileError(path, f"line {line}, column phase: a {len(name)}-character phase name "
-                                                f"(at most {MAX_CELL_CHARS})")
-            phases.append(names.setdefault(name, name))     # one string object per phase name
-            buf.append(vals)
-            rbuf.append([cell_rounding(cells[j]) for j in ridx])
-            if len(buf) == _BLOCK_ROWS:
-                blocks.append(np.array(buf))
-                rblocks.append(np.array(rbuf, dtype=np.float32))
-                buf, rbuf = [], []
     except csv.Error as exc:
         raise TrajectoryFileError(path, f"line {reader.line_num}: not a valid CSV: {exc}") from None
-    if buf:
-        blocks.append(np.array(buf))
-        rblocks.append(np.array(rbuf, dtype=np.float32))
+    if header is None:
+        raise TrajectoryFileError(path, "is empty (no header row)")
+    header = [h.strip() for h in header]
+    missing = [c for c in COLUMNS if c not in header]
+    if missing:
+        shown = ", ".join(h[:MAX_CELL_CHARS] for h in header[:40])
+        raise TrajectoryFileError(path, f"missing column(s) {', '.join(missing)} (header has {shown})")
+    layout = _Layout(path, [header.index(c) for c in NUMERIC_COLUMNS], header.index("phase"), len(header))
+    blocks, rblocks, phases, names = [], [], [], {}
+    rows, lines = [], []
+
+    def flush():
+        vals, rounding = _block(layout, rows, lines, phases, names)
+        blocks.append(vals)
+        rblocks.append(rounding)
+        rows.clear()
+        lines.clear()
+
+    try:
+        for r in reader:
+            if len(r) != layout.width:
+                if not any(c.strip() for c in r):
+                    continue
+                line = reader.line_num
+                if rows:               # an error in an earlier row is reported first
+                    flush()
+                raise TrajectoryFileError(path, f"line {line}: {len(r)} fields, header has {layout.width}")
+            rows.append(r)
+            lines.append(reader.line_num)
+            if len(rows) == _BLOCK_ROWS:
+                flush()
+    except csv.Error as exc:
+        line = reader.line_num
+        if rows:
+            flush()
+        raise TrajectoryFileError(path, f"line {line}: not a valid CSV: {exc}") from None
+    if rows:
+        flush()
     n = sum(len(b) for b in blocks)
     if n < 2:
         raise TrajectoryFileError(path, f"needs at least 2 samples, has {n}")
     data = np.concatenate(blocks)
-    del blocks
+    blocks.clear()                    # the blocks are in ``data`` now
     rdata = np.concatenate(rblocks)
     col = {c: data[:, j] for j, c in enumerate(NUMERIC_COLUMNS)}
     t = col["t_s"]
@@ -230,3 +223,80 @@ def _read(path: Path, reader) -> TrajectoryTable:
                            tcp=stack(("x_m", "z_m")), q=stack([f"{j}_rad" for j in JOINTS]),
                            dq=stack([f"d{j}_rad_s" for j in JOINTS]), ddq=stack([f"dd{j}_rad_s2" for j in JOINTS]),
                            tau=stack(("tau2_nm", "tau3_nm")), rounding=rounding)
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where a file's columns are: the numeric ones in ``NUMERIC_COLUMNS`` order, the phase name, the width."""
+
+    path: Path
+    numeric: list
+    phase: int
+    width: int
+
+
+_RIDX = [NUMERIC_COLUMNS.index(c) for c in _ROUNDED]
+
+
+def _block(layout: _Layout, rows: list, lines: list, phases: list, names: dict):
+    """((K, C) values, (K, R) float32 rounding) of a block of rows, their phase names appended to ``phases``.
+
+    Vectorised: numpy parses the cells as ``float`` does and the rounding is computed column-wise with
+    numpy's string functions (exactly ``cell_rounding``); when any cell is out of bounds the rows are
+    read one by one (``_row_values``), which raises the precise error of the first bad one."""
+    raw = list(map(itemgetter(*layout.numeric), rows))
+    names_in = [r[layout.phase].strip() for r in rows]
+    vals = None
+    if max(map(len, names_in)) <= MAX_CELL_CHARS:
+        try:
+            vals = np.array(raw, dtype=float)            # each cell as ``float(cell)`` reads it
+        except ValueError:
+            vals = None
+    cells = None if vals is None else np.strings.strip(np.array(raw))     # ``str.strip`` of every cell
+    if (vals is None or not np.isfinite(vals).all() or (np.abs(vals) > MAX_ABS_VALUE).any()
+            or int(np.strings.str_len(cells).max()) > MAX_CELL_CHARS):
+        for r, line in zip(rows, lines):      # raises at the first bad cell
+            _row_values(layout, r, line)
+        raise TrajectoryFileError(layout.path, "a cell could not be read")     # pragma: no cover
+    phases.extend(names.setdefault(n, n) for n in names_in)     # one string object per phase name
+    return vals, _rounding(cells[:, _RIDX]).astype(np.float32)
+
+
+def _rounding(txt: np.ndarray) -> np.ndarray:
+    """``cell_rounding`` of every cell of the string array ``txt`` (same shape)."""
+    e = np.strings.find(txt, "e")
+    e = np.where(e >= 0, e, np.strings.find(txt, "E"))
+    length = np.strings.str_len(txt)
+    mant_len = np.where(e >= 0, e, length)
+    d = np.strings.find(txt, ".")
+    d = np.where((d >= 0) & (d < mant_len), d, -1)
+    decimals = np.where(d >= 0, mant_len - d - 1, 0)
+    exp = np.zeros(txt.shape, dtype=np.int64)
+    for k in zip(*np.nonzero(e >= 0)):           # the exponents, as ``int`` reads them
+        exp[k] = int(str(txt[k])[int(e[k]) + 1:])
+    return 0.5 * 10.0 ** (exp - decimals).astype(float)
+
+
+def _row_values(layout: _Layout, r: list, line: int) -> list:
+    """The numeric values of one row, each checked; TrajectoryFileError naming the line and column."""
+    vals = []
+    for c, i in zip(NUMERIC_COLUMNS, layout.numeric):
+        txt = r[i].strip()
+        if len(txt) > MAX_CELL_CHARS:
+            raise TrajectoryFileError(layout.path, f"line {line}, column {c}: a {len(txt)}-character cell "
+                                                   f"(at most {MAX_CELL_CHARS})")
+        try:
+            v = float(txt)
+        except ValueError:
+            raise TrajectoryFileError(layout.path, f"line {line}, column {c}: not a number: {txt!r}") from None
+        if not math.isfinite(v):
+            raise TrajectoryFileError(layout.path, f"line {line}, column {c}: {txt} (NaN or inf)")
+        if abs(v) > MAX_ABS_VALUE:
+            raise TrajectoryFileError(layout.path, f"line {line}, column {c}: {txt} is beyond the accepted "
+                                                   f"magnitude {MAX_ABS_VALUE:g}")
+        vals.append(v)
+    name = r[layout.phase].strip()
+    if len(name) > MAX_CELL_CHARS:
+        raise TrajectoryFileError(layout.path, f"line {line}, column phase: a {len(name)}-character phase name "
+                                               f"(at most {MAX_CELL_CHARS})")
+    return vals
