@@ -130,7 +130,7 @@ def test_robot_export_of_an_odd_name_writes_files_that_read_back(tmp_path, capsy
     assert rc == 0, err
     assert tomllib.loads(Path(f"{o}.toml").read_text())["name"] == name and load_robot(f"{o}.toml").name == name
     assert ET.parse(f"{o}.urdf").getroot().get("name") == name
-    assert ET.parse(f"{o}.xml").getroot().get("model") == name.replace('"', "'")    # MJCF: well-formed XML
+    assert ET.parse(f"{o}.xml").getroot().get("model") == name    # MJCF: well-formed XML, the name escaped
     rc, out, err = _cli(capsys, "robot", "import", f"{o}.urdf", "--coupling", f"{o}.coupling.toml", "-o", f"{o}2.toml")
     assert rc == 0 and load_robot(f"{o}2.toml").name == name, err
 
