@@ -24,6 +24,7 @@ BENCHMARKS: dict[str, str] = {
     "objective": "benchmarks.bench_objective",
     "summary": "benchmarks.summary",
     "commits": "benchmarks.bench_commits",
+    "startup": "benchmarks.bench_startup",
 }
 ALL = ("feasibility", "planner", "throughput", "execution", "capability", "collision", "scene_lift", "scene_plan",
        "summary")

@@ -10,7 +10,8 @@ same figure in CPU time (``time.process_time``), where one is measured: reported
 figure, less sensitive to a shared machine.
 
 Who uses them: ``bench_planner`` (its ``targets`` section and report), ``bench_throughput``
-(its PASS/MISS line) and ``summary`` (the table of headline figures).
+(its PASS/MISS line), ``summary`` (the table of headline figures) and the other benchmarks' verdict
+lines (e.g. ``bench_startup``: the command line's start-up in fresh processes).
 """
 from __future__ import annotations
 
@@ -43,8 +44,8 @@ class Target:
     Attributes:
         name: identifier (unique), e.g. ``"end_to_end_median"``.
         benchmark: the benchmark whose JSON holds the figure (``feasibility``, ``planner``,
-            ``throughput``, ``execution``, ``capability``, ``scene_plan``, ``sweep``: the ``summary.json`` of a
-            sweep).
+            ``throughput``, ``execution``, ``capability``, ``scene_plan``, ``startup``, ``sweep``: the
+            ``summary.json`` of a sweep).
         key: dotted key of the figure in that JSON.
         limit: the bound, in ``unit``.
         unit: unit of figure and limit ("ms", "ns/point", "x", "%", "plans/s", "s").
@@ -212,6 +213,17 @@ TARGETS: tuple[Target, ...] = _feasibility_targets() + (
              "certificate), the worst of RRTConnect, KPIECE1 and BKPIECE1",
              cpu_key=f"families.{fam}.max_over_planners.cpu_ms.{stat}")
       for fam in ("in-bin", "under-table") for stat, limit in (("median", 10.0), ("p95", 50.0))),
+    *(Target(f"startup_{name}", "startup", f"commands.{name}.median_s", limit, "s", "<=",
+             f"wall time of `{command}` in a fresh process on this 2-core machine (median; Python start-up, imports, "
+             f"{what})", baseline=Baseline("commands.baseline.median_s", 'python -c "import torso_planner"'),
+             cpu_key=f"commands.{name}.cpu_median_s")
+      for name, limit, command, what in (
+          ("help", 0.1, "torso --help", "the parser"),
+          ("check", 0.2, "torso check FILE", "the dense re-verification of an empty-world lift with its sidecar"),
+          ("lift_no_figures", 0.3, "torso lift --object-distance-m 0.5 --payload-kg 10 --out DIR --no-figures",
+           "the lift's planning, retiming, verification and CSV/JSON"),
+          ("lift_figures", 0.5, "torso lift --object-distance-m 0.5 --payload-kg 10 --out DIR",
+           "the lift with its three figures and view.html"))),
     Target("default_sweep_wall", "sweep", "session_wall_s", 300.0, "s", "<",
            "wall time of the full default sweep (torso bench default, from scratch); not checked by a benchmark: "
            "read it from that sweep's summary.json"),

@@ -11,7 +11,7 @@ from benchmarks import summary, targets
 from benchmarks.targets import COMPARISONS, TARGETS, Baseline, Target, lookup, target, targets_of, verdicts
 
 BENCHMARKS = {"feasibility", "planner", "throughput", "execution", "capability", "robust", "sweep", "collision", "scene_lift",
-              "scene_plan", "rate_optimal"}
+              "scene_plan", "rate_optimal", "startup"}
 
 
 def test_every_target_is_complete():

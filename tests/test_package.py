@@ -90,3 +90,20 @@ def test_the_cli_imports_only_the_command_it_runs():
             "others = [m for m in ('torso_planner.cli.lift', 'torso_planner.cli.execute', 'mujoco') "
             "if m in sys.modules]; assert not others, others")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_the_check_loads_no_compiled_kernel_planner_or_plotting():
+    """``torso check`` of a file without a scene needs Pinocchio, not numba's kernels (loaded on the
+    first scene check), OMPL, TOPP-RA or matplotlib (tests/test_startup.py runs the command itself)."""
+    code = ("import sys, torso_planner.verify.check, torso_planner.cli.check, torso_planner.world.kernel; "
+            "heavy = [m for m in ('numba', 'ompl', 'toppra', 'scipy', 'matplotlib', 'mujoco', 'dask', "
+            "'torso_planner.world.kernel_jit', 'torso_planner.plan.tcp_plan') if m in sys.modules]; "
+            "assert not heavy, heavy")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_lift_imports_neither_the_demo_nor_the_view():
+    code = ("import sys; from torso_planner.cli.main import build_parser; build_parser(['lift']); "
+            "others = [m for m in ('torso_planner.cli.demo', 'torso_planner.execute', 'torso_planner.view.page', "
+            "'mujoco') if m in sys.modules]; assert not others, others")
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -47,8 +47,14 @@ def save_figure(fig, path, dpi: int = DPI) -> Path:
 
 
 def save_and_close(plt, fig, path, dpi: int = DPI) -> Path:
-    """Lay out ``fig``, write it (``save_figure``) and close it; returns the path."""
+    """Lay out ``fig``, write it (``save_figure``) and close it; returns the path.
+
+    The tight layout is applied once and then fixed: ``tight_layout`` leaves a placeholder layout
+    engine on the figure, which would make ``savefig`` draw the whole figure a second time (with
+    rendering disabled) before drawing it for real; without the engine the same pixels are written
+    after one draw."""
     fig.tight_layout()
+    fig.set_layout_engine(None)
     try:
         return save_figure(fig, path, dpi=dpi)
     finally:

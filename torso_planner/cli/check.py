@@ -19,6 +19,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from torso_planner import verify
 from torso_planner.cli.robot_arg import add_torso_argument
 from torso_planner.verify.check import check_file
 from torso_planner.verify.check_basis import NO_COLLISION
@@ -26,7 +27,6 @@ from torso_planner.verify.file_checks import COLLISION_FAMILY
 from torso_planner.verify.report import Violation
 from torso_planner.verify.sidecar import LIFT_PHASES, PLACE_PHASES
 from torso_planner.verify.table import TrajectoryTable
-from torso_planner.verify.junit import write_junit
 from torso_planner.cli.commands import COMMANDS
 
 
@@ -143,7 +143,7 @@ def run(args) -> int:
         print(f"note: {note}")
     if args.junit:
         try:
-            write_junit(res, args.junit, args.trajectory)
+            verify.write_junit(res, args.junit, args.trajectory)     # loaded here, on first use
         except OSError as exc:
             return _error(f"--junit: cannot write {args.junit}: {exc.strerror or exc}")
         print(f"wrote {args.junit}")

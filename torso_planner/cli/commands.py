@@ -5,7 +5,7 @@ COMMANDS = {
     "lift": ("torso_planner.cli.lift", "plan, retime and verify a lift-from-floor task"),
     "plan": ("torso_planner.cli.plan", "plan, retime and verify TCP moves between poses with payloads, in any scene "
              "(--start/--goal, or --task FILE with a list of moves)"),
-    "demo": ("torso_planner.cli.lift", "the main job: a 10 kg lift from 0.5 m, figures and trajectory in --out"),
+    "demo": ("torso_planner.cli.demo", "the main job: a 10 kg lift from 0.5 m, figures and trajectory in --out"),
     "check": ("torso_planner.cli.check", "re-verify a trajectory CSV (exit 0 valid, 1 invalid, 2 unreadable)"),
     "capability": ("torso_planner.cli.capability", "map the largest liftable payload over object distances "
                    "(CSV + figures)"),

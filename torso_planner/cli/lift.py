@@ -16,17 +16,11 @@ import sys
 from torso_planner.files import locked_directory, output_directory
 
 from torso_planner.cli.task_args import add_settings_args, settings_from_args, write_view_beside
-from torso_planner.tasks.capability import DEFAULT_SETTINGS, CapabilitySetting, capability_map, write_csv
-from torso_planner.tasks.capability_plots import plot_curves, plot_top_view
-from torso_planner.execute.animation import animate_execution
-from torso_planner.execute.simulate import execute
 from torso_planner.errors import InvalidInputError
 from torso_planner.tasks.export import export_result
 from torso_planner.tasks.lift import LiftTask, solve_lift
 from torso_planner.tasks.moves import read_task_table
 from torso_planner.tasks.capability import capability_hint
-from torso_planner.model.margins import Margins
-from torso_planner.workspace.plots import plot_kinematic_workspace, plot_load_cases, save_figure
 from torso_planner.cli.commands import COMMANDS
 
 
@@ -35,7 +29,8 @@ LIFT_OPTIONS = ("object_distance_m", "payload_kg", "object_azimuth_deg", "place"
 defaults are LiftTask's, so a --task file is only overridden on purpose."""
 
 
-def _add_task_args(p, payload_default: float) -> None:
+def add_task_args(p, payload_default: float) -> None:
+    """The options of ``torso lift`` (and ``torso demo``) on parser ``p``."""
     p.add_argument("--task", default=None, metavar="FILE",
                    help="start from a task file: JSON or TOML with the LiftTask fields (a trajectory.json sidecar "
                         "works too: its 'task' is used); the options below override it")
@@ -55,37 +50,8 @@ def _add_task_args(p, payload_default: float) -> None:
 
 def register(sub) -> None:
     p = sub.add_parser("lift", help=COMMANDS["lift"][1], description=__doc__)
-    _add_task_args(p, 10.0)
+    add_task_args(p, 10.0)
     p.set_defaults(func=run)
-    d = sub.add_parser("demo", help=COMMANDS["demo"][1])
-    _add_task_args(d, 10.0)
-    d.set_defaults(func=run, demo=True)
-
-
-DEMO_FILES = ("paper_fig3.png", "paper_fig4.png", "capability.png", "capability_top.png", "capability.csv",
-              "execution.gif")
-"""What ``torso demo`` writes besides the lift's files."""
-
-
-def _demo_capability(task, out) -> dict:
-    """The capability map of the demo (5 mm, the task's settings and the paper's region; certified,
-    no planned confirmations): where else on the floor this payload could be lifted."""
-    import numpy as np
-
-    d = np.round(np.arange(0.0, 1.1 + 1e-9, 0.005), 6)
-    curves = capability_map([CapabilitySetting.of_task(task), DEFAULT_SETTINGS[1]], d, step_m=0.005,
-                            torso=task.robot())
-    torso = task.torso_model()
-    return {"capability_csv": str(write_csv(curves, out / "capability.csv")),
-            "capability_png": str(plot_curves(curves, out / "capability.png")),
-            "capability_top_png": str(plot_top_view(curves[0], torso.q1_range_rad, out / "capability_top.png"))}
-
-
-def _demo_execution(res, out) -> dict:
-    """The demo's lift executed in MuJoCo with the nominal payload, as an animation (stick figure on
-    the workspace of the carried load, torque bars)."""
-    run = execute(res.table, res.task.torso_model())
-    return {"execution_gif": str(animate_execution(run, out / "execution.gif"))}
 
 
 def _print_summary(res, files, out=None) -> None:
@@ -150,25 +116,23 @@ def _refuse_object_position_in_scene(args, task) -> None:
 
 
 def run(args) -> int:
+    return run_lift(args)
 
+
+def run_lift(args, extra_files=None, also_written=()) -> int:
+    """``torso lift``: solve, write the outputs and print the summary. ``extra_files(task, result, out)
+    -> {kind: path}`` writes further files (``torso demo``'s, named in ``also_written``) after the
+    lift's and before the view."""
     if not 100.0 <= args.rate_hz <= 1e4:     # also rejects NaN; 1e4 Hz keeps the table below ~1 GB
         print(f"torso {args.command}: error: --rate-hz must be in [100, 1e4] Hz, got {args.rate_hz:g}", file=sys.stderr)
         return 2
-    demo_figures = getattr(args, "demo", False) and not args.no_figures
     task = _task_from_args(args, LiftTask)
     out = output_directory(args.out)
     res = solve_lift(task, export_rate_hz=args.rate_hz)
     with locked_directory(out, f"torso {args.command}"):
-        files = export_result(res, out, figures_too=not args.no_figures,
-                              also_written=DEMO_FILES if demo_figures else ())
-        if demo_figures:
-            torso = task.torso_model()
-            files["paper_fig4_png"] = str(plot_load_cases(torso, tau_limits_nm=torso.tau_limits_nm,
-                                                          margins=Margins.none(), path=out / "paper_fig4.png"))
-            files["paper_fig3_png"] = str(save_figure(plot_kinematic_workspace(torso), out / "paper_fig3.png"))
-            files.update(_demo_capability(task, out))
-            if res.ok:
-                files.update(_demo_execution(res, out))
+        files = export_result(res, out, figures_too=not args.no_figures, also_written=also_written)
+        if extra_files is not None:
+            files.update(extra_files(task, res, out))
         write_view_beside(res.table, out, files, args)
     hint = ""
     if res.grasp is not None and not res.grasp.feasible:

@@ -10,6 +10,21 @@ import warnings
 
 from torso_planner.cli.commands import COMMANDS
 from torso_planner.errors import TorsoError
+from torso_planner.cli.deferred import defer_pyplot
+
+BLAS_THREADS_ENV = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
+"""The variables that set OpenBLAS's number of threads (numpy's BLAS), in the order it reads them."""
+
+
+def single_threaded_blas() -> None:
+    """One OpenBLAS thread for this process (and the workers it starts) unless one of
+    ``BLAS_THREADS_ENV`` says otherwise; called before numpy is imported. The project's matrices are
+    3 x 3 to N x 3 (BLAS threads never pay), the workspace batches have their own thread pool, and
+    OpenBLAS's pool costs about 0.05 s to start and spins on the second core after each call
+    (``torso lift``: 0.2 s). Results are the same either way (the golden runs pin it to 1)."""
+    if not any(os.environ.get(k) for k in BLAS_THREADS_ENV):
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
 
 def _chosen(argv) -> str | None:
     """The sub-command named in ``argv`` (the first word that is not an option), if it is one."""
@@ -40,6 +55,8 @@ def build_parser(argv=()) -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    single_threaded_blas()  # before numpy is imported (by the command's module)
+    defer_pyplot()          # TOPP-RA imports pyplot; a command that draws nothing does not load it
     parser = build_parser(argv)
     args = parser.parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose, 2)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from torso_planner import view
 from torso_planner.cli.robot_arg import add_torso_argument
-from torso_planner.view.page import write_view
 
 
 def rate_arg(text: str):
@@ -60,8 +60,8 @@ def add_settings_args(p, *, per: str, scene_help: str, out_default: str) -> None
 def write_view_beside(table, out, files: dict, args) -> None:
     """Write ``view.html`` (``torso view``) next to the trajectory in ``out`` unless there is none or
     ``--no-figures`` / ``--no-view`` was given; add it to ``files``."""
-    if table is not None and not args.no_figures and not args.no_view:
-        files["view_html"] = str(write_view(out / "trajectory.csv", out / "view.html"))
+    if table is not None and not args.no_figures and not args.no_view:      # ``view`` is loaded here, on first use
+        files["view_html"] = str(view.write_view(out / "trajectory.csv", out / "view.html"))
 
 
 SETTINGS = ("payload_tolerance_kg", "scene", "objective", "torso", "tau_limit_nm", "margins", "planner", "seed",

@@ -18,13 +18,11 @@ from torso_planner.workspace.workspace import Workspace
 from torso_planner.errors import InvalidInputError
 from torso_planner.validate import finite_scalar
 from torso_planner.world import kernel
-from torso_planner.world.clearance import SceneClearance
+from torso_planner.world.clearance import DEFAULT_MARGIN_M, SceneClearance
 from torso_planner.world.edge_check import CertifiedEdgeChecker
 
 from torso_planner.plan.tcp_plan import WorkspaceValidity
 
-DEFAULT_MARGIN_M = 0.02
-"""Clearance every point of a planned path keeps from the obstacles [m] (an assumption of this project)."""
 DEFAULT_VERTEX_EXTRA_M = 0.005
 """Extra clearance asked of states (vertices) over edges [m]."""
 DEFAULT_GRAZING_M = 1e-3

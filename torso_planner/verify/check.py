@@ -19,7 +19,7 @@ from torso_planner.model.margins import Margins
 from torso_planner.model.torso import Torso
 from torso_planner.workspace import cache as models
 from torso_planner.world.robot_model import RobotCollisionModel
-from torso_planner.plan.scene_check import DEFAULT_MARGIN_M
+from torso_planner.world.clearance import DEFAULT_MARGIN_M
 from torso_planner.retime.robust import Robustness
 from torso_planner.verify.check_basis import CheckBasis, resolve_basis
 from torso_planner.verify.consistency import CHUNK_ROWS, DENSE_STEP_S, consistency_violations

@@ -40,7 +40,7 @@ from torso_planner.model.shipped import shipped_names
 from torso_planner.model.torso import Torso
 from torso_planner.verify.sidecar import LIFT_PHASES, Sidecar, family_gap, scene_difference
 from torso_planner.world import Scene, load_scene, shipped_names as scene_names
-from torso_planner.plan.scene_check import DEFAULT_MARGIN_M
+from torso_planner.world.clearance import DEFAULT_MARGIN_M
 
 
 class _NoCollision:

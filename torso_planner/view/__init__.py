@@ -11,8 +11,29 @@ plotly's full bundle (4.8 MB) is above the page budget, so it is inlined deflate
 ``torso_planner.view.bundle``) and inflated by the browser; a 4.6 s lift's page is about 2.5 MB.
 
 Nothing imports this subpackage but the CLI (``torso view``, and ``torso lift`` / ``torso plan``,
-which write ``view.html`` beside their trajectory).
+which write ``view.html`` beside their trajectory). Its names are imported from ``view.page`` on
+first use (PEP 562), so a command that may write a page (``torso lift --no-figures``) loads none of
+it when it does not.
 """
-from torso_planner.view.page import page_html, write_view
+from __future__ import annotations
 
-__all__ = ["page_html", "write_view"]
+import importlib
+
+_EXPORTS = {"page_html": "torso_planner.view.page", "write_view": "torso_planner.view.page"}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    """Import a public name from the module that defines it, on first use (PEP 562)."""
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -4,7 +4,8 @@
 Modules: ``solids`` (boxes, cylinders), ``scene`` (a validated scene), ``files`` (TOML scene files,
 shipped scenes by name), ``families`` (seeded scene generators), ``robot_model`` (the torso's solids
 placed for a state), ``payload`` (where the hands hold the payload), ``obstacles`` (packed arrays),
-``distance`` (exact numpy reference), ``kernel`` (compiled per state), ``coal_backend`` (coal),
+``distance`` (exact numpy reference), ``kernel`` (compiled per state: ``kernel_jit``, numba, loaded on
+first use), ``coal_backend`` (coal),
 ``clearance`` (the facade: ``SceneClearance``), ``edge_check`` (certified straight edges),
 ``spline_check`` (certified joint splines), ``figures`` (side and top views). Planning in a scene:
 ``torso_planner.plan.scene_plan`` and ``torso_planner.tasks.scene_task``.

@@ -32,6 +32,9 @@ from torso_planner.world.coal_backend import CoalDistances
 log = logging.getLogger(__name__)
 
 BACKENDS = ("kernel", "numpy", "coal")
+DEFAULT_MARGIN_M = 0.02
+"""Clearance every point of a planned path keeps from the obstacles [m] (an assumption of this project;
+the planner's ``torso_planner.plan.scene_check`` and the re-check of ``torso check`` both use it)."""
 
 
 @dataclass(frozen=True)
