@@ -50,7 +50,7 @@ LP_RHO = 0.97
 """First fraction of the rate bound the programs use (the averaged law's rate is a first-order estimate)."""
 LP_ITERATIONS = 6
 """Most linear programs per law."""
-LP_TOLERANCE = 5e-3
+LP_TOLERANCE = 2e-3
 """Relative change of the duration below which the sequence stops."""
 LP_TRUST = (0.7, 1.4)
 """Trust region from the second program on: x_i within these factors of the previous x_i."""
@@ -258,8 +258,9 @@ def _solve_active(cost, A: "_RowMatrix", lo_b, hi_b, x0):
 
 HIGHS_OPTIONS = {"output_flag": False, "presolve": "off", "threads": 1, "simplex_scale_strategy": 0,
                  "simplex_dual_edge_weight_strategy": 1}
-"""HiGHS settings of the programs: no presolve, no scaling, Devex pricing (small programs solved
-many times, whose set-up dominates: 25 % less time than HiGHS's defaults on the lifts' programs)."""
+"""HiGHS settings of the programs: single-threaded, no presolve, no scaling, Devex pricing (small
+programs solved many times, whose set-up dominates: about 25 % less time than HiGHS's defaults on
+the lifts' programs, the same solutions)."""
 ACTIVE_SLACK_NM = 15.0
 """Rows with less slack than this [N m] at the previous solution enter a program (the others wait until violated)."""
 ACTIVE_ROUNDS = 12
