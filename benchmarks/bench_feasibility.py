@@ -13,7 +13,13 @@ paper's static region) and ``Margins()`` (the documented defaults). For each, in
   only "analytic valid but truth invalid" counts as an error) and with the numpy reference;
 * the numpy path (``compiled.backend("numpy")``: what runs without numba -- chunked numpy with
   the cell table past 2^19 points, the per-point test up to 16 points) at 10^3 and 10^6 points;
-* ``valid_xz`` per call (plain floats, the OMPL path).
+* ``valid_xz`` per call (plain floats, the OMPL path);
+* ``small_calls``: warm calls on one Workspace with a (2,) point and (1, 2), (10, 2) arrays [us per call,
+  the fastest of 7 timings of 20,000 calls], beside two baselines of the same run: input validation alone (``validate.as_points`` on the same
+  inputs, what every call paid before the kernels checked the values themselves) and ``valid_xz``.
+
+``bandwidth`` is the memory-bandwidth bound of the 10^6-point figure, measured in the same run: a
+numpy sum and a numpy copy of the same bytes (16 MB of points) [ns per point].
 
 The process-level start-up of the compiled kernel (importing numba, loading or compiling the
 kernels) is measured once and reported apart (``kernel_start_s``).
@@ -40,6 +46,7 @@ from torso_planner.model.torso import Torso
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.workspace import compiled, parallel
 from torso_planner.workspace.joint_truth import joint_space_valid
+from torso_planner.validate import as_points
 
 from benchmarks.targets import target
 
@@ -72,6 +79,45 @@ def _first_call_s(make_ws, pts, repeats: int) -> float:
         ws.valid(pts)
         times.append(time.perf_counter() - t0)
     return float(np.median(times))
+
+
+SMALL_CALLS = {"2": (2,), "1x2": (1, 2), "10x2": (10, 2)}
+"""The inputs of ``small_calls``: a (2,) point and (1, 2), (10, 2) arrays (the first rows of the points)."""
+CALLS_PER_TIMING = 20_000
+
+
+def _per_call_us(fn, repeats: int) -> float:
+    """The fastest of ``max(repeats, 7)`` timings of ``CALLS_PER_TIMING`` calls of ``fn`` [us per call] (as
+    ``timeit`` reports: on a shared machine the other timings measure the other processes)."""
+    times = []
+    for _ in range(max(repeats, 7)):
+        t0 = time.perf_counter()
+        for _ in range(CALLS_PER_TIMING):
+            fn()
+        times.append(time.perf_counter() - t0)
+    return min(times) / CALLS_PER_TIMING * 1e6
+
+
+def _small_calls(ws: Workspace, points: np.ndarray, repeats: int) -> dict:
+    """Warm ``Workspace.valid`` per call on each ``SMALL_CALLS`` input, with the baselines of the same run."""
+    out = {}
+    for key, shape in SMALL_CALLS.items():
+        pts = np.ascontiguousarray(points[:shape[0]] if len(shape) == 2 else points[0])
+        ws.valid(pts)
+        out[key] = {"us_per_call": _per_call_us(lambda: ws.valid(pts), repeats),
+                    "as_points_us": _per_call_us(lambda: as_points(pts), repeats)}
+    x, z = float(points[0, 0]), float(points[0, 1])
+    out["worst_us"] = max(out[k]["us_per_call"] for k in SMALL_CALLS)
+    out["as_points_us"] = max(out[k]["as_points_us"] for k in SMALL_CALLS)
+    out["valid_xz_us"] = _per_call_us(lambda: ws.valid_xz(x, z), repeats)
+    return out
+
+
+def _bandwidth(points: np.ndarray, repeats: int) -> dict:
+    """The memory-bandwidth bound of a pass over ``points``: numpy sum and copy of the same bytes [ns per point]."""
+    n = points.shape[0]
+    return {"sum_ns_per_point": _median_s(points.sum, repeats) / n * 1e9,
+            "copy_ns_per_point": _median_s(points.copy, repeats) / n * 1e9, "bytes": int(points.nbytes)}
 
 
 def _repeats_for(n: int, repeats: int) -> int:
@@ -147,6 +193,7 @@ def run(n_points: int = 1_000_000, repeats: int = 5, seed: int = 0, sizes=SIZES)
         xz_ok = [check(x, z) for x, z in zip(xs, zs)]           # warm-up
         xz_s = _median_s(lambda: [check(x, z) for x, z in zip(xs, zs)], repeats)
         by_size = _sizes(make_ws, torso, load, margins, points, sizes, repeats)
+        small = _small_calls(ws, points, repeats)
         cases[label] = {
             "margins": margins.as_dict(),
             "valid_ns_per_point": valid_s / n_points * 1e9,
@@ -164,6 +211,7 @@ def run(n_points: int = 1_000_000, repeats: int = 5, seed: int = 0, sizes=SIZES)
                            "warm_ns_per_point": np_warm_s / n_points * 1e9},
             "sizes": by_size,
             "small_batch_targets": _judge(by_size, label),
+            "small_calls": small,
         }
     return {
         "benchmark": "feasibility",
@@ -172,6 +220,7 @@ def run(n_points: int = 1_000_000, repeats: int = 5, seed: int = 0, sizes=SIZES)
         "backend": backend, "kernel_start_s": kernel_start_s,
         "threads": parallel.threads(), "chunk": parallel.chunk_points(),
         "cpu_count": os.cpu_count(), "loadavg_start": list(os.getloadavg()),
+        "bandwidth": _bandwidth(points, max(repeats, 5)),
         "python": platform.python_version(), "numpy": np.__version__, "numba": _numba_version(),
         "cases": cases,
     }
@@ -219,7 +268,39 @@ def table(result: dict) -> str:
     notes = ("truth!valid counts points the clearance margin removes (the truth ignores it); "
              "valid!truth and valid!reference must be 0. cold = first call on a fresh Workspace. "
              "first call = median over fresh Workspaces (no warm-up); the truth runs on the same points.")
-    return "\n".join([head, "", *rows, "", *size_rows, "", "Small-batch targets (first calls):", *verdicts, "", notes])
+    return "\n".join([head, "", *rows, "", *size_rows, "", "Small-batch targets (first calls):", *verdicts, "",
+                      *_small_call_lines(result), "", notes])
+
+
+def _statement(value: float, *names: str) -> str:
+    """"<= 2 us: PASS" for the first of ``names`` registered in ``benchmarks.targets``, or that none is."""
+    for name in names:
+        try:
+            t = target(name)
+        except KeyError:
+            continue
+        return f"{t.statement()}: {({True: 'PASS', False: 'MISS', None: 'no verdict'})[t.passes(value)]}"
+    return "no target registered"
+
+
+def _small_call_lines(result: dict) -> list[str]:
+    """The small-call table (warm calls, with their baselines) and the 10^6-point figure beside the bandwidth bound."""
+    bw = result["bandwidth"]
+    lines = ["Small calls (warm, one Workspace) [us per call, fastest of 7 x 20,000 calls]; baselines of the same run: input validation alone "
+             "(validate.as_points on the same input) and valid_xz on plain floats:", "",
+             "| case | (2,) | (1, 2) | (10, 2) | worst | as_points alone (worst) | valid_xz | target |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |"]
+    for label, c in result["cases"].items():
+        sc = c["small_calls"]
+        lines.append(f"| {label} | {sc['2']['us_per_call']:.2f} | {sc['1x2']['us_per_call']:.2f} | "
+                     f"{sc['10x2']['us_per_call']:.2f} | {sc['worst_us']:.2f} | {sc['as_points_us']:.2f} | "
+                     f"{sc['valid_xz_us']:.2f} | {_statement(sc['worst_us'], f'small_call_us_{label}')} |")
+    lines += ["", f"10^6 points: memory-bandwidth bound of the same {bw['bytes'] / 1e6:g} MB, numpy sum "
+                  f"{bw['sum_ns_per_point']:.2f} / copy {bw['copy_ns_per_point']:.2f} ns/point; Workspace.valid "
+                  + "; ".join(f"{label} {c['valid_ns_per_point']:.2f} ns/point "
+                              f"({_statement(c['valid_ns_per_point'], f'valid_ns_1e6_{label}', f'valid_ns_{label}')})"
+                              for label, c in result["cases"].items())]
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:

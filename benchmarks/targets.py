@@ -153,6 +153,13 @@ def _feasibility_targets() -> tuple[Target, ...]:
                           f"points ({case})"))
         out.append(Target(f"first_call_ns_1e6_{case}", "feasibility", f"{first}.ns_per_point_1e6", 10.0, "ns/point",
                           "<=", f"Workspace.valid per point, first call, 1e6 points ({case})"))
+        out.append(Target(f"small_call_us_{case}", "feasibility", f"cases.{case}.small_calls.worst_us", 2.0, "us", "<=",
+                          f"Workspace.valid per warm call, worst of a (2,) point and (1, 2), (10, 2) arrays ({case})",
+                          baseline=Baseline(f"cases.{case}.small_calls.as_points_us",
+                                            "input validation alone (validate.as_points), same inputs")))
+    out.append(Target("valid_ns_1e6_static", "feasibility", "cases.static.valid_ns_per_point", 3.0, "ns/point", "<=",
+                      "Workspace.valid, 1e6 points (static), warm, against the memory-bandwidth bound",
+                      baseline=Baseline("bandwidth.copy_ns_per_point", "numpy copy of the same 16 MB")))
     return tuple(out)
 
 
@@ -224,6 +231,12 @@ TARGETS: tuple[Target, ...] = _feasibility_targets() + (
            "the lift's planning, retiming, verification and CSV/JSON"),
           ("lift_figures", 0.5, "torso lift --object-distance-m 0.5 --payload-kg 10 --out DIR",
            "the lift with its three figures and view.html"))),
+    Target("capability_default_map_wall", "capability", "cli.default.map_s", 5.0, "s", "<=",
+           "torso capability with its default flags (every usable CPU): the certified map, 1 mm over 0-1.1 m, three "
+           "settings", baseline=Baseline("cli.jobs_1.map_s", "the same command with --jobs 1")),
+    Target("capability_default_total_wall", "capability", "cli.default.total_s", 10.0, "s", "<=",
+           "torso capability with its default flags: the map and its planned confirmations (every 50 mm)",
+           baseline=Baseline("cli.jobs_1.total_s", "the same command with --jobs 1")),
     Target("default_sweep_wall", "sweep", "session_wall_s", 300.0, "s", "<",
            "wall time of the full default sweep (torso bench default, from scratch); not checked by a benchmark: "
            "read it from that sweep's summary.json"),

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from dataclasses import replace
 
@@ -31,10 +32,20 @@ def register(sub) -> None:
     p.add_argument("--confirm-step-mm", type=float, default=50.0,
                    help="plan, retime and verify the lift at the found payload every this many mm (0: never; 50)")
     p.add_argument("--no-certify", action="store_true", help="skip the certified upper bound (faster, lower bound only)")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (1)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help=f"worker processes for the map and the confirmations (default: the usable CPUs, {usable_cpus()} "
+                        "here); the outputs are the same for any number")
     p.add_argument("--no-figures", action="store_true", help="write only the CSV and JSON")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=run)
+
+
+def usable_cpus() -> int:
+    """The CPUs this process may run on (``os.sched_getaffinity`` where available, else ``os.cpu_count``)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
 
 
 def _settings(text: str):
@@ -72,8 +83,9 @@ def run(args) -> int:
         raise InvalidInputError("--step-mm", f"must be in [0.1, 100] mm, got {args.step_mm:g}")
     if not (args.confirm_step_mm == 0.0 or args.step_mm <= args.confirm_step_mm <= 5000.0):
         raise InvalidInputError("--confirm-step-mm", f"must be 0 or in [--step-mm, 5000] mm, got {args.confirm_step_mm:g}")
-    if not (1 <= args.jobs <= 64):
-        raise InvalidInputError("--jobs", f"must be in [1, 64], got {args.jobs}")
+    jobs = min(usable_cpus(), 64) if args.jobs is None else args.jobs
+    if not (1 <= jobs <= 64):
+        raise InvalidInputError("--jobs", f"must be in [1, 64], got {jobs}")
     settings = _settings(args.settings)
     torso = resolve(args.torso)
     step = args.step_mm / 1000.0
@@ -81,11 +93,12 @@ def run(args) -> int:
     d = np.round(args.d_min_m + step * np.arange(n), 9)
     out = output_directory(args.out)
     t0 = time.perf_counter()
-    curves = cap.capability_map(settings, d, step_m=step, certify=not args.no_certify, jobs=args.jobs, torso=torso)
+    curves = cap.capability_map(settings, d, step_m=step, certify=not args.no_certify, jobs=jobs, torso=torso)
     t_map = time.perf_counter() - t0
     if args.confirm_step_mm:
         every = max(1, int(round(args.confirm_step_mm / args.step_mm)))
-        curves = [replace(c, confirm=cap.confirm_by_planning(c, c.distances_m[::every], torso=torso)) for c in curves]
+        confirms = cap.confirm_curves(curves, [c.distances_m[::every] for c in curves], torso=torso, jobs=jobs)
+        curves = [replace(c, confirm=done) for c, done in zip(curves, confirms)]
     t_all = time.perf_counter() - t0
     summary = {"robot": torso.name, "settings": [], "map_s": round(t_map, 3), "total_s": round(t_all, 3), "distances": int(d.size)}
     for c in curves:

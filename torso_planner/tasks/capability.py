@@ -24,7 +24,7 @@ import logging
 import multiprocessing as mp
 import re
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,6 +33,7 @@ import numpy as np
 from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
 from torso_planner.model.torso import Torso
+from torso_planner.workspace import compiled, parallel
 from torso_planner.workspace.workspace import Workspace
 
 from torso_planner.verify.check_basis import MAX_PAYLOAD_KG
@@ -140,16 +141,33 @@ def capability_curve(setting: CapabilitySetting, distances_m, *, torso: Torso | 
     """The largest payload for each distance of ``distances_m`` (evenly spaced, increasing) [m].
 
     ``torso``: the robot (None: Justin); ``reach``: None takes the robot's reach model."""
-    base = Torso.justin() if torso is None else torso
-    torso = setting.torso(base)
-    reach = (base.reach or ReachModel()) if reach is None else reach     # the robot's reach (Justin's if it has none)
+    base, reach = _robot(torso, reach)
     d = np.asarray(distances_m, dtype=float)
-    margins = setting.margins_obj()
+    cap, pose, t_grid = _lower_bound(setting, d, base, reach, step_m)
+    return _certified(setting, d, cap, pose, base, reach, certify, t_grid)
+
+
+def _robot(torso: Torso | None, reach: ReachModel | None) -> tuple[Torso, ReachModel]:
+    """(the robot, None: Justin; its reach model, Justin's if it has none, unless ``reach`` is given)."""
+    base = Torso.justin() if torso is None else torso
+    return base, ((base.reach or ReachModel()) if reach is None else reach)
+
+
+def _lower_bound(setting: CapabilitySetting, d: np.ndarray, base: Torso, reach: ReachModel, step_m: float):
+    """Step 1 for every distance of ``d`` at once: (top payload [kg] (N,), grasp pose (N, 2), seconds)."""
+    torso, margins = setting.torso(base), setting.margins_obj()
     t0 = time.perf_counter()
     cap, pose = grid_lower_bound(torso, reach, margins, d, step_m)
     cap, pose = refine_locally(torso, reach, margins, d, cap, pose, step_m)
-    cap = np.minimum(cap, MAX_PAYLOAD_KG)
-    t_grid = time.perf_counter() - t0
+    return np.minimum(cap, MAX_PAYLOAD_KG), pose, time.perf_counter() - t0
+
+
+def _certified(setting: CapabilitySetting, d: np.ndarray, cap: np.ndarray, pose: np.ndarray, base: Torso,
+               reach: ReachModel, certify: bool, t_grid: float) -> CapabilityCurve:
+    """Step 2 from step 1's ``cap``, ``pose`` (not modified): each distance on its own, so any split of
+    the distances gives the same numbers."""
+    torso, margins = setting.torso(base), setting.margins_obj()
+    cap, pose = np.array(cap, dtype=float), np.array(pose, dtype=float)
     ws_a = _workspace(torso, 0.0, margins)
 
     def holds(top_kg: float, dist: float) -> bool:
@@ -165,7 +183,7 @@ def capability_curve(setting: CapabilitySetting, distances_m, *, torso: Torso | 
     for i, dist in enumerate(d):
         c = cap[i]
         if not np.isfinite(c) or c < 0.0:
-            why = _why_none(torso, reach, dist, ws_a, margins) if certify else "no grid pose"
+            why = _why_none(reach, dist, ws_a) if certify else "no grid pose"
             if why is None:                      # a pose thinner than the grid: find it by bisection
                 c = _raise_by_bisection(holds, 0.0, dist)
                 pose[i] = pose_for(c, dist)
@@ -216,73 +234,118 @@ def _binding_at(torso, pose, top_kg, margins) -> str:
     return str(_workspace(torso, top_kg + CERTIFY_STEP_KG, margins).binding(pose))
 
 
-def _why_none(torso, reach, dist, ws_a, margins) -> str | None:
-    """What fails at the pose closest to valid when no pose holds even the bare upper body (a
-    certified search); None if a valid pose exists after all."""
-    ws_0 = _workspace(torso, 0.0, margins)
-    v, p = grasp_search(reach, dist, ws_a, ws_0, grid_m=0.05, stop_at_feasible=False)
+def _why_none(reach, dist, ws_a) -> str | None:
+    """What fails at the pose closest to valid when no pose holds even the bare upper body (a certified
+    search; ``ws_a``: the approach workspace, also the lift's at payload 0); None if a valid pose exists after all."""
+    v, p = grasp_search(reach, dist, ws_a, ws_a, grid_m=0.05, stop_at_feasible=False)
     if p is None:
         return "reach"
     if v >= 0.0:
         return None
     centre, radius = reach.disc(dist)
     slack = radius - float(np.hypot(*(p - centre)))
-    if slack <= min(float(ws_a.clearance(p)), float(ws_0.clearance(p))):
-        return "reach"
-    return str(ws_0.binding(p) if float(ws_0.clearance(p)) < float(ws_a.clearance(p)) else ws_a.binding(p))
+    return "reach" if slack <= float(ws_a.clearance(p)) else str(ws_a.binding(p))
 
 
-def confirm_by_planning(curve: CapabilityCurve, distances_m, *, torso: Torso | None = None, tol_kg: float = 0.1) -> dict:
+def confirm_by_planning(curve: CapabilityCurve, distances_m, *, torso: Torso | None = None, tol_kg: float = 0.1,
+                        jobs: int = 1) -> dict:
     """Plan, retime and verify the lift at the found payload at each of ``distances_m``; where that
     fails, bisect the payload down with ``solve_lift``. Returns {d: (status at the found payload,
-    largest payload whose lift succeeds [kg] or None)}."""
-    s = curve.setting
-    out = {}
-    for dist in np.asarray(distances_m, dtype=float):
-        i = int(np.argmin(np.abs(curve.distances_m - dist)))
-        m = curve.payload_kg[i]
-        if not np.isfinite(m):
-            continue
+    largest payload whose lift succeeds [kg] or None)}. ``jobs`` > 1: the distances in worker processes."""
+    return confirm_curves([curve], [distances_m], torso=torso, tol_kg=tol_kg, jobs=jobs)[0]
 
-        def ok(p):
-            task = LiftTask(object_distance_m=float(curve.distances_m[i]), payload_kg=float(p), margins=s.margins,
-                            torso="justin" if torso is None else torso,
-                            tau_limit_nm=s.tau_limit_nm, robust=s.robust,
-                            payload_tolerance_kg=s.payload_tolerance * float(p) if s.robust else None)
-            return solve_lift(task, export_rate_hz=1000.0)
-        first = ok(m)
-        motion = float(m) if first.ok else None
-        if not first.ok and ok(0.0).ok:
-            motion = _bisect(lambda p: ok(p).ok, 0.0, float(m), tol_kg)
-        out[float(curve.distances_m[i])] = (str(first.status), motion)
+
+def confirm_curves(curves, distances, *, torso: Torso | None = None, tol_kg: float = 0.1, jobs: int = 1) -> list:
+    """``confirm_by_planning`` of each curve at its distances (``distances[k]`` for ``curves[k]``), every
+    confirmation a task of its own (on ``jobs`` worker processes): the same dicts for any ``jobs``."""
+    work, where = [], []
+    for k, (curve, ds) in enumerate(zip(curves, distances)):
+        seen = set()
+        for dist in np.asarray(ds, dtype=float):
+            i = int(np.argmin(np.abs(curve.distances_m - dist)))
+            m = curve.payload_kg[i]
+            if np.isfinite(m) and i not in seen:          # a repeated distance: the same confirmation
+                seen.add(i)
+                work.append((curve.setting, float(curve.distances_m[i]), float(m), torso, tol_kg))
+                where.append((k, float(curve.distances_m[i])))
+    if jobs <= 1 or len(work) < 2:
+        results = [_confirm_task(*w) for w in work]
+    else:
+        with _pool(min(jobs, len(work))) as pool:
+            results = list(pool.map(_in_worker, [_confirm_task] * len(work), *zip(*work)))
+    out = [{} for _ in curves]
+    for (k, dist), r in zip(where, results):
+        out[k][dist] = r
     return out
 
 
-def _curve_chunk(args):
-    setting, distances, step_m, certify, torso = args
-    return capability_curve(setting, distances, step_m=step_m, certify=certify, torso=torso)
+def _confirm_task(s: CapabilitySetting, dist: float, m: float, torso, tol_kg: float) -> tuple[str, float | None]:
+    """(status of the lift at payload ``m``, largest payload whose lift succeeds [kg] or None) at one distance."""
+
+    def ok(p):
+        task = LiftTask(object_distance_m=dist, payload_kg=float(p), margins=s.margins,
+                        torso="justin" if torso is None else torso,
+                        tau_limit_nm=s.tau_limit_nm, robust=s.robust,
+                        payload_tolerance_kg=s.payload_tolerance * float(p) if s.robust else None)
+        return solve_lift(task, export_rate_hz=1000.0)
+    first = ok(m)
+    motion = m if first.ok else None
+    if not first.ok and ok(0.0).ok:
+        motion = _bisect(lambda p: ok(p).ok, 0.0, m, tol_kg)
+    return str(first.status), motion
+
+
+def _pool(jobs: int) -> ProcessPoolExecutor:
+    """Worker processes, forked: they start with this process's imports and its compiled run time."""
+    compiled.warm_up()
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork"))
+
+
+CERTIFY_TASKS_PER_JOB = 4
+"""With worker processes, each curve's certification is split into this many tasks per worker (the
+distances differ in cost: small tasks balance the load)."""
+
+
+def _in_worker(fn, *args):
+    """``fn(*args)`` in a worker process: one feasibility thread (the processes use the cores)."""
+    with parallel.configure(n_threads=1):
+        return fn(*args)
 
 
 def capability_map(settings, distances_m, *, step_m: float = 0.001, certify: bool = True, jobs: int = 1,
                    torso: Torso | None = None) -> list:
-    """``capability_curve`` for each setting (on ``torso``, None: Justin); with ``jobs`` > 1 the
-    distances are split into contiguous chunks computed in worker processes (fork), then joined."""
+    """``capability_curve`` for each setting (on ``torso``, None: Justin). With ``jobs`` > 1, on worker
+    processes: each setting's grid lower bound over all distances is one task, then its certification
+    is split into contiguous chunks of distances; the curves are the same for any ``jobs``."""
     d = np.asarray(distances_m, dtype=float)
-    if jobs <= 1 or d.size < 2 * jobs:
+    if jobs <= 1 or d.size < 2:
         return [capability_curve(s, d, step_m=step_m, certify=certify, torso=torso) for s in settings]
-    chunks = np.array_split(d, jobs)
-    work = [(s, c, step_m, certify, torso) for s in settings for c in chunks if c.size]
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork")) as pool:
-        parts = list(pool.map(_curve_chunk, work))
-    out = []
-    for k, s in enumerate(settings):
-        ps = parts[k * len(chunks):(k + 1) * len(chunks)]
-        t = {key: sum(p.timings.get(key, 0) for p in ps) for key in ps[0].timings}
-        out.append(CapabilityCurve(s, np.concatenate([p.distances_m for p in ps]),
-                                   np.concatenate([p.payload_kg for p in ps]), np.concatenate([p.upper_kg for p in ps]),
-                                   tuple(b for p in ps for b in p.binding), np.concatenate([p.pose_m for p in ps]),
-                                   timings=t))
-    return out
+    base, reach = _robot(torso, None)
+    n_chunks = min(d.size, CERTIFY_TASKS_PER_JOB * jobs)
+    parts: list[list] = [[] for _ in settings]
+    t_grid = [0.0] * len(settings)
+    with _pool(jobs) as pool:
+        grids = {pool.submit(_in_worker, _lower_bound, s, d, base, reach, step_m): k for k, s in enumerate(settings)}
+        certs = []
+        for f in as_completed(grids):                 # certify a setting as soon as its lower bound is known
+            k = grids[f]
+            cap, pose, t_grid[k] = f.result()
+            for idx in np.array_split(np.arange(d.size), n_chunks):
+                certs.append((k, pool.submit(_in_worker, _certified, settings[k], d[idx], cap[idx], pose[idx], base,
+                                             reach, certify, 0.0)))
+        for k, f in certs:
+            parts[k].append(f.result())
+    return [_joined(s, ps, t_grid[k]) for k, (s, ps) in enumerate(zip(settings, parts))]
+
+
+def _joined(setting: CapabilitySetting, ps: list, t_grid: float) -> CapabilityCurve:
+    """One curve of the parts of a curve (``CapabilityCurve``s of consecutive distances, in order)."""
+    t = {"grid_s": t_grid, "certify_s": sum(p.timings["certify_s"] for p in ps),
+         "n_raised": sum(p.timings["n_raised"] for p in ps)}
+    return CapabilityCurve(setting, np.concatenate([p.distances_m for p in ps]),
+                           np.concatenate([p.payload_kg for p in ps]), np.concatenate([p.upper_kg for p in ps]),
+                           tuple(b for p in ps for b in p.binding), np.concatenate([p.pose_m for p in ps]),
+                           timings=t)
 
 
 def write_csv(curves, path):

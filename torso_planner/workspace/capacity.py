@@ -20,6 +20,7 @@ import numpy as np
 from torso_planner.validate import as_points
 from torso_planner.model.margins import Margins
 from torso_planner.model.torso import GRAVITY_M_S2, Torso
+from torso_planner.workspace import compiled
 
 
 def payload_capacity_kg(torso: Torso, margins: Margins, tau_limits_nm, points) -> np.ndarray | float:
@@ -38,9 +39,15 @@ def payload_capacity_kg(torso: Torso, margins: Margins, tau_limits_nm, points) -
     lim = np.asarray(tau_limits_nm, dtype=float)
     q, reach = torso.ik(arr)
     j = torso.jacobian(np.nan_to_num(q))                      # (N, 2, 2): rows x, z; columns q2, q3
+    g, a, f, tm = GRAVITY_M_S2, margins.accel_margin_m_s2, margins.force_margin_n, margins.tau_margin_nm
+    fns = compiled.active()
+    if fns is not None:                                       # the loop below, point by point, compiled
+        cap = np.empty(arr.shape[0])
+        fns["capacity"](np.ascontiguousarray(j), np.ascontiguousarray(reach),
+                        np.array([g, a, f, tm, torso.upper_body_mass_kg, *lim.ravel()]), cap)
+        return float(cap[0]) if single else cap
     jz = j[:, 1, :]                                           # (N, 2)
     jn = np.linalg.norm(j, axis=1)                            # (N, 2): |J_2| = |p|, |J_3| = l3
-    g, a, f, tm = GRAVITY_M_S2, margins.accel_margin_m_s2, margins.force_margin_n, margins.tau_margin_nm
     m_lo = np.full(arr.shape[0], -np.inf)                     # bounds on M = upper body + payload
     m_hi = np.full(arr.shape[0], np.inf)
     ok = reach.copy()

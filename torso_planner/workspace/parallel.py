@@ -31,6 +31,17 @@ _pool: list[ThreadPoolExecutor | None] = [None]
 _pool_lock = threading.Lock()
 
 
+def _forget_pool_after_fork() -> None:
+    """In a forked child the parent's pool threads do not exist: start a new pool there on first use."""
+    global _pool_lock
+    _pool[0] = None
+    _pool_lock = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool_after_fork)
+
+
 def chunk_points() -> int:
     """Rows per chunk."""
     return _state["chunk"]

@@ -8,9 +8,13 @@ semicircles, each with the margins' shifts -- and answers for batches of TCP poi
   (``torso_planner.workspace.compiled``, when numba is installed), else numpy in chunks
   (``valid_reference``, the reference implementation) with the cell table
   (``torso_planner.workspace.cell_table``) for big batches; a single point or a few take the per-point test
-  (``point_test``), which is also ``valid_xz``, OMPL's per-state callback.
+  (``point_test``), which is also ``valid_xz``, OMPL's per-state callback. A (2,) point or a
+  C-contiguous (N, 2) float64 array goes to the compiled kernel as it is: the kernel checks the
+  values (a NaN or inf sends the call to ``validate.as_points``, which raises), so a small call
+  costs about a microsecond and a big batch no validation pass.
 * ``constraint_table`` / ``clearance`` / ``binding``: signed distances per constraint (each
-  constraint's ``columns``), their row minimum and argmin.
+  constraint's ``columns``), their row minimum and argmin; with numba, compiled from
+  ``point_columns`` (the same values bit for bit).
 * ``explain``: the binding constraint in natural units (``torso_planner.workspace.explain``).
 
 How the exact Cartesian test works (no trigonometry at run time): see ``constraints/elbow.py``
@@ -33,6 +37,7 @@ from torso_planner.workspace.explain import Verdict, explain
 from torso_planner.workspace.geometry import Arc, Line
 from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
+from torso_planner.workspace.point_columns import PointColumns
 from torso_planner.workspace.point_test import PointTest
 from torso_planner.model.torso import Torso
 from torso_planner.validate import as_points, expect_type, torque_limits
@@ -41,11 +46,36 @@ __all__ = ["Workspace", "Verdict"]
 
 SMALL_BATCH = 16
 """Without the compiled kernel, batches of at most this many points take the per-point test (numpy's
-fixed cost of about 30 us per call is more than 16 pure-Python tests)."""
+fixed cost of about 30 us per call is more than 16 pure-Python tests); with it, they take one kernel
+call without the thread-pool bookkeeping."""
 COMPILED_CHUNK_FACTOR = 8
 """The compiled kernel's thread tasks are this many numpy chunks long (it costs about 3-5 ns per
 point, so a task of 8 x 16384 rows is about 0.5 ms)."""
 _TABLE_LOCK = threading.Lock()   # module level, so that a Workspace stays picklable
+_F64, _BOOL = np.dtype(np.float64), np.dtype(np.bool_)
+
+
+def _plain(points) -> np.ndarray | None:
+    """``points`` when the compiled kernels can take it as it is -- a C-contiguous float64 ndarray of
+    shape (2,) or (N, 2) (they check the values: a NaN or inf makes them return False, and the caller
+    then validates with ``as_points``, which raises) -- else None."""
+    if type(points) is np.ndarray and points.dtype is _F64 and points.flags.c_contiguous:
+        shape = points.shape
+        if shape == (2,) or (len(shape) == 2 and shape[1] == 2):
+            return points
+    return None
+
+
+def _run_rows(kern, arr: np.ndarray, dtype, width: int | None, cols: PointColumns) -> np.ndarray | None:
+    """A compiled table kernel on C-contiguous float64 (n, 2) (or (2,)) points into a new (n,) array of
+    ``dtype`` (or (n, width)), in chunks on the thread pool for big n; None if a coordinate is not finite."""
+    n = arr.shape[0] if arr.ndim == 2 else 1
+    out = np.empty((n, width) if width else n, dtype=dtype)
+    if arr.ndim == 1 or n <= 2 * parallel.chunk_points():
+        return out if kern(arr, out, cols.arcs, cols.tp) else None
+    finite = []
+    parallel.for_chunks(n, lambda i, j: finite.append(kern(arr[i:j], out[i:j], cols.arcs, cols.tp)))
+    return out if all(finite) else None
 
 
 class Workspace:
@@ -114,6 +144,7 @@ class Workspace:
             self._fast_xz = compiled.point_function(self._p, self._rows)
         self._cells: CellTable | None = None
         self._cells_seen = 0
+        self._columns: PointColumns | None = None     # the compiled table's parameters, packed on first use
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -165,20 +196,42 @@ class Workspace:
                 return self._cells.valid(arr, self._reference)
         return self._reference(arr)
 
-    def _valid_compiled(self, arr: np.ndarray) -> np.ndarray:
-        arr = np.ascontiguousarray(arr, dtype=float)
+    def _valid_compiled(self, kern, arr: np.ndarray) -> np.ndarray | None:
+        """The compiled kernel on C-contiguous float64 (n, 2) points, threaded in big chunks; None if a
+        coordinate is not finite."""
         n = arr.shape[0]
         p, rows = self._p, self._rows
+        out = np.empty(n, dtype=bool)
         chunk = COMPILED_CHUNK_FACTOR * parallel.chunk_points()
         if n <= 2 * chunk:
-            return compiled.valid_points(arr, p, rows)
-        out = np.empty(n, dtype=bool)
-        parallel.for_chunks(n, lambda i, j: compiled.valid_points(arr[i:j], p, rows, out[i:j]), chunk)
-        return out
+            return out if kern(arr, out, p, rows) else None
+        finite = []
+        parallel.for_chunks(n, lambda i, j: finite.append(kern(arr[i:j], out[i:j], p, rows)), chunk)
+        return out if all(finite) else None
 
     # --------------------------------------------------------- public API
     def valid(self, points) -> np.ndarray | bool:
         """Validity of TCP points: (2,) -> bool, (N, 2) -> (N,) bool."""
+        fns = compiled.active()
+        if fns is not None:
+            if type(points) is np.ndarray and points.dtype is _F64:   # as it is: no conversion, no validation pass
+                shape = points.shape
+                if shape == (2,):
+                    x, z = points.tolist()
+                    if math.isfinite(x) and math.isfinite(z):
+                        return fns["point"](x, z, self._p, self._rows)
+                elif len(shape) == 2 and shape[1] == 2 and points.flags.c_contiguous:
+                    if shape[0] <= SMALL_BATCH:                         # one kernel call, which checks the values
+                        out = np.empty(shape[0], _BOOL)
+                        if fns["valid"](points, out, self._p, self._rows):
+                            return out
+                    else:
+                        ok = self._valid_compiled(fns["valid"], points)
+                        if ok is not None:
+                            return ok
+            arr, single = as_points(points)      # converts, checks; raises on NaN or inf
+            ok = self._valid_compiled(fns["valid"], np.ascontiguousarray(arr))
+            return bool(ok[0]) if single else ok
         if type(points) is np.ndarray and points.shape == (2,) and points.dtype == np.float64:
             x, z = float(points[0]), float(points[1])          # a single point: no array validation needed
             if math.isfinite(x) and math.isfinite(z):
@@ -186,8 +239,6 @@ class Workspace:
         arr, single = as_points(points)
         if single:
             return self.valid_xz(float(arr[0, 0]), float(arr[0, 1]))
-        if compiled.available():
-            return self._valid_compiled(arr)
         if arr.shape[0] <= SMALL_BATCH:
             f = self.point_test.valid_xz
             return np.array([f(x, z) for x, z in arr.tolist()], dtype=bool)
@@ -229,6 +280,20 @@ class Workspace:
         tau[~reach] = np.nan
         return tau[0] if single else tau
 
+    def _compiled_rows(self, kern, points, dtype, width: int | None = None) -> tuple[np.ndarray, bool]:
+        """(``kern`` on every point -- (N,) of ``dtype``, or (N, width) --, was_single): a compiled table
+        kernel (``compiled.kernel``) on the points as they are if it can take them, else validated first."""
+        cols = self._columns
+        if cols is None:
+            cols = self._columns = PointColumns.of(self)
+        arr = _plain(points)
+        if arr is not None:
+            out = _run_rows(kern, arr, dtype, width, cols)
+            if out is not None:
+                return out, arr.ndim == 1
+        arr, single = as_points(points)               # raises on a NaN or inf
+        return _run_rows(kern, np.ascontiguousarray(arr), dtype, width, cols), single
+
     def _table_chunk(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
         """``constraint_table`` of points (x, z), each (n,), *transposed*: (K, n) [m], rows as ``names``."""
         p = self.elbow.at(x, z)
@@ -262,6 +327,10 @@ class Workspace:
         (|F| + rho = 0: tau2 = 0 everywhere) that excludes 0: the valid set is then empty.
         Computed in chunks (memory O(chunk) beyond the (N, K) result), threaded for big N.
         """
+        fns = compiled.active()
+        if fns is not None:
+            tab, _ = self._compiled_rows(fns["table"], points, float, len(self.names))
+            return tab
         arr, _ = as_points(points)
         x, z = arr[:, 0], arr[:, 1]
         table = parallel.map_chunks(arr.shape[0], lambda i, j: self._table_chunk(x[i:j], z[i:j]).T, float,
@@ -280,6 +349,10 @@ class Workspace:
         1-Lipschitz, and its sign is ``valid`` off the boundary. Chunked and threaded like
         ``valid``: memory O(chunk) beyond the (N,) result.
         """
+        fns = compiled.active()
+        if fns is not None:
+            c, single = self._compiled_rows(fns["clearance"], points, float)
+            return float(c[0]) if single else c
         arr, single = as_points(points)
         x, z = arr[:, 0], arr[:, 1]
         c = parallel.map_chunks(arr.shape[0], lambda i, j: min_rows(self._table_chunk(x[i:j], z[i:j])), float)
@@ -292,9 +365,14 @@ class Workspace:
         outside the Table II region a kinematic constraint is named by the nearest arc).
         Chunked and threaded like ``clearance``.
         """
-        arr, single = as_points(points)
-        x, z = arr[:, 0], arr[:, 1]
-        idx = parallel.map_chunks(arr.shape[0], lambda i, j: argmin_rows(self._table_chunk(x[i:j], z[i:j])), np.int8)
+        fns = compiled.active()
+        if fns is not None:
+            idx, single = self._compiled_rows(fns["binding"], points, np.int8)
+        else:
+            arr, single = as_points(points)
+            x, z = arr[:, 0], arr[:, 1]
+            idx = parallel.map_chunks(arr.shape[0], lambda i, j: argmin_rows(self._table_chunk(x[i:j], z[i:j])),
+                                      np.int8)
         names = np.asarray(self.names, dtype=object)[idx]
         return str(names[0]) if single else names
 
