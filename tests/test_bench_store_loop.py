@@ -80,6 +80,5 @@ def test_the_executor_is_closed_when_storing_fails_or_is_interrupted(tmp_path, r
 
 def test_only_the_store_loop_appends_records():
     root = Path(__file__).resolve().parents[1] / "torso_planner" / "sweep"
-    writers = sorted(f.name for f in root.rglob("*.py") if ".append(rec" in f.read_text() and "store" in f.read_text()
-                     and re.search(r"\bstore\.append\(", f.read_text()))
+    writers = sorted(f.name for f in root.rglob("*.py") if re.search(r"\bstore\.append(_many)?\(", f.read_text()))
     assert writers == ["run.py"]

@@ -1,9 +1,15 @@
 """The local executor of a sweep: ``jobs`` worker children on this machine (default: all cores).
 
-Each child (``torso_planner.sweep.worker``) runs one run at a time; the parent waits on all of them
-with ``select``, bounded by the earliest per-run deadline, so a run past the timeout is killed
-(recorded ``run_timeout``) while the others go on; a dead child's run is recorded ``crashed``.
-A finished child gets the next pending run at once. Records go to ``sweep_run.execute``.
+Each child (``torso_planner.sweep.worker``) gets the pending runs in batches (``batch_size`` runs per
+message) and reports every run the moment it is done; a child gets its next batch while it still has
+``LOW_WATER`` runs to go, so it never waits for the parent (a run that fails in a few ms pays neither
+a pipe round trip nor the parent's store write). Near the end the batches shrink to one run and only
+idle children get work, so that the children finish together. The parent waits on all of them with
+``select``, bounded by the earliest per-run deadline: a run past the timeout is killed with its child
+(recorded ``run_timeout``), a dead child's run is recorded ``crashed``, and in both cases the runs of
+its batches that had not started go back to the front of the queue (the next batch starts a fresh
+child). Records go to ``sweep_run.execute``, everything that arrived together as one list (stored
+with one write and one fsync).
 """
 from __future__ import annotations
 
@@ -19,9 +25,38 @@ from torso_planner.sweep.run import RunSummary, check_jobs, execute
 from torso_planner.sweep.store import SweepStore
 from torso_planner.sweep.worker import WorkerChild
 
+MAX_BATCH = 16
+"""Most runs in one message to a child."""
+LOW_WATER = 4
+"""A child gets its next batch when it has at most this many runs to go (the one executing included)."""
 
-def local_records(pending: list[Run], jobs: int, timeout_s: float, worker_log=None) -> Iterator[dict]:
-    """The records of ``pending`` as ``jobs`` local worker children finish them (an ``Executor``).
+
+def batch_size(n_queued: int, jobs: int) -> int:
+    """Runs in the next batch: a share of the queue small enough for the children to end together, 1..MAX_BATCH."""
+    return max(1, min(MAX_BATCH, n_queued // (2 * jobs)))
+
+
+def refill(children: list[WorkerChild], queue: deque, jobs: int) -> None:
+    """Send a batch from ``queue`` to each child that is low on runs (only idle ones once few are queued)."""
+    for c in children:
+        low = min(LOW_WATER, len(queue) // jobs)
+        if queue and len(c.runs) <= low:
+            c.send([queue.popleft() for _ in range(min(batch_size(len(queue), jobs), len(queue)))])
+
+
+def _wait(busy: list[WorkerChild], timeout_s: float) -> list[WorkerChild]:
+    """Wait (at most until the earliest run deadline) for output of ``busy``; write queued input as pipes take it."""
+    writers = {c.proc.stdin.fileno(): c for c in busy if c.wants_write}
+    wait = min(c.time_left(timeout_s) for c in busy) + 0.01
+    readable, writable, _ = select.select(busy, list(writers), [], wait)
+    for fd in writable:
+        writers[fd].flush_input()
+    return readable
+
+
+def local_records(pending: list[Run], jobs: int, timeout_s: float, worker_log=None) -> Iterator[list[dict]]:
+    """The records of ``pending`` as ``jobs`` local worker children finish them (an ``Executor``: it yields
+    lists, the records that arrived together).
 
     Args:
         pending: runs to execute (at least one).
@@ -34,29 +69,33 @@ def local_records(pending: list[Run], jobs: int, timeout_s: float, worker_log=No
     queue = deque(pending)
     errf = open(worker_log, "a", encoding="utf-8") if worker_log is not None else None
     children = [WorkerChild(stderr=errf) for _ in range(min(int(jobs), len(queue)))]
+    n = len(children)
     try:
         for ch in children:            # start them all first: their imports run in parallel
             ch.start()
-        for ch in children:
-            ch.send(queue.popleft())
+        refill(children, queue, n)
         while True:
-            busy = [c for c in children if c.run is not None]
+            busy = [c for c in children if c.runs]
             if not busy:
                 break
-            wait = min(c.time_left(timeout_s) for c in busy) + 0.01
-            ready, _, _ = select.select(busy, [], [], wait)
-            finished = [(c, c.receive()) for c in ready]
-            finished += [(c, c.kill_for_timeout(timeout_s)) for c in busy if c not in ready and c.timed_out(timeout_s)]
-            for c, rec in finished:
-                yield rec
-                if queue:
-                    c.send(queue.popleft())
+            readable = _wait(busy, timeout_s)
+            delivered = []
+            for c in busy:
+                if c in readable or c.timed_out(timeout_s):
+                    got = c.collect() if c in readable else c.expire(timeout_s)
+                    delivered += got.records
+                    queue.extendleft(reversed(got.unfinished))
+            refill(children, queue, n)     # before the parent stores: the children go on meanwhile
+            if delivered:
+                yield delivered
     finally:
         for c in children:
-            if c.run is not None:
+            if c.runs:
                 c.kill()
             else:
-                c.close()
+                c.close_input()        # all asked first: they exit in parallel
+        for c in children:
+            c.close()
         if errf is not None:
             errf.close()
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from torso_planner.errors import InvalidInputError
 from torso_planner.sweep.scenes import FAMILY_PARAMETERS, scene_fields
-from torso_planner.workspace.workspace import Workspace
+from torso_planner.workspace import cache as models
 from torso_planner.workspace.paths import min_clearance_along
 from torso_planner.status import Status
 
@@ -74,9 +74,16 @@ CLEARANCE_SPACING_M = 0.01
 """Sample spacing for the path clearance [m] (the same as ``torso_planner.plan.tcp_plan``'s metric)."""
 
 
+_WORKER_NAME: dict[int, str] = {}
+
+
 def worker_name() -> str:
     """``host:pid`` of this process (the ``worker`` field)."""
-    return f"{socket.gethostname()}:{os.getpid()}"
+    pid = os.getpid()
+    name = _WORKER_NAME.get(pid)
+    if name is None:
+        name = _WORKER_NAME[pid] = f"{socket.gethostname()}:{pid}"
+    return name
 
 
 def params_of(run) -> dict:
@@ -131,7 +138,8 @@ def record_of(run, result, wall_s: float) -> dict:
 
     Clearances [m] are in the workspace each phase was planned in (``LiftTask.phase_load``: the
     upper body for the approach, the top of the payload interval for the lift; in a scene, the
-    payload interval's top for the phases that hold the payload, the upper body for the others), sampled every ``CLEARANCE_SPACING_M`` along the planned TCP path; the
+    payload interval's top for the phases that hold the payload, the upper body for the others: the
+    cached ``torso_planner.workspace.cache.workspace``), sampled every ``CLEARANCE_SPACING_M`` along the planned TCP path; the
     record's ``min_clearance_m`` is the smaller of the path's and the grasp pose's.
     """
     rec = empty_record(run)
@@ -167,7 +175,7 @@ def record_of(run, result, wall_s: float) -> dict:
         if p.tcp_path is None:
             continue
         load = (lift_load if held[p.name] else approach_load) if p.name in held else task.phase_load(p.name)
-        ws = Workspace(torso, load, torso.tau_limits_nm, margins)
+        ws = models.workspace(torso, load, torso.tau_limits_nm, margins)    # cached: equal parameters, equal workspace
         path = np.asarray(p.tcp_path, float)
         if path.ndim == 2 and path.shape[1] == 3:           # a scene phase: (q1, x, z) -> the sagittal (x, z)
             path = path[:, 1:]

@@ -3,7 +3,8 @@
 An executor turns the runs not yet on disk into a stream of records, in the order they finish:
 ``sweep_local.run_local`` (worker children on this machine) and ``sweep_dask.run_dask`` (a Dask
 cluster). Both hand that stream to ``execute``, the only place where records are appended to the
-``SweepStore`` (each flushed and fsynced before the next), shown on the progress bar and counted
+``SweepStore`` (flushed and fsynced before the next ones; the records that arrived together with
+one write and one fsync), shown on the progress bar and counted
 into the session's ``RunSummary``. Runs already in the store are skipped (a resumed sweep), and an
 executor is not started at all when nothing is pending.
 
@@ -27,8 +28,9 @@ from torso_planner.sweep.store import SweepStore
 
 log = logging.getLogger(__name__)
 
-Executor = Callable[[list[Run]], Iterator[dict]]
-"""An executor: the pending runs -> a generator of their records as they finish (one each, any order).
+Executor = Callable[[list[Run]], Iterator[dict | list[dict]]]
+"""An executor: the pending runs -> a generator of their records as they finish (one each, any order),
+each yielded alone or in a list of the records that arrived together (stored with one fsync).
 
 ``execute`` closes the generator when it stops early (Ctrl-C, an error while storing), so the
 executor's ``finally`` blocks stop its workers."""
@@ -86,11 +88,13 @@ def execute(runs, store: SweepStore, executor: Executor, *, progress: Progress |
     if pending:
         stream = executor(pending)
         try:
-            for rec in stream:
-                store.append(rec)
-                prog.update(rec)
-                counts[rec["status"]] += 1
-                n_ok += bool(rec["success"])
+            for item in stream:
+                batch = item if isinstance(item, list) else [item]
+                store.append_many(batch)
+                for rec in batch:
+                    prog.update(rec)
+                    counts[rec["status"]] += 1
+                    n_ok += bool(rec["success"])
         finally:
             close = getattr(stream, "close", None)
             if close is not None:

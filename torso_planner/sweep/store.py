@@ -1,8 +1,9 @@
 """Incremental, resumable output of a sweep: one JSON line per finished run, on disk at once.
 
 ``SweepStore(out_dir)`` keeps ``runs.jsonl`` in ``out_dir``: every finished run is appended as one
-line and flushed + fsynced before the next is accepted, so killing the sweep (Ctrl-C, kill -9, a
-power cut) loses at most the runs that were still executing. On restart, ``done_ids()`` lists the
+line and flushed + fsynced before the next is accepted (the runs that arrived together in one
+write and one fsync: ``append_many``), so killing the sweep (Ctrl-C, kill -9, a power cut) loses
+at most the runs that were still executing. On restart, ``done_ids()`` lists the
 runs already on disk, which the runner skips. A torn last line (a kill in the middle of a write) is
 cut off when the store is opened. Any other line that is not a run record (not JSON, or JSON that
 is not an object with a string ``run_id``, a boolean ``success`` and a string ``status``: a foreign
@@ -35,6 +36,8 @@ from torso_planner.sweep.lock import SweepLockedError, other_writer
 from torso_planner.sweep.records import FIELDS, run_params_of
 
 log = logging.getLogger(__name__)
+
+_FIELD_SET = frozenset(FIELDS)
 
 JSONL_NAME = "runs.jsonl"
 CSV_NAME = "runs.csv"
@@ -168,28 +171,44 @@ class SweepStore:
     # ------------------------------------------------------------ writing
     def append(self, record: dict) -> None:
         """Write one finished run (flush + fsync before returning). A run id already on disk is ignored."""
+        self.append_many([record])
+
+    def append_many(self, records) -> None:
+        """Write finished runs with one write, one flush and one fsync (records that arrived together).
+
+        A run id already on disk (or twice in ``records``) is written once. A record with no run id or an
+        unknown field raises ``InvalidInputError`` after the records before it are written."""
         if self.read_only:
             raise InvalidInputError("store", f"{self.path} was opened read-only")
-        rid = record.get("run_id")
-        if not rid:
-            raise InvalidInputError("record", f"has no run_id: {sorted(record)[:5]}...")
-        if rid in self._records:
-            log.warning("run %s is already on disk; not writing it twice", rid)
-            return
-        unknown = set(record) - set(FIELDS)
-        if unknown:
-            raise InvalidInputError("record", f"unknown field(s) {', '.join(sorted(unknown))}")
-        line = json.dumps({k: _clean(record.get(k, math.nan)) for k in FIELDS}, allow_nan=False) + "\n"
+        lines: dict[str, str] = {}
+        try:
+            for record in records:
+                rid = record.get("run_id")
+                if not rid:
+                    raise InvalidInputError("record", f"has no run_id: {sorted(record)[:5]}...")
+                if rid in self._records or rid in lines:
+                    log.warning("run %s is already on disk; not writing it twice", rid)
+                    continue
+                unknown = record.keys() - _FIELD_SET
+                if unknown:
+                    raise InvalidInputError("record", f"unknown field(s) {', '.join(sorted(unknown))}")
+                lines[rid] = json.dumps({k: _clean(record.get(k, math.nan)) for k in FIELDS}, allow_nan=False) + "\n"
+        finally:
+            if lines:
+                self._write("".join(lines.values()))
+                for rid, line in lines.items():
+                    self._records[rid] = _restore(json.loads(line))
+
+    def _write(self, text: str) -> None:
         if self._fh is None:
             other = other_writer(self.out_dir)
             if other is not None:
                 raise SweepLockedError(self.out_dir, other)
             self._fh = open(self.path, "a", encoding="utf-8")
-        self._fh.write(line)
+        self._fh.write(text)
         self._fh.flush()
         if self.fsync:
             os.fsync(self._fh.fileno())
-        self._records[rid] = _restore(json.loads(line))
 
     def close(self) -> None:
         if self._fh is not None:
