@@ -237,6 +237,14 @@ TARGETS: tuple[Target, ...] = _feasibility_targets() + (
     Target("capability_default_total_wall", "capability", "cli.default.total_s", 10.0, "s", "<=",
            "torso capability with its default flags: the map and its planned confirmations (every 50 mm)",
            baseline=Baseline("cli.jobs_1.total_s", "the same command with --jobs 1")),
+    Target("sweep_speedup_vs_serial", "throughput", "default_sweep_full.speedup_all_cores_vs_serial", 1.8, "x", ">=",
+           "the default sweep (torso bench default, 3400 runs; python -m benchmarks throughput --full) on all cores "
+           "against the serial in-process loop of solve_lift in the same run (worker start-up, records and the "
+           "fsynced store included)"),
+    Target("default_sweep_wall_all_cores", "throughput", "default_sweep_full.executor_{jobs}_workers.wall_s", 40.0, "s",
+           "<=", "wall time of the default sweep's 3400 runs on all cores (run_local into a fresh store, worker "
+           "start-up included; no tables, logs or figures): python -m benchmarks throughput --full",
+           baseline=Baseline("default_sweep_full.serial_in_process.wall_s", "serial in-process loop")),
     Target("default_sweep_wall", "sweep", "session_wall_s", 300.0, "s", "<",
            "wall time of the full default sweep (torso bench default, from scratch); not checked by a benchmark: "
            "read it from that sweep's summary.json"),
