@@ -11,7 +11,7 @@ import pytest
 import torso_planner
 
 ROOT = Path(torso_planner.__file__).resolve().parent
-FOUNDATION = ("errors", "status", "validate", "files", "toml_text", "plotting", "numba_cache")
+FOUNDATION = ("errors", "status", "validate", "files", "toml_text", "plotting", "numba_cache", "lazy")
 STAGES = ("model", "workspace", "world", "plan", "retime", "verify", "tasks", "control", "execute", "view", "sweep",
           "cli")
 """Data-flow order: a stage may import the foundation, itself and the stages before it."""

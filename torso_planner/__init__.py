@@ -15,7 +15,7 @@ OMPL, TOPP-RA or MuJoCo)::
 """
 from __future__ import annotations
 
-import importlib
+from torso_planner.lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -58,17 +58,4 @@ _EXPORTS = {
 
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name: str):
-    """Import a public name from the module that defines it, on first use (PEP 562)."""
-    try:
-        module, _, attr = _EXPORTS[name].partition(":")
-    except KeyError:
-        raise AttributeError(f"module 'torso_planner' has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), attr or name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

@@ -28,7 +28,7 @@ over (N, 3) arrays returning (N, 3) torques [N m] (``TorsoDynamics`` is the one 
 """
 from __future__ import annotations
 
-import importlib
+from torso_planner.lazy import lazy_exports
 
 _EXPORTS = {"retime": "torso_planner.retime.solve", "RetimeResult": "torso_planner.retime.result",
             "Trajectory": "torso_planner.retime.trajectory",
@@ -38,12 +38,4 @@ _EXPORTS = {"retime": "torso_planner.retime.solve", "RetimeResult": "torso_plann
 (what a margin means, which the file check needs) does not load TOPP-RA, scipy and matplotlib."""
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name: str):
-    try:
-        module = _EXPORTS[name]
-    except KeyError:
-        raise AttributeError(f"module 'torso_planner.retime' has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

@@ -5,21 +5,8 @@
 """
 from __future__ import annotations
 
-import importlib
+from torso_planner.lazy import lazy_exports
 
 _EXPORTS = {"write_junit": "torso_planner.verify.junit"}
 
-
-def __getattr__(name: str):
-    """Import a name from the module that defines it, on first use (PEP 562)."""
-    try:
-        module = _EXPORTS[name]
-    except KeyError:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

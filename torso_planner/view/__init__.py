@@ -17,23 +17,10 @@ it when it does not.
 """
 from __future__ import annotations
 
-import importlib
+from torso_planner.lazy import lazy_exports
 
 _EXPORTS = {"page_html": "torso_planner.view.page", "write_view": "torso_planner.view.page"}
 
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name: str):
-    """Import a public name from the module that defines it, on first use (PEP 562)."""
-    try:
-        module = _EXPORTS[name]
-    except KeyError:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
