@@ -20,7 +20,10 @@ continuous, zero at both ends) keeps the rate bound, by a short sequence of line
 
 The gridpoint times t_i and interval times dt_i depend on x: they are taken from the previous
 solution (sequential linear programming, starting from TOPP-RA's law, with a trust region from
-the second program on; HiGHS through ``highspy``), until the duration changes by less than ``LP_TOLERANCE``. The result is
+the second program on; HiGHS through ``highspy``), until the duration changes by less than
+``LP_TOLERANCE``. The rows of each program are assembled, and their slack at a solution computed, by
+compiled kernels (``torso_planner.retime.rate_rows``), bit for bit what the numpy assembly of this
+module (``_Problem.reference_rows``) gives; HiGHS's runs are most of a program's time. The result is
 an approximation of the continuous problem, so it proves nothing by itself: the caller
 (``torso_planner.tasks.rate_limited``) judges the averaged law with the closed-form torques,
 verifies it densely with the proven bounds between samples, and tightens rho or the torque limits
@@ -37,6 +40,7 @@ from dataclasses import dataclass
 import highspy
 import numpy as np
 
+from torso_planner.retime import rate_rows
 from torso_planner.retime.constraints import BatchedTorqueConstraint
 from torso_planner.retime.smooth import SmoothedTrajectory
 from torso_planner.retime.trajectory import Trajectory
@@ -158,7 +162,7 @@ class _Problem:
     rest: np.ndarray        # (M, 2, 2): [model, joint, (start, end)] static torque [N m]
     lo: np.ndarray          # (N+1, 2) lower limits at the gridpoints [N m]
     hi: np.ndarray
-    bounds: tuple | None = None     # the limit rows (blocks of _Rows), built by the first program
+    lin: np.ndarray         # (B, 2, 2, 3, N) the same _Values packed for ``rate_rows`` (its layout)
 
     @classmethod
     def of(cls, topp: Trajectory, models, lim: np.ndarray, shift_fn, vmax: np.ndarray) -> "_Problem":
@@ -181,21 +185,23 @@ class _Problem:
         qs = path(grid, 1)
         with np.errstate(divide="ignore"):
             xmax = np.where(np.abs(qs) > 0.0, (vmax / np.abs(qs)) ** 2, np.inf).min(axis=1)
-        return cls(ds, xmax, tuple(v[0] for v in vals), tuple(v[1] for v in vals), rest, lo, hi)
+        lin = np.array([[[[v.lo, v.hi, v.const] for v in (r[j], lf[j])] for j in range(2)] for r, lf in vals])
+        return cls(ds, xmax, tuple(v[0] for v in vals), tuple(v[1] for v in vals), rest, lo, hi, lin)
 
-    def solve(self, x: np.ndarray, rate: float, w: float, trust: bool):
-        """One program around ``x`` ((N+1,) squared path speeds); the new (N+1,) x or None."""
+    def rows(self, tg: np.ndarray, dt: np.ndarray, rate: float, w: float) -> "_RowMatrix":
+        """Every row of the program around the gridpoint times ``tg`` (N+1,) and interval times ``dt``
+        (N,) of the previous law [s] (``rate_rows.program_rows``, compiled)."""
+        return _RowMatrix(*rate_rows.program_rows(self.lin, self.rest, self.lo, self.hi, tg, dt, float(rate),
+                                                  float(w)))
+
+    def reference_rows(self, tg: np.ndarray, dt: np.ndarray, rate: float, w: float) -> "_RowMatrix":
+        """``rows`` assembled with numpy (the reference the compiled rows equal bit for bit)."""
         n = self.ds.size
-        tg, dt = _times(x, self.ds)
         rows = _Rows(n)
-        if self.bounds is None:                  # the limit rows do not depend on x: built once
-            for right, left in zip(self.right, self.left):
-                for j in range(2):
-                    rows.add_bounds(right[j], self.lo[:-1, j], self.hi[:-1, j])
-                    rows.add_bounds(left[j], self.lo[1:, j], self.hi[1:, j])
-            object.__setattr__(self, "bounds", (list(rows.cols), list(rows.vals), list(rows.ub)))
-        else:
-            rows.cols, rows.vals, rows.ub = (list(b) for b in self.bounds)
+        for right, left in zip(self.right, self.left):
+            for j in range(2):
+                rows.add_bounds(right[j], self.lo[:-1, j], self.hi[:-1, j])
+                rows.add_bounds(left[j], self.lo[1:, j], self.hi[1:, j])
         t_both = np.concatenate([tg - w, tg + w])
         budget = np.full(2 * (n + 1), rate * w)
         for m, (right, left) in enumerate(zip(self.right, self.left)):
@@ -206,7 +212,13 @@ class _Problem:
                 at = _interpolated(R, L, tg, dt, t_both, c0, cn)          # at t_i - w, then at t_i + w
                 rows.add_abs_diff(_twice(_node_values(R, c0, cn, plus=True)), at, budget)
                 rows.add_abs_diff(_twice(_node_values(L, c0, cn, plus=False)), at, budget)
-        A = rows.matrix()
+        return rows.matrix()
+
+    def solve(self, x: np.ndarray, rate: float, w: float, trust: bool):
+        """One program around ``x`` ((N+1,) squared path speeds); the new (N+1,) x or None."""
+        n = self.ds.size
+        tg, dt = rate_rows.times(x, self.ds)
+        A = self.rows(tg, dt, rate, w)
         sx = np.sqrt(np.maximum(x, MIN_SPEED2))
         den = sx[:-1] + sx[1:]
         g = np.zeros(n + 1)
@@ -358,14 +370,9 @@ class _RowMatrix:
     ub: np.ndarray
 
     def slack(self, x_inner: np.ndarray) -> np.ndarray:
-        """ub - A x for the (N-1,) interior x."""
-        x = np.concatenate([[0.0], x_inner, [0.0]])
-        return self.ub - (self.vals * x[self.cols]).sum(axis=1)
+        """ub - A x for the (N-1,) interior x (compiled, ``rate_rows.slack``)."""
+        return rate_rows.slack(self.cols, self.vals, self.ub, np.ascontiguousarray(x_inner, dtype=float))
 
     def csr_rows(self, rows: np.ndarray):
         """(starts, column indices, values) of ``rows`` over the interior x_1..x_{N-1}, as HiGHS reads them."""
-        v = self.vals[rows]
-        keep = v != 0.0
-        counts = keep.sum(axis=1)
-        starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int32)
-        return starts, (self.cols[rows][keep] - 1).astype(np.int32), v[keep]
+        return rate_rows.csr_rows(self.cols, self.vals, np.asarray(rows, dtype=np.int64))
