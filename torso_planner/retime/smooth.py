@@ -26,7 +26,7 @@ import numpy as np
 
 from torso_planner.errors import InvalidInputError
 
-from torso_planner.retime.trajectory import TimeLawSampling, Trajectory
+from torso_planner.retime.trajectory import TimeLawSampling, Trajectory, _as_float64
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,6 +65,14 @@ class SmoothedTrajectory(TimeLawSampling):
         g = np.asarray(self.base.t_grid_s, dtype=float)
         b = np.unique(np.concatenate([g, g + float(self.window_s)]))
         return b[(b > 0.0) & (b < self.duration_s)]
+
+    def _law_args(self) -> tuple | None:
+        b = self.base
+        if (type(b) is not Trajectory or b.sdd.size < 1 or b.t_grid_s.size != b.sdd.size + 1
+                or b.grid_s.size != b.sdd.size + 1 or self._p_knots.size != b.sdd.size + 1):
+            return None
+        return (1, _as_float64(b.t_grid_s), _as_float64(b.grid_s), _as_float64(b.sd), _as_float64(b.sdd),
+                _as_float64(self._p_knots), float(self.window_s))
 
     def _params_jerk(self, tau):
         """(s, sd, sdd, sddd) of the averaged law; sddd_T = (sdd(tau) - sdd(tau - T)) / T."""

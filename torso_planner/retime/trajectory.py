@@ -1,17 +1,79 @@
-"""The retimed trajectory: the path q(s) and the time law s(t) (piecewise-constant path acceleration)."""
+"""The retimed trajectory: the path q(s) and the time law s(t) (piecewise-constant path acceleration).
+
+``kernel_args()`` hands the arrays of the time law and of the path to the compiled sampling of the
+dense verification (``torso_planner.verify.sampling_jit``, which gives the values of the numpy
+methods here bit for bit); sampling here is numpy.
+"""
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from torso_planner.errors import InvalidInputError
 
+_NO_KNOTS = np.zeros(0)
+"""The integral knots of a law that has none (the constant-sdd law's ``_law_args``)."""
+
+
+def _as_float64(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _spline_args(path) -> tuple | None:
+    """(x (J+1,), c0 (4, J, 3), c1 (3, J, 3), c2 (2, J, 3), c3 (1, J, 3)): the knots [path parameter] and
+    the coefficients of q(s) and of its first three derivatives (toppra's ``cspl``, ``cspld``,
+    ``cspldd`` and ``cspl.derivative(3)``: the splines the numpy methods evaluate) of a toppra
+    ``SplineInterpolator`` of three joints; None for any other path."""
+    cls = type(path)
+    if cls.__name__ != "SplineInterpolator" or not cls.__module__.startswith("toppra"):
+        return None
+    from scipy.interpolate import PPoly                 # loaded with toppra
+    from toppra.interpolator import SplineInterpolator
+
+    if cls.__call__ is not SplineInterpolator.__call__:
+        return None
+    polys = (getattr(path, "cspl", None), getattr(path, "cspld", None), getattr(path, "cspldd", None))
+    if not all(isinstance(p, PPoly) and type(p).__call__ is PPoly.__call__ and p.extrapolate is True and p.axis == 0
+               for p in polys):
+        return None
+    polys = polys + (_third_derivative(path),)
+    x = polys[0].x
+    if x.dtype != np.float64 or x.ndim != 1 or x.size < 2 or not (np.diff(x) > 0.0).all():
+        return None
+    coeffs = []
+    for order, p in enumerate(polys):
+        c = p.c
+        if (c.dtype != np.float64 or c.shape != (4 - order, x.size - 1, 3)
+                or (p.x is not x and not np.array_equal(p.x, x))):
+            return None
+        coeffs.append(_as_float64(c))
+    return (_as_float64(x), *coeffs)
+
 
 class TimeLawSampling:
     """Sampling of a path q(s) under a time law s(t): subclasses give ``path``, ``duration_s`` and
-    ``_params(t) -> (s, sd, sdd)`` for (K,) times clamped to [0, duration]."""
+    ``_params(t) -> (s, sd, sdd)`` for (K,) times clamped to [0, duration]; ``_law_args()`` describes
+    the law to the compiled kernels (None: a law they do not know)."""
+
+    def _law_args(self) -> tuple | None:
+        """(kind, t_grid, grid_s, sd, sdd, p_knots, window) in the layout of ``sampling_jit``, or None."""
+        return None
+
+    @cached_property
+    def _kernel_args(self) -> tuple | None:
+        law = self._law_args()
+        spline = None if law is None else _spline_args(self.path)
+        return None if spline is None else (law, spline)
+
+    def kernel_args(self) -> tuple | None:
+        """(law, spline): this trajectory's arrays for the compiled kernels of the verification
+        (``torso_planner.verify.sampling_jit``: the time law as ``kind, t_grid, grid_s, sd, sdd,
+        p_knots, window``, the path as ``x, c0, c1, c2, c3``; computed once), or None when the law or
+        the path is of a kind they do not evaluate (then only the numpy methods sample it)."""
+        return self._kernel_args
 
     def sample(self, t_s):
         """Positions, velocities, accelerations at times ``t_s``, clamped to [0, duration].
@@ -120,6 +182,12 @@ class Trajectory(TimeLawSampling):
     def breakpoints_s(self) -> np.ndarray:
         """Interior times where the time law's path acceleration jumps (the grid times) [s]."""
         return np.asarray(self.t_grid_s[1:-1], dtype=float)
+
+    def _law_args(self) -> tuple | None:
+        if self.sdd.size < 1 or self.t_grid_s.size != self.sdd.size + 1 or self.grid_s.size != self.sdd.size + 1:
+            return None
+        return (0, _as_float64(self.t_grid_s), _as_float64(self.grid_s), _as_float64(self.sd), _as_float64(self.sdd),
+                _NO_KNOTS, 1.0)
 
     def _params_jerk(self, t):
         s, v, u = self._params(t)

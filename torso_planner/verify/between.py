@@ -3,6 +3,11 @@
 ``verify`` (``torso_planner.verify.verify``) sees the samples only; ``verify_between_samples``
 proves the limits on every instant between them (docs/implementation-notes.md) and returns a
 ``BetweenReport`` (``torso_planner.verify.report``; ``with_between`` joins it to the samples' report).
+
+With numba (``torso_planner.verify.kernels``) the evaluation points, the trajectory's derivatives
+there and the bounds run compiled (``torso_planner.verify.between_jit`` and ``sampling_jit``, for a
+trajectory whose ``kernel_args()`` the kernels know), with the same values bit for bit; else in numpy
+(``_evaluation_points``, ``traj.sample_derivatives``, ``_bounds_numpy``: the reference).
 """
 from __future__ import annotations
 
@@ -15,6 +20,7 @@ from torso_planner.model.torque_shift import torque_shift_nm, torque_shift_rate_
 from torso_planner.model.torso import Torso
 from torso_planner.validate import torque_limits
 from torso_planner.retime.lumped import LumpedTorques
+from torso_planner.verify import kernels
 from torso_planner.verify.report import BetweenReport, Violation
 
 BREAKPOINT_EPS_S = 1e-9
@@ -77,6 +83,37 @@ def _gap_mask(pts: np.ndarray, centers: np.ndarray, halves: np.ndarray) -> np.nd
     return np.cumsum(mark)[:-1] > 0
 
 
+def _kernel_args(traj):
+    """``traj.kernel_args()`` when the compiled kernels are used and know ``traj``, else None."""
+    if kernels.between() is None or kernels.sampling() is None:
+        return None
+    args = getattr(traj, "kernel_args", None)
+    return None if args is None else args()
+
+
+def _points_and_gaps(traj, args, samples: np.ndarray, duration: float):
+    """(points (P,) [s], gap (P - 1,) bool): ``_evaluation_points`` and ``_gap_mask`` of ``traj`` at the
+    (n,) ``samples`` [s], compiled with ``args`` (``_kernel_args``) unless that is None."""
+    if args is not None:
+        law, spline = args
+        ok, pts, gap = kernels.between().evaluation_points(*law, spline[0], samples, float(duration),
+                                                           BREAKPOINT_EPS_S, KNOT_GAP_S)
+        if ok:
+            return pts, gap
+    pts, centers, halves = _evaluation_points(traj, samples, duration)
+    return pts, _gap_mask(pts, centers, halves)
+
+
+def _derivatives(traj, args, pts: np.ndarray):
+    """(q, qd, qdd, qddd, qdddd), (P, 3) each: ``traj.sample_derivatives(pts)``, compiled with ``args``."""
+    if args is None:
+        return traj.sample_derivatives(pts)
+    t = np.clip(np.ascontiguousarray(pts, dtype=np.float64), 0.0, traj.duration_s)
+    out = tuple(np.empty((t.size, 3)) for _ in range(5))
+    kernels.sampling().sample_derivatives(*args[0], *args[1], t, *out)
+    return out
+
+
 def _rate_bounds(tau, d1, d2, g, gap, m_hi: float):
     """(bound on |d tau/dt| per piece (pieces, 2) [N m/s], slope per kg on each piece, L3).
 
@@ -120,6 +157,39 @@ def _worst_excess(tau_j, lo_j, hi_j, masses, r_piece_j, shift_rate_j, g, gap) ->
         dn_b = np.where(gap, np.maximum(dn[:-1], dn[1:]) + slack, dn_b)
         worst = np.maximum(worst, np.maximum(up_b, dn_b))
     return worst
+
+
+def _bounds_numpy(pts, derivs, gap, torso: Torso, lim, masses, force_margin_n: float, headroom_nm: float):
+    """(worst (2, pieces) [N m], rate bound (2, pieces) [N m/s], L3 [N m/(kg s^3)]) over the (P,) evaluation
+    points ``pts`` [s] with the (P, 3) joint derivatives ``derivs`` (q .. qdddd) there, in numpy.
+
+    ``worst``: bound on how far tau2, tau3 get past their shrunk limits ``lim`` (2, 2) [N m] on each
+    piece, over the (m_lo, m_hi) ``masses`` [kg]; the rate bound is at the largest mass."""
+    m_lo, m_hi = masses
+    tau, d1, d2 = LumpedTorques.of(torso).derivatives_per_kg(*derivs)    # (P, 2) per kg
+    g = np.diff(pts)
+    rate_bound, r_piece, l3 = _rate_bounds(tau, d1, d2, g, gap, m_hi)
+    shift, shift_rate = _limit_shift(torso, derivs[0], force_margin_n, headroom_nm)
+    worst = np.empty((2, g.size))
+    for j in range(2):
+        hi_j, lo_j = lim[j, 1] - shift[:, j], lim[j, 0] + shift[:, j]
+        worst[j] = _worst_excess(tau[:, j], lo_j, hi_j, (m_lo, m_hi), r_piece[:, j], shift_rate[j], g, gap)
+    return worst, np.ascontiguousarray(rate_bound.T), l3
+
+
+def _bounds_compiled(pts, derivs, gap, torso: Torso, lim, masses, force_margin_n: float, headroom_nm: float):
+    """``_bounds_numpy`` in the compiled kernel (``torso_planner.verify.between_jit``)."""
+    k = kernels.between()
+    lumped = LumpedTorques.of(torso)
+    worst = np.empty((2, pts.size - 1))
+    rate_bound = np.empty((2, pts.size - 1))
+    c = np.ascontiguousarray
+    l3 = k.bounds(c(pts, dtype=np.float64), *(c(d, dtype=np.float64) for d in derivs), c(gap, dtype=np.bool_),
+                  lumped.l2_m, lumped.l3_m, float(lumped.gravity_m_s2), float(masses[0]), float(masses[1]),
+                  c(lim, dtype=np.float64), float(force_margin_n), float(headroom_nm),
+                  c(torque_shift_rate_nm_s(torso, force_margin_n), dtype=np.float64), float(THIRD_DERIVATIVE_SAFETY),
+                  worst, rate_bound)
+    return worst, rate_bound, float(l3)
 
 
 def _torque_violations(j: int, pts, worst, tau_tol_nm: float, max_per_constraint: int) -> list[Violation]:
@@ -185,25 +255,22 @@ def verify_between_samples(traj, torso: Torso, dynamics, tau_limits_nm, *, rate_
     m_lo, m_hi = float(masses.min()), float(masses.max())
     duration = float(traj.duration_s)
     n = max(2, int(math.ceil(duration * float(rate_hz) - 1e-9)) + 1)
-    pts, centers, halves = _evaluation_points(traj, np.linspace(0.0, duration, n), duration)
-    q, qd, qdd, qddd, qdddd = traj.sample_derivatives(pts)
-    tau, d1, d2 = LumpedTorques.of(torso).derivatives_per_kg(q, qd, qdd, qddd, qdddd)   # (P, 2) per kg
-    g = np.diff(pts)
-    gap = _gap_mask(pts, centers, halves)
-    rate_bound, r_piece, l3 = _rate_bounds(tau, d1, d2, g, gap, m_hi)
-    shift, shift_rate = _limit_shift(torso, q, force_margin_n, headroom_nm)
+    args = _kernel_args(traj)
+    pts, gap = _points_and_gaps(traj, args, np.linspace(0.0, duration, n), duration)
+    derivs = _derivatives(traj, args, pts)        # q, qd, qdd, qddd, qdddd: (P, 3) each
+    bounds = _bounds_numpy if kernels.between() is None else _bounds_compiled
+    worst_all, rate_bound, l3 = bounds(pts, derivs, gap, torso, lim, (m_lo, m_hi), force_margin_n, headroom_nm)
     violations, over_all = [], []
     for j in range(2):
-        hi_j, lo_j = lim[j, 1] - shift[:, j], lim[j, 0] + shift[:, j]
-        worst = _worst_excess(tau[:, j], lo_j, hi_j, (m_lo, m_hi), r_piece[:, j], shift_rate[j], g, gap)
+        worst = worst_all[j]
         over_all.append(float(worst.max()))
         violations += _torque_violations(j, pts, worst, tau_tol_nm, max_per_constraint)
         if torque_rate_limit_nm_s is not None:
-            violations += _rate_violations(j, pts, rate_bound[:, j], float(torque_rate_limit_nm_s), rate_tol,
+            violations += _rate_violations(j, pts, rate_bound[j], float(torque_rate_limit_nm_s), rate_tol,
                                            max_per_constraint)
     violations.sort(key=lambda v: (v.time_s, v.constraint))
-    return BetweenReport(ok=not violations, n_pieces=int(g.size), violations=tuple(violations),
-                         tau_over_nm=tuple(over_all), peak_rate_bound_nm_s=tuple(float(x) for x in rate_bound.max(axis=0)),
+    return BetweenReport(ok=not violations, n_pieces=int(pts.size - 1), violations=tuple(violations),
+                         tau_over_nm=tuple(over_all), peak_rate_bound_nm_s=tuple(float(r.max()) for r in rate_bound),
                          third_derivative_nm_s3=l3, elapsed_s=time.perf_counter() - t0)
 
 
