@@ -4,8 +4,9 @@ Retime time: the lift phase of the reference task (10 kg at 0.5 m), every gridpo
 ``gridpoints`` once as a warm-up, then ``repeats`` rounds over all counts (round robin, so load
 from other processes hits every grid size alike); median and min wall, median CPU, median solver
 passes, and the duration at each count. Convergence: every phase of the successful tasks retimed
-again, with the same constraints (its task's robustness), at ``FINE_FACTOR`` times the tasks' gridpoints; the difference of the durations in % of the
-fine one (positive: the coarse grid is slower), overall and by task payload.
+with TOPP-RA again, with the same constraints (its task's robustness and its TOPP-RA stage's backoffs),
+at the tasks' gridpoints and at ``FINE_FACTOR`` times as many; the difference of the two durations in
+% of the fine one (positive: the coarse grid is slower), overall and by task payload.
 """
 from __future__ import annotations
 
@@ -81,13 +82,17 @@ def measure_toppra(results: list, ref, gridpoints=GRIDPOINTS, repeats: int = 10)
             rob = res.task.robustness(p.payload_kg)        # the phase's own constraints (robust or nominal)
             models = tuple(dyn_for(t, m) for m in rob.payload_ends_kg)
             rtt = p.retime_timings                          # a rate-limited phase: its TOPP-RA stage and settings
-            rt = retime(jp_.q, models, t.tau_limits_nm, t.speed_limits_rad_s, s=jp_.s, gridpoints=fine_n,
-                        tau_shift_nm=rob.shift_fn(t), tau_backoff_nm=rtt.get("tau_backoff_nm", 0.2),
-                        speed_backoff=rtt.get("speed_backoff", 0.995))
-            if not rt.ok:
-                rows.append({"seed": res.task.seed, "phase": p.name, "status": str(rt.status)})
+            args = (jp_.q, models, t.tau_limits_nm, t.speed_limits_rad_s)
+            kw = dict(s=jp_.s, tau_shift_nm=rob.shift_fn(t), tau_backoff_nm=rtt.get("tau_backoff_nm", 0.2),
+                      speed_backoff=rtt.get("speed_backoff", 0.995))
+            # both TOPP-RA runs with the phase's constraints: a rate-limited phase's own law (the averaged
+            # one, or the linear programs' base law) is longer than TOPP-RA's by the rate limit's cost
+            rc = retime(*args, gridpoints=res.task.gridpoints, **kw)
+            rt = retime(*args, gridpoints=fine_n, **kw)
+            if not (rt.ok and rc.ok):
+                rows.append({"seed": res.task.seed, "phase": p.name, "status": str(rt.status if not rt.ok else rc.status)})
                 continue
-            coarse = getattr(p.trajectory, "base", p.trajectory).duration_s
+            coarse = rc.duration_s
             d = 100.0 * (coarse - rt.duration_s) / rt.duration_s
             diffs.append(d)
             rows.append({"seed": res.task.seed, "phase": p.name, "payload_kg": p.payload_kg,
