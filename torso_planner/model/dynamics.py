@@ -40,6 +40,9 @@ S_MATRIX = np.array([[1.0, 0.0, 0.0],
                      [0.0, 0.0, 1.0],
                      [0.0, -1.0, -1.0]])
 """q_full = S q: the tendon coupling q4 = -(q2 + q3) as a (4, 3) selection matrix."""
+_LOWER_4 = np.tril_indices(4, -1)
+_UPPER_4 = (_LOWER_4[1], _LOWER_4[0])
+"""Index arrays of the strict lower triangle of a 4 x 4 matrix and of its mirror in the upper one."""
 
 DEFAULT_UPPER_BODY_IZZ_KGM2 = Torso.preset("justin").upper_body_izz_kgm2
 """Justin's rotational inertia of chest + arms + head about the vertical through the TCP [kg m^2]
@@ -218,9 +221,10 @@ class TorsoDynamics:
         qf = self._full(q)
         out = np.empty((q.shape[0], 3, 3))
         model, data, s = self._model, self._data, S_MATRIX
+        lower, upper = _LOWER_4, _UPPER_4
         for i in range(q.shape[0]):
-            mf = pin.crba(model, data, qf[:, i])
-            mf = np.triu(mf) + np.triu(mf, 1).T      # crba fills the upper triangle
+            mf = np.array(pin.crba(model, data, qf[:, i]))
+            mf[lower] = mf[upper]                    # crba fills the upper triangle: mirror it (exact copies)
             out[i] = s.T @ mf @ s
         return out[0] if single else out
 
