@@ -36,6 +36,39 @@ def test_checking_an_empty_world_file_loads_no_kernel_planner_or_plotting(lift_d
     assert "VALID" in out and "RESULT 0 []" in out, out[-2000:]
 
 
+def test_executing_a_file_loads_no_compiled_kernel(lift_dir, tmp_path):
+    """``torso execute`` draws its view and computes its metrics on a few thousand points: in numpy
+    (``compiled.numpy_unless_loaded``), without loading numba and the workspace kernel."""
+    out = _run("import sys\nfrom torso_planner.cli.main import main\n"
+               f"rc = main(['execute', {str(lift_dir / 'trajectory.csv')!r}, '--out', {str(tmp_path)!r}])\n"
+               "print('RESULT', rc, [m for m in ('numba', 'llvmlite') if m in sys.modules])\n")
+    assert "RESULT 0 []" in out, out[-2000:]
+    assert (tmp_path / "view.html").is_file() and (tmp_path / "execution.json").is_file()
+
+
+def test_one_off_batches_give_the_compiled_values():
+    """``numpy_unless_loaded`` changes the time taken, not the values: clearance and binding on a grid
+    are the same in the numpy path as in the compiled kernel."""
+    import numpy as np
+
+    from torso_planner import Load, Margins, Torso, Workspace
+    from torso_planner.workspace import compiled
+
+    torso = Torso.justin()
+    ws = Workspace(torso, Load.carried(torso, 10.0), torso.tau_limits_nm, Margins())
+    gx, gz = np.meshgrid(np.linspace(-0.2, 0.9, 60), np.linspace(-0.3, 1.2, 60))
+    grid = np.column_stack([gx.ravel(), gz.ravel()])
+    with compiled.backend("compiled"):
+        c_fast, b_fast = ws.clearance(grid), ws.binding(grid)
+        with compiled.numpy_unless_loaded():        # loaded here: stays compiled
+            assert compiled.loaded()
+    with compiled.backend("numpy"):
+        assert not compiled.loaded()
+        c_np, b_np = ws.clearance(grid), ws.binding(grid)
+    assert np.array_equal(c_fast, c_np) and (b_fast == b_np).all()
+    assert (c_np > 0).any() and (c_np < 0).any()
+
+
 def test_a_lift_without_figures_defers_pyplot_and_loads_no_demo(tmp_path):
     out = _run("import sys\nfrom torso_planner.cli.main import main\n"
                f"rc = main(['lift', '--payload-kg', '10', '--out', {str(tmp_path)!r}, '--no-figures'])\n"

@@ -29,6 +29,7 @@ import numpy as np
 from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
 from torso_planner.model.torso import Torso
+from torso_planner.workspace import compiled
 from torso_planner.workspace.workspace import Workspace
 
 from torso_planner.execute.reference import Reference
@@ -126,13 +127,16 @@ def carried_workspace(torso: Torso, payload_kg: float) -> Workspace:
 
 
 def _clearance_by_payload(torso: Torso, tcp: np.ndarray, payload: np.ndarray) -> np.ndarray:
+    """(K,) workspace clearance [m] of the (K, 2) executed TCP points, each in the workspace of its row's
+    (K,) payload [kg], in numpy unless the compiled kernel is loaded (``compiled.numpy_unless_loaded``)."""
     c = np.empty(tcp.shape[0])
     values, counts = np.unique(payload, return_counts=True)
     if values.size > 8:
         payload = np.round(payload / WORKSPACE_STEP_KG) * WORKSPACE_STEP_KG
-    for m in np.unique(payload):
-        sel = payload == m
-        c[sel] = carried_workspace(torso, m).clearance(tcp[sel])
+    with compiled.numpy_unless_loaded():
+        for m in np.unique(payload):
+            sel = payload == m
+            c[sel] = carried_workspace(torso, m).clearance(tcp[sel])
     return c
 
 
@@ -166,7 +170,8 @@ def compute_metrics(ref: Reference, torso: Torso, *, q: np.ndarray, tcp_xz: np.n
     sat_t = saturated.sum(axis=0) * dt
     clear = _clearance_by_payload(torso, tcp_xz, payload_actual)
     i_min = int(np.argmin(clear))
-    binding = carried_workspace(torso, payload_actual[i_min]).binding(tcp_xz[i_min])
+    with compiled.numpy_unless_loaded():
+        binding = carried_workspace(torso, payload_actual[i_min]).binding(tcp_xz[i_min])
     planned_clear = _clearance_by_payload(torso, ref.tcp[:k], ref.payload_kg[:k])
     exc = table1_excursion(torso, q[:, :3])
     f = lambda a: tuple(float(v) for v in a)  # noqa: E731

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from torso_planner.model.load import Load
+from torso_planner.workspace import compiled
 from torso_planner.workspace.boundaries import kinematic_arcs
 from torso_planner.workspace.workspace import Workspace
 
@@ -81,17 +82,19 @@ def sagittal_panel(src: ViewSource, idx: np.ndarray) -> SagittalPanel:
     gx, gz = np.meshgrid(xs, zs)
     grid = np.column_stack([gx.ravel(), gz.ravel()])
     levels = payload_levels(src)
-    clear = np.stack([_workspace(src, m).clearance(grid).reshape(gx.shape) for m in levels])
+    with compiled.numpy_unless_loaded():     # a one-off grid: milliseconds in numpy
+        clear = np.stack([_workspace(src, m).clearance(grid).reshape(gx.shape) for m in levels])
     clear_mm = np.clip(np.round(clear * 1000.0), -999.0, 999.0)
     pay = src.table.payload_kg[idx]
     level = np.minimum(np.searchsorted(levels, pay - 1e-9), len(levels) - 1)
     tcp = src.table.tcp[idx]
     binding = np.empty(len(idx), dtype=object)
     clearance = np.empty(len(idx))
-    for m in np.unique(pay):
-        rows = np.flatnonzero(pay == m)
-        ws = _workspace(src, float(m))
-        binding[rows] = ws.binding(tcp[rows])
-        clearance[rows] = ws.clearance(tcp[rows])
+    with compiled.numpy_unless_loaded():
+        for m in np.unique(pay):
+            rows = np.flatnonzero(pay == m)
+            ws = _workspace(src, float(m))
+            binding[rows] = ws.binding(tcp[rows])
+            clearance[rows] = ws.clearance(tcp[rows])
     return SagittalPanel(xs=xs, zs=zs, levels_kg=levels, clearance_mm=clear_mm, arcs=arcs, level=level,
                          binding=binding, clearance_m=clearance)

@@ -292,6 +292,14 @@ def backend(mode: str):
         _live[0] = _UNRESOLVED
 
 
+def numpy_unless_loaded():
+    """A context for a one-off batch (a figure's grid, an execution's metrics): the numpy path unless
+    the compiled kernel is already loaded in this process. Tens of thousands of points take a few
+    milliseconds in numpy, loading the kernel from numba's cache in a fresh process about 0.4 s; both
+    give the same values bit for bit."""
+    return contextlib.nullcontext() if loaded() else backend("numpy")
+
+
 def kernel(name: str):
     """The compiled entry point ``name`` (``available()`` must be True): "valid", "point", "table", "clearance",
     "binding". Each takes C-contiguous float64 (n, 2) points (or one (2,) point) and returns False when a
