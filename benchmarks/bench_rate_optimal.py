@@ -61,6 +61,8 @@ def run(nodes: int = 2000) -> dict:
     torso = Torso.justin()
     rows, dyn_cache = [], {}
     violations = {"torque": 0, "rate": 0, "between_torque": 0, "between_rate": 0}
+    for m in ("optimal", "smooth"):       # warm-up: the compiled kernels load on a process's first lift
+        solve_lift(LiftTask(retime_method=m, **CASES[0][0]))
     for kw, names in CASES:
         res = {m: solve_lift(LiftTask(retime_method=m, **kw)) for m in ("optimal", "smooth")}
         res["unlimited"] = solve_lift(LiftTask(torque_rate_limit_nm_s=None, **kw))
