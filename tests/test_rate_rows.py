@@ -101,3 +101,64 @@ def test_rows_are_violated_where_the_law_breaks_the_rate(programs):
     n_bounds = 2 * 4 * prob.ds.size
     assert slack[:n_bounds].min() > -1e-6
     assert slack[n_bounds:].min() < -100.0
+
+
+def _program_bounds(prob, x):
+    """The (lo, hi) bounds of a trust-region program around ``x`` (``_Problem.solve``)."""
+    hi = np.minimum(prob.xmax[1:-1], 1e12)
+    lo = np.minimum(rate_lp.LP_TRUST[0] * x[1:-1], hi)
+    return lo, np.minimum(hi, rate_lp.LP_TRUST[1] * x[1:-1] + 1e-4)
+
+
+def test_box_slack_is_the_least_slack_over_the_bounds(programs):
+    """``box_slack`` is ub - max A x over the bounds (numpy's corner sum), a row with box slack >= 0
+    holds at every point of the box (random points and the worst corner), and a row below 0 is
+    broken at its worst corner: leaving those rows out changes no feasible set."""
+    rng = np.random.default_rng(0)
+    dropped = 0
+    for prob, x, rate, w in programs[::3]:
+        tg, dt = rate_lp._times(x, prob.ds)
+        A = prob.rows(tg, dt, rate, w)
+        lo, hi = _program_bounds(prob, x)
+        lo_f, hi_f = (np.concatenate([[0.0], v, [0.0]]) for v in (lo, hi))
+        ref = A.ub - np.where(A.vals > 0.0, A.vals * hi_f[A.cols], A.vals * lo_f[A.cols]).sum(axis=1)
+        box = A.box_slack(lo, hi)
+        assert np.allclose(box, ref, rtol=0.0, atol=1e-9 * (1.0 + np.abs(A.ub).max()))
+        for _ in range(20):
+            assert (A.slack(rng.uniform(lo, hi))[box >= 0.0] >= -1e-9).all()
+        worst = [np.where(A.vals[r] > 0.0, hi_f[A.cols[r]], lo_f[A.cols[r]]) for r in np.flatnonzero(box < -1e-6)[:50]]
+        for r, corner in zip(np.flatnonzero(box < -1e-6)[:50], worst):
+            assert A.ub[r] - float(A.vals[r] @ corner) < 0.0
+        dropped += int((box >= 0.0).sum())
+    assert dropped > 0                               # some rows can never bind: the filter does something
+
+
+def test_programs_without_the_rows_that_cannot_bind_reach_the_full_optimum(programs):
+    """The constraint generation (which leaves out the rows that cannot bind) ends at the optimum of
+    the program with every row, solved by HiGHS at once."""
+    import highspy
+
+    for prob, x, rate, w in programs[1::4]:
+        tg, dt = rate_lp._times(x, prob.ds)
+        A = prob.rows(tg, dt, rate, w)
+        lo, hi = _program_bounds(prob, x)
+        sx = np.sqrt(np.maximum(x, rate_lp.MIN_SPEED2))
+        den = sx[:-1] + sx[1:]
+        g = np.zeros(x.size)
+        np.add.at(g, np.arange(prob.ds.size), -prob.ds / den ** 2 / sx[:-1])
+        np.add.at(g, np.arange(1, prob.ds.size + 1), -prob.ds / den ** 2 / sx[1:])
+        cost = g[1:-1]
+        got = rate_lp._solve_active(cost, A, lo, hi, x[1:-1])
+        h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+        lp = highspy.HighsLp()
+        lp.num_col_, lp.col_cost_, lp.col_lower_, lp.col_upper_ = cost.size, cost, lo, hi
+        h.passModel(lp)
+        rows = np.arange(A.ub.size)
+        starts, index, value = A.csr_rows(rows)
+        h.addRows(rows.size, np.full(rows.size, -highspy.kHighsInf), A.ub, value.size, starts, index, value)
+        h.run()
+        assert h.getModelStatus() == highspy.HighsModelStatus.kOptimal and got is not None
+        full = h.getInfo().objective_function_value
+        assert abs(float(cost @ got[1:-1]) - full) <= 1e-7 * abs(full)
+        assert A.slack(got[1:-1]).min() > -1e-6

@@ -236,9 +236,13 @@ def _solve_active(cost, A: "_RowMatrix", lo_b, hi_b, x0):
     """min cost . x, A x <= ub, lo_b <= x <= hi_b by constraint generation: the program with the rows
     that are near active at ``x0`` (slack below ``ACTIVE_SLACK_NM``), then the rows its solution
     violates added, until it satisfies them all (the full program's optimum: the rows left out are
-    inactive there). HiGHS (``highspy``) keeps the model between the rounds, so each round starts
-    from the last basis. Returns the (N+1,) x with 0 at the fixed ends added, or None."""
-    active = A.slack(np.clip(x0, lo_b, hi_b)) < ACTIVE_SLACK_NM
+    inactive there). Rows that hold at every x within the bounds (``box_slack`` >= 0: a torque whose
+    static part keeps it far from its limits whatever the speeds in the trust region) never enter:
+    the feasible set is the same without them. HiGHS (``highspy``) keeps the model between the
+    rounds, so each round starts from the last basis. Returns the (N+1,) x with 0 at the fixed ends
+    added, or None."""
+    can_bind = A.box_slack(lo_b, hi_b) < 0.0        # the other rows hold for every x in the bounds
+    active = (A.slack(np.clip(x0, lo_b, hi_b)) < ACTIVE_SLACK_NM) & can_bind
     h = highspy.Highs()
     for key, value in HIGHS_OPTIONS.items():
         h.setOptionValue(key, value)
@@ -250,8 +254,8 @@ def _solve_active(cost, A: "_RowMatrix", lo_b, hi_b, x0):
     h.passModel(lp)
     added = np.zeros(A.ub.size, dtype=bool)
     for k in range(ACTIVE_ROUNDS):
-        if k == ACTIVE_ROUNDS - 1:           # the last round: every row (the full program)
-            active[:] = True
+        if k == ACTIVE_ROUNDS - 1:           # the last round: every row that can bind (the full program)
+            active[:] = can_bind
         new = np.flatnonzero(active & ~added)
         starts, index, value = A.csr_rows(new)
         h.addRows(new.size, np.full(new.size, -highspy.kHighsInf), A.ub[new], value.size, starts, index, value)
@@ -264,7 +268,7 @@ def _solve_active(cost, A: "_RowMatrix", lo_b, hi_b, x0):
         slack = A.slack(x)
         if not ((slack < -ACTIVE_TOL_NM) & ~added).any():
             return np.concatenate([[0.0], x, [0.0]])
-        active |= slack < ACTIVE_SLACK_NM
+        active |= (slack < ACTIVE_SLACK_NM) & can_bind
     return None
 
 
@@ -372,6 +376,11 @@ class _RowMatrix:
     def slack(self, x_inner: np.ndarray) -> np.ndarray:
         """ub - A x for the (N-1,) interior x (compiled, ``rate_rows.slack``)."""
         return rate_rows.slack(self.cols, self.vals, self.ub, np.ascontiguousarray(x_inner, dtype=float))
+
+    def box_slack(self, lo_inner: np.ndarray, hi_inner: np.ndarray) -> np.ndarray:
+        """ub - max A x over lo <= x <= hi (interior x; compiled, ``rate_rows.box_slack``)."""
+        c = np.ascontiguousarray
+        return rate_rows.box_slack(self.cols, self.vals, self.ub, c(lo_inner, dtype=float), c(hi_inner, dtype=float))
 
     def csr_rows(self, rows: np.ndarray):
         """(starts, column indices, values) of ``rows`` over the interior x_1..x_{N-1}, as HiGHS reads them."""

@@ -187,6 +187,24 @@ def slack(cols, vals, ub, x_inner):
 
 
 @_jit
+def box_slack(cols, vals, ub, lo_inner, hi_inner):
+    """(R,) ub - max A x over the box lo <= x <= hi of the (N-1,) interior x (x_0 = x_N = 0): the least
+    slack any x in the box leaves; a row with box slack >= 0 holds everywhere in the box."""
+    R = ub.size
+    n = lo_inner.size + 1
+    out = np.empty(R)
+    for r in range(R):
+        acc = 0.0
+        for k in range(4):
+            c = cols[r, k]
+            v = vals[r, k]
+            if v != 0.0 and 0 < c < n:
+                acc += v * hi_inner[c - 1] if v > 0.0 else v * lo_inner[c - 1]
+        out[r] = ub[r] - acc
+    return out
+
+
+@_jit
 def csr_rows(cols, vals, rows):
     """(starts int32, column indices int32 over x_1..x_{N-1}, values) of ``rows``, as HiGHS reads them."""
     nnz = 0
