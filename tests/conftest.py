@@ -15,6 +15,9 @@ from torso_planner.model.load import Load
 from torso_planner.model.margins import Margins
 from torso_planner.model.torso import Torso
 
+RATE_LIMITED_LIFT = dict(payload_kg=10.0, object_distance_m=0.5, torque_rate_limit_nm_s=2000.0)
+"""The lift of ``rate_limited_lift`` (``LiftTask`` fields): 10 kg at 0.5 m, torque rate <= 2000 N m/s."""
+
 
 @pytest.fixture
 def justin() -> Torso:
@@ -79,6 +82,29 @@ def _random_margins(rng: np.random.Generator, clearance_m: float = 0.0) -> Margi
 def random_margins():
     """``random_margins(rng, clearance_m=0.0)`` -> Margins with random non-zero entries."""
     return _random_margins
+
+
+@pytest.fixture(scope="session")
+def rate_limited_lift():
+    """The ``LiftResult`` of ``RATE_LIMITED_LIFT`` (solved once per test session; treat as read-only)."""
+    from torso_planner.tasks.lift import LiftTask, solve_lift
+
+    res = solve_lift(LiftTask(**RATE_LIMITED_LIFT))
+    assert res.ok, res.reason
+    return res
+
+
+@pytest.fixture
+def phase_models():
+    """``phase_models(result, phase)`` -> the dynamics models of the phase's payload interval ends (a
+    phase without payload: the bare torso), as the lift's verification uses them."""
+    from torso_planner.model.dynamics import TorsoDynamics
+
+    def models(res, ph):
+        ends = res.task.robustness().payload_ends_kg if ph.payload_kg > 0 else (0.0,)
+        torso = res.task.torso_model()
+        return tuple(TorsoDynamics(torso, payload_kg=m) for m in ends)
+    return models
 
 
 SLOW_TESTS = (

@@ -6,26 +6,12 @@ import numpy as np
 import pytest
 
 from torso_planner.model.torso import Torso
-from torso_planner.model.dynamics import TorsoDynamics
-from torso_planner.tasks.lift import LiftTask, solve_lift
 from torso_planner.retime import Trajectory
 from torso_planner.verify.between import verify_between_samples
 from torso_planner.verify.verify import verify
 
 TORSO = Torso.justin()
 RATE = 2000.0
-
-
-@pytest.fixture(scope="module")
-def lift():
-    res = solve_lift(LiftTask(payload_kg=10.0, object_distance_m=0.5, torque_rate_limit_nm_s=RATE))
-    assert res.ok, res.reason
-    return res
-
-
-def _models(res, ph):
-    ends = res.task.robustness().payload_ends_kg if ph.payload_kg > 0 else (0.0,)
-    return tuple(TorsoDynamics(TORSO, payload_kg=m) for m in ends)
 
 
 def _dense(traj, models, rate_hz=50000.0):
@@ -36,13 +22,13 @@ def _dense(traj, models, rate_hz=50000.0):
     return taus, rate, q
 
 
-def test_the_bounds_are_sound_and_tight_on_the_phases_of_a_lift(lift):
-    rob = lift.task.robustness()
-    for ph in lift.phases:
+def test_the_bounds_are_sound_and_tight_on_the_phases_of_a_lift(rate_limited_lift, phase_models):
+    rob = rate_limited_lift.task.robustness()
+    for ph in rate_limited_lift.phases:
         if ph.trajectory is None:
             continue
-        models = _models(lift, ph)
-        r = lift.task.robustness(ph.payload_kg)
+        models = phase_models(rate_limited_lift, ph)
+        r = rate_limited_lift.task.robustness(ph.payload_kg)
         rep = verify_between_samples(ph.trajectory, TORSO, models, TORSO.tau_limits_nm, torque_rate_limit_nm_s=RATE,
                                      force_margin_n=r.force_margin_n, headroom_nm=r.headroom_nm)
         assert rep.ok, rep.violations[:3]
@@ -60,10 +46,10 @@ def test_the_bounds_are_sound_and_tight_on_the_phases_of_a_lift(lift):
     assert rob.payload_hi_kg > rob.payload_lo_kg                  # the lift phase covered an interval
 
 
-def test_an_unsmoothed_law_has_an_unbounded_rate_but_its_torque_is_bounded(lift):
-    ph = next(p for p in lift.phases if p.name == "lift")
+def test_an_unsmoothed_law_has_an_unbounded_rate_but_its_torque_is_bounded(rate_limited_lift, phase_models):
+    ph = next(p for p in rate_limited_lift.phases if p.name == "lift")
     base = ph.trajectory.base                                      # TOPP-RA's bang-bang law: torque steps
-    models = _models(lift, ph)
+    models = phase_models(rate_limited_lift, ph)
     rep = verify_between_samples(base, TORSO, models, TORSO.tau_limits_nm, torque_rate_limit_nm_s=RATE)
     assert not rep.ok and {v.constraint for v in rep.violations} <= {"rate2", "rate3"}
     assert max(rep.peak_rate_bound_nm_s) > 1e6
@@ -83,11 +69,11 @@ def _spiked(traj: Trajectory, t_mid: float, ds_frac: float = 5e-5, boost: float 
     return out, float(out.t_grid_s[k]), float(out.t_grid_s[k + 2])
 
 
-def test_a_violation_between_the_samples_is_found(lift):
+def test_a_violation_between_the_samples_is_found(rate_limited_lift, phase_models):
     """A torque spike narrower than a sample interval: the samples pass, the bound does not, and dense
     sampling confirms the spike is real."""
-    ph = next(p for p in lift.phases if p.name == "lift")
-    models = _models(lift, ph)
+    ph = next(p for p in rate_limited_lift.phases if p.name == "lift")
+    models = phase_models(rate_limited_lift, ph)
     base = ph.trajectory.base
     # place the spike so that no 1 kHz sample of the spiked law falls inside it
     for t_mid in np.linspace(0.3, 0.7, 41) * base.duration_s:
@@ -114,10 +100,10 @@ def test_a_violation_between_the_samples_is_found(lift):
     assert verify_between_samples(base, TORSO, models, lims).ok
 
 
-def test_a_failed_bound_fails_the_joined_report(lift):
+def test_a_failed_bound_fails_the_joined_report(rate_limited_lift, phase_models):
     from torso_planner.verify.report import with_between
-    ph = next(p for p in lift.phases if p.name == "lift")
-    models = _models(lift, ph)
+    ph = next(p for p in rate_limited_lift.phases if p.name == "lift")
+    models = phase_models(rate_limited_lift, ph)
     t, q, qd, qdd = ph.trajectory.sample_uniform(1000.0)
     rep = verify(t, q, qd, qdd, TORSO, models, TORSO.tau_limits_nm)
     assert rep.ok

@@ -8,23 +8,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from torso_planner.model.dynamics import TorsoDynamics
 from torso_planner.model.torso import Torso
 from torso_planner.retime import Trajectory
 from torso_planner.retime.smooth import SmoothedTrajectory
-from torso_planner.tasks.lift import LiftTask, solve_lift
 from torso_planner.verify import between, kernels
 from torso_planner.verify.between import verify_between_samples
 
 TORSO = Torso.justin()
 RATE = 2000.0
-
-
-@pytest.fixture(scope="module")
-def lift():
-    res = solve_lift(LiftTask(payload_kg=10.0, object_distance_m=0.5, torque_rate_limit_nm_s=RATE))
-    assert res.ok, res.reason
-    return res
 
 
 @pytest.fixture(scope="module")
@@ -34,16 +25,15 @@ def jit():
     return kernels.sampling(), kernels.between()
 
 
-def _laws(lift):
+def _laws(rate_limited_lift, phase_models):
     """(name, trajectory, robustness, models) of every retimed phase, its smoothed law and the TOPP-RA law under it."""
     out = []
-    for ph in lift.phases:
+    for ph in rate_limited_lift.phases:
         traj = ph.trajectory
         if traj is None:
             continue
-        ends = lift.task.robustness().payload_ends_kg if ph.payload_kg > 0 else (0.0,)
-        models = tuple(TorsoDynamics(TORSO, payload_kg=m) for m in ends)
-        rob = lift.task.robustness(ph.payload_kg)
+        models = phase_models(rate_limited_lift, ph)
+        rob = rate_limited_lift.task.robustness(ph.payload_kg)
         out.append((ph.name, traj, rob, models))
         if isinstance(traj, SmoothedTrajectory):
             out.append((ph.name + " base", traj.base, rob, models))
@@ -63,9 +53,9 @@ def _times(traj):
                                      [0.0, 1e-12, d - 1e-12, d]]))
 
 
-def test_the_compiled_law_and_path_give_the_numpy_values(lift, jit):
+def test_the_compiled_law_and_path_give_the_numpy_values(rate_limited_lift, phase_models, jit):
     sampling, _ = jit
-    for name, traj, _, _ in _laws(lift):
+    for name, traj, _, _ in _laws(rate_limited_lift, phase_models):
         args = traj.kernel_args()
         assert args is not None, name
         law, spline = args
@@ -87,9 +77,9 @@ def test_the_compiled_law_and_path_give_the_numpy_values(lift, jit):
         assert np.abs(ref[3]).max() > 0.0 and np.abs(ref[4]).max() > 0.0
 
 
-def test_the_compiled_points_and_bounds_give_the_numpy_values(lift, jit):
+def test_the_compiled_points_and_bounds_give_the_numpy_values(rate_limited_lift, phase_models, jit):
     _, bk = jit
-    for name, traj, rob, models in _laws(lift):
+    for name, traj, rob, models in _laws(rate_limited_lift, phase_models):
         args = traj.kernel_args()
         d = traj.duration_s
         samples = np.linspace(0.0, d, int(np.ceil(d * 1000.0 - 1e-9)) + 1)
@@ -119,8 +109,8 @@ def _reports(traj, rob, models, rate=RATE):
     return reps
 
 
-def test_the_between_report_is_the_same_on_both_paths(lift, jit):
-    for name, traj, rob, models in _laws(lift):
+def test_the_between_report_is_the_same_on_both_paths(rate_limited_lift, phase_models, jit):
+    for name, traj, rob, models in _laws(rate_limited_lift, phase_models):
         ref, out = _reports(traj, rob, models)
         assert ref == out, name
         if isinstance(traj, SmoothedTrajectory):
@@ -129,8 +119,8 @@ def test_the_between_report_is_the_same_on_both_paths(lift, jit):
             assert not ref.ok and {v.constraint[:4] for v in ref.violations} == {"rate"}
 
 
-def test_a_tampered_trajectory_is_rejected_the_same_way(lift, jit):
-    name, traj, rob, models = next(x for x in _laws(lift) if isinstance(x[1], SmoothedTrajectory))
+def test_a_tampered_trajectory_is_rejected_the_same_way(rate_limited_lift, phase_models, jit):
+    name, traj, rob, models = next(x for x in _laws(rate_limited_lift, phase_models) if isinstance(x[1], SmoothedTrajectory))
     b = traj.base
     for factor in (1.3, 3.0):
         bad = SmoothedTrajectory(Trajectory(path=b.path, grid_s=b.grid_s, sd=b.sd * np.sqrt(factor),
@@ -142,8 +132,8 @@ def test_a_tampered_trajectory_is_rejected_the_same_way(lift, jit):
         assert max(ref.tau_over_nm) > 0.5
 
 
-def test_the_numpy_path_is_taken_for_a_trajectory_the_kernels_do_not_know(lift, jit):
-    _, traj, rob, models = _laws(lift)[0]
+def test_the_numpy_path_is_taken_for_a_trajectory_the_kernels_do_not_know(rate_limited_lift, phase_models, jit):
+    _, traj, rob, models = _laws(rate_limited_lift, phase_models)[0]
 
     class Unknown:                  # the same law, but no kernel_args: sampled by its own methods
         def __init__(self, t):
