@@ -341,3 +341,22 @@ def test_a_sharp_corner_next_to_the_phase_end_is_split(outlier_lift):
             options.append(sum(pieces[a, b] for a, b in zip(chain[:-1], chain[1:])))
     assert min(options[:1 + len(SPARSE_SPACINGS_M)]) > 100.0             # no unsplit option comes close
     assert ph.duration_s == pytest.approx(min(options), rel=1e-12)
+
+
+def test_the_phase_wall_time_counts_the_search_and_the_optimal_retime():
+    """The in-bin lift (default method): the smoothed search chooses the sparse spline, then the
+    near-optimal law is retimed along it. ``rate_limited_total_s`` counts both (at least the search's
+    ``split_search_s``, plus the optimal retime's own programs), and no CPU time is reported for the
+    search, which does not measure one: a wall time below its CPU time would mean a part is missing."""
+    r = solve_lift(LiftTask(scene="in-bin"))
+    assert r.ok, r.reason
+    ph = next(p for p in r.phases if p.name == "lift")
+    rt = ph.retime_timings
+    assert "sparse_spacing_m" in rt and rt["method"] == "optimal"
+    assert rt["rate_limited_total_s"] > rt["split_search_s"] + rt["lp_s"] > 0.0
+    assert "rate_limited_cpu_s" not in rt
+    assert abs(ph.retime_s + ph.verify.elapsed_s - rt["rate_limited_total_s"]) < 1e-9
+    for other in r.phases:
+        t = other.retime_timings
+        if "rate_limited_cpu_s" in t:
+            assert t["rate_limited_cpu_s"] <= 1.05 * t["rate_limited_total_s"] + 1e-3

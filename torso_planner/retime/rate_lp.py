@@ -20,10 +20,13 @@ continuous, zero at both ends) keeps the rate bound, by a short sequence of line
 
 The gridpoint times t_i and interval times dt_i depend on x: they are taken from the previous
 solution (sequential linear programming, starting from TOPP-RA's law, with a trust region from
-the second program on; HiGHS through ``highspy``), until the duration changes by less than
-``LP_TOLERANCE``. The rows of each program are assembled, and their slack at a solution computed, by
-compiled kernels (``torso_planner.retime.rate_rows``), bit for bit what the numpy assembly of this
-module (``_Problem.reference_rows``) gives; HiGHS's runs are most of a program's time. The result is
+the second program on; HiGHS through ``highspy``, each program started from the final model and
+basis of the one before; a program whose trust region excludes the new rows' feasible set is solved
+again without it), until the duration changes by less than ``LP_TOLERANCE``, or by less than
+``LP_SETTLED`` from the second program on when the sequence started from TOPP-RA's law. The rows of
+each program are assembled, and their slack at a solution computed, by compiled kernels
+(``torso_planner.retime.rate_rows``), bit for bit what the numpy assembly of this module
+(``_Problem.reference_rows``) gives; HiGHS's runs are most of a program's time. The result is
 an approximation of the continuous problem, so it proves nothing by itself: the caller
 (``torso_planner.tasks.rate_limited``) judges the averaged law with the closed-form torques,
 verifies it densely with the proven bounds between samples, and tightens rho or the torque limits
@@ -55,9 +58,25 @@ LP_RHO = 0.97
 LP_ITERATIONS = 6
 """Most linear programs per law."""
 LP_TOLERANCE = 2e-3
-"""Relative change of the duration below which the sequence stops."""
+"""Relative change of the duration below which the sequence stops (the first program of a sequence
+started from an earlier law is compared with that law)."""
+LP_SETTLED = 0.015
+"""Relative change of the duration below which the second or a later program of a sequence started
+from TOPP-RA's law ends it. The error of such a sequence falls about quadratically: on the lift
+phases of the rate_optimal benchmark the second program moved the duration by 0.5-1.2 % and the
+third by at most 0.001 % more; the phases whose second program moved it by 1.8-5 % (0.5 s scene
+lift-offs, scene lifts) needed a third (it moved them by 0.3-0.4 %)."""
+LP_TRUST_FROM_TOPP = (0.3, 3.0)
+"""Trust region from the second program on, in a sequence started from TOPP-RA's law: x_i within these
+factors of the previous x_i. Wide: at ``LP_TRUST`` it held the second program back near the ends of
+the lift phases, where the speeds ramp up from rest from TOPP-RA's bang-bang start, and cost a
+program per law."""
 LP_TRUST = (0.7, 1.4)
-"""Trust region from the second program on: x_i within these factors of the previous x_i."""
+"""Trust region from the second program on, in a sequence started from an earlier law (``start``:
+after rho was lowered): small steps. With the wide region and the settled test there too, the pick
+and place (place-table, 7 payloads from 0 to 12 kg) lasted 3.1 % longer in sum; as it is, 0.3 %
+(4 of the 7 are shorter: the pieces of its carry whose rho falls far, to 0.2, move by +-3 % with any
+change of the programs)."""
 MIN_SPEED2 = 1e-12
 """Smallest interior squared path speed [1/s^2] of an accepted law (a law that stops inside the path is rejected)."""
 
@@ -110,18 +129,23 @@ def rate_limited_law(topp: Trajectory, models, tau_limits_nm, rate_nm_s: float, 
     warm = start is not None and np.array_equal(start.grid_s, topp.grid_s)
     x = np.minimum(np.asarray((start if warm else topp).sd, dtype=float) ** 2, prob.xmax)
     x[0] = x[-1] = 0.0
-    duration = np.inf
+    duration = float(_times(x, prob.ds)[0][-1]) if warm else np.inf
+    basis = None
     for k in range(iterations):
-        x_new = prob.solve(x, float(rate_nm_s) * float(rho), float(window_s), trust=k > 0)
+        # from TOPP-RA's law: a wide trust region and the settled test; from an earlier law, small steps
+        trust = None if k == 0 else (LP_TRUST if warm else LP_TRUST_FROM_TOPP)
+        x_new, basis = prob.solve(x, float(rate_nm_s) * float(rho), float(window_s), trust=trust, warm=basis)
+        if x_new is None and trust is not None:     # the trust region excludes the new rows' feasible set
+            x_new, basis = prob.solve(x, float(rate_nm_s) * float(rho), float(window_s), trust=None)
         if x_new is None:
             reason = f"the rate-limited linear program {k + 1} is infeasible or failed"
             return RateLaw(None, None, window_s, rho, k + 1, time.perf_counter() - t0, reason)
         x = x_new
         d_new = float(_times(x, prob.ds)[0][-1])
-        if abs(duration - d_new) <= LP_TOLERANCE * d_new:
-            duration = d_new
-            break
+        change = abs(duration - d_new) / d_new
         duration = d_new
+        if change <= LP_TOLERANCE or (not warm and k > 0 and change <= LP_SETTLED):
+            break
     if (x[1:-1] <= MIN_SPEED2).any():
         return RateLaw(None, None, window_s, rho, k + 1, time.perf_counter() - t0,
                        "the rate-limited law stops inside the path")
@@ -214,8 +238,9 @@ class _Problem:
                 rows.add_abs_diff(_twice(_node_values(L, c0, cn, plus=False)), at, budget)
         return rows.matrix()
 
-    def solve(self, x: np.ndarray, rate: float, w: float, trust: bool):
-        """One program around ``x`` ((N+1,) squared path speeds); the new (N+1,) x or None."""
+    def solve(self, x: np.ndarray, rate: float, w: float, trust, warm: "_Basis | None" = None):
+        """One program around ``x`` ((N+1,) squared path speeds), started from the final model and basis
+        ``warm`` of the program before (None: from scratch): (the new (N+1,) x or None, its ``_Basis``)."""
         n = self.ds.size
         tg, dt = rate_rows.times(x, self.ds)
         A = self.rows(tg, dt, rate, w)
@@ -226,23 +251,42 @@ class _Problem:
         np.add.at(g, np.arange(1, n + 1), -self.ds / den ** 2 / sx[1:])
         lo_b = np.zeros(n - 1)
         hi_b = np.minimum(self.xmax[1:-1], 1e12)
-        if trust:
-            lo_b = np.minimum(LP_TRUST[0] * x[1:-1], hi_b)
-            hi_b = np.minimum(hi_b, LP_TRUST[1] * x[1:-1] + 1e-4)
-        return _solve_active(g[1:-1], A, lo_b, hi_b, x[1:-1])
+        if trust is not None:
+            lo_b = np.minimum(trust[0] * x[1:-1], hi_b)
+            hi_b = np.minimum(hi_b, trust[1] * x[1:-1] + 1e-4)
+        return _solve_active(g[1:-1], A, lo_b, hi_b, x[1:-1], warm)
 
 
-def _solve_active(cost, A: "_RowMatrix", lo_b, hi_b, x0):
+@dataclass(frozen=True, eq=False)
+class _Basis:
+    """The final model of one program, to start the next program on the same grid from: the indices
+    of the rows it held (in HiGHS's order) into the program's rows (``_Problem.rows``: the same
+    layout in every program of a grid), HiGHS's basis status of those rows and of the columns, and
+    the simplex iterations the program took."""
+
+    rows: np.ndarray
+    row_status: list
+    col_status: list
+    iterations: int
+
+
+def _solve_active(cost, A: "_RowMatrix", lo_b, hi_b, x0, warm: _Basis | None = None):
     """min cost . x, A x <= ub, lo_b <= x <= hi_b by constraint generation: the program with the rows
     that are near active at ``x0`` (slack below ``ACTIVE_SLACK_NM``), then the rows its solution
     violates added, until it satisfies them all (the full program's optimum: the rows left out are
     inactive there). Rows that hold at every x within the bounds (``box_slack`` >= 0: a torque whose
     static part keeps it far from its limits whatever the speeds in the trust region) never enter:
     the feasible set is the same without them. HiGHS (``highspy``) keeps the model between the
-    rounds, so each round starts from the last basis. Returns the (N+1,) x with 0 at the fixed ends
-    added, or None."""
+    rounds, so each round starts from the last basis. With ``warm`` (the ``_Basis`` of the previous
+    program on the grid) the first round also holds the rows of that program's final model, and
+    starts from its basis (the new rows basic: inactive): consecutive programs differ little, so the
+    simplex needs a fraction of the iterations (a warm-started program that fails is solved again
+    from scratch). Returns (the (N+1,) x with 0 at the fixed ends added, or None; the ``_Basis`` of
+    the final model, or None)."""
     can_bind = A.box_slack(lo_b, hi_b) < 0.0        # the other rows hold for every x in the bounds
     active = (A.slack(np.clip(x0, lo_b, hi_b)) < ACTIVE_SLACK_NM) & can_bind
+    if warm is not None:
+        active[warm.rows] = True
     h = highspy.Highs()
     for key, value in HIGHS_OPTIONS.items():
         h.setOptionValue(key, value)
@@ -253,23 +297,48 @@ def _solve_active(cost, A: "_RowMatrix", lo_b, hi_b, x0):
     lp.col_upper_ = np.asarray(hi_b, dtype=float)
     h.passModel(lp)
     added = np.zeros(A.ub.size, dtype=bool)
+    order = []
+    iterations = 0
     for k in range(ACTIVE_ROUNDS):
         if k == ACTIVE_ROUNDS - 1:           # the last round: every row that can bind (the full program)
-            active[:] = can_bind
+            active |= can_bind
         new = np.flatnonzero(active & ~added)
         starts, index, value = A.csr_rows(new)
         h.addRows(new.size, np.full(new.size, -highspy.kHighsInf), A.ub[new], value.size, starts, index, value)
         added[new] = True
+        order.append(new)
+        if k == 0 and warm is not None:
+            _start_from(h, warm, new)
         h.run()
+        iterations += int(h.getInfo().simplex_iteration_count)
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             log.debug("rate-limited program: %s", h.modelStatusToString(h.getModelStatus()))
-            return None
+            if warm is not None:                  # once more from scratch: a start must not decide the outcome
+                return _solve_active(cost, A, lo_b, hi_b, x0)
+            return None, None
         x = np.clip(np.asarray(h.getSolution().col_value, dtype=float), lo_b, hi_b)
         slack = A.slack(x)
         if not ((slack < -ACTIVE_TOL_NM) & ~added).any():
-            return np.concatenate([[0.0], x, [0.0]])
+            basis = h.getBasis()
+            final = _Basis(np.concatenate(order), list(basis.row_status), list(basis.col_status), iterations)
+            return np.concatenate([[0.0], x, [0.0]]), final
         active |= (slack < ACTIVE_SLACK_NM) & can_bind
-    return None
+    return None, None
+
+
+def _start_from(h, warm: _Basis, rows: np.ndarray) -> None:
+    """Give HiGHS the basis of ``warm`` for a model of the (sorted) program ``rows`` that holds every
+    row of ``warm``: those rows and the columns keep their status, the other rows are basic. A basis
+    HiGHS rejects leaves it to start from scratch."""
+    status = [highspy.HighsBasisStatus.kBasic] * rows.size
+    for p, st in zip(np.searchsorted(rows, warm.rows).tolist(), warm.row_status):
+        status[p] = st
+    basis = highspy.HighsBasis()
+    basis.col_status = warm.col_status
+    basis.row_status = status
+    basis.valid = True
+    if h.setBasis(basis) != highspy.HighsStatus.kOk:
+        log.debug("rate-limited program: the previous basis was rejected; starting from scratch")
 
 
 HIGHS_OPTIONS = {"output_flag": False, "presolve": "off", "threads": 1, "simplex_scale_strategy": 0,

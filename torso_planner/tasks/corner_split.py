@@ -184,21 +184,27 @@ def _search(s: "_Search", min_turn_deg, max_candidates, gate_window_s, sparse_sp
 def _optimal_on_chosen_path(r: PhaseResult, dyn, torso, tau_limits, task, payload_kg, robust, ws) -> PhaseResult:
     """The near-optimal law along the joint path the smoothed search chose (the planned or a sparser
     spline; a split phase stays as it is), kept when it is shorter. ``retime_timings`` keeps the
-    search's records and counts the work of both (``rate_limited_total_s``); ``smooth_duration_s`` or
-    ``optimal_duration_s`` says what the other one gave (None: it failed)."""
+    search's records and counts the work of both (``rate_limited_total_s``; ``rate_limited_cpu_s`` when
+    the search measured it); ``smooth_duration_s`` or ``optimal_duration_s`` says what the other one
+    gave (None: it failed)."""
     if r.status is not Status.OK or r.joint_path is None or isinstance(r.trajectory, PiecewiseTrajectory):
         return r
     base = dict(name=r.name, payload_kg=r.payload_kg, plan_timings=r.plan_timings,
                 n_validity_checks=r.n_validity_checks, planner_direct=r.planner_direct)
     o = retime_phase(r.name, r.joint_path, dyn, torso, tau_limits, task, payload_kg, robust, ws=ws,
                      tcp_path=r.tcp_path, base=base)
-    total = r.retime_timings.get("rate_limited_total_s", 0.0) + o.retime_timings.get("rate_limited_total_s", 0.0)
+    both = {key: r.retime_timings.get(key, 0.0) + o.retime_timings.get(key, 0.0)
+            for key in ("rate_limited_total_s", "rate_limited_cpu_s")}
+    if "rate_limited_cpu_s" not in r.retime_timings:         # a search's CPU time is not measured
+        both.pop("rate_limited_cpu_s")
     if o.status is not Status.OK or o.duration_s >= r.duration_s:
-        return replace(r, retime_timings=dict(r.retime_timings, rate_limited_total_s=total,
+        return replace(r, retime_timings=dict(r.retime_timings, **both,
                                               optimal_duration_s=o.duration_s if o.status is Status.OK else None))
     kept = {k: v for k, v in r.retime_timings.items() if k not in o.retime_timings}
-    return replace(o, retime_timings=dict(o.retime_timings, **kept, rate_limited_total_s=total,
-                                          smooth_duration_s=r.duration_s))
+    rt = dict(o.retime_timings, **kept, **both, smooth_duration_s=r.duration_s)
+    if "rate_limited_cpu_s" not in both:
+        rt.pop("rate_limited_cpu_s", None)
+    return replace(o, retime_timings=rt)
 
 
 def _window(r) -> float:
@@ -383,9 +389,12 @@ def _replacement(s: _Search, won, split, info: dict) -> PhaseResult:
         out = join_pieces(s.name, pieces, tcp_path=s.path, base=s.base)
         rt = dict(out.retime_timings, split_at=split[0], **info)
         kind = "split"
-    # the phase's retime time is the whole search less the chosen result's final verification
+    # the phase's retime time is the whole search less the chosen result's final verification; its
+    # wall time with that verification is the search's (its CPU time is not measured)
     rt["total_s"] = max(0.0, info["split_search_s"] - out.verify.elapsed_s)
-    rt.pop("rate_limited_total_s", None)
+    if "rate_limited_total_s" in rt:
+        rt["rate_limited_total_s"] = info["split_search_s"]
+    rt.pop("rate_limited_cpu_s", None)
     log.info("%s: %s %s: %.3f s (unsplit: %s)", s.name, kind, rt.get("split_at", rt.get("sparse_spacing_m")),
              out.duration_s, f"{info['unsplit_duration_s']:.3f} s" if info["unsplit_duration_s"] is not None
              else info["unsplit_reason"])
