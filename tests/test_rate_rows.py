@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from torso_planner.model.dynamics import TorsoDynamics
-from torso_planner.retime import rate_lp, rate_rows, retime
+from torso_planner.retime import rate_lp, rate_program, rate_rows, retime
 from torso_planner.tasks.lift import LiftTask, solve_lift
 
 RATE = 2000.0
@@ -148,7 +148,7 @@ def test_programs_without_the_rows_that_cannot_bind_reach_the_full_optimum(progr
         np.add.at(g, np.arange(prob.ds.size), -prob.ds / den ** 2 / sx[:-1])
         np.add.at(g, np.arange(1, prob.ds.size + 1), -prob.ds / den ** 2 / sx[1:])
         cost = g[1:-1]
-        got, basis = rate_lp._solve_active(cost, A, lo, hi, x[1:-1])
+        got, basis = rate_program.solve_active(cost, A, lo, hi, x[1:-1])
         h = highspy.Highs()
         h.setOptionValue("output_flag", False)
         lp = highspy.HighsLp()
@@ -178,21 +178,21 @@ def _program(prob, x, rate, w):
 
 
 def test_a_program_started_from_the_previous_basis_reaches_the_same_optimum(programs):
-    """Warm start (``_solve_active(warm=...)``): the program after another, started from that one's final
+    """Warm start (``rate_program.solve_active(warm=...)``): the program after another, started from that one's final
     model and basis, ends at the optimum it reaches from scratch (objective within 1e-7, every row
     kept) in fewer simplex iterations; the same program started from its own final basis needs none."""
     fewer = checked = 0
     for prob, x, rate, w in programs[1::2]:
         cost, A, lo, hi = _program(prob, x, rate, w)
-        first, basis = rate_lp._solve_active(cost, A, lo, hi, x[1:-1])
+        first, basis = rate_program.solve_active(cost, A, lo, hi, x[1:-1])
         if first is None:           # a first program (TOPP-RA's x) in a trust region: infeasible
             continue
         checked += 1
-        again, b_again = rate_lp._solve_active(cost, A, lo, hi, x[1:-1], basis)
+        again, b_again = rate_program.solve_active(cost, A, lo, hi, x[1:-1], basis)
         assert b_again.iterations == 0 and np.allclose(again, first, rtol=0.0, atol=1e-9 * first.max())
         cost2, A2, lo2, hi2 = _program(prob, first, rate, w)
-        cold, b_cold = rate_lp._solve_active(cost2, A2, lo2, hi2, first[1:-1])
-        warm, b_warm = rate_lp._solve_active(cost2, A2, lo2, hi2, first[1:-1], basis)
+        cold, b_cold = rate_program.solve_active(cost2, A2, lo2, hi2, first[1:-1])
+        warm, b_warm = rate_program.solve_active(cost2, A2, lo2, hi2, first[1:-1], basis)
         assert abs(float(cost2 @ warm[1:-1]) - float(cost2 @ cold[1:-1])) <= 1e-7 * abs(float(cost2 @ cold[1:-1]))
         assert A2.slack(warm[1:-1]).min() > -1e-6
         fewer += b_warm.iterations < b_cold.iterations

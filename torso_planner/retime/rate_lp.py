@@ -40,11 +40,11 @@ import logging
 import time
 from dataclasses import dataclass
 
-import highspy
 import numpy as np
 
 from torso_planner.retime import rate_rows
 from torso_planner.retime.constraints import BatchedTorqueConstraint
+from torso_planner.retime.rate_program import Basis, solve_active
 from torso_planner.retime.smooth import SmoothedTrajectory
 from torso_planner.retime.trajectory import Trajectory
 
@@ -238,9 +238,9 @@ class _Problem:
                 rows.add_abs_diff(_twice(_node_values(L, c0, cn, plus=False)), at, budget)
         return rows.matrix()
 
-    def solve(self, x: np.ndarray, rate: float, w: float, trust, warm: "_Basis | None" = None):
+    def solve(self, x: np.ndarray, rate: float, w: float, trust, warm: Basis | None = None):
         """One program around ``x`` ((N+1,) squared path speeds), started from the final model and basis
-        ``warm`` of the program before (None: from scratch): (the new (N+1,) x or None, its ``_Basis``)."""
+        ``warm`` of the program before (None: from scratch): (the new (N+1,) x or None, its ``Basis``)."""
         n = self.ds.size
         tg, dt = rate_rows.times(x, self.ds)
         A = self.rows(tg, dt, rate, w)
@@ -254,104 +254,7 @@ class _Problem:
         if trust is not None:
             lo_b = np.minimum(trust[0] * x[1:-1], hi_b)
             hi_b = np.minimum(hi_b, trust[1] * x[1:-1] + 1e-4)
-        return _solve_active(g[1:-1], A, lo_b, hi_b, x[1:-1], warm)
-
-
-@dataclass(frozen=True, eq=False)
-class _Basis:
-    """The final model of one program, to start the next program on the same grid from: the indices
-    of the rows it held (in HiGHS's order) into the program's rows (``_Problem.rows``: the same
-    layout in every program of a grid), HiGHS's basis status of those rows and of the columns, and
-    the simplex iterations the program took."""
-
-    rows: np.ndarray
-    row_status: list
-    col_status: list
-    iterations: int
-
-
-def _solve_active(cost, A: "_RowMatrix", lo_b, hi_b, x0, warm: _Basis | None = None):
-    """min cost . x, A x <= ub, lo_b <= x <= hi_b by constraint generation: the program with the rows
-    that are near active at ``x0`` (slack below ``ACTIVE_SLACK_NM``), then the rows its solution
-    violates added, until it satisfies them all (the full program's optimum: the rows left out are
-    inactive there). Rows that hold at every x within the bounds (``box_slack`` >= 0: a torque whose
-    static part keeps it far from its limits whatever the speeds in the trust region) never enter:
-    the feasible set is the same without them. HiGHS (``highspy``) keeps the model between the
-    rounds, so each round starts from the last basis. With ``warm`` (the ``_Basis`` of the previous
-    program on the grid) the first round also holds the rows of that program's final model, and
-    starts from its basis (the new rows basic: inactive): consecutive programs differ little, so the
-    simplex needs a fraction of the iterations (a warm-started program that fails is solved again
-    from scratch). Returns (the (N+1,) x with 0 at the fixed ends added, or None; the ``_Basis`` of
-    the final model, or None)."""
-    can_bind = A.box_slack(lo_b, hi_b) < 0.0        # the other rows hold for every x in the bounds
-    active = (A.slack(np.clip(x0, lo_b, hi_b)) < ACTIVE_SLACK_NM) & can_bind
-    if warm is not None:
-        active[warm.rows] = True
-    h = highspy.Highs()
-    for key, value in HIGHS_OPTIONS.items():
-        h.setOptionValue(key, value)
-    lp = highspy.HighsLp()
-    lp.num_col_ = cost.size
-    lp.col_cost_ = np.asarray(cost, dtype=float)
-    lp.col_lower_ = np.asarray(lo_b, dtype=float)
-    lp.col_upper_ = np.asarray(hi_b, dtype=float)
-    h.passModel(lp)
-    added = np.zeros(A.ub.size, dtype=bool)
-    order = []
-    iterations = 0
-    for k in range(ACTIVE_ROUNDS):
-        if k == ACTIVE_ROUNDS - 1:           # the last round: every row that can bind (the full program)
-            active |= can_bind
-        new = np.flatnonzero(active & ~added)
-        starts, index, value = A.csr_rows(new)
-        h.addRows(new.size, np.full(new.size, -highspy.kHighsInf), A.ub[new], value.size, starts, index, value)
-        added[new] = True
-        order.append(new)
-        if k == 0 and warm is not None:
-            _start_from(h, warm, new)
-        h.run()
-        iterations += int(h.getInfo().simplex_iteration_count)
-        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-            log.debug("rate-limited program: %s", h.modelStatusToString(h.getModelStatus()))
-            if warm is not None:                  # once more from scratch: a start must not decide the outcome
-                return _solve_active(cost, A, lo_b, hi_b, x0)
-            return None, None
-        x = np.clip(np.asarray(h.getSolution().col_value, dtype=float), lo_b, hi_b)
-        slack = A.slack(x)
-        if not ((slack < -ACTIVE_TOL_NM) & ~added).any():
-            basis = h.getBasis()
-            final = _Basis(np.concatenate(order), list(basis.row_status), list(basis.col_status), iterations)
-            return np.concatenate([[0.0], x, [0.0]]), final
-        active |= (slack < ACTIVE_SLACK_NM) & can_bind
-    return None, None
-
-
-def _start_from(h, warm: _Basis, rows: np.ndarray) -> None:
-    """Give HiGHS the basis of ``warm`` for a model of the (sorted) program ``rows`` that holds every
-    row of ``warm``: those rows and the columns keep their status, the other rows are basic. A basis
-    HiGHS rejects leaves it to start from scratch."""
-    status = [highspy.HighsBasisStatus.kBasic] * rows.size
-    for p, st in zip(np.searchsorted(rows, warm.rows).tolist(), warm.row_status):
-        status[p] = st
-    basis = highspy.HighsBasis()
-    basis.col_status = warm.col_status
-    basis.row_status = status
-    basis.valid = True
-    if h.setBasis(basis) != highspy.HighsStatus.kOk:
-        log.debug("rate-limited program: the previous basis was rejected; starting from scratch")
-
-
-HIGHS_OPTIONS = {"output_flag": False, "presolve": "off", "threads": 1, "simplex_scale_strategy": 0,
-                 "simplex_dual_edge_weight_strategy": 1}
-"""HiGHS settings of the programs: single-threaded, no presolve, no scaling, Devex pricing (small
-programs solved many times, whose set-up dominates: about 25 % less time than HiGHS's defaults on
-the lifts' programs, the same solutions)."""
-ACTIVE_SLACK_NM = 15.0
-"""Rows with less slack than this [N m] at the previous solution enter a program (the others wait until violated)."""
-ACTIVE_ROUNDS = 12
-"""Most rounds of constraint generation per program (the last one takes every row)."""
-ACTIVE_TOL_NM = 1e-7
-"""A left-out row violated by more than this [N m] enters the program."""
+        return solve_active(g[1:-1], A, lo_b, hi_b, x[1:-1], warm)
 
 
 def _values(a, b, c, ds):

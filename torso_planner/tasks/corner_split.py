@@ -193,18 +193,14 @@ def _optimal_on_chosen_path(r: PhaseResult, dyn, torso, tau_limits, task, payloa
                 n_validity_checks=r.n_validity_checks, planner_direct=r.planner_direct)
     o = retime_phase(r.name, r.joint_path, dyn, torso, tau_limits, task, payload_kg, robust, ws=ws,
                      tcp_path=r.tcp_path, base=base)
-    both = {key: r.retime_timings.get(key, 0.0) + o.retime_timings.get(key, 0.0)
-            for key in ("rate_limited_total_s", "rate_limited_cpu_s")}
-    if "rate_limited_cpu_s" not in r.retime_timings:         # a search's CPU time is not measured
-        both.pop("rate_limited_cpu_s")
+    keys = ("rate_limited_total_s", "rate_limited_cpu_s")[:1 + ("rate_limited_cpu_s" in r.retime_timings)]
+    both = {key: r.retime_timings.get(key, 0.0) + o.retime_timings.get(key, 0.0) for key in keys}
     if o.status is not Status.OK or o.duration_s >= r.duration_s:
         return replace(r, retime_timings=dict(r.retime_timings, **both,
                                               optimal_duration_s=o.duration_s if o.status is Status.OK else None))
-    kept = {k: v for k, v in r.retime_timings.items() if k not in o.retime_timings}
-    rt = dict(o.retime_timings, **kept, **both, smooth_duration_s=r.duration_s)
-    if "rate_limited_cpu_s" not in both:
-        rt.pop("rate_limited_cpu_s", None)
-    return replace(o, retime_timings=rt)
+    kept = {k: v for k, v in r.retime_timings.items() if k not in o.retime_timings and k not in keys}
+    rt = {k: v for k, v in o.retime_timings.items() if k in both or k != "rate_limited_cpu_s"}
+    return replace(o, retime_timings=dict(rt, **kept, **both, smooth_duration_s=r.duration_s))
 
 
 def _window(r) -> float:
