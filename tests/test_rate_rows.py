@@ -62,22 +62,24 @@ def test_compiled_rows_equal_numpy_rows(programs):
         tg, dt = rate_lp._times(x, prob.ds)
         tg2, dt2 = rate_rows.times(x, prob.ds)
         assert np.array_equal(tg, tg2) and np.array_equal(dt, dt2)
-        _same(prob.reference_rows(tg, dt, rate, w), prob.rows(tg, dt, rate, w))
+        _same(prob.reference_rows(tg, dt, rate, w, prob.half_times(x)),
+              prob.rows(tg, dt, rate, w, prob.half_times(x)))
 
 
 def test_two_binding_models_give_the_same_rows():
     prob, x = _two_model_problem()
     assert prob.lin.shape[0] == 2                  # both payload ends bind
     tg, dt = rate_lp._times(x, prob.ds)
-    ref, rows = prob.reference_rows(tg, dt, RATE, 0.01), prob.rows(tg, dt, RATE, 0.01)
+    half = prob.half_times(x)
+    ref, rows = prob.reference_rows(tg, dt, RATE, 0.01, half), prob.rows(tg, dt, RATE, 0.01, half)
     _same(ref, rows)
-    assert rows.ub.size == 2 * (28 * prob.ds.size + 16)
+    assert rows.ub.size == 2 * (40 * prob.ds.size + 16)
 
 
 def test_slack_and_highs_rows_equal_numpy(programs):
     for prob, x, rate, w in programs[::3]:
         tg, dt = rate_lp._times(x, prob.ds)
-        A = prob.rows(tg, dt, rate, w)
+        A = prob.rows(tg, dt, rate, w, prob.half_times(x))
         xi = x[1:-1]
         full = np.concatenate([[0.0], xi, [0.0]])
         slack = A.ub - (A.vals * full[A.cols]).sum(axis=1)
@@ -96,7 +98,7 @@ def test_rows_are_violated_where_the_law_breaks_the_rate(programs):
     limit rows and breaks the rate rows by far (its torque jumps at the gridpoints)."""
     prob, x, rate, w = programs[0]
     tg, dt = rate_lp._times(x, prob.ds)
-    A = prob.rows(tg, dt, rate, w)
+    A = prob.rows(tg, dt, rate, w, prob.half_times(x))
     slack = A.slack(x[1:-1])
     n_bounds = 2 * 4 * prob.ds.size
     assert slack[:n_bounds].min() > -1e-6
@@ -118,7 +120,7 @@ def test_box_slack_is_the_least_slack_over_the_bounds(programs):
     dropped = 0
     for prob, x, rate, w in programs[::3]:
         tg, dt = rate_lp._times(x, prob.ds)
-        A = prob.rows(tg, dt, rate, w)
+        A = prob.rows(tg, dt, rate, w, prob.half_times(x))
         lo, hi = _program_bounds(prob, x)
         lo_f, hi_f = (np.concatenate([[0.0], v, [0.0]]) for v in (lo, hi))
         ref = A.ub - np.where(A.vals > 0.0, A.vals * hi_f[A.cols], A.vals * lo_f[A.cols]).sum(axis=1)
@@ -140,7 +142,7 @@ def test_programs_without_the_rows_that_cannot_bind_reach_the_full_optimum(progr
 
     for prob, x, rate, w in programs[1::4]:
         tg, dt = rate_lp._times(x, prob.ds)
-        A = prob.rows(tg, dt, rate, w)
+        A = prob.rows(tg, dt, rate, w, prob.half_times(x))
         lo, hi = _program_bounds(prob, x)
         sx = np.sqrt(np.maximum(x, rate_lp.MIN_SPEED2))
         den = sx[:-1] + sx[1:]
@@ -174,7 +176,7 @@ def _program(prob, x, rate, w):
     np.add.at(g, np.arange(prob.ds.size), -prob.ds / den ** 2 / sx[:-1])
     np.add.at(g, np.arange(1, prob.ds.size + 1), -prob.ds / den ** 2 / sx[1:])
     lo, hi = _program_bounds(prob, x)
-    return g[1:-1], prob.rows(tg, dt, rate, w), lo, hi
+    return g[1:-1], prob.rows(tg, dt, rate, w, prob.half_times(x)), lo, hi
 
 
 def test_a_program_started_from_the_previous_basis_reaches_the_same_optimum(programs):
@@ -198,3 +200,37 @@ def test_a_program_started_from_the_previous_basis_reaches_the_same_optimum(prog
         fewer += b_warm.iterations < b_cold.iterations
     assert checked >= 3 and fewer >= checked // 2
 
+
+
+def test_middle_rows_hold_the_torque_at_the_middle_of_each_interval():
+    """The rows at the intervals' middles (``_Problem.mid``, ``half_times``) are the law's torque there:
+    the base law (``Trajectory.from_grid``) sampled at the time it reaches s_i + ds_i / 2 (the interval's
+    start time plus the first half-interval time), its torques from Pinocchio, equal lo x_i + hi x_{i+1}
+    + const of the heaviest model to 1e-6 N m, and that time places the law at the middle s."""
+    r = solve_lift(LiftTask(object_distance_m=0.4, payload_kg=15.0))
+    task = r.task
+    torso = task.torso_model()
+    ph = next(p for p in r.phases if p.name == "lift")
+    rob = task.robustness(ph.payload_kg)
+    models = [TorsoDynamics(torso, payload_kg=m) for m in rob.payload_ends_kg]
+    rt = retime(ph.joint_path.q, models, torso.tau_limits_nm, torso.speed_limits_rad_s, s=ph.joint_path.s,
+                tau_shift_nm=rob.shift_fn(torso), tau_backoff_nm=0.22)
+    prob = rate_lp._Problem.of(rt.trajectory, models, np.asarray(torso.tau_limits_nm, dtype=float),
+                               rob.shift_fn(torso), np.asarray(torso.speed_limits_rad_s, dtype=float))
+    assert prob.mid.shape[0] == 1                                  # limits straddle 0: the heaviest binds
+    x = np.asarray(rt.trajectory.sd, dtype=float) ** 2
+    grid = np.asarray(rt.trajectory.grid_s, dtype=float)
+    base = rate_lp.Trajectory.from_grid(rt.trajectory.path, grid, np.sqrt(x))
+    tg, _ = rate_lp._times(x, prob.ds)
+    half = prob.half_times(x)
+    inner = slice(5, -5)                                           # away from rest (x = 0 at the ends)
+    t_mid = (tg[:-1] + half[:, 0])[inner]
+    q, qd, qdd = base.sample(t_mid)
+    s_mid = (grid[:-1] + 0.5 * prob.ds)[inner]
+    assert np.allclose(q, rt.trajectory.path(s_mid), atol=1e-9)
+    heaviest = models[int(np.argmax([m.total_mass_kg for m in models]))]
+    tau = heaviest.inverse_dynamics(q, qd, qdd)[:, 1:]
+    lo, hi, const = prob.mid[0, :, 0], prob.mid[0, :, 1], prob.mid[0, :, 2]      # (2, N) each
+    rows = (lo * x[:-1] + hi * x[1:] + const).T[inner]
+    assert np.allclose(rows, tau, rtol=0.0, atol=1e-6)
+    assert np.allclose(half.sum(axis=1), np.diff(tg), rtol=1e-12)

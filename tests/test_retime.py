@@ -277,3 +277,36 @@ def test_refined_grid_keeps_limits_between_gridpoints_and_contains_the_knots(jus
     assert (np.abs(qd) <= np.asarray(justin.speed_limits_rad_s) * 0.995 + 1e-9).all()
     plain = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s)
     assert plain.ok and res.duration_s <= 1.03 * plain.duration_s
+
+
+def test_kinked_knots_are_the_knots_where_the_third_derivative_jumps(justin):
+    """``kink_knots``: a smooth cosine path gains no knot; a path with one corner gains the knots around
+    the corner and only knots of the spline; each chosen knot's jump of q''' (measured here by finite
+    differences of q'' on both sides, independent of the spline's coefficients) times the local
+    spacing exceeds the ratio times max |q''|, and the plain grid is kept otherwise."""
+    from torso_planner.retime.solve import kinked_knots
+
+    dyn = TorsoDynamics(justin, 5.0)
+    smooth = lift_path(GRASP, STAND, 30)
+    res = retime(smooth, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s, kink_knots=0.1)
+    plain = retime(smooth, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s)
+    assert np.array_equal(res.trajectory.grid_s, plain.trajectory.grid_s) and res.duration_s == plain.duration_s
+    corner = 0.5 * (GRASP + STAND) + np.array([0.0, D(-8.0), D(8.0)])
+    wp = np.vstack([lift_path(GRASP, corner, 15), lift_path(corner, STAND, 15)[1:]])
+    res = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s, kink_knots=0.1)
+    assert res.ok, res.reason
+    path, grid = res.trajectory.path, np.asarray(res.trajectory.grid_s)
+    base = np.asarray(retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s).trajectory.grid_s)
+    knots = np.asarray(path.cspl.x)[1:-1]
+    added = np.setdiff1d(grid, base)
+    assert added.size > 0 and np.isin(added, knots).all()
+    chosen = kinked_knots(path, base, 0.1)
+    assert np.isin(chosen, grid).all() and 0 < chosen.size < knots.size
+    k_corner = knots[np.argmin(np.abs(knots - path.cspl.x[14]))]
+    assert np.isin(k_corner, chosen)
+    eps = 1e-6
+    scale = max(np.abs(path(base, 2)).max(), (path(base, 1) ** 2).max())
+    for k in chosen:
+        jump = np.abs((path(k + eps, 2) - path(k, 2)) / eps - (path(k, 2) - path(k - eps, 2)) / eps).max()
+        i = np.clip(np.searchsorted(base, k) - 1, 0, base.size - 2)
+        assert jump * (base[i + 1] - base[i]) > 0.1 * scale * 0.99

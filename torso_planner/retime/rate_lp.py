@@ -16,6 +16,10 @@ continuous, zero at both ends) keeps the rate bound, by a short sequence of line
   (both one-sided values) |tau(t_i) - tau(t_i -+ w)| <= rho R w, the value at t_i -+ w
   interpolated inside its interval (before the start / after the end: the static torque at rest),
   and inside each interval |tau(t_{i+1}^-) - tau(t_i^+)| <= rho R dt_i;
+* the torque at the middle of each interval (s_i + ds_i / 2, where x = (x_i + x_{i+1}) / 2): within
+  the limits, and its change from the interval's start and to its end within rho R times the
+  half-interval times (a(s), b(s), c(s) vary inside an interval, so on a curved path the torque
+  there bulges away from the chord of its end values);
 * objective: the total time sum_i 2 ds_i / (sd_i + sd_{i+1}), convex in x, linearised.
 
 The gridpoint times t_i and interval times dt_i depend on x: they are taken from the previous
@@ -187,6 +191,9 @@ class _Problem:
     lo: np.ndarray          # (N+1, 2) lower limits at the gridpoints [N m]
     hi: np.ndarray
     lin: np.ndarray         # (B, 2, 2, 3, N) the same _Values packed for ``rate_rows`` (its layout)
+    mid: np.ndarray         # (B, 2, 3, N) (lo, hi, const) of the torque at each interval's middle s
+    mid_lo: np.ndarray      # (N, 2) lower limits at the middles [N m]
+    mid_hi: np.ndarray
 
     @classmethod
     def of(cls, topp: Trajectory, models, lim: np.ndarray, shift_fn, vmax: np.ndarray) -> "_Problem":
@@ -210,15 +217,31 @@ class _Problem:
         with np.errstate(divide="ignore"):
             xmax = np.where(np.abs(qs) > 0.0, (vmax / np.abs(qs)) ** 2, np.inf).min(axis=1)
         lin = np.array([[[[v.lo, v.hi, v.const] for v in (r[j], lf[j])] for j in range(2)] for r, lf in vals])
-        return cls(ds, xmax, tuple(v[0] for v in vals), tuple(v[1] for v in vals), rest, lo, hi, lin)
+        # the torque at the middle of each interval: x there is (x_i + x_{i+1}) / 2 under the interval's u
+        mid_terms, d_mid = cons._terms(path, grid[:-1] + 0.5 * ds)
+        d_mid = np.zeros_like(mid_terms[0][0]) if d_mid is None else d_mid
+        k = 0.5 / ds
+        mid = np.array([[[0.5 * b[:, j] - a[:, j] * k, 0.5 * b[:, j] + a[:, j] * k, c[:, j]] for j in range(2)]
+                        for a, b, c in (mid_terms[m] for m in binding)])
+        return cls(ds, xmax, tuple(v[0] for v in vals), tuple(v[1] for v in vals), rest, lo, hi, lin, mid,
+                   lim[:, 0][None, :] + d_mid, lim[:, 1][None, :] - d_mid)
 
-    def rows(self, tg: np.ndarray, dt: np.ndarray, rate: float, w: float) -> "_RowMatrix":
-        """Every row of the program around the gridpoint times ``tg`` (N+1,) and interval times ``dt``
-        (N,) of the previous law [s] (``rate_rows.program_rows``, compiled)."""
+    def half_times(self, x: np.ndarray) -> np.ndarray:
+        """(N, 2) times [s] from the start of each interval to its middle and from there to its end, of
+        the squared path speeds ``x`` (N+1,) (x is linear in s inside an interval: constant u)."""
+        sx = np.sqrt(np.maximum(x, 0.0))
+        sm = np.sqrt(np.maximum(0.5 * (x[:-1] + x[1:]), 0.0))
+        return np.stack([self.ds / np.maximum(sx[:-1] + sm, 1e-300), self.ds / np.maximum(sm + sx[1:], 1e-300)], axis=1)
+
+    def rows(self, tg: np.ndarray, dt: np.ndarray, rate: float, w: float, half: np.ndarray) -> "_RowMatrix":
+        """Every row of the program around the gridpoint times ``tg`` (N+1,), interval times ``dt`` (N,)
+        and half-interval times ``half`` (N, 2) (``half_times``) of the previous law [s]
+        (``rate_rows.program_rows``, compiled)."""
         return _RowMatrix(*rate_rows.program_rows(self.lin, self.rest, self.lo, self.hi, tg, dt, float(rate),
-                                                  float(w)))
+                                                  float(w), self.mid, self.mid_lo, self.mid_hi,
+                                                  np.ascontiguousarray(half, dtype=float)))
 
-    def reference_rows(self, tg: np.ndarray, dt: np.ndarray, rate: float, w: float) -> "_RowMatrix":
+    def reference_rows(self, tg: np.ndarray, dt: np.ndarray, rate: float, w: float, half: np.ndarray) -> "_RowMatrix":
         """``rows`` assembled with numpy (the reference the compiled rows equal bit for bit)."""
         n = self.ds.size
         rows = _Rows(n)
@@ -236,6 +259,13 @@ class _Problem:
                 at = _interpolated(R, L, tg, dt, t_both, c0, cn)          # at t_i - w, then at t_i + w
                 rows.add_abs_diff(_twice(_node_values(R, c0, cn, plus=True)), at, budget)
                 rows.add_abs_diff(_twice(_node_values(L, c0, cn, plus=False)), at, budget)
+        i = np.arange(n)
+        for m, (right, left) in enumerate(zip(self.right, self.left)):
+            for j in range(2):
+                M = _Values(i, *self.mid[m, j])
+                rows.add_bounds(M, self.mid_lo[:, j], self.mid_hi[:, j])
+                rows.add_abs_diff(M, right[j], rate * half[:, 0])
+                rows.add_abs_diff(left[j], M, rate * half[:, 1])
         return rows.matrix()
 
     def solve(self, x: np.ndarray, rate: float, w: float, trust, warm: Basis | None = None):
@@ -243,7 +273,7 @@ class _Problem:
         ``warm`` of the program before (None: from scratch): (the new (N+1,) x or None, its ``Basis``)."""
         n = self.ds.size
         tg, dt = rate_rows.times(x, self.ds)
-        A = self.rows(tg, dt, rate, w)
+        A = self.rows(tg, dt, rate, w, self.half_times(x))
         sx = np.sqrt(np.maximum(x, MIN_SPEED2))
         den = sx[:-1] + sx[1:]
         g = np.zeros(n + 1)

@@ -30,7 +30,7 @@ logging.getLogger("toppra").setLevel(logging.ERROR)   # its warnings/debug outpu
 def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, accel_limits_rad_s2=None,
            gridpoints: int = 200, tau_backoff_nm: float = 0.2, speed_backoff: float = 0.995,
            backend: str = "fast", grid_spacing: str = "cosine", tau_shift_nm=None,
-           refine_grid: bool = False) -> RetimeResult:
+           refine_grid: bool = False, kink_knots: float | None = None) -> RetimeResult:
     """Retime a joint path rest to rest, time-optimally under speed, torque (and acceleration) limits.
 
     Args:
@@ -72,6 +72,11 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
             where it comes closer than half ``tau_backoff_nm`` to the limits are split (the rise
             shrinks as ds^2), up to ``REFINE_PASSES`` more runs. ``timings["refine_passes"]`` counts
             them; N (``gridpoints`` of the result) grows accordingly.
+        kink_knots: None (default), or with ``refine_grid`` False: only the interior knots where the
+            spline kinks are added to the grid (nothing else of ``refine_grid``): those where the jump
+            of |d^3q/ds^3| (largest over the joints) times the local grid spacing exceeds this
+            fraction of the largest |q''| on the path (``kinked_knots``). A smooth path (the
+            empty-world lift's 67 waypoints: at most 0.09) gains none at 0.1; a scene's corners do.
     Returns:
         RetimeResult (``Status.OK`` with a Trajectory, or ``Status.RETIME_INFEASIBLE`` with a reason
         naming the joint, the path position and the torque).
@@ -86,6 +91,8 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
     sv = path_parameter(w, s)
     lim = _limits(gridpoints, tau_limits_nm, speed_limits_rad_s, accel_limits_rad_s2, tau_backoff_nm, speed_backoff)
     path, grid = _path_and_grid(sv, w, int(gridpoints), grid_spacing, refine_grid)
+    if kink_knots is not None and not refine_grid:
+        grid = _with_knots(grid, kinked_knots(path, grid, float(kink_knots)))
     torque, tau_static, tau_static_hi = _static_torques(dynamics, lim.shrunk, tau_shift_nm, path, grid)
     pre = static_precheck(grid, tau_static, lim.shrunk, lim.backoff, tau_static_hi)
     if pre is not None:
@@ -309,6 +316,30 @@ REFINE_MIN_TARGET_NM = 0.01
 KNOT_SNAP = 0.25
 """``refine_grid``: a grid point closer to a path knot than this fraction of the grid spacing there
 is dropped (the knot replaces it), so that the grid gains no tiny intervals."""
+
+
+def kinked_knots(path, grid: np.ndarray, ratio: float) -> np.ndarray:
+    """The interior knots of ``path`` (a toppra ``SplineInterpolator``: its scipy ``CubicSpline``) where
+    the jump of d^3q/ds^3 (largest over the joints) times the grid spacing there exceeds ``ratio``
+    times the largest |q''| (or |q'|^2, if larger) at the (N+1,) gridpoints: where q'', and with it
+    the torque's dependence on s, changes its slope by a noticeable part of its range within one
+    grid interval."""
+    x = np.asarray(path.cspl.x, dtype=float)
+    c = np.asarray(path.cspl.c, dtype=float)
+    c = c.reshape(c.shape[0], c.shape[1], -1)
+    if x.size < 3:
+        return x[:0]
+    jump = 6.0 * np.abs(np.diff(c[0], axis=0)).max(axis=1)            # (pieces - 1,) at x[1:-1]
+    knots = x[1:-1]
+    k = np.clip(np.searchsorted(grid, knots) - 1, 0, grid.size - 2)
+    spacing = grid[k + 1] - grid[k]
+    # the scale of q'' against which a kink counts; |q'|^2 (the velocity-product terms' scale) keeps a
+    # straight joint-space line (q'' = 0 up to rounding) from taking its rounding noise for kinks
+    d1, d2 = (np.asarray(path(grid, order), dtype=float) for order in (1, 2))
+    scale = max(np.abs(d2).max(), (d1 ** 2).max())
+    if not scale > 0.0:
+        return x[:0]
+    return knots[jump * spacing > ratio * scale]
 
 
 def _with_knots(grid: np.ndarray, knots: np.ndarray) -> np.ndarray:

@@ -198,10 +198,10 @@ def begin_retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payloa
     amax = None if task.accel_limit_rad_s2 is None else (float(task.accel_limit_rad_s2),) * 3
     rate = task.torque_rate_nm_s
 
-    def _retime(backoff, speed_backoff, refine_grid=False):
+    def _retime(backoff, speed_backoff, refine_grid=False, kink_knots=None):
         return retime(jp.q, dyn, tau_limits, torso.speed_limits_rad_s, s=jp.s, gridpoints=task.gridpoints,
                       accel_limits_rad_s2=amax, tau_shift_nm=robust.shift_fn(torso), tau_backoff_nm=backoff,
-                      speed_backoff=speed_backoff, refine_grid=refine_grid)
+                      speed_backoff=speed_backoff, refine_grid=refine_grid, kink_knots=kink_knots)
 
     def _verify(traj, t, q, qd, qdd):
         """Pinocchio at the 1 kHz samples, then the bounds between them (torque; torque rate if limited)."""

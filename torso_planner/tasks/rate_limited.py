@@ -171,6 +171,13 @@ def _smoothing_tries(law: _Law, rt, lim: QuickLimits, rate: float, max_window_s:
 
 OPTIMAL_SPEED_BACKOFF = 0.999
 """TOPP-RA's speed back-off for the near-optimal law (its 10 ms average barely overshoots the speed bound)."""
+OPTIMAL_KINK_KNOTS = 0.1
+"""TOPP-RA's law that starts the near-optimal programs is computed on a grid with the path spline's
+kinked knots added (``retime(kink_knots=...)``). The programs bound the torque and its rate at the
+gridpoints and the intervals' middles only; at a knot the spline's third derivative jumps, so the
+torque has a kink there, and on the curved pieces of a scene's carry it rose and fell by 100 N m
+inside one 13 ms interval: without the knots the averaged law broke the rate bound 2-5-fold there
+and rho had to fall to 0.2-0.5. The empty-world lifts' smooth paths gain no knot."""
 OPTIMAL_RHO_STEP = 0.98
 """Factor on the ratio limit / found rate by which a try over the rate bound lowers rho."""
 OPTIMAL_RHO_BETWEEN_STEP = 0.95
@@ -181,7 +188,8 @@ def optimal_rate_steps(retime_fn, law_fn, lim: QuickLimits, rate: float, max_win
                        fallback=None):
     """The near time-optimal torque-rate limited law of one phase, as a generator (driven by ``PendingPhase``).
 
-    TOPP-RA's law (``retime_fn(tau_backoff_nm, speed_backoff)``) starts the linear programs of
+    TOPP-RA's law (``retime_fn(tau_backoff_nm, speed_backoff, kink_knots=OPTIMAL_KINK_KNOTS)``)
+    starts the linear programs of
     ``law_fn(trajectory, tau_backoff_nm, speed_backoff, rho, start) -> RateLaw``, each after the first
     started from the last law's base (``start``)
     (``torso_planner.retime.rate_lp``). Each law is judged with the closed-form torques, then
@@ -200,7 +208,7 @@ def optimal_rate_steps(retime_fn, law_fn, lim: QuickLimits, rate: float, max_win
     for attempt in range(RATE_ATTEMPTS):
         if (backoff, speed_backoff) != settings:     # only rho changed: TOPP-RA's law is the same
             settings = (backoff, speed_backoff)
-            rt = retime_fn(backoff, speed_backoff)
+            rt = retime_fn(backoff, speed_backoff, kink_knots=OPTIMAL_KINK_KNOTS)
             retime_s += rt.timings["total_s"]
             if rt.status is not Status.OK:
                 return rt
