@@ -33,7 +33,8 @@ def programs():
 
 def _two_model_problem():
     """A problem whose tau3 limits do not straddle 0, so that the rows of both payload ends are kept
-    (with limits on both sides of 0 the heaviest model binds every row), and TOPP-RA's x."""
+    (with limits on both sides of 0 the heaviest model binds every row), with the middle rows of every
+    interval, and TOPP-RA's x."""
     r = solve_lift(LiftTask(object_distance_m=0.4, payload_kg=15.0))
     task = r.task
     torso = task.torso_model()
@@ -44,7 +45,7 @@ def _two_model_problem():
                 tau_shift_nm=rob.shift_fn(torso), tau_backoff_nm=0.22)
     lim = np.array([[-230.0, 230.0], [0.0, 230.0]])
     prob = rate_lp._Problem.of(rt.trajectory, models, lim, rob.shift_fn(torso),
-                               np.asarray(torso.speed_limits_rad_s, dtype=float))
+                               np.asarray(torso.speed_limits_rad_s, dtype=float), mid_bulge_nm=-1.0)
     return prob, np.asarray(rt.trajectory.sd, dtype=float) ** 2
 
 
@@ -73,7 +74,7 @@ def test_two_binding_models_give_the_same_rows():
     half = prob.half_times(x)
     ref, rows = prob.reference_rows(tg, dt, RATE, 0.01, half), prob.rows(tg, dt, RATE, 0.01, half)
     _same(ref, rows)
-    assert rows.ub.size == 2 * (40 * prob.ds.size + 16)
+    assert prob.mid_at.size == prob.ds.size and rows.ub.size == 2 * (40 * prob.ds.size + 16)
 
 
 def test_slack_and_highs_rows_equal_numpy(programs):
@@ -216,8 +217,12 @@ def test_middle_rows_hold_the_torque_at_the_middle_of_each_interval():
     rt = retime(ph.joint_path.q, models, torso.tau_limits_nm, torso.speed_limits_rad_s, s=ph.joint_path.s,
                 tau_shift_nm=rob.shift_fn(torso), tau_backoff_nm=0.22)
     prob = rate_lp._Problem.of(rt.trajectory, models, np.asarray(torso.tau_limits_nm, dtype=float),
-                               rob.shift_fn(torso), np.asarray(torso.speed_limits_rad_s, dtype=float))
+                               rob.shift_fn(torso), np.asarray(torso.speed_limits_rad_s, dtype=float),
+                               mid_bulge_nm=-1.0)
     assert prob.mid.shape[0] == 1                                  # limits straddle 0: the heaviest binds
+    gated = rate_lp._Problem.of(rt.trajectory, models, np.asarray(torso.tau_limits_nm, dtype=float),
+                                rob.shift_fn(torso), np.asarray(torso.speed_limits_rad_s, dtype=float))
+    assert gated.mid_at.size == 0                       # a smooth lift path: no middle bulges above 0.2 N m
     x = np.asarray(rt.trajectory.sd, dtype=float) ** 2
     grid = np.asarray(rt.trajectory.grid_s, dtype=float)
     base = rate_lp.Trajectory.from_grid(rt.trajectory.path, grid, np.sqrt(x))

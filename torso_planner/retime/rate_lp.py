@@ -16,7 +16,8 @@ continuous, zero at both ends) keeps the rate bound, by a short sequence of line
   (both one-sided values) |tau(t_i) - tau(t_i -+ w)| <= rho R w, the value at t_i -+ w
   interpolated inside its interval (before the start / after the end: the static torque at rest),
   and inside each interval |tau(t_{i+1}^-) - tau(t_i^+)| <= rho R dt_i;
-* the torque at the middle of each interval (s_i + ds_i / 2, where x = (x_i + x_{i+1}) / 2): within
+* where it bulges (``MID_BULGE_NM``), the torque at the middle of an interval (s_i + ds_i / 2, where
+  x = (x_i + x_{i+1}) / 2): within
   the limits, and its change from the interval's start and to its end within rho R times the
   half-interval times (a(s), b(s), c(s) vary inside an interval, so on a curved path the torque
   there bulges away from the chord of its end values);
@@ -81,6 +82,10 @@ after rho was lowered): small steps. With the wide region and the settled test t
 and place (place-table, 7 payloads from 0 to 12 kg) lasted 3.1 % longer in sum; as it is, 0.3 %
 (4 of the 7 are shorter: the pieces of its carry whose rho falls far, to 0.2, move by +-3 % with any
 change of the programs)."""
+MID_BULGE_NM = 0.2
+"""An interval gets rows at its middle when the torque there, under TOPP-RA's law, leaves the chord of
+its end values by more than this [N m]. Measured: at most 0.04 N m on the empty-world and in-bin
+lifts (no middle rows), up to 65 N m on the curved pieces of the pick and place's carry."""
 MIN_SPEED2 = 1e-12
 """Smallest interior squared path speed [1/s^2] of an accepted law (a law that stops inside the path is rejected)."""
 
@@ -191,12 +196,17 @@ class _Problem:
     lo: np.ndarray          # (N+1, 2) lower limits at the gridpoints [N m]
     hi: np.ndarray
     lin: np.ndarray         # (B, 2, 2, 3, N) the same _Values packed for ``rate_rows`` (its layout)
-    mid: np.ndarray         # (B, 2, 3, N) (lo, hi, const) of the torque at each interval's middle s
-    mid_lo: np.ndarray      # (N, 2) lower limits at the middles [N m]
+    mid_at: np.ndarray      # (K,) the intervals whose middle has rows (``MID_BULGE_NM``)
+    mid: np.ndarray         # (B, 2, 3, K) (lo, hi, const) of the torque at those intervals' middle s
+    mid_lo: np.ndarray      # (K, 2) lower limits at the middles [N m]
     mid_hi: np.ndarray
 
     @classmethod
-    def of(cls, topp: Trajectory, models, lim: np.ndarray, shift_fn, vmax: np.ndarray) -> "_Problem":
+    def of(cls, topp: Trajectory, models, lim: np.ndarray, shift_fn, vmax: np.ndarray,
+           mid_bulge_nm: float | None = None) -> "_Problem":
+        """The programs' data on ``topp``'s grid; ``mid_bulge_nm`` (default ``MID_BULGE_NM``): the
+        intervals whose middle torque under ``topp``'s law leaves the chord of its end values by more
+        than this [N m] get the middle rows (below 0: every interval)."""
         grid = np.asarray(topp.grid_s, dtype=float)
         path = topp.path
         ds = np.diff(grid)
@@ -223,8 +233,12 @@ class _Problem:
         k = 0.5 / ds
         mid = np.array([[[0.5 * b[:, j] - a[:, j] * k, 0.5 * b[:, j] + a[:, j] * k, c[:, j]] for j in range(2)]
                         for a, b, c in (mid_terms[m] for m in binding)])
-        return cls(ds, xmax, tuple(v[0] for v in vals), tuple(v[1] for v in vals), rest, lo, hi, lin, mid,
-                   lim[:, 0][None, :] + d_mid, lim[:, 1][None, :] - d_mid)
+        x = np.minimum(np.asarray(topp.sd, dtype=float) ** 2, xmax)
+        x[0] = x[-1] = 0.0
+        bulge = np.abs(_at(mid, x) - 0.5 * (_at(lin[:, :, 0], x) + _at(lin[:, :, 1], x))).max(axis=(0, 1))
+        at = np.flatnonzero(bulge > (MID_BULGE_NM if mid_bulge_nm is None else float(mid_bulge_nm)))
+        return cls(ds, xmax, tuple(v[0] for v in vals), tuple(v[1] for v in vals), rest, lo, hi, lin, at,
+                   np.ascontiguousarray(mid[..., at]), lim[:, 0][None, :] + d_mid[at], lim[:, 1][None, :] - d_mid[at])
 
     def half_times(self, x: np.ndarray) -> np.ndarray:
         """(N, 2) times [s] from the start of each interval to its middle and from there to its end, of
@@ -238,7 +252,7 @@ class _Problem:
         and half-interval times ``half`` (N, 2) (``half_times``) of the previous law [s]
         (``rate_rows.program_rows``, compiled)."""
         return _RowMatrix(*rate_rows.program_rows(self.lin, self.rest, self.lo, self.hi, tg, dt, float(rate),
-                                                  float(w), self.mid, self.mid_lo, self.mid_hi,
+                                                  float(w), self.mid_at, self.mid, self.mid_lo, self.mid_hi,
                                                   np.ascontiguousarray(half, dtype=float)))
 
     def reference_rows(self, tg: np.ndarray, dt: np.ndarray, rate: float, w: float, half: np.ndarray) -> "_RowMatrix":
@@ -259,13 +273,13 @@ class _Problem:
                 at = _interpolated(R, L, tg, dt, t_both, c0, cn)          # at t_i - w, then at t_i + w
                 rows.add_abs_diff(_twice(_node_values(R, c0, cn, plus=True)), at, budget)
                 rows.add_abs_diff(_twice(_node_values(L, c0, cn, plus=False)), at, budget)
-        i = np.arange(n)
+        at = self.mid_at
         for m, (right, left) in enumerate(zip(self.right, self.left)):
             for j in range(2):
-                M = _Values(i, *self.mid[m, j])
+                M = _Values(at, *self.mid[m, j])
                 rows.add_bounds(M, self.mid_lo[:, j], self.mid_hi[:, j])
-                rows.add_abs_diff(M, right[j], rate * half[:, 0])
-                rows.add_abs_diff(left[j], M, rate * half[:, 1])
+                rows.add_abs_diff(M, _subset(right[j], at), rate * half[at, 0])
+                rows.add_abs_diff(_subset(left[j], at), M, rate * half[at, 1])
         return rows.matrix()
 
     def solve(self, x: np.ndarray, rate: float, w: float, trust, warm: Basis | None = None):
@@ -285,6 +299,16 @@ class _Problem:
             lo_b = np.minimum(trust[0] * x[1:-1], hi_b)
             hi_b = np.minimum(hi_b, trust[1] * x[1:-1] + 1e-4)
         return solve_active(g[1:-1], A, lo_b, hi_b, x[1:-1], warm)
+
+
+def _at(packed: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """lo x_i + hi x_{i+1} + const of packed (..., 3, N) torques at the (N+1,) x [N m]: (..., N)."""
+    return packed[..., 0, :] * x[:-1] + packed[..., 1, :] * x[1:] + packed[..., 2, :]
+
+
+def _subset(v: _Values, at: np.ndarray) -> _Values:
+    """``v`` at the intervals ``at`` (v indexed by interval)."""
+    return _Values(at, v.lo[at], v.hi[at], v.const[at])
 
 
 def _values(a, b, c, ds):

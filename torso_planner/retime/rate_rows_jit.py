@@ -12,8 +12,8 @@ Packed torques ``vals_lin`` (B, 2, 2, 3, N) float: per binding model b, joint j 
 (0: R, the torque at the start of interval i; 1: L, at its end) the (lo, hi, const) of
 tau = lo x_i + hi x_{i+1} + const [N m]. ``rest`` (B, 2, 2): the static torques at the start and the
 end [N m]. ``lim_lo``, ``lim_hi`` (N+1, 2): the torque limits at the gridpoints [N m]. ``mid``
-(B, 2, 3, N): (lo, hi, const) of the torque at the middle of each interval (x there is
-(x_i + x_{i+1}) / 2), ``mid_lo``, ``mid_hi`` (N, 2) its limits.
+(B, 2, 3, K): (lo, hi, const) of the torque at the middle of the (K,) intervals ``mid_at`` int64
+(x there is (x_i + x_{i+1}) / 2), ``mid_lo``, ``mid_hi`` (K, 2) its limits.
 """
 from __future__ import annotations
 
@@ -135,27 +135,29 @@ def _window_rate_rows(lin, b, j, c0, cn, ak, alo, ahi, ac, budget, cols, vals, u
 
 
 @_jit
-def _mid_rows(lin, mid, mid_lo, mid_hi, b, j, half, rate, cols, vals, ub, r):
-    """Rows of the torque M at each interval's middle, model b, joint j: lo <= M <= hi (M <= hi, then
-    -M <= -lo), then |M - R| <= rate half_0 and |L - M| <= rate half_1 (each: + then -); returns the next row."""
-    n = half.shape[0]
+def _mid_rows(lin, mid_at, mid, mid_lo, mid_hi, b, j, half, rate, cols, vals, ub, r):
+    """Rows of the torque M at the middle of the intervals ``mid_at``, model b, joint j: lo <= M <= hi
+    (M <= hi, then -M <= -lo), then |M - R| <= rate half_0 and |L - M| <= rate half_1 (each: + then
+    -); returns the next row."""
     for sign in range(2):
-        for i in range(n):
-            lo, hi, c = mid[b, j, 0, i], mid[b, j, 1, i], mid[b, j, 2, i]
+        for e in range(mid_at.size):
+            i = mid_at[e]
+            lo, hi, c = mid[b, j, 0, e], mid[b, j, 1, e], mid[b, j, 2, e]
             if sign == 0:
-                _put(cols, vals, ub, r, i, lo, i + 1, hi, 0, 0.0, 0, 0.0, mid_hi[i, j] - c)
+                _put(cols, vals, ub, r, i, lo, i + 1, hi, 0, 0.0, 0, 0.0, mid_hi[e, j] - c)
             else:
-                _put(cols, vals, ub, r, i, -lo, i + 1, -hi, 0, 0.0, 0, 0.0, c - mid_lo[i, j])
+                _put(cols, vals, ub, r, i, -lo, i + 1, -hi, 0, 0.0, 0, 0.0, c - mid_lo[e, j])
             r += 1
     for part in range(2):
         for sign in range(2):
-            for i in range(n):
+            for e in range(mid_at.size):
+                i = mid_at[e]
                 if part == 0:           # p = M, q = R
-                    plo, phi, pc = mid[b, j, 0, i], mid[b, j, 1, i], mid[b, j, 2, i]
+                    plo, phi, pc = mid[b, j, 0, e], mid[b, j, 1, e], mid[b, j, 2, e]
                     qlo, qhi, qc = lin[b, j, 0, 0, i], lin[b, j, 0, 1, i], lin[b, j, 0, 2, i]
                 else:                   # p = L, q = M
                     plo, phi, pc = lin[b, j, 1, 0, i], lin[b, j, 1, 1, i], lin[b, j, 1, 2, i]
-                    qlo, qhi, qc = mid[b, j, 0, i], mid[b, j, 1, i], mid[b, j, 2, i]
+                    qlo, qhi, qc = mid[b, j, 0, e], mid[b, j, 1, e], mid[b, j, 2, e]
                 dc = pc - qc
                 bud = rate * half[i, part]
                 if sign == 0:
@@ -167,17 +169,17 @@ def _mid_rows(lin, mid, mid_lo, mid_hi, b, j, half, rate, cols, vals, ub, r):
 
 
 @_jit
-def program_rows(lin, rest, lim_lo, lim_hi, tg, dt, rate, w, mid, mid_lo, mid_hi, half):
+def program_rows(lin, rest, lim_lo, lim_hi, tg, dt, rate, w, mid_at, mid, mid_lo, mid_hi, half):
     """Every row of one program (``rate_lp._Problem.solve``): the torque limits, then per model and
     joint the rate inside each interval and of each one-sided gridpoint torque against the law at
-    t_i -+ w, then per model and joint the rows of the torque at the intervals' middles
-    (``_mid_rows``). ``tg`` (N+1,) gridpoint, ``dt`` (N,) interval and ``half`` (N, 2) half-interval
-    times of the previous law [s], ``rate`` the rate bound used [N m/s], ``w`` the window [s],
-    ``mid`` (B, 2, 3, N) the middle torques, ``mid_lo``, ``mid_hi`` (N, 2) their limits [N m].
+    t_i -+ w, then per model and joint the rows of the torque at the middles of the (K,) intervals
+    ``mid_at`` (``_mid_rows``). ``tg`` (N+1,) gridpoint, ``dt`` (N,) interval and ``half`` (N, 2)
+    half-interval times of the previous law [s], ``rate`` the rate bound used [N m/s], ``w`` the window [s],
+    ``mid`` (B, 2, 3, K) the middle torques, ``mid_lo``, ``mid_hi`` (K, 2) their limits [N m].
     Returns (cols (R, 4), vals (R, 4), ub (R,))."""
     nb = lin.shape[0]
     n = dt.size
-    total = nb * 2 * 4 * n + nb * 2 * (2 * n + 8 * (n + 1)) + nb * 2 * 6 * n
+    total = nb * 2 * 4 * n + nb * 2 * (2 * n + 8 * (n + 1)) + nb * 2 * 6 * mid_at.size
     cols = np.zeros((total, 4), dtype=np.int64)
     vals = np.zeros((total, 4))
     ub = np.empty(total)
@@ -196,7 +198,7 @@ def program_rows(lin, rest, lim_lo, lim_hi, tg, dt, rate, w, mid, mid_lo, mid_hi
             r = _window_rate_rows(lin, b, j, c0, cn, ak, alo, ahi, ac, rate * w, cols, vals, ub, r)
     for b in range(nb):
         for j in range(2):
-            r = _mid_rows(lin, mid, mid_lo, mid_hi, b, j, half, rate, cols, vals, ub, r)
+            r = _mid_rows(lin, mid_at, mid, mid_lo, mid_hi, b, j, half, rate, cols, vals, ub, r)
     # one entry per column and row: duplicates summed into the first; the fixed ends are no variables
     for q in range(total):
         for a in range(4):
