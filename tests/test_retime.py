@@ -148,7 +148,11 @@ def test_trajectory_equals_toppra_const_accel_parametrizer(lifted):
 def test_fast_pass_loop_equals_toppra_and_its_torque_constraint(lifted, justin):
     dyn, wp, res = lifted["lift"]
     ref = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s, backend="toppra")
-    assert np.array_equal(ref.trajectory.sd, res.trajectory.sd)
+    fast = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s, backend="fast")
+    assert np.array_equal(ref.trajectory.sd, fast.trajectory.sd)
+    # the default compiled passes (our own stage solver) give the same law to rounding
+    assert np.allclose(res.trajectory.sd, ref.trajectory.sd, rtol=0.0, atol=1e-9)
+    assert res.duration_s == pytest.approx(ref.duration_s, rel=1e-11)
     # toppra's stock JointVelocityConstraint + JointTorqueConstraint (per-sample inv_dyn) agree
     path, grid = res.trajectory.path, res.trajectory.grid_s
     lim = np.array([[-1e9, 1e9], [-229.8, 229.8], [-229.8, 229.8]])
@@ -193,7 +197,7 @@ def test_toppra_failure_reports_return_code_and_grid_position():
     grid = np.linspace(0.0, 1.0, 201)
     peak = float(np.abs(model.gravity(ta.SplineInterpolator(NOTES_S, NOTES_WP)(grid))[:, 1]).max())
     lim = ((-peak, peak), (-140.0, 140.0))        # exactly at the static peak: passes the pre-check
-    for backend in ("fast", "toppra"):
+    for backend in ("compiled", "fast", "toppra"):
         res = retime(NOTES_WP, model, lim, (1.0, 1.0, 1.0), s=NOTES_S, tau_backoff_nm=0.0, backend=backend,
                      grid_spacing="uniform")
         assert res.status is Status.RETIME_INFEASIBLE
@@ -310,3 +314,37 @@ def test_kinked_knots_are_the_knots_where_the_third_derivative_jumps(justin):
         jump = np.abs((path(k + eps, 2) - path(k, 2)) / eps - (path(k, 2) - path(k - eps, 2)) / eps).max()
         i = np.clip(np.searchsorted(base, k) - 1, 0, base.size - 2)
         assert jump * (base[i + 1] - base[i]) > 0.1 * scale * 0.99
+
+
+def test_compiled_passes_give_the_seidel_loops_laws_on_real_phases():
+    """The default backend (compiled passes, our own stage solver) against toppra's seidel solver
+    (``backend="fast"``) on every TOPP-RA call of an empty-world lift, an in-bin lift and a 15 kg lift,
+    and on refined grids: the same statuses, durations within 1e-10 relative, path speeds
+    within 1e-8, and the same grids."""
+    import torso_planner.tasks.phase as phase_module
+    from torso_planner.tasks.lift import LiftTask, solve_lift
+
+    calls = []
+    orig = phase_module.retime
+
+    def spy(*a, **k):
+        calls.append((a, k))
+        return orig(*a, **k)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(phase_module, "retime", spy)
+    try:
+        for kw in ({}, {"scene": "in-bin"}, {"payload_kg": 15.0, "object_distance_m": 0.4}):
+            assert solve_lift(LiftTask(**kw)).ok
+    finally:
+        mp.undo()
+    assert len(calls) >= 10
+    calls += [(a, dict(k, refine_grid=True)) for a, k in calls[:3]]          # refined grids too
+    for a, k in calls:
+        ref = retime(*a, **dict(k, backend="fast"))
+        got = retime(*a, **dict(k, backend="compiled"))
+        assert got.status is ref.status
+        if ref.ok:
+            assert np.array_equal(got.trajectory.grid_s, ref.trajectory.grid_s)
+            assert got.duration_s == pytest.approx(ref.duration_s, rel=1e-10)
+            assert np.abs(np.asarray(got.trajectory.sd) - np.asarray(ref.trajectory.sd)).max() < 1e-8

@@ -18,9 +18,11 @@ The solver is ``seidel`` and the time law is *constant path acceleration per gri
 Rest to rest: sd = 0 at both ends. Before TOPP-RA, the static torques gravity(q(s)) on the grid
 are checked against the (shrunk) limits, so an infeasible path says *where* it is infeasible.
 
-The backward (controllable sets) and forward passes run as a tight loop over toppra's seidel solver
-wrapper (``backend="fast"``, the same steps and constants as toppra's Python loop, which costs
-about 3x more); ``backend="toppra"`` runs toppra's own ``compute_parameterization`` instead.
+The backward (controllable sets) and forward passes run compiled, each stage's two-variable program
+solved by our own solver (``backend="compiled"``, the default: ``retime/passes_jit.py``, the steps
+and constants of toppra's loop); ``backend="fast"`` runs them as a tight loop over toppra's seidel
+solver wrapper (the same arithmetic as toppra's Python loop, which costs about 3x more), and
+``backend="toppra"`` runs toppra's own ``compute_parameterization``.
 
 Expected failures are ``Status.RETIME_INFEASIBLE`` with a reason, never an exception.
 ``dynamics`` may be any object with batch ``inverse_dynamics(q, qd, qdd)`` and ``gravity(q)``

@@ -1,9 +1,10 @@
 """The two TOPP-RA passes as a tight loop over toppra's seidel solver wrapper (backward: controllable
-sets; forward: greedy path speeds), with the same steps and constants as toppra's own loop."""
+sets; forward: greedy path speeds), with the same steps and constants as toppra's own loop; and
+``stage_rows``, the same stage programs as arrays for the compiled passes (``passes_jit``)."""
 from __future__ import annotations
 
 import numpy as np
-from toppra.constants import MAX_TRIES, SMALL, TINY
+from toppra.constants import INFTY, MAX_TRIES, SMALL, TINY
 
 
 def controllable_sets(sw, n: int, sd_end: float) -> np.ndarray:
@@ -59,3 +60,38 @@ def forward_pass(sw, n: int, K: np.ndarray, sd_start: float):
         i += 1
     sw.close_solver()
     return xs, ("ErrUnknown" if np.isnan(xs).any() else "Ok")
+
+
+def stage_rows(constraints, path, grid: np.ndarray):
+    """Every stage's program of the TOPP-RA ``constraints`` on the (N+1,) ``grid``, as the seidel wrapper
+    builds it: (au, ax, rhs) (N+1, K) with the rows au u + ax x <= rhs (each canonical constraint's
+    F (a u + b x + c) <= g, F and g shared by the gridpoints or per gridpoint), and the bounds xlo,
+    xhi, ulo, uhi (N+1,) of x and u (their ``xbound`` / ``ubound``; unbounded: -+INFTY)."""
+    n1 = grid.shape[0]
+    au, ax, rhs = [], [], []
+    xlo, xhi = np.zeros(n1), np.full(n1, INFTY)
+    ulo, uhi = np.full(n1, -INFTY), np.full(n1, INFTY)
+    for c in constraints:
+        a, b, cc, F, g, ubound, xbound = c.compute_constraint_params(path, grid)
+        if a is not None:
+            F = np.asarray(F, dtype=float)
+            g = np.asarray(g, dtype=float)
+            if F.ndim == 2:
+                au.append(a @ F.T)
+                ax.append(b @ F.T)
+                rhs.append(g[None, :] - cc @ F.T)
+            else:
+                au.append(np.einsum("nkm,nm->nk", F, a))
+                ax.append(np.einsum("nkm,nm->nk", F, b))
+                rhs.append(g - np.einsum("nkm,nm->nk", F, cc))
+        if xbound is not None:
+            xlo = np.maximum(xlo, np.asarray(xbound, dtype=float)[:, 0])
+            xhi = np.minimum(xhi, np.asarray(xbound, dtype=float)[:, 1])
+        if ubound is not None:
+            ulo = np.maximum(ulo, np.asarray(ubound, dtype=float)[:, 0])
+            uhi = np.minimum(uhi, np.asarray(ubound, dtype=float)[:, 1])
+    if not au:
+        z = np.zeros((n1, 0))
+        return z, z, z, xlo, xhi, ulo, uhi
+    c = np.ascontiguousarray
+    return c(np.hstack(au)), c(np.hstack(ax)), c(np.hstack(rhs)), xlo, xhi, ulo, uhi

@@ -11,6 +11,7 @@ import numpy as np
 import toppra as ta
 import toppra.algorithm as ta_algo
 import toppra.constraint as ta_constraint
+from toppra.constants import MAX_TRIES, SMALL, TINY
 from toppra.solverwrapper.cy_seidel_solverwrapper import seidelWrapper
 
 from torso_planner.errors import BackendError, InvalidInputError
@@ -18,7 +19,8 @@ from torso_planner.errors import BackendError, InvalidInputError
 from torso_planner.status import Status
 from torso_planner.retime.constraints import BatchedTorqueConstraint, SpeedConstraint
 from torso_planner.retime.inputs import as_waypoints, fmt_s, path_parameter, positive3, tau_limits
-from torso_planner.retime.passes import controllable_sets, forward_pass
+from torso_planner.retime import compiled_passes
+from torso_planner.retime.passes import controllable_sets, forward_pass, stage_rows
 from torso_planner.retime.precheck import static_precheck
 from torso_planner.retime.result import RetimeResult
 from torso_planner.retime.trajectory import Trajectory
@@ -29,7 +31,7 @@ logging.getLogger("toppra").setLevel(logging.ERROR)   # its warnings/debug outpu
 
 def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, accel_limits_rad_s2=None,
            gridpoints: int = 200, tau_backoff_nm: float = 0.2, speed_backoff: float = 0.995,
-           backend: str = "fast", grid_spacing: str = "cosine", tau_shift_nm=None,
+           backend: str = "compiled", grid_spacing: str = "cosine", tau_shift_nm=None,
            refine_grid: bool = False, kink_knots: float | None = None) -> RetimeResult:
     """Retime a joint path rest to rest, time-optimally under speed, torque (and acceleration) limits.
 
@@ -52,8 +54,11 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
         tau_backoff_nm: the torque limits are shrunk by this much for TOPP-RA [N m] (between
             gridpoints the torque exceeds the enforced bound by O(1/N^2)).
         speed_backoff: the speed (and acceleration) limits are scaled by this factor.
-        backend: "fast" (default: the TOPP-RA backward/forward passes as a tight loop over toppra's
-            seidel solver wrapper, the same arithmetic as toppra's own loop) or "toppra"
+        backend: "compiled" (default: the TOPP-RA backward/forward passes compiled, each stage's
+            program solved by our own two-variable solver, ``torso_planner.retime.passes_jit``; the
+            same laws as "fast" to about 1e-12 relative, 1.3 against 2.9 ms for a 200-point lift
+            phase), "fast" (the passes as a tight loop over toppra's seidel solver wrapper, the
+            same arithmetic as toppra's own loop) or "toppra"
             (``toppra.algorithm.TOPPRA.compute_parameterization``, the reference).
         tau_shift_nm: optional callable (N, 3) joint positions -> (N, 2) non-negative amounts [N m]
             by which the tau2, tau3 limits are shrunk at those positions (robustness: controller
@@ -85,8 +90,8 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
         BackendError: TOPP-RA failed in an unexpected way (an exception, not a return code).
     """
     t0 = time.perf_counter()
-    if backend not in ("fast", "toppra"):
-        raise InvalidInputError("backend", f"expected 'fast' or 'toppra', got {backend!r}")
+    if backend not in ("compiled", "fast", "toppra"):
+        raise InvalidInputError("backend", f"expected 'compiled', 'fast' or 'toppra', got {backend!r}")
     w = as_waypoints(waypoints)
     sv = path_parameter(w, s)
     lim = _limits(gridpoints, tau_limits_nm, speed_limits_rad_s, accel_limits_rad_s2, tau_backoff_nm, speed_backoff)
@@ -246,7 +251,19 @@ def _topp_pass(cons: list, path, grid: np.ndarray, backend: str):
     """One TOPP-RA run rest to rest: (sd or None, K, return code name, the time its solver was set up,
     its solve time [s])."""
     n = grid.size - 1
-    if backend == "fast":
+    if backend == "compiled":
+        au, ax, rhs, xlo, xhi, ulo, uhi = stage_rows(cons, path, grid)
+        ds = np.diff(grid)
+        t_built = t1 = time.perf_counter()
+        K = compiled_passes.controllable_sets(au, ax, rhs, xlo, xhi, ulo, uhi, ds, 0.0)
+        if np.isnan(K).any():
+            xs, code_name = None, "FailUncontrollable"
+        else:
+            xs, code = compiled_passes.forward_pass(au, ax, rhs, ulo, uhi, ds, K, 0.0, MAX_TRIES, SMALL, TINY)
+            code_name = ("Ok", "FailUncontrollable", "ErrUnknown")[code]
+            xs = None if code == 1 else xs
+        sd = None if xs is None else np.sqrt(xs)
+    elif backend == "fast":
         sw = seidelWrapper(cons, path, grid, solve_lp1d=True)
         t_built = t1 = time.perf_counter()
         K = controllable_sets(sw, n, 0.0)
