@@ -8,6 +8,7 @@ basis of the program before it on the same grid.
 from __future__ import annotations
 
 import logging
+import threading
 from dataclasses import dataclass
 
 import highspy
@@ -46,9 +47,7 @@ def solve_active(cost, A, lo_b, hi_b, x0, warm: Basis | None = None):
     active = (A.slack(np.clip(x0, lo_b, hi_b)) < ACTIVE_SLACK_NM) & can_bind
     if warm is not None:
         active[warm.rows] = True
-    h = highspy.Highs()
-    for key, value in HIGHS_OPTIONS.items():
-        h.setOptionValue(key, value)
+    h = _highs()
     lp = highspy.HighsLp()
     lp.num_col_ = cost.size
     lp.col_cost_ = np.asarray(cost, dtype=float)
@@ -83,6 +82,22 @@ def solve_active(cost, A, lo_b, hi_b, x0, warm: Basis | None = None):
             return np.concatenate([[0.0], x, [0.0]]), final
         active |= (slack < ACTIVE_SLACK_NM) & can_bind
     return None, None
+
+
+def _highs() -> "highspy.Highs":
+    """This thread's HiGHS instance with ``HIGHS_OPTIONS`` set, its model and basis cleared (creating
+    one and setting its options costs 0.16 ms, about a tenth of a program)."""
+    h = getattr(_LOCAL, "highs", None)
+    if h is None:
+        h = highspy.Highs()
+        for key, value in HIGHS_OPTIONS.items():
+            h.setOptionValue(key, value)
+        _LOCAL.highs = h
+    h.clearModel()
+    return h
+
+
+_LOCAL = threading.local()
 
 
 def _start_from(h, warm: Basis, rows: np.ndarray) -> None:
