@@ -14,7 +14,8 @@ its proven between-sample bounds recomputed (``bench_robust``'s checks): every c
 
 Per phase: durations, the gap of each rate-limited method to the reference, and the retime wall
 time per phase of both methods (every TOPP-RA run, the programs or averaging windows, and the final
-dense verification). Needs ``casadi`` (the ``bench`` extra).
+dense verification; and without that verification, as the planner benchmark counts it). Needs
+``casadi`` (the ``bench`` extra).
 
     python -m benchmarks rate_optimal [--nodes 1000] [--out out/bench]
 """
@@ -90,12 +91,15 @@ def run(nodes: int = 2000) -> dict:
                          "rate_cost_pct": {m: 100.0 * (d[m] / d["unlimited"] - 1.0) for m in ("optimal", "smooth")},
                          "reference_rate_cost_pct": 100.0 * (ref.duration_s / d["unlimited"] - 1.0),
                          "retime_ms": {m: _retime_ms(ph[m]) for m in ("optimal", "smooth", "unlimited")},
+                         "retime_ms_before_verify": {m: 1e3 * ph[m].retime_s for m in ("optimal", "smooth")},
                          "method": ph["optimal"].retime_timings.get("method")})
     ok = [r for r in rows if "gap_pct" in r and r["reference_status"].startswith("Solve")]
     out = {"nodes": nodes, "rate_limit_nm_s": RATE_NM_S, "rows": rows, "violations": violations,
            "phases": len(ok), "failed_cases": [r["case"] for r in rows if "status" in r],
            "gap_pct": {m: summary([r["gap_pct"][m] for r in ok]) for m in ("optimal", "smooth")},
            "retime_ms": {m: summary([r["retime_ms"][m] for r in ok]) for m in ("optimal", "smooth", "unlimited")},
+           "retime_ms_before_verify": {m: summary([r["retime_ms_before_verify"][m] for r in ok])
+                                       for m in ("optimal", "smooth")},
            "provenance": {"git": provenance.git_state(), "versions": provenance.versions(),
                           "machine": provenance.machine(), "loadavg": provenance.loadavg()}}
     out["gap_pct_max"] = {m: out["gap_pct"][m]["max"] for m in ("optimal", "smooth")}
@@ -128,6 +132,11 @@ def markdown(r: dict) -> str:
     lines += ["", f"Brute force at 1 kHz of the optimal lifts (9 payloads x 72 force directions): {v['torque']} torque "
               f"and {v['rate']} rate violations; proven bounds between samples: {v['between_torque']} torque and "
               f"{v['between_rate']} rate violations.", ""]
+    if "retime_ms_before_verify" in r:
+        b = r["retime_ms_before_verify"]
+        lines += [f"Retime per phase without the final dense verification (the planner benchmark's 'retime per "
+                  f"phase'), median: optimal {b['optimal']['median']:.1f} ms, smooth {b['smooth']['median']:.1f} ms.",
+                  ""]
     for name, t in r["verdicts"].items():
         base = f" (baseline {t['baseline_name']}: {t['baseline_value']:.3g})" if "baseline_name" in t else ""
         lines.append(f"- {'PASS' if t['pass'] else 'MISS'} {name}: {t['value']:.3g} {t['unit']} "
