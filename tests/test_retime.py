@@ -348,3 +348,25 @@ def test_compiled_passes_give_the_seidel_loops_laws_on_real_phases():
             assert np.array_equal(got.trajectory.grid_s, ref.trajectory.grid_s)
             assert got.duration_s == pytest.approx(ref.duration_s, rel=1e-10)
             assert np.abs(np.asarray(got.trajectory.sd) - np.asarray(ref.trajectory.sd)).max() < 1e-8
+
+
+def test_refined_grid_without_a_backoff_splits_cleanly(justin):
+    """``refine_grid`` with ``tau_backoff_nm=0``: intervals whose inside torque comes within the
+    refinement's target of the limits are split in two (the rise estimate is clipped at 0), with no
+    invalid-value warning (a NaN split count, cast to an integer, used to drop the split); the law
+    keeps the limits at 20 kHz."""
+    import warnings
+
+    rng = np.random.default_rng(3)
+    wp = lift_path(GRASP, STAND, 25) + np.column_stack([np.zeros(25), 0.01 * rng.standard_normal((25, 2))])
+    wp[0], wp[-1] = GRASP, STAND
+    dyn = TorsoDynamics(justin, 5.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        res = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s, refine_grid=True, tau_backoff_nm=0.0)
+    assert res.ok, res.reason
+    t, q, qd, qdd = res.trajectory.sample_uniform(20000.0)
+    tau = dyn.inverse_dynamics(q, qd, qdd)
+    (lo2, hi2), (lo3, hi3) = justin.tau_limits_nm
+    assert tau[:, 1].min() >= lo2 - 0.02 and tau[:, 1].max() <= hi2 + 0.02
+    assert tau[:, 2].min() >= lo3 - 0.02 and tau[:, 2].max() <= hi3 + 0.02

@@ -291,7 +291,9 @@ def _split_near_limits(torque, path, grid: np.ndarray, sd: np.ndarray, backoff: 
     bad = np.flatnonzero(over > backoff - target)
     if bad.size == 0:
         return None
-    hump = over[bad] + backoff                    # the rise above the interval's end values, at most
+    # the rise above the interval's end values, at most; below 0 when the backoff is smaller than the
+    # target (tau_backoff_nm = 0): such an interval is split in two
+    hump = np.maximum(over[bad] + backoff, 0.0)
     parts = np.clip(np.ceil(np.sqrt(hump / target)), 2, REFINE_MAX_SPLIT).astype(int)
     ds = np.diff(grid)
     extra = [grid[k] + ds[k] * np.arange(1, m) / m for k, m in zip(bad, parts)]
