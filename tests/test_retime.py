@@ -370,3 +370,34 @@ def test_refined_grid_without_a_backoff_splits_cleanly(justin):
     (lo2, hi2), (lo3, hi3) = justin.tau_limits_nm
     assert tau[:, 1].min() >= lo2 - 0.02 and tau[:, 1].max() <= hi2 + 0.02
     assert tau[:, 2].min() >= lo3 - 0.02 and tau[:, 2].max() <= hi3 + 0.02
+
+
+def test_compiled_passes_equal_the_seidel_loop_on_random_paths(justin):
+    """The compiled passes against toppra's seidel loop on 60 random paths: random ends, noise on q2, q3
+    (smooth to kinked), one model or a payload interval, asymmetric limits, backoffs 0-1 N m, 50-400
+    intervals, refined grids and acceleration limits among them: the same statuses and reasons, and
+    durations within 1e-10 relative."""
+    rng = np.random.default_rng(11)
+    seen = {"ok": 0, "failed": 0}
+    for _ in range(60):
+        m = int(rng.integers(2, 40))
+        a, b = (np.array([rng.uniform(-1, 1), D(rng.uniform(-20, 60)), D(rng.uniform(10, 120))]) for _ in range(2))
+        wp = lift_path(a, b, m)
+        noise = D(float(rng.choice([0.0, 0.5, 3.0])))
+        wp[1:-1, 1:] += rng.normal(0.0, noise, (m - 2, 2)) if m > 2 else 0.0
+        pay = float(rng.choice([0.0, 10.0, 30.0]))
+        dyn = [TorsoDynamics(justin, pay), TorsoDynamics(justin, pay + 2.0)] if rng.random() < 0.5 else \
+            TorsoDynamics(justin, pay)
+        lim = ((-230.0, 230.0), (-230.0, 230.0)) if rng.random() < 0.7 else \
+            ((-float(rng.uniform(80, 230)), 230.0), (-230.0, float(rng.uniform(80, 230))))
+        kw = dict(tau_backoff_nm=float(rng.choice([0.0, 0.2, 1.0])), refine_grid=bool(rng.random() < 0.2),
+                  gridpoints=int(rng.choice([50, 200, 400])))
+        if rng.random() < 0.2:
+            kw["accel_limits_rad_s2"] = (5.0, 5.0, 5.0)
+        ref = retime(wp, dyn, lim, justin.speed_limits_rad_s, backend="fast", **kw)
+        got = retime(wp, dyn, lim, justin.speed_limits_rad_s, backend="compiled", **kw)
+        assert got.status is ref.status and got.reason == ref.reason
+        if ref.ok:
+            assert got.duration_s == pytest.approx(ref.duration_s, rel=1e-10)
+        seen["ok" if ref.ok else "failed"] += 1
+    assert seen["ok"] >= 15 and seen["failed"] >= 5
