@@ -401,3 +401,38 @@ def test_compiled_passes_equal_the_seidel_loop_on_random_paths(justin):
             assert got.duration_s == pytest.approx(ref.duration_s, rel=1e-10)
         seen["ok" if ref.ok else "failed"] += 1
     assert seen["ok"] >= 15 and seen["failed"] >= 5
+
+
+def test_compiled_passes_on_a_nearly_flat_stage_and_on_broken_rows(justin):
+    """Edge cases of the compiled stage solver: (1) waypoints 1e-9 rad apart make a stage whose rows are
+    almost parallel; it stays feasible, as in toppra's solver (a fixed cut-off on the rows' angle made it
+    infeasible); (2) a NaN in one stage's rows, or (3) a row without variables that cannot hold
+    (0 <= -1), makes that stage's controllable set NaN, as the seidel loop fails there, instead of
+    dropping the row."""
+    from torso_planner.retime import compiled_passes
+    from torso_planner.retime.constraints import BatchedTorqueConstraint, SpeedConstraint
+    from torso_planner.retime.passes import stage_rows
+
+    dyn = TorsoDynamics(justin, 5.0)
+    mid = 0.5 * (GRASP + STAND)
+    wp = np.vstack([lift_path(GRASP, mid, 10), mid[None] + 1e-9 * np.arange(1, 6)[:, None], lift_path(mid, STAND, 10)])
+    ref = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s, backend="fast")
+    got = retime(wp, dyn, justin.tau_limits_nm, justin.speed_limits_rad_s)
+    assert ref.ok and got.ok and got.duration_s == pytest.approx(ref.duration_s, rel=1e-9)
+
+    res = retime(lift_path(GRASP, STAND, 30), dyn, justin.tau_limits_nm, justin.speed_limits_rad_s)
+    path, grid = res.trajectory.path, np.asarray(res.trajectory.grid_s)
+    lim = np.asarray(justin.tau_limits_nm, dtype=float) + np.array([[0.2, -0.2]])
+    cons = [SpeedConstraint(np.asarray(justin.speed_limits_rad_s) * 0.995), BatchedTorqueConstraint(dyn, lim)]
+    au, ax, rhs, xlo, xhi, ulo, uhi = stage_rows(cons, path, grid)
+    ds = np.diff(grid)
+    clean = compiled_passes.controllable_sets(au, ax, rhs, xlo, xhi, ulo, uhi, ds, 0.0)
+    assert np.isfinite(clean).all()
+    for which in ("nan", "impossible"):
+        a2, b2, r2 = au.copy(), ax.copy(), rhs.copy()
+        if which == "nan":
+            r2[100, 0] = np.nan
+        else:
+            a2[100, 0], b2[100, 0], r2[100, 0] = 0.0, 0.0, -1.0
+        K = compiled_passes.controllable_sets(a2, b2, r2, xlo, xhi, ulo, uhi, ds, 0.0)
+        assert np.isnan(K[100]).all() and np.array_equal(K[101:], clean[101:]), which

@@ -9,7 +9,8 @@ their F and g applied: ``stage_rows``), the bounds ``xlo[i] <= x <= xhi[i]``, ``
 and the next stage's interval ``K[i+1, 0] <= x + 2 ds_i u <= K[i+1, 1]``. The backward pass takes the
 least and the largest x of that polygon (a two-variable program, solved incrementally: each row that
 the optimum so far breaks moves it onto the row's line, ``_lp2``); the forward pass, with x fixed,
-the largest u (``_largest_u``). Rows are scaled to unit norm; a row counts as kept within ``TOL``.
+the largest u (``_largest_u``). Rows are scaled to unit norm; a row counts as kept within ``TOL``;
+a row with a NaN or infinite entry (a NaN torque term) makes its stage infeasible.
 The steps and constants of the passes (the back-off of the next speed, the retries) are toppra's.
 """
 from __future__ import annotations
@@ -48,6 +49,8 @@ def _lp2(cu, cx, ru, rx, rr, m):
     for k in range(m):
         if ru[k] * u + rx[k] * x <= rr[k] + TOL:
             continue
+        if ru[k] == 0.0 and rx[k] == 0.0:       # a broken row without variables: 0 <= rr < 0
+            return math.nan, math.nan
         # the line ru u + rx x = rr: p0 + t d with d along it
         pu, px = ru[k] * rr[k], rx[k] * rr[k]
         du, dx = -rx[k], ru[k]
@@ -62,7 +65,7 @@ def _lp2(cu, cx, ru, rx, rr, m):
                 r = BOX
             den = au * du + ax * dx
             num = r - (au * pu + ax * px)
-            if abs(den) <= 1e-14:
+            if den == 0.0:                      # parallel: the row holds on the whole line or nowhere
                 if num < -TOL:
                     return math.nan, math.nan
                 continue
@@ -89,6 +92,10 @@ def _rows(i, au, ax, rhs, xlo, xhi, ulo, uhi, ds, klo, khi, fix_x, ru, rx, rr):
     for k in range(au.shape[1]):
         a, b, r = au[i, k], ax[i, k], rhs[i, k]
         nrm = math.sqrt(a * a + b * b)
+        if not (math.isfinite(nrm) and math.isfinite(r)):       # NaN or inf: no point keeps the row
+            ru[m], rx[m], rr[m] = 0.0, 0.0, -1.0
+            m += 1
+            continue
         if nrm == 0.0:
             if r < -TOL:
                 ru[m], rx[m], rr[m] = 0.0, 0.0, -1.0        # an impossible row: 0 <= -1
@@ -101,7 +108,10 @@ def _rows(i, au, ax, rhs, xlo, xhi, ulo, uhi, ds, klo, khi, fix_x, ru, rx, rr):
         if fix_x and q < 2:
             continue
         a, b, r = bounds[q]
-        if abs(r) < BOX:
+        if r != r:                                          # a NaN bound
+            ru[m], rx[m], rr[m] = 0.0, 0.0, -1.0
+            m += 1
+        elif abs(r) < BOX:
             ru[m], rx[m], rr[m] = a, b, r
             m += 1
     two = 2.0 * ds[i]
@@ -140,9 +150,13 @@ def controllable_sets(au, ax, rhs, xlo, xhi, ulo, uhi, ds, sd_end):
 def _largest_u(i, x, au, ax, rhs, ulo, uhi, ds, klo, khi):
     """The largest u at stage i with x fixed (every row and bound), NaN when none is feasible."""
     hi, lo = uhi[i], ulo[i]
+    if hi != hi or lo != lo:
+        return math.nan
     for k in range(au.shape[1]):
         a, b, r = au[i, k], ax[i, k], rhs[i, k]
         nrm = math.sqrt(a * a + b * b)
+        if not (math.isfinite(nrm) and math.isfinite(r)):
+            return math.nan
         if nrm == 0.0:
             if r < -TOL:
                 return math.nan

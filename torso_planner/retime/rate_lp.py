@@ -50,6 +50,8 @@ import numpy as np
 from torso_planner.retime import rate_rows
 from torso_planner.retime.constraints import BatchedTorqueConstraint
 from torso_planner.retime.rate_program import Basis, solve_active
+from torso_planner.retime.rate_terms import (RowMatrix, Rows, Values, at_speeds, interpolated, interval_values,
+                                              node_values, subset, twice)
 from torso_planner.retime.smooth import SmoothedTrajectory
 from torso_planner.retime.trajectory import Trajectory
 
@@ -173,29 +175,18 @@ def _times(x: np.ndarray, ds: np.ndarray):
 
 
 @dataclass(frozen=True, eq=False)
-class _Values:
-    """Torques of one joint that are linear in two neighbouring x: tau = lo * x_i + hi * x_{i+1} + const
-    for the (K,) intervals ``i`` (each array (K,))."""
-
-    i: np.ndarray
-    lo: np.ndarray
-    hi: np.ndarray
-    const: np.ndarray
-
-
-@dataclass(frozen=True, eq=False)
 class _Problem:
     """The data of the programs on one grid: per binding model and joint the torque at the start (R)
-    and end (L) of each interval as ``_Values``, the static torques at rest, the limits at the gridpoints."""
+    and end (L) of each interval as ``Values``, the static torques at rest, the limits at the gridpoints."""
 
     ds: np.ndarray
     xmax: np.ndarray
-    right: tuple            # per model: per joint _Values
+    right: tuple            # per model: per joint Values
     left: tuple
     rest: np.ndarray        # (M, 2, 2): [model, joint, (start, end)] static torque [N m]
     lo: np.ndarray          # (N+1, 2) lower limits at the gridpoints [N m]
     hi: np.ndarray
-    lin: np.ndarray         # (B, 2, 2, 3, N) the same _Values packed for ``rate_rows`` (its layout)
+    lin: np.ndarray         # (B, 2, 2, 3, N) the same Values packed for ``rate_rows`` (its layout)
     mid_at: np.ndarray      # (K,) the intervals whose middle has rows (``MID_BULGE_NM``)
     mid: np.ndarray         # (B, 2, 3, K) (lo, hi, const) of the torque at those intervals' middle s
     mid_lo: np.ndarray      # (K, 2) lower limits at the middles [N m]
@@ -221,7 +212,7 @@ class _Problem:
         binding = list(range(len(models)))
         if cons._lumped() is not None and (lo < 0.0).all() and (hi > 0.0).all():
             binding = [int(np.argmax([float(m.total_mass_kg) for m in models]))]
-        vals = [_values(*terms[m], ds) for m in binding]
+        vals = [interval_values(*terms[m], ds) for m in binding]
         rest = np.array([[[terms[m][2][0, j], terms[m][2][-1, j]] for j in range(2)] for m in binding])
         qs = path(grid, 1)
         with np.errstate(divide="ignore"):
@@ -235,7 +226,7 @@ class _Problem:
                         for a, b, c in (mid_terms[m] for m in binding)])
         x = np.minimum(np.asarray(topp.sd, dtype=float) ** 2, xmax)
         x[0] = x[-1] = 0.0
-        bulge = np.abs(_at(mid, x) - 0.5 * (_at(lin[:, :, 0], x) + _at(lin[:, :, 1], x))).max(axis=(0, 1))
+        bulge = np.abs(at_speeds(mid, x) - 0.5 * (at_speeds(lin[:, :, 0], x) + at_speeds(lin[:, :, 1], x))).max(axis=(0, 1))
         at = np.flatnonzero(bulge > (MID_BULGE_NM if mid_bulge_nm is None else float(mid_bulge_nm)))
         return cls(ds, xmax, tuple(v[0] for v in vals), tuple(v[1] for v in vals), rest, lo, hi, lin, at,
                    np.ascontiguousarray(mid[..., at]), lim[:, 0][None, :] + d_mid[at], lim[:, 1][None, :] - d_mid[at])
@@ -247,18 +238,18 @@ class _Problem:
         sm = np.sqrt(np.maximum(0.5 * (x[:-1] + x[1:]), 0.0))
         return np.stack([self.ds / np.maximum(sx[:-1] + sm, 1e-300), self.ds / np.maximum(sm + sx[1:], 1e-300)], axis=1)
 
-    def rows(self, tg: np.ndarray, dt: np.ndarray, rate: float, w: float, half: np.ndarray) -> "_RowMatrix":
+    def rows(self, tg: np.ndarray, dt: np.ndarray, rate: float, w: float, half: np.ndarray) -> "RowMatrix":
         """Every row of the program around the gridpoint times ``tg`` (N+1,), interval times ``dt`` (N,)
         and half-interval times ``half`` (N, 2) (``half_times``) of the previous law [s]
         (``rate_rows.program_rows``, compiled)."""
-        return _RowMatrix(*rate_rows.program_rows(self.lin, self.rest, self.lo, self.hi, tg, dt, float(rate),
+        return RowMatrix(*rate_rows.program_rows(self.lin, self.rest, self.lo, self.hi, tg, dt, float(rate),
                                                   float(w), self.mid_at, self.mid, self.mid_lo, self.mid_hi,
                                                   np.ascontiguousarray(half, dtype=float)))
 
-    def reference_rows(self, tg: np.ndarray, dt: np.ndarray, rate: float, w: float, half: np.ndarray) -> "_RowMatrix":
+    def reference_rows(self, tg: np.ndarray, dt: np.ndarray, rate: float, w: float, half: np.ndarray) -> "RowMatrix":
         """``rows`` assembled with numpy (the reference the compiled rows equal bit for bit)."""
         n = self.ds.size
-        rows = _Rows(n)
+        rows = Rows(n)
         for right, left in zip(self.right, self.left):
             for j in range(2):
                 rows.add_bounds(right[j], self.lo[:-1, j], self.hi[:-1, j])
@@ -270,16 +261,16 @@ class _Problem:
                 R, L = right[j], left[j]
                 rows.add_abs_diff(L, R, rate * dt)
                 c0, cn = self.rest[m, j]
-                at = _interpolated(R, L, tg, dt, t_both, c0, cn)          # at t_i - w, then at t_i + w
-                rows.add_abs_diff(_twice(_node_values(R, c0, cn, plus=True)), at, budget)
-                rows.add_abs_diff(_twice(_node_values(L, c0, cn, plus=False)), at, budget)
+                at = interpolated(R, L, tg, dt, t_both, c0, cn)          # at t_i - w, then at t_i + w
+                rows.add_abs_diff(twice(node_values(R, c0, cn, plus=True)), at, budget)
+                rows.add_abs_diff(twice(node_values(L, c0, cn, plus=False)), at, budget)
         at = self.mid_at
         for m, (right, left) in enumerate(zip(self.right, self.left)):
             for j in range(2):
-                M = _Values(at, *self.mid[m, j])
+                M = Values(at, *self.mid[m, j])
                 rows.add_bounds(M, self.mid_lo[:, j], self.mid_hi[:, j])
-                rows.add_abs_diff(M, _subset(right[j], at), rate * half[at, 0])
-                rows.add_abs_diff(_subset(left[j], at), M, rate * half[at, 1])
+                rows.add_abs_diff(M, subset(right[j], at), rate * half[at, 0])
+                rows.add_abs_diff(subset(left[j], at), M, rate * half[at, 1])
         return rows.matrix()
 
     def solve(self, x: np.ndarray, rate: float, w: float, trust, warm: Basis | None = None):
@@ -299,115 +290,3 @@ class _Problem:
             lo_b = np.minimum(trust[0] * x[1:-1], hi_b)
             hi_b = np.minimum(hi_b, trust[1] * x[1:-1] + 1e-4)
         return solve_active(g[1:-1], A, lo_b, hi_b, x[1:-1], warm)
-
-
-def _at(packed: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """lo x_i + hi x_{i+1} + const of packed (..., 3, N) torques at the (N+1,) x [N m]: (..., N)."""
-    return packed[..., 0, :] * x[:-1] + packed[..., 1, :] * x[1:] + packed[..., 2, :]
-
-
-def _subset(v: _Values, at: np.ndarray) -> _Values:
-    """``v`` at the intervals ``at`` (v indexed by interval)."""
-    return _Values(at, v.lo[at], v.hi[at], v.const[at])
-
-
-def _values(a, b, c, ds):
-    """Per joint, (R values, L values): the torque at the start and end of each interval under its u."""
-    n = ds.size
-    i = np.arange(n)
-    k = 0.5 / ds
-    right = tuple(_Values(i, b[:-1, j] - a[:-1, j] * k, a[:-1, j] * k, c[:-1, j]) for j in range(2))
-    left = tuple(_Values(i, -a[1:, j] * k, b[1:, j] + a[1:, j] * k, c[1:, j]) for j in range(2))
-    return right, left
-
-
-def _node_values(v: _Values, c0: float, cn: float, plus: bool) -> _Values:
-    """The (N+1,) one-sided torques at the gridpoints: just after (``plus``: R of interval i, rest after
-    the end) or just before (L of interval i - 1, rest before the start)."""
-    z = np.zeros(1)
-    if plus:
-        return _Values(np.concatenate([v.i, [v.i[-1]]]), np.concatenate([v.lo, z]), np.concatenate([v.hi, z]),
-                       np.concatenate([v.const, [cn]]))
-    return _Values(np.concatenate([[0], v.i]), np.concatenate([z, v.lo]), np.concatenate([z, v.hi]),
-                   np.concatenate([[c0], v.const]))
-
-
-def _twice(v: _Values) -> _Values:
-    """``v`` repeated (the node values against both shifted times)."""
-    return _Values(np.tile(v.i, 2), np.tile(v.lo, 2), np.tile(v.hi, 2), np.tile(v.const, 2))
-
-
-def _interpolated(R: _Values, L: _Values, tg, dt, t, c0: float, cn: float) -> _Values:
-    """The base law's torque at times ``t``: inside interval k linear in time between its R and L
-    values (the gridpoint times of the previous program); at rest before the start / after the end."""
-    n = dt.size
-    k = np.clip(np.searchsorted(tg, t, side="right") - 1, 0, n - 1)
-    th = np.clip((t - tg[k]) / dt[k], 0.0, 1.0)
-    inside = ((t >= 0.0) & (t <= tg[-1])).astype(float)
-    const = (1 - th) * R.const[k] + th * L.const[k]
-    const = np.where(t < 0.0, c0, np.where(t > tg[-1], cn, const))
-    return _Values(k, inside * ((1 - th) * R.lo[k] + th * L.lo[k]), inside * ((1 - th) * R.hi[k] + th * L.hi[k]),
-                   const)
-
-
-class _Rows:
-    """Rows a . x <= ub over x_0..x_N, each with at most 4 entries (two neighbouring pairs), gathered in blocks."""
-
-    def __init__(self, n: int):
-        self.n = n
-        self.cols, self.vals, self.ub = [], [], []
-
-    def _add(self, cols_vals, ub):
-        k = ub.size
-        c = np.zeros((k, 4), dtype=np.int64)
-        v = np.zeros((k, 4))
-        for j, (cols, vals) in enumerate(cols_vals):
-            c[:, j], v[:, j] = cols, vals
-        self.cols.append(c)
-        self.vals.append(v)
-        self.ub.append(ub)
-
-    def add_bounds(self, v: _Values, lo, hi):
-        """lo <= tau <= hi."""
-        self._add([(v.i, v.lo), (v.i + 1, v.hi)], hi - v.const)
-        self._add([(v.i, -v.lo), (v.i + 1, -v.hi)], v.const - lo)
-
-    def add_abs_diff(self, p: _Values, q: _Values, budget):
-        """|tau_p - tau_q| <= budget."""
-        dc = p.const - q.const
-        terms = [(p.i, p.lo), (p.i + 1, p.hi), (q.i, -q.lo), (q.i + 1, -q.hi)]
-        self._add(terms, budget - dc)
-        self._add([(c, -v) for c, v in terms], budget + dc)
-
-    def matrix(self) -> "_RowMatrix":
-        cols, vals = np.concatenate(self.cols), np.concatenate(self.vals)
-        for a in range(4):                      # one entry per column and row: duplicates summed into the first
-            for b in range(a + 1, 4):
-                same = cols[:, a] == cols[:, b]
-                vals[:, a] += np.where(same, vals[:, b], 0.0)
-                vals[:, b] = np.where(same, 0.0, vals[:, b])
-        vals[(cols == 0) | (cols == self.n)] = 0.0            # x_0 = x_N = 0 are not variables
-        return _RowMatrix(cols, vals, np.concatenate(self.ub))
-
-
-@dataclass(frozen=True, eq=False)
-class _RowMatrix:
-    """Rows of at most 4 entries: ``cols`` (R, 4) indices into x_0..x_N, ``vals`` (R, 4) (0: no entry),
-    ``ub`` (R,)."""
-
-    cols: np.ndarray
-    vals: np.ndarray
-    ub: np.ndarray
-
-    def slack(self, x_inner: np.ndarray) -> np.ndarray:
-        """ub - A x for the (N-1,) interior x (compiled, ``rate_rows.slack``)."""
-        return rate_rows.slack(self.cols, self.vals, self.ub, np.ascontiguousarray(x_inner, dtype=float))
-
-    def box_slack(self, lo_inner: np.ndarray, hi_inner: np.ndarray) -> np.ndarray:
-        """ub - max A x over lo <= x <= hi (interior x; compiled, ``rate_rows.box_slack``)."""
-        c = np.ascontiguousarray
-        return rate_rows.box_slack(self.cols, self.vals, self.ub, c(lo_inner, dtype=float), c(hi_inner, dtype=float))
-
-    def csr_rows(self, rows: np.ndarray):
-        """(starts, column indices, values) of ``rows`` over the interior x_1..x_{N-1}, as HiGHS reads them."""
-        return rate_rows.csr_rows(self.cols, self.vals, np.asarray(rows, dtype=np.int64))

@@ -54,12 +54,9 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
         tau_backoff_nm: the torque limits are shrunk by this much for TOPP-RA [N m] (between
             gridpoints the torque exceeds the enforced bound by O(1/N^2)).
         speed_backoff: the speed (and acceleration) limits are scaled by this factor.
-        backend: "compiled" (default: the TOPP-RA backward/forward passes compiled, each stage's
-            program solved by our own two-variable solver, ``torso_planner.retime.passes_jit``; the
-            same laws as "fast" to about 1e-12 relative, 1.3 against 2.9 ms for a 200-point lift
-            phase), "fast" (the passes as a tight loop over toppra's seidel solver wrapper, the
-            same arithmetic as toppra's own loop) or "toppra"
-            (``toppra.algorithm.TOPPRA.compute_parameterization``, the reference).
+        backend: "compiled" (default: the passes compiled with our own stage solver,
+            ``retime/passes_jit.py``), "fast" (a tight loop over toppra's seidel solver wrapper, the
+            same arithmetic as toppra's loop) or "toppra" (its ``compute_parameterization``).
         tau_shift_nm: optional callable (N, 3) joint positions -> (N, 2) non-negative amounts [N m]
             by which the tau2, tau3 limits are shrunk at those positions (robustness: controller
             headroom + |J_i(q)| times the bound on an external TCP force, ``torso_planner.retime.robust``).
@@ -77,11 +74,9 @@ def retime(waypoints, dynamics, tau_limits_nm, speed_limits_rad_s, *, s=None, ac
             where it comes closer than half ``tau_backoff_nm`` to the limits are split (the rise
             shrinks as ds^2), up to ``REFINE_PASSES`` more runs. ``timings["refine_passes"]`` counts
             them; N (``gridpoints`` of the result) grows accordingly.
-        kink_knots: None (default), or with ``refine_grid`` False: only the interior knots where the
-            spline kinks are added to the grid (nothing else of ``refine_grid``): those where the jump
-            of |d^3q/ds^3| (largest over the joints) times the local grid spacing exceeds this
-            fraction of the largest |q''| on the path (``kinked_knots``). A smooth path (the
-            empty-world lift's 67 waypoints: at most 0.09) gains none at 0.1; a scene's corners do.
+        kink_knots: None (default), or with ``refine_grid`` False: only the knots where the spline
+            kinks by more than this ratio are added to the grid (``kinked_knots``; nothing else of
+            ``refine_grid``). The empty-world lift's path (at most 0.09) gains none at 0.1.
     Returns:
         RetimeResult (``Status.OK`` with a Trajectory, or ``Status.RETIME_INFEASIBLE`` with a reason
         naming the joint, the path position and the torque).

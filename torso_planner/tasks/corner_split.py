@@ -193,7 +193,8 @@ def _optimal_on_chosen_path(r: PhaseResult, dyn, torso, tau_limits, task, payloa
                 n_validity_checks=r.n_validity_checks, planner_direct=r.planner_direct)
     o = retime_phase(r.name, r.joint_path, dyn, torso, tau_limits, task, payload_kg, robust, ws=ws,
                      tcp_path=r.tcp_path, base=base)
-    keys = ("rate_limited_total_s", "rate_limited_cpu_s")[:1 + ("rate_limited_cpu_s" in r.retime_timings)]
+    keys = ("rate_limited_total_s", "rate_limited_cpu_s") if "rate_limited_cpu_s" in r.retime_timings \
+        else ("rate_limited_total_s",)                      # a search's CPU time is not measured
     both = {key: r.retime_timings.get(key, 0.0) + o.retime_timings.get(key, 0.0) for key in keys}
     if o.status is not Status.OK or o.duration_s >= r.duration_s:
         return replace(r, retime_timings=dict(r.retime_timings, **both,
@@ -371,6 +372,7 @@ def _search_info(t0: float, whole: UnsplitOption, pieces: dict) -> dict:
 def _replacement(s: _Search, won, split, info: dict) -> PhaseResult:
     """The winning sparse variant or split ``won`` (order, option) as the phase's result, ``info`` and
     the search's time in its ``retime_timings``; ``split``: (vertices, the pieces' results) or None."""
+    t0 = time.perf_counter()
     order, chosen = won
     if not isinstance(chosen, KnownOption):
         kept = {} if s.base is None else {k: v for k, v in s.base.items() if k not in ("name", "payload_kg")}
@@ -385,11 +387,11 @@ def _replacement(s: _Search, won, split, info: dict) -> PhaseResult:
         out = join_pieces(s.name, pieces, tcp_path=s.path, base=s.base)
         rt = dict(out.retime_timings, split_at=split[0], **info)
         kind = "split"
-    # the phase's retime time is the whole search less the chosen result's final verification; its
-    # wall time with that verification is the search's (its CPU time is not measured)
-    rt["total_s"] = max(0.0, info["split_search_s"] - out.verify.elapsed_s)
+    # retime time: the search and the near-optimal pieces, less the final verification (CPU: not measured)
+    search_s = info["split_search_s"] + (time.perf_counter() - t0)
+    rt["total_s"] = max(0.0, search_s - out.verify.elapsed_s)
     if "rate_limited_total_s" in rt:
-        rt["rate_limited_total_s"] = info["split_search_s"]
+        rt["rate_limited_total_s"] = search_s
     rt.pop("rate_limited_cpu_s", None)
     log.info("%s: %s %s: %.3f s (unsplit: %s)", s.name, kind, rt.get("split_at", rt.get("sparse_spacing_m")),
              out.duration_s, f"{info['unsplit_duration_s']:.3f} s" if info["unsplit_duration_s"] is not None

@@ -231,7 +231,7 @@ def begin_retime_phase(name, jp: JointPath, dyn, torso, tau_limits, task, payloa
 
     def conclude(out, wall_s, cpu_s):
         if isinstance(out, RetimeResult):
-            base["retime_timings"] = dict(out.timings)
+            base["retime_timings"] = dict(out.timings, rate_limited_total_s=wall_s, rate_limited_cpu_s=cpu_s)
             return _failed(out)
         traj, rep, peak_rate, info = out
         # retime, averaging and their checks, all attempts; the TOPP-RA settings of the last attempt
