@@ -17,9 +17,9 @@ def programs():
     seen = []
     orig = rate_lp._Problem.solve
 
-    def spy(self, x, rate, w, trust, warm=None):
+    def spy(self, x, rate, w, trust):
         seen.append((self, np.array(x), rate, w))
-        return orig(self, x, rate, w, trust, warm)
+        return orig(self, x, rate, w, trust)
 
     mp = pytest.MonkeyPatch()
     mp.setattr(rate_lp._Problem, "solve", spy)
@@ -151,7 +151,7 @@ def test_programs_without_the_rows_that_cannot_bind_reach_the_full_optimum(progr
         np.add.at(g, np.arange(prob.ds.size), -prob.ds / den ** 2 / sx[:-1])
         np.add.at(g, np.arange(1, prob.ds.size + 1), -prob.ds / den ** 2 / sx[1:])
         cost = g[1:-1]
-        got, basis = rate_program.solve_active(cost, A, lo, hi, x[1:-1])
+        got = rate_program.solve_active(cost, A, lo, hi, x[1:-1])
         h = highspy.Highs()
         h.setOptionValue("output_flag", False)
         lp = highspy.HighsLp()
@@ -165,42 +165,6 @@ def test_programs_without_the_rows_that_cannot_bind_reach_the_full_optimum(progr
         full = h.getInfo().objective_function_value
         assert abs(float(cost @ got[1:-1]) - full) <= 1e-7 * abs(full)
         assert A.slack(got[1:-1]).min() > -1e-6
-        assert basis.rows.size == len(basis.row_status) and len(basis.col_status) == cost.size
-
-
-def _program(prob, x, rate, w):
-    """(cost, rows, lo, hi) of the trust-region program around ``x`` (``_Problem.solve``)."""
-    tg, dt = rate_lp._times(x, prob.ds)
-    sx = np.sqrt(np.maximum(x, rate_lp.MIN_SPEED2))
-    den = sx[:-1] + sx[1:]
-    g = np.zeros(x.size)
-    np.add.at(g, np.arange(prob.ds.size), -prob.ds / den ** 2 / sx[:-1])
-    np.add.at(g, np.arange(1, prob.ds.size + 1), -prob.ds / den ** 2 / sx[1:])
-    lo, hi = _program_bounds(prob, x)
-    return g[1:-1], prob.rows(tg, dt, rate, w, prob.half_times(x)), lo, hi
-
-
-def test_a_program_started_from_the_previous_basis_reaches_the_same_optimum(programs):
-    """Warm start (``rate_program.solve_active(warm=...)``): the program after another, started from that one's final
-    model and basis, ends at the optimum it reaches from scratch (objective within 1e-7, every row
-    kept) in fewer simplex iterations; the same program started from its own final basis needs none."""
-    fewer = checked = 0
-    for prob, x, rate, w in programs[1::2]:
-        cost, A, lo, hi = _program(prob, x, rate, w)
-        first, basis = rate_program.solve_active(cost, A, lo, hi, x[1:-1])
-        if first is None:           # a first program (TOPP-RA's x) in a trust region: infeasible
-            continue
-        checked += 1
-        again, b_again = rate_program.solve_active(cost, A, lo, hi, x[1:-1], basis)
-        assert b_again.iterations == 0 and np.allclose(again, first, rtol=0.0, atol=1e-9 * first.max())
-        cost2, A2, lo2, hi2 = _program(prob, first, rate, w)
-        cold, b_cold = rate_program.solve_active(cost2, A2, lo2, hi2, first[1:-1])
-        warm, b_warm = rate_program.solve_active(cost2, A2, lo2, hi2, first[1:-1], basis)
-        assert abs(float(cost2 @ warm[1:-1]) - float(cost2 @ cold[1:-1])) <= 1e-7 * abs(float(cost2 @ cold[1:-1]))
-        assert A2.slack(warm[1:-1]).min() > -1e-6
-        fewer += b_warm.iterations < b_cold.iterations
-    assert checked >= 3 and fewer >= checked // 2
-
 
 
 def test_middle_rows_hold_the_torque_at_the_middle_of_each_interval():

@@ -25,9 +25,8 @@ continuous, zero at both ends) keeps the rate bound, by a short sequence of line
 
 The gridpoint times t_i and interval times dt_i depend on x: they are taken from the previous
 solution (sequential linear programming, starting from TOPP-RA's law, with a trust region from
-the second program on; HiGHS through ``highspy``, each program started from the final model and
-basis of the one before; a program whose trust region excludes the new rows' feasible set is solved
-again without it), until the duration changes by less than ``LP_TOLERANCE``, or by less than
+the second program on; HiGHS through ``highspy``; a program whose trust region excludes the new
+rows' feasible set is solved again without it), until the duration changes by less than ``LP_TOLERANCE``, or by less than
 ``LP_SETTLED`` from the second program on when the sequence started from TOPP-RA's law. The rows of
 each program are assembled, and their slack at a solution computed, by compiled kernels
 (``torso_planner.retime.rate_rows``), bit for bit what the numpy assembly of this module
@@ -49,7 +48,7 @@ import numpy as np
 
 from torso_planner.retime import rate_rows
 from torso_planner.retime.constraints import BatchedTorqueConstraint
-from torso_planner.retime.rate_program import Basis, solve_active
+from torso_planner.retime.rate_program import solve_active
 from torso_planner.retime.rate_terms import (RowMatrix, Rows, Values, at_speeds, interpolated, interval_values,
                                               node_values, subset, twice)
 from torso_planner.retime.smooth import SmoothedTrajectory
@@ -141,13 +140,12 @@ def rate_limited_law(topp: Trajectory, models, tau_limits_nm, rate_nm_s: float, 
     x = np.minimum(np.asarray((start if warm else topp).sd, dtype=float) ** 2, prob.xmax)
     x[0] = x[-1] = 0.0
     duration = float(_times(x, prob.ds)[0][-1]) if warm else np.inf
-    basis = None
     for k in range(iterations):
         # from TOPP-RA's law: a wide trust region and the settled test; from an earlier law, small steps
         trust = None if k == 0 else (LP_TRUST if warm else LP_TRUST_FROM_TOPP)
-        x_new, basis = prob.solve(x, float(rate_nm_s) * float(rho), float(window_s), trust=trust, warm=basis)
+        x_new = prob.solve(x, float(rate_nm_s) * float(rho), float(window_s), trust=trust)
         if x_new is None and trust is not None:     # the trust region excludes the new rows' feasible set
-            x_new, basis = prob.solve(x, float(rate_nm_s) * float(rho), float(window_s), trust=None)
+            x_new = prob.solve(x, float(rate_nm_s) * float(rho), float(window_s), trust=None)
         if x_new is None:
             reason = f"the rate-limited linear program {k + 1} is infeasible or failed"
             return RateLaw(None, None, window_s, rho, k + 1, time.perf_counter() - t0, reason)
@@ -273,9 +271,9 @@ class _Problem:
                 rows.add_abs_diff(subset(left[j], at), M, rate * half[at, 1])
         return rows.matrix()
 
-    def solve(self, x: np.ndarray, rate: float, w: float, trust, warm: Basis | None = None):
-        """One program around ``x`` ((N+1,) squared path speeds), started from the final model and basis
-        ``warm`` of the program before (None: from scratch): (the new (N+1,) x or None, its ``Basis``)."""
+    def solve(self, x: np.ndarray, rate: float, w: float, trust):
+        """One program around ``x`` ((N+1,) squared path speeds) within the trust region ``trust``
+        ((low, high) factors on x, or None): the new (N+1,) x or None."""
         n = self.ds.size
         tg, dt = rate_rows.times(x, self.ds)
         A = self.rows(tg, dt, rate, w, self.half_times(x))
@@ -289,4 +287,4 @@ class _Problem:
         if trust is not None:
             lo_b = np.minimum(trust[0] * x[1:-1], hi_b)
             hi_b = np.minimum(hi_b, trust[1] * x[1:-1] + 1e-4)
-        return solve_active(g[1:-1], A, lo_b, hi_b, x[1:-1], warm)
+        return solve_active(g[1:-1], A, lo_b, hi_b, x[1:-1])

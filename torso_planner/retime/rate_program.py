@@ -1,6 +1,11 @@
 """One linear program of the near time-optimal rate-limited law (``torso_planner.retime.rate_lp``),
-solved by constraint generation with HiGHS (``highspy``), optionally started from the final rows and
-basis of the program before it on the same grid.
+solved by constraint generation with HiGHS (``highspy``).
+
+Starting a program from the previous program's final rows and basis (HiGHS ``setBasis``) was measured
+and removed: 932 instead of 2146 simplex iterations on the default lifts, but no shorter in time
+(6.11 against 6.05 ms of programs per phase; 43.5 against 42.3 ms per law over the laws of a lift, a
+15 kg lift, an in-bin lift and the pick and place, where setting a basis of thousands of rows costs
+about 1 ms).
 
 ``A``: the program's rows (``rate_lp._RowMatrix``: ``ub`` (R,), ``slack(x)``, ``box_slack(lo, hi)``,
 ``csr_rows(rows)``) over the interior squared path speeds x_1..x_{N-1} [1/s^2]; slacks in N m.
@@ -9,7 +14,6 @@ from __future__ import annotations
 
 import logging
 import threading
-from dataclasses import dataclass
 
 import highspy
 import numpy as np
@@ -17,36 +21,17 @@ import numpy as np
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True, eq=False)
-class Basis:
-    """The final model of one program, to start the next program on the same grid from: the indices
-    of the rows it held (in HiGHS's order) into the program's rows (``rate_lp._Problem.rows``: the same
-    layout in every program of a grid), HiGHS's basis status of those rows and of the columns, and
-    the simplex iterations the program took."""
-
-    rows: np.ndarray
-    row_status: list
-    col_status: list
-    iterations: int
-
-
-def solve_active(cost, A, lo_b, hi_b, x0, warm: Basis | None = None):
+def solve_active(cost, A, lo_b, hi_b, x0):
     """min cost . x, A x <= ub, lo_b <= x <= hi_b by constraint generation: the program with the rows
     that are near active at ``x0`` (slack below ``ACTIVE_SLACK_NM``), then the rows its solution
     violates added, until it satisfies them all (the full program's optimum: the rows left out are
     inactive there). Rows that hold at every x within the bounds (``box_slack`` >= 0: a torque whose
     static part keeps it far from its limits whatever the speeds in the trust region) never enter:
     the feasible set is the same without them. HiGHS (``highspy``) keeps the model between the
-    rounds, so each round starts from the last basis. With ``warm`` (the ``Basis`` of the previous
-    program on the grid) the first round also holds the rows of that program's final model, and
-    starts from its basis (the new rows basic: inactive): consecutive programs differ little, so the
-    simplex needs a fraction of the iterations (a warm-started program that fails is solved again
-    from scratch). Returns (the (N+1,) x with 0 at the fixed ends added, or None; the ``Basis`` of
-    the final model, or None)."""
+    rounds, so each round starts from the last basis. Returns the (N+1,) x with 0 at the fixed ends
+    added, or None."""
     can_bind = A.box_slack(lo_b, hi_b) < 0.0        # the other rows hold for every x in the bounds
     active = (A.slack(np.clip(x0, lo_b, hi_b)) < ACTIVE_SLACK_NM) & can_bind
-    if warm is not None:
-        active[warm.rows] = True
     h = _highs()
     lp = highspy.HighsLp()
     lp.num_col_ = cost.size
@@ -55,8 +40,6 @@ def solve_active(cost, A, lo_b, hi_b, x0, warm: Basis | None = None):
     lp.col_upper_ = np.asarray(hi_b, dtype=float)
     h.passModel(lp)
     added = np.zeros(A.ub.size, dtype=bool)
-    order = []
-    iterations = 0
     for k in range(ACTIVE_ROUNDS):
         if k == ACTIVE_ROUNDS - 1:           # the last round: every row that can bind (the full program)
             active |= can_bind
@@ -64,24 +47,16 @@ def solve_active(cost, A, lo_b, hi_b, x0, warm: Basis | None = None):
         starts, index, value = A.csr_rows(new)
         h.addRows(new.size, np.full(new.size, -highspy.kHighsInf), A.ub[new], value.size, starts, index, value)
         added[new] = True
-        order.append(new)
-        if k == 0 and warm is not None:
-            _start_from(h, warm, new)
         h.run()
-        iterations += int(h.getInfo().simplex_iteration_count)
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             log.debug("rate-limited program: %s", h.modelStatusToString(h.getModelStatus()))
-            if warm is not None:                  # once more from scratch: a start must not decide the outcome
-                return solve_active(cost, A, lo_b, hi_b, x0)
-            return None, None
+            return None
         x = np.clip(np.asarray(h.getSolution().col_value, dtype=float), lo_b, hi_b)
         slack = A.slack(x)
         if not ((slack < -ACTIVE_TOL_NM) & ~added).any():
-            basis = h.getBasis()
-            final = Basis(np.concatenate(order), list(basis.row_status), list(basis.col_status), iterations)
-            return np.concatenate([[0.0], x, [0.0]]), final
+            return np.concatenate([[0.0], x, [0.0]])
         active |= (slack < ACTIVE_SLACK_NM) & can_bind
-    return None, None
+    return None
 
 
 def _highs() -> "highspy.Highs":
@@ -98,21 +73,6 @@ def _highs() -> "highspy.Highs":
 
 
 _LOCAL = threading.local()
-
-
-def _start_from(h, warm: Basis, rows: np.ndarray) -> None:
-    """Give HiGHS the basis of ``warm`` for a model of the (sorted) program ``rows`` that holds every
-    row of ``warm``: those rows and the columns keep their status, the other rows are basic. A basis
-    HiGHS rejects leaves it to start from scratch."""
-    status = [highspy.HighsBasisStatus.kBasic] * rows.size
-    for p, st in zip(np.searchsorted(rows, warm.rows).tolist(), warm.row_status):
-        status[p] = st
-    basis = highspy.HighsBasis()
-    basis.col_status = warm.col_status
-    basis.row_status = status
-    basis.valid = True
-    if h.setBasis(basis) != highspy.HighsStatus.kOk:
-        log.debug("rate-limited program: the previous basis was rejected; starting from scratch")
 
 
 HIGHS_OPTIONS = {"output_flag": False, "presolve": "off", "threads": 1, "simplex_scale_strategy": 0,
