@@ -31,10 +31,9 @@ def programs():
     return seen
 
 
-def _two_model_problem():
-    """A problem whose tau3 limits do not straddle 0, so that the rows of both payload ends are kept
-    (with limits on both sides of 0 the heaviest model binds every row), with the middle rows of every
-    interval, and TOPP-RA's x."""
+def _lift_phase():
+    """(torso, robustness, the payload ends' models, TOPP-RA's robust law) of the lift phase of a
+    15 kg lift at 0.4 m."""
     r = solve_lift(LiftTask(object_distance_m=0.4, payload_kg=15.0))
     task = r.task
     torso = task.torso_model()
@@ -43,6 +42,14 @@ def _two_model_problem():
     models = [TorsoDynamics(torso, payload_kg=m) for m in rob.payload_ends_kg]
     rt = retime(ph.joint_path.q, models, torso.tau_limits_nm, torso.speed_limits_rad_s, s=ph.joint_path.s,
                 tau_shift_nm=rob.shift_fn(torso), tau_backoff_nm=0.22)
+    return torso, rob, models, rt
+
+
+def _two_model_problem():
+    """A problem whose tau3 limits do not straddle 0, so that the rows of both payload ends are kept
+    (with limits on both sides of 0 the heaviest model binds every row), with the middle rows of every
+    interval, and TOPP-RA's x."""
+    torso, rob, models, rt = _lift_phase()
     lim = np.array([[-230.0, 230.0], [0.0, 230.0]])
     prob = rate_lp._Problem.of(rt.trajectory, models, lim, rob.shift_fn(torso),
                                np.asarray(torso.speed_limits_rad_s, dtype=float), mid_bulge_nm=-1.0)
@@ -172,14 +179,7 @@ def test_middle_rows_hold_the_torque_at_the_middle_of_each_interval():
     the base law (``Trajectory.from_grid``) sampled at the time it reaches s_i + ds_i / 2 (the interval's
     start time plus the first half-interval time), its torques from Pinocchio, equal lo x_i + hi x_{i+1}
     + const of the heaviest model to 1e-6 N m, and that time places the law at the middle s."""
-    r = solve_lift(LiftTask(object_distance_m=0.4, payload_kg=15.0))
-    task = r.task
-    torso = task.torso_model()
-    ph = next(p for p in r.phases if p.name == "lift")
-    rob = task.robustness(ph.payload_kg)
-    models = [TorsoDynamics(torso, payload_kg=m) for m in rob.payload_ends_kg]
-    rt = retime(ph.joint_path.q, models, torso.tau_limits_nm, torso.speed_limits_rad_s, s=ph.joint_path.s,
-                tau_shift_nm=rob.shift_fn(torso), tau_backoff_nm=0.22)
+    torso, rob, models, rt = _lift_phase()
     prob = rate_lp._Problem.of(rt.trajectory, models, np.asarray(torso.tau_limits_nm, dtype=float),
                                rob.shift_fn(torso), np.asarray(torso.speed_limits_rad_s, dtype=float),
                                mid_bulge_nm=-1.0)

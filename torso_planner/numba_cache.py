@@ -48,3 +48,13 @@ def key_cache(numba, module: str, files) -> bool:
             "get_source_stamp": lambda self: self._keyed_stamp, "from_function": classmethod(from_function)}))
     impl._locator_classes[:0] = ours
     return True
+
+
+def keyed_njit(module: str, files):
+    """numba's ``njit`` (nogil, no fastmath) for the kernels of ``module`` (its ``__name__``), their
+    on-disk cache keyed by ``files`` (``key_cache``); without numba, the identity (plain Python)."""
+    try:
+        import numba
+    except ImportError:             # pragma: no cover - numba is a dependency
+        return lambda f: f
+    return numba.njit(cache=key_cache(numba, module, files), nogil=True, fastmath=False)

@@ -20,16 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from torso_planner.numba_cache import key_cache
+from torso_planner.numba_cache import keyed_njit
 
-try:
-    import numba
-    _jit = numba.njit(cache=key_cache(numba, __name__, [Path(__file__)]), nogil=True, fastmath=False)
-except ImportError:             # pragma: no cover - numba is a dependency
-    numba = None
-
-    def _jit(f):
-        return f
+_jit = keyed_njit(__name__, [Path(__file__)])
 
 TOL = 1e-10
 """A unit-norm row holds when it is broken by at most this much (units of its variables)."""

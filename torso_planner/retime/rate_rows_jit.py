@@ -22,16 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from torso_planner.numba_cache import key_cache
+from torso_planner.numba_cache import keyed_njit
 
-try:
-    import numba
-    _jit = numba.njit(cache=key_cache(numba, __name__, [Path(__file__)]), nogil=True, fastmath=False)
-except ImportError:             # pragma: no cover - numba is a dependency
-    numba = None
-
-    def _jit(f):
-        return f
+_jit = keyed_njit(__name__, [Path(__file__)])
 
 
 @_jit
@@ -39,6 +32,26 @@ def _put(cols, vals, ub, r, c0, v0, c1, v1, c2, v2, c3, v3, u):
     cols[r, 0], cols[r, 1], cols[r, 2], cols[r, 3] = c0, c1, c2, c3
     vals[r, 0], vals[r, 1], vals[r, 2], vals[r, 3] = v0, v1, v2, v3
     ub[r] = u
+
+
+@_jit
+def _bound_row(cols, vals, ub, r, sign, i, lo, hi, c, lim_lo, lim_hi):
+    """Row r of a torque lo x_i + hi x_{i+1} + c against its limits: tau <= lim_hi (sign 0) or
+    -tau <= -lim_lo (sign 1)."""
+    if sign == 0:
+        _put(cols, vals, ub, r, i, lo, i + 1, hi, 0, 0.0, 0, 0.0, lim_hi - c)
+    else:
+        _put(cols, vals, ub, r, i, -lo, i + 1, -hi, 0, 0.0, 0, 0.0, c - lim_lo)
+
+
+@_jit
+def _diff_row(cols, vals, ub, r, sign, ip, plo, phi, iq, qlo, qhi, budget, dc):
+    """Row r of |tau_p - tau_q| <= budget (tau_p = plo x_ip + phi x_{ip+1} + ..., tau_q likewise, dc the
+    difference of their constants): tau_p - tau_q <= budget (sign 0) or tau_q - tau_p <= budget (sign 1)."""
+    if sign == 0:
+        _put(cols, vals, ub, r, ip, plo, ip + 1, phi, iq, -qlo, iq + 1, -qhi, budget - dc)
+    else:
+        _put(cols, vals, ub, r, ip, -plo, ip + 1, -phi, iq, qlo, iq + 1, qhi, budget + dc)
 
 
 @_jit
@@ -75,12 +88,9 @@ def _limit_rows(lin, lim_lo, lim_hi, cols, vals, ub):
             for side in range(2):
                 for sign in range(2):
                     for i in range(n):
-                        lo, hi, c = lin[b, j, side, 0, i], lin[b, j, side, 1, i], lin[b, j, side, 2, i]
                         g = i + side
-                        if sign == 0:
-                            _put(cols, vals, ub, r, i, lo, i + 1, hi, 0, 0.0, 0, 0.0, lim_hi[g, j] - c)
-                        else:
-                            _put(cols, vals, ub, r, i, -lo, i + 1, -hi, 0, 0.0, 0, 0.0, c - lim_lo[g, j])
+                        _bound_row(cols, vals, ub, r, sign, i, lin[b, j, side, 0, i], lin[b, j, side, 1, i],
+                                   lin[b, j, side, 2, i], lim_lo[g, j], lim_hi[g, j])
                         r += 1
     return r
 
@@ -90,14 +100,8 @@ def _interval_rate_rows(lin, b, j, dt, rate, cols, vals, ub, r):
     """|tau_L - tau_R| <= rate dt_i inside each interval of model b, joint j; returns the next row."""
     for sign in range(2):
         for i in range(dt.size):
-            Llo, Lhi, Lc = lin[b, j, 1, 0, i], lin[b, j, 1, 1, i], lin[b, j, 1, 2, i]
-            Rlo, Rhi, Rc = lin[b, j, 0, 0, i], lin[b, j, 0, 1, i], lin[b, j, 0, 2, i]
-            dc = Lc - Rc
-            bud = rate * dt[i]
-            if sign == 0:
-                _put(cols, vals, ub, r, i, Llo, i + 1, Lhi, i, -Rlo, i + 1, -Rhi, bud - dc)
-            else:
-                _put(cols, vals, ub, r, i, -Llo, i + 1, -Lhi, i, Rlo, i + 1, Rhi, bud + dc)
+            _diff_row(cols, vals, ub, r, sign, i, lin[b, j, 1, 0, i], lin[b, j, 1, 1, i], i, lin[b, j, 0, 0, i],
+                      lin[b, j, 0, 1, i], rate * dt[i], lin[b, j, 1, 2, i] - lin[b, j, 0, 2, i])
             r += 1
     return r
 
@@ -125,11 +129,7 @@ def _window_rate_rows(lin, b, j, c0, cn, ak, alo, ahi, ac, budget, cols, vals, u
                         plo = lin[b, j, 1, 0, g - 1] if g > 0 else 0.0
                         phi = lin[b, j, 1, 1, g - 1] if g > 0 else 0.0
                         pc = lin[b, j, 1, 2, g - 1] if g > 0 else c0
-                    dc = pc - ac[e]
-                    if sign == 0:
-                        _put(cols, vals, ub, r, pi, plo, pi + 1, phi, k, -alo[e], k + 1, -ahi[e], budget - dc)
-                    else:
-                        _put(cols, vals, ub, r, pi, -plo, pi + 1, -phi, k, alo[e], k + 1, ahi[e], budget + dc)
+                    _diff_row(cols, vals, ub, r, sign, pi, plo, phi, k, alo[e], ahi[e], budget, pc - ac[e])
                     r += 1
     return r
 
@@ -141,12 +141,8 @@ def _mid_rows(lin, mid_at, mid, mid_lo, mid_hi, b, j, half, rate, cols, vals, ub
     -); returns the next row."""
     for sign in range(2):
         for e in range(mid_at.size):
-            i = mid_at[e]
-            lo, hi, c = mid[b, j, 0, e], mid[b, j, 1, e], mid[b, j, 2, e]
-            if sign == 0:
-                _put(cols, vals, ub, r, i, lo, i + 1, hi, 0, 0.0, 0, 0.0, mid_hi[e, j] - c)
-            else:
-                _put(cols, vals, ub, r, i, -lo, i + 1, -hi, 0, 0.0, 0, 0.0, c - mid_lo[e, j])
+            _bound_row(cols, vals, ub, r, sign, mid_at[e], mid[b, j, 0, e], mid[b, j, 1, e], mid[b, j, 2, e],
+                       mid_lo[e, j], mid_hi[e, j])
             r += 1
     for part in range(2):
         for sign in range(2):
@@ -158,12 +154,7 @@ def _mid_rows(lin, mid_at, mid, mid_lo, mid_hi, b, j, half, rate, cols, vals, ub
                 else:                   # p = L, q = M
                     plo, phi, pc = lin[b, j, 1, 0, i], lin[b, j, 1, 1, i], lin[b, j, 1, 2, i]
                     qlo, qhi, qc = mid[b, j, 0, e], mid[b, j, 1, e], mid[b, j, 2, e]
-                dc = pc - qc
-                bud = rate * half[i, part]
-                if sign == 0:
-                    _put(cols, vals, ub, r, i, plo, i + 1, phi, i, -qlo, i + 1, -qhi, bud - dc)
-                else:
-                    _put(cols, vals, ub, r, i, -plo, i + 1, -phi, i, qlo, i + 1, qhi, bud + dc)
+                _diff_row(cols, vals, ub, r, sign, i, plo, phi, i, qlo, qhi, rate * half[i, part], pc - qc)
                 r += 1
     return r
 

@@ -21,15 +21,13 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import numba
 import numpy as np
 
-from torso_planner.numba_cache import key_cache
+from torso_planner.numba_cache import keyed_njit
 from torso_planner.verify import sampling_jit
 from torso_planner.verify.sampling_jit import law_at, law_positions, np_clip, np_maximum, position_at
 
-_jit = numba.njit(cache=key_cache(numba, __name__, [Path(__file__), Path(sampling_jit.__file__)]),
-                  nogil=True, fastmath=False)
+_jit = keyed_njit(__name__, [Path(__file__), Path(sampling_jit.__file__)])
 
 
 @_jit
