@@ -203,3 +203,15 @@ def test_middle_rows_hold_the_torque_at_the_middle_of_each_interval():
     rows = (lo * x[:-1] + hi * x[1:] + const).T[inner]
     assert np.allclose(rows, tau, rtol=0.0, atol=1e-6)
     assert np.allclose(half.sum(axis=1), np.diff(tg), rtol=1e-12)
+
+
+def test_a_violated_row_brings_in_the_rows_near_it_along_the_grid():
+    """``_near``: exactly the rows whose gridpoint lies within NEAR_GRIDPOINTS of a violated row's."""
+    k = rate_program.NEAR_GRIDPOINTS
+    where = np.array([0, 3, 3, 10, 10 + k, 10 + k + 1, 40, 40 - k, 40 - k - 1, 57])
+    violated = np.zeros(where.size, dtype=bool)
+    violated[[3, 6]] = True                                   # rows at gridpoints 10 and 40
+    got = rate_program._near(where, violated)
+    want = (np.abs(where - 10) <= k) | (np.abs(where - 40) <= k)
+    assert np.array_equal(got, want)
+    assert not rate_program._near(where, np.zeros(where.size, dtype=bool)).any()

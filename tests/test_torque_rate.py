@@ -88,3 +88,22 @@ def test_a_rate_limited_phase_reports_all_its_retiming_time():
         assert p.retime_s >= rt["total_s"] > 0.0
         assert abs(p.retime_s + p.verify.elapsed_s - rt["rate_limited_total_s"]) < 1e-9
     assert abs(res.timings["retime_s"] - sum(p.retime_s for p in res.phases)) < 1e-12
+
+
+def test_the_averaged_law_is_the_difference_of_the_base_states_at_tau_and_tau_minus_the_window(lifts):
+    """``SmoothedTrajectory._params`` (both base states in one evaluation) gives, bit for bit, the
+    formulas of its docstring from ``_base_state`` at tau and at tau - T taken separately: inside,
+    before the start and after the end, for arrays and scalars."""
+    ph = next(p for p in lifts[1].phases if isinstance(p.trajectory, SmoothedTrajectory))
+    tr = ph.trajectory
+    w = float(tr.window_s)
+    tau = np.concatenate([np.random.default_rng(4).uniform(-0.5, tr.duration_s + 0.5, 3000),
+                          [0.0, w, tr.base.duration_s, tr.duration_s]])
+    s1, v1, u1, p1 = tr._base_state(tau)
+    s0, v0, u0, p0 = tr._base_state(tau - w)
+    want = (np.clip((p1 - p0) / w, tr.base.grid_s[0], tr.base.grid_s[-1]), np.maximum((s1 - s0) / w, 0.0),
+            (v1 - v0) / w, (u1 - u0) / w)
+    got = tr._params(tau, jerk=True)
+    assert all(np.array_equal(g, e) for g, e in zip(got, want))
+    one = tr._params(np.float64(tau[7]))
+    assert all(np.ndim(v) == 0 and v == e[7] for v, e in zip(one, want))

@@ -116,3 +116,11 @@ def test_every_robust_consumer_takes_its_shift_from_the_one_rule(monkeypatch):
     assert calls == [10.0, 10.0, 10.0]
     assert np.allclose(after[0], before[0] + 50.0) and np.allclose(after[1], before[1] + 50.0)
     assert (after[2] > before[2]).all()                                 # less headroom: a slower pace
+
+
+def test_jacobian_norms_are_the_column_norms_of_the_torso_jacobian_bit_for_bit():
+    """The direct evaluation gives the numbers of ``np.linalg.norm(torso.jacobian(q), axis=1)`` exactly
+    (the retimer's limits, the verification and the duration estimate all use it)."""
+    torso = Torso.justin()
+    q = np.random.default_rng(3).uniform(-4.0, 4.0, size=(5000, 2))
+    assert np.array_equal(ts.jacobian_norms_m(torso, q), np.linalg.norm(torso.jacobian(q), axis=1))

@@ -21,7 +21,15 @@ import numpy as np
 def jacobian_norms_m(torso, q23) -> np.ndarray:
     """|J_2|, |J_3| [m] of ``torso.jacobian``: (N, 2) joint angles (q2, q3) [rad] -> (N, 2); (2,) -> (1, 2)."""
     q = np.asarray(q23, dtype=float).reshape(-1, 2)
-    return np.linalg.norm(torso.jacobian(q), axis=1)       # (N, 2, 2) columns dp/dq2, dp/dq3 -> (N, 2)
+    q2, q23 = q[:, 0], q[:, 0] + q[:, 1]
+    c23, s23 = np.cos(q23), np.sin(q23)
+    l2, l3 = torso.l2_m, torso.l3_m
+    x2, z2 = l2 * np.cos(q2) + l3 * c23, -l2 * np.sin(q2) - l3 * s23      # the columns of torso.jacobian:
+    x3, z3 = l3 * c23, -l3 * s23                                          # dp/dq2, dp/dq3 (its arithmetic)
+    out = np.empty((q.shape[0], 2))
+    np.sqrt(x2 * x2 + z2 * z2, out=out[:, 0])
+    np.sqrt(x3 * x3 + z3 * z3, out=out[:, 1])
+    return out
 
 
 def torque_shift_nm(jacobian_norms, force_margin_n: float, headroom_nm: float = 0.0):

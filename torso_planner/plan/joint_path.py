@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from torso_planner.model.torso import Torso
+from torso_planner.plan.joint_spline import joint_spline
 from torso_planner.workspace.workspace import Workspace
 from torso_planner.workspace.paths import resample_polyline  # noqa: F401 (also re-exported from here)
 from torso_planner.validate import finite_scalar
@@ -77,9 +78,7 @@ def recheck(ws: Workspace, path: JointPath, *, samples_per_segment: int = 10) ->
 
     Returns ``(ok, s_first_violation)``; checks Table I (with q3_min) and the workspace on the TCP.
     """
-    import toppra as ta
-
-    spline = ta.SplineInterpolator(path.s, path.q)
+    spline = joint_spline(path.s, path.q)
     ss = np.linspace(0.0, 1.0, samples_per_segment * (len(path.s) - 1) + 1)
     q = spline(ss)
     ok = ws.valid_joints(q[:, 1:]) & ws.torso.q1_within(q[:, 0])

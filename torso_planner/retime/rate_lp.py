@@ -201,8 +201,12 @@ class _Problem:
         ds = np.diff(grid)
         models = tuple(models) if isinstance(models, (list, tuple)) else (models,)
         cons = BatchedTorqueConstraint(models, lim, shift_nm=shift_fn)
-        terms, d = cons._terms(path, grid)
-        d = np.zeros_like(terms[0][0]) if d is None else d
+        n1 = grid.size            # the gridpoints, then the intervals' middles: one evaluation (pointwise)
+        both, d_both = cons._terms(path, np.concatenate([grid, grid[:-1] + 0.5 * ds]))
+        terms = [tuple(v[:n1] for v in abc) for abc in both]
+        mid_terms = [tuple(v[n1:] for v in abc) for abc in both]
+        d = np.zeros_like(terms[0][0]) if d_both is None else d_both[:n1]
+        d_mid = np.zeros_like(mid_terms[0][0]) if d_both is None else d_both[n1:]
         lo = lim[:, 0][None, :] + d
         hi = lim[:, 1][None, :] - d
         # tau ~ M for the lumped torso: with limits on both sides of 0 the heaviest model binds every
@@ -217,8 +221,6 @@ class _Problem:
             xmax = np.where(np.abs(qs) > 0.0, (vmax / np.abs(qs)) ** 2, np.inf).min(axis=1)
         lin = np.array([[[[v.lo, v.hi, v.const] for v in (r[j], lf[j])] for j in range(2)] for r, lf in vals])
         # the torque at the middle of each interval: x there is (x_i + x_{i+1}) / 2 under the interval's u
-        mid_terms, d_mid = cons._terms(path, grid[:-1] + 0.5 * ds)
-        d_mid = np.zeros_like(mid_terms[0][0]) if d_mid is None else d_mid
         k = 0.5 / ds
         mid = np.array([[[0.5 * b[:, j] - a[:, j] * k, 0.5 * b[:, j] + a[:, j] * k, c[:, j]] for j in range(2)]
                         for a, b, c in (mid_terms[m] for m in binding)])

@@ -40,6 +40,7 @@ def solve_active(cost, A, lo_b, hi_b, x0):
     lp.col_upper_ = np.asarray(hi_b, dtype=float)
     h.passModel(lp)
     added = np.zeros(A.ub.size, dtype=bool)
+    where = A.cols.max(axis=1)                      # each row's last gridpoint
     for k in range(ACTIVE_ROUNDS):
         if k == ACTIVE_ROUNDS - 1:           # the last round: every row that can bind (the full program)
             active |= can_bind
@@ -53,10 +54,22 @@ def solve_active(cost, A, lo_b, hi_b, x0):
             return None
         x = np.clip(np.asarray(h.getSolution().col_value, dtype=float), lo_b, hi_b)
         slack = A.slack(x)
-        if not ((slack < -ACTIVE_TOL_NM) & ~added).any():
+        violated = (slack < -ACTIVE_TOL_NM) & ~added
+        if not violated.any():
             return np.concatenate([[0.0], x, [0.0]])
-        active |= (slack < ACTIVE_SLACK_NM) & can_bind
+        active |= ((slack < ACTIVE_SLACK_NM) | (_near(where, violated) & (slack < NEAR_SLACK_NM))) & can_bind
     return None
+
+
+def _near(where: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """(R,) bool: the rows whose gridpoint ``where`` (R,) lies within ``NEAR_GRIDPOINTS`` of a gridpoint of
+    one of ``rows`` (R,) bool."""
+    k = NEAR_GRIDPOINTS
+    m = int(where.max()) + 1
+    hit = np.zeros(m + 2 * k + 1)
+    hit[where[rows] + k + 1] = 1.0
+    c = np.cumsum(hit)
+    return ((c[2 * k + 1:] - c[:m]) > 0.0)[where]
 
 
 def _highs() -> "highspy.Highs":
@@ -82,6 +95,14 @@ programs solved many times, whose set-up dominates: about 25 % less time than Hi
 the lifts' programs, the same solutions)."""
 ACTIVE_SLACK_NM = 15.0
 """Rows with less slack than this [N m] at the previous solution enter a program (the others wait until violated)."""
+NEAR_GRIDPOINTS = 6
+NEAR_SLACK_NM = 100.0
+"""A left-out row that a round's solution violates brings in, for the next round, every row within
+``NEAR_GRIDPOINTS`` gridpoints of it with less slack than ``NEAR_SLACK_NM`` [N m] there. Where the
+programs ramp a torque at its rate bound, the violated rows crept outward by one or two gridpoints per
+round (5-6 rounds for a first program); with the neighbours the 16 programs of the four default lifts
+need 2 rounds each instead of 4 on average, 1.7 instead of 2.1 ms per program, and reach the same
+optimum (x within 2e-15 relative)."""
 ACTIVE_ROUNDS = 12
 """Most rounds of constraint generation per program (the last one takes every row)."""
 ACTIVE_TOL_NM = 1e-7

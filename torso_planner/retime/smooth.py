@@ -114,8 +114,10 @@ class SmoothedTrajectory(TimeLawSampling):
 
     def _params(self, tau, jerk: bool = False):
         w = float(self.window_s)
-        s1, v1, u1, p1 = self._base_state(tau)
-        s0, v0, u0, p0 = self._base_state(tau - w)
+        tau = np.asarray(tau, dtype=float)
+        k = tau.shape[0] if tau.ndim else 1
+        both = self._base_state(np.concatenate([np.ravel(tau), np.ravel(tau - w)]))   # at tau and tau - w at once
+        (s1, s0), (v1, v0), (u1, u0), (p1, p0) = ((b[:k].reshape(tau.shape), b[k:].reshape(tau.shape)) for b in both)
         s = np.clip((p1 - p0) / w, self.base.grid_s[0], self.base.grid_s[-1])
         out = (s, np.maximum((s1 - s0) / w, 0.0), (v1 - v0) / w)
         return out + ((u1 - u0) / w,) if jerk else out

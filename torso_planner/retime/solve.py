@@ -8,7 +8,6 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-import toppra as ta
 import toppra.algorithm as ta_algo
 import toppra.constraint as ta_constraint
 from toppra.constants import MAX_TRIES, SMALL, TINY
@@ -16,6 +15,7 @@ from toppra.solverwrapper.cy_seidel_solverwrapper import seidelWrapper
 
 from torso_planner.errors import BackendError, InvalidInputError
 
+from torso_planner.plan.joint_spline import joint_spline
 from torso_planner.status import Status
 from torso_planner.retime.constraints import BatchedTorqueConstraint, SpeedConstraint
 from torso_planner.retime.inputs import as_waypoints, fmt_s, path_parameter, positive3, tau_limits
@@ -164,7 +164,7 @@ def _path_and_grid(sv: np.ndarray, w: np.ndarray, n: int, grid_spacing: str, ref
     """(TOPP-RA's spline through the waypoints, the (N+1,) grid of ``grid_spacing`` on its interval;
     with ``refine_grid`` the spline's interior knots added, ``_with_knots``)."""
     try:
-        path = ta.SplineInterpolator(sv, w)
+        path = joint_spline(sv, w)
     except Exception as exc:
         raise BackendError("toppra", f"SplineInterpolator failed: {exc}") from exc
     lo, hi = path.path_interval
