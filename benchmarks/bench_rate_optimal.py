@@ -14,7 +14,9 @@ its proven between-sample bounds recomputed (``bench_robust``'s checks): every c
 
 Per phase: durations, the gap of each rate-limited method to the reference, and the retime wall
 time per phase of both methods (every TOPP-RA run, the programs or averaging windows, and the final
-dense verification; and without that verification, as the planner benchmark counts it). Needs
+dense verification; and without that verification, as the planner benchmark counts it), each the
+median over ``REPEATS`` further solves of the task (the durations are those of every solve: fixed
+seed). Needs
 ``casadi`` (the ``bench`` extra).
 
     python -m benchmarks rate_optimal [--nodes 1000] [--out out/bench]
@@ -45,6 +47,8 @@ CASES = (({"object_distance_m": 0.5, "payload_kg": 10.0}, ("approach", "lift")),
          ({"scene": "under-table"}, ("lift",)))
 """(LiftTask keywords, the phases compared)."""
 RATE_NM_S = 2000.0
+REPEATS = 5
+"""Solves per task and method whose median retime time is a phase's figure."""
 
 
 def _guess(traj):
@@ -58,7 +62,20 @@ def _retime_ms(ph) -> float:
     return 1e3 * float(ph.retime_timings.get("rate_limited_total_s", ph.retime_timings.get("total_s", 0.0)))
 
 
-def run(nodes: int = 2000) -> dict:
+def _median_times(kw: dict, names, repeats: int) -> dict:
+    """{phase: {method: (retime ms with the final verification, without it)}}: the medians over ``repeats``
+    more solves of the same task (fixed seed, the same phases: one solve's timing swings by +-10 %)."""
+    runs = {m: [solve_lift(LiftTask(retime_method=m, **kw)) for _ in range(repeats)] for m in ("optimal", "smooth")}
+    runs["unlimited"] = [solve_lift(LiftTask(torque_rate_limit_nm_s=None, **kw)) for _ in range(repeats)]
+    out = {}
+    for name in names:
+        ph = {m: [next(p for p in r.phases if p.name == name) for r in rs] for m, rs in runs.items()}
+        out[name] = {m: (float(np.median([_retime_ms(p) for p in ps])), float(np.median([1e3 * p.retime_s for p in ps])))
+                     for m, ps in ph.items()}
+    return out
+
+
+def run(nodes: int = 2000, repeats: int = REPEATS) -> dict:
     torso = Torso.justin()
     rows, dyn_cache = [], {}
     violations = {"torque": 0, "rate": 0, "between_torque": 0, "between_rate": 0}
@@ -67,6 +84,7 @@ def run(nodes: int = 2000) -> dict:
     for kw, names in CASES:
         res = {m: solve_lift(LiftTask(retime_method=m, **kw)) for m in ("optimal", "smooth")}
         res["unlimited"] = solve_lift(LiftTask(torque_rate_limit_nm_s=None, **kw))
+        times = _median_times(kw, names, repeats) if all(r.ok for r in res.values()) else {}
         if not all(r.ok for r in res.values()):
             rows.append({"case": kw, "status": {k: str(r.status) for k, r in res.items()}})
             continue
@@ -90,11 +108,11 @@ def run(nodes: int = 2000) -> dict:
                          "gap_pct": {m: 100.0 * (d[m] / ref.duration_s - 1.0) for m in ("optimal", "smooth")},
                          "rate_cost_pct": {m: 100.0 * (d[m] / d["unlimited"] - 1.0) for m in ("optimal", "smooth")},
                          "reference_rate_cost_pct": 100.0 * (ref.duration_s / d["unlimited"] - 1.0),
-                         "retime_ms": {m: _retime_ms(ph[m]) for m in ("optimal", "smooth", "unlimited")},
-                         "retime_ms_before_verify": {m: 1e3 * ph[m].retime_s for m in ("optimal", "smooth")},
+                         "retime_ms": {m: times[name][m][0] for m in ("optimal", "smooth", "unlimited")},
+                         "retime_ms_before_verify": {m: times[name][m][1] for m in ("optimal", "smooth")},
                          "method": ph["optimal"].retime_timings.get("method")})
     ok = [r for r in rows if "gap_pct" in r and r["reference_status"].startswith("Solve")]
-    out = {"nodes": nodes, "rate_limit_nm_s": RATE_NM_S, "rows": rows, "violations": violations,
+    out = {"nodes": nodes, "repeats": repeats, "rate_limit_nm_s": RATE_NM_S, "rows": rows, "violations": violations,
            "phases": len(ok), "failed_cases": [r["case"] for r in rows if "status" in r],
            "gap_pct": {m: summary([r["gap_pct"][m] for r in ok]) for m in ("optimal", "smooth")},
            "retime_ms": {m: summary([r["retime_ms"][m] for r in ok]) for m in ("optimal", "smooth", "unlimited")},
@@ -113,6 +131,7 @@ def run(nodes: int = 2000) -> dict:
 def markdown(r: dict) -> str:
     lines = [f"## Torque-rate limited retiming vs the third-order optimum (IPOPT, {r['nodes']} nodes), "
              f"{r['rate_limit_nm_s']:g} N m/s", "",
+             f"Retime times: per phase, the median over {r.get('repeats', 1)} solves of its task.", "",
              "| task | phase | no rate limit [s] | optimal [s] | smooth [s] | reference [s] | optimal gap | smooth gap "
              "| rate cost: optimal / smooth / reference | retime ms: optimal / smooth / none |",
              "|---|---|---|---|---|---|---|---|---|---|"]

@@ -203,8 +203,9 @@ TARGETS: tuple[Target, ...] = _feasibility_targets() + (
            "constraints (IPOPT reference), largest gap over the default lifts and two scene lifts",
            baseline=Baseline("gap_pct_max.smooth", "the smoothed method")),
     Target("rate_optimal_retime", "rate_optimal", "retime_ms.optimal.median", 10.0, "ms", "<=",
-           "retime time per phase of the default (near-optimal) rate-limited method, median (every TOPP-RA run, "
-           "the linear programs, the final dense verification)",
+           "retime time per phase of the default (near-optimal) rate-limited method, median over the phases of "
+           "each phase's median over repeated solves (every TOPP-RA run, the linear programs, the final dense "
+           "verification)",
            baseline=Baseline("retime_ms.smooth.median", "the smoothed method, same phases")),
     Target("collision_callback_us", "collision", "single.kernel_callback_us", 10.0, "us", "<=",
            "single-state collision check in an OMPL validity callback, 5 obstacles (in-bin scene, payload held)"),
