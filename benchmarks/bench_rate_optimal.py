@@ -65,8 +65,13 @@ def _retime_ms(ph) -> float:
 def _median_times(kw: dict, names, repeats: int) -> dict:
     """{phase: {method: (retime ms with the final verification, without it)}}: the medians over ``repeats``
     more solves of the same task (fixed seed, the same phases: one solve's timing swings by +-10 %)."""
+    if repeats < 1:
+        raise ValueError(f"repeats must be >= 1, got {repeats}")
     runs = {m: [solve_lift(LiftTask(retime_method=m, **kw)) for _ in range(repeats)] for m in ("optimal", "smooth")}
     runs["unlimited"] = [solve_lift(LiftTask(torque_rate_limit_nm_s=None, **kw)) for _ in range(repeats)]
+    for m, rs in runs.items():                 # the same task, seed and phases every time, else no median
+        if not all(r.ok for r in rs) or len({r.duration_s for r in rs}) != 1:
+            raise RuntimeError(f"{kw} ({m}): the repeated solves differ: {[(str(r.status), r.duration_s) for r in rs]}")
     out = {}
     for name in names:
         ph = {m: [next(p for p in r.phases if p.name == name) for r in rs] for m, rs in runs.items()}

@@ -107,3 +107,5 @@ def test_the_averaged_law_is_the_difference_of_the_base_states_at_tau_and_tau_mi
     assert all(np.array_equal(g, e) for g, e in zip(got, want))
     one = tr._params(np.float64(tau[7]))
     assert all(np.ndim(v) == 0 and v == e[7] for v, e in zip(one, want))
+    grid = tr._params(tau[:12].reshape(3, 4))                       # any shape: elementwise
+    assert all(g.shape == (3, 4) and np.array_equal(g.ravel(), e[:12]) for g, e in zip(grid, want))

@@ -124,3 +124,10 @@ def test_jacobian_norms_are_the_column_norms_of_the_torso_jacobian_bit_for_bit()
     torso = Torso.justin()
     q = np.random.default_rng(3).uniform(-4.0, 4.0, size=(5000, 2))
     assert np.array_equal(ts.jacobian_norms_m(torso, q), np.linalg.norm(torso.jacobian(q), axis=1))
+
+
+def test_jacobian_norms_reject_nan_and_inf():
+    from torso_planner.errors import InvalidInputError
+    for bad in ([[np.nan, 0.1]], [[0.2, np.inf]]):
+        with pytest.raises(InvalidInputError, match="NaN or inf"):
+            ts.jacobian_norms_m(Torso.justin(), bad)

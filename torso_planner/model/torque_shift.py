@@ -17,10 +17,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from torso_planner.validate import as_points
+
 
 def jacobian_norms_m(torso, q23) -> np.ndarray:
     """|J_2|, |J_3| [m] of ``torso.jacobian``: (N, 2) joint angles (q2, q3) [rad] -> (N, 2); (2,) -> (1, 2)."""
-    q = np.asarray(q23, dtype=float).reshape(-1, 2)
+    q, _ = as_points(np.asarray(q23, dtype=float).reshape(-1, 2), "q")     # NaN, inf: InvalidInputError
     q2, q23 = q[:, 0], q[:, 0] + q[:, 1]
     c23, s23 = np.cos(q23), np.sin(q23)
     l2, l3 = torso.l2_m, torso.l3_m

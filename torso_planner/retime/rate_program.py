@@ -96,13 +96,14 @@ the lifts' programs, the same solutions)."""
 ACTIVE_SLACK_NM = 15.0
 """Rows with less slack than this [N m] at the previous solution enter a program (the others wait until violated)."""
 NEAR_GRIDPOINTS = 6
+"""How far along the grid [gridpoints] a violated row's neighbours reach (``NEAR_SLACK_NM``)."""
 NEAR_SLACK_NM = 100.0
 """A left-out row that a round's solution violates brings in, for the next round, every row within
 ``NEAR_GRIDPOINTS`` gridpoints of it with less slack than ``NEAR_SLACK_NM`` [N m] there. Where the
 programs ramp a torque at its rate bound, the violated rows crept outward by one or two gridpoints per
 round (5-6 rounds for a first program); with the neighbours the 16 programs of the four default lifts
 need 2 rounds each instead of 4 on average, 1.7 instead of 2.1 ms per program, and reach the same
-optimum (x within 2e-15 relative)."""
+optimum (x within 2e-15 relative; within 1e-11 on 17 programs of a 10 kg, a 15 kg and the in-bin lift)."""
 ACTIVE_ROUNDS = 12
 """Most rounds of constraint generation per program (the last one takes every row)."""
 ACTIVE_TOL_NM = 1e-7

@@ -115,7 +115,7 @@ class SmoothedTrajectory(TimeLawSampling):
     def _params(self, tau, jerk: bool = False):
         w = float(self.window_s)
         tau = np.asarray(tau, dtype=float)
-        k = tau.shape[0] if tau.ndim else 1
+        k = tau.size
         both = self._base_state(np.concatenate([np.ravel(tau), np.ravel(tau - w)]))   # at tau and tau - w at once
         (s1, s0), (v1, v0), (u1, u0), (p1, p0) = ((b[:k].reshape(tau.shape), b[k:].reshape(tau.shape)) for b in both)
         s = np.clip((p1 - p0) / w, self.base.grid_s[0], self.base.grid_s[-1])
