@@ -207,6 +207,10 @@ TARGETS: tuple[Target, ...] = _feasibility_targets() + (
            "each phase's median over repeated solves (every TOPP-RA run, the linear programs, the final dense "
            "verification)",
            baseline=Baseline("retime_ms.smooth.median", "the smoothed method, same phases")),
+    Target("rate_optimal_retime_loop", "rate_optimal", "retime_ms_before_verify.optimal.median", 10.0, "ms", "<=",
+           "the same without the final dense verification (counted as verify, as in the planner benchmark's "
+           "'retime per phase', the measure of the 8.7 ms the smoothed method took when this target was set)",
+           baseline=Baseline("retime_ms_before_verify.smooth.median", "the smoothed method, same phases")),
     Target("collision_callback_us", "collision", "single.kernel_callback_us", 10.0, "us", "<=",
            "single-state collision check in an OMPL validity callback, 5 obstacles (in-bin scene, payload held)"),
     Target("scene_lift_median", "scene_lift", "wall_ms.scene.median", 60.0, "ms", "<=",

@@ -1,4 +1,4 @@
-"""The compiled kernels of the dense verification (``torso_planner.verify.sampling_jit``, ``between_jit``)
+"""The compiled kernels of the dense verification (``torso_planner.retime.sampling_jit``, ``between_jit``)
 against their numpy reference on the trajectories of a lift: the same values bit for bit (np.array_equal,
 no tolerance), the same reports, and a broken trajectory rejected the same way."""
 from __future__ import annotations
@@ -75,6 +75,24 @@ def test_the_compiled_law_and_path_give_the_numpy_values(rate_limited_lift, phas
         for k, (a, b) in enumerate(zip(ref, out)):
             assert np.array_equal(a, b), (name, k)
         assert np.abs(ref[3]).max() > 0.0 and np.abs(ref[4]).max() > 0.0
+
+
+def test_sampling_a_trajectory_compiled_gives_the_numpy_values(rate_limited_lift, phase_models, jit):
+    """``sample`` (and so ``sample_uniform``) takes the compiled kernel once numba is loaded: the values
+    of its numpy operations bit for bit, at the branches of ``_times`` and outside [0, duration] (clamped)."""
+    from torso_planner.retime import kernels as retime_kernels
+    assert retime_kernels.sampling_if_numba_loaded() is not None         # numba is loaded here
+    for name, traj, _, _ in _laws(rate_limited_lift, phase_models):
+        t = _times(traj)
+        t = np.concatenate([t, [-0.3, traj.duration_s + 0.3]])
+        got = traj.sample(t)
+        with kernels.backend("numpy"):
+            want = traj.sample(t)
+        assert retime_kernels.sampling_if_numba_loaded() is not None
+        for k, (a, b) in enumerate(zip(got, want)):
+            assert a.shape == (t.size, 3) and np.array_equal(a, b), (name, k)
+        one = traj.sample(0.4 * traj.duration_s)
+        assert all(v.shape == (3,) for v in one)
 
 
 def test_the_compiled_points_and_bounds_give_the_numpy_values(rate_limited_lift, phase_models, jit):

@@ -1,8 +1,9 @@
 """The retimed trajectory: the path q(s) and the time law s(t) (piecewise-constant path acceleration).
 
-``kernel_args()`` hands the arrays of the time law and of the path to the compiled sampling of the
-dense verification (``torso_planner.verify.sampling_jit``, which gives the values of the numpy
-methods here bit for bit); sampling here is numpy.
+``kernel_args()`` hands the arrays of the time law and of the path to the compiled sampling
+(``torso_planner.retime.sampling_jit``, which gives the values of the numpy methods here bit for
+bit). ``sample`` uses it when numba is already loaded in the process (``kernels.sampling_if_numba_loaded``),
+its numpy operations otherwise; ``sample_derivatives`` is numpy (the verification calls the kernel).
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from functools import cached_property
 import numpy as np
 
 from torso_planner.errors import InvalidInputError
+from torso_planner.retime import kernels
 
 _NO_KNOTS = np.zeros(0)
 """The integral knots of a law that has none (the constant-sdd law's ``_law_args``)."""
@@ -70,7 +72,7 @@ class TimeLawSampling:
 
     def kernel_args(self) -> tuple | None:
         """(law, spline): this trajectory's arrays for the compiled kernels of the verification
-        (``torso_planner.verify.sampling_jit``: the time law as ``kind, t_grid, grid_s, sd, sdd,
+        (``torso_planner.retime.sampling_jit``: the time law as ``kind, t_grid, grid_s, sd, sdd,
         p_knots, window``, the path as ``x, c0, c1, c2, c3``; computed once), or None when the law or
         the path is of a kind they do not evaluate (then only the numpy methods sample it)."""
         return self._kernel_args
@@ -88,11 +90,17 @@ class TimeLawSampling:
         if not np.isfinite(t).all():
             raise InvalidInputError("t_s", "contains NaN or inf")
         t = np.clip(t, 0.0, self.duration_s)
-        s, v, u = self._params(t)
-        dq = self.path(s, 1)
-        q = self.path(s)
-        qd = dq * v[:, None]
-        qdd = self.path(s, 2) * (v * v)[:, None] + dq * u[:, None]
+        k = kernels.sampling_if_numba_loaded()
+        args = None if k is None else self.kernel_args()
+        if args is not None:                       # compiled: the same values bit for bit
+            q, qd, qdd = np.empty((t.size, 3)), np.empty((t.size, 3)), np.empty((t.size, 3))
+            k.sample_states(*args[0], *args[1], np.ascontiguousarray(t), q, qd, qdd)
+        else:
+            s, v, u = self._params(t)
+            dq = self.path(s, 1)
+            q = self.path(s)
+            qd = dq * v[:, None]
+            qdd = self.path(s, 2) * (v * v)[:, None] + dq * u[:, None]
         if scalar:
             return q[0], qd[0], qdd[0]
         return q, qd, qdd

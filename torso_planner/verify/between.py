@@ -5,8 +5,9 @@ proves the limits on every instant between them (docs/implementation-notes.md) a
 ``BetweenReport`` (``torso_planner.verify.report``; ``with_between`` joins it to the samples' report).
 
 With numba (``torso_planner.verify.kernels``) the evaluation points, the trajectory's derivatives
-there and the bounds run compiled (``torso_planner.verify.between_jit`` and ``sampling_jit``, for a
-trajectory whose ``kernel_args()`` the kernels know), with the same values bit for bit; else in numpy
+there and the bounds run compiled (``torso_planner.verify.between_jit`` and
+``torso_planner.retime.sampling_jit``, for a trajectory whose ``kernel_args()`` the kernels know),
+with the same values bit for bit; else in numpy
 (``_evaluation_points``, ``traj.sample_derivatives``, ``_bounds_numpy``: the reference).
 """
 from __future__ import annotations

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from torso_planner.numba_cache import keyed_njit
-from torso_planner.verify import sampling_jit
-from torso_planner.verify.sampling_jit import law_at, law_positions, np_clip, np_maximum, position_at
+from torso_planner.retime import sampling_jit
+from torso_planner.retime.sampling_jit import law_at, law_positions, np_clip, np_maximum, position_at
 
 _jit = keyed_njit(__name__, [Path(__file__), Path(sampling_jit.__file__)])
 

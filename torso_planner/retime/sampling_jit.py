@@ -10,9 +10,10 @@ and edge cases in tests/test_verify_speed.py):
   by increasing powers, the interval with x[i] <= s < x[i+1], the last one closed, extrapolated
   beyond the ends) of the spline and of its derivative splines, each with its own coefficients
   (toppra's ``cspld``, ``cspldd`` and ``cspl.derivative(3)``, not re-derived here);
-* ``TimeLawSampling.sample_derivatives``: the chain rule from (s, sd, sdd, sddd).
+* ``TimeLawSampling.sample_derivatives``: the chain rule from (s, sd, sdd, sddd); ``TimeLawSampling.sample``
+  (q, qd, qdd alone).
 
-Loaded on first use by ``torso_planner.verify.kernels`` (importing this module imports numba). A law is
+Loaded on first use by ``torso_planner.retime.kernels`` (importing this module imports numba). A law is
 passed as ``kind, t_grid, grid_s, sd, sdd, p_knots, window``: kind 0 a constant-sdd law (``p_knots``
 and ``window`` unused), kind 1 its average over ``window`` [s] with ``p_knots`` (N+1,) the integral
 of s at the grid times. A path as ``x`` (J+1,) knots and ``c0``..``c3`` (4..1, J, 3) the coefficients
@@ -181,4 +182,25 @@ def sample_derivatives(kind, t_grid, grid_s, sd, sdd, p_knots, w, x, c0, c1, c2,
             qdddd[k, j] = 6.0 * d3 * (v * v) * u + d2 * (3.0 * (u * u) + 4.0 * v * jk)
 
 
-__all__ = ["law_at", "law_params", "law_positions", "position_at", "sample_derivatives", "np_clip", "np_maximum"]
+@_jit
+def sample_states(kind, t_grid, grid_s, sd, sdd, p_knots, w, x, c0, c1, c2, c3, t, q, qd, qdd):
+    """``TimeLawSampling.sample`` at (K,) times ``t`` already clamped: q, qd, qdd (K, 3) filled in
+    (``sample_derivatives`` without the jerk and snap; ``c3`` unused, passed for the same layout)."""
+    m = t.shape[0]
+    ss, vs, us, js = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    law_params(kind, t_grid, grid_s, sd, sdd, p_knots, w, t, ss, vs, us, js)
+    n = c0.shape[1]
+    i = 0
+    for k in range(m):
+        s, v, u = ss[k], vs[k], us[k]
+        i = _interval(x, n, s, i)
+        r = s - x[i]
+        for j in range(3):
+            d1 = _quadratic(c1, i, j, r)
+            q[k, j] = _cubic(c0, i, j, r)
+            qd[k, j] = d1 * v
+            qdd[k, j] = _linear(c2, i, j, r) * (v * v) + d1 * u
+
+
+__all__ = ["law_at", "law_params", "law_positions", "position_at", "sample_derivatives", "sample_states", "np_clip",
+           "np_maximum"]
