@@ -209,6 +209,8 @@ def test_piecewise_trajectory_samples_its_pieces(forced_split):
         PiecewiseTrajectory(())
     with pytest.raises(InvalidInputError, match="NaN"):
         traj.sample([0.0, math.nan])
+    assert all(a.shape == (0, 3) for a in traj.sample(np.zeros(0)))              # no times: empty samples
+    assert all(a.shape == (0, 3) for a in traj.sample_derivatives(np.zeros(0)))
 
 
 def test_window_cap_gives_up_with_a_reason(under_table):

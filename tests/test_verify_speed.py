@@ -95,6 +95,18 @@ def test_sampling_a_trajectory_compiled_gives_the_numpy_values(rate_limited_lift
         assert all(v.shape == (3,) for v in one)
 
 
+def test_a_subclass_of_a_law_is_never_handed_to_the_kernels(rate_limited_lift, phase_models):
+    """The kernels model ``Trajectory`` and ``SmoothedTrajectory`` exactly; a subclass may evaluate its
+    law otherwise, so it gets no ``kernel_args`` (numpy only) instead of another class's values."""
+    for _, traj, _, _ in _laws(rate_limited_lift, phase_models):
+        sub_cls = type("Sub" + type(traj).__name__, (type(traj),), {})
+        fields = {f.name: getattr(traj, f.name) for f in dataclasses.fields(traj) if f.init}
+        sub = sub_cls(**fields)
+        assert traj.kernel_args() is not None and sub.kernel_args() is None
+        assert all(np.array_equal(a, b) for a, b in zip(sub.sample(np.linspace(0.0, traj.duration_s, 50)),
+                                                        traj.sample(np.linspace(0.0, traj.duration_s, 50))))
+
+
 def test_the_compiled_points_and_bounds_give_the_numpy_values(rate_limited_lift, phase_models, jit):
     _, bk = jit
     for name, traj, rob, models in _laws(rate_limited_lift, phase_models):

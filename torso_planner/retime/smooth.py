@@ -68,7 +68,7 @@ class SmoothedTrajectory(TimeLawSampling):
 
     def _law_args(self) -> tuple | None:
         b = self.base
-        if (type(b) is not Trajectory or b.sdd.size < 1 or b.t_grid_s.size != b.sdd.size + 1
+        if (type(self) is not SmoothedTrajectory or type(b) is not Trajectory or b.sdd.size < 1 or b.t_grid_s.size != b.sdd.size + 1
                 or b.grid_s.size != b.sdd.size + 1 or self._p_knots.size != b.sdd.size + 1):
             return None
         return (1, _as_float64(b.t_grid_s), _as_float64(b.grid_s), _as_float64(b.sd), _as_float64(b.sdd),

@@ -192,8 +192,9 @@ class Trajectory(TimeLawSampling):
         return np.asarray(self.t_grid_s[1:-1], dtype=float)
 
     def _law_args(self) -> tuple | None:
-        if self.sdd.size < 1 or self.t_grid_s.size != self.sdd.size + 1 or self.grid_s.size != self.sdd.size + 1:
-            return None
+        if (type(self) is not Trajectory or self.sdd.size < 1 or self.t_grid_s.size != self.sdd.size + 1
+                or self.grid_s.size != self.sdd.size + 1):
+            return None                          # a subclass may evaluate its law otherwise: numpy only
         return (0, _as_float64(self.t_grid_s), _as_float64(self.grid_s), _as_float64(self.sd), _as_float64(self.sdd),
                 _NO_KNOTS, 1.0)
 
@@ -258,6 +259,8 @@ class PiecewiseTrajectory:
     def _dispatch(self, t, fn):
         t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration_s)
         idx = np.clip(np.searchsorted(self._starts, t, side="right") - 1, 0, len(self.pieces) - 1)
+        if t.size == 0:                          # no times: empty arrays of each output's shape
+            return list(fn(self.pieces[0], t))
         out = None
         for k in np.unique(idx):
             sel = idx == k
