@@ -10,8 +10,8 @@ and edge cases in tests/test_verify_speed.py):
   by increasing powers, the interval with x[i] <= s < x[i+1], the last one closed, extrapolated
   beyond the ends) of the spline and of its derivative splines, each with its own coefficients
   (toppra's ``cspld``, ``cspldd`` and ``cspl.derivative(3)``, not re-derived here);
-* ``TimeLawSampling.sample_derivatives``: the chain rule from (s, sd, sdd, sddd); ``TimeLawSampling.sample``
-  (q, qd, qdd alone).
+* ``TimeLawSampling.sample_derivatives``: the chain rule from (s, sd, sdd, sddd); its q, qd, qdd are
+  ``TimeLawSampling.sample``'s.
 
 Loaded on first use by ``torso_planner.retime.kernels`` (importing this module imports numba). A law is
 passed as ``kind, t_grid, grid_s, sd, sdd, p_knots, window``: kind 0 a constant-sdd law (``p_knots``
@@ -182,25 +182,4 @@ def sample_derivatives(kind, t_grid, grid_s, sd, sdd, p_knots, w, x, c0, c1, c2,
             qdddd[k, j] = 6.0 * d3 * (v * v) * u + d2 * (3.0 * (u * u) + 4.0 * v * jk)
 
 
-@_jit
-def sample_states(kind, t_grid, grid_s, sd, sdd, p_knots, w, x, c0, c1, c2, c3, t, q, qd, qdd):
-    """``TimeLawSampling.sample`` at (K,) times ``t`` already clamped: q, qd, qdd (K, 3) filled in
-    (``sample_derivatives`` without the jerk and snap; ``c3`` unused, passed for the same layout)."""
-    m = t.shape[0]
-    ss, vs, us, js = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
-    law_params(kind, t_grid, grid_s, sd, sdd, p_knots, w, t, ss, vs, us, js)
-    n = c0.shape[1]
-    i = 0
-    for k in range(m):
-        s, v, u = ss[k], vs[k], us[k]
-        i = _interval(x, n, s, i)
-        r = s - x[i]
-        for j in range(3):
-            d1 = _quadratic(c1, i, j, r)
-            q[k, j] = _cubic(c0, i, j, r)
-            qd[k, j] = d1 * v
-            qdd[k, j] = _linear(c2, i, j, r) * (v * v) + d1 * u
-
-
-__all__ = ["law_at", "law_params", "law_positions", "position_at", "sample_derivatives", "sample_states", "np_clip",
-           "np_maximum"]
+__all__ = ["law_at", "law_params", "law_positions", "position_at", "sample_derivatives", "np_clip", "np_maximum"]

@@ -93,8 +93,8 @@ class TimeLawSampling:
         k = kernels.sampling_if_numba_loaded()
         args = None if k is None else self.kernel_args()
         if args is not None:                       # compiled: the same values bit for bit
-            q, qd, qdd = np.empty((t.size, 3)), np.empty((t.size, 3)), np.empty((t.size, 3))
-            k.sample_states(*args[0], *args[1], np.ascontiguousarray(t), q, qd, qdd)
+            q, qd, qdd, jerk, snap = (np.empty((t.size, 3)) for _ in range(5))
+            k.sample_derivatives(*args[0], *args[1], np.ascontiguousarray(t), q, qd, qdd, jerk, snap)
         else:
             s, v, u = self._params(t)
             dq = self.path(s, 1)
