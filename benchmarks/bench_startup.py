@@ -15,7 +15,10 @@ the checks read and fills numba's on-disk cache). Commands (``COMMANDS``):
 - ``check_scene``: ``torso check scene/trajectory.csv`` (a lift in the in-bin scene: also the
   collision re-check at every sample, numba's kernels loaded from the cache; ``--no-scene`` skips it);
 - ``lift_no_figures``: ``torso lift --object-distance-m 0.5 --payload-kg 10 --out DIR --no-figures``;
-- ``lift_figures``: the same with its figures (workspace, torques, joints) and ``view.html``.
+- ``lift_figures``: the same with its figures (workspace, torques, joints) and ``view.html``;
+- ``check_many``: ``torso check`` of ``MANY_FILES`` copies of the lift's file (each with its sidecar) in one
+  process, against ``MANY_FILES`` fresh ``check`` processes of the same run (``many_files``: both, their
+  ratio and the cost of each further file).
 
 Figures (keys of the JSON): ``commands.NAME.{best_s, median_s, cpu_median_s, over_baseline_s, wall_s}``
 (``wall_s``: n, median, p95, min, max of the wall times [s]; ``over_baseline_s``: median less the
@@ -60,6 +63,8 @@ SUBPACKAGES = ("model", "workspace", "world", "plan", "retime", "verify", "tasks
                "sweep", "cli")
 LIFT_ARGS = ("lift", "--object-distance-m", "0.5", "--payload-kg", "10")
 SCENE_ARGS = ("lift", "--scene", "in-bin", "--payload-kg", "10", "--time-limit-s", "10", "--no-figures")
+MANY_FILES = 12
+"""Files of the ``check_many`` command (a CI job that checks a dozen trajectories)."""
 COMMANDS = {
     "baseline": ("-c", "import torso_planner"),
     "help": ("--help",),
@@ -67,6 +72,7 @@ COMMANDS = {
     "check_scene": ("check", "{work}/scene/trajectory.csv"),
     "lift_no_figures": LIFT_ARGS + ("--out", "{work}/timed-nofig", "--no-figures"),
     "lift_figures": LIFT_ARGS + ("--out", "{work}/timed-fig"),
+    "check_many": ("check", *(f"{{work}}/many/{k}/trajectory.csv" for k in range(MANY_FILES))),
 }
 """Timed command -> its arguments (``-c ...``: the interpreter's; otherwise ``torso``'s), ``{work}``
 the scratch directory."""
@@ -223,6 +229,8 @@ def run(repeats: int = 7, bytecode: str = "compiled", scene: bool = True) -> dic
         for key, args in WARM_UP.items():
             if scene or key != "scene":
                 runner.run(args, work)
+        for k in range(MANY_FILES):                         # the files of check_many: copies of the lift's
+            shutil.copytree(work / "lift", work / "many" / str(k))
         for name in names:                                  # warm-up round: caches, the OS's file cache
             runner.run(COMMANDS[name], work)
         walls: dict = {n: [] for n in names}
@@ -240,9 +248,12 @@ def run(repeats: int = 7, bytecode: str = "compiled", scene: bool = True) -> dic
     base = commands["baseline"]["median_s"]
     for n in names:
         commands[n]["over_baseline_s"] = round(commands[n]["median_s"] - base, 4)
+    one, many = commands["check"]["median_s"], commands["check_many"]["median_s"]
+    many_files = {"files": MANY_FILES, "one_process_s": many, "processes_s": round(MANY_FILES * one, 4),
+                  "ratio": round(MANY_FILES * one / many, 2), "per_further_file_s": round((many - one) / (MANY_FILES - 1), 4)}
     out = {"repeats": max(1, int(repeats)), "bytecode": bytecode, "imported_from": imported_from,
            "dont_write_bytecode": bool(os.environ.get("PYTHONDONTWRITEBYTECODE")),
-           "commands": commands, "imports": imports,
+           "commands": commands, "many_files": many_files, "imports": imports,
            "loadavg_start": load0, "loadavg_end": provenance.loadavg(), "machine": provenance.machine(),
            "versions": provenance.versions(), "git": provenance.git_state()}
     out["targets"] = verdicts("startup", out)
@@ -251,7 +262,8 @@ def run(repeats: int = 7, bytecode: str = "compiled", scene: bool = True) -> dic
 
 LABELS = {"baseline": 'python -c "import torso_planner"', "help": "torso --help", "check": "torso check (empty world)",
           "check_scene": "torso check (in-bin scene)", "lift_no_figures": "torso lift --no-figures",
-          "lift_figures": "torso lift (figures, view.html)"}
+          "lift_figures": "torso lift (figures, view.html)",
+          "check_many": f"torso check of {MANY_FILES} files in one process"}
 
 
 def markdown(r: dict) -> str:
@@ -265,6 +277,10 @@ def markdown(r: dict) -> str:
     for n, c in r["commands"].items():
         lines.append(f"| {LABELS[n]} | {c['best_s']:.3f} | {c['median_s']:.3f} | {c['cpu_median_s']:.3f} | "
                      f"{c['over_baseline_s']:.3f} |")
+    mf = r["many_files"]
+    lines += ["", f"`torso check` of {mf['files']} files: {mf['one_process_s']:.2f} s in one process, against "
+              f"{mf['processes_s']:.2f} s in {mf['files']} fresh processes ({mf['files']} x the median of one; "
+              f"x{mf['ratio']:.1f}); each further file {mf['per_further_file_s']:.3f} s."]
     lines += ["", "Import time of each command (`-X importtime`, beyond the interpreter's start-up) and of every "
               "subpackage (all of its modules), with the self time of the packages it loads [ms]:", "",
               "| imported by | total | torso_planner | packages (self time) |", "| --- | ---: | ---: | --- |"]

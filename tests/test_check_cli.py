@@ -87,6 +87,43 @@ def test_check_missing_file_exits_2(tmp_path, capsys):
     assert "cannot read" in capsys.readouterr().err
 
 
+def _suites(junit):
+    """{file name: (tests, failures, errors)} of a JUnit report, parsed as a CI server reads it."""
+    import xml.etree.ElementTree as ET
+    return {s.get("name").removeprefix("torso check "): (int(s.get("tests")), int(s.get("failures")),
+                                                          int(s.get("errors")))
+            for s in ET.parse(junit).getroot().iter("testsuite")}
+
+
+def test_check_many_files_reports_each_and_exits_with_the_worst(lift_dir, tmp_path, capsys):
+    good = str(lift_dir / "trajectory.csv")
+    forged = str(_edit(good, tmp_path / "t.csv", 40, "tau2_nm", lambda v: -235.0))
+    junk = tmp_path / "junk.csv"
+    junk.write_text("x\n1\n")
+    missing = str(tmp_path / "nope.csv")
+    junit = tmp_path / "r.xml"
+    assert main(["check", good, forged, "--junit", str(junit)]) == 1          # one forged: not valid
+    out = capsys.readouterr().out
+    assert out.count("VALID: joint limits") == 1 and "INVALID" in out and "2 files: 1 valid, 1 not valid, 0 unreadable" in out
+    suites = _suites(junit)
+    assert suites[good][1:] == (0, 0) and suites[forged][1] >= 1 and suites[forged][2] == 0
+    assert main(["check", good, str(junk), forged, missing, good, "--junit", str(junit)]) == 2   # unreadable: the worst
+    cap = capsys.readouterr()
+    assert "5 files: 2 valid, 1 not valid, 2 unreadable" in cap.out
+    assert "missing column" in cap.err and "cannot read" in cap.err       # each error named, the others still checked
+    suites = _suites(junit)
+    assert suites[str(junk)] == (1, 0, 1) and suites[missing] == (1, 0, 1) and suites[good] == (10, 0, 0)
+    assert main(["check", good, good]) == 0
+    assert "2 files: 2 valid, 0 not valid, 0 unreadable" in capsys.readouterr().out
+
+
+def test_check_of_one_unreadable_file_still_writes_its_junit_error(tmp_path, capsys):
+    junit = tmp_path / "r.xml"
+    assert main(["check", str(tmp_path / "nope.csv"), "--junit", str(junit)]) == 2
+    assert "files:" not in capsys.readouterr().out        # no batch summary for one file
+    assert _suites(junit) == {str(tmp_path / "nope.csv"): (1, 0, 1)}
+
+
 def test_lift_json_summary_and_infeasible_exit_code(tmp_path, capsys):
     assert main(["lift", "--payload-kg", "40", "--json", "--no-figures", "--out", str(tmp_path)]) == 1
     s = json.loads(capsys.readouterr().out)

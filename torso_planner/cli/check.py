@@ -1,4 +1,8 @@
-"""``torso check TRAJ.csv``: re-verify a trajectory file; exit 0 valid, 1 invalid, 2 unreadable.
+"""``torso check TRAJ.csv [TRAJ.csv ...]``: re-verify trajectory files; exit 0 valid, 1 invalid, 2 unreadable.
+
+Several files are checked in one process, each in turn with the same flags (and its own sidecar), so a
+CI job pays the start-up once; the exit code is the worst of the files' (2 when any file could not be
+read, else 1 when any is not valid), and ``--junit`` writes one test suite per file.
 
 A trajectory planned in a scene (``torso lift --scene``) is also checked for collision clearance at
 every sample against the scene its sidecar names (or ``--scene FILE|NAME``; when the named scene file
@@ -28,12 +32,15 @@ from torso_planner.verify.report import Violation
 from torso_planner.verify.sidecar import LIFT_PHASES, PLACE_PHASES
 from torso_planner.verify.table import TrajectoryTable
 from torso_planner.cli.commands import COMMANDS
+from torso_planner.errors import TorsoError
 
 
 def register(sub) -> None:
     p = sub.add_parser("check", help=COMMANDS["check"][1],
                        description=__doc__)
-    p.add_argument("trajectory", help="trajectory CSV written by `torso lift` (or any file with its columns)")
+    p.add_argument("trajectory", nargs="+", metavar="TRAJ.csv",
+                   help="trajectory CSV written by `torso lift` or `torso plan` (or any file with its columns); "
+                        "several are checked in turn")
     p.add_argument("--payload-kg", type=float, default=None,
                    help="check every row with this payload [kg] instead of the file's column and the sidecar's task")
     p.add_argument("--tau-limit-nm", type=float, default=None,
@@ -57,7 +64,8 @@ def register(sub) -> None:
     r.add_argument("--headroom-nm", type=float, default=None, help="torque kept free on every motor limit [N m]")
     p.add_argument("--torque-rate-limit-nm-s", type=float, default=None,
                    help="bound on |d tau/dt| of the recomputed tau2, tau3 [N m/s] (default: the sidecar task's, else none)")
-    p.add_argument("--junit", default=None, metavar="XML", help="also write a JUnit XML report")
+    p.add_argument("--junit", default=None, metavar="XML",
+                   help="also write a JUnit XML report (one test suite per file, one test case per check family)")
     p.add_argument("--max-violations", type=int, default=10, help="how many violations to print (>= 0)")
     p.add_argument("--min-rate-hz", type=float, default=100.0,
                    help="coarsest sampling that can be verified between samples [Hz] (default 100)")
@@ -107,19 +115,44 @@ def run(args) -> int:
             return _error(f"{flag} must be a positive finite number, got {v:g}")
     if args.no_collision and args.scene is not None:
         return _error(f"--no-collision checks without a scene, --scene {args.scene} against one: give one of them")
-    res = check_file(args.trajectory, args.torso, payload_kg=args.payload_kg, use_sidecar=not args.no_sidecar,
-                     tau_limit_nm=args.tau_limit_nm, accel_limit_rad_s2=args.accel_limit_rad_s2,
-                     min_rate_hz=args.min_rate_hz, robust=False if args.robust == "none" else None,
-                     payload_tolerance_kg=args.payload_tolerance_kg, force_margin_n=args.force_margin_n,
-                     headroom_nm=args.headroom_nm,
-                     torque_rate_limit_nm_s=args.torque_rate_limit_nm_s,
-                     scene=NO_COLLISION if args.no_collision else args.scene)   # a TorsoError: exit 2 (cli.main)
-    unchecked = res.basis.collision_unchecked or scene_phases_unchecked(res.basis, args.trajectory)
+    entries = []
+    for n, path in enumerate(args.trajectory):
+        if n:
+            print()
+        entries.append((path, _check_one(args, path)))
+    codes = [2 if isinstance(res, str) else 0 if res.ok else 1 for _, res in entries]
+    if len(entries) > 1:
+        print(f"\n{len(entries)} files: {codes.count(0)} valid, {codes.count(1)} not valid, "
+              f"{codes.count(2)} unreadable")
+    if args.junit:
+        try:
+            verify.write_junit(entries, args.junit)     # loaded here, on first use
+        except OSError as exc:
+            return _error(f"--junit: cannot write {args.junit}: {exc.strerror or exc}")
+        print(f"wrote {args.junit}")
+    return max(codes)
+
+
+def _check_one(args, path: str):
+    """Check one file and print its verdict: its ``CheckResult``, or the message of the error (printed to
+    stderr) that stopped it -- an unreadable file, a sidecar or scene that cannot be used."""
+    try:
+        res = check_file(path, args.torso, payload_kg=args.payload_kg, use_sidecar=not args.no_sidecar,
+                         tau_limit_nm=args.tau_limit_nm, accel_limit_rad_s2=args.accel_limit_rad_s2,
+                         min_rate_hz=args.min_rate_hz, robust=False if args.robust == "none" else None,
+                         payload_tolerance_kg=args.payload_tolerance_kg, force_margin_n=args.force_margin_n,
+                         headroom_nm=args.headroom_nm,
+                         torque_rate_limit_nm_s=args.torque_rate_limit_nm_s,
+                         scene=NO_COLLISION if args.no_collision else args.scene)
+        unchecked = res.basis.collision_unchecked or scene_phases_unchecked(res.basis, path)
+    except TorsoError as exc:
+        print(f"torso check: error: {exc}", file=sys.stderr)
+        return str(exc)
     passed = res.ok
     if unchecked:
         res = _unchecked(res, unchecked)
     r, basis = res.report, res.basis
-    print(f"{args.trajectory}: {res.n_samples} samples, peak |tau|/limit = {r.tau_ratios[0]:.3f} (tau2), "
+    print(f"{path}: {res.n_samples} samples, peak |tau|/limit = {r.tau_ratios[0]:.3f} (tau2), "
           f"{r.tau_ratios[1]:.3f} (tau3), peak speed ratio {r.max_speed_ratio:.3f}")
     print("checked against:")
     for line in basis.describe():
@@ -141,10 +174,4 @@ def run(args) -> int:
             print(f"  t = {v.time_s:8.3f} s  {v.constraint:<24s} by {v.amount:.4g}: {v.message}")
     for note in res.notes:
         print(f"note: {note}")
-    if args.junit:
-        try:
-            verify.write_junit(res, args.junit, args.trajectory)     # loaded here, on first use
-        except OSError as exc:
-            return _error(f"--junit: cannot write {args.junit}: {exc.strerror or exc}")
-        print(f"wrote {args.junit}")
-    return 0 if res.ok else 1
+    return res
