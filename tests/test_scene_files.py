@@ -92,3 +92,18 @@ def test_bad_toml_names_the_file(tmp_path):
     p.write_text('name = "x"\n[[box]]\nname = "a"\ncentre_m = [0, 0, 0.5]\nsize_m = [1, 1, 1]\ncolour = 3\n')
     with pytest.raises(InvalidInputError, match=r"box\[0\]: unknown key\(s\) colour.*bad.toml"):
         load_scene(p)
+
+
+def test_a_scene_file_is_read_once_per_version(tmp_path):
+    """load_scene returns the same object for an unchanged file, and the new contents once the file changes."""
+    path = tmp_path / "s.toml"
+    write_scene(Scene("one", solids=(Box("b", (0.5, 0.0, 0.2), (0.1, 0.1, 0.1)),)), path)
+    first = load_scene(path)
+    assert load_scene(str(path)) is first and load_scene(path.resolve()) is first
+    write_scene(Scene("two", solids=(Box("b", (0.6, 0.0, 0.2), (0.1, 0.1, 0.1)), Box("c", (0.8, 0.0, 0.2),
+                                                                                  (0.1, 0.1, 0.1)))), path)
+    second = load_scene(path)
+    assert second.name == "two" and len(second.solids) == 2
+    path.unlink()
+    with pytest.raises(InvalidInputError, match="no scene file"):
+        load_scene(path)

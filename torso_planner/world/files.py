@@ -6,6 +6,7 @@ standard library reads TOML but does not write it), so generated scenes can be r
 """
 from __future__ import annotations
 
+import functools
 import tomllib
 from pathlib import Path
 
@@ -19,8 +20,9 @@ from torso_planner.world.scene import Scene
 SCENES_DIR = Path(__file__).resolve().parent / "scenes"
 
 
+@functools.cache
 def shipped_names() -> tuple[str, ...]:
-    """Names of the shipped scenes (package data ``scene/scenes/*.toml``)."""
+    """Names of the shipped scenes (package data ``world/scenes/*.toml``; listed once per process)."""
     return tuple(sorted(p.stem for p in SCENES_DIR.glob("*.toml")))
 
 
@@ -38,8 +40,22 @@ def resolve(name_or_path) -> Path:
 
 
 def load_scene(name_or_path) -> Scene:
-    """A validated scene from a shipped name or a TOML file; errors name the file and the key."""
+    """A validated scene from a shipped name or a TOML file; errors name the file and the key.
+
+    Read once per file version (path, modification time, size): a sweep or a task rebuilt with
+    ``dataclasses.replace`` gets the same ``Scene`` object again (frozen; treat its ``family`` as read-only).
+    """
     path = resolve(name_or_path)
+    try:
+        st = path.stat()
+    except OSError as exc:
+        raise InvalidInputError("scene", f"{path}: cannot read ({exc})") from None
+    return _load_version(str(path.resolve()), st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=32)
+def _load_version(name: str, mtime_ns: int, size: int) -> Scene:
+    path = Path(name)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
