@@ -24,6 +24,7 @@ import tempfile
 from pathlib import Path
 
 from benchmarks.report_files import publish
+from benchmarks.targets import verdict_lines, verdicts as target_verdicts
 
 ROOT = Path(__file__).resolve().parents[1]
 TASKS = {"lift 10 kg at 0.5 m": {}, "lift 15 kg at 0.4 m": {"payload_kg": 15.0, "object_distance_m": 0.4},
@@ -127,8 +128,9 @@ def main(argv=None) -> int:
     p.add_argument("--out", default="out/bench", help="directory of commits.json and commits.md")
     a = p.parse_args(argv)
     res = run(a.base, a.repeats, [s for s in a.sweeps.split(",") if s])
+    res["targets"] = target_verdicts("commits", res)
     lines = verdicts(res)
     md = "\n".join([f"# Before / after: {res['base']} ({res['base_sha']}) vs this tree, {res['repeats']} "
-                    "interleaved repeats", ""] + [f"- {x}" for x in lines])
+                    "interleaved repeats", ""] + [f"- {x}" for x in lines] + [""] + verdict_lines("commits", res))
     publish(Path(a.out), "commits", res, md)
     return 0 if all(x.startswith("PASS") for x in lines) else 1

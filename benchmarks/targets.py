@@ -179,6 +179,11 @@ TARGETS: tuple[Target, ...] = _feasibility_targets() + (
            "every try of the rate-limited loop; its final dense verification counts as verify)"),
     Target("end_to_end_median", "planner", "lift.total_ms.median", 50.0, "ms", "<=",
            "end to end median (solve_lift)", cpu_key="lift.cpu_ms.median"),
+    Target("interactive_lift_median", "planner", "lift.total_ms.median", 12.0, "ms", "<=",
+           "interactive speed: the default solve_lift (robust, torque-rate limited) in the empty world, median, the "
+           "same dense verification as every lift", cpu_key="lift.cpu_ms.median"),
+    Target("interactive_retime_phase_median", "planner", "lift.retime_phase_ms.median", 3.0, "ms", "<=",
+           "interactive speed: the rate-limited retime per phase, median (as retime_phase_median)"),
     Target("duration_vs_fine_median", "planner", "toppra.duration_diff_pct.median", 1.0, "%", "<=",
            "duration at 200 vs 800 gridpoints, median"),
     Target("duration_vs_fine_max", "planner", "toppra.duration_diff_pct.max", 1.0, "%", "<=",
@@ -218,6 +223,20 @@ TARGETS: tuple[Target, ...] = _feasibility_targets() + (
            "planning of every phase, retiming, dense verification incl. the collision re-check), median",
            baseline=Baseline("wall_ms.baseline.median", "the same lift in the empty world"),
            cpu_key="cpu_ms.scene.median"),
+    Target("interactive_pick_place_median", "commits", "tasks.place-table pick and place.this.median_ms", 40.0, "ms",
+           "<=", "interactive speed: the place-table pick and place (solve_lift with its place target), median in "
+           "this tree (python -m benchmarks commits)",
+           baseline=Baseline("tasks.place-table pick and place.base.median_ms", "the same task on the base commit")),
+    Target("interactive_scene_lift_median", "scene_lift", "wall_ms.scene.median", 20.0, "ms", "<=",
+           "interactive speed: the scene lift end to end (as scene_lift_median), median",
+           baseline=Baseline("wall_ms.baseline.median", "the same lift in the empty world"),
+           cpu_key="cpu_ms.scene.median"),
+    *(Target(f"interactive_scene_plan_{fam.replace('-', '_')}_{stat}", "scene_plan",
+             f"families.{fam}.max_over_planners.wall_ms.{stat}", limit, "ms", "<=",
+             f"interactive speed: plan time per motion phase, {stat} (scene family {fam}; as scene_plan_"
+             f"{fam.replace('-', '_')}_{stat}), the worst of RRTConnect, KPIECE1 and BKPIECE1",
+             cpu_key=f"families.{fam}.max_over_planners.cpu_ms.{stat}")
+      for fam in ("in-bin", "under-table") for stat, limit in (("median", 2.0), ("p95", 5.0))),
     *(Target(f"scene_plan_{fam.replace('-', '_')}_{stat}", "scene_plan",
              f"families.{fam}.max_over_planners.wall_ms.{stat}", limit, "ms", "<=",
              f"plan time per motion phase, {stat} (scene family {fam}, lifts at the scenes sweep's parameters, "

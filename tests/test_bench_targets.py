@@ -10,7 +10,7 @@ import pytest
 from benchmarks import summary, targets
 from benchmarks.targets import COMPARISONS, TARGETS, Baseline, Target, lookup, target, targets_of, verdicts
 
-BENCHMARKS = {"feasibility", "planner", "throughput", "execution", "capability", "robust", "sweep", "collision", "scene_lift",
+BENCHMARKS = {"commits", "feasibility", "planner", "throughput", "execution", "capability", "robust", "sweep", "collision", "scene_lift",
               "scene_plan", "rate_optimal", "startup"}
 
 
@@ -51,10 +51,15 @@ def test_passes_lookup_and_verdict():
 def test_planner_verdicts_keep_their_format():
     names = [t.name for t in targets_of("planner")]
     assert names == ["plan_lift_median", "plan_ompl_median", "plan_ompl_solve_median", "retime_200",
-                     "retime_phase_median", "end_to_end_median", "duration_vs_fine_median", "duration_vs_fine_max"]
+                     "retime_phase_median", "end_to_end_median", "interactive_lift_median",
+                     "interactive_retime_phase_median", "duration_vs_fine_median", "duration_vs_fine_max"]
     res = {"lift": {"total_ms": {"median": 60.0}, "cpu_ms": {"median": 40.0}}}
     v = verdicts("planner", res)["end_to_end_median"]
     assert (v["value"], v["limit"], v["pass"], v["cpu_value"], v["cpu_pass"]) == (60.0, 50.0, False, 40.0, True)
+    res = {"lift": {"total_ms": {"median": 30.0}, "cpu_ms": {"median": 11.0}}}
+    both = verdicts("planner", res)
+    assert both["end_to_end_median"]["pass"] and not both["interactive_lift_median"]["pass"]   # the same figure
+    assert both["interactive_lift_median"]["cpu_pass"] is True                                     # 11 <= 12 ms
 
 
 def test_throughput_uses_the_target():
