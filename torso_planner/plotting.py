@@ -46,15 +46,20 @@ def save_figure(fig, path, dpi: int = DPI) -> Path:
     return out
 
 
-def save_and_close(plt, fig, path, dpi: int = DPI) -> Path:
+def save_and_close(plt, fig, path, dpi: int = DPI, layout: dict | None = None) -> Path:
     """Lay out ``fig``, write it (``save_figure``) and close it; returns the path.
 
-    The tight layout is applied once and then fixed: ``tight_layout`` leaves a placeholder layout
+    ``layout``: fixed subplot parameters (``Figure.subplots_adjust``'s keywords) for a figure whose
+    labels do not change size from one call to the next; None: the tight layout, computed from the
+    drawn labels. Either is applied once and then fixed: ``tight_layout`` leaves a placeholder layout
     engine on the figure, which would make ``savefig`` draw the whole figure a second time (with
     rendering disabled) before drawing it for real; without the engine the same pixels are written
-    after one draw."""
-    fig.tight_layout()
-    fig.set_layout_engine(None)
+    after one draw. A fixed layout saves the tight layout's own measuring pass (about 0.1 s per figure)."""
+    if layout is None:
+        fig.tight_layout()
+        fig.set_layout_engine(None)
+    else:
+        fig.subplots_adjust(**layout)
     try:
         return save_figure(fig, path, dpi=dpi)
     finally:

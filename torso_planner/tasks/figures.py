@@ -16,6 +16,14 @@ from torso_planner.world.figures import side_view
 from torso_planner.tasks.scene_lift import collision_model
 
 
+WORKSPACE_LAYOUT = {"left": 0.066, "right": 0.9875, "bottom": 0.09, "top": 0.9, "wspace": 0.153}
+"""Subplot parameters of ``workspace_figure`` (12 x 5.6 in): room for the x labels below the equal-aspect
+axes (which the tight layout had cut off) and for the titles above."""
+TIME_LAYOUT = {"left": 0.084, "right": 0.985, "bottom": 0.0975, "top": 0.9556, "hspace": 0.1305}
+"""Subplot parameters of the torque and joint figures (10 x 6 in, two rows, the phase names above the
+top row): the tight layout of their labels (tick labels up to four characters wide), fixed."""
+
+
 def _phase_spans(ax, table):
     colors = {"approach": "#e8f1fb", "grasp": "#fdf2e0", "lift-off": "#dff0e0", "lift": "#e9f7ea",
               "carry": "#eef4e4", "set-down": "#dff0e0", "release": "#fdf2e0", "return": "#e8f1fb"}
@@ -51,7 +59,7 @@ def workspace_figure(result, path) -> Path:
     where = (f"at {task.object_distance_m:g} m" if task.scene is None
              else f"in scene {task.scene_obj().name!r}" + (f", placed on {task.place!r}" if task.place else ""))
     fig.suptitle(f"Lift of {task.payload_kg:g} kg {where}: TCP path on the workspace")
-    return save_and_close(plt, fig, path)
+    return save_and_close(plt, fig, path, layout=WORKSPACE_LAYOUT)
 
 
 _SAME_CASE = {"approach": ("return",), "lift": ("lift-off", "carry", "set-down")}
@@ -96,7 +104,7 @@ def torque_figure(table, tau_limits_nm, path) -> Path:
         ax.legend(loc="lower right", fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
-    return save_and_close(plt, fig, path)
+    return save_and_close(plt, fig, path, layout=TIME_LAYOUT)
 
 
 def joints_figure(table, speed_limits_rad_s, path) -> Path:
@@ -117,4 +125,4 @@ def joints_figure(table, speed_limits_rad_s, path) -> Path:
     a2.set_xlabel("time [s]")
     a1.legend(loc="upper right", fontsize=8, ncol=4)
     a2.legend(loc="upper right", fontsize=8, ncol=5)
-    return save_and_close(plt, fig, path)
+    return save_and_close(plt, fig, path, layout=TIME_LAYOUT)
