@@ -9,6 +9,12 @@ the checks read and fills numba's on-disk cache). Commands (``COMMANDS``):
 
 - ``baseline``: ``python -c "import torso_planner"`` (interpreter start-up and the package's
   ``__init__``: the floor every command stands on);
+- ``floor_check``: ``python -c "import numpy, pinocchio"``: the packages ``torso check`` recomputes the
+  torques with (Pinocchio's import loads coal), the floor under ``check`` that no project change moves;
+- ``floor_numba``: ``python -c`` calling one trivial kernel loaded from numba's on-disk cache
+  (``FLOOR_KERNEL``, written to the scratch directory; the warm-up round fills its cache): numba's import
+  and its first-use set-up (its typing and target registries), paid by any process that runs a compiled
+  kernel;
 - ``help``: ``torso --help``;
 - ``check``: ``torso check lift/trajectory.csv`` (the empty-world lift below, its sidecar beside it:
   the dense 1 kHz re-verification, torques recomputed with Pinocchio);
@@ -67,6 +73,8 @@ MANY_FILES = 12
 """Files of the ``check_many`` command (a CI job that checks a dozen trajectories)."""
 COMMANDS = {
     "baseline": ("-c", "import torso_planner"),
+    "floor_check": ("-c", "import numpy, pinocchio"),
+    "floor_numba": ("-c", "import sys\nsys.path.insert(0, '.')\nimport floor_kernel\nfloor_kernel.plus_one(1)"),
     "help": ("--help",),
     "check": ("check", "{work}/lift/trajectory.csv"),
     "check_scene": ("check", "{work}/scene/trajectory.csv"),
@@ -78,6 +86,8 @@ COMMANDS = {
 the scratch directory."""
 WARM_UP = {"lift": LIFT_ARGS + ("--out", "{work}/lift", "--no-figures"), "scene": SCENE_ARGS + ("--out", "{work}/scene",)}
 """The runs that write the files the checks read (the warm-up round, untimed)."""
+FLOOR_KERNEL = "import numba\n\n\n@numba.njit(cache=True)\ndef plus_one(x):\n    return x + 1\n"
+"""``floor_kernel.py`` of the ``floor_numba`` command: one trivial cached kernel."""
 MIN_PACKAGE_MS = 5.0
 """Top-level packages with less import self time than this [ms] are not listed."""
 
@@ -229,6 +239,7 @@ def run(repeats: int = 7, bytecode: str = "compiled", scene: bool = True) -> dic
         for key, args in WARM_UP.items():
             if scene or key != "scene":
                 runner.run(args, work)
+        (work / "floor_kernel.py").write_text(FLOOR_KERNEL)
         for k in range(MANY_FILES):                         # the files of check_many: copies of the lift's
             shutil.copytree(work / "lift", work / "many" / str(k))
         for name in names:                                  # warm-up round: caches, the OS's file cache
@@ -260,7 +271,8 @@ def run(repeats: int = 7, bytecode: str = "compiled", scene: bool = True) -> dic
     return out
 
 
-LABELS = {"baseline": 'python -c "import torso_planner"', "help": "torso --help", "check": "torso check (empty world)",
+LABELS = {"baseline": 'python -c "import torso_planner"', "floor_check": 'python -c "import numpy, pinocchio"',
+          "floor_numba": "python -c: one cached numba kernel", "help": "torso --help", "check": "torso check (empty world)",
           "check_scene": "torso check (in-bin scene)", "lift_no_figures": "torso lift --no-figures",
           "lift_figures": "torso lift (figures, view.html)",
           "check_many": f"torso check of {MANY_FILES} files in one process"}
@@ -281,6 +293,11 @@ def markdown(r: dict) -> str:
     lines += ["", f"`torso check` of {mf['files']} files: {mf['one_process_s']:.2f} s in one process, against "
               f"{mf['processes_s']:.2f} s in {mf['files']} fresh processes ({mf['files']} x the median of one; "
               f"x{mf['ratio']:.1f}); each further file {mf['per_further_file_s']:.3f} s."]
+    c = r["commands"]
+    lines += ["", f"Floors of the same run (medians): `import numpy, pinocchio` {c['floor_check']['median_s']:.3f} s, "
+              f"under `torso check` ({c['check']['median_s']:.3f} s); numba's import and first use "
+              f"{c['floor_numba']['median_s']:.3f} s, under every command that runs a compiled kernel (the lifts, a "
+              "check in a scene)."]
     lines += ["", "Import time of each command (`-X importtime`, beyond the interpreter's start-up) and of every "
               "subpackage (all of its modules), with the self time of the packages it loads [ms]:", "",
               "| imported by | total | torso_planner | packages (self time) |", "| --- | ---: | ---: | --- |"]
