@@ -66,3 +66,98 @@ def test_the_first_error_of_the_file_is_reported_across_blocks(tmp_path, monkeyp
     rows[30].append("1")                           # line 32: a field too many, after the bad cell
     with pytest.raises(TrajectoryFileError, match="line 7, column q1_rad: not a number"):
         TrajectoryTable.read_csv(_write(tmp_path / "d.csv", rows))
+
+
+PLAIN_CELLS = ("+3", "-0", ".5", "5.", "1.5E-3", "2e+2", "7.125e1", "1e-400", "-4.0e-05", "9.99999999999e+11")
+"""Valid spellings the plain-file reader takes (every character one of a decimal number's)."""
+
+
+def _csv_reader_table(path):
+    """The table as the ``csv``-module reader reads it (the reference of the plain-file reader)."""
+    import csv
+    from pathlib import Path
+    with open(path, newline="", encoding="utf-8-sig") as fh:
+        return table._read(Path(path), csv.reader(fh, strict=True))
+
+
+def _assert_same(a, b):
+    for name in ("t_s", "payload_kg", "tcp", "q", "dq", "ddq", "tau"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.dtype == y.dtype and x.shape == y.shape
+        assert np.array_equal(np.ascontiguousarray(x).view(np.int64), np.ascontiguousarray(y).view(np.int64)), name
+    for name in ("t_s", "q", "dq", "ddq"):
+        x, y = getattr(a.rounding, name), getattr(b.rounding, name)
+        assert x.dtype == y.dtype == np.float32 and np.array_equal(x, y), name
+    assert a.phase.tolist() == b.phase.tolist()
+
+
+def _plain_rows(n: int, seed: int = 1):
+    rng = np.random.default_rng(seed)
+    rows = []
+    for k in range(n):
+        cells = {c: f"{rng.normal() * 10.0 ** rng.integers(-9, 4):.{rng.integers(1, 13)}g}" for c in NUMERIC_COLUMNS}
+        cells["t_s"] = f"{0.001 * k:.9f}"
+        cells["payload_kg"] = "1.5"
+        if k % 3 == 1:
+            for j, c in enumerate(NUMERIC_COLUMNS[4:16]):
+                cells[c] = PLAIN_CELLS[(k + j) % len(PLAIN_CELLS)]
+        rows.append([cells["t_s"], ("approach", "grasp", "lift-off", "Übergabe")[(k // 7) % 4]]
+                    + [cells[c] for c in NUMERIC_COLUMNS[1:]])
+    return rows
+
+
+@pytest.mark.parametrize("variant", ["lf", "crlf", "bom", "no-final-newline", "reordered", "extra-column",
+                                     "small-blocks"])
+def test_plain_files_are_read_fast_and_equal_the_csv_reader(tmp_path, monkeypatch, variant):
+    """Every plain variant is taken by the fast reader (``_read_plain`` not None) and gives the csv
+    module's table bit for bit: values, rounding of every rounded cell, phase names."""
+    import torso_planner.verify.table_plain as plain
+    rows, header = _plain_rows(300), list(COLUMNS)
+    if variant == "small-blocks":
+        monkeypatch.setattr(plain, "BLOCK_BYTES", 97)     # block bounds inside rows, many blocks
+    if variant == "reordered":
+        order = [5, 0, 18, 1] + [j for j in range(19) if j not in (5, 0, 18, 1)]
+        header, rows = [header[j] for j in order], [[r[j] for j in order] for r in rows]
+    if variant == "extra-column":
+        header, rows = header + ["note"], [r + [f"{k}"] for k, r in enumerate(rows)]
+    end = "\r\n" if variant == "crlf" else "\n"
+    text = end.join(",".join(r) for r in [header] + rows) + ("" if variant == "no-final-newline" else end)
+    path = tmp_path / "p.csv"
+    path.write_bytes((b"\xef\xbb\xbf" if variant == "bom" else b"") + text.encode("utf-8"))
+    fast = table._read_plain(path)
+    assert fast is not None and len(fast) == 300
+    _assert_same(fast, _csv_reader_table(path))
+    _assert_same(TrajectoryTable.read_csv(path), fast)
+
+
+@pytest.mark.parametrize("edit", ["underscore", "blank", "quoted", "blank-line", "lone-cr", "few-cells"])
+def test_files_that_are_not_plain_are_read_by_the_csv_reader(tmp_path, edit):
+    """A valid file the plain reader does not take (``_read_plain`` is None) is still read, as before."""
+    rows = _plain_rows(40)
+    j = COLUMNS.index("dq2_rad_s")
+    lines = [",".join(COLUMNS)] + [",".join(r) for r in rows]
+    if edit == "underscore":
+        lines[9] = ",".join(rows[8][:j] + ["1_0"] + rows[8][j + 1:])
+    elif edit == "blank":
+        lines[9] = ",".join(rows[8][:j] + [" 2.5 "] + rows[8][j + 1:])
+    elif edit == "quoted":
+        lines[9] = ",".join(rows[8][:j] + ['"2.5"'] + rows[8][j + 1:])
+    elif edit == "blank-line":
+        lines.insert(9, "")
+    elif edit == "lone-cr":
+        lines[9] = lines[9] + "\r"
+    path = tmp_path / "n.csv"
+    text = "\n".join(lines) + "\n"
+    if edit == "few-cells":
+        text = text.replace("\n", "\n1,2\n", 1)            # a short row: the csv reader names its line
+        path.write_text(text, encoding="utf-8")
+        assert table._read_plain(path) is None
+        with pytest.raises(TrajectoryFileError, match="line 2: 2 fields, header has 19"):
+            TrajectoryTable.read_csv(path)
+        return
+    path.write_text(text, encoding="utf-8", newline="")
+    assert table._read_plain(path) is None
+    t = TrajectoryTable.read_csv(path)
+    _assert_same(t, _csv_reader_table(path))
+    if edit in ("underscore", "blank", "quoted"):
+        assert t.dq[8, 1] == {"underscore": 10.0, "blank": 2.5, "quoted": 2.5}[edit]

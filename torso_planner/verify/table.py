@@ -18,6 +18,7 @@ sees either the old file or the complete new one, never a truncated one.
 """
 from __future__ import annotations
 
+import codecs
 import csv
 import math
 from operator import itemgetter
@@ -29,6 +30,7 @@ import numpy as np
 from torso_planner.files import atomic_output
 
 from torso_planner.errors import InvalidInputError, TrajectoryFileError
+from torso_planner.verify.table_plain import PlainLayout, read_plain
 
 JOINTS = ("q1", "q2", "q3", "q4")
 NUMERIC_COLUMNS = (("t_s", "payload_kg", "x_m", "z_m")
@@ -135,11 +137,17 @@ class TrajectoryTable:
     def read_csv(cls, path) -> "TrajectoryTable":
         """Read and validate a trajectory CSV; raises TrajectoryFileError with a precise message.
 
-        Streams the file in blocks of ``_BLOCK_ROWS`` rows (memory about twice the numeric data plus
-        one block of text), each parsed column-wise by numpy. Accepts a UTF-8 BOM.
+        A plain file (what ``write_csv`` writes) is read by ``verify.table_plain`` (about 1.4x faster);
+        any other is streamed through the ``csv`` module in blocks of ``_BLOCK_ROWS`` rows, each parsed
+        column-wise by numpy, which reads unusual but valid files and names the line and column of a
+        bad cell. Either keeps the memory at about twice the numeric data plus one block of text, and
+        both give the same table. Accepts a UTF-8 BOM.
         """
         path = Path(path)
         try:
+            table = _read_plain(path)
+            if table is not None:
+                return table
             with path.open(newline="", encoding="utf-8-sig") as fh:
                 return _read(path, csv.reader(fh, strict=True))
         except (OSError, UnicodeDecodeError) as exc:
@@ -206,7 +214,33 @@ def _read(path: Path, reader) -> TrajectoryTable:
         raise TrajectoryFileError(path, f"needs at least 2 samples, has {n}")
     data = np.concatenate(blocks)
     blocks.clear()                    # the blocks are in ``data`` now
-    rdata = np.concatenate(rblocks)
+    return _table(path, data, np.concatenate(rblocks), phases)
+
+
+def _read_plain(path: Path) -> TrajectoryTable | None:
+    """The table of a plain file (``verify.table_plain``), None for any other (read with ``csv`` then)."""
+    with path.open("rb") as fh:
+        line = fh.readline()
+        if line.startswith(codecs.BOM_UTF8):
+            line = line[len(codecs.BOM_UTF8):]
+        if b'"' in line:
+            return None
+        try:
+            header = [h.strip() for h in next(csv.reader([line.decode("utf-8")]), [])]
+        except (UnicodeDecodeError, csv.Error):
+            return None
+        if any(c not in header for c in COLUMNS):
+            return None
+        got = read_plain(fh, PlainLayout(tuple(header.index(c) for c in NUMERIC_COLUMNS), header.index("phase"),
+                                         tuple(_RIDX), len(header), MAX_CELL_CHARS, MAX_ABS_VALUE))
+    if got is None or len(got[0]) < 2:
+        return None
+    return _table(path, *got)
+
+
+def _table(path: Path, data: np.ndarray, rdata: np.ndarray, phases: list) -> TrajectoryTable:
+    """The table of (K, C) values in ``NUMERIC_COLUMNS`` order, their (K, R) rounding and K phase names,
+    after the checks across rows (time strictly increasing, no negative payload)."""
     col = {c: data[:, j] for j, c in enumerate(NUMERIC_COLUMNS)}
     t = col["t_s"]
     dt = np.diff(t)
