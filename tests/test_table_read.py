@@ -161,3 +161,54 @@ def test_files_that_are_not_plain_are_read_by_the_csv_reader(tmp_path, edit):
     _assert_same(t, _csv_reader_table(path))
     if edit in ("underscore", "blank", "quoted"):
         assert t.dq[8, 1] == {"underscore": 10.0, "blank": 2.5, "quoted": 2.5}[edit]
+
+
+_H = ",".join(COLUMNS).encode()
+_Z = b",0" * 17
+
+
+@pytest.mark.parametrize("name", [b"lift\x0c", b"\xc2\xa0", b"lift\xe2\x80\x83"])
+def test_phase_names_with_whitespace_at_their_ends_are_stripped_as_before(tmp_path, name):
+    """Whitespace the plain reader would keep (form feed, no-break and em spaces) sends the file to the csv
+    reader, which strips it (a fuzzing review found the plain reader kept it)."""
+    path = tmp_path / "w.csv"
+    path.write_bytes(_H + b"\n0," + name + _Z + b"\n1,lift" + _Z + b"\n")
+    assert table._read_plain(path) is None
+    assert TrajectoryTable.read_csv(path).phase.tolist() == [name.decode().strip(), "lift"]
+
+
+def test_invalid_utf8_anywhere_is_unreadable_as_before(tmp_path):
+    path = tmp_path / "u.csv"
+    path.write_bytes(_H + b",note\n0," + _Z + b",\xff\n1," + _Z + b",\n")   # in a column nobody reads
+    assert table._read_plain(path) is None
+    with pytest.raises(TrajectoryFileError, match="cannot read: 'utf-8' codec"):
+        TrajectoryTable.read_csv(path)
+
+
+@pytest.mark.parametrize("cell, message", [("0e99999999999999999999", "exponent beyond"),
+                                           ("0e350", "beyond the range of a double"),
+                                           ("1.5e-401", "exponent beyond")])
+def test_a_rounded_cell_whose_precision_is_no_number_is_named(tmp_path, monkeypatch, cell, message):
+    """Its value is finite (0), but its rounding is not: both readers name it (before, an OverflowError
+    escaped from the exponent, found by fuzzing), also when a later block of the file has a bad cell."""
+    import torso_planner.verify.table_plain as plain
+    monkeypatch.setattr(plain, "BLOCK_BYTES", 64)
+    j = COLUMNS.index("q2_rad")
+    row = ["0"] * len(COLUMNS)
+    row[1] = ""
+    rows = [list(row), list(row), list(row)]
+    rows[0][j], rows[1][0], rows[2][0], rows[2][-1] = cell, "1", "2", "x"
+    path = tmp_path / "e.csv"
+    path.write_text(",".join(COLUMNS) + "\n" + "".join(",".join(r) + "\n" for r in rows))
+    with pytest.raises(TrajectoryFileError, match=rf"line 2, column q2_rad: {cell}: .*{message}"):
+        TrajectoryTable.read_csv(path)
+    with pytest.raises(TrajectoryFileError, match=rf"line 2, column q2_rad: {cell}: .*{message}"):
+        _csv_reader_table(path)
+
+
+def test_a_subnormal_value_as_our_writer_may_write_it_is_read(tmp_path):
+    path = tmp_path / "s.csv"
+    path.write_bytes(_H + b"\n0,,0,0,0,0,4.94065645841e-324" + b",0" * 12 + b"\n1," + _Z + b"\n")
+    t = TrajectoryTable.read_csv(path)
+    assert table._read_plain(path) is not None and t.q[0, 1] == 5e-324 and t.rounding.q[0, 1] == 0.0
+    _assert_same(t, _csv_reader_table(path))

@@ -45,6 +45,9 @@ MAX_CELL_CHARS = 64
 """Longest numeric cell or phase name accepted (a number needs at most ~25 characters)."""
 MAX_ABS_VALUE = 1e12
 """Largest magnitude accepted in a numeric cell; beyond it physics overflows (e.g. ddq^2 terms)."""
+MAX_EXPONENT = 400
+"""Largest decimal exponent accepted in a rounded cell ("1e-320" is a double; "0e99999" says nothing of
+the value's precision), whose last digit must also stand for a unit within a double's range."""
 _BLOCK_ROWS = 4096
 
 
@@ -165,6 +168,21 @@ def cell_rounding(txt: str) -> float:
     return 0.5 * 10.0 ** (exp - decimals)
 
 
+def rounding_problem(txt: str) -> str | None:
+    """Why the rounding of a rounded cell's text cannot be used, or None: an exponent beyond
+    +-``MAX_EXPONENT``, or a last digit standing for a unit beyond a double's range ("0e350")."""
+    e = txt.find("e")
+    if e < 0:
+        e = txt.find("E")
+    if e >= 0 and abs(int(txt[e + 1:])) > MAX_EXPONENT:
+        return f"exponent beyond +-{MAX_EXPONENT}"
+    try:
+        ok = math.isfinite(cell_rounding(txt))
+    except OverflowError:
+        ok = False
+    return None if ok else "its last digit stands for a unit beyond the range of a double"
+
+
 def _read(path: Path, reader) -> TrajectoryTable:
     header = None
     try:
@@ -218,7 +236,9 @@ def _read(path: Path, reader) -> TrajectoryTable:
 
 
 def _read_plain(path: Path) -> TrajectoryTable | None:
-    """The table of a plain file (``verify.table_plain``), None for any other (read with ``csv`` then)."""
+    """The table of a plain file (``verify.table_plain``), None for any other (read with ``csv`` then).
+    A plain file whose rows are read but fail the checks across rows raises the error the ``csv`` path
+    would (``_table``)."""
     with path.open("rb") as fh:
         line = fh.readline()
         if line.startswith(codecs.BOM_UTF8):
@@ -232,7 +252,7 @@ def _read_plain(path: Path) -> TrajectoryTable | None:
         if any(c not in header for c in COLUMNS):
             return None
         got = read_plain(fh, PlainLayout(tuple(header.index(c) for c in NUMERIC_COLUMNS), header.index("phase"),
-                                         tuple(_RIDX), len(header), MAX_CELL_CHARS, MAX_ABS_VALUE))
+                                         tuple(_RIDX), len(header), MAX_CELL_CHARS, MAX_ABS_VALUE, MAX_EXPONENT))
     if got is None or len(got[0]) < 2:
         return None
     return _table(path, *got)
@@ -287,17 +307,19 @@ def _block(layout: _Layout, rows: list, lines: list, phases: list, names: dict):
         except ValueError:
             vals = None
     cells = None if vals is None else np.strings.strip(np.array(raw))     # ``str.strip`` of every cell
+    rounding = None if vals is None else _rounding(cells[:, _RIDX])
     if (vals is None or not np.isfinite(vals).all() or (np.abs(vals) > MAX_ABS_VALUE).any()
-            or int(np.strings.str_len(cells).max()) > MAX_CELL_CHARS):
+            or int(np.strings.str_len(cells).max()) > MAX_CELL_CHARS or not np.isfinite(rounding).all()):
         for r, line in zip(rows, lines):      # raises at the first bad cell
             _row_values(layout, r, line)
         raise TrajectoryFileError(layout.path, "a cell could not be read")     # pragma: no cover
     phases.extend(names.setdefault(n, n) for n in names_in)     # one string object per phase name
-    return vals, _rounding(cells[:, _RIDX]).astype(np.float32)
+    return vals, rounding.astype(np.float32)
 
 
 def _rounding(txt: np.ndarray) -> np.ndarray:
-    """``cell_rounding`` of every cell of the string array ``txt`` (same shape)."""
+    """``cell_rounding`` of every cell of the string array ``txt`` (same shape); NaN or inf where
+    ``rounding_problem`` finds one."""
     e = np.strings.find(txt, "e")
     e = np.where(e >= 0, e, np.strings.find(txt, "E"))
     length = np.strings.str_len(txt)
@@ -306,9 +328,17 @@ def _rounding(txt: np.ndarray) -> np.ndarray:
     d = np.where((d >= 0) & (d < mant_len), d, -1)
     decimals = np.where(d >= 0, mant_len - d - 1, 0)
     exp = np.zeros(txt.shape, dtype=np.int64)
+    bad = np.zeros(txt.shape, dtype=bool)
     for k in zip(*np.nonzero(e >= 0)):           # the exponents, as ``int`` reads them
-        exp[k] = int(str(txt[k])[int(e[k]) + 1:])
-    return 0.5 * 10.0 ** (exp - decimals).astype(float)
+        v = int(str(txt[k])[int(e[k]) + 1:])
+        if abs(v) > MAX_EXPONENT:
+            bad[k] = True
+        else:
+            exp[k] = v
+    with np.errstate(over="ignore"):
+        out = 0.5 * 10.0 ** (exp - decimals).astype(float)
+    out[bad] = np.nan
+    return out
 
 
 def _row_values(layout: _Layout, r: list, line: int) -> list:
@@ -328,6 +358,9 @@ def _row_values(layout: _Layout, r: list, line: int) -> list:
         if abs(v) > MAX_ABS_VALUE:
             raise TrajectoryFileError(layout.path, f"line {line}, column {c}: {txt} is beyond the accepted "
                                                    f"magnitude {MAX_ABS_VALUE:g}")
+        problem = rounding_problem(txt) if c in _ROUNDED else None
+        if problem:
+            raise TrajectoryFileError(layout.path, f"line {line}, column {c}: {txt}: {problem}")
         vals.append(v)
     name = r[layout.phase].strip()
     if len(name) > MAX_CELL_CHARS:

@@ -42,7 +42,8 @@ class PlainLayout:
         phase: the phase column.
         rounded: the entries of ``numeric`` whose rounding is recorded (R of them).
         width: the header's number of columns.
-        max_cell: longest cell [bytes]; max_abs: largest magnitude of a value.
+        max_cell: longest cell [bytes]; max_abs: largest magnitude of a value; max_exponent: largest
+            decimal exponent of a rounded cell (whose last digit must also stand for a finite unit).
     """
 
     numeric: tuple
@@ -51,6 +52,7 @@ class PlainLayout:
     width: int
     max_cell: int
     max_abs: float
+    max_exponent: int
 
 
 def read_plain(fh, layout: PlainLayout) -> tuple[np.ndarray, np.ndarray, list[str]] | None:
@@ -90,6 +92,10 @@ def _block(text: bytes, layout: PlainLayout, phases: list, names: dict):
     ``phases``; None when they are not plain."""
     numeric, phase, width = list(layout.numeric), layout.phase, layout.width
     if b'"' in text or b" " in text or b"\t" in text or b"_" in text:
+        return None
+    try:
+        text.decode("utf-8")                          # the csv path decodes every byte: so must this one
+    except UnicodeDecodeError:
         return None
     b = np.frombuffer(text, np.uint8)
     delims = np.flatnonzero((b == _COMMA) | (b == _LF))
@@ -138,16 +144,27 @@ def _block(text: bytes, layout: PlainLayout, phases: list, names: dict):
         found = []
         for k, count in zip(runs.tolist(), np.diff(np.r_[runs, ps.size]).tolist()):
             raw = text[int(ps[k]):int(pe[k])]
-            found += [names.get(raw) or names.setdefault(raw, raw.decode("utf-8"))] * count
+            name = names.get(raw)
+            if name is None:
+                name = raw.decode("utf-8")
+                if name != name.strip():              # the csv path strips any whitespace at the ends
+                    return None
+                names[raw] = name
+            found += [name] * count
     except UnicodeDecodeError:
         return None
+    rounding = _rounding(text, b, starts, ends, [numeric[i] for i in layout.rounded], layout.max_exponent)
+    if rounding is None:
+        return None
     phases.extend(found)
-    return vals, _rounding(text, b, starts, ends, [numeric[i] for i in layout.rounded]).astype(np.float32)
+    return vals, rounding.astype(np.float32)
 
 
-def _rounding(text: bytes, b: np.ndarray, starts: np.ndarray, ends: np.ndarray, cols: list[int]) -> np.ndarray:
+def _rounding(text: bytes, b: np.ndarray, starts: np.ndarray, ends: np.ndarray, cols: list[int],
+              max_exponent: int) -> np.ndarray | None:
     """``cell_rounding`` of the cells of columns ``cols``, (rows, len(cols)), from the positions of their
-    decimal points and exponent letters (every cell a valid number: at most one of each, the point first)."""
+    decimal points and exponent letters (every cell a valid number: at most one of each, the point first);
+    None when an exponent exceeds ``max_exponent`` or a rounding is not finite (the csv path names the cell)."""
     first = starts.ravel()                              # every cell in the order of the bytes
     s, e = starts[:, cols], ends[:, cols]
     index = np.arange(first.size).reshape(starts.shape)[:, cols]
@@ -161,10 +178,15 @@ def _rounding(text: bytes, b: np.ndarray, starts: np.ndarray, ends: np.ndarray, 
         has = pos >= 0
         mant_end[has] = pos[has]
         for k in zip(*np.nonzero(has)):                 # the exponents, as ``int`` reads them
-            exp[k] = int(text[int(pos[k]) + 1:int(e[k])])
+            v = int(text[int(pos[k]) + 1:int(e[k])])
+            if abs(v) > max_exponent:
+                return None
+            exp[k] = v
     dot = np.full(first.size, -1, dtype=np.int64)
     at = np.flatnonzero(b == _DOT)
     dot[np.searchsorted(first, at, side="right") - 1] = at
     dot = dot[index]
     decimals = np.where(dot >= 0, mant_end - dot - 1, 0)
-    return 0.5 * 10.0 ** (exp - decimals).astype(float)
+    with np.errstate(over="ignore"):
+        out = 0.5 * 10.0 ** (exp - decimals).astype(float)
+    return out if np.isfinite(out).all() else None
