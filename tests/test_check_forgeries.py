@@ -247,6 +247,38 @@ def test_shrunk_accelerations_are_caught_even_with_rounded_times(lifts, tmp_path
     assert rc == 1 and "kinematic_consistency=" in out
 
 
+def _zero_acceleration_forgery(rows, spelling):
+    """Every ddq cell written as ``spelling`` (a zero) and the torque columns recomputed for ddq = 0:
+    the inertial torque hidden, the file otherwise self-consistent."""
+    from torso_planner.model.dynamics import TorsoDynamics
+    from torso_planner.model.torso import Torso
+    head, body = rows[0], rows[1:]
+    col = {c: j for j, c in enumerate(head)}
+    q = np.array([[float(r[col[f"q{j}_rad"]]) for j in (1, 2, 3)] for r in body])
+    dq = np.array([[float(r[col[f"dq{j}_rad_s"]]) for j in (1, 2, 3)] for r in body])
+    m = np.array([float(r[col["payload_kg"]]) for r in body])
+    tau = np.empty((len(body), 3))
+    for kg in np.unique(m):
+        k = m == kg
+        tau[k] = TorsoDynamics(Torso.justin(), float(kg)).inverse_dynamics(q[k], dq[k], np.zeros((k.sum(), 3)))
+    for r, t in zip(body, tau):
+        for j in (1, 2, 3, 4):
+            r[col[f"ddq{j}_rad_s2"]] = spelling
+        r[col["tau2_nm"]], r[col["tau3_nm"]] = f"{t[1]:.6f}", f"{t[2]:.6f}"
+    return [head] + body
+
+
+@pytest.mark.parametrize("spelling, named", [("0e3", "consistency dq vs ddq"), ("0.0", "precision ddq1")])
+def test_zero_accelerations_that_claim_a_coarse_rounding_are_invalid(lifts, tmp_path, capsys, spelling, named):
+    """A review's forgery: "0e3" read as +-500 rad/s^2 made the consistency check blind, and torso check
+    said VALID. Now a zero without fraction digits is exact, and a cell coarser than the finest precision
+    checked ("0.0": +-0.05) is a violation of its own."""
+    rows = _zero_acceleration_forgery(_rows(lifts["10"] / "trajectory.csv"), spelling)
+    f = _pair(tmp_path, rows, (lifts["10"] / "trajectory.json").read_text())
+    rc, out = _check(capsys, f)
+    assert rc == 1 and "INVALID" in out and named in out, out
+
+
 def test_an_easier_problem_does_not_fail(tmp_path, capsys):
     """At +-1e4 N m the retimer is speed-limited and starts with a burst of acceleration: the
     exported file must still verify (the rest-boundary sample keeps the acceleration jump visible)."""

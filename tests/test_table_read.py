@@ -186,7 +186,6 @@ def test_invalid_utf8_anywhere_is_unreadable_as_before(tmp_path):
 
 
 @pytest.mark.parametrize("cell, message", [("0e99999999999999999999", "exponent beyond"),
-                                           ("0e350", "beyond the range of a double"),
                                            ("1.5e-401", "exponent beyond")])
 def test_a_rounded_cell_whose_precision_is_no_number_is_named(tmp_path, monkeypatch, cell, message):
     """Its value is finite (0), but its rounding is not: both readers name it (before, an OverflowError
@@ -211,4 +210,17 @@ def test_a_subnormal_value_as_our_writer_may_write_it_is_read(tmp_path):
     path.write_bytes(_H + b"\n0,,0,0,0,0,4.94065645841e-324" + b",0" * 12 + b"\n1," + _Z + b"\n")
     t = TrajectoryTable.read_csv(path)
     assert table._read_plain(path) is not None and t.q[0, 1] == 5e-324 and t.rounding.q[0, 1] == 0.0
+    _assert_same(t, _csv_reader_table(path))
+
+
+@pytest.mark.parametrize("cell, rounding", [("0", 0.0), ("-0", 0.0), ("0e3", 0.0), ("0e350", 0.0), ("0.", 0.0),
+                                            ("0.0", 0.05), ("0.000", 5e-4), ("3", 0.5), ("3e2", 50.0)])
+def test_a_zero_without_fraction_digits_is_exact(tmp_path, cell, rounding):
+    """"0e3" must not claim +-500 (a review found a file whose ddq cells, all "0e3", hid the inertial
+    torque from torso check); both readers and ``cell_rounding`` agree."""
+    assert cell_rounding(cell) == rounding
+    path = tmp_path / "z.csv"
+    path.write_bytes(_H + b"\n0,,0,0,0,0,0,0,0,0,0,0,0,0," + cell.encode() + b",0,0,0,0\n1," + _Z + b"\n")
+    t = TrajectoryTable.read_csv(path)
+    assert t.rounding.ddq[0, 1] == np.float32(rounding)                  # the cell is ddq2
     _assert_same(t, _csv_reader_table(path))

@@ -14,6 +14,14 @@ DENSE_STEP_S = 2e-3
 """Steps up to this are dense enough (>= 500 Hz) for a tight q/dq/ddq consistency check [s]."""
 CHUNK_ROWS = 1 << 17
 """Rows per block of the per-sample checks (bounds their memory on long files)."""
+MAX_ROUNDING = {"t_s": (5e-7, "s"), "q": (5e-5, "rad"), "dq": (5e-4, "rad/s"), "ddq": (5e-4, "rad/s^2")}
+"""The coarsest rounding (half a unit of a cell's last digit) a file may claim per column group, with its
+unit: times to 1 us, angles to 1e-4 rad, speeds and accelerations to 1e-3. A cell's rounding widens
+the consistency tolerance, so a coarser cell could hide torque: within these, an acceleration may be
+off by 5e-4 rad/s^2 (about 0.01 N m on Justin's hip) and an angle by 5e-5 rad (about 0.02 N m of
+gravity torque). ``write_csv`` writes times to 1 ns and the joints to 12 significant digits."""
+_SLACK = 1.0 + 1e-6
+"""The rounding is stored as float32: a cell exactly at its bound passes."""
 
 
 def _rounding_bounds(table: TrajectoryTable):
@@ -34,8 +42,33 @@ def _rounding_bounds(table: TrajectoryTable):
     return out
 
 
+def precision_violations(table: TrajectoryTable) -> list[Violation]:
+    """Cells written more coarsely than ``MAX_ROUNDING`` allows: the first of each column (a file read
+    from disk; an in-memory table has no rounding)."""
+    r = table.rounding
+    if r is None:
+        return []
+    out = []
+    for name, (bound, unit) in MAX_ROUNDING.items():
+        cells = np.asarray(getattr(r, name), dtype=float).reshape(len(table), -1)
+        for j in range(cells.shape[1]):
+            bad = np.flatnonzero(cells[:, j] > bound * _SLACK)
+            if bad.size:
+                k = int(bad[0])
+                what = name if name == "t_s" else f"{name}{j + 1}"
+                t = float(table.t_s[k])
+                out.append(Violation(t, f"precision {what}", float(cells[k, j]),
+                                     f"t = {t:.3f} s: {what} is written to +-{cells[k, j]:.3g} {unit} (half its last "
+                                     f"digit) in {bad.size} sample(s); it must be given to +-{bound:g} {unit} or "
+                                     "finer to be checked: write more digits", family="kinematic_consistency"))
+    return out
+
+
 def consistency_violations(table: TrajectoryTable) -> list[Violation]:
     """q, dq, ddq must fit together: trapezoidal integration between neighbouring samples.
+
+    Every cell must also be written finely enough (``precision_violations``): a coarse cell widens
+    the tolerance below.
 
     Tolerance model, per step k -> k+1 of length h and joint j (all terms are bounds):
 
@@ -65,7 +98,7 @@ def consistency_violations(table: TrajectoryTable) -> list[Violation]:
                 out[what].append(Violation(t, f"consistency {what} q{j + 1}", float(err[k, j]),
                                            f"t = {t:.3f} s: q{j + 1} samples are inconsistent ({what}: "
                                            f"step error {err[k, j]:.2e} above tolerance {tol[k, j]:.2e})", family="kinematic_consistency"))
-    return out["q vs dq"] + out["dq vs ddq"]
+    return precision_violations(table) + out["q vs dq"] + out["dq vs ddq"]
 
 
 def _step_errors(table: TrajectoryTable):

@@ -10,7 +10,10 @@ from q, dq, ddq and the payload and compares.
 
 Rounding: a number written as text stands for every value that rounds to it. The reader records,
 for each cell of t, q, dq and ddq, half a unit of its last written digit (``Rounding``), so that the
-consistency check can allow for exactly the rounding of *this* file, not a guessed precision.
+consistency check can allow for exactly the rounding of *this* file, not a guessed precision. A zero
+written without fraction digits ("0", "-0", "0e3") is exact: it is how ``%g`` writes an exact zero, and
+read as a whole unit (or as 1e3) it would let a cell claim any tolerance it likes (``torso check``
+also holds every cell to a finest precision, ``verify.consistency.MAX_ROUNDING``).
 ``write_csv`` writes t with 9 decimals (1 ns) and the joint columns with 12 significant digits.
 
 Files are written atomically (a temporary file in the same directory, then renamed), so a reader
@@ -158,19 +161,23 @@ class TrajectoryTable:
 
 
 def cell_rounding(txt: str) -> float:
-    """Half a unit of the last written digit of a decimal number ("1.250" -> 5e-4, "3e-2" -> 5e-3)."""
+    """Half a unit of the last written digit of a decimal number ("1.250" -> 5e-4, "3e-2" -> 5e-3);
+    0 for a zero without fraction digits ("0", "-0", "0e3": exact)."""
     e = txt.find("e")
     if e < 0:
         e = txt.find("E")
     mant, exp = (txt, 0) if e < 0 else (txt[:e], int(txt[e + 1:]))
     d = mant.find(".")
     decimals = 0 if d < 0 else len(mant) - d - 1
+    if decimals == 0 and float(mant) == 0.0:
+        return 0.0
     return 0.5 * 10.0 ** (exp - decimals)
 
 
 def rounding_problem(txt: str) -> str | None:
     """Why the rounding of a rounded cell's text cannot be used, or None: an exponent beyond
-    +-``MAX_EXPONENT``, or a last digit standing for a unit beyond a double's range ("0e350")."""
+    +-``MAX_EXPONENT``, or a last digit standing for a unit beyond a double's range (which a cell
+    within ``MAX_ABS_VALUE`` and ``MAX_CELL_CHARS`` cannot reach: a safety net)."""
     e = txt.find("e")
     if e < 0:
         e = txt.find("E")
@@ -307,7 +314,7 @@ def _block(layout: _Layout, rows: list, lines: list, phases: list, names: dict):
         except ValueError:
             vals = None
     cells = None if vals is None else np.strings.strip(np.array(raw))     # ``str.strip`` of every cell
-    rounding = None if vals is None else _rounding(cells[:, _RIDX])
+    rounding = None if vals is None else _rounding(cells[:, _RIDX], vals[:, _RIDX])
     if (vals is None or not np.isfinite(vals).all() or (np.abs(vals) > MAX_ABS_VALUE).any()
             or int(np.strings.str_len(cells).max()) > MAX_CELL_CHARS or not np.isfinite(rounding).all()):
         for r, line in zip(rows, lines):      # raises at the first bad cell
@@ -317,9 +324,9 @@ def _block(layout: _Layout, rows: list, lines: list, phases: list, names: dict):
     return vals, rounding.astype(np.float32)
 
 
-def _rounding(txt: np.ndarray) -> np.ndarray:
-    """``cell_rounding`` of every cell of the string array ``txt`` (same shape); NaN or inf where
-    ``rounding_problem`` finds one."""
+def _rounding(txt: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``cell_rounding`` of every cell of the string array ``txt`` (same shape; ``values`` their numbers);
+    NaN or inf where ``rounding_problem`` finds one."""
     e = np.strings.find(txt, "e")
     e = np.where(e >= 0, e, np.strings.find(txt, "E"))
     length = np.strings.str_len(txt)
@@ -337,6 +344,7 @@ def _rounding(txt: np.ndarray) -> np.ndarray:
             exp[k] = v
     with np.errstate(over="ignore"):
         out = 0.5 * 10.0 ** (exp - decimals).astype(float)
+    out[(decimals == 0) & (values == 0.0)] = 0.0          # an exact zero
     out[bad] = np.nan
     return out
 

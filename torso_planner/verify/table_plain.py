@@ -153,7 +153,8 @@ def _block(text: bytes, layout: PlainLayout, phases: list, names: dict):
             found += [name] * count
     except UnicodeDecodeError:
         return None
-    rounding = _rounding(text, b, starts, ends, [numeric[i] for i in layout.rounded], layout.max_exponent)
+    rounding = _rounding(text, b, starts, ends, [numeric[i] for i in layout.rounded], layout.max_exponent,
+                         vals[:, list(layout.rounded)])
     if rounding is None:
         return None
     phases.extend(found)
@@ -161,10 +162,11 @@ def _block(text: bytes, layout: PlainLayout, phases: list, names: dict):
 
 
 def _rounding(text: bytes, b: np.ndarray, starts: np.ndarray, ends: np.ndarray, cols: list[int],
-              max_exponent: int) -> np.ndarray | None:
+              max_exponent: int, values: np.ndarray) -> np.ndarray | None:
     """``cell_rounding`` of the cells of columns ``cols``, (rows, len(cols)), from the positions of their
     decimal points and exponent letters (every cell a valid number: at most one of each, the point first);
-    None when an exponent exceeds ``max_exponent`` or a rounding is not finite (the csv path names the cell)."""
+    None when an exponent exceeds ``max_exponent`` or a rounding is not finite (the csv path names the cell).
+    ``values``: the cells' numbers (a zero without fraction digits is exact: rounding 0)."""
     first = starts.ravel()                              # every cell in the order of the bytes
     s, e = starts[:, cols], ends[:, cols]
     index = np.arange(first.size).reshape(starts.shape)[:, cols]
@@ -189,4 +191,5 @@ def _rounding(text: bytes, b: np.ndarray, starts: np.ndarray, ends: np.ndarray, 
     decimals = np.where(dot >= 0, mant_end - dot - 1, 0)
     with np.errstate(over="ignore"):
         out = 0.5 * 10.0 ** (exp - decimals).astype(float)
+    out[(decimals == 0) & (values == 0.0)] = 0.0          # an exact zero
     return out if np.isfinite(out).all() else None
