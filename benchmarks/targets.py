@@ -304,5 +304,8 @@ def verdict_lines(benchmark: str, result: dict) -> list[str]:
     found = result.get("targets") or {}
     if not found:
         return [f"- no target registered for {benchmark!r} in benchmarks.targets"]
-    return [f"- target {name}: {v['value']:.1f} {v['unit']} (CPU {v['cpu_value']:.1f}), limit {v['limit']:g}: "
+    def cpu(v):      # a target without a CPU figure says nothing of it
+        return "" if math.isnan(v["cpu_value"]) else f" (CPU {v['cpu_value']:.1f})"
+
+    return [f"- target {name}: {v['value']:.1f} {v['unit']}{cpu(v)}, limit {v['limit']:g}: "
             f"{'PASS' if v['pass'] else 'MISS'} ({v['description']})" for name, v in found.items()]

@@ -104,17 +104,32 @@ def test_check_many_files_reports_each_and_exits_with_the_worst(lift_dir, tmp_pa
     junit = tmp_path / "r.xml"
     assert main(["check", good, forged, "--junit", str(junit)]) == 1          # one forged: not valid
     out = capsys.readouterr().out
-    assert out.count("VALID: joint limits") == 1 and "INVALID" in out and "2 files: 1 valid, 1 not valid, 0 unreadable" in out
+    assert out.count("VALID: joint limits") == 1 and "INVALID" in out and "2 files: 1 valid, 1 not valid, 0 not checked" in out
     suites = _suites(junit)
     assert suites[good][1:] == (0, 0) and suites[forged][1] >= 1 and suites[forged][2] == 0
     assert main(["check", good, str(junk), forged, missing, good, "--junit", str(junit)]) == 2   # unreadable: the worst
     cap = capsys.readouterr()
-    assert "5 files: 2 valid, 1 not valid, 2 unreadable" in cap.out
+    assert "5 files: 2 valid, 1 not valid, 2 not checked" in cap.out
     assert "missing column" in cap.err and "cannot read" in cap.err       # each error named, the others still checked
     suites = _suites(junit)
     assert suites[str(junk)] == (1, 0, 1) and suites[missing] == (1, 0, 1) and suites[good] == (10, 0, 0)
     assert main(["check", good, good]) == 0
-    assert "2 files: 2 valid, 0 not valid, 0 unreadable" in capsys.readouterr().out
+    assert "2 files: 2 valid, 0 not valid, 0 not checked" in capsys.readouterr().out
+
+
+def test_check_many_names_the_file_of_an_error_that_does_not(lift_dir, tmp_path, capsys):
+    """An error that is not about the file's contents (a sidecar-less file asked for its scene from the
+    sidecar's table, a directory) is prefixed with the file's path when several are checked."""
+    from torso_planner.verify.junit import write_junit
+    from torso_planner.verify.check import check_file
+    good = str(lift_dir / "trajectory.csv")
+    folder = tmp_path / "a-directory.csv"
+    folder.mkdir()
+    assert main(["check", good, str(folder)]) == 2
+    err = capsys.readouterr().err
+    assert f"torso check: error: {folder}" in err and err.count("torso check: error:") == 1
+    one = write_junit(check_file(good), tmp_path / "one.xml", good)       # the one-file call still works
+    assert _suites(one) == {good: (10, 0, 0)}
 
 
 def test_check_of_one_unreadable_file_still_writes_its_junit_error(tmp_path, capsys):

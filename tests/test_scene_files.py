@@ -104,6 +104,13 @@ def test_a_scene_file_is_read_once_per_version(tmp_path):
                                                                                   (0.1, 0.1, 0.1)))), path)
     second = load_scene(path)
     assert second.name == "two" and len(second.solids) == 2
+    import os
+    st = os.stat(path)                                  # a rewrite that restores the old size and mtime
+    text = path.read_text().replace('"two"', '"owt"')
+    with open(path, "w") as fh:                         # in place: the same inode
+        fh.write(text)
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert os.stat(path).st_size == st.st_size and load_scene(path).name == "owt"
     path.unlink()
     with pytest.raises(InvalidInputError, match="no scene file"):
         load_scene(path)

@@ -116,14 +116,15 @@ def run(args) -> int:
     if args.no_collision and args.scene is not None:
         return _error(f"--no-collision checks without a scene, --scene {args.scene} against one: give one of them")
     entries = []
-    for n, path in enumerate(args.trajectory):
-        if n:
+    many = len(args.trajectory) > 1
+    for path in args.trajectory:
+        entries.append((path, _check_one(args, path, many)))
+        if many and not isinstance(entries[-1][1], str):
             print()
-        entries.append((path, _check_one(args, path)))
     codes = [2 if isinstance(res, str) else 0 if res.ok else 1 for _, res in entries]
-    if len(entries) > 1:
-        print(f"\n{len(entries)} files: {codes.count(0)} valid, {codes.count(1)} not valid, "
-              f"{codes.count(2)} unreadable")
+    if many:
+        print(f"{len(entries)} files: {codes.count(0)} valid, {codes.count(1)} not valid, "
+              f"{codes.count(2)} not checked (unreadable or bad input)")
     if args.junit:
         try:
             verify.write_junit(entries, args.junit)     # loaded here, on first use
@@ -133,9 +134,10 @@ def run(args) -> int:
     return max(codes)
 
 
-def _check_one(args, path: str):
+def _check_one(args, path: str, many: bool = False):
     """Check one file and print its verdict: its ``CheckResult``, or the message of the error (printed to
-    stderr) that stopped it -- an unreadable file, a sidecar or scene that cannot be used."""
+    stderr, prefixed with the file when several are checked and the message does not name it) that
+    stopped it -- an unreadable file, a sidecar or scene that cannot be used, a file system error."""
     try:
         res = check_file(path, args.torso, payload_kg=args.payload_kg, use_sidecar=not args.no_sidecar,
                          tau_limit_nm=args.tau_limit_nm, accel_limit_rad_s2=args.accel_limit_rad_s2,
@@ -145,9 +147,12 @@ def _check_one(args, path: str):
                          torque_rate_limit_nm_s=args.torque_rate_limit_nm_s,
                          scene=NO_COLLISION if args.no_collision else args.scene)
         unchecked = res.basis.collision_unchecked or scene_phases_unchecked(res.basis, path)
-    except TorsoError as exc:
-        print(f"torso check: error: {exc}", file=sys.stderr)
-        return str(exc)
+    except (TorsoError, OSError) as exc:
+        msg = str(exc) if isinstance(exc, TorsoError) else f"{exc.strerror or exc}: {exc.filename or path}"
+        if many and path not in msg:
+            msg = f"{path}: {msg}"
+        print(f"torso check: error: {msg}", file=sys.stderr)
+        return msg
     passed = res.ok
     if unchecked:
         res = _unchecked(res, unchecked)

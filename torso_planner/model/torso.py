@@ -264,18 +264,20 @@ def torso_from_dict(d: dict, where: str = "robot") -> Torso:
 
 
 @functools.lru_cache(maxsize=32)
-def _load_file_cached(path: str, mtime_ns: int, size: int) -> Torso:
+def _load_file_cached(path: str, version: tuple) -> Torso:
     p = Path(path)
     return torso_from_dict(resolved_table(p), str(p))
 
 
 def load_robot_file(path) -> Torso:
-    """A ``Torso`` from a robot file (its ``extends`` chain resolved). Cached per file version."""
+    """A ``Torso`` from a robot file (its ``extends`` chain resolved). Cached per version of the file
+    (inode, size, modification and status-change times; the files it extends are read again only
+    when it changes)."""
     p = Path(path)
     if not p.is_file():
         raise RobotFileError(str(p), "", "no such robot file")
     st = p.stat()
-    return _load_file_cached(str(p.resolve()), st.st_mtime_ns, st.st_size)
+    return _load_file_cached(str(p.resolve()), (st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns))
 
 
 def load_shipped(name: str) -> Torso:

@@ -22,6 +22,14 @@ axes (which the tight layout had cut off) and for the titles above."""
 TIME_LAYOUT = {"left": 0.084, "right": 0.985, "bottom": 0.0975, "top": 0.9556, "hspace": 0.1305}
 """Subplot parameters of the torque and joint figures (10 x 6 in, two rows, the phase names above the
 top row): the tight layout of their labels (tick labels up to four characters wide), fixed."""
+TICK_CHAR_LEFT = 0.0075
+"""Left margin added per y tick label character beyond four (a 10 in wide figure at 10 pt)."""
+
+
+def _time_layout(y_max: float) -> dict:
+    """``TIME_LAYOUT`` with room for the y tick labels of an axis reaching +-``y_max``."""
+    chars = len(f"{-abs(y_max):.0f}")
+    return dict(TIME_LAYOUT, left=TIME_LAYOUT["left"] + TICK_CHAR_LEFT * max(0, chars - 4))
 
 
 def _phase_spans(ax, table):
@@ -104,7 +112,8 @@ def torque_figure(table, tau_limits_nm, path) -> Path:
         ax.legend(loc="lower right", fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
-    return save_and_close(plt, fig, path, layout=TIME_LAYOUT)
+    y_max = 1.15 * max(abs(v) for pair in tau_limits_nm for v in pair)
+    return save_and_close(plt, fig, path, layout=_time_layout(y_max))
 
 
 def joints_figure(table, speed_limits_rad_s, path) -> Path:

@@ -33,8 +33,13 @@ def _suite(name: str, result: CheckResult | str) -> str:
             f'errors="0" time="{result.elapsed_s:.4f}">\n' + "\n".join(cases) + "\n  </testsuite>")
 
 
-def write_junit(entries, path) -> Path:
-    """Write the report of ``entries``, ``(name, CheckResult or error message)`` pairs in order, to ``path``."""
+def write_junit(entries, path, name: str | None = None) -> Path:
+    """Write the report of ``entries``, ``(name, CheckResult or error message)`` pairs in order, to ``path``.
+
+    ``write_junit(result, path, name)``, one ``CheckResult`` and its file's name, writes the same report
+    of that one file (the call before several files could be checked at once)."""
+    if isinstance(entries, CheckResult):
+        entries = [(name if name is not None else "trajectory", entries)]
     path = Path(path)
     suites = [_suite(name, result) for name, result in entries]
     path.write_text('<?xml version="1.0" encoding="UTF-8"?>\n<testsuites>\n' + "\n".join(suites) + "\n</testsuites>\n")

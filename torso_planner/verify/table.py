@@ -146,8 +146,8 @@ class TrajectoryTable:
         A plain file (what ``write_csv`` writes) is read by ``verify.table_plain`` (about 1.4x faster);
         any other is streamed through the ``csv`` module in blocks of ``_BLOCK_ROWS`` rows, each parsed
         column-wise by numpy, which reads unusual but valid files and names the line and column of a
-        bad cell. Either keeps the memory at about twice the numeric data plus one block of text, and
-        both give the same table. Accepts a UTF-8 BOM.
+        bad cell. Either keeps the memory at about twice the numeric data plus a few times one block
+        of text (``verify.table_plain``), and both give the same table. Accepts a UTF-8 BOM.
         """
         path = Path(path)
         try:

@@ -8,7 +8,8 @@ returns ``None`` for any other file, and the caller reads it with the ``csv`` mo
 gives the precise error of a bad file (or reads the unusual but valid one), so this reader decides
 nothing on its own: its result equals the ``csv`` path's, value for value and bit for bit (tests).
 
-Per block of lines (``BLOCK_BYTES``, so the memory is one block of text beside the numbers):
+Per block of lines (``BLOCK_BYTES``; besides the numbers, the memory is a few times one block: its
+text, a byte mask, the cells' bounds as int64 and the decoded copy ``numpy.loadtxt`` reads):
 
 * the cells' bounds from the positions of the commas and line feeds (each row must have
   ``width - 1`` commas before its line feed);
@@ -117,13 +118,11 @@ def _block(text: bytes, layout: PlainLayout, phases: list, names: dict):
     lengths = ends - starts
     if int(lengths.max()) > layout.max_cell or int(lengths[:, numeric].min()) < 1:
         return None
-    inside = np.zeros(b.size + 1, dtype=np.int64)     # +1 inside a non-numeric cell (phase, extra columns)
-    others = sorted(set(range(width)) - set(numeric))
-    np.add.at(inside, starts[:, others].ravel(), 1)
-    np.add.at(inside, ends[:, others].ravel(), -1)
-    free = np.cumsum(inside[:-1]) > 0
-    if not (_NUMBER_BYTES[b] | free | (b == _COMMA) | (b == _LF) | (b == _CR)).all():
-        return None
+    odd = np.flatnonzero(~(_NUMBER_BYTES[b] | (b == _COMMA) | (b == _LF) | (b == _CR)))   # letters, ...
+    if odd.size:                                      # ... allowed only in the phase and unused columns
+        column = (np.searchsorted(starts.ravel(), odd, side="right") - 1) % width
+        if np.isin(column, numeric).any():
+            return None
     try:
         vals = np.loadtxt(io.StringIO(text.decode("latin-1")), delimiter=",", usecols=numeric,
                           comments=None, quotechar=None, dtype=float, ndmin=2)

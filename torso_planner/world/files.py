@@ -1,6 +1,6 @@
 """Scene files (TOML, schema in docs/scenes.md §1): read, write, and the shipped scenes by name.
 
-``load_scene("in-bin")`` reads the shipped ``scene/scenes/in-bin.toml``; any other argument is a
+``load_scene("in-bin")`` reads the shipped ``world/scenes/in-bin.toml``; any other argument is a
 path. ``write_scene`` writes the same schema back (a small writer for exactly this schema: the
 standard library reads TOML but does not write it), so generated scenes can be replayed.
 """
@@ -42,19 +42,21 @@ def resolve(name_or_path) -> Path:
 def load_scene(name_or_path) -> Scene:
     """A validated scene from a shipped name or a TOML file; errors name the file and the key.
 
-    Read once per file version (path, modification time, size): a sweep or a task rebuilt with
-    ``dataclasses.replace`` gets the same ``Scene`` object again (frozen; treat its ``family`` as read-only).
+    Read once per file version (path, inode, size, modification and status-change times; a rewrite
+    that restores the old modification time, ``cp -p`` or ``rsync -t``, still changes the status-change
+    time): a sweep or a task rebuilt with ``dataclasses.replace`` gets the same ``Scene`` object again
+    (frozen; treat its ``family`` as read-only).
     """
     path = resolve(name_or_path)
     try:
         st = path.stat()
     except OSError as exc:
         raise InvalidInputError("scene", f"{path}: cannot read ({exc})") from None
-    return _load_version(str(path.resolve()), st.st_mtime_ns, st.st_size)
+    return _load_version(str(path.resolve()), (st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns))
 
 
 @functools.lru_cache(maxsize=32)
-def _load_version(name: str, mtime_ns: int, size: int) -> Scene:
+def _load_version(name: str, version: tuple) -> Scene:
     path = Path(name)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
