@@ -13,17 +13,20 @@ from torso_planner.verify.table import COLUMNS, NUMERIC_COLUMNS, TrajectoryTable
 ODD_CELLS = ("1_0", " 2.50 ", "+3", "-0", ".5", "5.", "1.5E-3", "2e+2", "7.125e1", "\u20031.25\u2003", "1e-400")
 
 
-def _rows(n: int, seed: int = 0):
+def _rows(n: int, seed: int = 0, cell=lambda rng: f"{rng.normal():.{rng.integers(0, 12)}f}", odd=ODD_CELLS,
+          phase=lambda k: f"ph{k % 4}"):
+    """``n`` rows of random ``cell(rng)`` numbers, every third one with the spellings ``odd`` in its
+    rounded columns (odd but valid), the phase names ``phase(k)``."""
     rng = np.random.default_rng(seed)
     rows = []
     for k in range(n):
-        cells = {c: f"{rng.normal():.{rng.integers(0, 12)}f}" for c in NUMERIC_COLUMNS}
+        cells = {c: cell(rng) for c in NUMERIC_COLUMNS}
         cells["t_s"] = f"{0.001 * k:.9f}"
         cells["payload_kg"] = "1.5"
-        if k % 3 == 1:                               # odd but valid spellings in the rounded columns
+        if k % 3 == 1:
             for j, c in enumerate(NUMERIC_COLUMNS[4:16]):
-                cells[c] = ODD_CELLS[(k + j) % len(ODD_CELLS)]
-        rows.append([cells["t_s"], f"ph{k % 4}"] + [cells[c] for c in NUMERIC_COLUMNS[1:]])
+                cells[c] = odd[(k + j) % len(odd)]
+        rows.append([cells["t_s"], phase(k)] + [cells[c] for c in NUMERIC_COLUMNS[1:]])
     return rows
 
 
@@ -92,18 +95,9 @@ def _assert_same(a, b):
 
 
 def _plain_rows(n: int, seed: int = 1):
-    rng = np.random.default_rng(seed)
-    rows = []
-    for k in range(n):
-        cells = {c: f"{rng.normal() * 10.0 ** rng.integers(-9, 4):.{rng.integers(1, 13)}g}" for c in NUMERIC_COLUMNS}
-        cells["t_s"] = f"{0.001 * k:.9f}"
-        cells["payload_kg"] = "1.5"
-        if k % 3 == 1:
-            for j, c in enumerate(NUMERIC_COLUMNS[4:16]):
-                cells[c] = PLAIN_CELLS[(k + j) % len(PLAIN_CELLS)]
-        rows.append([cells["t_s"], ("approach", "grasp", "lift-off", "Übergabe")[(k // 7) % 4]]
-                    + [cells[c] for c in NUMERIC_COLUMNS[1:]])
-    return rows
+    """Rows as a plain file has them: %g numbers of every magnitude, ``PLAIN_CELLS``, non-ASCII phases."""
+    return _rows(n, seed, cell=lambda rng: f"{rng.normal() * 10.0 ** rng.integers(-9, 4):.{rng.integers(1, 13)}g}",
+                 odd=PLAIN_CELLS, phase=lambda k: ("approach", "grasp", "lift-off", "Übergabe")[(k // 7) % 4])
 
 
 @pytest.mark.parametrize("variant", ["lf", "crlf", "bom", "no-final-newline", "reordered", "extra-column",
