@@ -33,7 +33,7 @@ import numpy as np
 from torso_planner.files import atomic_output
 
 from torso_planner.errors import InvalidInputError, TrajectoryFileError
-from torso_planner.verify.table_plain import PlainLayout, read_plain
+from torso_planner.verify.table_plain import PlainLayout, half_units, read_plain
 
 JOINTS = ("q1", "q2", "q3", "q4")
 NUMERIC_COLUMNS = (("t_s", "payload_kg", "x_m", "z_m")
@@ -342,9 +342,7 @@ def _rounding(txt: np.ndarray, values: np.ndarray) -> np.ndarray:
             bad[k] = True
         else:
             exp[k] = v
-    with np.errstate(over="ignore"):
-        out = 0.5 * 10.0 ** (exp - decimals).astype(float)
-    out[(decimals == 0) & (values == 0.0)] = 0.0          # an exact zero
+    out = half_units(exp, decimals, values)
     out[bad] = np.nan
     return out
 

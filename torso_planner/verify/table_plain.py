@@ -28,9 +28,9 @@ import numpy as np
 
 BLOCK_BYTES = 1 << 23
 """Bytes of text read and parsed at once (8 MiB, about 40,000 rows)."""
-_NUMBER_BYTES = np.zeros(256, dtype=bool)
-_NUMBER_BYTES[np.frombuffer(b"0123456789+-.eE", np.uint8)] = True
-"""The bytes a numeric cell of a plain file may hold."""
+_PLAIN_BYTES = np.zeros(256, dtype=bool)
+_PLAIN_BYTES[np.frombuffer(b"0123456789+-.eE,\n\r", np.uint8)] = True
+"""The bytes a numeric cell of a plain file may hold, and the delimiters."""
 _COMMA, _LF, _CR, _DOT = ord(","), ord("\n"), ord("\r"), ord(".")
 
 
@@ -118,9 +118,9 @@ def _block(text: bytes, layout: PlainLayout, phases: list, names: dict):
     lengths = ends - starts
     if int(lengths.max()) > layout.max_cell or int(lengths[:, numeric].min()) < 1:
         return None
-    odd = np.flatnonzero(~(_NUMBER_BYTES[b] | (b == _COMMA) | (b == _LF) | (b == _CR)))   # letters, ...
-    if odd.size:                                      # ... allowed only in the phase and unused columns
-        column = (np.searchsorted(starts.ravel(), odd, side="right") - 1) % width
+    odd = np.flatnonzero(~_PLAIN_BYTES[b])           # letters, ... allowed only in the phase and unused columns
+    if odd.size:
+        column = _cell_of(starts.ravel(), odd) % width
         if np.isin(column, numeric).any():
             return None
     try:
@@ -174,7 +174,7 @@ def _rounding(text: bytes, b: np.ndarray, starts: np.ndarray, ends: np.ndarray, 
     at = np.flatnonzero((b == ord("e")) | (b == ord("E")))
     if at.size:
         pos = np.full(first.size, -1, dtype=np.int64)
-        pos[np.searchsorted(first, at, side="right") - 1] = at
+        pos[_cell_of(first, at)] = at
         pos = pos[index]
         has = pos >= 0
         mant_end[has] = pos[has]
@@ -185,10 +185,22 @@ def _rounding(text: bytes, b: np.ndarray, starts: np.ndarray, ends: np.ndarray, 
             exp[k] = v
     dot = np.full(first.size, -1, dtype=np.int64)
     at = np.flatnonzero(b == _DOT)
-    dot[np.searchsorted(first, at, side="right") - 1] = at
+    dot[_cell_of(first, at)] = at
     dot = dot[index]
-    decimals = np.where(dot >= 0, mant_end - dot - 1, 0)
+    out = half_units(exp, np.where(dot >= 0, mant_end - dot - 1, 0), values)
+    return out if np.isfinite(out).all() else None
+
+
+def _cell_of(first: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """The cell (index into ``first``, every cell's first byte in order) of each byte position."""
+    return np.searchsorted(first, positions, side="right") - 1
+
+
+def half_units(exp: np.ndarray, decimals: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``cell_rounding`` from each cell's exponent and count of fraction digits (int arrays) and its number:
+    half a unit of the last written digit, 0 for a zero without fraction digits (exact); inf beyond a
+    double. Shared by both readers."""
     with np.errstate(over="ignore"):
         out = 0.5 * 10.0 ** (exp - decimals).astype(float)
-    out[(decimals == 0) & (values == 0.0)] = 0.0          # an exact zero
-    return out if np.isfinite(out).all() else None
+    out[(decimals == 0) & (values == 0.0)] = 0.0
+    return out
